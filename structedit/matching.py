@@ -1,0 +1,40 @@
+"""Matching the children of two parts: same label only, linear assignment on box distance."""
+from __future__ import annotations
+
+import numpy as np
+import torch
+from scipy.optimize import linear_sum_assignment
+
+from .chamfer import box_distance_matrix
+from .shape import Part
+
+
+def box_cost(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pairwise box distance. a: (N, 10), b: (M, 10) -> (N, M) float."""
+    with torch.no_grad():
+        return box_distance_matrix(torch.as_tensor(a, dtype=torch.float64),
+                                   torch.as_tensor(b, dtype=torch.float64)).numpy()
+
+
+def match_children(a: Part, b: Part) -> list[tuple[int, int]]:
+    """Index pairs (i into a.children, j into b.children) matched within each shared label.
+
+    Each label group is solved by a linear assignment on ``box_cost``; a group of unequal sizes
+    gives min(n_a, n_b) pairs. Children left out are unmatched.
+    """
+    groups: dict[str, tuple[list[int], list[int]]] = {}
+    for i, c in enumerate(a.children):
+        groups.setdefault(c.label, ([], []))[0].append(i)
+    for j, c in enumerate(b.children):
+        groups.setdefault(c.label, ([], []))[1].append(j)
+    pairs = []
+    for ia, jb in groups.values():
+        if not ia or not jb:
+            continue
+        if len(ia) == 1 and len(jb) == 1:
+            pairs.append((ia[0], jb[0]))
+            continue
+        cost = box_cost(np.stack([a.children[i].box for i in ia]), np.stack([b.children[j].box for j in jb]))
+        rows, cols = linear_sum_assignment(cost)
+        pairs.extend((ia[r], jb[c]) for r, c in zip(rows, cols))
+    return sorted(pairs)

@@ -1,0 +1,137 @@
+"""Reading and writing the StructureNet / PartNet hierarchy JSON.
+
+Each node is ``{"id", "label", "box": [cx, cy, cz, sx, sy, sz, xdir(3), ydir(3)], "children"}``;
+``label`` is the local name, a leaf has no ``children``; ``edges`` are kept verbatim or dropped.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .atomic import atomic_write_text
+from .box import BoxError, box10_to_box12, box12_to_box10
+from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape, ShapeError
+from .taxonomy import BUILTIN, Taxonomy, load_taxonomy
+
+
+class ShapeFileError(ValueError):
+    """A shape file that cannot be read; the message names the file and the node."""
+
+
+def shape_from_dict(data: dict, taxonomy: Taxonomy | str | None = None, name: str = "",
+                    keep_edges: bool = True) -> Shape:
+    """Build a ``Shape`` from the parsed JSON root node; errors name the node's label path."""
+    if not isinstance(data, dict):
+        raise ShapeError("the root is not a JSON object")
+    root = part_from_dict(data, keep_edges)
+    if taxonomy is None:
+        taxonomy = guess_taxonomy(root)
+    elif isinstance(taxonomy, str):
+        taxonomy = load_taxonomy(taxonomy)
+    shape = Shape(root, taxonomy, name)
+    shape.validate()
+    return shape
+
+
+def part_from_dict(data: dict, keep_edges: bool = True) -> Part:
+    """Iterative JSON -> Part conversion (no recursion limit), checking every node."""
+    root_holder: list[Part] = []
+    stack = [(data, None, "", 0)]
+    while stack:
+        node, parent, parent_path, depth = stack.pop()
+        where = f"{parent_path}/?" if parent_path else "root"
+        if not isinstance(node, dict):
+            raise ShapeError(f"node {where}: not a JSON object")
+        label = node.get("label")
+        if not isinstance(label, str) or not label or "/" in label:
+            raise ShapeError(f"node {where}: missing or invalid 'label'")
+        path = f"{parent_path}/{label}" if parent_path else label
+        if depth > MAX_DEPTH:
+            raise ShapeError(f"node {path}: deeper than {MAX_DEPTH} levels")
+        if "box" not in node:
+            raise ShapeError(f"node {path}: missing 'box'")
+        box = node["box"]
+        if not isinstance(box, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                for v in box):
+            raise ShapeError(f"node {path}: 'box' must be a list of 12 numbers")
+        try:
+            box10 = box12_to_box10(box)
+        except BoxError as e:
+            raise ShapeError(f"node {path}: {e}") from None
+        node_id = node.get("id", 0)
+        if not isinstance(node_id, int) or isinstance(node_id, bool):
+            raise ShapeError(f"node {path}: 'id' must be an integer")
+        children = node.get("children", [])
+        if not isinstance(children, list):
+            raise ShapeError(f"node {path}: 'children' must be a list")
+        if len(children) > MAX_CHILDREN:
+            raise ShapeError(f"node {path}: {len(children)} children, at most {MAX_CHILDREN}")
+        edges = node.get("edges") if keep_edges else None
+        part = Part(label, box10, [], node_id, edges if isinstance(edges, list) else None)
+        if parent is None:
+            root_holder.append(part)
+        else:
+            parent.children.append(part)
+        stack.extend((c, part, path, depth + 1) for c in reversed(children))
+    return root_holder[0]
+
+
+def guess_taxonomy(root: Part) -> Taxonomy:
+    """The first bundled taxonomy that holds every label path of the tree."""
+    paths = [p for p, _ in root.walk()]
+    best, best_missing = None, None
+    for name in BUILTIN:
+        tax = load_taxonomy(name)
+        missing = [p for p in paths if p not in tax]
+        if not missing:
+            return tax
+        if best_missing is None or len(missing) < len(best_missing):
+            best, best_missing = tax, missing
+    raise ShapeError(f"node {best_missing[0]}: label is not in any bundled taxonomy "
+                     f"(closest: {best.name}); pass a taxonomy file")
+
+
+def part_to_dict(part: Part, keep_edges: bool = True) -> dict:
+    """The JSON node of a subtree (ids kept, boxes as 12 floats); the depth must be bounded."""
+    d = {"id": int(part.id), "label": part.label, "box": [float(v) for v in box10_to_box12(part.box)]}
+    if part.children:
+        d["children"] = [part_to_dict(c, keep_edges) for c in part.children]
+        if keep_edges and part.edges is not None:
+            d["edges"] = part.edges
+    return d
+
+
+def shape_to_dict(shape: Shape, keep_edges: bool = True) -> dict:
+    """The JSON root node of a shape."""
+    shape.validate()  # also bounds the depth of the recursion
+    return part_to_dict(shape.root, keep_edges)
+
+
+def load_shape(path: str | Path, taxonomy: Taxonomy | str | None = None, keep_edges: bool = True) -> Shape:
+    """Read a hierarchy JSON file. Raises ``ShapeFileError`` naming the file and the node."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise ShapeFileError(f"{path}: cannot read ({e.strerror})") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as e:
+        raise ShapeFileError(f"{path}: malformed JSON at line {e.lineno} column {e.colno}") from None
+    except RecursionError:
+        raise ShapeFileError(f"{path}: nesting is absurdly deep") from None
+    except ValueError as e:
+        raise ShapeFileError(f"{path}: {e}") from None
+    try:
+        return shape_from_dict(data, taxonomy, path.stem, keep_edges)
+    except ShapeError as e:
+        raise ShapeFileError(f"{path}: {e}") from None
+
+
+def _reject_constant(name: str):
+    raise ValueError(f"the file holds {name}, which is not a number")
+
+
+def save_shape(shape: Shape, path: str | Path, keep_edges: bool = True) -> None:
+    """Write a hierarchy JSON file atomically."""
+    atomic_write_text(path, json.dumps(shape_to_dict(shape, keep_edges), indent=1))
