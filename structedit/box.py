@@ -19,31 +19,44 @@ class BoxError(ValueError):
 
 
 def box12_to_box10(box12) -> np.ndarray:
-    """(12,) file box -> (10,) box with canonical quaternion; near-orthonormal axes are repaired."""
-    b = np.asarray(box12, dtype=np.float64)
-    if b.shape != (12,):
-        raise BoxError(f"a box has 12 numbers, got {b.size}")
+    """File boxes -> boxes with canonical quaternions. box12: (..., 12) -> (..., 10).
+
+    ``zdir = xdir x ydir`` always, so any right-handed frame round-trips exactly. Axes within
+    ``ORTHO_TOLERANCE`` of orthonormal (lengths, and the cosine between x and y) are repaired by
+    Gram-Schmidt (x kept, y made orthogonal to it); further ones raise ``BoxError``.
+    """
+    try:
+        b = np.asarray(box12, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise BoxError("a box must be 12 numbers") from None
+    if b.shape[-1:] != (12,):
+        raise BoxError(f"a box has 12 numbers, got {b.shape[-1] if b.ndim else 0}")
     if not np.isfinite(b).all():
         raise BoxError("box holds NaN or infinite numbers")
-    if (b[3:6] < 0).any():
-        raise BoxError(f"box has negative size {b[3:6].tolist()}")
-    x, y = b[6:9], b[9:12]
-    nx, ny = np.linalg.norm(x), np.linalg.norm(y)
-    if abs(nx - 1) > ORTHO_TOLERANCE or abs(ny - 1) > ORTHO_TOLERANCE or abs(x @ y) > ORTHO_TOLERANCE:
-        raise BoxError(f"box axes are far from orthonormal (|x|={nx:.3f}, |y|={ny:.3f}, x.y={x @ y:.3f})")
-    x = x / nx
-    y = y - (y @ x) * x
-    y = y / np.linalg.norm(y)
+    if (b[..., 3:6] < 0).any():
+        raise BoxError(f"box has negative size {b[..., 3:6].min():.6g}")
+    x, y = b[..., 6:9], b[..., 9:12]
+    nx, ny = np.linalg.norm(x, axis=-1), np.linalg.norm(y, axis=-1)
+    cos = (x * y).sum(-1) / np.maximum(nx * ny, 1e-300)
+    far = (np.abs(nx - 1) > ORTHO_TOLERANCE) | (np.abs(ny - 1) > ORTHO_TOLERANCE) | (np.abs(cos) > ORTHO_TOLERANCE)
+    if far.any():
+        k = np.flatnonzero(far.ravel())[0]
+        raise BoxError(f"box axes are far from orthonormal (|x|={nx.ravel()[k]:.3f}, "
+                       f"|y|={ny.ravel()[k]:.3f}, cos(x,y)={cos.ravel()[k]:.3f})")
+    x = x / nx[..., None]
+    y = y - (y * x).sum(-1, keepdims=True) * x
+    y = y / np.linalg.norm(y, axis=-1, keepdims=True)
     z = np.cross(x, y)
-    quat = matrix_to_quat(np.stack([x, y, z], axis=1))
-    return np.concatenate([b[:3], b[3:6], quat])
+    quat = matrix_to_quat(np.stack([x, y, z], axis=-1))
+    return np.concatenate([b[..., :6], quat], axis=-1)
 
 
 def box10_to_box12(box10) -> np.ndarray:
-    """(10,) box -> (12,) file box ``[center, size, xdir, ydir]``."""
+    """Boxes -> file boxes ``[center, size, xdir, ydir]``. box10: (..., 10) -> (..., 12)."""
     b = np.asarray(box10, dtype=np.float64)
-    m = quat_to_matrix(b[6:10] / np.linalg.norm(b[6:10]))
-    return np.concatenate([b[:3], b[3:6], m[:, 0], m[:, 1]])
+    q = b[..., 6:10]
+    m = quat_to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True))  # (..., 3, 3)
+    return np.concatenate([b[..., :6], m[..., :, 0], m[..., :, 1]], axis=-1)
 
 
 def _unit_cube_grid(n: int = 5) -> tuple[np.ndarray, np.ndarray]:
@@ -91,23 +104,26 @@ def box_surface_area(boxes: np.ndarray) -> np.ndarray:
 def sample_box_surfaces(boxes: np.ndarray, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Area-weighted uniform points on the surfaces of a set of boxes, deterministic for a seed.
 
-    boxes: (M, 10) -> points (n, 3), box index (n,) of each point.
+    Each point picks a face with probability proportional to its area (inverse CDF of one uniform
+    number), then a uniform position on it. Boxes of zero total area get points on their faces
+    uniformly by face count.
+    boxes: (M, 10) -> points (n, 3) float64, box index (n,) int of each point.
     """
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 10)
     rng = np.random.default_rng(seed)
     s = boxes[:, 3:6]
     face_area = np.stack([s[:, 1] * s[:, 2], s[:, 0] * s[:, 2], s[:, 0] * s[:, 1]], 1)  # (M, 3)
-    face_area = np.repeat(face_area, 2, axis=1)  # (M, 6): -x, +x, -y, +y, -z, +z
-    p = face_area.ravel()
-    total = p.sum()
-    p = np.full_like(p, 1 / p.size) if total <= 0 else p / total
-    face = rng.choice(p.size, size=n, p=p)
+    face_area = np.repeat(face_area, 2, axis=1).ravel()  # (M * 6,): -x, +x, -y, +y, -z, +z
+    if face_area.sum() <= 0:
+        face_area = np.ones_like(face_area)
+    cdf = np.cumsum(face_area)
+    face = np.searchsorted(cdf, rng.random(n) * cdf[-1], side="right").clip(max=len(cdf) - 1)
     box_idx, face_idx = face // 6, face % 6
-    axis, side = face_idx // 2, (face_idx % 2) - 0.5
     local = rng.random((n, 3)) - 0.5
-    local[np.arange(n), axis] = side
+    local[np.arange(n), face_idx // 2] = (face_idx % 2) - 0.5
     local *= s[box_idx]
-    points = quat_rotate(boxes[box_idx, 6:10], local) + boxes[box_idx, :3]
+    rot = quat_to_matrix(boxes[:, 6:10] / np.linalg.norm(boxes[:, 6:10], axis=1, keepdims=True))  # (M, 3, 3)
+    points = np.einsum("nij,nj->ni", rot[box_idx], local) + boxes[box_idx, :3]
     return points, box_idx
 
 

@@ -52,11 +52,17 @@ class ShapeDelta:
 
     @classmethod
     def from_dict(cls, data: dict) -> "ShapeDelta":
-        types = np.asarray(data["types"], dtype=np.int64)
-        box_deltas = np.asarray(data["box_deltas"], dtype=np.float64).reshape(len(types), 10)
-        added = [(int(a["parent"]), part_from_dict(a["subtree"], keep_edges=False)) for a in data["added"]]
+        """Inverse of ``to_dict``; a malformed delta raises ValueError."""
+        try:
+            types = np.asarray(data["types"], dtype=np.int64).reshape(-1)
+            box_deltas = np.asarray(data["box_deltas"], dtype=np.float64).reshape(len(types), 10)
+            added = [(int(a["parent"]), part_from_dict(a["subtree"], keep_edges=False)) for a in data.get("added", [])]
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"delta: malformed ({type(e).__name__}: {e})") from None
         if not np.isin(types, (KEEP, DELETE)).all() or any(not 0 <= i < len(types) for i, _ in added):
             raise ValueError("delta: node types must be 0/1 and add parents must be source node indices")
+        if not np.isfinite(box_deltas).all():
+            raise ValueError("delta: box deltas hold NaN or infinite numbers")
         return cls(types, box_deltas, added)
 
 
@@ -69,11 +75,13 @@ def box_delta(source_box: np.ndarray, target_box: np.ndarray) -> np.ndarray:
 
 
 def apply_box_delta(box: np.ndarray, delta: np.ndarray) -> np.ndarray:
-    """(..., 10), (..., 10) -> (..., 10). Sizes are clamped at 0; the rotation is re-normalised."""
+    """(..., 10), (..., 10) -> (..., 10). Sizes are clamped at 0; the rotation is re-normalised
+    (a zero rotation delta counts as the identity)."""
     out = np.empty(np.broadcast_shapes(box.shape, delta.shape))
     out[..., :3] = box[..., :3] + delta[..., :3]
     out[..., 3:6] = np.maximum(box[..., 3:6] + delta[..., 3:6], 0.0)
-    dq = delta[..., 6:] / np.linalg.norm(delta[..., 6:], axis=-1, keepdims=True)
+    norm = np.linalg.norm(delta[..., 6:], axis=-1, keepdims=True)
+    dq = np.where(norm > 1e-12, delta[..., 6:] / np.maximum(norm, 1e-12), IDENTITY_BOX_DELTA[6:])  # 0 -> identity
     out[..., 6:] = quat_canonical(quat_mul(dq, box[..., 6:]))
     return out
 
@@ -92,16 +100,19 @@ def compute_delta(source: Shape, target: Shape) -> ShapeDelta:
     types = np.full(len(src_parts), DELETE, dtype=np.int64)
     box_deltas = np.tile(IDENTITY_BOX_DELTA, (len(src_parts), 1))
     added: list[tuple[int, Part]] = []
+    kept, target_boxes = [], []
     stack = [(source.root, target.root)]
     while stack:
         s, t = stack.pop()
         i = index[id(s)]
-        types[i] = KEEP
-        box_deltas[i] = box_delta(s.box, t.box)
+        kept.append(i)
+        target_boxes.append(t.box)
         pairs = match_children(s, t)
         stack.extend((s.children[a], t.children[b]) for a, b in pairs)
         matched_t = {b for _, b in pairs}
         added.extend((i, t.children[b].copy()) for b in range(len(t.children)) if b not in matched_t)
+    types[kept] = KEEP
+    box_deltas[kept] = box_delta(np.stack([src_parts[i].box for i in kept]), np.stack(target_boxes))
     added.sort(key=lambda a: a[0])
     return ShapeDelta(types, box_deltas, added)
 
@@ -111,17 +122,18 @@ def apply_delta(source: Shape, delta: ShapeDelta) -> Shape:
     src_parts = source.parts()
     if len(src_parts) != delta.num_source_nodes:
         raise ValueError(f"delta is for a source of {delta.num_source_nodes} nodes, not {len(src_parts)}")
+    if delta.types[0] != KEEP:
+        raise ValueError("delta deletes the root")
     index = {id(p): i for i, p in enumerate(src_parts)}
+    boxes = apply_box_delta(np.stack([p.box for p in src_parts]), delta.box_deltas)
     new: dict[int, Part] = {}
     for i, p in enumerate(src_parts):
         if delta.types[i] == KEEP:
-            new[i] = Part(p.label, apply_box_delta(p.box, delta.box_deltas[i]), [], p.id)
+            new[i] = Part(p.label, boxes[i], [], p.id)
     for i, p in enumerate(src_parts):
         if i in new:
             new[i].children = [new[index[id(c)]] for c in p.children if index[id(c)] in new]
     for parent, subtree in delta.added:
         if parent in new:
             new[parent].children.append(subtree.copy())
-    if 0 not in new:
-        raise ValueError("delta deletes the root")
     return Shape(new[0], source.taxonomy, source.name)

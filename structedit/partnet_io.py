@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 from .atomic import atomic_write_text
 from .box import BoxError, box10_to_box12, box12_to_box10
 from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape, ShapeError
@@ -34,46 +36,64 @@ def shape_from_dict(data: dict, taxonomy: Taxonomy | str | None = None, name: st
 
 
 def part_from_dict(data: dict, keep_edges: bool = True) -> Part:
-    """Iterative JSON -> Part conversion (no recursion limit), checking every node."""
-    root_holder: list[Part] = []
-    stack = [(data, None, "", 0)]
+    """Iterative JSON -> Part conversion (no recursion limit), checking every node.
+
+    Errors are ``ShapeError`` naming the node by its label path and id.
+    """
+    nodes: list[tuple[str, int, int | None, list | None, str]] = []  # label, id, parent, edges, where
+    boxes: list = []
+    stack: list[tuple[object, int | None, str, int]] = [(data, None, "", 0)]
     while stack:
         node, parent, parent_path, depth = stack.pop()
-        where = f"{parent_path}/?" if parent_path else "root"
         if not isinstance(node, dict):
-            raise ShapeError(f"node {where}: not a JSON object")
+            raise ShapeError(f"node {parent_path + '/?' if parent_path else 'root'}: not a JSON object")
         label = node.get("label")
         if not isinstance(label, str) or not label or "/" in label:
-            raise ShapeError(f"node {where}: missing or invalid 'label'")
+            raise ShapeError(f"node {parent_path + '/?' if parent_path else 'root'}: missing or invalid 'label'")
         path = f"{parent_path}/{label}" if parent_path else label
-        if depth > MAX_DEPTH:
-            raise ShapeError(f"node {path}: deeper than {MAX_DEPTH} levels")
-        if "box" not in node:
-            raise ShapeError(f"node {path}: missing 'box'")
-        box = node["box"]
-        if not isinstance(box, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                for v in box):
-            raise ShapeError(f"node {path}: 'box' must be a list of 12 numbers")
-        try:
-            box10 = box12_to_box10(box)
-        except BoxError as e:
-            raise ShapeError(f"node {path}: {e}") from None
         node_id = node.get("id", 0)
+        where = f"{path} (id {node_id})" if "id" in node else path
         if not isinstance(node_id, int) or isinstance(node_id, bool):
             raise ShapeError(f"node {path}: 'id' must be an integer")
+        if depth > MAX_DEPTH:
+            raise ShapeError(f"node {where}: deeper than {MAX_DEPTH} levels")
+        if "box" not in node:
+            raise ShapeError(f"node {where}: missing 'box'")
+        box = node["box"]
+        if (not isinstance(box, list) or len(box) != 12
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in box)):
+            raise ShapeError(f"node {where}: 'box' must be a list of 12 numbers")
         children = node.get("children", [])
         if not isinstance(children, list):
-            raise ShapeError(f"node {path}: 'children' must be a list")
+            raise ShapeError(f"node {where}: 'children' must be a list")
         if len(children) > MAX_CHILDREN:
-            raise ShapeError(f"node {path}: {len(children)} children, at most {MAX_CHILDREN}")
+            raise ShapeError(f"node {where}: {len(children)} children, at most {MAX_CHILDREN}")
         edges = node.get("edges") if keep_edges else None
-        part = Part(label, box10, [], node_id, edges if isinstance(edges, list) else None)
-        if parent is None:
-            root_holder.append(part)
-        else:
-            parent.children.append(part)
-        stack.extend((c, part, path, depth + 1) for c in reversed(children))
-    return root_holder[0]
+        nodes.append((label, node_id, parent, edges if isinstance(edges, list) else None, where))
+        boxes.append(box)
+        me = len(nodes) - 1
+        stack.extend((c, me, path, depth + 1) for c in reversed(children))
+    box10 = _convert_boxes(boxes, [n[4] for n in nodes])
+    parts: list[Part] = []
+    for (label, node_id, parent, edges, _), box in zip(nodes, box10):
+        part = Part(label, box, [], node_id, edges)
+        parts.append(part)
+        if parent is not None:
+            parts[parent].children.append(part)
+    return parts[0]
+
+
+def _convert_boxes(boxes: list, where: list[str]) -> np.ndarray:
+    """(K, 12) file boxes -> (K, 10), one vectorised call; an error names the first bad node."""
+    try:
+        return box12_to_box10(np.asarray(boxes, dtype=np.float64))
+    except (BoxError, OverflowError):
+        for box, name in zip(boxes, where):
+            try:
+                box12_to_box10(box)
+            except BoxError as e:
+                raise ShapeError(f"node {name}: {e}") from None
+        raise ShapeError("a box cannot be read") from None
 
 
 def guess_taxonomy(root: Part) -> Taxonomy:

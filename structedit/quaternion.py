@@ -55,24 +55,22 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     m = np.asarray(m, dtype=np.float64)
     batch = m.shape[:-2]
     m = m.reshape(-1, 3, 3)
-    # Shepperd's method: pick the largest of 4 candidate denominators for stability.
-    trace = np.trace(m, axis1=1, axis2=2)
-    cand = np.stack([trace, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
-    pick = cand.argmax(axis=1)
-    q = np.empty((len(m), 4))
-    for i, (r, k) in enumerate(zip(m, pick)):
-        if k == 0:
-            s = np.sqrt(1.0 + trace[i]) * 2
-            q[i] = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-        elif k == 1:
-            s = np.sqrt(max(1.0 + r[0, 0] - r[1, 1] - r[2, 2], 1e-300)) * 2
-            q[i] = [(r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s]
-        elif k == 2:
-            s = np.sqrt(max(1.0 + r[1, 1] - r[0, 0] - r[2, 2], 1e-300)) * 2
-            q[i] = [(r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s]
-        else:
-            s = np.sqrt(max(1.0 + r[2, 2] - r[0, 0] - r[1, 1], 1e-300)) * 2
-            q[i] = [(r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s]
+    m00, m01, m02 = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
+    m10, m11, m12 = m[:, 1, 0], m[:, 1, 1], m[:, 1, 2]
+    m20, m21, m22 = m[:, 2, 0], m[:, 2, 1], m[:, 2, 2]
+    trace = m00 + m11 + m22
+    # Shepperd's method: of the 4 candidate denominators use the largest, for stability.
+    pick = np.stack([trace, m00, m11, m22], axis=1).argmax(axis=1)
+    s = 2 * np.sqrt(np.maximum(np.stack([1 + trace, 1 + m00 - m11 - m22, 1 + m11 - m00 - m22,
+                                         1 + m22 - m00 - m11], axis=1), 1e-300))  # (K, 4)
+    s0, s1, s2, s3 = s[:, 0], s[:, 1], s[:, 2], s[:, 3]
+    candidates = np.stack([
+        np.stack([0.25 * s0, (m21 - m12) / s0, (m02 - m20) / s0, (m10 - m01) / s0], axis=1),
+        np.stack([(m21 - m12) / s1, 0.25 * s1, (m01 + m10) / s1, (m02 + m20) / s1], axis=1),
+        np.stack([(m02 - m20) / s2, (m01 + m10) / s2, 0.25 * s2, (m12 + m21) / s2], axis=1),
+        np.stack([(m10 - m01) / s3, (m02 + m20) / s3, (m12 + m21) / s3, 0.25 * s3], axis=1),
+    ], axis=1)  # (K, 4 candidates, 4)
+    q = candidates[np.arange(len(m)), pick]
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     return quat_canonical(q).reshape(*batch, 4)
 

@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 from typing import Iterator
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from .box import canonical_box
 from .taxonomy import Taxonomy, load_taxonomy
@@ -123,21 +124,20 @@ class ShapeError(ValueError):
 def shapes_equal(a: Part, b: Part, atol: float = 1e-5) -> bool:
     """Same tree up to the order of siblings, same labels, boxes within ``atol``.
 
-    Quaternions are compared up to sign. Siblings are paired greedily by label and box.
+    Quaternions are compared up to sign. Siblings are paired by a perfect matching of the
+    "equal subtrees" relation, so near-duplicate siblings cannot mislead it.
     """
     if a.label != b.label or len(a.children) != len(b.children):
         return False
     if not _boxes_close(a.box, b.box, atol):
         return False
-    unused = list(b.children)
-    for ca in a.children:
-        for i, cb in enumerate(unused):
-            if shapes_equal(ca, cb, atol):
-                del unused[i]
-                break
-        else:
-            return False
-    return True
+    if not a.children:
+        return True
+    equal = np.array([[shapes_equal(ca, cb, atol) for cb in b.children] for ca in a.children])
+    if not (equal.any(axis=0).all() and equal.any(axis=1).all()):
+        return False
+    rows, cols = linear_sum_assignment(-equal.astype(float))
+    return bool(equal[rows, cols].all())
 
 
 def _boxes_close(a: np.ndarray, b: np.ndarray, atol: float) -> bool:

@@ -1,0 +1,43 @@
+"""``structedit image2shape photo.png --out shape.json [--preview shape.png]``: image -> part hierarchy."""
+from __future__ import annotations
+
+import argparse
+from typing import Sequence
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="structedit image2shape",
+                                description="Predict a part hierarchy (StructureNet boxes) from an image of an object "
+                                            "on a plain background.")
+    p.add_argument("image", help="PNG/JPG (or any OpenCV format), grey, RGB or RGBA, any size")
+    p.add_argument("--out", required=True, help="shape JSON to write (StructureNet hierarchy format)")
+    p.add_argument("--preview", help="also draw the predicted boxes to this PNG")
+    p.add_argument("--weights", help="image encoder weights (default: the bundled image_encoder)")
+    p.add_argument("--structurenet", help="StructureNet weights (default: the one the encoder was trained for)")
+    p.add_argument("--preview-size", type=int, default=256)
+    return p
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(list(argv))
+    import cv2
+
+    from structedit.atomic import atomic_path
+    from structedit.partnet_io import save_shape
+
+    from .image_io import load_image
+    from .image_to_structure import ImageToStructure
+    from .render import render_shape
+
+    image = load_image(args.image)  # fails before the models load for a missing or corrupt file
+    model = ImageToStructure.from_pretrained(args.weights, args.structurenet)
+    shape = model.predict(image)
+    save_shape(shape, args.out)
+    print(f"wrote {args.out} ({shape.num_nodes()} parts, {len(shape.leaves())} leaves)")
+    if args.preview:
+        picture = render_shape(shape, size=args.preview_size)
+        with atomic_path(args.preview) as tmp:
+            if not cv2.imwrite(str(tmp), picture[..., ::-1]):
+                raise OSError(f"cannot write preview {args.preview}")
+        print(f"wrote {args.preview}")
+    return 0

@@ -1,0 +1,71 @@
+"""Image -> part hierarchy: the image encoder's code decoded by the frozen StructureNet.
+
+``ImageToStructure.from_pretrained()`` loads the bundled encoder (``imaging/weights/
+image_encoder.pt``) and the StructureNet its codes belong to (the name stored in the encoder's
+checkpoint; a different SHA-256 of those weights than at training time gives a warning).
+``predict(image)`` takes a path or an array of any size (grey, RGB, RGBA composited on white),
+crops the object by its difference to the border colour (``image_io.crop_to_foreground``),
+resizes it to the encoder's input and decodes the predicted code into a ``Shape``.
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from structedit.shape import Shape
+
+from .dataset import ShapeCodec
+from .encoder import ImageEncoder, file_digest, images_to_tensor, load_encoder, prepare_image
+from .image_io import ImageInput
+
+
+class ImageToStructure:
+    """An image encoder and the StructureNet decoder of its latent space."""
+
+    def __init__(self, encoder: ImageEncoder, structurenet: ShapeCodec):
+        self.encoder = encoder.eval()
+        self.structurenet = structurenet
+
+    @classmethod
+    def from_pretrained(cls, name_or_path: str | os.PathLike | None = None,
+                        structurenet: ShapeCodec | str | os.PathLike | None = None) -> "ImageToStructure":
+        """Encoder weights by bundled name or path (default ``image_encoder``); the StructureNet is
+        the one named in the checkpoint unless ``structurenet`` (a model, name or path) is given."""
+        from structedit.model_structurenet import StructureNet
+        from structedit.pretrained import resolve_checkpoint
+
+        encoder, meta = load_encoder(name_or_path)
+        if structurenet is None or isinstance(structurenet, (str, os.PathLike)):
+            target = meta.get("target", {})
+            name = structurenet if structurenet is not None else target.get("structurenet", "structurenet_ae")
+            path = resolve_checkpoint(name)
+            if structurenet is None and target.get("sha256") not in (None, file_digest(path)):
+                warnings.warn(f"the image encoder was trained for other {name} weights than {path}; "
+                              "its predictions will be poor until it is retrained", stacklevel=2)
+            structurenet = StructureNet.from_pretrained(path)
+        return cls(encoder, structurenet)
+
+    @property
+    def image_size(self) -> int:
+        return self.encoder.config.image_size
+
+    def prepare(self, images: Sequence[ImageInput]) -> torch.Tensor:
+        """Paths or arrays -> (B, 3, S, S) float encoder input (cropped, resized)."""
+        return images_to_tensor(np.stack([prepare_image(im, self.image_size) for im in images]))
+
+    @torch.no_grad()
+    def encode(self, images: Sequence[ImageInput]) -> torch.Tensor:
+        """Paths or arrays -> (B, D) StructureNet codes."""
+        return self.encoder(self.prepare(images))
+
+    def predict_batch(self, images: Sequence[ImageInput]) -> list[Shape]:
+        """One decoded ``Shape`` per image."""
+        return self.structurenet.decode(self.encode(images))
+
+    def predict(self, image: ImageInput) -> Shape:
+        """A path or (H, W[, C]) array -> the decoded ``Shape``."""
+        return self.predict_batch([image])[0]

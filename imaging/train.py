@@ -1,0 +1,251 @@
+"""Train the image encoder to regress the frozen StructureNet autoencoder's codes.
+
+``python -m imaging.train --data DATA --out RUN [--export imaging/weights/image_encoder.pt]``:
+
+1. pick ``--max-shapes`` training shapes of the synthetic dataset (seeded) and render ``--views``
+   randomised images of each (cached in ``RUN/renders.npz``, see ``imaging.dataset``);
+2. encode the shapes with the frozen StructureNet (``--structurenet``, default the bundled
+   ``structurenet_ae``): the targets are the latent means mu;
+3. train: AdamW, linear warm-up then cosine decay, MSE on the per-dimension standardised code, with
+   cheap per-batch colour jitter on top of the rendered randomisation; a seeded 5% of the shapes
+   (all their renders) is held out for the validation loss;
+4. checkpoints ``RUN/checkpoint.pt`` (atomic, ``--resume`` continues bit for bit) and a log of the
+   losses in ``RUN/log.txt``; ``--export`` writes the compact float16 bundle with the name and the
+   SHA-256 of the StructureNet weights it targets.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
+
+from .encoder import ImageEncoder, images_to_tensor
+
+CHECKPOINT = "checkpoint.pt"
+LOG = "log.txt"
+VAL_IMAGES = 1024  # at most this many held-out images per validation
+
+
+@dataclass
+class TrainOptions:
+    steps: int = 3000  # optimizer steps
+    batch_size: int = 48
+    lr: float = 2e-3  # peak learning rate
+    weight_decay: float = 1e-4
+    warmup: int = 100  # linear warm-up steps before the cosine decay
+    seed: int = 0  # batch sampling, validation split, jitter
+    val_fraction: float = 0.05  # shapes held out for the validation loss
+    eval_every: int = 250  # steps between validations (and log lines)
+    checkpoint_every: int = 250  # steps between checkpoints
+    max_minutes: float | None = None  # stop (with a checkpoint) after this much training time
+
+
+def encoder_loss(encoder: ImageEncoder, images: torch.Tensor, codes: torch.Tensor) -> dict[str, torch.Tensor]:
+    """images (B, 3, S, S), target codes (B, D) -> {"code": standardised MSE, "total"}."""
+    terms = {"code": F.mse_loss(encoder.forward_normalized(images), encoder.normalize_codes(codes))}
+    terms["total"] = terms["code"]
+    return terms
+
+
+def jitter(images: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """Per-image contrast, brightness and channel order (a fifth of the images permuted).
+    images: (B, 3, S, S) in [0, 1]."""
+    b = len(images)
+    contrast = 0.8 + 0.4 * torch.rand(b, 1, 1, 1, generator=generator)
+    brightness = 0.2 * torch.rand(b, 1, 1, 1, generator=generator) - 0.1
+    images = ((images - 0.5) * contrast + 0.5 + brightness).clamp(0, 1)
+    permute = torch.rand(b, generator=generator) < 0.2
+    if permute.any():
+        order = torch.randperm(3, generator=generator)
+        images[permute] = images[permute][:, order]
+    return images
+
+
+def learning_rate(step: int, options: TrainOptions) -> float:
+    """Linear warm-up, then cosine decay to 5% of the peak at ``options.steps``."""
+    if step < options.warmup:
+        return options.lr * (step + 1) / options.warmup
+    t = (step - options.warmup) / max(options.steps - options.warmup, 1)
+    return options.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(t, 1.0))))
+
+
+def split_shapes(num_shapes: int, val_fraction: float, seed: int) -> np.ndarray:
+    """(num_shapes,) bool: the held-out shapes (at least one when there are two or more)."""
+    n_val = min(max(int(round(num_shapes * val_fraction)), 1 if num_shapes > 1 else 0), num_shapes - 1)
+    held = np.zeros(num_shapes, dtype=bool)
+    held[np.random.default_rng([seed, 1]).permutation(num_shapes)[:n_val]] = True
+    return held
+
+
+@torch.no_grad()
+def validation_loss(encoder: ImageEncoder, images: np.ndarray, codes: torch.Tensor, batch_size: int = 128) -> float:
+    """Mean standardised code MSE of (N, S, S, 3) uint8 images against (N, D) codes (eval mode)."""
+    was_training = encoder.training
+    encoder.eval()
+    total = 0.0
+    for i in range(0, len(images), batch_size):
+        x = images_to_tensor(images[i:i + batch_size])
+        total += float(encoder_loss(encoder, x, codes[i:i + batch_size])["code"]) * len(x)
+    encoder.train(was_training)
+    return total / max(len(images), 1)
+
+
+def train_encoder(encoder: ImageEncoder, images: np.ndarray, shape_index: np.ndarray, codes: torch.Tensor,
+                  options: TrainOptions, run_dir: str | Path | None = None, resume: bool = False,
+                  log: Callable[[str], None] = print, progress: bool = True) -> list[dict]:
+    """Train ``encoder`` in place on (N, S, S, 3) uint8 renders of shapes ``shape_index`` (N,) whose
+    codes are (num_shapes, D). Returns the history of validation rows (step, train, val, lr, seconds).
+    """
+    held = split_shapes(len(codes), options.val_fraction, options.seed)
+    train_idx = torch.from_numpy(np.flatnonzero(~held[shape_index]))
+    val_idx = np.flatnonzero(held[shape_index])
+    val_idx = val_idx[np.random.default_rng([options.seed, 2]).permutation(len(val_idx))[:VAL_IMAGES]]
+    val_images, val_codes = images[val_idx], codes[shape_index[val_idx]]
+    optimizer = torch.optim.AdamW(encoder.parameters(), lr=options.lr, weight_decay=options.weight_decay)
+    generator = torch.Generator().manual_seed(options.seed)
+    step, history, seconds = 0, [], 0.0
+    path = Path(run_dir) / CHECKPOINT if run_dir is not None else None
+    if resume and path is not None and path.is_file():
+        state = load_checkpoint(path, "ImageEncoder")
+        encoder.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        generator.set_state(state["generator"])
+        step, history, seconds = int(state["step"]), list(state["history"]), float(state["seconds"])
+        log(f"resumed from {path} at step {step}")
+    else:
+        encoder.set_code_statistics(codes[np.flatnonzero(~held)])
+
+    def save() -> None:
+        if path is not None:
+            save_checkpoint(path, checkpoint_dict(encoder, encoder.config.to_dict(), optimizer=optimizer.state_dict(),
+                                                  generator=generator.get_state(), step=step, history=history,
+                                                  seconds=seconds, options=asdict(options)))
+
+    encoder.train()
+    start, running, count = time.time() - seconds, 0.0, 0
+    bar = _progress(range(step, options.steps), progress)
+    for step in bar:
+        for group in optimizer.param_groups:
+            group["lr"] = learning_rate(step, options)
+        pick = train_idx[torch.randint(len(train_idx), (options.batch_size,), generator=generator)].numpy()
+        x = jitter(images_to_tensor(images[pick]), generator)
+        loss = encoder_loss(encoder, x, codes[shape_index[pick]])
+        optimizer.zero_grad(set_to_none=True)
+        loss["total"].backward()
+        optimizer.step()
+        running, count = running + loss["total"].item(), count + 1
+        done = step + 1
+        seconds = time.time() - start
+        out_of_time = options.max_minutes is not None and seconds > 60 * options.max_minutes
+        if done % options.eval_every == 0 or done == options.steps or out_of_time:
+            row = {"step": done, "train": running / count, "val": validation_loss(encoder, val_images, val_codes),
+                   "lr": learning_rate(step, options), "seconds": round(seconds, 1)}
+            history.append(row)
+            running, count = 0.0, 0
+            log(json.dumps(row))
+        if done % options.checkpoint_every == 0 or done == options.steps or out_of_time:
+            step = done
+            save()
+        if out_of_time:
+            log(f"stopped after {seconds / 60:.1f} minutes at step {done}")
+            break
+    encoder.eval()
+    return history
+
+
+def _progress(steps: range, enabled: bool):
+    if not enabled:
+        return steps
+    from tqdm import tqdm
+
+    return tqdm(steps, initial=steps.start, total=steps.stop, desc="train", unit="step", mininterval=10)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m imaging.train", description=__doc__.split("\n\n")[0])
+    p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
+    p.add_argument("--out", required=True, help="run folder: renders, checkpoint, log")
+    p.add_argument("--structurenet", default="structurenet_ae", help="frozen StructureNet: bundled name or file")
+    p.add_argument("--renders", help="render cache (default RUN/renders.npz)")
+    p.add_argument("--max-shapes", type=int, default=8000, help="training shapes drawn from the split")
+    p.add_argument("--views", type=int, default=3, help="randomised renders per shape")
+    p.add_argument("--image-size", type=int, default=96)
+    p.add_argument("--channels", default="32,48,64,96,128", help="conv block widths")
+    p.add_argument("--steps", type=int, default=TrainOptions.steps)
+    p.add_argument("--batch-size", type=int, default=TrainOptions.batch_size)
+    p.add_argument("--lr", type=float, default=TrainOptions.lr)
+    p.add_argument("--eval-every", type=int, default=TrainOptions.eval_every)
+    p.add_argument("--max-minutes", type=float, default=None, help="stop training after this long")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--resume", action="store_true", help="continue RUN/checkpoint.pt")
+    p.add_argument("--export", help="write the float16 bundle here at the end (e.g. imaging/weights/image_encoder.pt)")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(list(argv))
+    from structedit.datasets import SynthDataset
+    from structedit.model_structurenet import StructureNet
+    from structedit.pretrained import resolve_checkpoint
+    from tqdm import tqdm
+
+    from .dataset import load_or_render, pick_shapes, shape_codes
+    from .encoder import EncoderConfig, file_digest, save_encoder
+
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    run = Path(args.out)
+    run.mkdir(parents=True, exist_ok=True)
+    log_file = (run / LOG).open("a")
+
+    def log(line: str) -> None:
+        print(line, flush=True)
+        log_file.write(line + "\n")
+        log_file.flush()
+
+    log(f"imaging.train {' '.join(argv)}")
+    keys, shapes = pick_shapes(SynthDataset(args.data, "train"), args.max_shapes, args.seed)
+    bar = None if args.no_progress else (lambda it: tqdm(it, desc="render", unit="shape", mininterval=10))
+    images, shape_index = load_or_render(args.renders or run / "renders.npz", keys, shapes, args.views,
+                                         args.image_size, args.seed, bar)
+    log(f"{len(shapes)} shapes, {len(images)} renders of {args.image_size}px")
+    weights = resolve_checkpoint(args.structurenet)
+    structurenet = StructureNet.from_pretrained(weights)
+    codes = shape_codes(structurenet, shapes)
+    log(f"target codes {tuple(codes.shape)} from {weights}")
+    config = EncoderConfig(image_size=args.image_size, channels=tuple(int(c) for c in args.channels.split(",")),
+                           latent_dim=codes.shape[1])
+    encoder = ImageEncoder(config)
+    options = TrainOptions(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
+                           eval_every=args.eval_every, checkpoint_every=args.eval_every,
+                           max_minutes=args.max_minutes)
+    history = train_encoder(encoder, images, shape_index, codes, options, run, args.resume, log,
+                            progress=not args.no_progress)
+    if args.export:
+        target = {"structurenet": args.structurenet, "sha256": file_digest(weights)}
+        save_encoder(encoder, args.export, target, half=True,
+                     training={"command": "python -m imaging.train " + " ".join(argv),
+                               "history": history[-1:] if history else []})
+        log(f"exported {args.export}")
+    log_file.close()
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from structedit.cli_util import run_cli
+
+    sys.exit(run_cli("python -m imaging.train", main))

@@ -1,0 +1,119 @@
+"""The ``edit_pointcloud`` and ``pointcloud_analogy`` commands (thin: parse, check, run, write).
+
+Inputs are read and the output folder checked before any model loads, so bad input fails fast
+with one line; outputs are built in a temporary folder and renamed into place at the end.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Sequence
+
+from structedit.cli_util import run_cli
+
+DEFAULT_OUT = "edits"
+
+
+def _common_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=int, default=0, help="seed of the edits and of sampled points (default 0)")
+    parser.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT}/)")
+    parser.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
+    parser.add_argument("--no-preview", action="store_true", help="do not draw the preview PNG")
+    parser.add_argument("--segmenter", default=None, help="segmentation weights: bundled name or path")
+    parser.add_argument("--editor", default="structedit_vae", help="StructEdit weights: bundled name or path")
+
+
+def edit_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="edit_pointcloud",
+        description="Propose structure-aware edits of a point cloud (or transfer the edit a -> b onto it).")
+    parser.add_argument("cloud", help="input cloud: .ply, .xyz, .pts, .npy, .npz (.pcd with open3d)")
+    parser.add_argument("-n", type=int, default=None, help="number of edits (default 8; one with --like)")
+    parser.add_argument("--like", nargs=2, metavar=("A", "B"), help="apply the edit shown by cloud A -> cloud B")
+    _common_options(parser)
+    return parser
+
+
+def analogy_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pointcloud_analogy", description="Apply the edit shown by image A -> image B to a point cloud.")
+    parser.add_argument("image_a", help="image of the shape before the edit")
+    parser.add_argument("image_b", help="image of the shape after the edit")
+    parser.add_argument("cloud", help="input cloud: .ply, .xyz, .pts, .npy, .npz (.pcd with open3d)")
+    parser.add_argument("--image-encoder", default=None, help="image encoder weights: bundled name or path")
+    _common_options(parser)
+    return parser
+
+
+def edit_main(argv: Sequence[str]) -> int:
+    args = edit_parser().parse_args(argv)
+    n = 8 if args.n is None else args.n
+    if n < 1:
+        raise ValueError(f"-n must be at least 1, got {n}")
+    with _warnings_as_messages("edit_pointcloud"):
+        if args.like and args.n is not None:
+            warnings.warn("-n is ignored with --like: a transfer gives one edit")
+        inputs = [args.cloud] + list(args.like or [])
+        pipe, clouds = _prepare(args, inputs)
+        pipe.load(progress=True)
+        if args.like:
+            result = pipe.transfer(clouds[1], clouds[2], clouds[0], seed=args.seed, progress=True)
+            info = {"mode": "transfer", "like": list(args.like)}
+        else:
+            result = pipe.generate(clouds[0], n=n, seed=args.seed, progress=True)
+            info = {"mode": "generate", "n": n}
+        return _write(args, result, info)
+
+
+def analogy_main(argv: Sequence[str]) -> int:
+    args = analogy_parser().parse_args(argv)
+    with _warnings_as_messages("pointcloud_analogy"):
+        from imaging.image_io import load_image
+
+        images = [load_image(args.image_a), load_image(args.image_b)]
+        pipe, clouds = _prepare(args, [args.cloud], image_encoder=args.image_encoder)
+        pipe.load("segmenter", "editor", "image_encoder", progress=True)
+        result = pipe.analogy(images[0], images[1], clouds[0], seed=args.seed, progress=True)
+        return _write(args, result, {"mode": "analogy", "images": [args.image_a, args.image_b]})
+
+
+def _prepare(args, inputs: list[str], image_encoder: str | None = None):
+    """Check the output folder and read the clouds (fast failures), then build the pipeline."""
+    from .edit_pipeline import EditPipeline
+    from .outputs import check_output_dir
+
+    check_output_dir(args.out, args.overwrite, inputs)
+    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder)
+    return pipe, [pipe.read(path) for path in inputs]
+
+
+def _write(args, result, info: dict) -> int:
+    from .outputs import staged_dir, write_result
+
+    source = Path(args.cloud)
+    info = {"input": str(source), "seed": args.seed, **info}
+    with staged_dir(args.out, args.overwrite) as folder:
+        names = write_result(result, folder, source.stem, source.suffix, preview=not args.no_preview, info=info)
+    for name, s in zip(names, result.summaries):
+        print(f"{Path(args.out) / name.name}: {s.points_in} -> {s.points_out} points; parts kept {s.parts_kept} "
+              f"(moved {s.parts_moved}, scaled {s.parts_scaled}), deleted {s.parts_deleted}, added {s.parts_added}")
+    return 0
+
+
+@contextmanager
+def _warnings_as_messages(prog: str):
+    """Show warnings as ``prog: warning: ...`` lines on stderr."""
+    with warnings.catch_warnings():
+        warnings.showwarning = lambda message, *_, **__: print(f"{prog}: warning: {message}", file=sys.stderr)
+        yield
+
+
+def edit_pointcloud_main() -> int:
+    return run_cli("edit_pointcloud", edit_main, sys.argv[1:])
+
+
+def pointcloud_analogy_main() -> int:
+    return run_cli("pointcloud_analogy", analogy_main, sys.argv[1:])

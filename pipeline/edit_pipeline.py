@@ -1,0 +1,240 @@
+"""``EditPipeline``: point cloud -> part hierarchy -> StructEdit edits -> edited point clouds.
+
+Three components, each loaded on first use by ``from_pretrained`` (bundled weights, CPU, offline)
+or passed in explicitly (tests pass tiny models):
+
+- a segmenter: ``segment(points (N, 3)) -> result`` with ``result.shape`` (a ``Shape`` in the frame
+  of the points it was given) and ``result.point_part`` (N,) (pre-order node of each point; -1 for
+  points it leaves out);
+- an editor (``StructEdit``): ``encode_delta(sources, deltas) -> z (B, D)``,
+  ``decode_delta(sources, z) -> list[ShapeDelta]`` and ``config.feature_size``;
+- an image encoder (``ImageToStructure``, only for ``analogy``): ``predict(image) -> Shape``.
+
+The pipeline works on deltas, not edited shapes, so that every surviving source part knows the
+edited part it became (``apply_delta_tracked``) and back-projection moves its points exactly.
+
+Choices the paper leaves open: clouds are normalised to the unit sphere (``Frame``) before
+segmentation and every output is mapped back to the input frame; clouds larger than
+``max_segment_points`` are segmented from a seeded random subset and the other points take the
+part whose box surface is nearest (so the edit still moves every point); points the segmenter
+leaves unlabelled are assigned the same way.
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence, Union
+
+import numpy as np
+
+from structedit.delta import ShapeDelta, compute_delta
+from structedit.shape import Shape
+
+from .backproject import EditSummary, apply_delta_tracked, backproject, nearest_leaf
+from .frame import Frame
+from .pointcloud_io import PointCloud, check_points, read_cloud
+
+CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
+MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliably
+MAX_SEGMENT_POINTS = 200_000  # larger clouds are segmented from a subsample of this many points
+
+
+@dataclass
+class SegmentedCloud:
+    """A cloud and its parts. cloud: as given (input frame); frame: its unit-sphere frame;
+    shape: the part hierarchy in the unit frame; point_part: (N,) pre-order node of every point;
+    subsampled: whether segmentation saw only a subsample."""
+
+    cloud: PointCloud
+    frame: Frame
+    shape: Shape
+    point_part: np.ndarray
+    subsampled: bool = False
+
+
+@dataclass
+class EditResult:
+    """The edits of one cloud.
+
+    clouds : edited clouds in the input's frame and format, with the per-point properties
+        ``edit_part`` (pre-order node of ``shapes[i]``) and ``is_new`` (1 = sampled on an added part);
+    source_shape : the segmented part hierarchy (unit-sphere frame, ``frame.shape_from_unit`` maps it);
+    shapes : the edited hierarchies (unit-sphere frame); deltas : source_shape -> shapes[i];
+    summaries : what each edit did; source : the segmented input.
+    """
+
+    clouds: list[PointCloud]
+    source_shape: Shape
+    shapes: list[Shape]
+    summaries: list[EditSummary]
+    deltas: list[ShapeDelta] = field(default_factory=list)
+    source: SegmentedCloud | None = None
+
+    @property
+    def frame(self) -> Frame:
+        return self.source.frame
+
+
+class EditPipeline:
+    """Structure-aware edits of point clouds (see the module docstring)."""
+
+    def __init__(self, segmenter: Any = None, editor: Any = None, image_encoder: Any = None, *,
+                 max_segment_points: int = MAX_SEGMENT_POINTS, min_points: int = MIN_POINTS,
+                 loaders: dict[str, Callable[[], Any]] | None = None):
+        self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder}
+        self._loaders = dict(loaders or {})
+        self.max_segment_points = max_segment_points
+        self.min_points = min_points
+
+    @classmethod
+    def from_pretrained(cls, segmenter: str | None = None, editor: str = "structedit_vae",
+                        image_encoder: str | None = None, **options) -> "EditPipeline":
+        """The bundled models (names or checkpoint paths; None = each package's default), each
+        loaded when first needed."""
+
+        def load_segmenter():
+            from segmentation import PartSegmenter
+
+            return PartSegmenter.from_pretrained(segmenter)
+
+        def load_editor():
+            from structedit.model_structedit import StructEdit
+
+            return StructEdit.from_pretrained(editor)
+
+        def load_image_encoder():
+            from imaging.image_to_structure import ImageToStructure
+
+            return ImageToStructure.from_pretrained(image_encoder)
+
+        loaders = {"segmenter": load_segmenter, "editor": load_editor, "image_encoder": load_image_encoder}
+        return cls(loaders=loaders, **options)
+
+    # ---------------------------------------------------------------------------- components
+
+    def component(self, name: str) -> Any:
+        """The segmenter, editor or image encoder, loaded on first use."""
+        if self._components.get(name) is None:
+            if name not in self._loaders:
+                raise ValueError(f"this pipeline has no {name.replace('_', ' ')}: pass one or use from_pretrained()")
+            self._components[name] = self._loaders[name]()
+        return self._components[name]
+
+    def load(self, *names: str, progress: bool = False) -> None:
+        """Load the named components now (default: segmenter and editor), with an optional bar."""
+        names = names or ("segmenter", "editor")
+        for name in _progress(names, "loading models", progress):
+            self.component(name)
+
+    @property
+    def segmenter(self):
+        return self.component("segmenter")
+
+    @property
+    def editor(self):
+        return self.component("editor")
+
+    @property
+    def image_encoder(self):
+        return self.component("image_encoder")
+
+    # ---------------------------------------------------------------------------------- steps
+
+    def read(self, cloud: CloudInput, where: str = "point cloud") -> PointCloud:
+        """A path, an (N, 3) array or a ``PointCloud`` -> a checked ``PointCloud`` (never modified)."""
+        if isinstance(cloud, PointCloud):
+            check_points(cloud.points, self.min_points, where)
+            return cloud
+        if isinstance(cloud, (str, os.PathLike)):
+            result = read_cloud(cloud)
+            check_points(result.points, self.min_points, str(cloud))
+            return result
+        return PointCloud(check_points(np.asarray(cloud), self.min_points, where))
+
+    def segment(self, cloud: CloudInput, seed: int = 0) -> SegmentedCloud:
+        """Normalise, segment (a seeded subsample of large clouds) and label every point."""
+        cloud = self.read(cloud)
+        frame = Frame.fit(cloud.points)
+        unit = frame.to_unit(cloud.points)
+        subsampled = len(unit) > self.max_segment_points
+        index = np.arange(len(unit))
+        if subsampled:
+            warnings.warn(f"{len(unit)} points: segmenting a random subset of {self.max_segment_points}; "
+                          "the edits still move every point", stacklevel=2)
+            index = np.sort(np.random.default_rng(seed).choice(len(unit), self.max_segment_points, replace=False))
+        result = self.segmenter.segment(unit[index].astype(np.float32))
+        shape = result.shape
+        point_part = np.full(len(unit), -1, dtype=np.int64)
+        point_part[index] = np.asarray(result.point_part, dtype=np.int64)
+        missing = point_part < 0
+        if missing.any():
+            point_part[missing] = nearest_leaf(shape, unit[missing])
+        return SegmentedCloud(cloud, frame, shape, point_part, subsampled)
+
+    def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
+        """``n`` deltas of ``source`` decoded from z ~ N(0, I), the codes ``StructEdit.generate``
+        draws for the same seed."""
+        import torch
+
+        if n < 1:
+            raise ValueError(f"the number of edits must be at least 1, got {n}")
+        g = torch.Generator().manual_seed(seed)
+        z = torch.randn(n, self.editor.config.feature_size, generator=g)
+        return self.editor.decode_delta([source] * n, z)
+
+    def transfer_delta(self, shape_a: Shape, shape_b: Shape, shape_c: Shape) -> ShapeDelta:
+        """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``."""
+        z = self.editor.encode_delta([shape_a], [compute_delta(shape_a, shape_b)])
+        return self.editor.decode_delta([shape_c], z)[0]
+
+    def apply(self, source: SegmentedCloud, deltas: Sequence[ShapeDelta], seed: int = 0,
+              progress: bool = False) -> EditResult:
+        """Apply each delta to the source shape and back-project it onto the cloud (input frame)."""
+        unit_cloud = source.cloud.with_points(source.frame.to_unit(source.cloud.points))
+        clouds, shapes, summaries = [], [], []
+        for i, delta in enumerate(_progress(deltas, "back-projecting", progress)):
+            edited, node_map = apply_delta_tracked(source.shape, delta)
+            out, summary = backproject(unit_cloud, source.point_part, source.shape, edited, node_map, seed=seed + i)
+            clouds.append(out.with_points(source.frame.from_unit(out.points)))
+            shapes.append(edited)
+            summaries.append(summary)
+        return EditResult(clouds, source.shape, shapes, summaries, list(deltas), source)
+
+    # ------------------------------------------------------------------------------ use cases
+
+    def generate(self, cloud: CloudInput, n: int = 8, seed: int = 0, progress: bool = False) -> EditResult:
+        """``n`` plausible edits of a cloud."""
+        source = self.segment(cloud, seed)                      # 1. read, normalise, segment
+        deltas = self.propose_deltas(source.shape, n, seed)     # 2. sample n deltas of its shape
+        return self.apply(source, deltas, seed, progress)       # 3. apply them and move the points
+
+    def transfer(self, cloud_a: CloudInput, cloud_b: CloudInput, cloud_c: CloudInput, seed: int = 0,
+                 progress: bool = False) -> EditResult:
+        """The edit shown by cloud A -> cloud B, applied to cloud C."""
+        a, b = self.segment(cloud_a, seed), self.segment(cloud_b, seed)  # 1. segment the example pair
+        source = self.segment(cloud_c, seed)                             # 2. and the cloud to edit
+        delta = self.transfer_delta(a.shape, b.shape, source.shape)      # 3. encode A -> B, decode on C
+        return self.apply(source, [delta], seed, progress)               # 4. apply and move the points
+
+    def analogy(self, image_a: Any, image_b: Any, cloud: CloudInput, seed: int = 0,
+                progress: bool = False) -> EditResult:
+        """The edit shown by image A -> image B, applied to a cloud."""
+        shape_a = self.image_encoder.predict(image_a)                     # 1. images -> shapes
+        shape_b = self.image_encoder.predict(image_b)
+        source = self.segment(cloud, seed)                                # 2. segment the cloud
+        delta = self.transfer_delta(shape_a, shape_b, source.shape)       # 3. encode A -> B, decode on it
+        return self.apply(source, [delta], seed, progress)                # 4. apply and move the points
+
+    __call__ = generate
+
+
+def _progress(items, desc: str, enabled: bool):
+    """``items`` wrapped in a tqdm bar on stderr that appears only after a second."""
+    if not enabled:
+        return items
+    import sys
+
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, file=sys.stderr, delay=1.0, leave=False)

@@ -1,0 +1,100 @@
+"""Writing an ``EditResult`` to a folder, all or nothing.
+
+``check_output_dir`` fails early (before any model is loaded) for a folder that cannot be used;
+``staged_dir`` builds the output in a hidden temporary folder beside it and renames it into place
+only when everything was written, so a failure leaves no partial output behind.
+
+Files, for an input ``<stem><suffix>``: ``<stem>_edit_<k><suffix>`` (the edited clouds, in the
+input's format and frame), ``<stem>_edit_<k>_shape.json`` and ``<stem>_source_shape.json`` (the
+part hierarchies in the input frame, StructureNet JSON), ``<stem>_preview.png`` and
+``<stem>_summary.json``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, Sequence
+
+from structedit.partnet_io import save_shape
+
+from .edit_pipeline import EditResult
+from .pointcloud_io import write_cloud
+
+
+def check_output_dir(out: str | os.PathLike, overwrite: bool, inputs: Sequence[str | os.PathLike] = ()) -> Path:
+    """Raise OSError with a one-line message if ``out`` cannot take the outputs.
+
+    A folder that exists must be empty unless ``overwrite``; it may never hold an input; the
+    nearest existing ancestor must be a writable folder.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"output {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not overwrite:
+            raise FileExistsError(f"output folder {out} exists and is not empty (use --overwrite to replace it)")
+        resolved = out.resolve()
+        for path in inputs:
+            if resolved in Path(path).resolve().parents:
+                raise FileExistsError(f"output folder {out} holds the input {path}; choose another --out")
+    ancestor = out.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise NotADirectoryError(f"cannot create output folder {out}: {ancestor} is not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise PermissionError(f"cannot write to {ancestor} (creating output folder {out})")
+    return out
+
+
+@contextmanager
+def staged_dir(out: str | os.PathLike, overwrite: bool) -> Iterator[Path]:
+    """Yield an empty temporary folder beside ``out``; on success it replaces ``out``."""
+    out = Path(out)
+    check_output_dir(out, overwrite)
+    out.absolute().parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.absolute().parent, prefix=f".{out.name}.tmp-"))
+    try:
+        yield tmp
+        if out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        if out.exists():  # non-empty and overwrite: swap, then remove the old folder
+            old = Path(tempfile.mkdtemp(dir=out.absolute().parent, prefix=f".{out.name}.old-"))
+            os.replace(out, old / out.name)
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def write_result(result: EditResult, folder: Path, stem: str, suffix: str, preview: bool = True,
+                 info: dict | None = None) -> list[Path]:
+    """Write the clouds, shapes, preview and summary of ``result`` into ``folder``; the paths."""
+    frame = result.frame
+    written = []
+    save_shape(frame.shape_from_unit(result.source_shape), folder / f"{stem}_source_shape.json")
+    edits = []
+    for k, (cloud, shape, summary) in enumerate(zip(result.clouds, result.shapes, result.summaries)):
+        cloud_path = folder / f"{stem}_edit_{k:02d}{suffix}"
+        shape_path = folder / f"{stem}_edit_{k:02d}_shape.json"
+        write_cloud(cloud, cloud_path)
+        save_shape(frame.shape_from_unit(shape), shape_path)
+        written.append(cloud_path)
+        edits.append({"cloud": cloud_path.name, "shape": shape_path.name, **summary.to_dict()})
+    if preview:
+        from .preview import save_preview
+
+        save_preview(result, folder / f"{stem}_preview.png")
+    summary = {**(info or {}), "points": len(result.source.cloud), "frame": frame.to_dict(),
+               "segmented_from_subsample": result.source.subsampled,
+               "source_shape": f"{stem}_source_shape.json", "source_parts": len(result.source_shape.leaves()),
+               "preview": f"{stem}_preview.png" if preview else None, "edits": edits}
+    (folder / f"{stem}_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return written

@@ -1,0 +1,80 @@
+"""PartNet's detection-by-segmentation network, small enough to train on a 2-core CPU.
+
+Backbone: PointNet++ SSG with kNN grouping. Sizes (defaults of ``SegmenterConfig``) were chosen to
+train to the targets in ~40 minutes on one shared CPU thread at 2,048 input points (PartNet used
+10,000 points, 512/128 centres and widths up to 1,024):
+
+- SA1: 512 centres (the first points of the randomly ordered cloud), 16 neighbours, MLP [32, 32, 64];
+- SA2: 128 FPS centres, 16 neighbours, MLP [64, 64, 128];
+- global: MLP [128, 256], max-pooled;
+- FP3 (global -> SA2) [128], FP2 (-> SA1) [128, 64], FP1 (-> points, skip = xyz) [64, 64].
+
+Heads on the 64-d point features (PartNet, reference §C.1): semantic logits over C + 1 classes
+(0 = other), instance logits over K + 1 masks (softmax per point: K disjoint soft masks and an
+"other" mask) and, from the global feature, one confidence per mask (sigmoid).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import torch
+from torch import nn
+
+from .pointnet2 import FeaturePropagation, GlobalAbstraction, SetAbstraction, SharedMLP
+
+
+@dataclass
+class SegmenterConfig:
+    """Sizes of the network and of its input."""
+
+    num_classes: int = 10  # C leaf classes; the semantic head has C + 1 outputs (0 = other)
+    num_masks: int = 24  # K instance masks (synthetic shapes have at most 21 leaves)
+    n_points: int = 2048  # points per input cloud
+    centres: tuple[int, int] = (512, 128)  # centres of SA1 (first points), SA2 (FPS)
+    k: tuple[int, int] = (16, 16)  # neighbours per centre
+    radii: tuple[float, float] = (0.05, 0.15)  # offset normalisation of SA1, SA2 (unit-sphere clouds)
+    sa_widths: tuple[list[int], list[int]] = ([32, 32, 64], [64, 64, 128])
+    global_widths: list[int] = field(default_factory=lambda: [128, 256])
+    fp_widths: tuple[list[int], list[int], list[int]] = ([128], [128, 64], [64, 64])
+    head_width: int = 64
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SegmenterConfig":
+        return cls(**{k: (tuple(v) if isinstance(v, list) and k in ("centres", "k", "radii", "sa_widths", "fp_widths")
+                          else v) for k, v in data.items()})
+
+
+class PartSegNet(nn.Module):
+    """points (B, N, 3) -> {"sem_logits" (B, N, C+1), "mask_logits" (B, N, K+1), "conf" (B, K)}."""
+
+    def __init__(self, config: SegmenterConfig):
+        super().__init__()
+        c = self.config = config
+        self.sa1 = SetAbstraction(c.centres[0], c.k[0], c.radii[0], 3, c.sa_widths[0], sampling="first")
+        self.sa2 = SetAbstraction(c.centres[1], c.k[1], c.radii[1], self.sa1.out_channels, c.sa_widths[1])
+        self.glob = GlobalAbstraction(self.sa2.out_channels, c.global_widths)
+        self.fp3 = FeaturePropagation(self.glob.out_channels, self.sa2.out_channels, c.fp_widths[0])
+        self.fp2 = FeaturePropagation(self.fp3.out_channels, self.sa1.out_channels, c.fp_widths[1])
+        self.fp1 = FeaturePropagation(self.fp2.out_channels, 3, c.fp_widths[2])
+        width = self.fp1.out_channels
+        self.sem_head = nn.Sequential(SharedMLP([width, c.head_width]), nn.Linear(c.head_width, c.num_classes + 1))
+        self.mask_head = nn.Sequential(SharedMLP([width, c.head_width]), nn.Linear(c.head_width, c.num_masks + 1))
+        self.conf_head = nn.Sequential(SharedMLP([self.glob.out_channels, c.head_width]),
+                                       nn.Linear(c.head_width, c.num_masks))
+
+    def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
+        xyz0 = points  # (B, N, 3), points in random order
+        xyz1, f1 = self.sa1(xyz0, xyz0)  # (B, 512, 3), (B, 512, 64)
+        xyz2, f2 = self.sa2(xyz1, f1)  # (B, 128, 3), (B, 128, 128)
+        g = self.glob(xyz2, f2)  # (B, 256)
+        h2 = self.fp3(xyz2, None, g, f2)  # (B, 128, 128)
+        h1 = self.fp2(xyz1, xyz2, h2, f1)  # (B, 512, 64)
+        h0 = self.fp1(xyz0, xyz1, h1, xyz0)  # (B, N, 64)
+        return {
+            "sem_logits": self.sem_head(h0),  # (B, N, C+1)
+            "mask_logits": self.mask_head(h0),  # (B, N, K+1)
+            "conf": torch.sigmoid(self.conf_head(g)),  # (B, K)
+        }

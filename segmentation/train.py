@@ -1,0 +1,147 @@
+"""Train the part segmenter on randomised clouds of a ``structedit synth`` folder's TRAIN split.
+
+``python -m segmentation.train --data /work/data/synth --out /work/runs/seg --steps 2500 --seed 0``
+
+Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
+(``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),
+normalised as ``PartSegmenter`` normalises its input. The random stream of step ``s`` is seeded by
+``(seed, s)``, so ``--resume`` continues exactly. Adam, linear warm-up then cosine decay.
+``OUT/last.pt`` (model, optimizer, step, config) is written every ``--checkpoint-every`` steps and
+at the end, with ``OUT/segmenter.pt``: the float16 weights + config that are bundled as
+``segmentation/weights/segmenter.pt``.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .clouds import CloudConfig, leaf_classes, make_cloud, normalize_points
+
+WARMUP = 100
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m segmentation.train", description=__doc__.splitlines()[0])
+    p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
+    p.add_argument("--out", default="runs/seg", help="run folder for checkpoints and the exported weights")
+    p.add_argument("--steps", type=int, default=2500)
+    p.add_argument("--batch", type=int, default=8)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--points", type=int, default=2048, help="points per training cloud")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--checkpoint-every", type=int, default=100)
+    p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    p.add_argument("--tiny", action="store_true", help="a tiny network (tests)")
+    return p
+
+
+def tiny_config(**overrides):
+    """A network with hidden sizes 8-16 for tests."""
+    from .network import SegmenterConfig
+
+    return SegmenterConfig(**{"centres": (32, 8), "k": (8, 4), "sa_widths": ([8, 16], [16, 16]),
+                              "global_widths": [16], "fp_widths": ([16], [16], [16]), "head_width": 16,
+                              **overrides})
+
+
+def learning_rate(step: int, steps: int, base: float) -> float:
+    """Linear warm-up over ``WARMUP`` steps, then cosine decay to 1% of ``base``."""
+    if step < WARMUP:
+        return base * (step + 1) / WARMUP
+    t = (step - WARMUP) / max(1, steps - WARMUP)
+    return base * (0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * min(t, 1.0))))
+
+
+def training_batch(dataset, entries: list, rng: np.random.Generator, batch: int, cfg: CloudConfig):
+    """(points (B, N, 3) float32, semantic (B, N), instance (B, N)) numpy arrays."""
+    pts, sem, ins = [], [], []
+    for _ in range(batch):
+        kind, shape_id = entries[int(rng.integers(len(entries)))]
+        cloud = make_cloud(dataset.load(kind, shape_id), rng, cfg)
+        pts.append(normalize_points(cloud.points)[0])
+        sem.append(cloud.semantic)
+        ins.append(cloud.leaf)
+    return np.stack(pts), np.stack(sem), np.stack(ins)
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(list(argv))
+    import torch
+    from tqdm import tqdm
+
+    from structedit.datasets import SynthDataset
+    from structedit.pretrained import checkpoint_dict, save_checkpoint
+
+    from .losses import segmentation_losses
+    from .network import PartSegNet, SegmenterConfig
+
+    if args.steps < 1 or args.batch < 1 or args.points < 16:
+        raise ValueError("--steps and --batch must be positive and --points at least 16")
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    dataset = SynthDataset(args.data, "train")
+    entries = dataset.entries()
+    if not entries:
+        raise ValueError(f"{args.data}: the train split is empty")
+    n_classes = len(leaf_classes(dataset.taxonomy))
+    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, n_points=args.points)
+    model = PartSegNet(config)
+    optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = 0
+    if args.resume and (out / "last.pt").is_file():
+        state = torch.load(out / "last.pt", map_location="cpu", weights_only=True)
+        if SegmenterConfig.from_dict(state["config"]) != config:
+            raise ValueError(f"{out / 'last.pt'}: made with another network configuration")
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        start = int(state["step"])
+        print(f"resumed from step {start}", flush=True)
+    cloud_cfg = dataclasses.replace(CloudConfig(n_points=args.points), anisotropic=0.1)
+
+    def save(step: int) -> None:
+        save_checkpoint(out / "last.pt", checkpoint_dict(model, config.to_dict(), optimizer=optimizer.state_dict(),
+                                                         step=step, args=vars(args)))
+        save_checkpoint(out / "segmenter.pt", checkpoint_dict(model, config.to_dict(), half=True, step=step))
+
+    model.train()
+    running: dict[str, float] = {}
+    t0 = time.time()
+    bar = tqdm(range(start, args.steps), initial=start, total=args.steps, desc="train", mininterval=30,
+               file=sys.stderr)
+    for step in bar:
+        rng = np.random.default_rng([args.seed, step])
+        pts, sem, ins = training_batch(dataset, entries, rng, args.batch, cloud_cfg)
+        for group in optimizer.param_groups:
+            group["lr"] = learning_rate(step, args.steps, args.lr)
+        terms = segmentation_losses(model(torch.from_numpy(pts)), torch.from_numpy(sem), torch.from_numpy(ins))
+        optimizer.zero_grad()
+        terms["total"].backward()
+        optimizer.step()
+        for name, value in terms.items():
+            v = float(value.detach())
+            running[name] = 0.95 * running.get(name, v) + 0.05 * v
+        if (step + 1) % 25 == 0 or step + 1 == args.steps:
+            text = " ".join(f"{k}={v:.4f}" for k, v in running.items())
+            print(f"step {step + 1} lr={learning_rate(step, args.steps, args.lr):.2e} {text} "
+                  f"({time.time() - t0:.0f}s)", flush=True)
+        if (step + 1) % args.checkpoint_every == 0 or step + 1 == args.steps:
+            save(step + 1)
+    if start >= args.steps:
+        print(f"nothing to do: {out / 'last.pt'} is at step {start} of {args.steps}")
+    return 0
+
+
+if __name__ == "__main__":
+    from structedit.cli_util import run_cli
+
+    sys.exit(run_cli("segmentation.train", main))

@@ -1,0 +1,530 @@
+"""``structedit train``: train StructEdit (on shape deltas) or StructureNet (on shapes).
+
+Choices where the paper is silent or the original is wrong:
+
+- One Adam over all parameters (lr 1e-3) with the weight decay actually applied (1e-5; the
+  original defines it but never passes it). The default schedule is the original's: the lr is
+  multiplied by 0.9 every 500 steps; ``--schedule cosine`` anneals it to 0 over the run instead.
+- Training is counted in steps (``--epochs`` converts: one epoch = as many samples as training
+  shapes). Samples are pure functions of (seed, sample number) (``structedit.pairs``), so a run is
+  reproducible from ``--seed`` and ``--resume`` continues exactly where the last checkpoint was
+  written, with the same parameters after N steps as an uninterrupted run.
+- Checkpoints (``RUN_DIR/checkpoint.pt``, written atomically every ``--checkpoint-every`` steps
+  and at the end) carry the model config, the run settings, the model, optimizer and scheduler
+  states, the step and every process's torch RNG state; they load with ``weights_only=True``.
+- Data-parallel: under ``torchrun --nproc_per_node N -m structedit.train ...`` every process
+  trains on its own samples of each step (``--batch-size`` is per process), gradients are averaged
+  by DDP (gloo on CPU, nccl on CUDA); only rank 0 writes.
+- ``--export NAME.pt`` writes the compact bundle ``from_pretrained`` loads (no optimizer state);
+  without ``--data`` it exports the last checkpoint of ``--out`` and trains nothing.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Sequence
+
+CHECKPOINT = "checkpoint.pt"
+LOG = "log.txt"
+FORMAT = "structedit-train-checkpoint/1"
+MODELS = {
+    "structedit": ("structedit.model_structedit", "StructEdit", "StructEditConfig"),
+    "structurenet": ("structedit.model_structurenet", "StructureNet", "StructureNetConfig"),
+}
+KINDS = ("chair", "sofa", "stool")
+
+
+@dataclass
+class RunSettings:
+    """What defines a run (saved in its checkpoints; a resumed run keeps them)."""
+
+    data: str
+    model: str = "structedit"
+    variant: str = "vae"
+    neighborhood: str = "synthetic"
+    k: int = 100
+    kinds: tuple[str, ...] | None = None  # None: every kind of the data
+    batch_size: int = 32
+    lr: float | None = None  # None: the model config's learning_rate
+    weight_decay: float | None = None  # None: the model config's weight_decay
+    schedule: str = "step"
+    lr_step: int = 500
+    lr_gamma: float = 0.9
+    clip: float = 0.0
+    seed: int = 0
+    hidden: int | None = None
+    latent: int | None = None
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RunSettings":
+        d = dict(d)
+        d["kinds"] = None if d["kinds"] is None else tuple(d["kinds"])
+        return cls(**d)
+
+
+# Options that define a run: None on the command line means "the default (or the resumed run's)".
+RUN_OPTIONS = [f.name for f in fields(RunSettings)]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="structedit train", description=__doc__.split("\n\n")[0])
+    p.add_argument("--data", help="a folder written by `structedit synth` (its train split is used)")
+    p.add_argument("--model", choices=sorted(MODELS), help="default structedit")
+    p.add_argument("--variant", choices=("vae", "ae"), help="default vae")
+    p.add_argument("--neighborhood", choices=("geo", "struct", "synthetic"),
+                   help="StructEdit pairs: k-NN by geo/struct distance, or the synthetic 96-variant blocks (default)")
+    p.add_argument("--k", type=int, help="neighbours per shape for geo/struct (default 100)")
+    p.add_argument("--kinds", nargs="+", choices=KINDS, help="default all three")
+    p.add_argument("--out", required=True, help="run folder: checkpoint.pt and log.txt")
+    length = p.add_mutually_exclusive_group()
+    length.add_argument("--steps", type=int, help="total optimizer steps (default 1000)")
+    length.add_argument("--epochs", type=float, help="total epochs (one epoch = one sample per training shape)")
+    p.add_argument("--batch-size", type=int, help="items per process and step (default 32)")
+    p.add_argument("--lr", type=float, help="default 1e-3")
+    p.add_argument("--weight-decay", type=float, help="Adam weight decay (default 1e-5)")
+    p.add_argument("--schedule", choices=("step", "cosine"), help="lr schedule (default step: x0.9 every 500 steps)")
+    p.add_argument("--lr-step", type=int, help="steps between lr decays of the step schedule (default 500)")
+    p.add_argument("--lr-gamma", type=float, help="lr factor of the step schedule (default 0.9)")
+    p.add_argument("--clip", type=float, help="clip the gradient norm to this (default 0: off)")
+    p.add_argument("--seed", type=int, help="default 0")
+    p.add_argument("--hidden", type=int, help="feature/hidden size override (tiny runs)")
+    p.add_argument("--latent", type=int, help="latent size override (tiny runs)")
+    p.add_argument("--resume", action="store_true", help="continue from RUN_DIR's last checkpoint")
+    p.add_argument("--overwrite", action="store_true", help="start afresh in a non-empty RUN_DIR")
+    p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
+    p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes (default 0)")
+    p.add_argument("--threads", type=int, help="torch threads per process (default: torch's)")
+    p.add_argument("--checkpoint-every", type=int, default=500, help="steps between checkpoints (default 500)")
+    p.add_argument("--log-every", type=int, default=50, help="steps between log.txt lines (default 50)")
+    p.add_argument("--export", metavar="NAME.pt", help="write the bundle from_pretrained loads (after training, "
+                   "or at once from RUN_DIR's last checkpoint when --data is not given)")
+    p.add_argument("--fp32", action="store_true", help="export float32 weights (default float16)")
+    return p
+
+
+def model_classes(name: str):
+    """(model class, config class) of ``--model name``."""
+    module_name, model_name, config_name = MODELS[name]
+    module = importlib.import_module(module_name)
+    return getattr(module, model_name), getattr(module, config_name)
+
+
+def make_config(config_cls, settings: RunSettings, taxonomy: str):
+    """The model config of a run: the class defaults plus the variant, taxonomy and size overrides
+    (``--latent`` sets the latent size, which is the feature size where the model ties them)."""
+    names = {f.name for f in fields(config_cls)}
+    overrides = {"variational": settings.variant == "vae", "taxonomy": taxonomy}
+    if settings.hidden is not None:
+        overrides["hidden_size"] = settings.hidden
+    if settings.latent is not None:
+        overrides["latent_size" if "latent_size" in names else "feature_size"] = settings.latent
+    missing = [n for n in overrides if n not in names]
+    if missing:
+        raise ValueError(f"{config_cls.__name__} has no setting {missing[0]}")
+    return config_cls(**overrides)
+
+
+def build_model(settings: RunSettings, config_dict: dict | None = None, taxonomy: str = "synthetic"):
+    """(model, config) of a run; ``config_dict`` (a checkpoint's) takes precedence over settings."""
+    model_cls, config_cls = model_classes(settings.model)
+    if config_dict is not None:
+        config = config_cls.from_dict(config_dict)
+    else:
+        config = make_config(config_cls, settings, taxonomy)
+    return model_cls(config), config
+
+
+def training_samples(settings: RunSettings, run_dir: Path, dist_info: "DistInfo"):
+    """The Dataset of the run: shapes (StructureNet) or (source, delta) pairs (StructEdit)."""
+    from .datasets import SynthDataset
+    from .pairs import NeighborhoodPairs, ShapeCatalog, ShapeSamples, SyntheticBlockPairs
+
+    data = SynthDataset(settings.data, "train", kinds=settings.kinds)
+    settings.kinds = data.kinds
+    taxonomy = data.taxonomy.name
+    if settings.model == "structurenet":
+        return ShapeSamples(ShapeCatalog(data, data.kinds), settings.seed), taxonomy
+    if settings.neighborhood == "synthetic":
+        return SyntheticBlockPairs(data, data.kinds, settings.seed), taxonomy
+    shapes = ShapeCatalog(data, data.kinds)
+    neighbors = knn_table(data, settings, run_dir, dist_info)
+    return NeighborhoodPairs(shapes, neighbors, settings.seed), taxonomy
+
+
+def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo"):
+    """(S, k) neighbour indices into the kinds' concatenated train shapes, each kind within itself.
+
+    Computed by ``knn_neighborhoods`` once per run (rank 0) and cached in RUN_DIR.
+    """
+    import numpy as np
+
+    from .atomic import atomic_path
+
+    sizes = [len(data.ids(kind)) for kind in settings.kinds]
+    k = min(settings.k, min(sizes) - 1)
+    if k < 1:
+        raise ValueError("geo/struct neighbourhoods need at least 2 training shapes of each kind")
+    cache = run_dir / f"neighbors_{settings.neighborhood}_k{k}_{'-'.join(settings.kinds)}.npy"
+    if dist_info.rank == 0 and not cache.exists():
+        from .neighborhoods import knn_neighborhoods
+
+        rows, offset = [], 0
+        for kind, size in zip(settings.kinds, sizes):
+            shapes = [data.load(kind, i) for i in data.ids(kind)]
+            rows.append(np.asarray(knn_neighborhoods(shapes, k, metric=settings.neighborhood).indices) + offset)
+            offset += size
+        with atomic_path(cache) as tmp:
+            with open(tmp, "wb") as f:
+                np.save(f, np.concatenate(rows).astype(np.int64))
+    dist_info.barrier()
+    return np.load(cache)
+
+
+@dataclass
+class DistInfo:
+    """This process's place in a data-parallel run (rank 0 of 1 without torchrun)."""
+
+    rank: int = 0
+    world: int = 1
+    local_rank: int = 0
+
+    def barrier(self) -> None:
+        if self.world > 1:
+            import torch.distributed as dist
+
+            dist.barrier()
+
+
+def init_distributed(device: str) -> DistInfo:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world == 1:
+        return DistInfo()
+    import torch.distributed as dist
+
+    dist.init_process_group("nccl" if device.startswith("cuda") else "gloo")
+    return DistInfo(dist.get_rank(), dist.get_world_size(), int(os.environ.get("LOCAL_RANK", "0")))
+
+
+def resolve_device(name: str, dist_info: DistInfo):
+    import torch
+
+    if name.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise ValueError("--device cuda: CUDA is not available on this machine")
+        if dist_info.world > 1:
+            name = f"cuda:{dist_info.local_rank}"
+        torch.cuda.set_device(torch.device(name))
+    elif name != "cpu":
+        raise ValueError(f"--device must be cpu or cuda, not {name!r}")
+    return torch.device(name)
+
+
+def to_device(batch, device):
+    """Move a collated batch (anything with ``.to``, or dicts/lists/tuples of those) to ``device``."""
+    if device.type == "cpu":
+        return batch
+    if hasattr(batch, "to"):
+        return batch.to(device)
+    if isinstance(batch, dict):
+        return {k: to_device(v, device) for k, v in batch.items()}
+    if isinstance(batch, (list, tuple)):
+        return type(batch)(to_device(v, device) for v in batch)
+    return batch
+
+
+def check_run_dir(run_dir: Path, resume: bool, overwrite: bool) -> Path | None:
+    """The checkpoint to resume from (None: start afresh); refuse to clobber a run by accident."""
+    checkpoint = run_dir / CHECKPOINT
+    if resume:
+        return checkpoint if checkpoint.exists() else None
+    if run_dir.is_dir() and any(run_dir.iterdir()) and not overwrite:
+        raise ValueError(f"{run_dir} exists and is not empty (--resume continues it, --overwrite starts afresh)")
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ValueError(f"{run_dir} is not a folder")
+    return None
+
+
+def read_run_checkpoint(path: Path) -> dict:
+    """A checkpoint written by this trainer (``weights_only``)."""
+    import torch
+
+    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(ckpt, dict) or ckpt.get("train_format") != FORMAT:
+        raise ValueError(f"{path} is not a `structedit train` checkpoint")
+    return ckpt
+
+
+def settings_for_run(args: argparse.Namespace, checkpoint: dict | None) -> RunSettings:
+    """The run's settings: the checkpoint's when resuming (a differing option is an error)."""
+    given = {name: getattr(args, name) for name in RUN_OPTIONS if getattr(args, name) is not None}
+    if "kinds" in given:
+        given["kinds"] = tuple(given["kinds"])
+    if checkpoint is None:
+        if "data" not in given:
+            raise ValueError("--data is required to start a run")
+        return RunSettings(**given)
+    settings = RunSettings.from_dict(checkpoint["settings"])
+    for name, value in given.items():
+        if value != getattr(settings, name):
+            raise ValueError(f"--{name.replace('_', '-')} {value} differs from the resumed run's "
+                             f"{getattr(settings, name)} (a resumed run keeps its settings)")
+    return settings
+
+
+def make_optimizer(model, settings: RunSettings, total_steps: int):
+    import torch
+
+    optimizer = torch.optim.Adam(model.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
+    if settings.schedule == "cosine":
+        scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(1, total_steps))
+    else:
+        scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=settings.lr_step, gamma=settings.lr_gamma)
+    return optimizer, scheduler
+
+
+def rng_state(device) -> dict:
+    import torch
+
+    state = {"cpu": torch.get_rng_state()}
+    if device.type == "cuda":
+        state["cuda"] = torch.cuda.get_rng_state(device)
+    return state
+
+
+def set_rng_state(state: dict, device) -> None:
+    import torch
+
+    torch.set_rng_state(state["cpu"])
+    if device.type == "cuda" and "cuda" in state:
+        torch.cuda.set_rng_state(state["cuda"], device)
+
+
+def gather_rng_states(device, dist_info: DistInfo) -> list[dict]:
+    """Every process's RNG state (rank order); a collective under torchrun."""
+    state = rng_state(device)
+    if dist_info.world == 1:
+        return [state]
+    import torch.distributed as dist
+
+    states: list = [None] * dist_info.world
+    dist.all_gather_object(states, {k: v.cpu() for k, v in state.items()})
+    return states
+
+
+def save_run_checkpoint(path: Path, *, settings, config, model, optimizer, scheduler, step, total_steps,
+                        rng_states) -> None:
+    """Write the run's state atomically; also a ``from_pretrained`` checkpoint (``structedit.pretrained``)."""
+    from .pretrained import checkpoint_dict, save_checkpoint
+
+    save_checkpoint(path, checkpoint_dict(
+        model, config.to_dict(), train_format=FORMAT, settings=_jsonable(asdict(settings)),
+        optimizer=optimizer.state_dict(), scheduler=scheduler.state_dict(), step=step,
+        total_steps=total_steps, world_size=len(rng_states), rng=rng_states))
+
+
+def _jsonable(d: dict) -> dict:
+    return json.loads(json.dumps(d))
+
+
+def export_bundle(checkpoint: dict, path: str | os.PathLike, half: bool = True) -> Path:
+    """Write the model of a run checkpoint as the compact bundle ``from_pretrained`` loads
+    (config and weights only; ``half``: float16 weights)."""
+    settings = RunSettings.from_dict(checkpoint["settings"])
+    model, _ = build_model(settings, checkpoint["config"])
+    model.load_state_dict(checkpoint["model"])
+    model.save_pretrained(path, half=half)
+    return Path(path)
+
+
+class LossMeter:
+    """Running means of the loss terms since the last reset."""
+
+    def __init__(self):
+        self.sums: dict[str, float] = {}
+        self.count = 0
+
+    def add(self, losses: dict) -> None:
+        for k, v in losses.items():
+            self.sums[k] = self.sums.get(k, 0.0) + float(v)
+        self.count += 1
+
+    def means(self) -> dict[str, float]:
+        return {k: v / max(1, self.count) for k, v in self.sums.items()}
+
+    def text(self) -> str:
+        return " ".join(f"{k} {v:.4g}" for k, v in self.means().items())
+
+
+def total_steps_for(args: argparse.Namespace, checkpoint: dict | None, epoch_size: int, per_step: int) -> int:
+    if args.steps is not None:
+        return args.steps
+    if args.epochs is not None:
+        return max(1, math.ceil(args.epochs * epoch_size / per_step))
+    return checkpoint["total_steps"] if checkpoint is not None else 1000
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(argv)
+    run_dir = Path(args.out)
+    if args.export and args.data is None and not args.resume:
+        checkpoint = run_dir / CHECKPOINT
+        if not checkpoint.exists():
+            raise ValueError(f"{run_dir} has no {CHECKPOINT} to export")
+        print(f"exported {export_bundle(read_run_checkpoint(checkpoint), args.export, half=not args.fp32)}")
+        return 0
+    for name in ("steps", "batch_size", "checkpoint_every", "log_every", "k"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be at least 1")
+    if args.workers < 0:
+        raise ValueError("--workers must be 0 or more")
+
+    import torch
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    dist_info = init_distributed(args.device)
+    try:
+        return train(args, run_dir, dist_info)
+    finally:
+        if dist_info.world > 1:
+            import torch.distributed as dist
+
+            dist.destroy_process_group()
+
+
+def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
+    import torch
+    from torch.utils.data import DataLoader
+    from tqdm import tqdm
+
+    from .pairs import StepBatches
+
+    device = resolve_device(args.device, dist_info)
+    checkpoint_path = check_run_dir(run_dir, args.resume, args.overwrite)
+    checkpoint = read_run_checkpoint(checkpoint_path) if checkpoint_path else None
+    settings = settings_for_run(args, checkpoint)
+    if checkpoint is not None and checkpoint["world_size"] != dist_info.world:
+        raise ValueError(f"the checkpoint was written by {checkpoint['world_size']} processes, "
+                         f"this run has {dist_info.world}")
+    dist_info.barrier()  # every process has checked RUN_DIR before rank 0 writes to it
+    rank0 = dist_info.rank == 0
+    if rank0:
+        run_dir.mkdir(parents=True, exist_ok=True)
+
+    torch.manual_seed(settings.seed)
+    samples, taxonomy = training_samples(settings, run_dir, dist_info)
+    model, config = build_model(settings, checkpoint["config"] if checkpoint else None, taxonomy)
+    if settings.lr is None:
+        settings.lr = getattr(config, "learning_rate", 1e-3)
+    if settings.weight_decay is None:
+        settings.weight_decay = getattr(config, "weight_decay", 1e-5)
+    model.to(device)
+    per_step = settings.batch_size * dist_info.world
+    total = total_steps_for(args, checkpoint, samples.epoch_size(), per_step)
+    optimizer, scheduler = make_optimizer(model, settings, total)
+    step = 0
+    if checkpoint is not None:
+        model.load_state_dict(checkpoint["model"])
+        optimizer.load_state_dict(checkpoint["optimizer"])
+        scheduler.load_state_dict(checkpoint["scheduler"])
+        step = checkpoint["step"]
+        set_rng_state(checkpoint["rng"][dist_info.rank], device)
+    elif dist_info.rank > 0:
+        torch.manual_seed(settings.seed * 1_000_003 + dist_info.rank)  # each process its own noise
+
+    loss_module = _loss_module(model)
+    if dist_info.world > 1:
+        from torch.nn.parallel import DistributedDataParallel
+
+        loss_module = DistributedDataParallel(loss_module, find_unused_parameters=True)
+    model_cls, _ = model_classes(settings.model)
+    loader = DataLoader(samples, batch_sampler=StepBatches(step, total, settings.batch_size, dist_info.rank,
+                                                           dist_info.world),
+                        collate_fn=model_cls.collate, num_workers=args.workers,
+                        generator=torch.Generator().manual_seed(settings.seed))
+
+    log = (run_dir / LOG).open("a" if checkpoint else "w") if rank0 else None
+    _log(log, f"{'resume at' if checkpoint else 'start'} step {step}/{total} world {dist_info.world} "
+              f"settings {json.dumps(_jsonable(asdict(settings)))} config {json.dumps(_jsonable(config.to_dict()))}")
+    params = [p for p in model.parameters() if p.requires_grad]
+    bar = tqdm(total=total, initial=step, disable=not rank0, desc=f"train {settings.model}-{settings.variant}",
+               mininterval=1.0 if sys.stderr.isatty() else 30.0, dynamic_ncols=True)
+    meter, shown, skipped = LossMeter(), LossMeter(), 0
+    tick = time.perf_counter()
+    model.train()
+    for batch in loader:
+        losses = loss_module(to_device(batch, device))
+        optimizer.zero_grad(set_to_none=True)
+        losses["total"].backward()
+        grad_norm = torch.nn.utils.clip_grad_norm_(params, settings.clip if settings.clip > 0 else float("inf"))
+        if torch.isfinite(grad_norm):
+            optimizer.step()
+            skipped = 0
+        else:  # grads are already averaged over processes, so every process skips alike
+            skipped += 1
+            _log(log, f"step {step + 1}: non-finite gradient, update skipped")
+            if skipped >= 10:
+                raise RuntimeError("10 non-finite gradients in a row; stopping (lower --lr or set --clip)")
+        scheduler.step()
+        step += 1
+        values = {k: float(v.detach()) for k, v in losses.items()}
+        meter.add(values)
+        shown.add(values)
+        bar.update(1)
+        if rank0 and (step % 10 == 0 or step == total):
+            bar.set_postfix_str(shown.text(), refresh=False)
+            shown = LossMeter()
+        if step % args.log_every == 0 or step == total:
+            now = time.perf_counter()
+            rate = meter.count * per_step / max(now - tick, 1e-9)
+            _log(log, f"step {step} lr {scheduler.get_last_lr()[0]:.4g} {meter.text()} "
+                      f"grad_norm {float(grad_norm):.4g} samples/s {rate:.1f}")
+            meter, tick = LossMeter(), now
+        if step % args.checkpoint_every == 0 or step == total:
+            rng_states = gather_rng_states(device, dist_info)
+            if rank0:
+                save_run_checkpoint(run_dir / CHECKPOINT, settings=settings, config=config, model=model,
+                                optimizer=optimizer, scheduler=scheduler, step=step, total_steps=total,
+                                rng_states=rng_states)
+    bar.close()
+    if rank0:
+        _log(log, f"done at step {step}; checkpoint {run_dir / CHECKPOINT}")
+        log.close()
+        if args.export:
+            print(f"exported {export_bundle(read_run_checkpoint(run_dir / CHECKPOINT), args.export, half=not args.fp32)}")
+    return 0
+
+
+def _loss_module(model):
+    """``model.loss`` as a module call (what DDP wraps)."""
+    import torch
+
+    class LossModule(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.model = model
+
+        def forward(self, batch) -> dict:
+            return self.model.loss(batch)
+
+    return LossModule()
+
+
+def _log(log, line: str) -> None:
+    if log is not None:
+        log.write(f"{time.strftime('%H:%M:%S')} {line}\n")
+        log.flush()
+
+
+if __name__ == "__main__":
+    from .cli_util import run_cli
+
+    sys.exit(run_cli("structedit train", main))

@@ -1,0 +1,120 @@
+"""Shared helpers of the pipeline tests: a hand-built chair, labelled clouds sampled from it, and
+tiny stand-in components (segmenter, editor, image encoder) with the real components' interfaces."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from structedit.box import sample_box_surfaces
+from structedit.delta import IDENTITY_BOX_DELTA, KEEP, ShapeDelta
+from structedit.shape import Part, Shape
+
+Q0 = [1.0, 0.0, 0.0, 0.0]
+
+
+def box(center, size, quat=Q0) -> np.ndarray:
+    return np.array([*center, *size, *quat], dtype=np.float64)
+
+
+def leaf(label, center, size, quat=Q0) -> Part:
+    return Part(label, box(center, size, quat))
+
+
+def chair() -> Shape:
+    """A small chair in the synthetic taxonomy: seat, four legs, a one-surface back.
+
+    Pre-order: 0 chair, 1 chair_seat, 2 chair_base, 3-6 legs, 7 chair_back, 8 back_surface,
+    9 back_single_surface.
+    """
+    legs = [leaf("leg", (x, -0.35, z), (0.06, 0.5, 0.06)) for x in (-0.25, 0.25) for z in (-0.25, 0.25)]
+    root = Part("chair", box((0, 0, 0), (0.6, 1.2, 0.6)), [
+        leaf("chair_seat", (0, -0.05, 0), (0.6, 0.1, 0.6)),
+        Part("chair_base", box((0, -0.35, 0), (0.56, 0.5, 0.56)), legs),
+        Part("chair_back", box((0, 0.3, -0.27), (0.6, 0.6, 0.06)), [
+            Part("back_surface", box((0, 0.3, -0.27), (0.6, 0.6, 0.06)), [
+                leaf("back_single_surface", (0, 0.3, -0.27), (0.6, 0.6, 0.06))])]),
+    ])
+    return Shape(root, name="hand_chair")
+
+
+def labelled_cloud(shape: Shape, n: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Points on the leaf boxes of ``shape`` and the pre-order part index of each: (n, 3), (n,)."""
+    parts = shape.parts()
+    leaf_index = np.array([i for i, p in enumerate(parts) if p.is_leaf])
+    points, which = sample_box_surfaces(shape.leaf_boxes(), n, seed)
+    return points, leaf_index[which]
+
+
+def identity_delta(shape: Shape) -> ShapeDelta:
+    n = shape.num_nodes()
+    return ShapeDelta(np.full(n, KEEP), np.tile(IDENTITY_BOX_DELTA, (n, 1)), [])
+
+
+@dataclass
+class SegmentationResult:
+    shape: Shape
+    point_part: np.ndarray
+    semantic: np.ndarray
+    instance: np.ndarray
+
+
+class OracleSegmenter:
+    """Assigns each point to the nearest leaf box surface of a known shape, given in the frame of
+    ``points`` (the cloud the pipeline will segment, which it normalises to the unit sphere)."""
+
+    def __init__(self, shape: Shape, points: np.ndarray):
+        from pipeline.frame import Frame
+
+        self.shape = Frame.fit(points).shape_to_unit(shape)
+        self.calls: list[int] = []
+
+    def segment(self, points: np.ndarray) -> SegmentationResult:
+        from pipeline.backproject import nearest_leaf
+
+        self.calls.append(len(points))
+        part = nearest_leaf(self.shape, points)
+        return SegmentationResult(self.shape.copy(), part, part.copy(), part.copy())
+
+
+def tiny_editor(seed: int = 0):
+    """A randomly initialised StructEdit cVAE (hidden size 16) of the synthetic taxonomy."""
+    import torch
+
+    from structedit.model_structedit import StructEdit, StructEditConfig
+
+    torch.manual_seed(seed)
+    return StructEdit(StructEditConfig(feature_size=16, hidden_size=16)).eval()
+
+
+class LookupImageEncoder:
+    """An image encoder stand-in: the shape registered for an image's top-left pixel value."""
+
+    def __init__(self, shapes: dict[int, Shape]):
+        self.shapes = shapes
+
+    def predict(self, image) -> Shape:
+        from imaging.image_io import load_image
+
+        return self.shapes[int(load_image(image)[0, 0, 0])].copy()
+
+
+class DeltaEditor:
+    """An editor stand-in that 'decodes' every code into a fixed delta (deterministic edits)."""
+
+    def __init__(self, delta: ShapeDelta, feature_size: int = 4):
+        from types import SimpleNamespace
+
+        self.delta = delta
+        self.config = SimpleNamespace(feature_size=feature_size)
+        self.encoded: list = []
+
+    def encode_delta(self, sources, deltas):
+        import torch
+
+        self.encoded.extend(deltas)
+        return torch.zeros(len(sources), self.config.feature_size)
+
+    def decode_delta(self, sources, z):
+        return [ShapeDelta(self.delta.types.copy(), self.delta.box_deltas.copy(),
+                           [(i, p.copy()) for i, p in self.delta.added]) for _ in sources]

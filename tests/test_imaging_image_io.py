@@ -1,0 +1,61 @@
+"""Loading images of any format and cropping the object on a plain background."""
+import cv2
+import numpy as np
+import pytest
+
+from imaging.image_io import crop_to_foreground, foreground_mask, load_image
+
+
+def _picture(h=60, w=90):
+    """A dark rectangle on white, off centre."""
+    image = np.full((h, w, 3), 255, np.uint8)
+    image[10:30, 50:80] = (40, 80, 120)
+    return image
+
+
+def test_png_jpg_grey_and_rgba_files(tmp_path):
+    image = _picture()
+    cv2.imwrite(str(tmp_path / "a.png"), image[..., ::-1])
+    cv2.imwrite(str(tmp_path / "a.jpg"), image[..., ::-1])
+    cv2.imwrite(str(tmp_path / "grey.png"), image[..., 0])
+    rgba = np.dstack([image, np.full(image.shape[:2], 255, np.uint8)])
+    rgba[:5, :5, 3] = 0  # transparent corner -> background
+    cv2.imwrite(str(tmp_path / "rgba.png"), cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGRA))
+    assert np.array_equal(load_image(tmp_path / "a.png"), image)
+    assert np.abs(load_image(str(tmp_path / "a.jpg")).astype(int) - image).mean() < 3
+    grey = load_image(tmp_path / "grey.png")
+    assert grey.shape == (60, 90, 3) and (grey[..., 0] == grey[..., 2]).all()
+    loaded = load_image(tmp_path / "rgba.png", background=(0, 255, 0))
+    assert tuple(loaded[0, 0]) == (0, 255, 0) and tuple(loaded[20, 60]) == (40, 80, 120)
+
+
+def test_arrays_of_other_dtypes():
+    assert load_image(np.ones((4, 5), np.float32)).max() == 255
+    assert load_image(np.full((4, 5, 1), 65535, np.uint16)).min() == 255
+    with pytest.raises(ValueError):
+        load_image(np.zeros((4, 5, 2), np.uint8))
+    with pytest.raises(ValueError):
+        load_image(np.zeros((0, 5, 3), np.uint8))
+
+
+def test_missing_and_corrupt_files(tmp_path):
+    with pytest.raises(FileNotFoundError, match="not found"):
+        load_image(tmp_path / "nope.png")
+    (tmp_path / "bad.png").write_bytes(b"not an image at all")
+    with pytest.raises(ValueError, match="cannot read"):
+        load_image(tmp_path / "bad.png")
+
+
+def test_crop_centres_the_object_in_a_square():
+    crop = crop_to_foreground(_picture(), 32, margin=0.0)
+    assert crop.shape == (32, 32, 3)
+    mask = foreground_mask(crop)
+    rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    assert cols[0] <= 1 and cols[-1] >= 30  # the wider side fills the square
+    assert abs((rows[0] + rows[-1]) / 2 - 15.5) <= 1.5  # centred vertically
+    assert tuple(crop[0, 0]) == (255, 255, 255)  # padded with the border colour
+
+
+def test_crop_of_blank_image_keeps_everything():
+    crop = crop_to_foreground(np.full((20, 40, 3), 7, np.uint8), 16)
+    assert crop.shape == (16, 16, 3) and (crop == 7).all()

@@ -1,0 +1,194 @@
+"""Back-projection: points follow their part's box map exactly; deleted parts vanish; added parts
+are sampled at the input's density."""
+import math
+
+import numpy as np
+import pytest
+
+from pipeline.backproject import (apply_delta_tracked, backproject, box_maps, cloud_density, match_nodes,
+                                  nearest_leaf)
+from pipeline.pointcloud_io import PointCloud
+from structedit.box import box_surface_area
+from structedit.delta import DELETE, apply_delta, compute_delta
+from structedit.distances import shape_points
+from structedit.shape import shapes_equal
+
+from pipeline_fixtures import chair, identity_delta, labelled_cloud, leaf
+
+LEG = 3  # pre-order index of the first leg
+SEAT = 1
+BACK = 7
+
+
+def edit(shape, delta, n=3000, normals=None):
+    points, part = labelled_cloud(shape, n)
+    cloud = PointCloud(points, normals if normals is not None else None)
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, summary = backproject(cloud, part, shape, edited, node_map)
+    return cloud, part, edited, out, summary
+
+
+def test_translated_part_moves_its_points_by_t():
+    shape = chair()
+    delta = identity_delta(shape)
+    t = np.array([0.1, -0.02, 0.05])
+    delta.box_deltas[LEG, :3] = t
+    cloud, part, edited, out, summary = edit(shape, delta)
+    assert len(out) == len(cloud) and not out.properties["is_new"].any()
+    moved = part == LEG
+    np.testing.assert_allclose(out.points[moved], cloud.points[moved] + t, atol=1e-12)
+    np.testing.assert_allclose(out.points[~moved], cloud.points[~moved], atol=1e-12)
+    assert (summary.parts_moved, summary.parts_scaled, summary.points_moved) == (1, 0, moved.sum())
+    assert summary.parts_kept == len(shape.leaves()) and summary.parts_deleted == 0
+
+
+def test_scaled_by_two_along_x_and_normals_by_inverse_transpose():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.box_deltas[SEAT, 3] = shape.parts()[SEAT].size[0]  # size x doubles
+    n = 3000
+    normals = np.tile([1.0, 1.0, 0.0], (n, 1)) / math.sqrt(2)
+    cloud, part, edited, out, summary = edit(shape, delta, n, normals)
+    seat = part == SEAT
+    centre = shape.parts()[SEAT].center
+    np.testing.assert_allclose(out.points[seat], centre + (cloud.points[seat] - centre) * [2, 1, 1], atol=1e-12)
+    np.testing.assert_allclose(out.normals[seat], np.tile([0.5, 1.0, 0.0], (seat.sum(), 1)) / math.sqrt(1.25), atol=1e-12)
+    np.testing.assert_allclose(out.normals[~seat], normals[~seat], atol=1e-12)
+    assert (summary.parts_scaled, summary.parts_moved) == (1, 0)
+
+
+def test_rotated_part_rotates_points_and_normals_about_its_centre():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.box_deltas[LEG, 6:] = [math.cos(math.pi / 4), 0, math.sin(math.pi / 4), 0]  # 90 degrees about y
+    n = 3000
+    normals = np.tile([1.0, 0.0, 0.0], (n, 1))
+    cloud, part, edited, out, summary = edit(shape, delta, n, normals)
+    leg = part == LEG
+    c = shape.parts()[LEG].center
+    local = cloud.points[leg] - c
+    expect = np.stack([local[:, 2], local[:, 1], -local[:, 0]], axis=1) + c
+    np.testing.assert_allclose(out.points[leg], expect, atol=1e-12)
+    np.testing.assert_allclose(out.normals[leg], np.tile([0, 0, -1.0], (leg.sum(), 1)), atol=1e-12)
+    assert summary.parts_moved == 1
+
+
+def test_deleted_part_points_are_gone():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.types[BACK:] = DELETE  # the back and its subtree
+    cloud, part, edited, out, summary = edit(shape, delta)
+    assert len(out) == (part != 9).sum() and summary.points_deleted == (part == 9).sum()
+    np.testing.assert_array_equal(out.points, cloud.points[part != 9])
+    assert (summary.parts_deleted, summary.parts_added, summary.points_added) == (1, 0, 0)
+
+
+def test_added_part_gets_area_times_density_points_on_its_box():
+    shape = chair()
+    delta = identity_delta(shape)
+    bar = leaf("bar_stretcher", (0, -0.4, 0), (0.5, 0.04, 0.04))
+    delta.added.append((2, bar))
+    n = 4000
+    cloud, part, edited, out, summary = edit(shape, delta, n, np.tile([0, 1.0, 0], (n, 1)))
+    density = n / box_surface_area(shape.leaf_boxes()).sum()
+    assert math.isclose(cloud_density(part, shape), density)
+    new = out.properties["is_new"] == 1
+    assert new.sum() == round(box_surface_area(bar.box[None])[0] * density) == summary.points_added
+    assert summary.parts_added == 1
+    bar_index = next(j for j, p in enumerate(edited.parts()) if p.label == "bar_stretcher")
+    assert (out.properties["edit_part"][new] == bar_index).all()
+    local = np.abs(out.points[new] - bar.center)
+    assert (local <= bar.size / 2 + 1e-9).all()
+    on_face = np.isclose(local, bar.size / 2).any(axis=1)
+    assert on_face.all()
+    np.testing.assert_allclose(np.linalg.norm(out.normals[new], axis=1), 1)
+    face_axis = np.isclose(local, bar.size / 2).argmax(axis=1)
+    assert (np.abs(out.normals[new])[np.arange(new.sum()), face_axis] > 0.999).all()
+
+
+def test_colours_and_properties_follow_their_points():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.types[BACK:] = DELETE
+    delta.added.append((2, leaf("bar_stretcher", (0, -0.4, 0), (0.5, 0.04, 0.04))))
+    points, part = labelled_cloud(shape, 2000)
+    colors = np.stack([part * 20, part, part], axis=1).astype(np.uint8)
+    cloud = PointCloud(points, colors=colors, properties={"label": part.astype(np.int16)})
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, _ = backproject(cloud, part, shape, edited, node_map)
+    old = out.properties["is_new"] == 0
+    np.testing.assert_array_equal(out.colors[old][:, 1], out.properties["label"][old])
+    assert out.properties["label"].dtype == np.int16 and (out.properties["label"][~old] == 0).all()
+
+
+def test_tracked_application_equals_apply_delta_and_restores_ids():
+    shape = chair()
+    for i, p in enumerate(shape.parts()):
+        p.id = 100 + i
+    delta = identity_delta(shape)
+    delta.types[4] = DELETE
+    delta.box_deltas[1, :3] = 0.05
+    delta.added.append((0, leaf("chair_arm", (0.3, 0.1, 0), (0.05, 0.2, 0.5))))
+    edited, node_map = apply_delta_tracked(shape, delta)
+    assert shapes_equal(edited.root, apply_delta(shape, delta).root, atol=1e-12)
+    assert 4 not in node_map and len(node_map) == shape.num_nodes() - 1
+    for i, j in node_map.items():
+        assert edited.parts()[j].id == shape.parts()[i].id and edited.parts()[j].label == shape.parts()[i].label
+    assert [p.id for p in shape.parts()] == list(range(100, 110))  # the source is untouched
+
+
+def test_match_nodes_recovers_the_map_of_a_small_edit():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.box_deltas[LEG, :3] = [0.02, 0, 0]
+    delta.box_deltas[1, 4] = 0.05
+    edited, node_map = apply_delta_tracked(shape, delta)
+    assert match_nodes(shape, edited) == node_map
+
+
+def test_box_maps_take_box_corners_to_box_corners():
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=(5, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    src = np.concatenate([rng.normal(size=(5, 3)), rng.uniform(0.1, 1, (5, 3)), q], axis=1)
+    q2 = rng.normal(size=(5, 4))
+    q2 /= np.linalg.norm(q2, axis=1, keepdims=True)
+    dst = np.concatenate([rng.normal(size=(5, 3)), rng.uniform(0.1, 1, (5, 3)), q2], axis=1)
+    a, b, n = box_maps(src, dst)
+    from structedit.quaternion import quat_to_matrix
+    corner = np.array([0.5, -0.5, 0.5])
+    p_src = (quat_to_matrix(src[:, 6:]) @ (corner * src[:, 3:6])[..., None])[..., 0] + src[:, :3]
+    p_dst = (quat_to_matrix(dst[:, 6:]) @ (corner * dst[:, 3:6])[..., None])[..., 0] + dst[:, :3]
+    np.testing.assert_allclose((a @ p_src[..., None])[..., 0] + b, p_dst, atol=1e-12)
+    np.testing.assert_allclose(np.swapaxes(n, 1, 2) @ a, np.tile(np.eye(3), (5, 1, 1)), atol=1e-12)
+
+
+def test_nearest_leaf_labels_surface_points():
+    shape = chair()
+    points, part = labelled_cloud(shape, 3000, seed=3)
+    assert (nearest_leaf(shape, points) == part).mean() > 0.95
+
+
+def test_ground_truth_delta_reproduces_the_target_cloud():
+    source = chair()
+    target = source.copy()
+    legs = target.root.children[1].children
+    for leg in legs:
+        box = leg.box.copy()
+        box[4] *= 1.3
+        box[1] -= 0.075
+        leg.box = box
+    target.root.children[1].children.append(leaf("bar_stretcher", (0, -0.45, 0), (0.5, 0.04, 0.04)))
+    target.root.children[2].children[0].children[0].box = target.root.children[2].children[0].children[0].box + \
+        np.array([0, 0.05, -0.03, 0, 0.1, 0, 0, 0, 0, 0])
+    delta = compute_delta(source, target)
+    points, part = labelled_cloud(source, 4000)
+    edited, node_map = apply_delta_tracked(source, delta)
+    out, _ = backproject(PointCloud(points), part, source, edited, node_map)
+    import torch
+    from structedit.chamfer import chamfer
+    t = torch.as_tensor(shape_points(target, 4000, seed=5).copy())
+    d_out = float(chamfer(torch.as_tensor(out.points)[None], t[None])[0])
+    d_src = float(chamfer(torch.as_tensor(points)[None], t[None])[0])
+    floor = float(chamfer(torch.as_tensor(shape_points(target, len(out), seed=6).copy())[None], t[None])[0])
+    assert d_out < 1.1 * floor < 0.6 * d_src  # as close as two samples of the target itself

@@ -1,0 +1,176 @@
+"""Point-cloud files: every format round-trips its points, normals, colours and extra properties."""
+import struct
+
+import numpy as np
+import pytest
+
+from pipeline.pointcloud_io import (CloudFormat, PointCloud, PointCloudError, check_points, concatenate,
+                                    read_cloud, write_cloud)
+
+
+def make_cloud(n=300, seed=0) -> PointCloud:
+    rng = np.random.default_rng(seed)
+    normals = rng.normal(size=(n, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return PointCloud(rng.normal(size=(n, 3)), normals, rng.integers(0, 256, (n, 3)).astype(np.uint8),
+                      {"label": rng.integers(0, 7, n).astype(np.int32), "confidence": rng.random(n).astype(np.float32)})
+
+
+@pytest.mark.parametrize("encoding", ["ascii", "binary_little_endian", "binary_big_endian"])
+def test_ply_round_trip_keeps_everything(tmp_path, encoding):
+    cloud = make_cloud()
+    path = tmp_path / "c.ply"
+    write_cloud(cloud, path, CloudFormat(kind="ply", encoding=encoding))
+    back = read_cloud(path)
+    assert back.format.encoding == encoding
+    np.testing.assert_allclose(back.points, cloud.points, atol=1e-6)
+    np.testing.assert_allclose(back.normals, cloud.normals, atol=1e-6)
+    np.testing.assert_array_equal(back.colors, cloud.colors)
+    np.testing.assert_array_equal(back.properties["label"], cloud.properties["label"])
+    assert back.properties["label"].dtype == np.int32
+    np.testing.assert_allclose(back.properties["confidence"], cloud.properties["confidence"], atol=1e-6)
+    write_cloud(back, tmp_path / "again.ply")  # its own format, remembered
+    assert read_cloud(tmp_path / "again.ply").format.encoding == encoding
+
+
+def test_reads_handwritten_ascii_ply_with_faces_and_rgb_names(tmp_path):
+    text = ("ply\nformat ascii 1.0\ncomment by hand\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nproperty uchar r\nproperty uchar g\nproperty uchar b\nproperty int part\n"
+            "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+            "0 0 0 255 0 0 1\n1 0 0 0 255 0 2\n0 1 0 0 0 255 3\n3 0 1 2\n")
+    (tmp_path / "h.ply").write_text(text)
+    cloud = read_cloud(tmp_path / "h.ply")
+    np.testing.assert_array_equal(cloud.points, [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    np.testing.assert_array_equal(cloud.colors, [[255, 0, 0], [0, 255, 0], [0, 0, 255]])
+    np.testing.assert_array_equal(cloud.properties["part"], [1, 2, 3])
+
+
+def test_reads_handwritten_big_endian_ply(tmp_path):
+    header = b"ply\nformat binary_big_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\nproperty double z\nend_header\n"
+    (tmp_path / "b.ply").write_bytes(header + struct.pack(">6d", 1, 2, 3, 4, 5, 6))
+    cloud = read_cloud(tmp_path / "b.ply")
+    np.testing.assert_array_equal(cloud.points, [[1, 2, 3], [4, 5, 6]])
+    assert cloud.format.point_dtype == "float64"
+
+
+@pytest.mark.parametrize("columns,expect", [(3, (None, None)), (6, ("normals", None)), (9, ("normals", "colors"))])
+def test_xyz_columns_are_interpreted_and_written_back(tmp_path, columns, expect):
+    cloud = make_cloud()
+    table = np.concatenate([cloud.points, cloud.normals, cloud.colors], axis=1)[:, :columns]
+    np.savetxt(tmp_path / "c.xyz", table, fmt="%.10g")
+    back = read_cloud(tmp_path / "c.xyz")
+    np.testing.assert_allclose(back.points, cloud.points, atol=1e-8)
+    assert (back.normals is not None) == (expect[0] == "normals")
+    assert (back.colors is not None) == (expect[1] == "colors")
+    write_cloud(back, tmp_path / "out.xyz")
+    assert np.loadtxt(tmp_path / "out.xyz").shape == (len(cloud), columns)
+
+
+def test_pts_with_count_line_intensity_and_colours(tmp_path):
+    rows = ["3", "0 0 0 -120 10 20 30", "1 0 0 5 40 50 60", "0 1 0 7 70 80 90"]
+    (tmp_path / "s.pts").write_text("\n".join(rows) + "\n")
+    cloud = read_cloud(tmp_path / "s.pts")
+    np.testing.assert_array_equal(cloud.colors, [[10, 20, 30], [40, 50, 60], [70, 80, 90]])
+    np.testing.assert_array_equal(cloud.properties["intensity"], [-120, 5, 7])
+    write_cloud(cloud, tmp_path / "o.pts")
+    assert (tmp_path / "o.pts").read_text().split("\n") == rows + [""]
+
+
+def test_xyz_float_colours_in_unit_range(tmp_path):
+    (tmp_path / "c.xyzrgb").write_text("0 0 0 1 0.5 0\n1 1 1 0 0 1\n")
+    cloud = read_cloud(tmp_path / "c.xyzrgb")
+    np.testing.assert_array_equal(cloud.colors, [[255, 128, 0], [0, 0, 255]])
+    write_cloud(cloud, tmp_path / "o.xyzrgb")
+    np.testing.assert_allclose(np.loadtxt(tmp_path / "o.xyzrgb")[:, 3:], [[1, 128 / 255, 0], [0, 0, 1]], atol=1e-6)
+
+
+def test_npy_round_trip_keeps_dtype(tmp_path):
+    points = np.random.default_rng(0).normal(size=(50, 3)).astype(np.float32)
+    np.save(tmp_path / "p.npy", points)
+    cloud = read_cloud(tmp_path / "p.npy")
+    write_cloud(cloud, tmp_path / "o.npy")
+    out = np.load(tmp_path / "o.npy")
+    assert out.dtype == np.float32
+    np.testing.assert_array_equal(out, points)
+
+
+def test_npz_keys_round_trip(tmp_path):
+    cloud = make_cloud(40)
+    np.savez(tmp_path / "c.npz", xyz=cloud.points, normals=cloud.normals, colors=cloud.colors,
+             label=cloud.properties["label"], scale=np.float64(2.5))
+    back = read_cloud(tmp_path / "c.npz")
+    np.testing.assert_array_equal(back.properties["label"], cloud.properties["label"])
+    write_cloud(back, tmp_path / "o.npz")
+    out = np.load(tmp_path / "o.npz")
+    assert set(out.files) == {"xyz", "normals", "colors", "label", "scale"}
+    np.testing.assert_array_equal(out["xyz"], cloud.points)
+    assert float(out["scale"]) == 2.5
+
+
+def test_pcd_without_open3d_names_the_extra(tmp_path):
+    try:
+        import open3d  # noqa: F401
+        pytest.skip("open3d is installed")
+    except ImportError:
+        pass
+    (tmp_path / "c.pcd").write_text("# .PCD v0.7\n")
+    with pytest.raises(PointCloudError, match=r"pip install structedit-toolkit\[open3d\]"):
+        read_cloud(tmp_path / "c.pcd")
+
+
+@pytest.mark.parametrize("name,content,error,match", [
+    ("missing.ply", None, FileNotFoundError, "no such file"),
+    ("c.obj", b"v 0 0 0\n", PointCloudError, "unsupported point-cloud format"),
+    ("empty.ply", b"", PointCloudError, "empty"),
+    ("junk.ply", b"hello world\n", ValueError, "not a PLY file"),
+    ("short.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\n"
+                  b"property float y\nproperty float z\nend_header\n\x00\x00", ValueError, "truncated"),
+    ("words.xyz", b"1 2 3\n4 five 6\n", PointCloudError, "not a number"),
+    ("ragged.xyz", b"1 2 3\n4 5\n", PointCloudError, "same number"),
+    ("bad.npy", b"\x93NUMPY garbage", PointCloudError, "corrupt NPY"),
+])
+def test_bad_files_give_one_clear_error(tmp_path, name, content, error, match):
+    path = tmp_path / name
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(error, match=match) as info:
+        read_cloud(path)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("array,match", [
+    (np.zeros((0, 3)), "no points"),
+    (np.zeros((100, 3)), "only 100 points"),
+    (np.zeros((300, 2)), r"\(N, 3\)"),
+    (np.zeros((300, 3, 1)), r"\(N, 3\)"),
+    (np.where(np.arange(900).reshape(300, 3) == 31, np.nan, 0.0), "1 points have NaN"),
+])
+def test_check_points_rejects(array, match):
+    with pytest.raises(PointCloudError, match=match):
+        check_points(array, min_points=256)
+
+
+def test_npy_of_wrong_rank_is_rejected(tmp_path):
+    np.save(tmp_path / "flat.npy", np.zeros(30))
+    with pytest.raises(PointCloudError, match="expected an"):
+        read_cloud(tmp_path / "flat.npy")
+
+
+def test_write_is_atomic_and_leaves_nothing_on_failure(tmp_path):
+    cloud = make_cloud(10)
+    with pytest.raises(OSError):
+        write_cloud(cloud, tmp_path / "no_such_dir" / "c.ply")
+    (tmp_path / "c.ply").write_text("old")
+    bad = PointCloud(cloud.points, properties={"name": np.array(["abc"] * 10)})
+    with pytest.raises(ValueError):
+        write_cloud(bad, tmp_path / "c.ply")
+    assert (tmp_path / "c.ply").read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["c.ply"]
+
+
+def test_subset_and_concatenate_keep_fields():
+    cloud = make_cloud(20)
+    parts = concatenate([cloud.subset(np.arange(5)), cloud.subset(np.arange(5, 20))])
+    np.testing.assert_array_equal(parts.points, cloud.points)
+    np.testing.assert_array_equal(parts.colors, cloud.colors)
+    np.testing.assert_array_equal(parts.properties["label"], cloud.properties["label"])
