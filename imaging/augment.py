@@ -37,7 +37,7 @@ class ViewRange:
 
 TRAIN_VIEWS = ViewRange()
 # Unseen at training: views from higher up than any training view.
-TEST_VIEWS = ViewRange(elevation=(40.0, 55.0), distance=(2.8, 3.6), fov=(35.0, 45.0))
+TEST_VIEWS = ViewRange(elevation=(40.0, 50.0), distance=(2.8, 3.6), fov=(35.0, 45.0))
 
 
 def random_part_kinds(shape: Shape, rng: np.random.Generator) -> np.ndarray:

@@ -29,7 +29,7 @@ DEFAULT_WEIGHTS = "image_encoder"
 @dataclass
 class EncoderConfig(ConfigDict):
     image_size: int = 96  # input side in pixels (images are cropped and resized to it)
-    channels: tuple[int, ...] = (32, 48, 64, 96, 128)  # one stride-2 block per entry
+    channels: tuple[int, ...] = (24, 32, 48, 64, 96, 128)  # one stride-2 block per entry
     hidden: int = 256  # width of the MLP head
     latent_dim: int = 128  # StructureNet code size
     groups: int = 8  # GroupNorm groups (must divide every channel count)

@@ -80,8 +80,9 @@ def learning_rate(step: int, options: TrainOptions) -> float:
 
 
 def split_shapes(num_shapes: int, val_fraction: float, seed: int) -> np.ndarray:
-    """(num_shapes,) bool: the held-out shapes (at least one when there are two or more)."""
-    n_val = min(max(int(round(num_shapes * val_fraction)), 1 if num_shapes > 1 else 0), num_shapes - 1)
+    """(num_shapes,) bool: the held-out shapes (at least one if ``val_fraction`` > 0 and there are two)."""
+    n_val = int(round(num_shapes * val_fraction))
+    n_val = min(max(n_val, int(val_fraction > 0)), max(num_shapes - 1, 0))
     held = np.zeros(num_shapes, dtype=bool)
     held[np.random.default_rng([seed, 1]).permutation(num_shapes)[:n_val]] = True
     return held
@@ -180,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-shapes", type=int, default=8000, help="training shapes drawn from the split")
     p.add_argument("--views", type=int, default=3, help="randomised renders per shape")
     p.add_argument("--image-size", type=int, default=96)
-    p.add_argument("--channels", default="32,48,64,96,128", help="conv block widths")
+    p.add_argument("--channels", default="24,32,48,64,96,128", help="conv block widths")
     p.add_argument("--steps", type=int, default=TrainOptions.steps)
     p.add_argument("--batch-size", type=int, default=TrainOptions.batch_size)
     p.add_argument("--lr", type=float, default=TrainOptions.lr)

@@ -59,6 +59,9 @@ def staged_dir(out: str | os.PathLike, overwrite: bool) -> Iterator[Path]:
     out.absolute().parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out.absolute().parent, prefix=f".{out.name}.tmp-"))
     try:
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o777 & ~mask)  # mkdtemp made it 0700
         yield tmp
         if out.is_dir() and not any(out.iterdir()):
             out.rmdir()

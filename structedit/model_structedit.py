@@ -17,15 +17,15 @@ to the sampler.
 
 Decoder (top-down): ``x_root = MLP([z || v_tree(root)])``; for every source child
 ``x_k = d_tree([x_parent || z || v_box_k || v_tree_k || semantic_k])``; a type classifier (keep or
-delete); a box-delta decoder for every kept node, the root included; and for every kept node an
-add decoder with 10 slots (exists, semantics restricted at inference to the labels the taxonomy
+delete); a box-delta decoder for every kept node, the root included; and for every kept node whose
+label admits children in the taxonomy an add decoder with 10 slots (exists, semantics restricted at inference to the labels the taxonomy
 allows under the node, feature). Added parts are decoded StructureNet-style by a second,
 separate ``TreeDecoder`` (absolute box, leaf logit and its own 10 child slots).
 The original's fourth type LEAF ("keep the part, drop all its children") is expressed in our
 ``ShapeDelta`` by deleting every child, so the classifier has two classes.
 
 Loss (§3.4), per pair summed over nodes and averaged over the batch: ``type`` CE of every source
-child whose parent is kept; ``diff_box`` = box_distance(apply(src, predicted delta), apply(src, true
+child whose parent is kept; ``diff_box`` = box_loss(apply(src, predicted delta), apply(src, true
 delta)) of every kept node incl. the root; the added parts matched to the slots by the Hungarian
 method on box distance with ``exists`` BCE, ``semantic`` CE and StructureNet's subtree losses
 (``box`` incl. 0.01 sum(size^2) of unmatched slots, ``leaf``, nested ``exists``/``semantic``);
@@ -41,10 +41,9 @@ import torch.nn.functional as F
 from torch import nn
 
 from .batch import DeltaBatch, TreeBatch
-from .chamfer import box_distance
 from .delta import DELETE, IDENTITY_BOX_DELTA, KEEP, ShapeDelta, apply_delta, compute_delta
 from .model_structurenet import TreeDecoder, TreeEncoder, allowed_children, one_hot
-from .nn import (BoxDeltaDecoder, ChildSlotDecoder, Sampler, SetPool, SkipMLP, apply_box_delta_torch,
+from .nn import (BoxDeltaDecoder, box_loss, ChildSlotDecoder, Sampler, SetPool, SkipMLP, apply_box_delta_torch,
                  kl_divergence, match_slots)
 from .pretrained import ConfigDict, PretrainedMixin
 from .quaternion import quat_canonical
@@ -197,14 +196,15 @@ class StructEdit(PretrainedMixin, nn.Module):
         type_loss = F.cross_entropy(self.type_classifier(x[child]), delta.types[child], reduction="sum")
         kept = delta.alive.nonzero()[:, 0]  # (K,)
         pred = self.box_delta_decoder(x[kept])
-        diff_box = box_distance(apply_box_delta_torch(src.boxes[kept], pred),
+        diff_box = box_loss(apply_box_delta_torch(src.boxes[kept], pred),
                                 apply_box_delta_torch(src.boxes[kept], delta.box_deltas[kept])).sum()
-        # additions under kept parts: slots matched to the added subtrees' roots
-        exists, sem_logits, slot_feat = self.add_decoder(x[kept])  # (K, S), (K, S, C), (K, S, F)
+        # additions under kept parts whose label admits children: slots matched to the added roots
+        hosts = (delta.alive & self.allowed[src.sem].any(1)).nonzero()[:, 0]  # (K,)
+        exists, sem_logits, slot_feat = self.add_decoder(x[hosts])  # (K, S), (K, S, C), (K, S, F)
         k, s = exists.shape
         slot_box = self.added_decoder.box(slot_feat.reshape(k * s, -1)).view(k, s, 10)
         row = torch.full((src.num_nodes,), -1, dtype=torch.long)
-        row[kept] = torch.arange(k)
+        row[hosts] = torch.arange(k)
         gt_parent = row[delta.added_parent]  # (A,) ascending: additions are sorted by attachment
         counts = torch.unique_consecutive(gt_parent, return_counts=True)[1].tolist()
         added = delta.added
@@ -281,8 +281,16 @@ class StructEdit(PretrainedMixin, nn.Module):
 
         def decode(i, x):  # kept node i with decoder feature x (1, F)
             pred = self.box_delta_decoder(x)
-            add("diff_box", box_distance(apply_box_delta_torch(boxes[i:i + 1], pred),
+            add("diff_box", box_loss(apply_box_delta_torch(boxes[i:i + 1], pred),
                                          apply_box_delta_torch(boxes[i:i + 1], dboxes[i:i + 1])).sum())
+            for c in children[i]:
+                xc = self.node_decoder(torch.cat([x, z, feats[c][0], feats[c][1],
+                                                  one_hot(torch.tensor([sem[c]]), self.num_sem)], 1))
+                add("type", F.cross_entropy(self.type_classifier(xc), torch.tensor([types[c]]), reduction="sum"))
+                if types[c] == KEEP:
+                    decode(c, xc)
+            if not self.allowed[sem[i]].any():
+                return
             exists, sem_logits, slot_feat = self.add_decoder(x)
             slot_box = self.added_decoder.box(slot_feat[0])  # (S, 10)
             parts = additions.get(i, [])
@@ -300,12 +308,6 @@ class StructEdit(PretrainedMixin, nn.Module):
                         add(key, value)
             add("exists", F.binary_cross_entropy_with_logits(exists[0], matched, reduction="sum"))
             add("box", w * (slot_box[:, 3:6].pow(2).sum(-1) * (1 - matched)).sum())
-            for c in children[i]:
-                xc = self.node_decoder(torch.cat([x, z, feats[c][0], feats[c][1],
-                                                  one_hot(torch.tensor([sem[c]]), self.num_sem)], 1))
-                add("type", F.cross_entropy(self.type_classifier(xc), torch.tensor([types[c]]), reduction="sum"))
-                if types[c] == KEEP:
-                    decode(c, xc)
 
         decode(0, self.root_decoder(torch.cat([z, feats[0][1]], 1)))
         if logvar is not None:
@@ -343,14 +345,14 @@ class StructEdit(PretrainedMixin, nn.Module):
         box_deltas = self.box_delta_decoder(x)
         box_deltas = torch.cat([box_deltas[:, :6], quat_canonical(box_deltas[:, 6:])], 1).double()
         box_deltas[~alive] = torch.from_numpy(IDENTITY_BOX_DELTA)
-        kept = alive.nonzero()[:, 0]
+        kept = (alive & self.allowed[src.sem].any(1)).nonzero()[:, 0]  # kept nodes that admit children
         exists, sem_logits, slot_feat = self.add_decoder(x[kept])  # (K, S), (K, S, C), (K, S, F)
         allowed = self.allowed[src.sem[kept]]  # (K, C)
         sem = sem_logits.masked_fill(~allowed[:, None, :], float("-inf")).argmax(-1)  # (K, S)
         child_alive = alive & (src.parent != torch.arange(src.num_nodes))
         room = MAX_CHILDREN - torch.bincount(src.parent[child_alive], minlength=src.num_nodes)[kept]  # (K,)
         rank = exists.argsort(1, descending=True).argsort(1)
-        accept = (exists > 0) & (rank < room[:, None]) & allowed.any(1)[:, None]
+        accept = (exists > 0) & (rank < room[:, None])
         p, s = accept.nonzero(as_tuple=True)
         parts = self.added_decoder.decode(slot_feat[p, s], sem[p, s], self.allowed, self.taxonomy)
         attach = kept[p].tolist()

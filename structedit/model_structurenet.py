@@ -28,8 +28,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from .batch import TreeBatch, parts_from_flat
-from .chamfer import box_distance
-from .nn import BoxDecoder, ChildSlotDecoder, Sampler, SetPool, SkipMLP, kl_divergence, match_slots
+from .nn import BoxDecoder, box_loss, ChildSlotDecoder, Sampler, SetPool, SkipMLP, kl_divergence, match_slots
 from .pretrained import ConfigDict, PretrainedMixin
 from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape
 from .taxonomy import Taxonomy, load_taxonomy
@@ -133,7 +132,7 @@ class TreeDecoder(nn.Module):
         feat = root_feat
         pred_box = self.box(feat) if root_box is None else root_box
         for d, idx in enumerate(trees.levels):
-            terms["box"] = terms["box"] + box_distance(pred_box, trees.boxes[idx]).sum()
+            terms["box"] = terms["box"] + box_loss(pred_box, trees.boxes[idx]).sum()
             leaf_logit = self.leaf(feat)[:, 0]
             terms["leaf"] = terms["leaf"] + F.binary_cross_entropy_with_logits(
                 leaf_logit, trees.is_leaf[idx].float(), reduction="sum")
@@ -163,7 +162,7 @@ class TreeDecoder(nn.Module):
         """``tree_loss`` of one subtree from its root feature (1, F), recursively node by node."""
         box = self.box(feat)
         terms = {
-            "box": box_distance(box, torch.tensor(part.box, dtype=torch.float32)[None]).sum(),
+            "box": box_loss(box, torch.tensor(part.box, dtype=torch.float32)[None]).sum(),
             "leaf": F.binary_cross_entropy_with_logits(self.leaf(feat)[:, 0], torch.tensor([float(part.is_leaf)]),
                                                        reduction="sum"),
             "exists": feat.new_zeros(()), "semantic": feat.new_zeros(()),

@@ -18,6 +18,7 @@ all sources); evaluation divides raw distances by it.
 """
 from __future__ import annotations
 
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -179,7 +180,8 @@ def _struct_knn(shapes, k, progress, workers):
 
     jobs = [(i, k) for i in range(len(shapes))]
     if workers > 1:
-        with ProcessPoolExecutor(workers, initializer=_init_pool, initargs=(list(shapes),)) as pool:
+        spawn = multiprocessing.get_context("spawn")  # fork can deadlock on torch's / OpenMP's locks
+        with ProcessPoolExecutor(workers, spawn, initializer=_init_pool, initargs=(list(shapes),)) as pool:
             rows = list(tqdm(pool.map(_struct_row, jobs, chunksize=8), total=len(jobs),
                              desc="struct neighbourhoods", disable=not progress))
     else:

@@ -12,23 +12,85 @@ import torch.nn.functional as F
 from scipy.optimize import linear_sum_assignment
 from torch import nn
 
-from .chamfer import box_distance
-from .quaternion import quat_mul
+from .box import CUBE_POINTS, box_points
+from .quaternion import quat_conj, quat_mul, quat_rotate
 
 CHANNELS_PER_GROUP = 8  # the original's GroupNorm(32, 256)
 IDENTITY_QUAT = (1.0, 0.0, 0.0, 0.0)
+GRID_SIZE = round((len(CUBE_POINTS) // 6) ** 0.5)  # box_points: a 5 x 5 grid on each face
 
 
-def group_norm(channels: int) -> nn.GroupNorm:
+class GroupNorm(nn.GroupNorm):
+    """``nn.GroupNorm`` for (n, C) rows, computed as a layer norm over each group (2x faster on CPU)."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, c = x.shape
+        y = F.layer_norm(x.view(n, self.num_groups, c // self.num_groups), (c // self.num_groups,), eps=self.eps)
+        return torch.addcmul(self.bias, y.view(n, c), self.weight)
+
+
+def group_norm(channels: int) -> GroupNorm:
     """GroupNorm with 8 channels per group (one group if ``channels`` is not a multiple of 8)."""
     groups = channels // CHANNELS_PER_GROUP if channels % CHANNELS_PER_GROUP == 0 else 1
-    return nn.GroupNorm(groups, channels)
+    return GroupNorm(groups, channels)
 
 
 def scatter_max(src: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
     """Max of the rows of ``src`` (n, C) per target ``index`` (n,) -> (size, C); empty targets are 0."""
     out = src.new_zeros(size, src.shape[1])
     return out.scatter_reduce(0, index[:, None].expand_as(src), src, "amax", include_self=False)
+
+
+def nearest_grid_point(points: torch.Tensor, boxes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The nearest of the 150 face-grid points of ``box_points(boxes)`` to each point, in closed form.
+
+    points: (B, P, 3), boxes: (B, 10) -> squared distance (B, P), index into the 150 points (B, P).
+    In the box frame a face's 5x5 grid is separable, so the nearest grid point of a face is found by
+    rounding each in-face coordinate; the nearer face of each axis pair is the one on the point's
+    side. O(P) per box instead of the O(P x 150) distance table (same values up to rounding).
+    """
+    quat = F.normalize(boxes[:, 6:10], dim=-1)
+    local = quat_rotate(quat_conj(quat)[:, None, :], points - boxes[:, None, :3])  # (B, P, 3)
+    size = boxes[:, None, 3:6]  # (B, 1, 3)
+    n = GRID_SIZE
+    grid = torch.round(n * local / size.clamp_min(1e-12) + (n - 1) / 2).clamp(0, n - 1)  # (B, P, 3) in-face index
+    in_face = (local - ((grid + 0.5) / n - 0.5) * size).pow(2)  # residual along an in-face axis
+    normal = (local.abs() - 0.5 * size).pow(2)  # residual along a face normal (the near side)
+    per_axis = torch.stack([normal[..., 0] + in_face[..., 1] + in_face[..., 2],
+                            normal[..., 1] + in_face[..., 0] + in_face[..., 2],
+                            normal[..., 2] + in_face[..., 0] + in_face[..., 1]], -1)  # (B, P, 3)
+    d2, axis = per_axis.min(-1)
+    # layout of CUBE_POINTS: face (axis, side -/+) blocks of n*n, in-face (u, v) = remaining axes in order
+    side = (local.gather(-1, axis[..., None])[..., 0] >= 0).long()
+    grid = grid.long()
+    u = torch.where(axis == 0, grid[..., 1], grid[..., 0])
+    v = torch.where(axis == 2, grid[..., 1], grid[..., 2])
+    return d2, (2 * axis + side) * n * n + u * n + v
+
+
+def box_loss(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``chamfer.box_distance`` (same values and gradients), fast. a, b: (B, 10) -> (B,).
+
+    Nearest neighbours come from ``nearest_grid_point`` without gradient; only those (B, 150)
+    pairs are differentiated, instead of a (B, 150, 150) distance table.
+    """
+    pa, wa = box_points(a)  # (B, 150, 3), (B, 150)
+    pb, wb = box_points(b)
+    with torch.no_grad():
+        nearest_b = nearest_grid_point(pa.detach(), b.detach())[1]  # (B, 150)
+        nearest_a = nearest_grid_point(pb.detach(), a.detach())[1]
+    da = (pa - pb.gather(1, nearest_b[..., None].expand_as(pa))).pow(2).sum(-1)  # (B, 150)
+    db = (pb - pa.gather(1, nearest_a[..., None].expand_as(pb))).pow(2).sum(-1)
+    return 0.5 * ((da * wa.detach()).sum(1) + (db * wb.detach()).sum(1))
+
+
+@torch.no_grad()
+def box_cost(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``chamfer.box_distance`` values without gradient, for matching costs. a, b: (B, 10) -> (B,)."""
+    pa, wa = box_points(a)
+    pb, wb = box_points(b)
+    da, db = nearest_grid_point(pa, b)[0], nearest_grid_point(pb, a)[0]  # (B, 150) each
+    return 0.5 * ((da * wa).sum(1) + (db * wb).sum(1))
 
 
 class SkipMLP(nn.Module):
@@ -170,15 +232,14 @@ def match_slots(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: tor
 
     gt_boxes: (C, 10) children grouped by parent; slot_boxes: (P, S, 10); gt_parent: (C,) parent
     row in [0, P) of each child; counts: children per parent in that order (sum C).
-    All costs (``box_distance``) come from one batched call; scipy then runs per parent.
+    All costs (``box_cost``, the values of ``box_distance``) come from one batched call; scipy then
+    runs per parent.
     Returns (C,) long slot of each child.
     """
     c, s = len(gt_boxes), slot_boxes.shape[1]
     if c == 0:
         return torch.zeros(0, dtype=torch.long)
-    with torch.no_grad():
-        cost = box_distance(gt_boxes.repeat_interleave(s, 0), slot_boxes[gt_parent].reshape(c * s, 10))
-    cost = cost.view(c, s).numpy()
+    cost = box_cost(gt_boxes.repeat_interleave(s, 0), slot_boxes[gt_parent].reshape(c * s, 10)).view(c, s).numpy()
     slot = cost.argmin(1)  # right for parents with one child
     start = 0
     for n in counts:

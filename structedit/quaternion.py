@@ -29,11 +29,17 @@ def quat_conj(q):
 
 
 def quat_canonical(q):
-    """The sign of q with w >= 0 (q and -q are the same rotation). q: (..., 4)."""
-    sign = (q[..., :1] >= 0) * 2.0 - 1.0
+    """The sign of q whose first non-zero component (w, then x, y, z) is positive: w >= 0, and
+    for w == 0 (half turns) the tie is broken too, so a rotation has one canonical form.
+    q and -q are the same rotation. q: (..., 4)."""
     if isinstance(q, torch.Tensor):
-        sign = sign.to(q.dtype)
-    return q * sign
+        first = (q != 0).to(torch.uint8).argmax(dim=-1, keepdim=True)
+        lead = torch.gather(q, -1, first)
+        return q * torch.where(lead < 0, -1.0, 1.0).to(q.dtype)
+    q = np.asarray(q)
+    first = (q != 0).argmax(axis=-1)[..., None]
+    lead = np.take_along_axis(q, first, axis=-1)
+    return q * np.where(lead < 0, -1.0, 1.0)
 
 
 def quat_to_matrix(q):

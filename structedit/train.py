@@ -435,6 +435,8 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
         model.load_state_dict(checkpoint["model"])
         optimizer.load_state_dict(checkpoint["optimizer"])
         scheduler.load_state_dict(checkpoint["scheduler"])
+        if settings.schedule == "cosine":  # --steps may re-target the end of a resumed run
+            scheduler.T_max = max(1, total)
         step = checkpoint["step"]
         set_rng_state(checkpoint["rng"][dist_info.rank], device)
     elif dist_info.rank > 0:

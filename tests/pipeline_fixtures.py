@@ -60,21 +60,28 @@ class SegmentationResult:
 
 
 class OracleSegmenter:
-    """Assigns each point to the nearest leaf box surface of a known shape, given in the frame of
-    ``points`` (the cloud the pipeline will segment, which it normalises to the unit sphere)."""
+    """Assigns each point to the nearest leaf box surface of a known shape.
 
-    def __init__(self, shape: Shape, points: np.ndarray):
+    ``pairs``: (shape, points) for every cloud the pipeline will segment, the shape in the frame of
+    its points; a call is matched to its pair by the number of points (and the pipeline's
+    unit-sphere normalisation is undone by ``Frame.fit``). ``unlabelled`` points get -1.
+    """
+
+    def __init__(self, *pairs, unlabelled: int = 0):
         from pipeline.frame import Frame
 
-        self.shape = Frame.fit(points).shape_to_unit(shape)
+        self.shapes = {len(points): Frame.fit(points).shape_to_unit(shape) for shape, points in pairs}
+        self.unlabelled = unlabelled
         self.calls: list[int] = []
 
     def segment(self, points: np.ndarray) -> SegmentationResult:
         from pipeline.backproject import nearest_leaf
 
         self.calls.append(len(points))
-        part = nearest_leaf(self.shape, points)
-        return SegmentationResult(self.shape.copy(), part, part.copy(), part.copy())
+        shape = self.shapes.get(len(points)) or next(iter(self.shapes.values()))
+        part = nearest_leaf(shape, points)
+        part[:self.unlabelled] = -1
+        return SegmentationResult(shape.copy(), part, part.copy(), part.copy())
 
 
 def tiny_editor(seed: int = 0):
@@ -118,3 +125,15 @@ class DeltaEditor:
     def decode_delta(self, sources, z):
         return [ShapeDelta(self.delta.types.copy(), self.delta.box_deltas.copy(),
                            [(i, p.copy()) for i, p in self.delta.added]) for _ in sources]
+
+
+def tiny_segmenter(seed: int = 0):
+    """A randomly initialised tiny ``PartSegmenter`` (segmentation's tiny network, 256 points)."""
+    import torch
+
+    from segmentation.network import PartSegNet
+    from segmentation.segmenter import PartSegmenter
+    from segmentation.train import tiny_config
+
+    torch.manual_seed(seed)
+    return PartSegmenter(PartSegNet(tiny_config(n_points=256)).eval())

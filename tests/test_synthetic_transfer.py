@@ -1,5 +1,4 @@
 """Edit-transfer tuples: the variant rule per column and the sampling constraints."""
-import numpy as np
 import pytest
 
 from structedit.shape import shapes_equal

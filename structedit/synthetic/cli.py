@@ -12,7 +12,8 @@ from .variants import KINDS, NUM_VARIANTS
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="structedit synth", description=__doc__.split(":", 1)[1].strip())
+    parser = argparse.ArgumentParser(prog="structedit synth",
+                                     description="Write the synthetic chair/sofa/stool dataset.")
     parser.add_argument("--out", required=True, help="output folder (new or empty, unless --overwrite)")
     parser.add_argument("--sources", type=int, default=200, help="source shapes per kind (96 variants each)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the parameters and the transfer tuples")

@@ -105,7 +105,7 @@ def write_dataset(out: str | os.PathLike, sources: int, seed: int = 0, kinds: Se
     kinds = list(dict.fromkeys(check_kind(k) for k in kinds))
     if not kinds:
         raise ValueError("no kinds to generate")
-    workers = os.cpu_count() or 1 if workers is None else workers
+    workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
     out = Path(out)

@@ -1,0 +1,97 @@
+"""Speed and memory of the main job on a 10,000-point cloud with 8 edits (bundled weights, CPU).
+
+- ``edit_pointcloud cloud.ply -n 8`` as a fresh process (start-up, imports, model loading, writing
+  8 clouds, shapes, preview and summary), with and without the preview; peak RSS of the child;
+- a warm ``EditPipeline.generate(cloud, n=8)`` in this process (models loaded, one warm-up run),
+  split into its steps (segment, propose deltas, apply + back-project); peak RSS of this process.
+
+``python benchmarks/pipeline_speed.py [--runs 3]``
+"""
+from __future__ import annotations
+
+import argparse
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "examples"))
+from results import append_result  # noqa: E402
+
+N_POINTS = 10_000
+
+
+def make_cloud(path: Path) -> None:
+    """The examples' chair (test source 190), sampled with 10,000 points."""
+    import make_examples
+
+    make_examples.N_POINTS = N_POINTS
+    from pipeline.pointcloud_io import write_cloud
+
+    write_cloud(make_examples.example_cloud(make_examples.example_shape(*make_examples.CLOUDS["chair.ply"]), 0), path)
+
+
+def time_command(argv: list[str], runs: int) -> tuple[float, float]:
+    """Median wall seconds of ``argv`` and the children's peak RSS (MiB)."""
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3)
+    args = parser.parse_args(argv)
+    work = Path(tempfile.mkdtemp(prefix="pipeline_speed_"))
+    cloud = work / "chair10k.ply"
+    make_cloud(cloud)
+    exe = str(Path(sys.executable).with_name("edit_pointcloud"))
+    base = [exe, str(cloud), "-n", "8", "--seed", "0", "--overwrite"]
+    cli_full, rss_full = time_command(base + ["--out", str(work / "a")], args.runs)
+    cli_bare, rss_bare = time_command(base + ["--out", str(work / "b"), "--no-preview"], args.runs)
+
+    from pipeline import EditPipeline
+
+    start = time.perf_counter()
+    pipe = EditPipeline.from_pretrained()
+    pipe.load()
+    load_s = time.perf_counter() - start
+    source_cloud = pipe.read(cloud)
+    pipe.generate(source_cloud, n=8, seed=0)  # warm-up
+    warm, steps = [], {"segment": [], "propose deltas": [], "apply + back-project": []}
+    for i in range(max(args.runs, 5)):
+        t0 = time.perf_counter()
+        source = pipe.segment(source_cloud, seed=i)
+        t1 = time.perf_counter()
+        deltas = pipe.propose_deltas(source.shape, 8, seed=i)
+        t2 = time.perf_counter()
+        pipe.apply(source, deltas, seed=i)
+        t3 = time.perf_counter()
+        warm.append(t3 - t0)
+        for k, v in zip(steps, (t1 - t0, t2 - t1, t3 - t2)):
+            steps[k].append(v)
+    rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    med = statistics.median
+    table = "| measurement | value |\n|---|---|\n" + "\n".join([
+        f"| `edit_pointcloud` 10k points, 8 edits, whole command (median of {args.runs}) | {cli_full:.2f} s |",
+        f"| the same with `--no-preview` | {cli_bare:.2f} s |",
+        f"| peak RSS of the command | {max(rss_full, rss_bare):.0f} MiB |",
+        f"| loading the segmenter and StructEdit in-process | {load_s:.2f} s |",
+        f"| warm `EditPipeline.generate(cloud, n=8)` (median of {len(warm)}) | {med(warm):.3f} s |",
+        *[f"| - {k} | {med(v):.3f} s |" for k, v in steps.items()],
+        f"| peak RSS of the warm process | {rss_self:.0f} MiB |",
+    ])
+    append_result("Pipeline: edit_pointcloud speed and memory (10,000 points, 8 edits)",
+                  "python " + " ".join(["benchmarks/pipeline_speed.py", *(argv or sys.argv[1:])]), table)
+
+
+if __name__ == "__main__":
+    main()

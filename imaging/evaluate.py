@@ -1,0 +1,146 @@
+"""``structedit evaluate --task image --data DIR --json OUT [--limit N]``: images -> structure errors.
+
+On renders of a synthetic folder's test shapes from viewpoints never used in training (elevations
+40-50 degrees, ``augment.TEST_VIEWS``, above every training view; one seeded view per shape; grey
+shaded boxes on white, the look of a plain product photo), three methods predict a ``Shape``:
+
+- ``encoder``: ``ImageToStructure.predict`` (crop by the border colour, encode, decode);
+- ``nearest``: the training shape whose render is nearest to the test image (L2 between 32 x 32
+  grey crops, each standardised to zero mean and unit norm), over a gallery of ``--gallery``
+  distinct training shapes per kind with ``--gallery-views`` training-range views each, rendered in
+  the same style;
+- ``ceiling``: StructureNet's own reconstruction of the true shape (decode(encode(true))).
+
+Errors: ``geo_distance(true, predicted)`` and ``struct_distance(true, predicted)`` (unmatched nodes
+over the true tree's), averaged over the shapes. Shapes are the distinct shapes of each kind's test
+split (sofas and stools repeat variants) in a seeded order; ``--limit N`` takes the first N of each
+kind. The JSON is ``{method: {"geo": float, "st": float}}``; a markdown table is printed.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Callable, Sequence
+
+import numpy as np
+
+from structedit.shape import Shape
+
+from .augment import TEST_VIEWS, TRAIN_VIEWS, ViewRange
+from .image_io import crop_to_foreground
+
+METHODS = ("encoder", "nearest", "ceiling")
+EVAL_SIZE = 128  # side of the test renders
+DESCRIPTOR_SIZE = 32
+
+
+def distinct_entries(dataset, limit: int | None, seed: int) -> list[tuple[str, str]]:
+    """(kind, id) of the distinct shapes of each kind, seeded order, the first ``limit`` per kind."""
+    rng = np.random.default_rng(seed)
+    chosen = []
+    for kind in dataset.kinds:
+        ids = [i for i in dataset.ids(kind) if dataset.first_identical(kind, i) == i]
+        ids = [ids[j] for j in rng.permutation(len(ids))]
+        chosen += [(kind, i) for i in ids[:limit]]
+    return chosen
+
+
+def photo_render(shape: Shape, rng: np.random.Generator, views: ViewRange, size: int = EVAL_SIZE) -> np.ndarray:
+    """(size, size, 3) uint8: grey shaded boxes on white from a view drawn from ``views``."""
+    from .render import render_shape
+
+    return render_shape(shape, views.sample(rng), size, colors="shaded", edges=False, supersample=1)
+
+
+def image_descriptor(images: np.ndarray) -> np.ndarray:
+    """(N, H, W, 3) uint8 -> (N, 32*32) grey crops, zero mean and unit norm per image."""
+    grey = np.stack([crop_to_foreground(im, DESCRIPTOR_SIZE).mean(-1).ravel() for im in images])
+    grey -= grey.mean(1, keepdims=True)
+    return grey / np.maximum(np.linalg.norm(grey, axis=1, keepdims=True), 1e-9)
+
+
+def nearest_shapes(query: np.ndarray, gallery: np.ndarray, gallery_shape: np.ndarray) -> np.ndarray:
+    """Index of the shape of the nearest gallery descriptor for each query. (Q, F), (G, F), (G,) -> (Q,)."""
+    d = (query ** 2).sum(1)[:, None] - 2 * query @ gallery.T + (gallery ** 2).sum(1)[None]
+    return gallery_shape[d.argmin(1)]
+
+
+def mean_errors(truth: Sequence[Shape], predicted: Sequence[Shape]) -> dict[str, float]:
+    """{"geo", "st"}: mean geo_distance and struct_distance of each true shape to its prediction."""
+    from structedit.distances import geo_distance, struct_distance
+
+    geo = [geo_distance(t, p) for t, p in zip(truth, predicted)]
+    st = [struct_distance(t, p) for t, p in zip(truth, predicted)]
+    return {"geo": float(np.mean(geo)), "st": float(np.mean(st))}
+
+
+def evaluate(model, test_shapes: Sequence[Shape], gallery_shapes: Sequence[Shape], seed: int = 0,
+             gallery_views: int = 2, batch_size: int = 64,
+             progress: Callable = lambda it, **kw: it) -> dict[str, dict[str, float]]:
+    """Errors of the three methods; ``model`` is an ``ImageToStructure``."""
+    images = np.stack([photo_render(s, np.random.default_rng([seed, 0, i]), TEST_VIEWS)
+                       for i, s in enumerate(progress(test_shapes, desc="test renders"))])
+    gallery = np.stack([photo_render(s, np.random.default_rng([seed, 1, i, v]), TRAIN_VIEWS)
+                        for i, s in enumerate(progress(gallery_shapes, desc="gallery renders"))
+                        for v in range(gallery_views)])
+    owner = np.repeat(np.arange(len(gallery_shapes)), gallery_views)
+    nearest = nearest_shapes(image_descriptor(images), image_descriptor(gallery), owner)
+    encoded = []
+    for i in progress(range(0, len(images), batch_size), desc="encoder"):
+        encoded += model.predict_batch(list(images[i:i + batch_size]))
+    ceiling = []
+    for i in range(0, len(test_shapes), batch_size):
+        ceiling += model.structurenet.reconstruct(list(test_shapes[i:i + batch_size]))
+    return {"encoder": mean_errors(test_shapes, encoded),
+            "nearest": mean_errors(test_shapes, [gallery_shapes[j] for j in nearest]),
+            "ceiling": mean_errors(test_shapes, ceiling)}
+
+
+def markdown_table(results: dict[str, dict[str, float]]) -> str:
+    rows = ["| method | geo | st |", "|---|---|---|"]
+    rows += [f"| {m} | {r['geo']:.4f} | {r['st']:.4f} |" for m, r in results.items()]
+    return "\n".join(rows)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="structedit evaluate --task image", description=__doc__.split("\n\n")[0])
+    p.add_argument("--task", default="image", choices=["image"], help="accepted and ignored")
+    p.add_argument("--data", required=True, help="a `structedit synth` folder")
+    p.add_argument("--json", required=True, help="results file to write")
+    p.add_argument("--limit", type=int, default=None, help="test shapes per kind (default all distinct)")
+    p.add_argument("--weights", help="image encoder weights (default: bundled image_encoder)")
+    p.add_argument("--structurenet", help="StructureNet weights (default: the encoder's target)")
+    p.add_argument("--gallery", type=int, default=1000, help="distinct training shapes per kind for `nearest`")
+    p.add_argument("--gallery-views", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    return p
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(list(argv))
+    if args.limit is not None and args.limit < 1:
+        raise ValueError(f"--limit must be at least 1, got {args.limit}")
+    import torch
+    from tqdm import tqdm
+
+    from structedit.atomic import atomic_write_text
+    from structedit.datasets import SynthDataset
+
+    from .image_to_structure import ImageToStructure
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    test = SynthDataset(args.data, "test")
+    train = SynthDataset(args.data, "train")
+    test_shapes = [test.load(k, i) for k, i in distinct_entries(test, args.limit, args.seed)]
+    gallery_shapes = [train.load(k, i) for k, i in distinct_entries(train, args.gallery, args.seed + 1)]
+    if not test_shapes:
+        raise ValueError(f"{args.data}: the test split is empty")
+    model = ImageToStructure.from_pretrained(args.weights, args.structurenet)
+    results = evaluate(model, test_shapes, gallery_shapes, args.seed, args.gallery_views,
+                       progress=lambda it, **kw: tqdm(it, mininterval=10, **kw))
+    atomic_write_text(args.json, json.dumps(results, indent=1))
+    print(f"{len(test_shapes)} test shapes, gallery of {len(gallery_shapes)} training shapes")
+    print(markdown_table(results))
+    return 0

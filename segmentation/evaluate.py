@@ -1,0 +1,109 @@
+"""Evaluate the segmenter on randomised clouds of a ``structedit synth`` folder's test split.
+
+``structedit evaluate --task segment --data DIR --json OUT [--limit N] [--model PATH]`` writes
+``{"miou", "map", "geo", "st", ...}``: PartNet's semantic mIoU and mAP@0.5 (``metrics``) on the
+points of each cloud, and the mean ``geo_distance`` / ``struct_distance`` from the true tree (moved
+into the cloud's frame) to the recovered one. Test clouds have the training randomisation
+(``CloudConfig`` defaults, no anisotropic stretch) at ``--points`` points; shape i uses the random
+stream ``(seed, i)``, so a run is reproducible. ``--limit`` picks shapes round-robin over the kinds
+from a seeded permutation of each kind's test ids.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .clouds import CloudConfig, leaf_classes, make_cloud, transform_shape
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="structedit evaluate --task segment", description=__doc__.splitlines()[0])
+    p.add_argument("--task", default="segment", help="accepted and ignored (the dispatcher's argument)")
+    p.add_argument("--data", required=True, help="a `structedit synth` folder")
+    p.add_argument("--json", required=True, help="output JSON file")
+    p.add_argument("--limit", type=int, default=300, help="number of test shapes")
+    p.add_argument("--model", default=None, help="segmenter weights (default: the bundled ones)")
+    p.add_argument("--points", type=int, default=4096, help="points per test cloud")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    return p
+
+
+def pick_entries(dataset, limit: int, seed: int) -> list[tuple[str, str]]:
+    """``limit`` (kind, id) pairs: a seeded permutation per kind, taken round-robin over the kinds."""
+    rng = np.random.default_rng(seed)
+    per_kind = [[(k, dataset.ids(k)[j]) for j in rng.permutation(len(dataset.ids(k)))] for k in dataset.kinds]
+    picked = []
+    for row in range(max(map(len, per_kind), default=0)):
+        picked += [ids[row] for ids in per_kind if row < len(ids)]
+    return picked[:limit]
+
+
+def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0,
+                       progress: bool = True) -> dict:
+    """Metrics of ``segmenter`` over the clouds of ``entries`` (see the module docstring)."""
+    from tqdm import tqdm
+
+    from structedit.distances import geo_distance, struct_distance
+
+    from .metrics import InstanceAP, SemanticIoU
+
+    classes = leaf_classes(dataset.taxonomy)
+    class_of_sem = {dataset.taxonomy.id(p): c + 1 for c, p in enumerate(classes)}
+    sem_iou, inst_ap = SemanticIoU(len(classes)), InstanceAP(len(classes))
+    geo, st, per_kind = [], [], {}
+    cfg = CloudConfig(n_points=points)
+    for i, (kind, shape_id) in enumerate(tqdm(entries, desc="segment", disable=not progress, mininterval=10)):
+        shape = dataset.load(kind, shape_id)
+        cloud = make_cloud(shape, np.random.default_rng([seed, i]), cfg)
+        truth = transform_shape(shape, cloud.transform)
+        result = segmenter.segment(cloud.points, seed=i)
+        pred_class = np.array([class_of_sem[s] for s in result.semantic])
+        sem_iou.update(pred_class, cloud.semantic)
+        leaf_cls = np.array([class_of_sem[truth.taxonomy.id(p)] for p, q in result.shape.walk() if q.is_leaf])
+        gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
+        true_cls = np.array([class_of_sem[truth.taxonomy.id(p)] for p, q in truth.walk() if q.is_leaf])
+        inst_ap.update(result.instance[None] == np.arange(len(leaf_cls))[:, None], leaf_cls, result.confidence,
+                       cloud.leaf[None] == gt_ids[:, None], true_cls[gt_ids], cloud.semantic == 0)
+        geo.append(geo_distance(truth, result.shape))
+        st.append(struct_distance(truth, result.shape))
+        per_kind.setdefault(kind, []).append((geo[-1], st[-1]))
+
+    def clean(values):
+        return {c.rsplit("/", 1)[-1]: (None if math.isnan(v) else float(v)) for c, v in zip(classes, values)}
+
+    return {
+        "miou": sem_iou.miou(), "map": inst_ap.map(), "geo": float(np.mean(geo)), "st": float(np.mean(st)),
+        "n": len(entries), "points": points, "seed": seed,
+        "per_class_iou": clean(sem_iou.per_class()), "per_class_ap": clean(inst_ap.per_class()),
+        "per_kind": {k: {"n": len(v), "geo": float(np.mean([g for g, _ in v])), "st": float(np.mean([s for _, s in v]))}
+                     for k, v in per_kind.items()},
+    }
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(list(argv))
+    import torch
+
+    from structedit.atomic import atomic_write_text
+    from structedit.datasets import SynthDataset
+
+    from .segmenter import PartSegmenter
+
+    if args.limit < 1 or args.points < 16:
+        raise ValueError("--limit must be positive and --points at least 16")
+    torch.set_num_threads(args.threads)
+    dataset = SynthDataset(args.data, "test")
+    entries = pick_entries(dataset, args.limit, args.seed)
+    if not entries:
+        raise ValueError(f"{args.data}: the test split is empty")
+    segmenter = PartSegmenter.from_pretrained(args.model)
+    result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed)
+    result["model"] = args.model or "bundled"
+    atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
+    print(json.dumps({k: result[k] for k in ("miou", "map", "geo", "st", "n")}))
+    return 0

@@ -1,0 +1,109 @@
+"""PartNet's segmentation metrics (reference §C.3), accumulated over a test set.
+
+- ``SemanticIoU``: per class, intersection and union summed over all shapes, points whose ground
+  truth is 0 ("other") ignored; part IoU = I / U; mIoU = mean over the classes with a union
+  (PartNet's "category mean IoU" over classes 1..C).
+- ``InstanceAP``: per shape, predictions in decreasing confidence are each matched to the unused
+  ground-truth instance of the same label with the largest IoU, computed after removing the
+  prediction's points whose ground truth is "other"; IoU > 0.5 (strictly) is a true positive and
+  uses that ground truth, otherwise a false positive. Per category, TP/FP of all shapes are sorted
+  by confidence into a precision/recall curve; AP = the mean over recall thresholds 0, 0.01, ..., 1
+  of the largest precision at recall >= the threshold (101 points; 0 where no recall reaches it).
+  Categories without ground truth are left out; mAP = the mean AP of the others.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+IOU_THRESHOLD = 0.5
+
+
+class SemanticIoU:
+    """Accumulates per-class intersection and union over shapes; classes 1..num_classes."""
+
+    def __init__(self, num_classes: int):
+        self.num_classes = num_classes
+        self.intersection = np.zeros(num_classes + 1)
+        self.union = np.zeros(num_classes + 1)
+
+    def update(self, pred: np.ndarray, gt: np.ndarray) -> None:
+        """pred, gt: (N,) class ids (gt 0 = other, ignored)."""
+        pred, gt = np.asarray(pred).ravel(), np.asarray(gt).ravel()
+        keep = gt > 0
+        pred, gt = pred[keep], gt[keep]
+        c = np.arange(1, self.num_classes + 1)[:, None]
+        p, g = pred[None] == c, gt[None] == c  # (C, N')
+        self.intersection[1:] += (p & g).sum(axis=1)
+        self.union[1:] += (p | g).sum(axis=1)
+
+    def per_class(self) -> np.ndarray:
+        """(C,) IoU of classes 1..C, NaN where a class never occurred."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(self.union[1:] > 0, self.intersection[1:] / np.maximum(self.union[1:], 1), np.nan)
+
+    def miou(self) -> float:
+        iou = self.per_class()
+        return float(np.nanmean(iou)) if np.isfinite(iou).any() else float("nan")
+
+
+def average_precision(tp: np.ndarray, conf: np.ndarray, n_gt: int) -> float:
+    """101-point interpolated AP. tp: (P,) bool per prediction, conf: (P,) its confidence,
+    n_gt: ground-truth instances of the category (> 0)."""
+    if n_gt <= 0:
+        raise ValueError("AP needs at least one ground-truth instance")
+    if len(tp) == 0:
+        return 0.0
+    order = np.argsort(-np.asarray(conf), kind="stable")
+    hits = np.asarray(tp, dtype=np.float64)[order]
+    tp_sum = np.cumsum(hits)
+    fp_sum = np.cumsum(1 - hits)
+    recall = tp_sum / n_gt
+    precision = tp_sum / (tp_sum + fp_sum)
+    ap = 0.0
+    for t in np.linspace(0, 1, 101):
+        reached = recall >= t - 1e-12
+        ap += precision[reached].max() if reached.any() else 0.0
+    return ap / 101
+
+
+class InstanceAP:
+    """Accumulates per-category true/false positives of instance predictions over shapes."""
+
+    def __init__(self, num_classes: int):
+        self.num_classes = num_classes
+        self.tp = [[] for _ in range(num_classes + 1)]
+        self.conf = [[] for _ in range(num_classes + 1)]
+        self.n_gt = np.zeros(num_classes + 1, dtype=np.int64)
+
+    def update(self, pred_masks: np.ndarray, pred_labels: np.ndarray, pred_conf: np.ndarray,
+               gt_masks: np.ndarray, gt_labels: np.ndarray, gt_other: np.ndarray) -> None:
+        """One shape. pred_masks: (P, N) bool, pred_labels: (P,) in 1..C, pred_conf: (P,);
+        gt_masks: (G, N) bool, gt_labels: (G,) in 1..C; gt_other: (N,) bool, ground truth "other"."""
+        pred_masks = np.asarray(pred_masks, dtype=bool).reshape(len(pred_labels), -1)
+        gt_masks = np.asarray(gt_masks, dtype=bool).reshape(len(gt_labels), -1)
+        pred_masks = pred_masks & ~np.asarray(gt_other, dtype=bool)[None]
+        for c in gt_labels:
+            self.n_gt[c] += 1
+        used = np.zeros(len(gt_labels), dtype=bool)
+        inter = pred_masks.astype(np.float64) @ gt_masks.T.astype(np.float64)  # (P, G)
+        union = pred_masks.sum(1)[:, None] + gt_masks.sum(1)[None] - inter
+        iou = np.where(union > 0, inter / np.maximum(union, 1), 0.0)
+        for p in np.argsort(-np.asarray(pred_conf), kind="stable"):
+            c = int(pred_labels[p])
+            candidates = np.flatnonzero((np.asarray(gt_labels) == c) & ~used)
+            hit = False
+            if len(candidates):
+                best = candidates[np.argmax(iou[p, candidates])]
+                if iou[p, best] > IOU_THRESHOLD:
+                    used[best] = hit = True
+            self.tp[c].append(hit)
+            self.conf[c].append(float(pred_conf[p]))
+
+    def per_class(self) -> np.ndarray:
+        """(C,) AP of classes 1..C, NaN for classes without ground truth."""
+        return np.array([average_precision(np.array(self.tp[c]), np.array(self.conf[c]), int(self.n_gt[c]))
+                         if self.n_gt[c] > 0 else np.nan for c in range(1, self.num_classes + 1)])
+
+    def map(self) -> float:
+        ap = self.per_class()
+        return float(np.nanmean(ap)) if np.isfinite(ap).any() else float("nan")

@@ -1,0 +1,168 @@
+"""``PartSegmenter``: a point cloud of any size and scale -> part hierarchy + per-point parts.
+
+``segment(points)`` in numbered steps:
+
+1. normalise: bounding-box centre to the origin, farthest point at radius 1 (the synthetic shapes
+   are unit-sphere normalised with y up, as PartNet; the input is assumed upright, y up);
+2. subsample ``config.n_points`` points at random (seeded; with repeats if the cloud is smaller);
+3. run the network: per-point semantics, K + 1 masks, per-mask confidence;
+4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
+   points is dropped (its points become "other"); a mask's label is the leaf class of largest
+   summed semantic probability over its points (PartNet's rule, never "other");
+5. every input point takes the instance of its nearest subsampled point;
+6. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
+   frame, then mapped back to the input's frame; points the network called "other" (outliers)
+   are given the part of their nearest labelled point, so ``point_part`` is always valid.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
+from structedit.shape import Shape
+from structedit.taxonomy import Taxonomy, load_taxonomy
+
+from .clouds import leaf_classes, normalize_points
+from .hierarchy import shape_from_instances
+from .network import PartSegNet, SegmenterConfig
+
+DEFAULT_WEIGHTS = "segmenter"
+MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
+
+
+@dataclass
+class SegmentationResult:
+    """shape: the recovered hierarchy in the input's frame;
+    point_part: (N,) index into ``shape.parts()`` (pre-order) of each point's leaf (always valid);
+    semantic: (N,) taxonomy semantic id of each point's leaf label;
+    instance: (N,) index into ``shape.leaves()`` of each point's leaf, -1 where the network said
+    "other" (outliers; they still have a ``point_part``);
+    confidence: (L,) the network's confidence of each leaf in ``shape.leaves()`` order."""
+
+    shape: Shape
+    point_part: np.ndarray
+    semantic: np.ndarray
+    instance: np.ndarray
+    confidence: np.ndarray
+
+
+def resolve_weights(name_or_path: str | os.PathLike | None) -> Path:
+    """A checkpoint path, or a bundled name under ``segmentation/weights`` (default ``segmenter``)."""
+    name = DEFAULT_WEIGHTS if name_or_path is None else str(name_or_path)
+    if Path(name).is_file():
+        return Path(name)
+    if "/" not in name and os.sep not in name:
+        bundled = resources.files("segmentation") / "weights" / f"{name.removesuffix('.pt')}.pt"
+        if bundled.is_file():
+            return Path(str(bundled))
+    raise FileNotFoundError(f"no segmenter weights {name}: not a file and not a bundled name ({DEFAULT_WEIGHTS})")
+
+
+class PartSegmenter:
+    """The trained network plus the post-processing that turns its masks into a ``Shape``."""
+
+    def __init__(self, model: PartSegNet, taxonomy: Taxonomy | None = None, min_points: int = MIN_POINTS):
+        self.model = model.eval()
+        self.config: SegmenterConfig = model.config
+        self.taxonomy = taxonomy or load_taxonomy("synthetic")
+        self.classes = leaf_classes(self.taxonomy)
+        if len(self.classes) != self.config.num_classes:
+            raise ValueError(f"the network has {self.config.num_classes} classes, taxonomy "
+                             f"{self.taxonomy.name} {len(self.classes)} leaf labels")
+        self.min_points = min_points
+
+    @classmethod
+    def from_pretrained(cls, name_or_path: str | os.PathLike | None = None) -> "PartSegmenter":
+        """Load weights (``torch.load(weights_only=True)``): a path or a bundled name."""
+        data = load_checkpoint(resolve_weights(name_or_path), "PartSegNet")
+        model = PartSegNet(SegmenterConfig.from_dict(data["config"]))
+        model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["model"].items()})
+        return cls(model)
+
+    def save_pretrained(self, path: str | os.PathLike, half: bool = True) -> None:
+        save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half))
+
+    @torch.no_grad()
+    def predict(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """points: (n, 3) normalised, random order -> semantic probabilities (n, C+1), mask
+        probabilities (n, K+1), confidences (K,)."""
+        out = self.model(torch.as_tensor(points, dtype=torch.float32)[None])
+        return (out["sem_logits"][0].softmax(-1).numpy(), out["mask_logits"][0].softmax(-1).numpy(),
+                out["conf"][0].numpy())
+
+    def segment(self, points: np.ndarray, seed: int = 0) -> SegmentationResult:
+        """points: (N, 3), any count and scale, y up -> ``SegmentationResult``."""
+        points = np.asarray(points, dtype=np.float64)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+            raise ValueError(f"expected an (N, 3) array of points with N >= 1, got shape {points.shape}")
+        if not np.isfinite(points).all():
+            raise ValueError("points hold NaN or infinite coordinates")
+        # 1-2. normalise and subsample
+        norm, centre, scale = normalize_points(points)
+        rng = np.random.default_rng(seed)
+        n = self.config.n_points
+        if len(points) >= n:
+            sub = rng.permutation(len(points))[:n]
+        else:
+            sub = rng.permutation(np.concatenate([np.arange(len(points)), rng.integers(len(points), size=n - len(points))]))
+        # 3. network
+        sem_prob, mask_prob, conf = self.predict(norm[sub])
+        # 4. instances on the subsample
+        inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
+        # 5. every input point takes its nearest subsampled point's instance
+        _, nearest = cKDTree(norm[sub]).query(norm)
+        instance = inst_sub[nearest]
+        # 6. hierarchy, mapped back to the input frame
+        shape, point_part = shape_from_instances(norm, instance, [self.classes[c - 1] for c in labels], self.taxonomy)
+        for _, part in shape.walk():
+            box = part.box.copy()
+            box[:3] = box[:3] * scale + centre
+            box[3:6] *= scale
+            part.box = box
+        labelled = np.flatnonzero(point_part >= 0)
+        if len(labelled) < len(points):
+            _, near = cKDTree(norm[labelled]).query(norm[point_part < 0])
+            point_part[point_part < 0] = point_part[labelled[near]]
+        parts = shape.parts()
+        paths = [p for p, _ in shape.walk()]
+        leaf_of_part = np.full(len(parts), -1)
+        leaf_parts = [k for k, p in enumerate(parts) if p.is_leaf]
+        leaf_of_part[leaf_parts] = np.arange(len(leaf_parts))
+        sem_of_part = np.array([self.taxonomy.id(p) for p in paths])
+        confidence = np.zeros(len(leaf_parts))
+        for i in range(len(labels)):
+            hit = point_part[instance == i]
+            if len(hit):
+                leaf = leaf_of_part[hit[0]]
+                confidence[leaf] = max(confidence[leaf], inst_conf[i])
+        return SegmentationResult(shape, point_part, sem_of_part[point_part],
+                                  np.where(instance >= 0, leaf_of_part[point_part], -1), confidence)
+
+    def _instances(self, sem_prob: np.ndarray, mask_prob: np.ndarray, conf: np.ndarray):
+        """-> instance id per subsampled point (n,) (-1 = other), label (1..C) and confidence per
+        instance. Falls back to one instance per predicted class when no mask is valid."""
+        k = mask_prob.shape[1] - 1
+        assign = mask_prob.argmax(axis=1)
+        instance = np.full(len(assign), -1, dtype=np.int64)
+        labels, confs = [], []
+        for m in range(k):
+            idx = np.flatnonzero(assign == m)
+            if len(idx) < self.min_points:
+                continue
+            instance[idx] = len(labels)
+            labels.append(int(sem_prob[idx, 1:].sum(axis=0).argmax()) + 1)
+            confs.append(float(conf[m]))
+        if not labels:  # degenerate output: one part per predicted class
+            cls = sem_prob[:, 1:].argmax(axis=1) + 1
+            for c in np.unique(cls):
+                instance[cls == c] = len(labels)
+                labels.append(int(c))
+                confs.append(0.0)
+        return instance, labels, np.asarray(confs)

@@ -1,0 +1,495 @@
+"""``structedit evaluate``: the paper's edit reconstruction, generation and transfer errors (Tables 1-3).
+
+On the test split of a folder written by ``structedit synth``, for StructEdit, StructureNet and the
+Identity baseline, every distance divided by the neighbourhood radius r_N:
+
+- ``--task recon`` (Table 1, E_r): for each source and each of its neighbours, StructEdit encodes the
+  true delta, decodes it (with the mean code) against the source and applies it; StructureNet
+  reconstructs the neighbour itself (encode to the mean, decode); Identity returns the source.
+  The error is the distance from the neighbour to the result.
+- ``--task generate`` (Table 2, E_q / E_c / E_qc): ``--samples`` (100) shapes per source: StructEdit
+  ``generate`` (z ~ N(0, I)); StructureNet decodes enc(source) + sigma N(0, I) for each ``--sigmas``
+  (0.2, 0.5, 1.0); Identity is the source alone. With M[k, j] the distance between neighbour k and
+  sample j: quality E_q = mean_j min_k M, coverage E_c = mean_k min_j M, E_qc = E_q + E_c; each
+  averaged over the sources. The structural distance divides the unmatched nodes by the sample's
+  nodes for quality and by the neighbour's for coverage (as the original).
+- ``--task transfer`` (Table 3, E_t): for the dataset's (A, B, C, D) tuples of the columns chair,
+  sofa, stool, chair->sofa, chair->stool: StructEdit encodes delta(A -> B) with A, decodes it against
+  C and applies it; StructureNet decodes z_B - z_A + z_C; Identity returns C. The error is the
+  distance from D.
+- ``--task segment`` / ``--task image`` run ``segmentation.evaluate`` / ``imaging.evaluate`` with
+  the other arguments.
+
+Choices (the paper is silent; the original's radii are precomputed constants):
+
+- Sources are the distinct shapes of each kind's test split (sofas and stools repeat variants), in
+  a seeded random order; ``--limit N`` takes the first N sources (or tuples) of each column.
+- The neighbourhood of a source is its synthetic block (the 96 variants of its source, the
+  training neighbourhood): ``--neighbors`` (20) distinct variants other than the source itself,
+  drawn with a seed; a block with fewer has them all (stools: 7, sofas: 23).
+- r_N is computed on the test split: the mean distance from the first ``--radius-sources`` (100)
+  sources of each kind to their neighbours, pooled over the kinds (one radius per dataset, as the
+  paper's), geometric d_geo(neighbour, source) and structural ``struct_distance(neighbour,
+  source)`` (unmatched nodes over the neighbour's); generation quality uses the structural radius
+  with the source's node count instead. So the Identity recon error is 1 by construction when the
+  sources evaluated are the radius sources.
+- Distances: ``geo_distance`` (2048 points on the leaf boxes) and ``struct_distance``.
+
+The JSON is ``{method: {column: {"geo": float, "st": float}}}`` (E_qc for ``generate``); the tables
+are printed as markdown.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+TASKS = ("recon", "generate", "transfer", "segment", "image")
+DELEGATED = {"segment": "segmentation.evaluate", "image": "imaging.evaluate"}
+TRANSFER_COLUMNS = ("chair", "sofa", "stool", "chair->sofa", "chair->stool")
+DEFAULT_MODELS = {
+    "recon": ("structedit_vae", "structurenet_ae"),
+    "generate": ("structedit_vae", "structurenet_vae"),
+    "transfer": ("structedit_vae", "structurenet_vae"),
+}
+FALLBACK = {"structurenet_vae": "structurenet_ae", "structedit_vae": "structedit_ae"}
+IDENTITY = "Identity"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="structedit evaluate", description=__doc__.split("\n\n")[0])
+    p.add_argument("--task", required=True, choices=TASKS)
+    p.add_argument("--json", required=True, metavar="OUT", help="write {method: {column: {geo, st}}} here")
+    p.add_argument("--data", required=True, help="a folder written by `structedit synth` (its test split)")
+    p.add_argument("--model", nargs="+", metavar="NAME_OR_PATH",
+                   help="StructEdit / StructureNet checkpoints or bundled names (default: the bundled "
+                        "structedit_vae and structurenet_ae (recon) or structurenet_vae)")
+    p.add_argument("--limit", type=int, help="evaluate the first N sources / tuples of each column")
+    p.add_argument("--kinds", nargs="+", help="kinds to evaluate (default: all of the data)")
+    p.add_argument("--neighbors", type=int, default=20, help="neighbours per source (default 20)")
+    p.add_argument("--samples", type=int, default=100, help="generated samples per source (default 100)")
+    p.add_argument("--sigmas", type=float, nargs="+", default=[0.2, 0.5, 1.0],
+                   help="StructureNet generation: latent noise levels (default 0.2 0.5 1.0)")
+    p.add_argument("--radius-sources", type=int, default=100, help="sources per kind for r_N (default 100)")
+    p.add_argument("--batch-size", type=int, default=64, help="shapes per model call (default 64)")
+    p.add_argument("--seed", type=int, default=0, help="source order, neighbours and samples (default 0)")
+    p.add_argument("--threads", type=int, help="torch threads (default: torch's)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    return p
+
+
+# ---------------------------------------------------------------- test sources and neighbourhoods
+
+
+@dataclass
+class TestSet:
+    """The test split's sources per kind (seeded order) and their blocks (distinct ids per source)."""
+
+    data: object
+    kinds: tuple[str, ...]
+    sources: dict[str, list[str]]
+    blocks: dict[str, dict[int, list[str]]]
+    k: int
+    seed: int
+
+    @classmethod
+    def from_data(cls, data, kinds: Sequence[str], k: int, seed: int) -> "TestSet":
+        sources, blocks = {}, {}
+        for n, kind in enumerate(kinds):
+            distinct = [i for i in data.ids(kind) if data.first_identical(kind, i) == i]
+            order = np.random.default_rng([seed, n]).permutation(len(distinct))
+            sources[kind] = [distinct[i] for i in order]
+            blocks[kind] = {}
+            for i in distinct:
+                blocks[kind].setdefault(data.source(i), []).append(i)
+        return cls(data, tuple(kinds), sources, blocks, k, seed)
+
+    def neighbors(self, kind: str, source_id: str) -> list[str]:
+        """Up to k distinct variants of the source's block in the split, the source excluded."""
+        block = self.blocks[kind][self.data.source(source_id)]
+        candidates = [i for i in block if i != source_id]
+        if len(candidates) > self.k:
+            pick = np.random.default_rng([self.seed, int(source_id)]).choice(len(candidates), self.k, replace=False)
+            candidates = [candidates[i] for i in sorted(pick)]
+        return candidates
+
+    def load(self, kind: str, ids: Sequence[str]) -> list:
+        return [self.data.load(kind, i) for i in ids]
+
+
+@dataclass
+class Radius:
+    """r_N: geo, st (over the neighbour's nodes) and st_q (over the source's nodes)."""
+
+    geo: float
+    st: float
+    st_q: float
+
+    def text(self) -> str:
+        return f"r_N: geo {self.geo:.5f}, st {self.st:.5f} (quality st {self.st_q:.5f})"
+
+
+def distances(refs: Sequence, outs: Sequence) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per pair: geo_distance(ref, out), unmatched/|ref| and unmatched/|out|; each (P,)."""
+    from .distances import geo_distance, struct_distance
+
+    geo = np.array([geo_distance(r, o) for r, o in zip(refs, outs)], dtype=np.float64)
+    st = np.array([struct_distance(r, o) for r, o in zip(refs, outs)], dtype=np.float64)
+    unmatched = st * np.array([r.num_nodes() for r in refs])
+    return geo, st, unmatched / np.array([o.num_nodes() for o in outs])
+
+
+def neighborhood_radius(test: TestSet, per_kind: int, progress: bool) -> Radius:
+    """The mean distance of the first ``per_kind`` sources of each kind to their neighbours."""
+    from tqdm import tqdm
+
+    geo, st, st_q = [], [], []
+    items = [(kind, s) for kind in test.kinds for s in test.sources[kind][:per_kind]]
+    for kind, s in tqdm(items, desc="r_N", disable=not progress):
+        nbs = test.load(kind, test.neighbors(kind, s))
+        g, t, q = distances(nbs, [test.data.load(kind, s)] * len(nbs))
+        # quality normalises by the generated (here: source) nodes, i.e. unmatched / |source|
+        geo.append(g), st.append(t), st_q.append(q)
+    if not geo:
+        raise ValueError("no test sources to compute r_N from")
+    r = Radius(float(np.concatenate(geo).mean()), float(np.concatenate(st).mean()),
+               float(np.concatenate(st_q).mean()))
+    if min(r.geo, r.st, r.st_q) <= 0:
+        raise ValueError(f"degenerate neighbourhoods ({r.text()}): the test sources equal their neighbours")
+    return r
+
+
+# ---------------------------------------------------------------------------------- the models
+
+
+@dataclass
+class Methods:
+    """The models evaluated, by display name (StructEdit first or StructureNet first)."""
+
+    structedit: dict[str, object]
+    structurenet: dict[str, object]
+
+
+def load_models(names: Sequence[str]) -> Methods:
+    """Load checkpoints / bundled names; each goes to StructEdit or StructureNet by its class."""
+    from .pretrained import load_checkpoint
+
+    modules = {"StructEdit": "structedit.model_structedit", "StructureNet": "structedit.model_structurenet"}
+    found: dict[str, list[tuple[str, object]]] = {"StructEdit": [], "StructureNet": []}
+    for name in names:
+        kind = load_checkpoint(name).get("model_class")
+        if kind not in modules:
+            raise ValueError(f"{name}: not a StructEdit or StructureNet checkpoint")
+        model_cls = getattr(importlib.import_module(modules[kind]), kind)
+        found[kind].append((Path(str(name)).stem, model_cls.from_pretrained(name)))
+
+    def named(label: str, models: list) -> dict[str, object]:
+        if len(models) == 1:
+            return {label: models[0][1]}
+        return {f"{label} ({stem})": m for stem, m in models}
+
+    return Methods(named("StructEdit", found["StructEdit"]), named("StructureNet", found["StructureNet"]))
+
+
+def default_models(task: str) -> list[str]:
+    """The task's bundled defaults; a missing VAE falls back to the AE of the same model."""
+    from .pretrained import resolve_checkpoint
+
+    names = []
+    for name in DEFAULT_MODELS[task]:
+        for candidate in (name, FALLBACK.get(name)):
+            if candidate is None:
+                continue
+            try:
+                resolve_checkpoint(candidate)
+            except OSError:
+                continue
+            if candidate != name:
+                print(f"note: bundled {name} not found, using {candidate}", file=sys.stderr)
+            names.append(candidate)
+            break
+        else:
+            raise ValueError(f"no bundled weights {name}; pass --model")
+    return names
+
+
+def chunks(n: int, size: int):
+    for start in range(0, n, size):
+        yield slice(start, min(n, start + size))
+
+
+def structedit_apply(model, sources: list, delta_sources: list, targets: list, batch_size: int) -> list:
+    """For each i: encode delta(delta_sources[i] -> targets[i]) with delta_sources[i] (mean code),
+    decode against sources[i] and apply it to sources[i]."""
+    from .delta import apply_delta, compute_delta
+
+    out = []
+    for sl in chunks(len(sources), batch_size):
+        deltas = [compute_delta(a, b) for a, b in zip(delta_sources[sl], targets[sl])]
+        z = model.encode_delta(delta_sources[sl], deltas)
+        decoded = model.decode_delta(sources[sl], z)
+        out.extend(apply_delta(s, d) for s, d in zip(sources[sl], decoded))
+    return out
+
+
+def structurenet_decode(model, z, batch_size: int) -> list:
+    out = []
+    for sl in chunks(len(z), batch_size):
+        out.extend(model.decode(z[sl]))
+    return out
+
+
+def structurenet_encode(model, shapes: list, batch_size: int):
+    import torch
+
+    return torch.cat([model.encode(shapes[sl]) for sl in chunks(len(shapes), batch_size)])
+
+
+# ------------------------------------------------------------------------------------ the tasks
+
+
+Results = dict  # {method: {column: {"geo": float, "st": float}}}
+
+
+def with_average(results: Results) -> Results:
+    """Add an "avg" column: the mean of the method's columns (each key separately)."""
+    for columns in results.values():
+        keys = list(next(iter(columns.values())))
+        columns["avg"] = {k: float(np.mean([c[k] for c in columns.values()])) for k in keys}
+    return results
+
+
+def evaluate_recon(test: TestSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
+                   progress: bool) -> Results:
+    from tqdm import tqdm
+
+    results: Results = {}
+    for kind in test.kinds:
+        pairs = [(s, n) for s in test.sources[kind][:limit] for n in test.neighbors(kind, s)]
+        sources = [test.data.load(kind, s) for s, _ in pairs]
+        targets = [test.data.load(kind, n) for _, n in pairs]
+        outputs = {IDENTITY: sources}
+        for name, model in methods.structurenet.items():
+            z = structurenet_encode(model, targets, batch_size)
+            outputs[name] = structurenet_decode(model, z, batch_size)
+        for name, model in methods.structedit.items():
+            outputs[name] = structedit_apply(model, sources, sources, targets, batch_size)
+        for name, shapes in tqdm(outputs.items(), desc=f"recon {kind}", disable=not progress):
+            geo, st, _ = distances(targets, shapes)
+            results.setdefault(name, {})[kind] = {"geo": geo.mean() / radius.geo, "st": st.mean() / radius.st}
+    return with_average(_floats(results))
+
+
+def quality_coverage(neighbors: list, samples: list) -> dict[str, float]:
+    """Raw E_q and E_c (geo and st) of one source's samples against its neighbours."""
+    refs = [n for n in neighbors for _ in samples]
+    outs = [s for _ in neighbors for s in samples]
+    geo, st_c, st_q = (m.reshape(len(neighbors), len(samples)) for m in distances(refs, outs))
+    return {"geo_q": geo.min(0).mean(), "geo_c": geo.min(1).mean(),
+            "st_q": st_q.min(0).mean(), "st_c": st_c.min(1).mean()}
+
+
+def evaluate_generate(test: TestSet, methods: Methods, radius: Radius, limit: int | None, samples: int,
+                      sigmas: Sequence[float], batch_size: int, seed: int, progress: bool) -> tuple[Results, Results]:
+    """(E_qc results, the separate E_q / E_c: {method: {column: {geo_q, geo_c, st_q, st_c}}})."""
+    import torch
+    from tqdm import tqdm
+
+    details: Results = {}
+    for kind in test.kinds:
+        per_method: dict[str, list[dict]] = {}
+        for s in tqdm(test.sources[kind][:limit], desc=f"generate {kind}", disable=not progress):
+            source = test.data.load(kind, s)
+            nbs = test.load(kind, test.neighbors(kind, s))
+            generated = {IDENTITY: [source]}
+            for name, model in methods.structurenet.items():
+                mu = model.encode([source])  # (1, D)
+                g = torch.Generator().manual_seed(seed * 1_000_003 + int(s))
+                noise = torch.randn((samples, mu.shape[1]), generator=g)
+                for sigma in sigmas:
+                    generated[f"{name}_{sigma:g}"] = structurenet_decode(model, mu + sigma * noise, batch_size)
+            for name, model in methods.structedit.items():
+                generated[name] = model.generate(source, samples, seed=seed * 1_000_003 + int(s))
+            for name, shapes in generated.items():
+                per_method.setdefault(name, []).append(quality_coverage(nbs, shapes))
+        for name, rows in per_method.items():
+            mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+            details.setdefault(name, {})[kind] = {
+                "geo_q": mean["geo_q"] / radius.geo, "geo_c": mean["geo_c"] / radius.geo,
+                "st_q": mean["st_q"] / radius.st_q, "st_c": mean["st_c"] / radius.st}
+    details = with_average(_floats(details))
+    results = {name: {col: {"geo": v["geo_q"] + v["geo_c"], "st": v["st_q"] + v["st_c"]}
+                      for col, v in cols.items()} for name, cols in details.items()}
+    return results, details
+
+
+def evaluate_transfer(test: TestSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
+                      progress: bool) -> Results:
+    from tqdm import tqdm
+
+    data = test.data
+    columns = [c for c in TRANSFER_COLUMNS
+               if c in data.index["transfer"] and all(k in test.kinds for k in data.column_kinds(c))]
+    if not columns:
+        raise ValueError("the data has no edit-transfer tuples for the kinds evaluated")
+    results: Results = {}
+    for column in tqdm(columns, desc="transfer", disable=not progress):
+        ab_kind, cd_kind = data.column_kinds(column)
+        tuples = data.transfer_tuples(column)[:limit]
+        if not tuples:
+            continue
+        a, b = ([data.load(ab_kind, t[i]) for t in tuples] for i in (0, 1))
+        c, d = ([data.load(cd_kind, t[i]) for t in tuples] for i in (2, 3))
+        outputs = {IDENTITY: c}
+        for name, model in methods.structurenet.items():
+            za, zb, zc = (structurenet_encode(model, x, batch_size) for x in (a, b, c))
+            outputs[name] = structurenet_decode(model, zb - za + zc, batch_size)
+        for name, model in methods.structedit.items():
+            outputs[name] = structedit_apply(model, c, a, b, batch_size)
+        for name, shapes in outputs.items():
+            geo, st, _ = distances(d, shapes)
+            results.setdefault(name, {})[column] = {"geo": geo.mean() / radius.geo, "st": st.mean() / radius.st}
+    if not results:
+        raise ValueError("the data has no edit-transfer tuples")
+    return with_average(_floats(results))
+
+
+def _floats(results: Results) -> Results:
+    return {m: {c: {k: float(v) for k, v in cell.items()} for c, cell in cols.items()} for m, cols in results.items()}
+
+
+# ----------------------------------------------------------------------------------- the tables
+
+
+COLUMN_TITLES = {"chair->sofa": "chair→sofa", "chair->stool": "chair→stool"}
+
+
+def markdown_table(results: Results, rows: Sequence[tuple[str, str]], cell: Callable[[dict], str]) -> str:
+    """rows: (metric label, metric key) blocks; one line per method under each block."""
+    columns = list(next(iter(results.values())))
+    lines = ["| metric | method | " + " | ".join(COLUMN_TITLES.get(c, c) for c in columns) + " |",
+             "|---|---|" + "---:|" * len(columns)]
+    for label, key in rows:
+        for n, (method, cols) in enumerate(results.items()):
+            values = " | ".join(cell(cols[c], key) if c in cols else "" for c in columns)
+            lines.append(f"| {label if n == 0 else ''} | {method} | {values} |")
+    return "\n".join(lines)
+
+
+def tables(task: str, results: Results, details: Results | None, radius: Radius) -> str:
+    """The markdown of a task laid out like the paper's table."""
+    def number(cell: dict, key: str) -> str:
+        return f"{cell[key]:.3f}"
+
+    if task == "recon":
+        body = markdown_table(results, [("E_r^geo", "geo"), ("E_r^st", "st")], number)
+        title = "Edit reconstruction (Table 1): E_r, lower is better"
+    elif task == "transfer":
+        body = markdown_table(results, [("E_t^geo", "geo"), ("E_t^st", "st")], number)
+        title = "Edit transfer (Table 3): E_t, lower is better"
+    else:
+        body = markdown_table(results, [("E_qc^geo", "geo"), ("E_qc^st", "st")], number)
+        title = "Edit generation (Table 2): E_qc = E_q + E_c, lower is better"
+
+        def qc(cell: dict, key: str) -> str:
+            return f"{cell[key + '_q']:.3f} / {cell[key + '_c']:.3f} / {cell[key + '_q'] + cell[key + '_c']:.3f}"
+
+        body += "\n\nE_q / E_c / E_qc (as the supplementary):\n\n"
+        body += markdown_table(details, [("geo", "geo"), ("st", "st")], qc)
+    return f"{title}; {radius.text()}\n\n{body}\n"
+
+
+def order_methods(results: Results) -> Results:
+    """Identity, then StructureNet (all sigmas), then StructEdit, as the paper's tables."""
+    def rank(name: str) -> int:
+        return 0 if name == IDENTITY else 1 if name.startswith("StructureNet") else 2
+
+    return {k: results[k] for k in sorted(results, key=lambda n: (rank(n), list(results).index(n)))}
+
+
+# ------------------------------------------------------------------------------------------ main
+
+
+def run(args: argparse.Namespace) -> tuple[Results, str]:
+    """Evaluate one task; returns the JSON results and the markdown tables."""
+    import torch
+
+    from .datasets import SynthDataset
+
+    data = SynthDataset(args.data, "test", kinds=args.kinds)
+    test = TestSet.from_data(data, data.kinds, args.neighbors, args.seed)
+    methods = load_models(args.model or default_models(args.task))
+    progress = not args.quiet
+    with torch.no_grad():
+        radius = neighborhood_radius(test, args.radius_sources, progress)
+        details = None
+        if args.task == "recon":
+            results = evaluate_recon(test, methods, radius, args.limit, args.batch_size, progress)
+        elif args.task == "generate":
+            results, details = evaluate_generate(test, methods, radius, args.limit, args.samples, args.sigmas,
+                                                 args.batch_size, args.seed, progress)
+            details = order_methods(details)
+        else:
+            results = evaluate_transfer(test, methods, radius, args.limit, args.batch_size, progress)
+    results = order_methods(results)
+    return results, tables(args.task, results, details, radius)
+
+
+def main(argv: Sequence[str]) -> int:
+    argv = list(argv)
+    task = _task_of(argv)
+    if task in DELEGATED:
+        rest = _without_task(argv)
+        return int(importlib.import_module(DELEGATED[task]).main(rest) or 0)
+    args = build_parser().parse_args(argv)
+    for name in ("limit", "neighbors", "samples", "radius_sources", "batch_size"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be at least 1")
+    if args.threads:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    results, markdown = run(args)
+    from .atomic import atomic_write_text
+
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.json, json.dumps(results, indent=2) + "\n")
+    print(markdown)
+    return 0
+
+
+def _task_of(argv: list[str]) -> str | None:
+    for i, a in enumerate(argv):
+        if a == "--task" and i + 1 < len(argv):
+            return argv[i + 1]
+        if a.startswith("--task="):
+            return a.split("=", 1)[1]
+    return None
+
+
+def _without_task(argv: list[str]) -> list[str]:
+    out, skip = [], False
+    for i, a in enumerate(argv):
+        if skip:
+            skip = False
+            continue
+        if a == "--task":
+            skip = True
+            continue
+        if a.startswith("--task="):
+            continue
+        out.append(a)
+    return out
+
+
+if __name__ == "__main__":
+    from .cli_util import run_cli
+
+    sys.exit(run_cli("structedit evaluate", main))

@@ -1,0 +1,174 @@
+"""EditPipeline with tiny or stand-in components: numbered steps, frames, inputs, large clouds."""
+import hashlib
+import warnings
+
+import numpy as np
+import pytest
+
+from pipeline import EditPipeline, PointCloud, PointCloudError, write_cloud
+from pipeline.frame import Frame
+from structedit.delta import DELETE, compute_delta
+from structedit.shape import shapes_equal
+
+from pipeline_fixtures import (DeltaEditor, LookupImageEncoder, OracleSegmenter, chair, identity_delta,
+                               labelled_cloud, leaf, tiny_editor)
+
+LEG, SEAT = 3, 1
+
+
+def input_cloud(n=2000, seed=0, scale=3.0, shift=(5.0, -1.0, 2.0)):
+    """A chair cloud in its own (non-unit) frame, and the chair in that frame."""
+    shape = chair()
+    points, part = labelled_cloud(shape, n, seed)
+    frame = Frame(np.asarray(shift), scale)
+    return frame.from_unit(points), frame.shape_from_unit(shape), part
+
+
+def test_generate_matches_structedit_generate_and_is_seeded():
+    points, shape, _ = input_cloud()
+    editor = tiny_editor()
+    pipe = EditPipeline(OracleSegmenter((shape, points)), editor)
+    result = pipe.generate(points, n=2, seed=4)
+    assert len(result.clouds) == len(result.shapes) == len(result.summaries) == 2
+    for mine, theirs in zip(result.shapes, editor.generate(result.source_shape, 2, seed=4)):
+        assert shapes_equal(mine.root, theirs.root, atol=1e-9)
+    again = pipe(points, n=2, seed=4)
+    for a, b in zip(result.clouds, again.clouds):
+        np.testing.assert_array_equal(a.points, b.points)
+    other = pipe.generate(points, n=2, seed=5)
+    assert any(len(a) != len(b) or not np.allclose(a.points, b.points) for a, b in zip(result.clouds, other.clouds))
+
+
+def test_edits_are_exact_in_the_input_frame():
+    points, shape, part = input_cloud()
+    delta = identity_delta(chair())
+    delta.box_deltas[LEG, :3] = [0.1, 0.0, 0.0]  # in the unit frame
+    delta.types[7:] = DELETE  # the back
+    pipe = EditPipeline(OracleSegmenter((shape, points)), DeltaEditor(delta))
+    result = pipe.generate(points, n=1)
+    out = result.clouds[0]
+    frame = result.frame
+    found = result.source.point_part
+    assert (found == part).mean() > 0.95  # the oracle is unsure only where two boxes touch
+    kept = found < 7
+    shift = np.where((found == LEG)[:, None], [0.1 * frame.scale, 0, 0], 0.0)
+    np.testing.assert_allclose(out.points, (points + shift)[kept], atol=1e-9)
+    s = result.summaries[0]
+    assert (s.parts_moved, s.parts_deleted, s.points_deleted, s.points_out) == (1, 1, (~kept).sum(), kept.sum())
+
+
+def test_paths_arrays_and_clouds_give_the_same_edits_and_the_file_is_untouched(tmp_path):
+    points, shape, _ = input_cloud()
+    path = tmp_path / "c.ply"
+    write_cloud(PointCloud(points), path)
+    before = hashlib.sha256(path.read_bytes()).hexdigest()
+    loaded = PointCloud(np.asarray(PointCloud(points).points, dtype=np.float32))  # as stored in the file
+    pipe = EditPipeline(OracleSegmenter((shape, points)), tiny_editor())
+    a = pipe.generate(path, n=2)
+    b = pipe.generate(loaded.points, n=2)
+    c = pipe.generate(loaded, n=2)
+    for x, y, z in zip(a.clouds, b.clouds, c.clouds):
+        np.testing.assert_array_equal(x.points, y.points)
+        np.testing.assert_array_equal(x.points, z.points)
+    assert a.clouds[0].format.kind == "ply"
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == before
+
+
+def test_transfer_encodes_a_to_b_and_decodes_on_c():
+    pa, sa, _ = input_cloud(1500, seed=1)
+    pb_shape = chair()
+    pb_shape.root.children[1].children.append(leaf("bar_stretcher", (0, -0.4, 0), (0.5, 0.04, 0.04)))
+    pb, _ = labelled_cloud(pb_shape, 1600, seed=2)
+    pc, sc, _ = input_cloud(1700, seed=3, scale=0.5, shift=(0, 0, 0))
+    delta = identity_delta(chair())
+    delta.added.append((2, leaf("bar_stretcher", (0, -0.4, 0), (0.5, 0.04, 0.04))))
+    editor = DeltaEditor(delta)
+    seg = OracleSegmenter((sa, pa), (pb_shape, pb), (sc, pc))
+    result = EditPipeline(seg, editor).transfer(pa, pb, pc)
+    assert sorted(seg.calls) == [1500, 1600, 1700]
+    encoded = editor.encoded[0]
+    assert len(encoded.added) == 1 and encoded.added[0][1].label == "bar_stretcher"
+    assert len(result.clouds) == 1 and result.summaries[0].parts_added == 1
+    assert result.summaries[0].points_in == 1700
+
+
+def test_analogy_predicts_shapes_from_images():
+    points, shape, _ = input_cloud()
+    before, after = chair(), chair()
+    after.root.children[0].box = after.root.children[0].box + np.r_[0, 0.1, 0, 0, 0, 0, 0, 0, 0, 0]
+    images = [np.full((8, 8, 3), 10, np.uint8), np.full((8, 8, 3), 20, np.uint8)]
+    editor = DeltaEditor(identity_delta(chair()))
+    pipe = EditPipeline(OracleSegmenter((shape, points)), editor, LookupImageEncoder({10: before, 20: after}))
+    result = pipe.analogy(images[0], images[1], points)
+    expect = compute_delta(before, after)
+    np.testing.assert_allclose(editor.encoded[0].box_deltas, expect.box_deltas)
+    assert len(result.clouds) == 1
+
+
+def test_missing_image_encoder_is_a_clear_error():
+    points, shape, _ = input_cloud()
+    pipe = EditPipeline(OracleSegmenter((shape, points)), tiny_editor())
+    with pytest.raises(ValueError, match="no image encoder"):
+        pipe.analogy(np.zeros((8, 8, 3)), np.zeros((8, 8, 3)), points)
+
+
+def test_large_cloud_is_segmented_from_a_subsample_and_every_point_is_edited():
+    points, shape, part = input_cloud(3000)
+    delta = identity_delta(chair())
+    delta.box_deltas[SEAT, :3] = [0, 0.05, 0]
+    seg = OracleSegmenter((shape, points))
+    seg.shapes[500] = seg.shapes[3000]
+    pipe = EditPipeline(seg, DeltaEditor(delta), max_segment_points=500)
+    with pytest.warns(UserWarning, match="segmenting a random subset of 500"):
+        result = pipe.generate(points, n=1)
+    assert seg.calls == [500]
+    assert result.source.subsampled and len(result.clouds[0]) == 3000
+    assert (result.source.point_part == part).mean() > 0.95
+
+
+def test_unlabelled_points_are_assigned_to_the_nearest_part():
+    points, shape, part = input_cloud()
+    pipe = EditPipeline(OracleSegmenter((shape, points), unlabelled=50), DeltaEditor(identity_delta(chair())))
+    result = pipe.generate(points, n=1)
+    assert (result.source.point_part >= 0).all() and len(result.clouds[0]) == len(points)
+    np.testing.assert_allclose(result.clouds[0].points, points, atol=1e-9)
+
+
+@pytest.mark.parametrize("array,match", [
+    (np.zeros((100, 3)), "only 100 points"),
+    (np.zeros((0, 3)), "no points"),
+    (np.zeros((500, 2)), r"\(N, 3\)"),
+    (np.full((500, 3), np.inf), "NaN or infinite"),
+])
+def test_bad_arrays_are_rejected_before_segmentation(array, match):
+    seg = OracleSegmenter((chair(), np.random.default_rng(0).normal(size=(500, 3))))
+    with pytest.raises(PointCloudError, match=match):
+        EditPipeline(seg, tiny_editor()).generate(array)
+    assert seg.calls == []
+
+
+def test_from_pretrained_loads_lazily():
+    loaded = []
+    pipe = EditPipeline(loaders={"segmenter": lambda: loaded.append("s") or "S",
+                                 "editor": lambda: loaded.append("e") or "E"})
+    assert loaded == []
+    assert pipe.editor == "E" and pipe.editor == "E" and loaded == ["e"]
+    pipe.load()
+    assert loaded == ["e", "s"]
+    with pytest.raises(ValueError, match="no image encoder"):
+        pipe.load("image_encoder")
+
+
+def test_tiny_real_components_end_to_end():
+    from pipeline_fixtures import tiny_segmenter
+
+    points, _, _ = input_cloud(1000)
+    pipe = EditPipeline(tiny_segmenter(), tiny_editor())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # untrained: the added parts may be thinned
+        result = pipe.generate(points, n=2, seed=0)
+        moved = pipe.transfer(points, points * 1.01, points, seed=0)
+    assert len(result.source.point_part) == 1000 and (result.source.point_part >= 0).all()
+    for r in (result, moved):
+        for cloud, s in zip(r.clouds, r.summaries):
+            assert len(cloud) == s.points_kept + s.points_added and np.isfinite(cloud.points).all()

@@ -1,0 +1,208 @@
+"""edit_pointcloud / pointcloud_analogy with stand-in components: outputs, errors, no partial output."""
+import hashlib
+import json
+import os
+
+import numpy as np
+import pytest
+
+from pipeline import EditPipeline, PointCloud, read_cloud, write_cloud
+from pipeline.cli import analogy_main, edit_main
+from pipeline.pointcloud_io import CloudFormat
+from structedit.cli_util import run_cli
+from structedit.delta import DELETE
+
+from pipeline_fixtures import (DeltaEditor, LookupImageEncoder, OracleSegmenter, chair, identity_delta,
+                               labelled_cloud, leaf)
+
+
+def chair_delta():
+    delta = identity_delta(chair())
+    delta.box_deltas[3, :3] = [0.05, 0, 0]
+    delta.types[7:] = DELETE
+    delta.added.append((2, leaf("bar_stretcher", (0, -0.4, 0), (0.5, 0.04, 0.04))))
+    return delta
+
+
+@pytest.fixture
+def cloud_file(tmp_path):
+    points, _ = labelled_cloud(chair(), 1200)
+    colors = np.tile([200, 10, 10], (len(points), 1)).astype(np.uint8)
+    path = tmp_path / "chair.ply"
+    write_cloud(PointCloud(points, colors=colors, properties={"label": np.arange(len(points), dtype=np.int32)}),
+                path, CloudFormat(kind="ply", encoding="ascii"))
+    return path
+
+
+@pytest.fixture
+def stand_ins(monkeypatch, cloud_file):
+    """from_pretrained -> the oracle segmenter, a fixed-delta editor and a lookup image encoder."""
+    points = read_cloud(cloud_file).points
+    segmenter = OracleSegmenter((chair(), points))
+    encoder = LookupImageEncoder({10: chair(), 20: chair()})
+    made = {}
+
+    def fake(cls, **names):
+        made["pipe"] = EditPipeline(segmenter, DeltaEditor(chair_delta()), encoder)
+        made["names"] = names
+        return made["pipe"]
+
+    monkeypatch.setattr(EditPipeline, "from_pretrained", classmethod(fake))
+    return made
+
+
+def run(main, argv, prog="edit_pointcloud"):
+    return run_cli(prog, main, [str(a) for a in argv])
+
+
+def test_edit_pointcloud_writes_clouds_preview_and_summary(tmp_path, cloud_file, stand_ins, capsys):
+    before = hashlib.sha256(cloud_file.read_bytes()).hexdigest()
+    out = tmp_path / "edits"
+    assert run(edit_main, [cloud_file, "-n", "2", "--out", out]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["chair_edit_00.ply", "chair_edit_00_shape.json", "chair_edit_01.ply", "chair_edit_01_shape.json",
+                     "chair_preview.png", "chair_source_shape.json", "chair_summary.json"]
+    edited = read_cloud(out / "chair_edit_00.ply")
+    assert edited.format.encoding == "ascii" and edited.colors is not None
+    assert {"label", "edit_part", "is_new"} <= set(edited.properties)
+    summary = json.loads((out / "chair_summary.json").read_text())
+    assert summary["mode"] == "generate" and len(summary["edits"]) == 2
+    assert summary["edits"][0]["parts_added"] == 1 and summary["edits"][0]["cloud"] == "chair_edit_00.ply"
+    assert "chair_edit_00.ply: 1200 ->" in capsys.readouterr().out
+    assert hashlib.sha256(cloud_file.read_bytes()).hexdigest() == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_like_transfers_one_edit_and_keeps_the_input_format(tmp_path, stand_ins, capsys):
+    points, _ = labelled_cloud(chair(), 1000)
+    for name in ("a.xyz", "b.xyz", "c.xyz"):
+        np.savetxt(tmp_path / name, points)
+    out = tmp_path / "out"
+    assert run(edit_main, [tmp_path / "c.xyz", "--like", tmp_path / "a.xyz", tmp_path / "b.xyz", "--out", out,
+                           "-n", "3", "--no-preview"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["c_edit_00.xyz", "c_edit_00_shape.json", "c_source_shape.json",
+                                                     "c_summary.json"]
+    assert np.loadtxt(out / "c_edit_00.xyz").shape[1] == 3
+    assert "-n is ignored with --like" in capsys.readouterr().err
+
+
+def test_pointcloud_analogy(tmp_path, cloud_file, stand_ins):
+    import cv2
+
+    for name, value in (("a.png", 10), ("b.png", 20)):
+        cv2.imwrite(str(tmp_path / name), np.full((16, 16, 3), value, np.uint8))
+    out = tmp_path / "out"
+    assert run(analogy_main, [tmp_path / "a.png", tmp_path / "b.png", cloud_file, "--out", out],
+               "pointcloud_analogy") == 0
+    summary = json.loads((out / "chair_summary.json").read_text())
+    assert summary["mode"] == "analogy" and len(summary["edits"]) == 1
+
+
+def test_existing_output_folder_needs_overwrite(tmp_path, cloud_file, stand_ins, capsys):
+    out = tmp_path / "edits"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert run(edit_main, [cloud_file, "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert "exists and is not empty" in err and "--overwrite" in err and err.count("\n") == 1
+    assert (out / "keep.txt").read_text() == "mine"
+    assert run(edit_main, [cloud_file, "--out", out, "--overwrite", "-n", "1", "--no-preview"]) == 0
+    assert not (out / "keep.txt").exists() and (out / "chair_edit_00.ply").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_empty_existing_output_folder_is_used(tmp_path, cloud_file, stand_ins):
+    out = tmp_path / "edits"
+    out.mkdir()
+    assert run(edit_main, [cloud_file, "--out", out, "-n", "1", "--no-preview"]) == 0
+    assert (out / "chair_edit_00.ply").exists()
+
+
+def test_overwrite_never_replaces_the_folder_holding_the_input(tmp_path, cloud_file, stand_ins, capsys):
+    assert run(edit_main, [cloud_file, "--out", tmp_path, "--overwrite"]) == 2
+    assert "holds the input" in capsys.readouterr().err
+    assert cloud_file.exists()
+
+
+def test_output_that_is_a_file(tmp_path, cloud_file, stand_ins, capsys):
+    (tmp_path / "f").write_text("x")
+    assert run(edit_main, [cloud_file, "--out", tmp_path / "f"]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+    assert run(edit_main, [cloud_file, "--out", tmp_path / "f" / "sub"]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root can write anywhere")
+def test_unwritable_output_parent(tmp_path, cloud_file, stand_ins, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        assert run(edit_main, [cloud_file, "--out", locked / "edits"]) == 2
+        assert "cannot write" in capsys.readouterr().err
+    finally:
+        locked.chmod(0o700)
+
+
+def test_failure_midway_leaves_no_output(tmp_path, cloud_file, stand_ins, monkeypatch):
+    import pipeline.outputs
+
+    def broken(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(pipeline.outputs, "save_shape", broken)
+    out = tmp_path / "edits"
+    assert run(edit_main, [cloud_file, "--out", out]) == 2
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+@pytest.mark.parametrize("name,content,match", [
+    ("missing.ply", None, "no such file"),
+    ("chair.obj", "v 0 0 0\n", "unsupported point-cloud format"),
+    ("short.ply", "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nend_header\n1\n", "declares 5 vertices"),
+    ("nox.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n", "lack x, y or z"),
+    ("few.xyz", "\n".join(["0 0 0"] * 50), "only 50 points, at least 256"),
+    ("nan.xyz", "\n".join(["0 0 0"] * 299 + ["nan 0 0"]), "NaN or infinite"),
+    ("empty.npy", None, "no points"),
+    ("flat.npy", None, "expected an"),
+])
+def test_bad_inputs_exit_2_with_one_line(tmp_path, stand_ins, capsys, name, content, match):
+    path = tmp_path / name
+    if name == "empty.npy":
+        np.save(path, np.zeros((0, 3)))
+    elif name == "flat.npy":
+        np.save(path, np.zeros((400, 3, 2)))
+    elif content is not None:
+        path.write_text(content)
+    out = tmp_path / "edits"
+    assert run(edit_main, [path, "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("edit_pointcloud: error: ") and match in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_missing_image(tmp_path, cloud_file, stand_ins, capsys):
+    assert run(analogy_main, [tmp_path / "no.png", tmp_path / "no.png", cloud_file], "pointcloud_analogy") == 2
+    assert "image not found" in capsys.readouterr().err
+
+
+def test_large_cloud_warning_is_one_line(tmp_path, stand_ins, capsys, monkeypatch):
+    import pipeline.edit_pipeline
+
+    monkeypatch.setattr(pipeline.edit_pipeline, "MAX_SEGMENT_POINTS", 300)
+    points, _ = labelled_cloud(chair(), 900)
+    np.save(tmp_path / "big.npy", points.astype(np.float32))
+    monkeypatch.setattr(EditPipeline, "from_pretrained", classmethod(
+        lambda cls, **kw: EditPipeline(OracleSegmenter((chair(), points)), DeltaEditor(chair_delta()),
+                                       max_segment_points=300)))
+    assert run(edit_main, [tmp_path / "big.npy", "--out", tmp_path / "o", "-n", "1", "--no-preview"]) == 0
+    err = capsys.readouterr().err
+    assert "edit_pointcloud: warning: 900 points: segmenting a random subset of 300" in err
+    out = np.load(tmp_path / "o" / "big_edit_00.npy")
+    assert out.dtype == np.float32 and out.shape[1] == 3
+
+
+def test_bad_n(tmp_path, cloud_file, stand_ins, capsys):
+    assert run(edit_main, [cloud_file, "-n", "0", "--out", tmp_path / "o"]) == 2
+    assert "-n must be at least 1" in capsys.readouterr().err

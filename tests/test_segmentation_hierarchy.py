@@ -1,0 +1,78 @@
+"""Instances with labels -> a Shape: the ground-truth labels of a synthetic shape rebuild its tree."""
+import numpy as np
+import pytest
+
+from segmentation.clouds import make_cloud
+from segmentation.hierarchy import shape_from_instances
+from structedit import geo_distance, struct_distance
+from structedit.shape import MAX_CHILDREN
+from segmentation_fixtures import chair, clean_config
+
+
+def rebuild(shape, cfg=None, seed=0):
+    cloud = make_cloud(shape, np.random.default_rng(seed), cfg or clean_config(style_probs=(1.0, 0.0, 0.0)))
+    paths = [p for p, q in shape.walk() if q.is_leaf]
+    built, point_part = shape_from_instances(cloud.points, cloud.leaf, paths, shape.taxonomy)
+    return cloud, built, point_part
+
+
+@pytest.mark.parametrize("sub", [dict(), dict(back=0, arm=2, stretcher=3), dict(back=3, arm=0, stretcher=2),
+                                 dict(kind="sofa", back=2), dict(kind="stool", stretcher=1)])
+def test_ground_truth_instances_rebuild_the_tree(sub):
+    shape = chair(**sub)
+    cloud, built, point_part = rebuild(shape)
+    built.validate()
+    assert struct_distance(shape, built) == 0 and struct_distance(built, shape) == 0
+    assert geo_distance(shape, built) < 0.05  # boxes of sampled points: thin bars come out a bit short
+    parts = built.parts()
+    assert all(parts[k].is_leaf for k in np.unique(point_part))
+    # each point's part has the label of its true leaf
+    true_paths = [p for p, q in shape.walk()]
+    built_paths = [p for p, _ in built.walk()]
+    assert all(built_paths[b] == true_paths[t] for b, t in zip(point_part[::37], cloud.part[::37]))
+
+
+def test_internal_boxes_enclose_their_children_and_arms_pair_by_side():
+    shape = chair(arm=1)
+    _, built, _ = rebuild(shape, clean_config(noise_max=0.005, yaw_max=0.5))
+    from structedit.synthetic.bounds import box_corners
+    from structedit.quaternion import quat_to_matrix
+
+    for _, part in built.walk():
+        if part.children:
+            corners = box_corners(np.stack([c.box for c in part.children])).reshape(-1, 3)
+            local = (corners - part.box[:3]) @ quat_to_matrix(part.box[6:10])
+            assert (np.abs(local) <= part.box[3:6] / 2 + 1e-6).all()
+    arms = [p for p in built.root.children if p.label == "chair_arm"]
+    assert len(arms) == 2
+    for arm in arms:
+        assert sorted(c.label for c in arm.children) == ["armrest", "armsupport"]
+        rest, support = sorted(arm.children, key=lambda c: c.label)
+        assert np.sign(rest.center[0]) == np.sign(support.center[0])
+
+
+def test_too_many_children_are_merged():
+    rng = np.random.default_rng(0)
+    centres = np.stack([np.linspace(-1, 1, 12), np.zeros(12), np.zeros(12)], 1)
+    pts = np.concatenate([c + rng.uniform(-0.02, 0.02, (30, 3)) for c in centres])
+    inst = np.repeat(np.arange(12), 30)
+    inst[:20] = 0  # instance 0 keeps 20 points: the smallest
+    inst[20:30] = -1
+    labels = ["chair/chair_base/leg"] * 12
+    from structedit.taxonomy import load_taxonomy
+
+    shape, point_part = shape_from_instances(pts, inst, labels, load_taxonomy("synthetic"))
+    shape.validate()
+    base = shape.root.children[0]
+    assert len(base.children) == MAX_CHILDREN
+    assert (point_part[inst < 0] == -1).all() and (point_part[inst >= 0] >= 0).all()
+
+
+def test_bad_input():
+    from structedit.taxonomy import load_taxonomy
+
+    tax = load_taxonomy("synthetic")
+    with pytest.raises(ValueError, match="not in taxonomy"):
+        shape_from_instances(np.zeros((2, 3)), np.zeros(2, int), ["chair/wing"], tax)
+    with pytest.raises(ValueError, match="no labelled points"):
+        shape_from_instances(np.zeros((2, 3)), -np.ones(2, int), ["chair/chair_seat"], tax)

@@ -1,0 +1,58 @@
+"""PartNet's metrics against hand-computed cases."""
+import numpy as np
+import pytest
+
+from segmentation.metrics import InstanceAP, SemanticIoU, average_precision
+
+
+def test_semantic_iou_accumulates_over_shapes_and_ignores_other():
+    m = SemanticIoU(3)
+    m.update(np.array([1, 1, 2, 2]), np.array([1, 2, 2, 0]))  # last point: gt other, ignored
+    m.update(np.array([3, 1]), np.array([3, 3]))
+    # class 1: I=1 (pt0), U = {pt0, pt1, shape2 pt1} = 3; class 2: I=1, U=2; class 3: I=1, U=2
+    assert np.allclose(m.per_class(), [1 / 3, 1 / 2, 1 / 2])
+    assert np.isclose(m.miou(), (1 / 3 + 1 / 2 + 1 / 2) / 3)
+
+
+def test_semantic_iou_skips_absent_classes():
+    m = SemanticIoU(4)
+    m.update(np.array([1, 1]), np.array([1, 1]))
+    assert np.isnan(m.per_class()[1:]).all() and m.miou() == 1.0
+
+
+def test_average_precision_101_points():
+    # sorted by confidence: TP, FP, TP with 2 GT: precision 1, .5, .667 at recall .5, .5, 1
+    ap = average_precision(np.array([True, False, True]), np.array([0.9, 0.8, 0.7]), 2)
+    expected = (51 * 1.0 + 50 * (2 / 3)) / 101
+    assert np.isclose(ap, expected)
+    assert average_precision(np.array([], bool), np.array([]), 3) == 0.0
+    assert np.isclose(average_precision(np.array([True]), np.array([0.5]), 2), 51 / 101)
+    with pytest.raises(ValueError):
+        average_precision(np.array([True]), np.array([1.0]), 0)
+
+
+def test_instance_ap_matching_rules():
+    ap = InstanceAP(2)
+    gt = np.zeros((2, 10), bool)
+    gt[0, :5] = True
+    gt[1, 5:] = True
+    other = np.zeros(10, bool)
+    other[9] = True
+    pred = np.zeros((3, 10), bool)
+    pred[0, :3] = True  # IoU 3/5 = 0.6 with gt0 -> TP
+    pred[1, :5] = True  # same gt, already used -> FP
+    pred[2, 5:10] = True  # class 2 gt1 IoU: point 9 is "other" and removed -> 4/5 = 0.8 -> TP
+    ap.update(pred, np.array([1, 1, 2]), np.array([0.9, 0.5, 0.7]), gt, np.array([1, 2]), other)
+    assert ap.tp[1] == [True, False] and ap.tp[2] == [True]
+    assert np.allclose(ap.per_class(), [1.0, 1.0])
+
+
+def test_instance_ap_threshold_is_strict_and_missing_gt_counts():
+    ap = InstanceAP(2)
+    gt = np.zeros((2, 4), bool)
+    gt[0, :2] = True
+    gt[1, 2:] = True
+    pred = np.zeros((1, 4), bool)
+    pred[0, :1] = True  # IoU exactly 0.5 -> FP
+    ap.update(pred, np.array([1]), np.array([1.0]), gt, np.array([1, 2]), np.zeros(4, bool))
+    assert np.allclose(ap.per_class(), [0.0, 0.0]) and ap.map() == 0.0

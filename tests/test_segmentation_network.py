@@ -1,0 +1,92 @@
+"""The PointNet++ blocks, the network's outputs and the losses."""
+import numpy as np
+import pytest
+import torch
+
+from segmentation.losses import WEIGHTS, gt_masks, segmentation_losses, soft_iou
+from segmentation.network import PartSegNet, SegmenterConfig
+from segmentation.pointnet2 import farthest_point_sample, gather, knn
+from segmentation.train import learning_rate, tiny_config
+
+
+def test_fps_spreads_points_and_knn_is_exact():
+    x = torch.rand(2, 200, 3)
+    idx = farthest_point_sample(x, 16)
+    assert idx.shape == (2, 16) and (idx[:, 0] == 0).all()
+    assert all(len(set(row.tolist())) == 16 for row in idx)
+    dist, nbr = knn(x[:, :5], x, 4)
+    brute = torch.cdist(x[:, :5], x).pow(2).topk(4, largest=False)
+    assert torch.equal(nbr, brute.indices) and torch.allclose(dist, brute.values, atol=1e-5)
+    assert torch.equal(gather(x, nbr)[:, :, 0], x[:, :5])  # each point is its own nearest
+
+
+def test_network_output_shapes():
+    cfg = tiny_config(num_classes=10, num_masks=24)
+    net = PartSegNet(cfg)
+    out = net(torch.rand(3, 128, 3))
+    assert out["sem_logits"].shape == (3, 128, 11)
+    assert out["mask_logits"].shape == (3, 128, 25)
+    assert out["conf"].shape == (3, 24) and ((out["conf"] > 0) & (out["conf"] < 1)).all()
+
+
+def test_config_round_trip():
+    cfg = SegmenterConfig()
+    assert SegmenterConfig.from_dict(cfg.to_dict()) == cfg
+    import json
+    assert SegmenterConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+
+
+def test_soft_iou_and_masks():
+    inst = torch.tensor([[0, 0, 1, -1]])
+    masks, valid = gt_masks(inst, 3)
+    assert masks.shape == (1, 3, 4) and valid.tolist() == [[True, True, False]]
+    iou = soft_iou(masks[:, :2], masks)
+    assert torch.allclose(iou[0, :2], torch.eye(2), atol=1e-5)
+
+
+def test_perfect_prediction_has_minimal_mask_terms():
+    inst = torch.tensor([[0, 0, 1, 1, -1, -1]])
+    sem = torch.tensor([[1, 1, 2, 2, 0, 0]])
+    logits = torch.full((1, 6, 4), -20.0)
+    logits[0, [0, 1], 2] = 20  # GT instance 0 -> mask 2
+    logits[0, [2, 3], 0] = 20  # GT instance 1 -> mask 0
+    logits[0, [4, 5], 3] = 20  # other
+    conf = torch.tensor([[1.0, 0.0, 1.0]])
+    sem_logits = torch.nn.functional.one_hot(sem, 3).float() * 40
+    terms = segmentation_losses({"sem_logits": sem_logits, "mask_logits": logits, "conf": conf}, sem, inst)
+    assert set(terms) == set(WEIGHTS) | {"total"}
+    assert terms["ins"].item() == pytest.approx(-1, abs=1e-4)
+    assert terms["other"].item() == pytest.approx(-1, abs=1e-4)
+    assert terms["sem"].item() < 1e-4 and terms["conf"].item() < 1e-6
+    total = sum(WEIGHTS[k] * terms[k] for k in WEIGHTS)
+    assert torch.isclose(terms["total"], total)
+
+
+def test_loss_decreases_on_a_tiny_batch():
+    from segmentation.clouds import make_cloud, normalize_points
+    from segmentation_fixtures import chair, clean_config
+
+    torch.manual_seed(0)
+    clouds = [make_cloud(chair(arm=0, stretcher=0, back=0), np.random.default_rng(s), clean_config(n_points=128))
+              for s in range(2)]
+    pts = torch.tensor(np.stack([normalize_points(c.points)[0] for c in clouds]))
+    sem = torch.tensor(np.stack([c.semantic for c in clouds]))
+    ins = torch.tensor(np.stack([c.leaf for c in clouds]))
+    net = PartSegNet(tiny_config(num_masks=8))
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    first = None
+    for _ in range(30):
+        terms = segmentation_losses(net(pts), sem, ins)
+        first = first if first is not None else terms["total"].item()
+        opt.zero_grad()
+        terms["total"].backward()
+        opt.step()
+    assert terms["total"].item() < first - 0.5
+    with pytest.raises(ValueError, match="more than the 8 masks"):
+        segmentation_losses(net(pts), sem, torch.full_like(ins, 9))
+
+
+def test_learning_rate_schedule():
+    assert learning_rate(0, 1000, 1.0) == pytest.approx(0.01)
+    assert learning_rate(99, 1000, 1.0) == pytest.approx(1.0)
+    assert learning_rate(999, 1000, 1.0) == pytest.approx(0.01, abs=1e-3)
