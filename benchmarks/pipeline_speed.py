@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import subprocess
@@ -50,11 +51,13 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args(argv)
+    load_avg = os.getloadavg()[0]
     work = Path(tempfile.mkdtemp(prefix="pipeline_speed_"))
     cloud = work / "chair10k.ply"
     make_cloud(cloud)
     exe = str(Path(sys.executable).with_name("edit_pointcloud"))
     base = [exe, str(cloud), "-n", "8", "--seed", "0", "--overwrite"]
+    torch_import, _ = time_command([sys.executable, "-c", "import torch"], args.runs)
     cli_full, rss_full = time_command(base + ["--out", str(work / "a")], args.runs)
     cli_bare, rss_bare = time_command(base + ["--out", str(work / "b"), "--no-preview"], args.runs)
 
@@ -81,8 +84,10 @@ def main(argv=None) -> None:
     rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     med = statistics.median
     table = "| measurement | value |\n|---|---|\n" + "\n".join([
+        f"| load average (1 min) when the benchmark started | {load_avg:.1f} |",
         f"| `edit_pointcloud` 10k points, 8 edits, whole command (median of {args.runs}) | {cli_full:.2f} s |",
         f"| the same with `--no-preview` | {cli_bare:.2f} s |",
+        f"| for reference: `python -c 'import torch'` on this machine now | {torch_import:.2f} s |",
         f"| peak RSS of the command | {max(rss_full, rss_bare):.0f} MiB |",
         f"| loading the segmenter and StructEdit in-process | {load_s:.2f} s |",
         f"| warm `EditPipeline.generate(cloud, n=8)` (median of {len(warm)}) | {med(warm):.3f} s |",

@@ -481,11 +481,3 @@ def _cloud_from_columns(columns: dict[str, np.ndarray], fmt: CloudFormat) -> Poi
             colors = _to_uint8_colors(np.stack([columns.pop(a) for a in names], axis=1))
             break
     return PointCloud(points, normals, colors, columns, fmt)
-
-
-def describe(cloud: PointCloud) -> str:
-    """One line: count, what is stored beside the coordinates, the format."""
-    extra = (["normals"] if cloud.normals is not None else []) + (["colors"] if cloud.colors is not None else [])
-    extra += list(cloud.properties)
-    enc = f" {cloud.format.encoding}" if cloud.format.kind == "ply" else ""
-    return f"{len(cloud)} points ({', '.join(extra) or 'coordinates only'}; {cloud.format.kind}{enc})"

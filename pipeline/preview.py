@@ -13,6 +13,7 @@ from .edit_pipeline import EditResult
 
 TILE = 256
 COLUMNS = 5
+MAX_POINTS = 5000  # points drawn per tile (a seeded subset of larger clouds: plenty at this size, and fast)
 
 
 def part_colors(shape: Shape) -> np.ndarray:
@@ -33,13 +34,16 @@ def preview_image(result: EditResult, tile: int = TILE, columns: int = COLUMNS) 
     source = result.source
     panels = [(source.cloud.points, part_colors(source.shape)[source.point_part], "source")]
     for k, (cloud, shape, s) in enumerate(zip(result.clouds, result.shapes, result.summaries)):
-        title = f"edit {k:02d}: -{s.parts_deleted} +{s.parts_added} ~{s.parts_moved + s.parts_scaled}"
+        title = f"edit {k:02d}: +{s.parts_added} -{s.parts_deleted} parts, {s.parts_moved} moved"
         panels.append((cloud.points, part_colors(shape)[cloud.properties["edit_part"]], title))
     columns = min(columns, len(panels))
     rows = -(-len(panels) // columns)
     image = np.full((rows * tile, columns * tile, 3), 255, dtype=np.uint8)
     for i, (points, colors, title) in enumerate(panels):
-        picture = render_points(frame.to_unit(points), colors, camera, tile)
+        if len(points) > MAX_POINTS:
+            keep = np.random.default_rng(i).choice(len(points), MAX_POINTS, replace=False)
+            points, colors = points[keep], colors[keep]
+        picture = render_points(frame.to_unit(points), colors, camera, tile, supersample=1)
         cv2.putText(picture, title, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (40, 40, 40), 1, cv2.LINE_AA)
         r, c = divmod(i, columns)
         image[r * tile:(r + 1) * tile, c * tile:(c + 1) * tile] = picture

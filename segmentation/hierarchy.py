@@ -4,6 +4,8 @@ Input: points (N, 3), an instance id per point (-1 = none) and the full leaf lab
 instance. Steps:
 
 1. Each instance is a leaf; its box is ``boxes.fit_obb`` of its points (upright by default).
+   Leaf labels listed in ``unique`` occur at most once per shape (synthetic family: the seat, the
+   single back surface and the back's top bar), so all their instances merge into one leaf.
 2. The label paths give the chain of ancestors (``chair/chair_arm/armrest`` -> ``chair`` ->
    ``chair/chair_arm``). Intermediate labels listed in ``repeated`` may occur several times in one
    shape (synthetic family: ``chair/chair_arm``, one per side); their members are split spatially:
@@ -32,6 +34,8 @@ from structedit.synthetic.bounds import box_corners
 from structedit.taxonomy import Taxonomy
 
 REPEATED = frozenset({"chair/chair_arm"})  # intermediate labels that occur once per side
+UNIQUE = frozenset({"chair/chair_seat", "chair/chair_back/back_surface/back_single_surface",
+                    "chair/chair_back/back_frame/back_frame_horizontal_bar"})  # leaf labels, once per shape
 
 
 @dataclass
@@ -46,7 +50,7 @@ class _Node:
 
 
 def shape_from_instances(points: np.ndarray, instance: np.ndarray, labels: list[str], taxonomy: Taxonomy,
-                         repeated: frozenset[str] = REPEATED, upright: bool = True,
+                         repeated: frozenset[str] = REPEATED, unique: frozenset[str] = UNIQUE, upright: bool = True,
                          name: str = "") -> tuple[Shape, np.ndarray]:
     """points: (N, 3); instance: (N,) ids into ``labels`` (-1 = none); labels: full leaf paths of the
     instances. Instances without points are dropped. Returns (shape, point_part (N,))."""
@@ -65,7 +69,7 @@ def shape_from_instances(points: np.ndarray, instance: np.ndarray, labels: list[
     present = [i for i in range(len(labels)) if len(members[i])]
     if not present:
         raise ValueError("no labelled points: cannot build a shape")
-    groups = _Grouper(points, members, labels, taxonomy, repeated)
+    groups = _Grouper(points, members, labels, taxonomy, repeated, unique)
     root = groups.build(taxonomy.root, present)
     _fit_boxes(root, points, members, upright, fit_obb)
     shape = Shape(_to_part(root), taxonomy, name)
@@ -80,9 +84,9 @@ def shape_from_instances(points: np.ndarray, instance: np.ndarray, labels: list[
 
 
 class _Grouper:
-    def __init__(self, points, members, labels, taxonomy, repeated):
+    def __init__(self, points, members, labels, taxonomy, repeated, unique):
         self.points, self.members, self.labels = points, members, labels
-        self.taxonomy, self.repeated = taxonomy, repeated
+        self.taxonomy, self.repeated, self.unique = taxonomy, repeated, unique
         self._trees: dict[int, cKDTree] = {}
 
     def build(self, path: str, instances: list[int]) -> _Node:
@@ -96,8 +100,11 @@ class _Grouper:
             child = "/".join(self.labels[i].split("/")[: depth + 1])
             by_child.setdefault(child, []).append(i)
         for child_path, child_instances in by_child.items():
-            if all(self.labels[i] == child_path for i in child_instances):  # leaves: one node each
-                node.children += [_Node(child_path, [i]) for i in child_instances]
+            if all(self.labels[i] == child_path for i in child_instances):  # leaves
+                if child_path in self.unique:
+                    node.children.append(_Node(child_path, child_instances))
+                else:
+                    node.children += [_Node(child_path, [i]) for i in child_instances]
             elif child_path in self.repeated:
                 node.children += [self.build(child_path, g) for g in self.split(child_path, child_instances)]
             else:

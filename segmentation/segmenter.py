@@ -105,7 +105,8 @@ class PartSegmenter:
         if not np.isfinite(points).all():
             raise ValueError("points hold NaN or infinite coordinates")
         # 1-2. normalise and subsample
-        norm, centre, scale = normalize_points(points)
+        net_points, centre, scale = normalize_points(points)  # float32 for the network
+        norm = (points - centre) / scale  # float64 for the boxes
         rng = np.random.default_rng(seed)
         n = self.config.n_points
         if len(points) >= n:
@@ -113,7 +114,7 @@ class PartSegmenter:
         else:
             sub = rng.permutation(np.concatenate([np.arange(len(points)), rng.integers(len(points), size=n - len(points))]))
         # 3. network
-        sem_prob, mask_prob, conf = self.predict(norm[sub])
+        sem_prob, mask_prob, conf = self.predict(net_points[sub])
         # 4. instances on the subsample
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
         # 5. every input point takes its nearest subsampled point's instance

@@ -5,7 +5,10 @@
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),
 normalised as ``PartSegmenter`` normalises its input. The random stream of step ``s`` is seeded by
-``(seed, s)``, so ``--resume`` continues exactly. Adam, linear warm-up then cosine decay.
+``(seed, s)``, so ``--resume`` continues exactly. Adam, linear warm-up then cosine decay over the
+run's progress: ``step / steps``, or with ``--minutes`` the larger of that and the elapsed share
+of the time budget (the run then ends on time on a busy machine; the schedule, and so the result,
+depends on the machine's speed; without ``--minutes`` a run is exactly reproducible).
 ``OUT/last.pt`` (model, optimizer, step, config) is written every ``--checkpoint-every`` steps and
 at the end, with ``OUT/segmenter.pt``: the float16 weights + config that are bundled as
 ``segmentation/weights/segmenter.pt``.
@@ -31,7 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m segmentation.train", description=__doc__.splitlines()[0])
     p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
     p.add_argument("--out", default="runs/seg", help="run folder for checkpoints and the exported weights")
-    p.add_argument("--steps", type=int, default=2500)
+    p.add_argument("--steps", type=int, default=2500, help="the most optimisation steps")
+    p.add_argument("--minutes", type=float, default=None, help="time budget (training wall time, resumes included)")
     p.add_argument("--batch", type=int, default=8)
     p.add_argument("--lr", type=float, default=2e-3)
     p.add_argument("--points", type=int, default=2048, help="points per training cloud")
@@ -52,12 +56,12 @@ def tiny_config(**overrides):
                               **overrides})
 
 
-def learning_rate(step: int, steps: int, base: float) -> float:
-    """Linear warm-up over ``WARMUP`` steps, then cosine decay to 1% of ``base``."""
+def learning_rate(step: int, progress: float, base: float) -> float:
+    """Linear warm-up over ``WARMUP`` steps, then cosine decay to 1% of ``base`` as ``progress``
+    (the run's completed share, 0..1) goes to 1."""
     if step < WARMUP:
         return base * (step + 1) / WARMUP
-    t = (step - WARMUP) / max(1, steps - WARMUP)
-    return base * (0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * min(t, 1.0))))
+    return base * (0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * min(max(progress, 0.0), 1.0))))
 
 
 def training_batch(dataset, entries: list, rng: np.random.Generator, batch: int, cfg: CloudConfig):
@@ -97,20 +101,27 @@ def main(argv: Sequence[str]) -> int:
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    start = 0
+    start, spent = 0, 0.0
     if args.resume and (out / "last.pt").is_file():
         state = torch.load(out / "last.pt", map_location="cpu", weights_only=True)
         if SegmenterConfig.from_dict(state["config"]) != config:
             raise ValueError(f"{out / 'last.pt'}: made with another network configuration")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
-        start = int(state["step"])
-        print(f"resumed from step {start}", flush=True)
+        start, spent = int(state["step"]), float(state.get("seconds", 0.0))
+        print(f"resumed from step {start} ({spent:.0f} s spent)", flush=True)
     cloud_cfg = dataclasses.replace(CloudConfig(n_points=args.points), anisotropic=0.1)
+
+    def elapsed() -> float:
+        return spent + time.time() - t0
+
+    def progress(step: int) -> float:
+        share = step / args.steps
+        return max(share, elapsed() / (60 * args.minutes)) if args.minutes else share
 
     def save(step: int) -> None:
         save_checkpoint(out / "last.pt", checkpoint_dict(model, config.to_dict(), optimizer=optimizer.state_dict(),
-                                                         step=step, args=vars(args)))
+                                                         step=step, seconds=elapsed(), args=vars(args)))
         save_checkpoint(out / "segmenter.pt", checkpoint_dict(model, config.to_dict(), half=True, step=step))
 
     model.train()
@@ -119,10 +130,14 @@ def main(argv: Sequence[str]) -> int:
     bar = tqdm(range(start, args.steps), initial=start, total=args.steps, desc="train", mininterval=30,
                file=sys.stderr)
     for step in bar:
+        if progress(step) >= 1:
+            print(f"time budget of {args.minutes} min spent at step {step}", flush=True)
+            save(step)
+            break
         rng = np.random.default_rng([args.seed, step])
         pts, sem, ins = training_batch(dataset, entries, rng, args.batch, cloud_cfg)
         for group in optimizer.param_groups:
-            group["lr"] = learning_rate(step, args.steps, args.lr)
+            group["lr"] = lr = learning_rate(step, progress(step), args.lr)
         terms = segmentation_losses(model(torch.from_numpy(pts)), torch.from_numpy(sem), torch.from_numpy(ins))
         optimizer.zero_grad()
         terms["total"].backward()
@@ -132,8 +147,7 @@ def main(argv: Sequence[str]) -> int:
             running[name] = 0.95 * running.get(name, v) + 0.05 * v
         if (step + 1) % 25 == 0 or step + 1 == args.steps:
             text = " ".join(f"{k}={v:.4f}" for k, v in running.items())
-            print(f"step {step + 1} lr={learning_rate(step, args.steps, args.lr):.2e} {text} "
-                  f"({time.time() - t0:.0f}s)", flush=True)
+            print(f"step {step + 1} lr={lr:.2e} {text} ({elapsed():.0f}s)", flush=True)
         if (step + 1) % args.checkpoint_every == 0 or step + 1 == args.steps:
             save(step + 1)
     if start >= args.steps:

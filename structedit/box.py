@@ -6,6 +6,8 @@ box's own axes, and the unit quaternion rotating the world axes onto the box axe
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
@@ -128,7 +130,16 @@ def sample_box_surfaces(boxes: np.ndarray, n: int, seed: int = 0) -> tuple[np.nd
 
 
 def canonical_box(box10: np.ndarray) -> np.ndarray:
-    """The same box with a canonical (w >= 0) quaternion. box10: (..., 10)."""
+    """A float64 copy of the box(es) with unit, canonical quaternions (``quat_canonical``).
+
+    box10: (..., 10). A single box takes a scalar fast path (every ``Part`` calls this).
+    """
     b = np.array(box10, dtype=np.float64)
+    if b.shape == (10,):
+        q = b[6:10].tolist()
+        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        lead = next((v for v in q if v != 0), 1.0)
+        b[6:10] /= norm if lead > 0 else -norm
+        return b
     b[..., 6:10] = quat_canonical(b[..., 6:10] / np.linalg.norm(b[..., 6:10], axis=-1, keepdims=True))
     return b

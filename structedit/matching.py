@@ -4,16 +4,24 @@ from __future__ import annotations
 import numpy as np
 import torch
 from scipy.optimize import linear_sum_assignment
+from scipy.spatial.distance import cdist
 
-from .chamfer import box_distance_matrix
+from .box import box_points
 from .shape import Part
 
 
 def box_cost(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pairwise box distance. a: (N, 10), b: (M, 10) -> (N, M) float."""
+    """Pairwise ``box_distance`` in float64. a: (N, 10), b: (M, 10) -> (N, M).
+
+    The same numbers as ``chamfer.box_distance_matrix``, but the dense point distances come from
+    scipy (single-threaded, exact): torch's thread pool costs far more than these tiny problems.
+    """
     with torch.no_grad():
-        return box_distance_matrix(torch.as_tensor(a, dtype=torch.float64),
-                                   torch.as_tensor(b, dtype=torch.float64)).numpy()
+        pa, wa = (t.numpy() for t in box_points(torch.as_tensor(np.asarray(a, dtype=np.float64))))
+        pb, wb = (t.numpy() for t in box_points(torch.as_tensor(np.asarray(b, dtype=np.float64))))
+    n, m, k = len(pa), len(pb), pa.shape[1]
+    d2 = cdist(pa.reshape(-1, 3), pb.reshape(-1, 3), "sqeuclidean").reshape(n, k, m, k)
+    return 0.5 * ((d2.min(axis=3) * wa[:, :, None]).sum(1) + (d2.min(axis=1) * wb[None]).sum(2))
 
 
 def match_children(a: Part, b: Part) -> list[tuple[int, int]]:

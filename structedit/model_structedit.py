@@ -365,7 +365,7 @@ class StructEdit(PretrainedMixin, nn.Module):
         return [ShapeDelta(types[ptr[b]:ptr[b + 1]].copy(), box_np[ptr[b]:ptr[b + 1]].copy(), added[b])
                 for b in range(len(sources))]
 
-    def _apply(self, sources: list[Shape], z: torch.Tensor) -> list[Shape]:
+    def _apply_codes(self, sources: list[Shape], z: torch.Tensor) -> list[Shape]:
         return [apply_delta(s, d) for s, d in zip(sources, self.decode_delta(sources, z))]
 
     @torch.no_grad()
@@ -373,7 +373,7 @@ class StructEdit(PretrainedMixin, nn.Module):
         """``n`` edits of ``source`` from codes z ~ N(0, I) (reproducible for a seed)."""
         g = torch.Generator().manual_seed(seed)
         z = torch.randn(n, self.config.feature_size, generator=g)
-        return self._apply([source] * n, z)
+        return self._apply_codes([source] * n, z)
 
     @torch.no_grad()
     def transfer(self, source_a, target_b, source_c):
@@ -384,7 +384,7 @@ class StructEdit(PretrainedMixin, nn.Module):
         single = isinstance(source_a, Shape)
         a, b, c = ([source_a], [target_b], [source_c]) if single else (list(source_a), list(target_b), list(source_c))
         z = self.encode_delta(a, [compute_delta(x, y) for x, y in zip(a, b)])
-        out = self._apply(c, z)
+        out = self._apply_codes(c, z)
         return out[0] if single else out
 
     @torch.no_grad()
@@ -392,10 +392,10 @@ class StructEdit(PretrainedMixin, nn.Module):
         """Edits of ``source`` along the straight line between the codes of two of its deltas."""
         za, zb = self.encode_delta([source, source], [delta_a, delta_b])
         t = torch.linspace(0, 1, steps)[:, None]
-        return self._apply([source] * steps, (1 - t) * za + t * zb)
+        return self._apply_codes([source] * steps, (1 - t) * za + t * zb)
 
     @torch.no_grad()
     def reconstruct(self, sources: list[Shape], targets: list[Shape]) -> list[Shape]:
         """Each target as its source plus the decoded code of the true delta."""
         z = self.encode_delta(sources, [compute_delta(s, t) for s, t in zip(sources, targets)])
-        return self._apply(sources, z)
+        return self._apply_codes(sources, z)

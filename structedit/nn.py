@@ -13,7 +13,7 @@ from scipy.optimize import linear_sum_assignment
 from torch import nn
 
 from .box import CUBE_POINTS, box_points
-from .quaternion import quat_conj, quat_mul, quat_rotate
+from .quaternion import quat_mul, quat_to_matrix
 
 CHANNELS_PER_GROUP = 8  # the original's GroupNorm(32, 256)
 IDENTITY_QUAT = (1.0, 0.0, 0.0, 0.0)
@@ -49,8 +49,8 @@ def nearest_grid_point(points: torch.Tensor, boxes: torch.Tensor) -> tuple[torch
     rounding each in-face coordinate; the nearer face of each axis pair is the one on the point's
     side. O(P) per box instead of the O(P x 150) distance table (same values up to rounding).
     """
-    quat = F.normalize(boxes[:, 6:10], dim=-1)
-    local = quat_rotate(quat_conj(quat)[:, None, :], points - boxes[:, None, :3])  # (B, P, 3)
+    rotation = quat_to_matrix(F.normalize(boxes[:, 6:10], dim=-1))  # (B, 3, 3), columns = box axes
+    local = torch.bmm(points - boxes[:, None, :3], rotation)  # (B, P, 3) coordinates along the box axes
     size = boxes[:, None, 3:6]  # (B, 1, 3)
     n = GRID_SIZE
     grid = torch.round(n * local / size.clamp_min(1e-12) + (n - 1) / 2).clamp(0, n - 1)  # (B, P, 3) in-face index
@@ -85,12 +85,20 @@ def box_loss(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 
 @torch.no_grad()
-def box_cost(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """``chamfer.box_distance`` values without gradient, for matching costs. a, b: (B, 10) -> (B,)."""
-    pa, wa = box_points(a)
-    pb, wb = box_points(b)
-    da, db = nearest_grid_point(pa, b)[0], nearest_grid_point(pb, a)[0]  # (B, 150) each
-    return 0.5 * ((da * wa).sum(1) + (db * wb).sum(1))
+def slot_costs(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: torch.Tensor) -> torch.Tensor:
+    """``chamfer.box_distance`` of every ground-truth child to every slot of its parent, no gradient.
+
+    gt_boxes: (C, 10), slot_boxes: (P, S, 10), gt_parent: (C,) in [0, P) -> (C, S). The face-grid
+    points of each box are made once, the nearest-point searches for all C x S pairs in one call each.
+    """
+    c, s = len(gt_boxes), slot_boxes.shape[1]
+    pairs = slot_boxes[gt_parent].reshape(c * s, 10)  # (C*S, 10), slot j of child i's parent
+    pg, wg = box_points(gt_boxes)  # (C, 150, 3), (C, 150)
+    ps, ws = box_points(slot_boxes.reshape(-1, 10))  # (P*S, 150, 3)
+    slot_index = (gt_parent[:, None] * s + torch.arange(s)).reshape(-1)  # (C*S,) row of each pair in ps
+    to_slot = nearest_grid_point(pg.repeat_interleave(s, 0), pairs)[0].view(c, s, -1)  # (C, S, 150)
+    to_gt = nearest_grid_point(ps[slot_index], gt_boxes.repeat_interleave(s, 0))[0].view(c, s, -1)
+    return 0.5 * ((to_slot * wg[:, None]).sum(-1) + (to_gt * ws[slot_index].view(c, s, -1)).sum(-1))
 
 
 class SkipMLP(nn.Module):
@@ -232,14 +240,14 @@ def match_slots(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: tor
 
     gt_boxes: (C, 10) children grouped by parent; slot_boxes: (P, S, 10); gt_parent: (C,) parent
     row in [0, P) of each child; counts: children per parent in that order (sum C).
-    All costs (``box_cost``, the values of ``box_distance``) come from one batched call; scipy then
-    runs per parent.
+    All costs (``slot_costs``, the values of ``box_distance``) come from one batched call; scipy
+    then runs per parent.
     Returns (C,) long slot of each child.
     """
     c, s = len(gt_boxes), slot_boxes.shape[1]
     if c == 0:
         return torch.zeros(0, dtype=torch.long)
-    cost = box_cost(gt_boxes.repeat_interleave(s, 0), slot_boxes[gt_parent].reshape(c * s, 10)).view(c, s).numpy()
+    cost = slot_costs(gt_boxes, slot_boxes.detach(), gt_parent).numpy()
     slot = cost.argmin(1)  # right for parents with one child
     start = 0
     for n in counts:

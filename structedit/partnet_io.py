@@ -134,6 +134,8 @@ def load_shape(path: str | Path, taxonomy: Taxonomy | str | None = None, keep_ed
         text = path.read_text()
     except OSError as e:
         raise ShapeFileError(f"{path}: cannot read ({e.strerror})") from None
+    except UnicodeDecodeError:
+        raise ShapeFileError(f"{path}: not a text (UTF-8 JSON) file") from None
     try:
         data = json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as e:

@@ -141,5 +141,5 @@ def shapes_equal(a: Part, b: Part, atol: float = 1e-5) -> bool:
 
 
 def _boxes_close(a: np.ndarray, b: np.ndarray, atol: float) -> bool:
-    same = np.allclose(a[:6], b[:6], atol=atol)
-    return same and (np.allclose(a[6:], b[6:], atol=atol) or np.allclose(a[6:], -b[6:], atol=atol))
+    same = np.allclose(a[:6], b[:6], rtol=0, atol=atol)
+    return same and (np.allclose(a[6:], b[6:], rtol=0, atol=atol) or np.allclose(a[6:], -b[6:], rtol=0, atol=atol))

@@ -426,7 +426,8 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
         settings.lr = getattr(config, "learning_rate", 1e-3)
     if settings.weight_decay is None:
         settings.weight_decay = getattr(config, "weight_decay", 1e-5)
-    model.to(device)
+    if device.type != "cpu":
+        model.to(device)
     per_step = settings.batch_size * dist_info.world
     total = total_steps_for(args, checkpoint, samples.epoch_size(), per_step)
     optimizer, scheduler = make_optimizer(model, settings, total)

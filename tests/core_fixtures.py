@@ -4,12 +4,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from structedit.shape import MAX_CHILDREN, Part, Shape
 from structedit.taxonomy import load_taxonomy
 
-EXAMPLE = Path("/work/shared/data/real/structurenet_example/example_boxshape.json")
-PARTNET_LISTS = Path("/work/shared/data/real/partnet_label_hierarchies")
+REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "real"  # ../shared beside the checkout
+EXAMPLE = REAL / "structurenet_example" / "example_boxshape.json"
+PARTNET_LISTS = REAL / "partnet_label_hierarchies"
+needs_real_data = pytest.mark.skipif(not EXAMPLE.exists(), reason="../shared/data/real is not beside this checkout")
 SYNTHETIC = load_taxonomy("synthetic")
 
 

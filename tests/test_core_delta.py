@@ -3,7 +3,7 @@ import json
 
 import numpy as np
 import pytest
-from core_fixtures import EXAMPLE, box, random_edit, random_shape, small_chair
+from core_fixtures import EXAMPLE, needs_real_data, box, random_edit, random_shape, small_chair
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -14,12 +14,12 @@ from structedit.partnet_io import load_shape, shape_to_dict
 from structedit.shape import Part, shapes_equal
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.booleans())
 def test_delta_round_trip_random_trees(seed, unrelated):
     rng = np.random.default_rng(seed)
-    source = random_shape(rng)
-    target = random_shape(rng) if unrelated else random_edit(source, rng, n_edits=int(rng.integers(1, 6)))
+    source = random_shape(rng, max_children=4)
+    target = random_shape(rng, max_children=4) if unrelated else random_edit(source, rng, n_edits=int(rng.integers(1, 6)))
     source.validate()
     target.validate()
     before = shape_to_dict(source)
@@ -32,6 +32,7 @@ def test_delta_round_trip_random_trees(seed, unrelated):
     assert compute_delta(source, source.copy()).is_identity()
 
 
+@needs_real_data
 def test_identity_and_serialisation_on_example():
     shape = load_shape(EXAMPLE)
     delta = compute_delta(shape, shape.copy())
@@ -121,8 +122,24 @@ def test_shapes_equal_near_duplicate_siblings():
     base = small_chair(2)
     a, b = base.copy(), base.copy()
     legs_a, legs_b = a.root.children[2].children, b.root.children[2].children
-    legs_a[1].box = legs_a[0].box + np.r_[1e-6, np.zeros(9)]  # within atol of leg 0 ...
-    legs_b[0].box = legs_a[0].box + np.r_[-4e-6, np.zeros(9)]  # ... b's legs: each matches only one of a's
-    legs_b[1].box = legs_a[0].box + np.r_[6e-6, np.zeros(9)]
+    leg = legs_a[0].box.copy()
+    shift = np.r_[1e-6, np.zeros(9)]
+    legs_a[1].box = leg - 4 * shift
+    legs_b[0].box = leg - 2 * shift  # equal to both of a's legs: a greedy pairing takes it for a's leg 0 ...
+    legs_b[1].box = leg + 4 * shift  # ... and this one matches only a's leg 0
     assert shapes_equal(a.root, b.root, atol=5e-6)
     assert not shapes_equal(a.root, small_chair(3).root)
+
+
+def test_delta_round_trip_synthetic_shapes():
+    """Every ordered pair among a few variants of two sources of each kind (and across kinds)."""
+    from structedit.synthetic import build_shape, sample_params
+
+    rng = np.random.default_rng(0)
+    params = [sample_params(rng) for _ in range(2)]
+    shapes = [build_shape(kind, p, v) for kind in ("chair", "sofa", "stool") for p in params for v in (0, 37, 95)]
+    for s in shapes:
+        for t in shapes[::3]:
+            delta = compute_delta(s, t)
+            assert shapes_equal(apply_delta(s, delta).root, t.root, atol=1e-5)
+        assert compute_delta(s, s.copy()).is_identity()

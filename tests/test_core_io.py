@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
-from core_fixtures import EXAMPLE, PARTNET_LISTS, small_chair
+from core_fixtures import EXAMPLE, PARTNET_LISTS, needs_real_data, small_chair
 
 from structedit.box import box12_to_box10, box10_to_box12
 from structedit.partnet_io import ShapeFileError, load_shape, save_shape, shape_from_dict, shape_to_dict
-from structedit.shape import MAX_DEPTH, Part, Shape, ShapeError
+from structedit.shape import MAX_DEPTH, Part, ShapeError
 from structedit.taxonomy import Taxonomy, load_taxonomy
 
 
@@ -23,6 +23,7 @@ def example_dict():
     return json.loads(EXAMPLE.read_text())
 
 
+@needs_real_data
 def test_example_round_trip(tmp_path, example_dict):
     shape = load_shape(EXAMPLE)
     assert shape.taxonomy.name == "partnet_chair" and shape.num_nodes() == 13
@@ -37,6 +38,7 @@ def test_example_round_trip(tmp_path, example_dict):
     assert [("children" in n) for n in a] == [("children" in n) for n in b]
 
 
+@needs_real_data
 def test_edges_dropped(tmp_path):
     shape = load_shape(EXAMPLE, keep_edges=False)
     assert all(p.edges is None for p in shape.parts())
@@ -81,6 +83,7 @@ def _leg(d):
     (lambda d: _leg(d).__setitem__("children", {}), "'children' must be a list"),
     (lambda d: _leg(d).__setitem__("id", "x"), "leg: 'id' must be an integer"),
 ])
+@needs_real_data
 def test_bad_files_name_the_node(tmp_path, example_dict, mutate, message):
     mutate(example_dict)
     with pytest.raises(ShapeFileError) as e:
@@ -89,6 +92,7 @@ def test_bad_files_name_the_node(tmp_path, example_dict, mutate, message):
     assert message in text and "bad.json" in text and "\n" not in text
 
 
+@needs_real_data
 def test_nan_and_inf_rejected(tmp_path):
     text = EXAMPLE.read_text()
     box = json.loads(text)["box"]
@@ -105,10 +109,14 @@ def test_malformed_json_and_missing_file(tmp_path):
         load_shape(_write(tmp_path, '{"id": 0, "label": '))
     with pytest.raises(ShapeFileError, match="cannot read"):
         load_shape(tmp_path / "missing.json")
+    (tmp_path / "binary.json").write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(ShapeFileError, match="not a text"):
+        load_shape(tmp_path / "binary.json")
     with pytest.raises(ShapeFileError, match="root: not a JSON object|root is not a JSON object"):
         load_shape(_write(tmp_path, "[1, 2]"))
 
 
+@needs_real_data
 def test_absurd_depth(tmp_path, example_dict):
     node = {"id": 0, "label": "chair_base", "box": example_dict["box"]}
     for _ in range(MAX_DEPTH + 2):
@@ -119,6 +127,7 @@ def test_absurd_depth(tmp_path, example_dict):
         load_shape(_write(tmp_path, '{"children": ' * 100000 + "1" + "}" * 100000))
 
 
+@needs_real_data
 def test_small_axis_noise_repaired(tmp_path, example_dict):
     rng = np.random.default_rng(0)
     for n in _nodes(example_dict):
@@ -173,6 +182,7 @@ def test_part_basics():
 
 @pytest.mark.parametrize("ours, theirs", [("partnet_chair", "Chair"), ("partnet_table", "Table"),
                                           ("partnet_storage", "StorageFurniture")])
+@needs_real_data
 def test_partnet_taxonomies_equal_published_lists(ours, theirs):
     bundled = load_taxonomy(ours)
     published = Taxonomy.from_file(PARTNET_LISTS / f"{theirs}.txt")
@@ -207,8 +217,8 @@ def test_taxonomy_file_errors_and_save(tmp_path):
         load_taxonomy("nope")
 
 
+@needs_real_data
 def test_box12_batch_matches_single():
     shape = load_shape(EXAMPLE)
     b12 = np.stack([box10_to_box12(p.box) for p in shape.parts()])
     np.testing.assert_allclose(box12_to_box10(b12), np.stack([p.box for p in shape.parts()]), atol=1e-12)
-    assert Shape is not None

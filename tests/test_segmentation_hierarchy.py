@@ -76,3 +76,15 @@ def test_bad_input():
         shape_from_instances(np.zeros((2, 3)), np.zeros(2, int), ["chair/wing"], tax)
     with pytest.raises(ValueError, match="no labelled points"):
         shape_from_instances(np.zeros((2, 3)), -np.ones(2, int), ["chair/chair_seat"], tax)
+
+
+def test_unique_labels_merge_into_one_leaf():
+    from structedit.taxonomy import load_taxonomy
+
+    pts = np.array([[0, 0, 0], [0.1, 0, 0], [1, 0, 0], [1.1, 0, 0], [0, -1, 0], [0.1, -1, 0.1]], float)
+    inst = np.array([0, 0, 1, 1, 2, 2])
+    labels = ["chair/chair_seat", "chair/chair_seat", "chair/chair_base/leg"]
+    shape, point_part = shape_from_instances(pts, inst, labels, load_taxonomy("synthetic"))
+    assert [p for p, _ in shape.walk()] == ["chair", "chair/chair_base", "chair/chair_base/leg", "chair/chair_seat"]
+    assert point_part.tolist() == [3, 3, 3, 3, 2, 2]
+    assert np.allclose(shape.root.children[1].size, [1.1, 0, 0])

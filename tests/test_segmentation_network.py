@@ -87,6 +87,7 @@ def test_loss_decreases_on_a_tiny_batch():
 
 
 def test_learning_rate_schedule():
-    assert learning_rate(0, 1000, 1.0) == pytest.approx(0.01)
-    assert learning_rate(99, 1000, 1.0) == pytest.approx(1.0)
-    assert learning_rate(999, 1000, 1.0) == pytest.approx(0.01, abs=1e-3)
+    assert learning_rate(0, 0.0, 1.0) == pytest.approx(0.01)  # warm-up
+    assert learning_rate(99, 0.5, 1.0) == pytest.approx(1.0)
+    assert learning_rate(500, 0.5, 1.0) == pytest.approx(0.505)
+    assert learning_rate(999, 1.0, 1.0) == pytest.approx(0.01)

@@ -1,0 +1,124 @@
+"""PartSegmenter end to end (tiny random network; the bundled weights in the slow test), the CLIs."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from segmentation.clouds import CloudConfig, make_cloud, transform_shape
+from segmentation.point_io import read_ply
+from segmentation.segmenter import PartSegmenter, resolve_weights
+from structedit import load_shape, struct_distance
+from structedit.quaternion import quat_to_matrix
+from segmentation_fixtures import chair, clean_config, tiny_model, write_tiny_synth
+
+
+@pytest.fixture(scope="module")
+def tiny_segmenter():
+    return PartSegmenter(tiny_model())
+
+
+def check_result(result, points):
+    shape = result.shape
+    shape.validate()
+    parts = shape.parts()
+    n = len(points)
+    assert result.point_part.shape == result.semantic.shape == result.instance.shape == (n,)
+    assert ((result.point_part >= 0) & (result.point_part < len(parts))).all()
+    assert all(parts[k].is_leaf for k in np.unique(result.point_part))
+    paths = [p for p, _ in shape.walk()]
+    assert all(result.semantic[i] == shape.taxonomy.id(paths[result.point_part[i]]) for i in range(0, n, 17))
+    assert len(result.confidence) == len(shape.leaves())
+    leaves = shape.leaves()
+    for i in np.flatnonzero(result.instance >= 0)[::13]:  # each point lies in its leaf's box (input frame)
+        box = leaves[result.instance[i]].box
+        local = (points[i] - box[:3]) @ quat_to_matrix(box[6:10])
+        assert (np.abs(local) <= box[3:6] / 2 + 1e-6 * (1 + np.abs(points).max())).all()
+
+
+def test_segment_any_count_and_scale(tiny_segmenter):
+    cloud = make_cloud(chair(), np.random.default_rng(0), CloudConfig(n_points=700))
+    for scale, shift in ((1.0, 0.0), (250.0, 1000.0)):
+        points = cloud.points.astype(np.float64) * scale + shift
+        result = tiny_segmenter.segment(points, seed=1)
+        check_result(result, points)
+        assert np.all(np.abs(result.shape.root.center - (points.min(0) + points.max(0)) / 2) < 0.6 * scale)
+    small = cloud.points[:40]  # fewer points than the network's input: sampled with repeats
+    check_result(tiny_segmenter.segment(small), small)
+    again = tiny_segmenter.segment(cloud.points, seed=1)
+    assert np.array_equal(again.point_part, tiny_segmenter.segment(cloud.points, seed=1).point_part)
+
+
+def test_segment_rejects_bad_points(tiny_segmenter):
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        tiny_segmenter.segment(np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="NaN"):
+        tiny_segmenter.segment(np.array([[0.0, np.nan, 0.0]] * 5))
+
+
+def test_save_load_round_trip_and_cli(tmp_path, tiny_segmenter):
+    from segmentation.cli import main
+
+    weights = tmp_path / "seg.pt"
+    tiny_segmenter.save_pretrained(weights)
+    loaded = PartSegmenter.from_pretrained(weights)
+    cloud = make_cloud(chair(), np.random.default_rng(2), CloudConfig(n_points=500))
+    a, b = tiny_segmenter.segment(cloud.points), loaded.segment(cloud.points)
+    assert a.shape.num_nodes() == b.shape.num_nodes()
+    np.save(tmp_path / "cloud.npy", cloud.points)
+    assert main([str(tmp_path / "cloud.npy"), "--out", str(tmp_path / "parts.json"),
+                 "--labels", str(tmp_path / "labelled.ply"), "--model", str(weights)]) == 0
+    shape = load_shape(tmp_path / "parts.json")
+    props = read_ply(tmp_path / "labelled.ply")
+    assert len(props["part"]) == 500 and props["part"].max() < shape.num_nodes()
+    with pytest.raises(FileNotFoundError):
+        resolve_weights(tmp_path / "nothing.pt")
+
+
+def test_structedit_segment_errors_are_one_line(tmp_path, capsys):
+    from structedit.cli import main
+
+    (tmp_path / "bad.xyz").write_text("1 2\n")
+    assert main(["segment", str(tmp_path / "bad.xyz"), "--out", str(tmp_path / "o.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("structedit segment: error:") and "\n" not in err
+
+
+@pytest.mark.slow
+def test_train_and_evaluate_commands(tmp_path):
+    from segmentation.evaluate import main as evaluate
+    from segmentation.train import main as train
+
+    data = write_tiny_synth(tmp_path / "synth")
+    run = tmp_path / "run"
+    common = ["--data", str(data), "--out", str(run), "--batch", "2", "--points", "128", "--tiny"]
+    assert train(common + ["--steps", "2", "--checkpoint-every", "1"]) == 0
+    assert train(common + ["--steps", "3", "--resume"]) == 0
+    import torch
+
+    assert torch.load(run / "last.pt", weights_only=True)["step"] == 3
+    out = tmp_path / "eval.json"
+    assert evaluate(["--task", "segment", "--data", str(data), "--json", str(out), "--limit", "2",
+                     "--points", "256", "--model", str(run / "segmenter.pt")]) == 0
+    result = json.loads(out.read_text())
+    assert {"miou", "map", "geo", "st"} <= set(result) and result["n"] == 2
+    assert 0 <= result["miou"] <= 1 and result["st"] >= 0
+
+
+@pytest.mark.slow
+def test_bundled_weights_segment_a_synthetic_chair_sensibly():
+    try:
+        segmenter = PartSegmenter.from_pretrained()
+    except FileNotFoundError:
+        pytest.skip("no bundled segmenter weights")
+    shape = chair(back=0, stretcher=0, arm=0)
+    cloud = make_cloud(shape, np.random.default_rng(0), CloudConfig(n_points=4096, yaw_max=math.radians(20)))
+    truth = transform_shape(shape, cloud.transform)
+    result = segmenter.segment(cloud.points)
+    check_result(result, cloud.points)
+    labelled = cloud.semantic > 0
+    classes = {truth.taxonomy.id(p): c + 1 for c, p in enumerate(segmenter.classes)}
+    pred = np.array([classes[s] for s in result.semantic])
+    assert (pred[labelled] == cloud.semantic[labelled]).mean() > 0.9
+    assert struct_distance(truth, result.shape) <= 0.25
+    assert sorted(p.label for p in result.shape.root.children) == ["chair_back", "chair_base", "chair_seat"]

@@ -1,0 +1,157 @@
+"""`structedit train`: checkpoints, exact resume, reproducibility, export, data-parallel runs."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from structedit.cli_util import run_cli
+from structedit.model_structedit import StructEdit
+from structedit.model_structurenet import StructureNet
+from structedit.train import CHECKPOINT, main
+from train_fixtures import synth_dir, train_args  # noqa: F401
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def load(run_dir: Path) -> dict:
+    return torch.load(run_dir / CHECKPOINT, map_location="cpu", weights_only=True)
+
+
+def assert_same_state(a: dict, b: dict) -> None:
+    assert a["step"] == b["step"]
+    assert a["model"].keys() == b["model"].keys()
+    for k in a["model"]:
+        assert torch.equal(a["model"][k], b["model"][k]), k
+    for sa, sb in zip(a["optimizer"]["state"].values(), b["optimizer"]["state"].values()):
+        assert torch.equal(sa["exp_avg"], sb["exp_avg"]) and torch.equal(sa["exp_avg_sq"], sb["exp_avg_sq"])
+    assert a["scheduler"] == b["scheduler"]
+    assert all(torch.equal(x["cpu"], y["cpu"]) for x, y in zip(a["rng"], b["rng"]))
+
+
+def test_resume_gives_the_state_of_an_uninterrupted_run(synth_dir, tmp_path):
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert main(train_args(synth_dir, full, "--steps", "4")) == 0
+    assert main(train_args(synth_dir, part, "--steps", "2")) == 0
+    assert load(part)["step"] == 2
+    assert main(["--out", str(part), "--resume", "--steps", "4", "--threads", "1"]) == 0
+    assert_same_state(load(full), load(part))
+    log = (part / "log.txt").read_text()
+    assert "resume at step 2/4" in log and "kl" in log and "diff_box" in log
+
+
+def test_a_run_killed_after_a_checkpoint_resumes_exactly(synth_dir, tmp_path, monkeypatch):
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    assert main(train_args(synth_dir, full, "--steps", "4")) == 0
+    calls = {"n": 0}
+    loss = StructEdit.loss
+
+    def dying_loss(self, batch):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt  # dies in step 4, after the checkpoint of step 2
+        return loss(self, batch)
+
+    monkeypatch.setattr(StructEdit, "loss", dying_loss)
+    with pytest.raises(KeyboardInterrupt):
+        main(train_args(synth_dir, killed, "--steps", "4", "--checkpoint-every", "2"))
+    monkeypatch.setattr(StructEdit, "loss", loss)
+    assert load(killed)["step"] == 2
+    assert sorted(p.name for p in killed.iterdir()) == [CHECKPOINT, "log.txt"]  # no half-written files
+    assert main(["--out", str(killed), "--resume", "--threads", "1"]) == 0
+    assert_same_state(load(full), load(killed))
+
+
+@pytest.mark.slow
+def test_a_sigkilled_process_resumes_exactly(synth_dir, tmp_path):
+    args = ["--model", "structurenet", "--steps", "40", "--checkpoint-every", "1"]
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    assert main(train_args(synth_dir, full, *args)) == 0
+    proc = subprocess.Popen([sys.executable, "-m", "structedit.train", *train_args(synth_dir, killed, *args)],
+                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if (killed / CHECKPOINT).exists() and load(killed)["step"] >= 3:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert main(["--out", str(killed), "--resume", "--threads", "1"]) == 0
+    assert_same_state(load(full), load(killed))
+
+
+def test_a_seed_makes_the_run_reproducible(synth_dir, tmp_path):
+    for name, seed in (("a", "1"), ("b", "1"), ("c", "2")):
+        assert main(train_args(synth_dir, tmp_path / name, "--steps", "2", "--seed", seed)) == 0
+    a, b, c = (load(tmp_path / n)["model"] for n in "abc")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not all(torch.equal(a[k], c[k]) for k in a)
+
+
+def test_refuses_a_non_empty_run_dir_and_changed_settings(synth_dir, tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "notes.txt").write_text("mine")
+    assert run_cli("structedit train", main, train_args(synth_dir, run, "--steps", "1")) == 2
+    err = capsys.readouterr().err.strip()
+    assert "not empty" in err and len(err.splitlines()) == 1
+    assert main(train_args(synth_dir, run, "--steps", "1", "--overwrite")) == 0
+    assert (run / "notes.txt").read_text() == "mine"
+    assert run_cli("structedit train", main, ["--out", str(run), "--resume", "--lr", "0.5"]) == 2
+    assert "differs" in capsys.readouterr().err
+    assert run_cli("structedit train", main, ["--out", str(tmp_path / "none"), "--export", "x.pt"]) == 2
+
+
+def test_checkpoint_and_export_load_without_code(synth_dir, tmp_path):
+    run, bundle = tmp_path / "run", tmp_path / "weights" / "tiny.pt"
+    assert main(train_args(synth_dir, run, "--steps", "2", "--variant", "ae")) == 0
+    ckpt = load(run)
+    assert ckpt["config"]["variational"] is False and ckpt["config"]["hidden_size"] == 16
+    assert ckpt["settings"]["weight_decay"] == 1e-5 and ckpt["world_size"] == 1
+    assert main(["--out", str(run), "--export", str(bundle)]) == 0
+    data = torch.load(bundle, weights_only=True)
+    assert "optimizer" not in data and "rng" not in data
+    assert all(v.dtype == torch.float16 for v in data["model"].values() if v.is_floating_point())
+    full, half = StructEdit.from_pretrained(run / CHECKPOINT), StructEdit.from_pretrained(bundle)
+    for k, v in full.state_dict().items():
+        assert torch.allclose(v, half.state_dict()[k], atol=1e-2, rtol=1e-2)
+
+
+def test_structurenet_trains_with_the_adam_weight_decay_applied(synth_dir, tmp_path):
+    run = tmp_path / "sn"
+    assert main(train_args(synth_dir, run, "--model", "structurenet", "--steps", "2", "--weight-decay", "0.5",
+                           "--kinds", "stool")) == 0
+    ckpt = load(run)
+    assert ckpt["model_class"] == "StructureNet" and ckpt["settings"]["kinds"] == ["stool"]
+    assert ckpt["optimizer"]["param_groups"][0]["weight_decay"] == 0.5
+    assert StructureNet.from_pretrained(run / CHECKPOINT).config.feature_size == 16
+
+
+def test_knn_neighbourhood_pairs_are_cached_in_the_run(synth_dir, tmp_path):
+    run = tmp_path / "geo"
+    assert main(train_args(synth_dir, run, "--neighborhood", "geo", "--k", "3", "--kinds", "stool",
+                           "--steps", "1")) == 0
+    cache = list(run.glob("neighbors_geo_k3_*.npy"))
+    assert len(cache) == 1
+    assert main(["--out", str(run), "--resume", "--steps", "2", "--threads", "1"]) == 0
+    assert load(run)["step"] == 2
+
+
+@pytest.mark.slow
+def test_ddp_with_two_processes_matches_one_process_with_twice_the_batch(synth_dir, tmp_path):
+    common = ["--variant", "ae", "--steps", "3", "--seed", "5"]
+    one, two = tmp_path / "one", tmp_path / "two"
+    assert main(train_args(synth_dir, one, *common, "--batch-size", "4")) == 0
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+           "-m", "structedit.train", *train_args(synth_dir, two, *common, "--batch-size", "2")]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    a, b = load(one), load(two)
+    assert b["world_size"] == 2 and b["step"] == 3 and len(b["rng"]) == 2
+    for k in a["model"]:
+        assert torch.allclose(a["model"][k], b["model"][k], atol=1e-5, rtol=1e-4), k
