@@ -9,6 +9,7 @@ Prints a markdown table (median and 90th percentile per call) and appends it to 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -75,8 +76,10 @@ def main() -> None:
         rows.append(("load_shape (example chair, 13 nodes)", timed(load_shape, [(EXAMPLE,)] * args.pairs)))
         rows.append(("geo_distance (example chair, fresh samples)", timed(geo_uncached, [(ex, other)] * args.pairs)))
         rows.append(("struct_distance (example chair)", timed(struct_distance, [(ex, other)] * args.pairs)))
+    load = os.getloadavg()[0]
     table = [f"Shapes: {args.pairs} random trees of the synthetic taxonomy ({nodes:.1f} nodes on average) "
-             "and one edit of each; torch 1 thread.", "",
+             f"and one edit of each; torch 1 thread; load average {load:.1f} when it finished "
+             f"(the machine is shared: timings grow with the load).", "",
              "| operation | median ms | p90 ms |", "|---|---:|---:|"]
     table += [f"| {name} | {np.median(t):.2f} | {np.percentile(t, 90):.2f} |" for name, t in rows]
     append_result("Core operation speed", f"python benchmarks/core_speed.py --pairs {args.pairs} --seed {args.seed}",

@@ -5,7 +5,7 @@ and another variant of the same source, as in training), forward + backward + Ad
 threads; warm-up steps are not timed. Prints a markdown table, appends it to benchmarks/RESULTS.md
 and ends with ``speedup: <x>``.
 
-    python benchmarks/train_throughput.py [--batch 32] [--steps 10] [--reference-steps 2]
+    python benchmarks/train_throughput.py [--batch 32] [--steps 10] [--reference-steps 2] [--no-save]
 """
 from __future__ import annotations
 
@@ -59,6 +59,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-save", action="store_true", help="print the table only, do not append it")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -90,7 +91,10 @@ def main(argv: list[str]) -> int:
         "",
         f"speedup: {fast / slow:.1f}x",
     ])
-    append_result("StructEdit training throughput", None, table)
+    if args.no_save:
+        print(table)
+    else:
+        append_result("StructEdit training throughput", None, table)
     print(f"speedup: {fast / slow:.1f}")
     return 0
 

@@ -223,9 +223,10 @@ def main(argv: Sequence[str]) -> int:
                                          args.image_size, args.seed, bar)
     log(f"{len(shapes)} shapes, {len(images)} renders of {args.image_size}px")
     weights = resolve_checkpoint(args.structurenet)
+    target = {"structurenet": args.structurenet, "sha256": file_digest(weights)}  # before training: the file may change
     structurenet = StructureNet.from_pretrained(weights)
     codes = shape_codes(structurenet, shapes)
-    log(f"target codes {tuple(codes.shape)} from {weights}")
+    log(f"target codes {tuple(codes.shape)} from {weights} (sha256 {target['sha256'][:12]})")
     config = EncoderConfig(image_size=args.image_size, channels=tuple(int(c) for c in args.channels.split(",")),
                            latent_dim=codes.shape[1])
     encoder = ImageEncoder(config)
@@ -235,7 +236,6 @@ def main(argv: Sequence[str]) -> int:
     history = train_encoder(encoder, images, shape_index, codes, options, run, args.resume, log,
                             progress=not args.no_progress)
     if args.export:
-        target = {"structurenet": args.structurenet, "sha256": file_digest(weights)}
         save_encoder(encoder, args.export, target, half=True,
                      training={"command": "python -m imaging.train " + " ".join(argv),
                                "history": history[-1:] if history else []})

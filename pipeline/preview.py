@@ -12,6 +12,7 @@ from structedit.shape import Shape
 from .edit_pipeline import EditResult
 
 TILE = 256
+TITLE_HEIGHT = 20
 COLUMNS = 5
 MAX_POINTS = 5000  # points drawn per tile (a seeded subset of larger clouds: plenty at this size, and fast)
 
@@ -24,7 +25,7 @@ def part_colors(shape: Shape) -> np.ndarray:
 
 
 def preview_image(result: EditResult, tile: int = TILE, columns: int = COLUMNS) -> np.ndarray:
-    """(H, W, 3) uint8: tiles of ``tile`` pixels, ``columns`` per row, the source first."""
+    """(H, W, 3) uint8: titled tiles of ``tile`` pixels, ``columns`` per row, the source first."""
     import cv2
 
     from imaging.camera import Camera
@@ -38,15 +39,17 @@ def preview_image(result: EditResult, tile: int = TILE, columns: int = COLUMNS) 
         panels.append((cloud.points, part_colors(shape)[cloud.properties["edit_part"]], title))
     columns = min(columns, len(panels))
     rows = -(-len(panels) // columns)
-    image = np.full((rows * tile, columns * tile, 3), 255, dtype=np.uint8)
+    cell = tile + TITLE_HEIGHT
+    image = np.full((rows * cell, columns * tile, 3), 255, dtype=np.uint8)
     for i, (points, colors, title) in enumerate(panels):
         if len(points) > MAX_POINTS:
             keep = np.random.default_rng(i).choice(len(points), MAX_POINTS, replace=False)
             points, colors = points[keep], colors[keep]
-        picture = render_points(frame.to_unit(points), colors, camera, tile, supersample=1)
-        cv2.putText(picture, title, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (40, 40, 40), 1, cv2.LINE_AA)
         r, c = divmod(i, columns)
-        image[r * tile:(r + 1) * tile, c * tile:(c + 1) * tile] = picture
+        image[r * cell + TITLE_HEIGHT:(r + 1) * cell, c * tile:(c + 1) * tile] = \
+            render_points(frame.to_unit(points), colors, camera, tile, supersample=1)
+        cv2.putText(image, title, (c * tile + 6, r * cell + 15), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (40, 40, 40), 1,
+                    cv2.LINE_AA)
     return image
 
 

@@ -13,8 +13,8 @@ instance. Steps:
    instances of that label seed the groups, and every other label's instances join the nearest
    seed by closest-point distance (a one-to-one assignment when the counts agree, so each arm gets
    one armrest and one support). Every other intermediate label is one node (one back, one base).
-3. A node with more than ``MAX_CHILDREN`` children merges its smallest leaf into the nearest leaf
-   of the same label until it fits (a taxonomy node has at most 10 child labels, so this ends).
+3. A node with more than ``MAX_CHILDREN`` children merges its smallest child into the nearest
+   child of the same label until it fits (a taxonomy node has at most 10 child labels, so this ends).
 4. Children are ordered by taxonomy id, then by box centre (x, z, y). Internal boxes are fitted
    to the corners of their children's boxes, so they enclose every descendant box.
 
@@ -134,20 +134,23 @@ class _Grouper:
         return groups
 
     def limit_children(self, node: _Node) -> None:
-        """Merge the smallest leaf child into its nearest same-label leaf until <= MAX_CHILDREN."""
+        """Merge the smallest child into its nearest sibling of the same label until there are at
+        most MAX_CHILDREN (merged internal nodes are rebuilt over the union of their instances)."""
         while len(node.children) > MAX_CHILDREN:
-            leaves = [c for c in node.children if not c.children]
-            label_count = {}
-            for c in leaves:
-                label_count[c.path] = label_count.get(c.path, 0) + 1
-            candidates = [c for c in leaves if label_count[c.path] > 1]
+            count: dict[str, int] = {}
+            for c in node.children:
+                count[c.path] = count.get(c.path, 0) + 1
+            candidates = [c for c in node.children if count[c.path] > 1]
             if not candidates:
                 raise ValueError(f"node {node.path}: more than {MAX_CHILDREN} children of distinct labels")
             small = min(candidates, key=lambda c: sum(len(self.members[i]) for i in c.instances))
             others = [c for c in candidates if c is not small and c.path == small.path]
             near = min(others, key=lambda c: min(self.distance(i, j) for i in small.instances for j in c.instances))
-            near.instances += small.instances
             node.children.remove(small)
+            if near.children:
+                node.children[node.children.index(near)] = self.build(near.path, near.instances + small.instances)
+            else:
+                near.instances += small.instances
 
     def distance(self, i: int, j: int) -> float:
         """Closest-point distance between instances i and j."""

@@ -8,7 +8,10 @@
 3. run the network: per-point semantics, K + 1 masks, per-mask confidence;
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
    points is dropped (its points become "other"); a mask's label is the leaf class of largest
-   summed semantic probability over its points (PartNet's rule, never "other");
+   summed semantic probability over its points (PartNet's rule, never "other"). The points of a
+   mask whose own most probable class is another one split off as an instance of that class when
+   they are at least ``SPLIT_SHARE`` of the mask and ``min_points`` (a mask straddling a leg and a
+   stretcher becomes both); smaller such fragments become "other";
 5. every input point takes the instance of its nearest subsampled point;
 6. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
    frame, then mapped back to the input's frame; points the network called "other" (outliers)
@@ -35,6 +38,7 @@ from .network import PartSegNet, SegmenterConfig
 
 DEFAULT_WEIGHTS = "segmenter"
 MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
+SPLIT_SHARE = 0.15  # a mask's points of another predicted class than its label, above this share, split off
 
 
 @dataclass
@@ -151,19 +155,23 @@ class PartSegmenter:
         instance. Falls back to one instance per predicted class when no mask is valid."""
         k = mask_prob.shape[1] - 1
         assign = mask_prob.argmax(axis=1)
+        point_class = sem_prob[:, 1:].argmax(axis=1) + 1
         instance = np.full(len(assign), -1, dtype=np.int64)
         labels, confs = [], []
         for m in range(k):
             idx = np.flatnonzero(assign == m)
             if len(idx) < self.min_points:
                 continue
-            instance[idx] = len(labels)
-            labels.append(int(sem_prob[idx, 1:].sum(axis=0).argmax()) + 1)
-            confs.append(float(conf[m]))
+            main = int(sem_prob[idx, 1:].sum(axis=0).argmax()) + 1
+            for c in np.unique(point_class[idx]):
+                piece = idx[point_class[idx] == c]
+                if c == main or (len(piece) >= self.min_points and len(piece) >= SPLIT_SHARE * len(idx)):
+                    instance[piece] = len(labels)
+                    labels.append(int(c))
+                    confs.append(float(conf[m]))
         if not labels:  # degenerate output: one part per predicted class
-            cls = sem_prob[:, 1:].argmax(axis=1) + 1
-            for c in np.unique(cls):
-                instance[cls == c] = len(labels)
+            for c in np.unique(point_class):
+                instance[point_class == c] = len(labels)
                 labels.append(int(c))
                 confs.append(0.0)
         return instance, labels, np.asarray(confs)

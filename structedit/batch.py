@@ -19,7 +19,7 @@ each one hangs under.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import torch
@@ -44,6 +44,10 @@ class TreeBatch:
     levels: list[torch.Tensor]
     node_id: torch.Tensor
     names: list[str]
+
+    def to(self, device: torch.device | str) -> "TreeBatch":
+        """The same batch with its tensors on ``device``."""
+        return _to(self, device)
 
     @property
     def num_trees(self) -> int:
@@ -131,6 +135,10 @@ class DeltaBatch:
     added: TreeBatch
     added_parent: torch.Tensor
 
+    def to(self, device: torch.device | str) -> "DeltaBatch":
+        """The same batch with its tensors on ``device``."""
+        return replace(_to(self, device), added=self.added.to(device))
+
     @classmethod
     def from_deltas(cls, sources: list[Shape], deltas: list[ShapeDelta]) -> "DeltaBatch":
         """Pack ``deltas[b]`` of ``sources[b]``; ValueError if a delta does not fit its source."""
@@ -167,9 +175,21 @@ class DeltaBatch:
         owner = sources.batch[self.added_parent].tolist()
         for b, i, part in zip(owner, self.added_parent.tolist(), self.added.to_parts(taxonomy)):
             added[b].append((i - ptr[b], part))
-        types, box_deltas = self.types.numpy(), self.box_deltas.double().numpy()
+        types, box_deltas = self.types.cpu().numpy(), self.box_deltas.cpu().double().numpy()
         return [ShapeDelta(types[ptr[b]:ptr[b + 1]].copy(), box_deltas[ptr[b]:ptr[b + 1]].copy(), added[b])
                 for b in range(sources.num_trees)]
+
+
+def _to(batch, device):
+    """A copy of a batch dataclass with its tensor fields (and lists of tensors) moved to ``device``."""
+    moved = {}
+    for f in fields(batch):
+        value = getattr(batch, f.name)
+        if isinstance(value, torch.Tensor):
+            moved[f.name] = value.to(device)
+        elif isinstance(value, list) and value and isinstance(value[0], torch.Tensor):
+            moved[f.name] = [v.to(device) for v in value]
+    return replace(batch, **moved)
 
 
 def _alive(source: Shape, types: np.ndarray) -> list[bool]:
@@ -190,7 +210,7 @@ def parts_from_flat(boxes: torch.Tensor, sem: torch.Tensor, parent: torch.Tensor
     """Parts from flat node tensors (boxes (M, 10), sem (M,), parent (M,) with roots pointing at
     themselves, parents before children); siblings keep their index order. Returns the roots in order.
     """
-    boxes_np = boxes.detach().double().numpy()
+    boxes_np = boxes.detach().cpu().double().numpy()
     ids = node_id.tolist() if node_id is not None else [0] * len(sem)
     labels = [p.rpartition("/")[2] for p in taxonomy.paths]
     parts = [Part(labels[s], boxes_np[i], [], ids[i]) for i, s in enumerate(sem.tolist())]

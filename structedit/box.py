@@ -80,21 +80,23 @@ def _unit_cube_grid(n: int = 5) -> tuple[np.ndarray, np.ndarray]:
 CUBE_POINTS, CUBE_FACE_AXIS = _unit_cube_grid()  # (150, 3), (150,)
 
 
-def box_points(boxes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def box_points(boxes):
     """The 150 face-grid points of each box and their area weights.
 
-    boxes: (B, 10) -> points (B, 150, 3), weights (B, 150) summing to 1 per box.
+    boxes: (B, 10) torch tensor or numpy array -> points (B, 150, 3), weights (B, 150) summing to 1
+    per box, of the same kind (numpy is much cheaper for the few boxes of a matching problem).
     """
-    cube = torch.as_tensor(CUBE_POINTS, dtype=boxes.dtype, device=boxes.device)
-    axis = torch.as_tensor(CUBE_FACE_AXIS, device=boxes.device)
-    size = boxes[:, 3:6]
-    quat = boxes[:, 6:10] / boxes[:, 6:10].norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    if isinstance(boxes, torch.Tensor):
+        cube, floor = torch.as_tensor(CUBE_POINTS, dtype=boxes.dtype, device=boxes.device), torch.clamp_min
+    else:
+        boxes, cube, floor = np.asarray(boxes, dtype=np.float64), CUBE_POINTS, np.maximum
+    size, quat = boxes[:, 3:6], boxes[:, 6:10]
+    quat = quat / floor((quat * quat).sum(-1)[:, None] ** 0.5, 1e-12)
     local = cube[None] * size[:, None, :]  # (B, 150, 3)
     points = quat_rotate(quat[:, None, :], local) + boxes[:, None, :3]
-    face_area = torch.stack([size[:, 1] * size[:, 2], size[:, 0] * size[:, 2], size[:, 0] * size[:, 1]], 1)
-    weights = face_area[:, axis]  # (B, 150)
-    weights = weights / weights.sum(dim=1, keepdim=True).clamp_min(1e-12)
-    return points, weights
+    face_area = size[:, [1, 0, 0]] * size[:, [2, 2, 1]]  # (B, 3): area of the faces normal to x, y, z
+    weights = face_area[:, CUBE_FACE_AXIS]  # (B, 150)
+    return points, weights / floor(weights.sum(1)[:, None], 1e-12)
 
 
 def box_surface_area(boxes: np.ndarray) -> np.ndarray:

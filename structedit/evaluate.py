@@ -88,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 @dataclass
-class TestSet:
+class EvalSet:
     """The test split's sources per kind (seeded order) and their blocks (distinct ids per source)."""
 
     data: object
@@ -99,7 +99,7 @@ class TestSet:
     seed: int
 
     @classmethod
-    def from_data(cls, data, kinds: Sequence[str], k: int, seed: int) -> "TestSet":
+    def from_data(cls, data, kinds: Sequence[str], k: int, seed: int) -> "EvalSet":
         sources, blocks = {}, {}
         for n, kind in enumerate(kinds):
             distinct = [i for i in data.ids(kind) if data.first_identical(kind, i) == i]
@@ -145,7 +145,7 @@ def distances(refs: Sequence, outs: Sequence) -> tuple[np.ndarray, np.ndarray, n
     return geo, st, unmatched / np.array([o.num_nodes() for o in outs])
 
 
-def neighborhood_radius(test: TestSet, per_kind: int, progress: bool) -> Radius:
+def neighborhood_radius(test: EvalSet, per_kind: int, progress: bool) -> Radius:
     """The mean distance of the first ``per_kind`` sources of each kind to their neighbours."""
     from tqdm import tqdm
 
@@ -265,7 +265,7 @@ def with_average(results: Results) -> Results:
     return results
 
 
-def evaluate_recon(test: TestSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
+def evaluate_recon(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
                    progress: bool) -> Results:
     from tqdm import tqdm
 
@@ -295,7 +295,7 @@ def quality_coverage(neighbors: list, samples: list) -> dict[str, float]:
             "st_q": st_q.min(0).mean(), "st_c": st_c.min(1).mean()}
 
 
-def evaluate_generate(test: TestSet, methods: Methods, radius: Radius, limit: int | None, samples: int,
+def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, samples: int,
                       sigmas: Sequence[float], batch_size: int, seed: int, progress: bool) -> tuple[Results, Results]:
     """(E_qc results, the separate E_q / E_c: {method: {column: {geo_q, geo_c, st_q, st_c}}})."""
     import torch
@@ -329,7 +329,7 @@ def evaluate_generate(test: TestSet, methods: Methods, radius: Radius, limit: in
     return results, details
 
 
-def evaluate_transfer(test: TestSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
+def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
                       progress: bool) -> Results:
     from tqdm import tqdm
 
@@ -423,7 +423,7 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
     from .datasets import SynthDataset
 
     data = SynthDataset(args.data, "test", kinds=args.kinds)
-    test = TestSet.from_data(data, data.kinds, args.neighbors, args.seed)
+    test = EvalSet.from_data(data, data.kinds, args.neighbors, args.seed)
     methods = load_models(args.model or default_models(args.task))
     progress = not args.quiet
     with torch.no_grad():

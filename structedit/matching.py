@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-import torch
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import cdist
 
@@ -13,12 +12,11 @@ from .shape import Part
 def box_cost(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Pairwise ``box_distance`` in float64. a: (N, 10), b: (M, 10) -> (N, M).
 
-    The same numbers as ``chamfer.box_distance_matrix``, but the dense point distances come from
-    scipy (single-threaded, exact): torch's thread pool costs far more than these tiny problems.
+    The same numbers as ``chamfer.box_distance_matrix``, computed with numpy and scipy (exact,
+    single-threaded): torch's per-op overhead and thread pool cost far more on these tiny problems.
     """
-    with torch.no_grad():
-        pa, wa = (t.numpy() for t in box_points(torch.as_tensor(np.asarray(a, dtype=np.float64))))
-        pb, wb = (t.numpy() for t in box_points(torch.as_tensor(np.asarray(b, dtype=np.float64))))
+    pa, wa = box_points(np.asarray(a, dtype=np.float64))
+    pb, wb = box_points(np.asarray(b, dtype=np.float64))
     n, m, k = len(pa), len(pb), pa.shape[1]
     d2 = cdist(pa.reshape(-1, 3), pb.reshape(-1, 3), "sqeuclidean").reshape(n, k, m, k)
     return 0.5 * ((d2.min(axis=3) * wa[:, :, None]).sum(1) + (d2.min(axis=1) * wb[None]).sum(2))

@@ -1,35 +1,45 @@
 """StructEdit: a conditional VAE (or AE) of shape deltas given the source shape (paper §3).
 
 Source encoder: StructureNet's ``TreeEncoder`` gives every source node a box feature v_box and a
-subtree feature v_tree (bottom-up, one level at a time).
+subtree feature v_tree (bottom-up, one depth level at a time).
 
-Delta encoder (bottom-up over the source tree extended by the added subtrees): every child entry is
-``[y || v_box || y_dbox || semantic one-hot || type one-hot]`` with the type KEEP, DELETE or ADD:
+Delta encoder (bottom-up over the source tree extended by the added subtrees): each child entry is
+``[y || v_box || y_dbox || semantic one-hot || type one-hot]``, type KEEP, DELETE or ADD:
 
 - kept node: y = its pooled delta-subtree feature (zeros without children), y_dbox = c_dbox(box delta);
 - deleted node: y = its source v_tree, y_dbox = 0;
-- added subtree: y = its v_tree from the source encoder, v_box slot = 0, y_dbox slot = its root's
-  f_box (the original's layout).
+- added subtree: y = its v_tree from the source encoder, v_box slot = 0, y_dbox slot = f_box of its
+  root box (the original's layout).
 
-``c_tree`` (``nn.SetPool``) max-pools the entries of a node's children. The root's own entry
-(with its box delta: the original leaves the root delta out) is pooled once more into the code fed
-to the sampler.
+``c_tree`` (``nn.SetPool``, c_part and the max-pool in one block) pools the entries of a node's
+children. The root's own entry, with its box delta, is pooled once more into the code fed to the
+sampler (the original never encodes the root's delta).
 
-Decoder (top-down): ``x_root = MLP([z || v_tree(root)])``; for every source child
-``x_k = d_tree([x_parent || z || v_box_k || v_tree_k || semantic_k])``; a type classifier (keep or
-delete); a box-delta decoder for every kept node, the root included; and for every kept node whose
-label admits children in the taxonomy an add decoder with 10 slots (exists, semantics restricted at inference to the labels the taxonomy
-allows under the node, feature). Added parts are decoded StructureNet-style by a second,
-separate ``TreeDecoder`` (absolute box, leaf logit and its own 10 child slots).
-The original's fourth type LEAF ("keep the part, drop all its children") is expressed in our
-``ShapeDelta`` by deleting every child, so the classifier has two classes.
+Decoder (top-down, one level at a time): ``x_root = MLP([z || v_tree(root)])``; for every source
+child ``x_k = d_tree([x_parent || z || v_box_k || v_tree_k || semantic_k])``; a type classifier
+(keep / delete) per child; a box-delta decoder for every kept node, the root included (the original
+decodes but never supervises the root's delta); and, for every kept node whose label admits
+children in the taxonomy, an add decoder with 10 slots (exists logit, semantic logits restricted
+at inference to the labels allowed under the node, feature). Added parts are decoded
+StructureNet-style by a second, separate ``TreeDecoder`` (absolute box, leaf logit and its own 10
+child slots), i.e. two add decoders: under kept parts and under added parts.
+
+Differences from the original, on purpose:
+- Two component types, not four: the original's LEAF ("keep the part, drop its children") is a
+  kept node whose children are all deleted in our ``ShapeDelta``, and ADD is not a source node's
+  type. So the add decoder runs on every kept node that may have children (the original ran it on
+  SAME nodes only, which left source leaves unable to grow parts).
+- The skips of every block take the block input; the KL has the standard 0.5 factor.
+- In the loss a predicted size ``s + ds`` below 0 counts as ``|s + ds|`` (the same box mirrored),
+  ``apply_delta`` clamps it at 0.
 
 Loss (§3.4), per pair summed over nodes and averaged over the batch: ``type`` CE of every source
-child whose parent is kept; ``diff_box`` = box_loss(apply(src, predicted delta), apply(src, true
-delta)) of every kept node incl. the root; the added parts matched to the slots by the Hungarian
-method on box distance with ``exists`` BCE, ``semantic`` CE and StructureNet's subtree losses
-(``box`` incl. 0.01 sum(size^2) of unmatched slots, ``leaf``, nested ``exists``/``semantic``);
-``kl`` for the VAE. ``loss_reference`` computes the same loss pair by pair, node by node.
+child whose parent is kept; ``diff_box`` = box_distance(apply(src, predicted delta), apply(src,
+true delta)) of every kept node incl. the root; the added parts matched to the slots by the
+Hungarian method on box distance, with ``exists`` BCE, ``semantic`` CE and StructureNet's subtree
+losses (``box`` incl. 0.01 sum(size^2) of unmatched slots, ``leaf``, nested ``exists`` and
+``semantic``); ``kl`` for the VAE. ``loss_reference`` computes the same loss pair by pair, node by
+node, recursively (as the original runs), for the tests and the throughput benchmark.
 """
 from __future__ import annotations
 
@@ -43,7 +53,7 @@ from torch import nn
 from .batch import DeltaBatch, TreeBatch
 from .delta import DELETE, IDENTITY_BOX_DELTA, KEEP, ShapeDelta, apply_delta, compute_delta
 from .model_structurenet import TreeDecoder, TreeEncoder, allowed_children, one_hot
-from .nn import (BoxDeltaDecoder, box_loss, ChildSlotDecoder, Sampler, SetPool, SkipMLP, apply_box_delta_torch,
+from .nn import (BoxDeltaDecoder, ChildSlotDecoder, Sampler, SetPool, SkipMLP, apply_box_delta_torch, box_loss,
                  kl_divergence, match_slots)
 from .pretrained import ConfigDict, PretrainedMixin
 from .quaternion import quat_canonical
@@ -81,6 +91,9 @@ class PairBatch:
     source: TreeBatch
     delta: DeltaBatch
 
+    def to(self, device: torch.device | str) -> "PairBatch":
+        return PairBatch(self.source.to(device), self.delta.to(device))
+
 
 class StructEdit(PretrainedMixin, nn.Module):
     """The StructEdit shape-delta cVAE (see the module docstring)."""
@@ -107,6 +120,10 @@ class StructEdit(PretrainedMixin, nn.Module):
         self.register_buffer("allowed", allowed_children(self.taxonomy), persistent=False)
 
     # ----------------------------------------------------------------------------------- training
+
+    @property
+    def device(self) -> torch.device:
+        return self.allowed.device
 
     @staticmethod
     def collate(pairs: list[tuple[Shape, ShapeDelta]]) -> PairBatch:
@@ -166,7 +183,7 @@ class StructEdit(PretrainedMixin, nn.Module):
             y = y.index_copy(0, parents, self.delta_tree(entries, local, len(parents)))
         roots = src.roots
         root_entry = torch.cat([y[roots], src_static[roots]], 1)  # (B, 3F + S + 3)
-        return self.delta_tree(root_entry, torch.arange(len(roots)), len(roots))
+        return self.delta_tree(root_entry, torch.arange(len(roots), device=roots.device), len(roots))
 
     def _node_features(self, src: TreeBatch, z: torch.Tensor, box_feat: torch.Tensor, tree_feat: torch.Tensor,
                        visible: torch.Tensor | None) -> tuple[torch.Tensor, list[torch.Tensor]]:
@@ -197,19 +214,19 @@ class StructEdit(PretrainedMixin, nn.Module):
         kept = delta.alive.nonzero()[:, 0]  # (K,)
         pred = self.box_delta_decoder(x[kept])
         diff_box = box_loss(apply_box_delta_torch(src.boxes[kept], pred),
-                                apply_box_delta_torch(src.boxes[kept], delta.box_deltas[kept])).sum()
+                            apply_box_delta_torch(src.boxes[kept], delta.box_deltas[kept])).sum()
         # additions under kept parts whose label admits children: slots matched to the added roots
         hosts = (delta.alive & self.allowed[src.sem].any(1)).nonzero()[:, 0]  # (K,)
         exists, sem_logits, slot_feat = self.add_decoder(x[hosts])  # (K, S), (K, S, C), (K, S, F)
         k, s = exists.shape
         slot_box = self.added_decoder.box(slot_feat.reshape(k * s, -1)).view(k, s, 10)
-        row = torch.full((src.num_nodes,), -1, dtype=torch.long)
-        row[hosts] = torch.arange(k)
+        row = torch.full((src.num_nodes,), -1, dtype=torch.long, device=x.device)
+        row[hosts] = torch.arange(k, device=x.device)
         gt_parent = row[delta.added_parent]  # (A,) ascending: additions are sorted by attachment
         counts = torch.unique_consecutive(gt_parent, return_counts=True)[1].tolist()
         added = delta.added
         slot = match_slots(added.boxes[added.roots], slot_box, gt_parent, counts)
-        matched = torch.zeros(k, s)
+        matched = torch.zeros(k, s, device=x.device)
         matched[gt_parent, slot] = 1.0
         sub = self.added_decoder.tree_loss(slot_feat[gt_parent, slot], added, self.config.unmatched_size_weight,
                                            root_box=slot_box[gt_parent, slot])
@@ -319,7 +336,7 @@ class StructEdit(PretrainedMixin, nn.Module):
     @torch.no_grad()
     def encode_delta(self, sources: list[Shape], deltas: list[ShapeDelta]) -> torch.Tensor:
         """Latent codes of deltas of their sources (the means): (B, D)."""
-        batch = self.collate(list(zip(sources, deltas)))
+        batch = self.collate(list(zip(sources, deltas))).to(self.device)
         box_feat, tree_feat = self.encoder(batch.source)
         return self.sampler(self._delta_code(batch.source, batch.delta, box_feat, tree_feat), sample=False)[1]
 
@@ -331,37 +348,37 @@ class StructEdit(PretrainedMixin, nn.Module):
         slots with exists logit > 0 become added parts (at most ``MAX_CHILDREN`` children in all,
         highest logits first), labelled by the best label the taxonomy allows under the node.
         """
-        z = torch.as_tensor(z, dtype=torch.float32)
+        z = torch.as_tensor(z, dtype=torch.float32, device=self.device)
         if len(sources) != len(z):
             raise ValueError(f"{len(sources)} sources but {len(z)} codes")
-        src = TreeBatch.from_shapes(sources)
+        src = TreeBatch.from_shapes(sources).to(self.device)
         box_feat, tree_feat = self.encoder(src)
         x, _ = self._node_features(src, z, box_feat, tree_feat, None)
         keep = self.type_classifier(x).argmax(1) == KEEP
-        alive = torch.zeros(src.num_nodes, dtype=torch.bool)
+        alive = torch.zeros(src.num_nodes, dtype=torch.bool, device=x.device)
         alive[src.roots] = True
         for idx in src.levels[1:]:
             alive[idx] = alive[src.parent[idx]] & keep[idx]
         box_deltas = self.box_delta_decoder(x)
         box_deltas = torch.cat([box_deltas[:, :6], quat_canonical(box_deltas[:, 6:])], 1).double()
-        box_deltas[~alive] = torch.from_numpy(IDENTITY_BOX_DELTA)
+        box_deltas[~alive] = torch.from_numpy(IDENTITY_BOX_DELTA).to(x.device)
         kept = (alive & self.allowed[src.sem].any(1)).nonzero()[:, 0]  # kept nodes that admit children
         exists, sem_logits, slot_feat = self.add_decoder(x[kept])  # (K, S), (K, S, C), (K, S, F)
         allowed = self.allowed[src.sem[kept]]  # (K, C)
         sem = sem_logits.masked_fill(~allowed[:, None, :], float("-inf")).argmax(-1)  # (K, S)
-        child_alive = alive & (src.parent != torch.arange(src.num_nodes))
+        child_alive = alive & (src.parent != torch.arange(src.num_nodes, device=x.device))
         room = MAX_CHILDREN - torch.bincount(src.parent[child_alive], minlength=src.num_nodes)[kept]  # (K,)
         rank = exists.argsort(1, descending=True).argsort(1)
         accept = (exists > 0) & (rank < room[:, None])
         p, s = accept.nonzero(as_tuple=True)
         parts = self.added_decoder.decode(slot_feat[p, s], sem[p, s], self.allowed, self.taxonomy)
         attach = kept[p].tolist()
-        types = torch.where(alive, KEEP, DELETE).numpy()
+        types = torch.where(alive, KEEP, DELETE).cpu().numpy()
         ptr, owner = src.ptr.tolist(), src.batch.tolist()
         added: list[list] = [[] for _ in sources]
         for i, part in zip(attach, parts):
             added[owner[i]].append((i - ptr[owner[i]], part))
-        box_np = box_deltas.numpy()
+        box_np = box_deltas.cpu().numpy()
         return [ShapeDelta(types[ptr[b]:ptr[b + 1]].copy(), box_np[ptr[b]:ptr[b + 1]].copy(), added[b])
                 for b in range(len(sources))]
 
@@ -372,7 +389,7 @@ class StructEdit(PretrainedMixin, nn.Module):
     def generate(self, source: Shape, n: int, seed: int = 0) -> list[Shape]:
         """``n`` edits of ``source`` from codes z ~ N(0, I) (reproducible for a seed)."""
         g = torch.Generator().manual_seed(seed)
-        z = torch.randn(n, self.config.feature_size, generator=g)
+        z = torch.randn(n, self.config.feature_size, generator=g).to(self.device)
         return self._apply_codes([source] * n, z)
 
     @torch.no_grad()
@@ -391,7 +408,7 @@ class StructEdit(PretrainedMixin, nn.Module):
     def interpolate(self, source: Shape, delta_a: ShapeDelta, delta_b: ShapeDelta, steps: int = 5) -> list[Shape]:
         """Edits of ``source`` along the straight line between the codes of two of its deltas."""
         za, zb = self.encode_delta([source, source], [delta_a, delta_b])
-        t = torch.linspace(0, 1, steps)[:, None]
+        t = torch.linspace(0, 1, steps, device=self.device)[:, None]
         return self._apply_codes([source] * steps, (1 - t) * za + t * zb)
 
     @torch.no_grad()

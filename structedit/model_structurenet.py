@@ -28,7 +28,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from .batch import TreeBatch, parts_from_flat
-from .nn import BoxDecoder, box_loss, ChildSlotDecoder, Sampler, SetPool, SkipMLP, kl_divergence, match_slots
+from .nn import BoxDecoder, ChildSlotDecoder, Sampler, SetPool, SkipMLP, box_loss, kl_divergence, match_slots
 from .pretrained import ConfigDict, PretrainedMixin
 from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape
 from .taxonomy import Taxonomy, load_taxonomy
@@ -145,9 +145,9 @@ class TreeDecoder(nn.Module):
             p, s = exists.shape
             slot_box = self.box(slot_feat.reshape(p * s, self.feature)).view(p, s, 10)
             child = trees.levels[d + 1]
-            gt_parent = torch.repeat_interleave(torch.arange(p), counts)  # (C,) row of each child's parent
+            gt_parent = torch.repeat_interleave(torch.arange(p, device=feat.device), counts)  # (C,) row of each child's parent
             slot = match_slots(trees.boxes[child], slot_box, gt_parent, counts.tolist())
-            matched = torch.zeros(p, s)
+            matched = torch.zeros(p, s, device=feat.device)
             matched[gt_parent, slot] = 1.0
             terms["exists"] = terms["exists"] + F.binary_cross_entropy_with_logits(exists, matched, reduction="sum")
             terms["semantic"] = terms["semantic"] + F.cross_entropy(
@@ -194,8 +194,10 @@ class TreeDecoder(nn.Module):
         A node is internal if its leaf logit is <= 0, its label allows children and it is above
         ``max_depth``; its children are the slots with exists logit > 0.
         """
+        if len(root_feat) == 0:
+            return []
         feats, sems = root_feat, root_sem
-        parent = torch.arange(len(root_feat))
+        parent = torch.arange(len(root_feat), device=root_feat.device)
         out_boxes, out_sem, out_parent = [], [], []
         offset = 0
         for depth in range(max_depth + 1):
@@ -206,7 +208,7 @@ class TreeDecoder(nn.Module):
             out_sem.append(sems)
             out_parent.append(parent)
             internal = (self.leaf(feats)[:, 0] <= 0) & allowed[sems].any(1) & (depth < max_depth)
-            ids = torch.arange(offset, offset + n)[internal]
+            ids = torch.arange(offset, offset + n, device=feats.device)[internal]
             offset += n
             if len(ids) == 0:
                 break
@@ -233,6 +235,10 @@ class StructureNet(PretrainedMixin, nn.Module):
         self.root_decoder = SkipMLP(f, h, f)
         self.decoder = TreeDecoder(num_sem, f, h)
         self.register_buffer("allowed", allowed_children(self.taxonomy), persistent=False)
+
+    @property
+    def device(self) -> torch.device:
+        return self.allowed.device
 
     @staticmethod
     def collate(shapes: list[Shape]) -> TreeBatch:
@@ -276,15 +282,15 @@ class StructureNet(PretrainedMixin, nn.Module):
     @torch.no_grad()
     def encode(self, shapes: list[Shape]) -> torch.Tensor:
         """Latent codes (the means): (B, D)."""
-        batch = self.collate(shapes)
+        batch = self.collate(shapes).to(self.device)
         _, tree_feat = self.encoder(batch)
         return self.sampler(tree_feat[batch.roots], sample=False)[1]
 
     @torch.no_grad()
     def decode(self, z: torch.Tensor) -> list[Shape]:
         """Shapes from latent codes z: (B, D)."""
-        z = torch.as_tensor(z, dtype=torch.float32)
-        root_sem = torch.full((len(z),), self.taxonomy.id(self.taxonomy.root), dtype=torch.long)
+        z = torch.as_tensor(z, dtype=torch.float32, device=self.device)
+        root_sem = torch.full((len(z),), self.taxonomy.id(self.taxonomy.root), dtype=torch.long, device=z.device)
         roots = self.decoder.decode(self.root_decoder(z), root_sem, self.allowed, self.taxonomy)
         return [Shape(r, self.taxonomy) for r in roots]
 

@@ -114,14 +114,15 @@ def _kdtree_block(sampled):
     """Block of exact geo distances from the per-shape points and k-d trees."""
     def block(rows, cols):
         d = np.empty((len(rows), len(cols)))
+        done: dict[tuple[int, int], float] = {}  # a diagonal block holds (i, j) and (j, i)
         for ii, i in enumerate(rows):
             pi, ti = sampled[i]
             for jj, j in enumerate(cols):
-                if i == j:
-                    d[ii, jj] = 0.0
-                    continue
-                pj, tj = sampled[j]
-                d[ii, jj] = 0.5 * (tj.query(pi)[0].mean() + ti.query(pj)[0].mean())
+                key = (min(i, j), max(i, j))
+                if key not in done:
+                    pj, tj = sampled[j]
+                    done[key] = 0.0 if i == j else 0.5 * (tj.query(pi)[0].mean() + ti.query(pj)[0].mean())
+                d[ii, jj] = done[key]
         return d
     return block
 

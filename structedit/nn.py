@@ -95,7 +95,7 @@ def slot_costs(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: torc
     pairs = slot_boxes[gt_parent].reshape(c * s, 10)  # (C*S, 10), slot j of child i's parent
     pg, wg = box_points(gt_boxes)  # (C, 150, 3), (C, 150)
     ps, ws = box_points(slot_boxes.reshape(-1, 10))  # (P*S, 150, 3)
-    slot_index = (gt_parent[:, None] * s + torch.arange(s)).reshape(-1)  # (C*S,) row of each pair in ps
+    slot_index = (gt_parent[:, None] * s + torch.arange(s, device=gt_parent.device)).reshape(-1)  # (C*S,) row of each pair in ps
     to_slot = nearest_grid_point(pg.repeat_interleave(s, 0), pairs)[0].view(c, s, -1)  # (C, S, 150)
     to_gt = nearest_grid_point(ps[slot_index], gt_boxes.repeat_interleave(s, 0))[0].view(c, s, -1)
     return 0.5 * ((to_slot * wg[:, None]).sum(-1) + (to_gt * ws[slot_index].view(c, s, -1)).sum(-1))
@@ -246,8 +246,8 @@ def match_slots(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: tor
     """
     c, s = len(gt_boxes), slot_boxes.shape[1]
     if c == 0:
-        return torch.zeros(0, dtype=torch.long)
-    cost = slot_costs(gt_boxes, slot_boxes.detach(), gt_parent).numpy()
+        return torch.zeros(0, dtype=torch.long, device=gt_boxes.device)
+    cost = slot_costs(gt_boxes, slot_boxes.detach(), gt_parent).cpu().numpy()
     slot = cost.argmin(1)  # right for parents with one child
     start = 0
     for n in counts:
@@ -255,4 +255,4 @@ def match_slots(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: tor
             rows, cols = linear_sum_assignment(cost[start:start + n])
             slot[start + rows] = cols
         start += n
-    return torch.from_numpy(np.asarray(slot, dtype=np.int64))
+    return torch.from_numpy(np.asarray(slot, dtype=np.int64)).to(gt_boxes.device)

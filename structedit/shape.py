@@ -124,8 +124,9 @@ class ShapeError(ValueError):
 def shapes_equal(a: Part, b: Part, atol: float = 1e-5) -> bool:
     """Same tree up to the order of siblings, same labels, boxes within ``atol``.
 
-    Quaternions are compared up to sign. Siblings are paired by a perfect matching of the
-    "equal subtrees" relation, so near-duplicate siblings cannot mislead it.
+    Quaternions are compared up to sign; ``atol`` is absolute. Siblings are paired greedily and,
+    if that fails, by a perfect matching of the "equal subtrees" relation, so near-duplicate
+    siblings cannot mislead it.
     """
     if a.label != b.label or len(a.children) != len(b.children):
         return False
@@ -133,13 +134,20 @@ def shapes_equal(a: Part, b: Part, atol: float = 1e-5) -> bool:
         return False
     if not a.children:
         return True
+    unused = list(range(len(b.children)))
+    for ca in a.children:  # greedy first: when it pairs every child, that pairing proves equality
+        j = next((j for j in unused if shapes_equal(ca, b.children[j], atol)), None)
+        if j is None:
+            break
+        unused.remove(j)
+    else:
+        return True
     equal = np.array([[shapes_equal(ca, cb, atol) for cb in b.children] for ca in a.children])
-    if not (equal.any(axis=0).all() and equal.any(axis=1).all()):
-        return False
     rows, cols = linear_sum_assignment(-equal.astype(float))
     return bool(equal[rows, cols].all())
 
 
 def _boxes_close(a: np.ndarray, b: np.ndarray, atol: float) -> bool:
-    same = np.allclose(a[:6], b[:6], rtol=0, atol=atol)
-    return same and (np.allclose(a[6:], b[6:], rtol=0, atol=atol) or np.allclose(a[6:], -b[6:], rtol=0, atol=atol))
+    if np.abs(a[:6] - b[:6]).max() > atol:
+        return False
+    return bool(np.abs(a[6:] - b[6:]).max() <= atol or np.abs(a[6:] + b[6:]).max() <= atol)

@@ -8,7 +8,10 @@ Choices where the paper is silent or the original is wrong:
 - Training is counted in steps (``--epochs`` converts: one epoch = as many samples as training
   shapes). Samples are pure functions of (seed, sample number) (``structedit.pairs``), so a run is
   reproducible from ``--seed`` and ``--resume`` continues exactly where the last checkpoint was
-  written, with the same parameters after N steps as an uninterrupted run.
+  written, with the same parameters after N steps as an uninterrupted run. A resumed run keeps
+  its settings; only its length (``--steps``/``--epochs``) and the machine options may change
+  (the cosine schedule then re-targets its end: it anneals to 0 at the new last step).
+- A step whose gradient is not finite is skipped (logged); ``--clip`` clips the gradient norm.
 - Checkpoints (``RUN_DIR/checkpoint.pt``, written atomically every ``--checkpoint-every`` steps
   and at the end) carry the model config, the run settings, the model, optimizer and scheduler
   states, the step and every process's torch RNG state; they load with ``weights_only=True``.

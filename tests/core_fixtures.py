@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from structedit.quaternion import quat_canonical, quat_mul
 from structedit.shape import MAX_CHILDREN, Part, Shape
 from structedit.taxonomy import load_taxonomy
 
@@ -40,16 +41,12 @@ def random_shape(rng: np.random.Generator, max_children: int = 5) -> Shape:
     return Shape(random_part(rng, "chair", max_children), SYNTHETIC, "random")
 
 
-def _with_paths(shape: Shape) -> list[tuple[str, Part]]:
-    return list(shape.walk())
-
-
 def random_edit(shape: Shape, rng: np.random.Generator, n_edits: int = 4) -> Shape:
     """A copy of ``shape`` after random edits: move/resize/rotate parts, delete or add subtrees,
     swap siblings. The root label never changes."""
     out = shape.copy()
     for _ in range(n_edits):
-        nodes = _with_paths(out)
+        nodes = list(out.walk())
         path, part = nodes[int(rng.integers(len(nodes)))]
         kind = rng.integers(6)
         if kind == 0:
@@ -57,7 +54,6 @@ def random_edit(shape: Shape, rng: np.random.Generator, n_edits: int = 4) -> Sha
         elif kind == 1:
             part.box[3:6] = np.maximum(part.box[3:6] + rng.normal(0, 0.1, 3), 0.01)
         elif kind == 2:
-            from structedit.quaternion import quat_canonical, quat_mul
             part.box[6:] = quat_canonical(quat_mul(random_quat(rng), part.box[6:]))
         elif kind == 3 and part.children:
             del part.children[int(rng.integers(len(part.children)))]

@@ -1,7 +1,12 @@
-"""Small random shapes of the synthetic taxonomy for the model tests (no dataset needed)."""
+"""Small random shapes of the synthetic taxonomy for the model tests (no dataset needed).
+
+Import ``one_thread`` into a test module to run its tests on one torch thread.
+"""
 from __future__ import annotations
 
 import numpy as np
+import pytest
+import torch
 
 from structedit.delta import compute_delta
 from structedit.shape import Part, Shape
@@ -44,3 +49,12 @@ def random_pairs(n: int, seed: int = 0):
         a, b = random_shape(seed + 2 * i), random_shape(seed + 2 * i + 1)
         pairs.append((a, compute_delta(a, b)))
     return pairs
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Tiny models run fastest (and steadiest on a shared machine) on one thread."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from segmentation.clouds import CloudConfig
 from structedit.synthetic import SourceParams, build_shape
@@ -42,3 +43,14 @@ def write_tiny_synth(folder, sources: int = 2, kinds=("stool",)):
 
     write_dataset(folder, sources=sources, seed=0, kinds=list(kinds), workers=1, progress=False)
     return folder
+
+
+@pytest.fixture
+def one_thread():
+    """Run a test on one torch thread (two threads on a shared 2-core machine spin and crawl)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

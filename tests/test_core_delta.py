@@ -19,7 +19,8 @@ from structedit.shape import Part, shapes_equal
 def test_delta_round_trip_random_trees(seed, unrelated):
     rng = np.random.default_rng(seed)
     source = random_shape(rng, max_children=4)
-    target = random_shape(rng, max_children=4) if unrelated else random_edit(source, rng, n_edits=int(rng.integers(1, 6)))
+    n_edits = int(rng.integers(1, 6))
+    target = random_shape(rng, max_children=4) if unrelated else random_edit(source, rng, n_edits)
     source.validate()
     target.validate()
     before = shape_to_dict(source)

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import torch
 
-from models_fixtures import random_pairs, random_shape
+from models_fixtures import one_thread, random_pairs, random_shape  # noqa: F401
 from structedit.batch import DeltaBatch, TreeBatch
 from structedit.delta import DELETE, KEEP, ShapeDelta
 from structedit.shape import shapes_equal
@@ -12,8 +12,8 @@ from structedit.taxonomy import load_taxonomy
 
 def test_tree_batch_round_trip_is_exact():
     shapes = [random_shape(i) for i in range(8)]
-    for s, part in zip(shapes, shapes[0].parts()):
-        part.id = 7  # ids survive too
+    for k, part in enumerate(shapes[0].parts()):
+        part.id = 100 + k  # node ids survive too
     batch = TreeBatch.from_shapes(shapes)
     back = batch.to_shapes(load_taxonomy("synthetic"))
     assert [s.name for s in back] == [s.name for s in shapes]

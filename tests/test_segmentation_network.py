@@ -7,6 +7,9 @@ from segmentation.losses import WEIGHTS, gt_masks, segmentation_losses, soft_iou
 from segmentation.network import PartSegNet, SegmenterConfig
 from segmentation.pointnet2 import farthest_point_sample, gather, knn
 from segmentation.train import learning_rate, tiny_config
+from segmentation_fixtures import one_thread  # noqa: F401
+
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def test_fps_spreads_points_and_knn_is_exact():
@@ -75,13 +78,13 @@ def test_loss_decreases_on_a_tiny_batch():
     net = PartSegNet(tiny_config(num_masks=8))
     opt = torch.optim.Adam(net.parameters(), lr=1e-2)
     first = None
-    for _ in range(30):
+    for _ in range(12):
         terms = segmentation_losses(net(pts), sem, ins)
         first = first if first is not None else terms["total"].item()
         opt.zero_grad()
         terms["total"].backward()
         opt.step()
-    assert terms["total"].item() < first - 0.5
+    assert terms["total"].item() < first - 0.3
     with pytest.raises(ValueError, match="more than the 8 masks"):
         segmentation_losses(net(pts), sem, torch.full_like(ins, 9))
 

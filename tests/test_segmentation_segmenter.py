@@ -10,7 +10,9 @@ from segmentation.point_io import read_ply
 from segmentation.segmenter import PartSegmenter, resolve_weights
 from structedit import load_shape, struct_distance
 from structedit.quaternion import quat_to_matrix
-from segmentation_fixtures import chair, clean_config, tiny_model, write_tiny_synth
+from segmentation_fixtures import chair, clean_config, tiny_model, one_thread, write_tiny_synth  # noqa: F401
+
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")
