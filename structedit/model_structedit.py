@@ -195,13 +195,19 @@ class StructEdit(PretrainedMixin, nn.Module):
         roots = src.roots
         x = box_feat.new_zeros(box_feat.shape)
         x = x.index_copy(0, roots, self.root_decoder(torch.cat([z, tree_feat[roots]], 1)))
-        onehot = one_hot(src.sem, self.num_sem)
+        # d_tree's first layer on [x_parent || z || v_box || v_tree || sem] as a sum of three parts,
+        # each computed once per parent, per tree and per node instead of once per child
+        f = self.config.feature_size
+        w_parent, w_z, w_source = self.node_decoder.fc_in.weight.split([f, f, 2 * f + self.num_sem], dim=1)
+        z_part = z @ w_z.t() + self.node_decoder.fc_in.bias  # (B, H + F)
+        source_part = torch.cat([box_feat, tree_feat, one_hot(src.sem, self.num_sem)], 1) @ w_source.t()  # (N, H + F)
         decoded = []
         for idx in src.levels[1:]:
             if visible is not None:
                 idx = idx[visible[src.parent[idx]]]
-            inputs = torch.cat([x[src.parent[idx]], z[src.batch[idx]], box_feat[idx], tree_feat[idx], onehot[idx]], 1)
-            x = x.index_copy(0, idx, self.node_decoder(inputs))
+            parents, local = torch.unique_consecutive(src.parent[idx], return_inverse=True)
+            first = (x[parents] @ w_parent.t())[local] + z_part[src.batch[idx]] + source_part[idx]
+            x = x.index_copy(0, idx, self.node_decoder.finish(first))
             decoded.append(idx)
         return x, decoded
 

@@ -116,7 +116,12 @@ class SkipMLP(nn.Module):
         self.relu_out = relu_out
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h, skip = self.fc_in(x).split([self.hidden, self.fc_out.out_features], dim=-1)
+        return self.finish(self.fc_in(x))
+
+    def finish(self, first: torch.Tensor) -> torch.Tensor:
+        """The rest of the block from ``fc_in(x)`` (n, hidden + out_dim), for callers that assemble
+        the first layer from parts (a linear layer of a concatenation is a sum of linear layers)."""
+        h, skip = first.split([self.hidden, self.fc_out.out_features], dim=-1)
         y = self.fc_out(F.relu(h))
         if self.norm is not None:
             y = self.norm(y)

@@ -67,7 +67,7 @@ def draw_shape(shape: Shape, path: str | Path, size: int = 512, azimuth: float =
         ax.set_xlim(center[0] - half, center[0] + half)
         ax.set_ylim(center[1] - half, center[1] + half)
         ax.set_zlim(center[2] - half, center[2] + half)
-        ax.set_box_aspect((1, 1, 1), zoom=1.4)
+        ax.set_box_aspect((1, 1, 1), zoom=1.1)
         ax.view_init(elev=elevation, azim=azimuth)
         ax.set_axis_off()
         fig.subplots_adjust(0, 0, 1, 1)

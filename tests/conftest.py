@@ -10,6 +10,8 @@ settings.register_profile("ci", deadline=None, max_examples=60, derandomize=True
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
+torch.set_num_threads(1)  # 2 threads on a shared 2-core machine are much slower, and results vary
+
 SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared")
 
 

@@ -56,6 +56,14 @@ def test_crop_centres_the_object_in_a_square():
     assert tuple(crop[0, 0]) == (255, 255, 255)  # padded with the border colour
 
 
+def test_crop_of_odd_sized_image_with_object_at_the_edge():
+    image = np.full((37, 53, 3), 200, np.uint8)
+    image[20:37, 0:9] = 0  # touches two borders: the square is padded with the border colour
+    crop = crop_to_foreground(image, 24)
+    assert crop.shape == (24, 24, 3)
+    assert (crop.max(-1) < 100).mean() > 0.2 and (crop == 200).all(-1).mean() > 0.2
+
+
 def test_crop_of_blank_image_keeps_everything():
     crop = crop_to_foreground(np.full((20, 40, 3), 7, np.uint8), 16)
     assert crop.shape == (16, 16, 3) and (crop == 7).all()

@@ -88,3 +88,15 @@ def test_unique_labels_merge_into_one_leaf():
     assert [p for p, _ in shape.walk()] == ["chair", "chair/chair_base", "chair/chair_base/leg", "chair/chair_seat"]
     assert point_part.tolist() == [3, 3, 3, 3, 2, 2]
     assert np.allclose(shape.root.children[1].size, [1.1, 0, 0])
+
+
+def test_too_many_repeated_groups_are_merged():
+    from structedit.taxonomy import load_taxonomy
+
+    pts = np.stack([np.linspace(-1, 1, 12), np.zeros(12), np.zeros(12)], 1).repeat(3, axis=0)
+    pts += np.random.default_rng(0).uniform(-0.01, 0.01, pts.shape)
+    inst = np.arange(12).repeat(3)
+    shape, point_part = shape_from_instances(pts, inst, ["chair/chair_arm/armrest"] * 12, load_taxonomy("synthetic"))
+    shape.validate()
+    assert len(shape.root.children) == MAX_CHILDREN and len(shape.leaves()) == 12
+    assert (point_part >= 0).all()

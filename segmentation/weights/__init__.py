@@ -1,0 +1,1 @@
+"""Bundled segmenter weights (``segmenter.pt``, made by ``python -m segmentation.train``)."""
