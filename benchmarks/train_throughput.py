@@ -10,12 +10,17 @@ and ends with ``speedup: <x>``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-import torch
+# OpenMP threads that sleep instead of spinning while they wait: on a shared, oversubscribed CPU
+# spinning threads stall each other (10x slower steps); set before torch starts OpenMP.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from results import append_result  # noqa: E402
@@ -37,18 +42,20 @@ def make_pairs(n: int, seed: int) -> list:
 
 
 def samples_per_second(model: StructEdit, optimizer: torch.optim.Optimizer, batches: list, loss_fn,
-                       warmup: int) -> float:
-    """Train on ``batches`` (the first ``warmup`` untimed); samples per second of the rest."""
-    samples, elapsed = 0, 0.0
+                       warmup: int) -> tuple[float, float]:
+    """Train on ``batches`` (the first ``warmup`` untimed) -> samples per wall-clock second and
+    per CPU second (all threads) of the rest."""
+    samples, wall, cpu = 0, 0.0, 0.0
     for i, (size, batch) in enumerate(batches):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         optimizer.zero_grad(set_to_none=True)
         loss_fn(batch)["total"].backward()
         optimizer.step()
         if i >= warmup:
-            elapsed += time.perf_counter() - start
+            wall += time.perf_counter() - start
+            cpu += time.process_time() - start_cpu
             samples += size
-    return samples / elapsed
+    return samples / wall, samples / cpu
 
 
 def main(argv: list[str]) -> int:
@@ -66,7 +73,8 @@ def main(argv: list[str]) -> int:
 
     config = StructEditConfig()
     model = StructEdit(config).train()
-    optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay,
+                                 fused=True)
     num_batches = args.warmup + max(args.steps, args.reference_steps)
     pair_batches = [make_pairs(args.batch, args.seed + i) for i in range(num_batches)]
     nodes = np.mean([sum(s.num_nodes() for s, _ in b) / len(b) for b in pair_batches])
@@ -74,22 +82,26 @@ def main(argv: list[str]) -> int:
 
     # collation is the data loader's job (it runs in its workers), so it is not timed
     batched = [(len(b), StructEdit.collate(b)) for b in pair_batches[:args.warmup + args.steps]]
-    fast = samples_per_second(model, optimizer, batched, model.loss, args.warmup)
+    load_before = os.getloadavg()[0]
+    fast, fast_cpu = samples_per_second(model, optimizer, batched, model.loss, args.warmup)
     reference = [(len(b), b) for b in pair_batches[:args.warmup + args.reference_steps]]
-    slow = samples_per_second(model, optimizer, reference, model.loss_reference, args.warmup)
+    slow, slow_cpu = samples_per_second(model, optimizer, reference, model.loss_reference, args.warmup)
+    load_after = os.getloadavg()[0]
 
     params = sum(p.numel() for p in model.parameters()) / 1e6
     table = "\n".join([
         f"StructEdit default config ({params:.2f}M parameters), batch {args.batch} synthetic pairs "
         f"(mean {nodes:.1f} source nodes, {leaves:.1f} leaves), {args.threads} threads, "
-        f"forward + backward + Adam step, {args.warmup} warm-up steps untimed.",
+        f"forward + backward + Adam step, {args.warmup} warm-up steps untimed. Machine load average "
+        f"{load_before:.1f} before, {load_after:.1f} after (shared machine: wall-clock numbers drop "
+        f"with the load; samples per CPU second much less).",
         "",
-        "| path | timed steps | samples/s |",
-        "|---|---|---|",
-        f"| batched (packed trees, level by level) | {args.steps} | {fast:.1f} |",
-        f"| per pair, node by node (reference) | {args.reference_steps} | {slow:.2f} |",
+        "| path | timed steps | samples/s (wall clock) | samples per CPU second |",
+        "|---|---|---|---|",
+        f"| batched (packed trees, level by level) | {args.steps} | {fast:.1f} | {fast_cpu:.1f} |",
+        f"| per pair, node by node (reference) | {args.reference_steps} | {slow:.2f} | {slow_cpu:.2f} |",
         "",
-        f"speedup: {fast / slow:.1f}x",
+        f"speedup: {fast / slow:.1f}x wall clock, {fast_cpu / slow_cpu:.1f}x CPU time",
     ])
     if args.no_save:
         print(table)

@@ -12,7 +12,10 @@
    mask whose own most probable class is another one split off as an instance of that class when
    they are at least ``SPLIT_SHARE`` of the mask and ``min_points`` (a mask straddling a leg and a
    stretcher becomes both); smaller such fragments become "other";
-5. every input point takes the instance of its nearest subsampled point;
+5. every input point takes the instance of its nearest subsampled point; then points farther than
+   ``ISOLATED`` times the subsample's median point spacing from every other point of their
+   instance become "other" (outliers the network or the propagation put into a part would
+   otherwise blow up its box);
 6. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
    frame, then mapped back to the input's frame; points the network called "other" (outliers)
    are given the part of their nearest labelled point, so ``point_part`` is always valid.
@@ -38,6 +41,7 @@ from .network import PartSegNet, SegmenterConfig
 
 DEFAULT_WEIGHTS = "segmenter"
 MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
+ISOLATED = 4.0
 SPLIT_SHARE = 0.15  # a mask's points of another predicted class than its label, above this share, split off
 
 
@@ -67,6 +71,20 @@ def resolve_weights(name_or_path: str | os.PathLike | None) -> Path:
         if bundled.is_file():
             return Path(str(bundled))
     raise FileNotFoundError(f"no segmenter weights {name}: not a file and not a bundled name ({DEFAULT_WEIGHTS})")
+
+
+def drop_isolated(points: np.ndarray, instance: np.ndarray, radius: float) -> np.ndarray:
+    """points: (N, 3), instance: (N,) ids (-1 = none) -> a copy with -1 for the points whose nearest
+    point of the same instance is farther than ``radius``."""
+    out = instance.copy()
+    for i in np.unique(instance[instance >= 0]):
+        idx = np.flatnonzero(instance == i)
+        if len(idx) < 2:
+            out[idx] = -1
+            continue
+        dist = cKDTree(points[idx]).query(points[idx], 2)[0][:, 1]
+        out[idx[dist > radius]] = -1
+    return out
 
 
 class PartSegmenter:
@@ -122,8 +140,11 @@ class PartSegmenter:
         # 4. instances on the subsample
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
         # 5. every input point takes its nearest subsampled point's instance
-        _, nearest = cKDTree(norm[sub]).query(norm)
+        sub_tree = cKDTree(norm[sub])
+        _, nearest = sub_tree.query(norm)
         instance = inst_sub[nearest]
+        spacing = float(np.median(sub_tree.query(norm[sub], 2)[0][:, 1]))
+        instance = drop_isolated(norm, instance, ISOLATED * spacing)
         # 6. hierarchy, mapped back to the input frame
         shape, point_part = shape_from_instances(norm, instance, [self.classes[c - 1] for c in labels], self.taxonomy)
         for _, part in shape.walk():

@@ -41,30 +41,36 @@ def scatter_max(src: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tens
     return out.scatter_reduce(0, index[:, None].expand_as(src), src, "amax", include_self=False)
 
 
-def nearest_grid_point(points: torch.Tensor, boxes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def nearest_grid_point(points: torch.Tensor, boxes: torch.Tensor,
+                       with_index: bool = True) -> tuple[torch.Tensor, torch.Tensor | None]:
     """The nearest of the 150 face-grid points of ``box_points(boxes)`` to each point, in closed form.
 
-    points: (B, P, 3), boxes: (B, 10) -> squared distance (B, P), index into the 150 points (B, P).
-    In the box frame a face's 5x5 grid is separable, so the nearest grid point of a face is found by
-    rounding each in-face coordinate; the nearer face of each axis pair is the one on the point's
-    side. O(P) per box instead of the O(P x 150) distance table (same values up to rounding).
+    points: (B, P, 3), boxes: (B, 10) -> squared distance (B, P) and, if ``with_index``, the index
+    into the 150 points (B, P). In the box frame a face's 5x5 grid is separable, so the nearest grid
+    point of a face comes from rounding each in-face coordinate, and of the two faces normal to an
+    axis the one on the point's side is nearer. O(P) per box instead of a (P, 150) distance table;
+    the same values up to rounding.
     """
     rotation = quat_to_matrix(F.normalize(boxes[:, 6:10], dim=-1))  # (B, 3, 3), columns = box axes
-    local = torch.bmm(points - boxes[:, None, :3], rotation)  # (B, P, 3) coordinates along the box axes
-    size = boxes[:, None, 3:6]  # (B, 1, 3)
+    local = torch.einsum("bpj,bjk->kbp", points - boxes[:, None, :3], rotation)  # (3, B, P) box-frame coords
+    size = boxes[:, 3:6].t()[:, :, None]  # (3, B, 1)
     n = GRID_SIZE
-    grid = torch.round(n * local / size.clamp_min(1e-12) + (n - 1) / 2).clamp(0, n - 1)  # (B, P, 3) in-face index
-    in_face = (local - ((grid + 0.5) / n - 0.5) * size).pow(2)  # residual along an in-face axis
-    normal = (local.abs() - 0.5 * size).pow(2)  # residual along a face normal (the near side)
-    per_axis = torch.stack([normal[..., 0] + in_face[..., 1] + in_face[..., 2],
-                            normal[..., 1] + in_face[..., 0] + in_face[..., 2],
-                            normal[..., 2] + in_face[..., 0] + in_face[..., 1]], -1)  # (B, P, 3)
-    d2, axis = per_axis.min(-1)
-    # layout of CUBE_POINTS: face (axis, side -/+) blocks of n*n, in-face (u, v) = remaining axes in order
-    side = (local.gather(-1, axis[..., None])[..., 0] >= 0).long()
+    grid = torch.round(local / size.clamp_min(1e-12) * n + (n - 1) / 2).clamp_(0, n - 1)  # (3, B, P)
+    in_face = (local - (grid + 0.5 - n / 2) * (size / n)).square_()  # residual along an in-face axis
+    normal = (local.abs() - 0.5 * size).square_()  # residual along the face normal, near side
+    dx = normal[0] + in_face[1] + in_face[2]  # (B, P) to the nearest grid point on the faces normal to x
+    dy = normal[1] + in_face[0] + in_face[2]
+    dz = normal[2] + in_face[0] + in_face[1]
+    d2 = torch.minimum(torch.minimum(dx, dy), dz)
+    if not with_index:
+        return d2, None
+    axis = torch.where(dx == d2, 0, torch.where(dy == d2, 1, 2))
+    # CUBE_POINTS layout: faces (axis, side -/+) in blocks of n*n, in-face (u, v) = the other axes in order
+    positive = local >= 0
+    side = torch.where(axis == 0, positive[0], torch.where(axis == 1, positive[1], positive[2])).long()
     grid = grid.long()
-    u = torch.where(axis == 0, grid[..., 1], grid[..., 0])
-    v = torch.where(axis == 2, grid[..., 1], grid[..., 2])
+    u = torch.where(axis == 0, grid[1], grid[0])
+    v = torch.where(axis == 2, grid[1], grid[2])
     return d2, (2 * axis + side) * n * n + u * n + v
 
 
@@ -88,17 +94,16 @@ def box_loss(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 def slot_costs(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: torch.Tensor) -> torch.Tensor:
     """``chamfer.box_distance`` of every ground-truth child to every slot of its parent, no gradient.
 
-    gt_boxes: (C, 10), slot_boxes: (P, S, 10), gt_parent: (C,) in [0, P) -> (C, S). The face-grid
-    points of each box are made once, the nearest-point searches for all C x S pairs in one call each.
+    gt_boxes: (C, 10), slot_boxes: (P, S, 10), gt_parent: (C,) in [0, P) -> (C, S), all C x S
+    pairs in one batch.
     """
     c, s = len(gt_boxes), slot_boxes.shape[1]
-    pairs = slot_boxes[gt_parent].reshape(c * s, 10)  # (C*S, 10), slot j of child i's parent
+    pairs = slot_boxes[gt_parent].reshape(c * s, 10)  # (C*S, 10): slot j of child i's parent
     pg, wg = box_points(gt_boxes)  # (C, 150, 3), (C, 150)
-    ps, ws = box_points(slot_boxes.reshape(-1, 10))  # (P*S, 150, 3)
-    slot_index = (gt_parent[:, None] * s + torch.arange(s, device=gt_parent.device)).reshape(-1)  # (C*S,) row of each pair in ps
-    to_slot = nearest_grid_point(pg.repeat_interleave(s, 0), pairs)[0].view(c, s, -1)  # (C, S, 150)
-    to_gt = nearest_grid_point(ps[slot_index], gt_boxes.repeat_interleave(s, 0))[0].view(c, s, -1)
-    return 0.5 * ((to_slot * wg[:, None]).sum(-1) + (to_gt * ws[slot_index].view(c, s, -1)).sum(-1))
+    ps, ws = box_points(pairs)  # (C*S, 150, 3), (C*S, 150)
+    to_slot = nearest_grid_point(pg.repeat_interleave(s, 0), pairs, with_index=False)[0]  # (C*S, 150)
+    to_gt = nearest_grid_point(ps, gt_boxes.repeat_interleave(s, 0), with_index=False)[0]
+    return 0.5 * ((to_slot.view(c, s, -1) * wg[:, None]).sum(-1) + (to_gt * ws).sum(-1).view(c, s))
 
 
 class SkipMLP(nn.Module):

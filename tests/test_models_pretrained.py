@@ -33,9 +33,10 @@ def test_half_precision_bundle_and_trainer_checkpoint(tmp_path):
     loaded = StructureNet.from_pretrained(tmp_path / "half.pt")
     shapes = [random_shape(1), random_shape(2)]
     assert torch.allclose(model.encode(shapes), loaded.encode(shapes), atol=2e-2)
-    optimizer = torch.optim.Adam(model.parameters())
+    optimizer_state = {"state": {0: {"step": torch.tensor(3.0), "exp_avg": torch.zeros(3)}},
+                       "param_groups": [{"lr": 1e-3, "params": [0]}]}
     trainer = {"config": model.config.to_dict(), "model": model.state_dict(),
-               "optimizer": optimizer.state_dict(), "step": 12}  # what train.py may write
+               "optimizer": optimizer_state, "step": 12}  # what train.py may write
     torch.save(trainer, tmp_path / "ckpt.pt")
     assert torch.equal(StructureNet.from_pretrained(tmp_path / "ckpt.pt").encode(shapes), model.encode(shapes))
     save_checkpoint(tmp_path / "sub" / "c.pt", checkpoint_dict(model, model.config.to_dict(), step=3))
