@@ -67,7 +67,9 @@ def main(argv=None) -> None:
     parser.add_argument("--tuples", type=int, default=30, help="tuples per column")
     parser.add_argument("--points", type=int, default=2048, help="points per cloud")
     parser.add_argument("--no-segmenter", action="store_true", help="skip the full-pipeline rows")
-    parser.add_argument("--editor", default="structedit_vae")
+    parser.add_argument("--editor", default="structedit_vae", help="StructEdit weights (default: bundled)")
+    parser.add_argument("--segmenter", default=None, help="segmenter weights (default: bundled)")
+    parser.add_argument("--print-only", action="store_true", help="print the table, do not append it to RESULTS.md")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
 
@@ -75,7 +77,7 @@ def main(argv=None) -> None:
     from structedit.synthetic.transfer import column_kinds, sample_tuples
     from structedit.delta import compute_delta
 
-    pipe = EditPipeline.from_pretrained(editor=args.editor)
+    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor)
     rows = []
     start = time.time()
     for column in COLUMNS:
@@ -106,6 +108,9 @@ def main(argv=None) -> None:
     lines = [f"| {c} | {n} | {r:.4f} | {f:.3f} | {g:.3f} | {tg:.3f} | {tp:.3f} | 1.000 |" for c, n, r, f, g, tg, tp in rows]
     note = (f"\nChamfer (symmetric mean NN distance, not squared) of {args.points}-point clouds divided by r_N; "
             f"editor {args.editor}; lower is better, Identity = 1 by definition.\n")
+    if args.print_only:
+        print(header + "\n".join(lines) + "\n" + note)
+        return
     append_result("Pipeline: edited clouds vs target clouds (synthetic test tuples)",
                   "python " + " ".join(["benchmarks/pipeline_accuracy.py", *(argv or sys.argv[1:])]),
                   header + "\n".join(lines) + "\n" + note)

@@ -50,13 +50,17 @@ def time_command(argv: list[str], runs: int) -> tuple[float, float]:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--segmenter", default=None, help="segmenter weights (default: bundled)")
+    parser.add_argument("--editor", default="structedit_vae", help="StructEdit weights (default: bundled)")
+    parser.add_argument("--print-only", action="store_true", help="print the table, do not append it to RESULTS.md")
     args = parser.parse_args(argv)
+    weights = ["--editor", args.editor] + (["--segmenter", args.segmenter] if args.segmenter else [])
     load_avg = os.getloadavg()[0]
     work = Path(tempfile.mkdtemp(prefix="pipeline_speed_"))
     cloud = work / "chair10k.ply"
     make_cloud(cloud)
     exe = str(Path(sys.executable).with_name("edit_pointcloud"))
-    base = [exe, str(cloud), "-n", "8", "--seed", "0", "--overwrite"]
+    base = [exe, str(cloud), "-n", "8", "--seed", "0", "--overwrite", *weights]
     torch_import, _ = time_command([sys.executable, "-c", "import torch"], args.runs)
     cli_full, rss_full = time_command(base + ["--out", str(work / "a")], args.runs)
     cli_bare, rss_bare = time_command(base + ["--out", str(work / "b"), "--no-preview"], args.runs)
@@ -64,7 +68,7 @@ def main(argv=None) -> None:
     from pipeline import EditPipeline
 
     start = time.perf_counter()
-    pipe = EditPipeline.from_pretrained()
+    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor)
     pipe.load()
     load_s = time.perf_counter() - start
     source_cloud = pipe.read(cloud)
@@ -94,6 +98,9 @@ def main(argv=None) -> None:
         *[f"| - {k} | {med(v):.3f} s |" for k, v in steps.items()],
         f"| peak RSS of the warm process | {rss_self:.0f} MiB |",
     ])
+    if args.print_only:
+        print(table)
+        return
     append_result("Pipeline: edit_pointcloud speed and memory (10,000 points, 8 edits)",
                   "python " + " ".join(["benchmarks/pipeline_speed.py", *(argv or sys.argv[1:])]), table)
 

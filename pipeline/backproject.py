@@ -33,8 +33,11 @@ from structedit.shape import Shape
 
 from .pointcloud_io import PointCloud, concatenate
 
-MOVE_TOLERANCE = 1e-5  # centre shift (unit-sphere units) or rotation (radians) below which a part is still
-SCALE_TOLERANCE = 1e-4  # relative size change below which a part is not scaled
+# What the summary counts as moved / scaled (the points always follow the exact map): a decoded
+# delta is never exactly the identity, so changes below these are reported as "kept as is".
+MOVE_TOLERANCE = 0.01  # centre shift in unit-sphere units (1% of the shape's radius)
+ROTATE_TOLERANCE = np.radians(2.0)  # rotation angle
+SCALE_TOLERANCE = 0.02  # relative size change along any box axis
 MIN_SIZE = 1e-9  # box extents below this are treated as flat: no scaling along that axis
 _TAG = -(10 ** 12)  # temporary node ids that mark source nodes while a delta is applied
 
@@ -42,7 +45,9 @@ _TAG = -(10 ** 12)  # temporary node ids that mark source nodes while a delta is
 @dataclass
 class EditSummary:
     """What one edit did to the cloud. Parts are leaves (the nodes points belong to):
-    kept = source leaves still present (moved and scaled are among them), deleted = the others,
+    kept = source leaves still present (moved and scaled are among them: centre shifted by more
+    than ``MOVE_TOLERANCE`` or turned by more than ``ROTATE_TOLERANCE``; a size changed by more
+    than ``SCALE_TOLERANCE``, in the unit-sphere frame), deleted = the others,
     added = edited leaves that no source node became. Points: in = input, kept = carried over,
     moved = carried over by a non-identity map, deleted = dropped, added = sampled, out = total.
     Added parts are the edited leaves sampled anew: the new parts, and also a kept inner node whose
@@ -192,14 +197,15 @@ def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited
 
 
 def _changed_nodes(src_boxes: np.ndarray, edit_boxes: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(S,) bool masks of surviving source nodes whose box moved (shift or rotation) / was scaled."""
+    """(S,) bool masks of surviving source nodes whose box moved (shift or rotation) / was scaled
+    beyond the tolerances."""
     alive = target >= 0
     moved = np.zeros(len(target), dtype=bool)
     scaled = np.zeros(len(target), dtype=bool)
     s, e = src_boxes[alive], edit_boxes[target[alive]]
     shift = np.linalg.norm(e[:, :3] - s[:, :3], axis=1)
     angle = 2 * np.arccos(np.clip(np.abs((s[:, 6:] * e[:, 6:]).sum(1)), 0, 1))
-    moved[alive] = (shift > MOVE_TOLERANCE) | (angle > MOVE_TOLERANCE)
+    moved[alive] = (shift > MOVE_TOLERANCE) | (angle > ROTATE_TOLERANCE)
     ratio = np.abs(e[:, 3:6] - s[:, 3:6]) / np.maximum(s[:, 3:6], MIN_SIZE)
     scaled[alive] = (ratio > SCALE_TOLERANCE).any(axis=1)
     return moved, scaled

@@ -12,10 +12,11 @@
    mask whose own most probable class is another one split off as an instance of that class when
    they are at least ``SPLIT_SHARE`` of the mask and ``min_points`` (a mask straddling a leg and a
    stretcher becomes both); smaller such fragments become "other";
-5. every input point takes the instance of its nearest subsampled point; then points farther than
-   ``ISOLATED`` times the subsample's median point spacing from every other point of their
-   instance become "other" (outliers the network or the propagation put into a part would
-   otherwise blow up its box);
+5. every input point takes the instance of its nearest subsampled point; then the points of each
+   instance in small connected components (points within ``LINK`` times the subsample's median
+   point spacing linked; smaller than ``min_points`` at the subsample's density) become "other":
+   outliers the network or the propagation put into a part would otherwise blow up its box.
+   (Splitting large components into parts of their own was tried: it raised the struct distance.);
 6. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
    frame, then mapped back to the input's frame; points the network called "other" (outliers)
    are given the part of their nearest labelled point, so ``point_part`` is always valid.
@@ -41,7 +42,7 @@ from .network import PartSegNet, SegmenterConfig
 
 DEFAULT_WEIGHTS = "segmenter"
 MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
-ISOLATED = 4.0
+LINK = 4.0
 SPLIT_SHARE = 0.15  # a mask's points of another predicted class than its label, above this share, split off
 
 
@@ -73,17 +74,24 @@ def resolve_weights(name_or_path: str | os.PathLike | None) -> Path:
     raise FileNotFoundError(f"no segmenter weights {name}: not a file and not a bundled name ({DEFAULT_WEIGHTS})")
 
 
-def drop_isolated(points: np.ndarray, instance: np.ndarray, radius: float) -> np.ndarray:
-    """points: (N, 3), instance: (N,) ids (-1 = none) -> a copy with -1 for the points whose nearest
-    point of the same instance is farther than ``radius``."""
+def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, min_size: float) -> np.ndarray:
+    """Set to -1 the points of each instance that lie in one of its small connected components.
+
+    points: (N, 3); instance: (N,) ids (-1 = none). Points closer than ``radius`` are linked;
+    components with fewer than ``min_size`` points (but never an instance's largest) are dropped.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     out = instance.copy()
     for i in np.unique(instance[instance >= 0]):
         idx = np.flatnonzero(instance == i)
-        if len(idx) < 2:
-            out[idx] = -1
-            continue
-        dist = cKDTree(points[idx]).query(points[idx], 2)[0][:, 1]
-        out[idx[dist > radius]] = -1
+        pairs = cKDTree(points[idx]).query_pairs(radius, output_type="ndarray")
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(idx), len(idx)))
+        comp = connected_components(graph, directed=False)[1]
+        sizes = np.bincount(comp)
+        small = (sizes < min_size) & (np.arange(len(sizes)) != sizes.argmax())
+        out[idx[small[comp]]] = -1
     return out
 
 
@@ -144,7 +152,7 @@ class PartSegmenter:
         _, nearest = sub_tree.query(norm)
         instance = inst_sub[nearest]
         spacing = float(np.median(sub_tree.query(norm[sub], 2)[0][:, 1]))
-        instance = drop_isolated(norm, instance, ISOLATED * spacing)
+        instance = drop_stray_points(norm, instance, LINK * spacing, self.min_points * len(points) / n)
         # 6. hierarchy, mapped back to the input frame
         shape, point_part = shape_from_instances(norm, instance, [self.classes[c - 1] for c in labels], self.taxonomy)
         for _, part in shape.walk():

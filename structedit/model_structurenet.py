@@ -15,6 +15,13 @@ classes), KL for the VAE. At inference a slot exists if its logit is > 0, its la
 over the labels the taxonomy allows under the parent, and a node whose label has no allowed
 children is a leaf.
 
+Choices where the original differs or the paper is silent: no edges and no GNN rounds (the
+original's no-edge variant); every block is a two-layer MLP with a skip from its input (the
+supplementary's design; the original's root decoder is two plain layers); GroupNorm with 8
+channels per group (32 groups at 256, the original's; small test models keep 8 per group); the KL has the standard 0.5 factor; box
+distances come from ``nn.box_loss`` / ``nn.slot_costs``, which compute ``chamfer.box_distance``
+exactly but in closed form.
+
 ``loss_reference`` runs the same modules tree by tree, node by node (recursively, as the original
 code does); it exists for the equality tests and the throughput benchmark.
 """
