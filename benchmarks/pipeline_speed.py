@@ -3,7 +3,10 @@
 - ``edit_pointcloud cloud.ply -n 8`` as a fresh process (start-up, imports, model loading, writing
   8 clouds, shapes, preview and summary), with and without the preview; peak RSS of the child;
 - a warm ``EditPipeline.generate(cloud, n=8)`` in this process (models loaded, one warm-up run),
-  split into its steps (segment, propose deltas, apply + back-project); peak RSS of this process.
+  split into its steps (segment, propose deltas, apply + back-project), with one torch thread (the
+  CLI's default) and with torch's own default; peak RSS of this process.
+
+The machine is shared, so its load average and the time of a bare ``import torch`` are reported too.
 
 ``python benchmarks/pipeline_speed.py [--runs 3]``
 """
@@ -37,6 +40,13 @@ def make_cloud(path: Path) -> None:
     write_cloud(make_examples.example_cloud(make_examples.example_shape(*make_examples.CLOUDS["chair.ply"]), 0), path)
 
 
+def torch_default_threads() -> int:
+    """The thread count torch picks by itself in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", "import torch; print(torch.get_num_threads())"],
+                         check=True, capture_output=True, text=True)
+    return int(out.stdout)
+
+
 def time_command(argv: list[str], runs: int) -> tuple[float, float]:
     """Median wall seconds of ``argv`` and the children's peak RSS (MiB)."""
     times = []
@@ -65,6 +75,8 @@ def main(argv=None) -> None:
     cli_full, rss_full = time_command(base + ["--out", str(work / "a")], args.runs)
     cli_bare, rss_bare = time_command(base + ["--out", str(work / "b"), "--no-preview"], args.runs)
 
+    import torch
+
     from pipeline import EditPipeline
 
     start = time.perf_counter()
@@ -72,30 +84,34 @@ def main(argv=None) -> None:
     pipe.load()
     load_s = time.perf_counter() - start
     source_cloud = pipe.read(cloud)
-    pipe.generate(source_cloud, n=8, seed=0)  # warm-up
-    warm, steps = [], {"segment": [], "propose deltas": [], "apply + back-project": []}
-    for i in range(max(args.runs, 5)):
-        t0 = time.perf_counter()
-        source = pipe.segment(source_cloud, seed=i)
-        t1 = time.perf_counter()
-        deltas = pipe.propose_deltas(source.shape, 8, seed=i)
-        t2 = time.perf_counter()
-        pipe.apply(source, deltas, seed=i)
-        t3 = time.perf_counter()
-        warm.append(t3 - t0)
-        for k, v in zip(steps, (t1 - t0, t2 - t1, t3 - t2)):
-            steps[k].append(v)
-    rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     med = statistics.median
+    warm = {}
+    for threads in (1, torch_default_threads()):
+        torch.set_num_threads(threads)
+        pipe.generate(source_cloud, n=8, seed=0)  # warm-up
+        warm[threads] = {"generate": [], "segment": [], "propose deltas": [], "apply + back-project": []}
+        for i in range(max(args.runs, 5)):
+            t0 = time.perf_counter()
+            source = pipe.segment(source_cloud, seed=i)
+            t1 = time.perf_counter()
+            deltas = pipe.propose_deltas(source.shape, 8, seed=i)
+            t2 = time.perf_counter()
+            pipe.apply(source, deltas, seed=i)
+            t3 = time.perf_counter()
+            for k, v in zip(warm[threads], (t3 - t0, t1 - t0, t2 - t1, t3 - t2)):
+                warm[threads][k].append(v)
+    rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    warm_rows = [f"| warm `EditPipeline.generate(cloud, n=8)`, {t} torch thread{'s' if t > 1 else ''} (median of "
+                 f"{len(v['generate'])}): total / segment / propose deltas / apply + back-project | "
+                 + " / ".join(f"{med(x):.3f}" for x in v.values()) + " s |" for t, v in warm.items()]
     table = "| measurement | value |\n|---|---|\n" + "\n".join([
         f"| load average (1 min) when the benchmark started | {load_avg:.1f} |",
-        f"| `edit_pointcloud` 10k points, 8 edits, whole command (median of {args.runs}) | {cli_full:.2f} s |",
+        f"| `edit_pointcloud` 10k points, 8 edits, whole command, 1 thread (median of {args.runs}) | {cli_full:.2f} s |",
         f"| the same with `--no-preview` | {cli_bare:.2f} s |",
         f"| for reference: `python -c 'import torch'` on this machine now | {torch_import:.2f} s |",
         f"| peak RSS of the command | {max(rss_full, rss_bare):.0f} MiB |",
         f"| loading the segmenter and StructEdit in-process | {load_s:.2f} s |",
-        f"| warm `EditPipeline.generate(cloud, n=8)` (median of {len(warm)}) | {med(warm):.3f} s |",
-        *[f"| - {k} | {med(v):.3f} s |" for k, v in steps.items()],
+        *warm_rows,
         f"| peak RSS of the warm process | {rss_self:.0f} MiB |",
     ])
     if args.print_only:

@@ -8,7 +8,10 @@
    ``structurenet_ae``): the targets are the latent means mu;
 3. train: AdamW, linear warm-up then cosine decay, MSE on the per-dimension standardised code, with
    cheap per-batch colour jitter on top of the rendered randomisation; a seeded 5% of the shapes
-   (all their renders) is held out for the validation loss;
+   (all their renders) is held out for the validation loss. ``--structure-weight w`` adds w times
+   the decoded-structure loss: the frozen StructureNet decoder's own teacher-forced reconstruction
+   loss (box, leaf, exists, semantic terms, its weights) of the true tree from the predicted code,
+   so the codes are pulled towards ones that decode to the right parts, not only towards mu;
 4. checkpoints ``RUN/checkpoint.pt`` (atomic, ``--resume`` continues bit for bit) and a log of the
    losses in ``RUN/log.txt``; ``--export`` writes the compact float16 bundle with the name and the
    SHA-256 of the StructureNet weights it targets.
@@ -28,6 +31,7 @@ import torch
 import torch.nn.functional as F
 
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
+from structedit.shape import Shape
 
 from .encoder import ImageEncoder, images_to_tensor
 
@@ -48,12 +52,31 @@ class TrainOptions:
     eval_every: int = 250  # steps between validations (and log lines)
     checkpoint_every: int = 250  # steps between checkpoints
     max_minutes: float | None = None  # stop (with a checkpoint) after this much training time
+    structure_weight: float = 0.0  # weight of the decoded-structure loss (needs the StructureNet)
 
 
-def encoder_loss(encoder: ImageEncoder, images: torch.Tensor, codes: torch.Tensor) -> dict[str, torch.Tensor]:
-    """images (B, 3, S, S), target codes (B, D) -> {"code": standardised MSE, "total"}."""
-    terms = {"code": F.mse_loss(encoder.forward_normalized(images), encoder.normalize_codes(codes))}
-    terms["total"] = terms["code"]
+def structure_loss(structurenet, codes: torch.Tensor, shapes: Sequence[Shape]) -> torch.Tensor:
+    """The frozen StructureNet's weighted teacher-forced reconstruction loss of ``shapes`` decoded
+    from ``codes`` (B, D), averaged over the trees; differentiable in ``codes``."""
+    from structedit.batch import TreeBatch
+
+    terms = structurenet.decoder.tree_loss(structurenet.root_decoder(codes), TreeBatch.from_shapes(list(shapes)),
+                                           structurenet.config.unmatched_size_weight)
+    return structurenet.weighted_total({k: v / len(shapes) for k, v in terms.items()})
+
+
+def encoder_loss(encoder: ImageEncoder, images: torch.Tensor, codes: torch.Tensor, structure_weight: float = 0.0,
+                 structurenet=None, shapes: Sequence[Shape] | None = None) -> dict[str, torch.Tensor]:
+    """images (B, 3, S, S), target codes (B, D) -> {"code": standardised MSE, ["structure"], "total"};
+    the structure term (``structure_loss``) needs the frozen ``structurenet`` and the true ``shapes``."""
+    normalized = encoder.forward_normalized(images)
+    terms = {"code": F.mse_loss(normalized, encoder.normalize_codes(codes))}
+    total = terms["code"]
+    if structure_weight > 0:
+        predicted = normalized * encoder.code_std + encoder.code_mean  # (B, D)
+        terms["structure"] = structure_loss(structurenet, predicted, shapes)
+        total = total + structure_weight * terms["structure"]
+    terms["total"] = total
     return terms
 
 
@@ -103,10 +126,17 @@ def validation_loss(encoder: ImageEncoder, images: np.ndarray, codes: torch.Tens
 
 def train_encoder(encoder: ImageEncoder, images: np.ndarray, shape_index: np.ndarray, codes: torch.Tensor,
                   options: TrainOptions, run_dir: str | Path | None = None, resume: bool = False,
-                  log: Callable[[str], None] = print, progress: bool = True) -> list[dict]:
+                  log: Callable[[str], None] = print, progress: bool = True, structurenet=None,
+                  shapes: Sequence[Shape] | None = None) -> list[dict]:
     """Train ``encoder`` in place on (N, S, S, 3) uint8 renders of shapes ``shape_index`` (N,) whose
-    codes are (num_shapes, D). Returns the history of validation rows (step, train, val, lr, seconds).
+    codes are (num_shapes, D). Returns the history of validation rows (step, train, val, lr, seconds;
+    val is the code MSE). ``options.structure_weight`` > 0 needs the frozen ``structurenet`` and the
+    ``shapes`` (num_shapes of them).
     """
+    if options.structure_weight > 0:
+        if structurenet is None or shapes is None:
+            raise ValueError("the decoded-structure loss needs the StructureNet and the shapes")
+        structurenet.eval().requires_grad_(False)
     held = split_shapes(len(codes), options.val_fraction, options.seed)
     train_idx = torch.from_numpy(np.flatnonzero(~held[shape_index]))
     val_idx = np.flatnonzero(held[shape_index])
@@ -133,26 +163,31 @@ def train_encoder(encoder: ImageEncoder, images: np.ndarray, shape_index: np.nda
                                                   seconds=seconds, options=asdict(options)))
 
     encoder.train()
-    start, running, count = time.time() - seconds, 0.0, 0
+    start, running, count = time.time() - seconds, {}, 0
     bar = _progress(range(step, options.steps), progress)
     for step in bar:
         for group in optimizer.param_groups:
             group["lr"] = learning_rate(step, options)
         pick = train_idx[torch.randint(len(train_idx), (options.batch_size,), generator=generator)].numpy()
         x = jitter(images_to_tensor(images[pick]), generator)
-        loss = encoder_loss(encoder, x, codes[shape_index[pick]])
+        batch_shapes = [shapes[i] for i in shape_index[pick]] if options.structure_weight > 0 else None
+        loss = encoder_loss(encoder, x, codes[shape_index[pick]], options.structure_weight, structurenet,
+                            batch_shapes)
         optimizer.zero_grad(set_to_none=True)
         loss["total"].backward()
         optimizer.step()
-        running, count = running + loss["total"].item(), count + 1
+        running = {k: running.get(k, 0.0) + v.item() for k, v in loss.items() if k != "total"}
+        count += 1
         done = step + 1
         seconds = time.time() - start
         out_of_time = options.max_minutes is not None and seconds > 60 * options.max_minutes
         if done % options.eval_every == 0 or done == options.steps or out_of_time:
-            row = {"step": done, "train": running / count, "val": validation_loss(encoder, val_images, val_codes),
+            row = {"step": done, "train": running["code"] / count,
+                   **{k: v / count for k, v in running.items() if k != "code"},
+                   "val": validation_loss(encoder, val_images, val_codes),
                    "lr": learning_rate(step, options), "seconds": round(seconds, 1)}
             history.append(row)
-            running, count = 0.0, 0
+            running, count = {}, 0
             log(json.dumps(row))
         if done % options.checkpoint_every == 0 or done == options.steps or out_of_time:
             step = done
@@ -186,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", type=int, default=TrainOptions.batch_size)
     p.add_argument("--lr", type=float, default=TrainOptions.lr)
     p.add_argument("--eval-every", type=int, default=TrainOptions.eval_every)
+    p.add_argument("--structure-weight", type=float, default=0.0, help="weight of the decoded-structure loss")
     p.add_argument("--max-minutes", type=float, default=None, help="stop training after this long")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
@@ -232,9 +268,9 @@ def main(argv: Sequence[str]) -> int:
     encoder = ImageEncoder(config)
     options = TrainOptions(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                            eval_every=args.eval_every, checkpoint_every=args.eval_every,
-                           max_minutes=args.max_minutes)
+                           max_minutes=args.max_minutes, structure_weight=args.structure_weight)
     history = train_encoder(encoder, images, shape_index, codes, options, run, args.resume, log,
-                            progress=not args.no_progress)
+                            progress=not args.no_progress, structurenet=structurenet, shapes=shapes)
     if args.export:
         save_encoder(encoder, args.export, target, half=True,
                      training={"command": "python -m imaging.train " + " ".join(argv),

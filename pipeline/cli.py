@@ -24,6 +24,8 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-preview", action="store_true", help="do not draw the preview PNG")
     parser.add_argument("--segmenter", default=None, help="segmentation weights: bundled name or path")
     parser.add_argument("--editor", default="structedit_vae", help="StructEdit weights: bundled name or path")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch CPU threads (default 1: the models are small, one thread is fastest on most machines)")
 
 
 def edit_parser() -> argparse.ArgumentParser:
@@ -74,18 +76,25 @@ def analogy_main(argv: Sequence[str]) -> int:
         from imaging.image_io import load_image
 
         images = [load_image(args.image_a), load_image(args.image_b)]
-        pipe, clouds = _prepare(args, [args.cloud], image_encoder=args.image_encoder)
+        pipe, clouds = _prepare(args, [args.cloud], image_encoder=args.image_encoder,
+                                others=[args.image_a, args.image_b])
         pipe.load("segmenter", "editor", "image_encoder", progress=True)
         result = pipe.analogy(images[0], images[1], clouds[0], seed=args.seed, progress=True)
         return _write(args, result, {"mode": "analogy", "images": [args.image_a, args.image_b]})
 
 
-def _prepare(args, inputs: list[str], image_encoder: str | None = None):
-    """Check the output folder and read the clouds (fast failures), then build the pipeline."""
+def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: Sequence[str] = ()):
+    """Check the output folder (it may not hold any input, ``others`` included) and read the
+    clouds (fast failures), then build the pipeline."""
+    import torch
+
     from .edit_pipeline import EditPipeline
     from .outputs import check_output_dir
 
-    check_output_dir(args.out, args.overwrite, inputs)
+    check_output_dir(args.out, args.overwrite, [*inputs, *others])
+    if args.threads < 1:
+        raise ValueError(f"--threads must be at least 1, got {args.threads}")
+    torch.set_num_threads(args.threads)
     pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder)
     return pipe, [pipe.read(path) for path in inputs]
 

@@ -33,6 +33,8 @@ from structedit.shape import MAX_CHILDREN, Part, Shape
 from structedit.synthetic.bounds import box_corners
 from structedit.taxonomy import Taxonomy
 
+from .boxes import fit_obb
+
 REPEATED = frozenset({"chair/chair_arm"})  # intermediate labels that occur once per side
 UNIQUE = frozenset({"chair/chair_seat", "chair/chair_back/back_surface/back_single_surface",
                     "chair/chair_back/back_frame/back_frame_horizontal_bar"})  # leaf labels, once per shape
@@ -54,8 +56,6 @@ def shape_from_instances(points: np.ndarray, instance: np.ndarray, labels: list[
                          name: str = "") -> tuple[Shape, np.ndarray]:
     """points: (N, 3); instance: (N,) ids into ``labels`` (-1 = none); labels: full leaf paths of the
     instances. Instances without points are dropped. Returns (shape, point_part (N,))."""
-    from .boxes import fit_obb
-
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     instance = np.asarray(instance, dtype=np.int64).reshape(-1)
     if len(instance) != len(points):
@@ -71,7 +71,7 @@ def shape_from_instances(points: np.ndarray, instance: np.ndarray, labels: list[
         raise ValueError("no labelled points: cannot build a shape")
     groups = _Grouper(points, members, labels, taxonomy, repeated, unique)
     root = groups.build(taxonomy.root, present)
-    _fit_boxes(root, points, members, upright, fit_obb)
+    _fit_boxes(root, points, members, upright)
     shape = Shape(_to_part(root), taxonomy, name)
     for k, (_, part) in enumerate(shape.walk()):
         part.id = k
@@ -164,12 +164,12 @@ class _Grouper:
         return (p.min(axis=0) + p.max(axis=0)) / 2
 
 
-def _fit_boxes(node: _Node, points, members, upright: bool, fit_obb) -> None:
+def _fit_boxes(node: _Node, points, members, upright: bool) -> None:
     if not node.children:
         node.box = fit_obb(points[np.concatenate([members[i] for i in node.instances])], upright)
         return
     for child in node.children:
-        _fit_boxes(child, points, members, upright, fit_obb)
+        _fit_boxes(child, points, members, upright)
     node.box = fit_obb(box_corners(np.stack([c.box for c in node.children])).reshape(-1, 3), upright)
 
 

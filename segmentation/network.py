@@ -1,8 +1,9 @@
 """PartNet's detection-by-segmentation network, small enough to train on a 2-core CPU.
 
-Backbone: PointNet++ SSG with kNN grouping. Sizes (defaults of ``SegmenterConfig``) were chosen to
-train to the targets in ~40 minutes on one shared CPU thread at 2,048 input points (PartNet used
-10,000 points, 512/128 centres and widths up to 1,024):
+Backbone: PointNet++ SSG with kNN grouping. Sizes (defaults of ``SegmenterConfig``) were chosen for
+about a second per batch of 6-8 clouds of 2,048 points on one shared CPU thread, so that an hour or
+two of training sees ~30,000 clouds (PartNet used 10,000 points, 512/128 centres and widths up to
+1,024):
 
 - SA1: 512 centres (the first points of the randomly ordered cloud), 16 neighbours, MLP [32, 32, 64];
 - SA2: 128 FPS centres, 16 neighbours, MLP [64, 64, 128];

@@ -17,7 +17,8 @@
    point spacing linked; smaller than ``min_points`` at the subsample's density) become "other":
    outliers the network or the propagation put into a part would otherwise blow up its box.
    (Splitting large components into parts of their own was tried: it raised the struct distance.);
-6. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
+6. ``semantic``: each input point takes its nearest subsampled point's semantic-head class;
+7. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
    frame, then mapped back to the input's frame; points the network called "other" (outliers)
    are given the part of their nearest labelled point, so ``point_part`` is always valid.
 """
@@ -43,14 +44,23 @@ from .network import PartSegNet, SegmenterConfig
 DEFAULT_WEIGHTS = "segmenter"
 MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
 LINK = 4.0
-SPLIT_SHARE = 0.15  # a mask's points of another predicted class than its label, above this share, split off
+PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
+    "chair/chair_back/back_surface/back_surface_horizontal_bar": 0.015,
+    "chair/chair_back/back_surface/back_surface_vertical_bar": 0.03,
+    "chair/chair_back/back_frame/back_frame_vertical_bar": 0.05,
+    "chair/chair_arm/armsupport": 0.05,
+    "chair/chair_base/leg": 0.05,
+    "chair/chair_base/bar_stretcher": 0.05,
+}
+SPLIT_SHARE = 0.05  # a mask's points of another predicted class than its label, above this share, split off
 
 
 @dataclass
 class SegmentationResult:
     """shape: the recovered hierarchy in the input's frame;
     point_part: (N,) index into ``shape.parts()`` (pre-order) of each point's leaf (always valid);
-    semantic: (N,) taxonomy semantic id of each point's leaf label;
+    semantic: (N,) taxonomy semantic id of each point's leaf label by the semantic head (PartNet's
+    semantic segmentation, never "other"; it may differ from the label of the point's part);
     instance: (N,) index into ``shape.leaves()`` of each point's leaf, -1 where the network said
     "other" (outliers; they still have a ``point_part``);
     confidence: (L,) the network's confidence of each leaf in ``shape.leaves()`` order."""
@@ -93,6 +103,47 @@ def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, m
         small = (sizes < min_size) & (np.arange(len(sizes)) != sizes.argmax())
         out[idx[small[comp]]] = -1
     return out
+
+
+def split_parallel(points: np.ndarray, instance: np.ndarray, labels: list[int], gaps: dict[int, float],
+                   min_size: float) -> tuple[np.ndarray, np.ndarray]:
+    """Split instances made of several parallel parts (bars, legs) at empty gaps across them.
+
+    For an instance whose label has a gap threshold in ``gaps``, its points are taken in its box's
+    frame; along each of the two short axes, sorted coordinates further apart than the threshold
+    cut the instance (the axis with the widest gap wins). Pieces smaller than ``min_size`` points
+    become -1. points: (N, 3); instance: (N,) ids (-1 = none).
+    Returns (new instance ids (N,), source instance of each new id (I',)).
+    """
+    from structedit.quaternion import quat_to_matrix
+
+    from .boxes import fit_obb
+
+    out = np.full_like(instance, -1)
+    source: list[int] = []
+    for i in range(len(labels)):
+        idx = np.flatnonzero(instance == i)
+        if len(idx) == 0:
+            continue
+        pieces = [idx]
+        if labels[i] in gaps and len(idx) >= 2 * min_size:
+            box = fit_obb(points[idx])
+            local = (points[idx] - box[:3]) @ quat_to_matrix(box[6:10])  # (P, 3)
+            best, cuts = 0.0, None
+            for axis in np.argsort(box[3:6])[:2]:
+                coord = np.sort(local[:, axis])
+                step = np.diff(coord)
+                wide = np.flatnonzero(step > gaps[labels[i]])
+                if len(wide) and step[wide].max() > best:
+                    best, cuts = step[wide].max(), (axis, (coord[wide] + coord[wide + 1]) / 2)
+            if cuts is not None:
+                group = np.searchsorted(cuts[1], local[:, cuts[0]])
+                pieces = [idx[group == g] for g in range(len(cuts[1]) + 1)]
+        big = [p for p in pieces if len(p) >= min_size] or [max(pieces, key=len)]
+        for p in big:
+            out[p] = len(source)
+            source.append(i)
+    return out, np.asarray(source, dtype=np.int64)
 
 
 class PartSegmenter:
@@ -152,8 +203,12 @@ class PartSegmenter:
         _, nearest = sub_tree.query(norm)
         instance = inst_sub[nearest]
         spacing = float(np.median(sub_tree.query(norm[sub], 2)[0][:, 1]))
-        instance = drop_stray_points(norm, instance, LINK * spacing, self.min_points * len(points) / n)
-        # 6. hierarchy, mapped back to the input frame
+        min_size = self.min_points * len(points) / n
+        instance = drop_stray_points(norm, instance, LINK * spacing, min_size)
+        gaps = {c + 1: PARALLEL_GAPS[p] for c, p in enumerate(self.classes) if p in PARALLEL_GAPS}
+        instance, source = split_parallel(norm, instance, labels, gaps, min_size)
+        labels, inst_conf = [labels[i] for i in source], inst_conf[source]
+        # 6-7. semantics of every point, hierarchy mapped back to the input frame
         shape, point_part = shape_from_instances(norm, instance, [self.classes[c - 1] for c in labels], self.taxonomy)
         for _, part in shape.walk():
             box = part.box.copy()
@@ -165,18 +220,18 @@ class PartSegmenter:
             _, near = cKDTree(norm[labelled]).query(norm[point_part < 0])
             point_part[point_part < 0] = point_part[labelled[near]]
         parts = shape.parts()
-        paths = [p for p, _ in shape.walk()]
         leaf_of_part = np.full(len(parts), -1)
         leaf_parts = [k for k, p in enumerate(parts) if p.is_leaf]
         leaf_of_part[leaf_parts] = np.arange(len(leaf_parts))
-        sem_of_part = np.array([self.taxonomy.id(p) for p in paths])
         confidence = np.zeros(len(leaf_parts))
         for i in range(len(labels)):
             hit = point_part[instance == i]
             if len(hit):
                 leaf = leaf_of_part[hit[0]]
                 confidence[leaf] = max(confidence[leaf], inst_conf[i])
-        return SegmentationResult(shape, point_part, sem_of_part[point_part],
+        class_ids = np.array([self.taxonomy.id(c) for c in self.classes])
+        semantic = class_ids[sem_prob[:, 1:].argmax(axis=1)][nearest]
+        return SegmentationResult(shape, point_part, semantic,
                                   np.where(instance >= 0, leaf_of_part[point_part], -1), confidence)
 
     def _instances(self, sem_prob: np.ndarray, mask_prob: np.ndarray, conf: np.ndarray):

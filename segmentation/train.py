@@ -1,6 +1,7 @@
 """Train the part segmenter on randomised clouds of a ``structedit synth`` folder's TRAIN split.
 
-``python -m segmentation.train --data /work/data/synth --out /work/runs/seg --steps 2500 --seed 0``
+``python -m segmentation.train --data /work/data/synth --out /work/runs/seg --steps 2000 --batch 6 --seed 0``
+(the bundled weights: this, then ``--resume --steps 4500 --minutes 45 --lr 1e-3``, a warm restart).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),

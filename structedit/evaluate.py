@@ -33,7 +33,8 @@ Choices (the paper is silent; the original's radii are precomputed constants):
   source)`` (unmatched nodes over the neighbour's); generation quality uses the structural radius
   with the source's node count instead. So the Identity recon error is 1 by construction when the
   sources evaluated are the radius sources.
-- Distances: ``geo_distance`` (2048 points on the leaf boxes) and ``struct_distance``.
+- Distances: ``geo_distance`` (2048 points on the leaf boxes) and ``struct_distance``; model calls
+  are batched (``--batch-size``), distances can be spread over ``--workers`` processes.
 
 The JSON is ``{method: {column: {"geo": float, "st": float}}}`` (E_qc for ``generate``); the tables
 are printed as markdown.
@@ -80,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", type=int, default=64, help="shapes per model call (default 64)")
     p.add_argument("--seed", type=int, default=0, help="source order, neighbours and samples (default 0)")
     p.add_argument("--threads", type=int, help="torch threads (default: torch's)")
+    p.add_argument("--workers", type=int, default=1, help="processes computing distances (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     return p
 
@@ -145,21 +147,67 @@ def distances(refs: Sequence, outs: Sequence) -> tuple[np.ndarray, np.ndarray, n
     return geo, st, unmatched / np.array([o.num_nodes() for o in outs])
 
 
-def neighborhood_radius(test: EvalSet, per_kind: int, progress: bool) -> Radius:
+class DistancePool:
+    """``distances`` of many pairs, spread over ``workers`` processes (inline for 1)."""
+
+    def __init__(self, workers: int = 1):
+        self.executor = None
+        if workers > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                                initializer=_single_thread)
+
+    def submit(self, fn: Callable, *args):
+        """A future-like object whose ``result()`` is ``fn(*args)``."""
+        if self.executor is not None:
+            return self.executor.submit(fn, *args)
+        return _Done(fn(*args))
+
+    def distances(self, refs: Sequence, outs: Sequence, chunk: int = 64):
+        """``distances(refs, outs)``, computed in chunks of pairs."""
+        parts = [self.submit(distances, refs[sl], outs[sl]) for sl in chunks(len(refs), chunk)]
+        results = [p.result() for p in parts]
+        return tuple(np.concatenate([r[i] for r in results]) for i in range(3))
+
+    def close(self) -> None:
+        if self.executor is not None:
+            self.executor.shutdown()
+
+
+class _Done:
+    def __init__(self, value):
+        self.value = value
+
+    def result(self):
+        return self.value
+
+
+def _single_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def neighborhood_radius(test: EvalSet, per_kind: int, progress: bool, pool: DistancePool | None = None) -> Radius:
     """The mean distance of the first ``per_kind`` sources of each kind to their neighbours."""
     from tqdm import tqdm
 
-    geo, st, st_q = [], [], []
-    items = [(kind, s) for kind in test.kinds for s in test.sources[kind][:per_kind]]
-    for kind, s in tqdm(items, desc="r_N", disable=not progress):
-        nbs = test.load(kind, test.neighbors(kind, s))
-        g, t, q = distances(nbs, [test.data.load(kind, s)] * len(nbs))
-        # quality normalises by the generated (here: source) nodes, i.e. unmatched / |source|
-        geo.append(g), st.append(t), st_q.append(q)
-    if not geo:
+    pool = pool or DistancePool()
+    refs, outs = [], []
+    for kind in test.kinds:
+        for s in test.sources[kind][:per_kind]:
+            nbs = test.load(kind, test.neighbors(kind, s))
+            refs += nbs
+            outs += [test.data.load(kind, s)] * len(nbs)
+    if not refs:
         raise ValueError("no test sources to compute r_N from")
-    r = Radius(float(np.concatenate(geo).mean()), float(np.concatenate(st).mean()),
-               float(np.concatenate(st_q).mean()))
+    with tqdm(total=1, desc=f"r_N ({len(refs)} pairs)", disable=not progress) as bar:
+        # quality normalises by the generated (here: source) nodes: unmatched / |source|
+        geo, st, st_q = pool.distances(refs, outs)
+        bar.update(1)
+    r = Radius(float(geo.mean()), float(st.mean()), float(st_q.mean()))
     if min(r.geo, r.st, r.st_q) <= 0:
         raise ValueError(f"degenerate neighbourhoods ({r.text()}): the test sources equal their neighbours")
     return r
@@ -266,7 +314,7 @@ def with_average(results: Results) -> Results:
 
 
 def evaluate_recon(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
-                   progress: bool) -> Results:
+                   progress: bool, pool: DistancePool) -> Results:
     from tqdm import tqdm
 
     results: Results = {}
@@ -281,7 +329,7 @@ def evaluate_recon(test: EvalSet, methods: Methods, radius: Radius, limit: int |
         for name, model in methods.structedit.items():
             outputs[name] = structedit_apply(model, sources, sources, targets, batch_size)
         for name, shapes in tqdm(outputs.items(), desc=f"recon {kind}", disable=not progress):
-            geo, st, _ = distances(targets, shapes)
+            geo, st, _ = pool.distances(targets, shapes)
             results.setdefault(name, {})[kind] = {"geo": geo.mean() / radius.geo, "st": st.mean() / radius.st}
     return with_average(_floats(results))
 
@@ -296,14 +344,16 @@ def quality_coverage(neighbors: list, samples: list) -> dict[str, float]:
 
 
 def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, samples: int,
-                      sigmas: Sequence[float], batch_size: int, seed: int, progress: bool) -> tuple[Results, Results]:
+                      sigmas: Sequence[float], batch_size: int, seed: int, progress: bool,
+                      pool: DistancePool | None = None) -> tuple[Results, Results]:
     """(E_qc results, the separate E_q / E_c: {method: {column: {geo_q, geo_c, st_q, st_c}}})."""
     import torch
     from tqdm import tqdm
 
+    pool = pool or DistancePool()
     details: Results = {}
     for kind in test.kinds:
-        per_method: dict[str, list[dict]] = {}
+        per_method: dict[str, list] = {}
         for s in tqdm(test.sources[kind][:limit], desc=f"generate {kind}", disable=not progress):
             source = test.data.load(kind, s)
             nbs = test.load(kind, test.neighbors(kind, s))
@@ -317,8 +367,9 @@ def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: in
             for name, model in methods.structedit.items():
                 generated[name] = model.generate(source, samples, seed=seed * 1_000_003 + int(s))
             for name, shapes in generated.items():
-                per_method.setdefault(name, []).append(quality_coverage(nbs, shapes))
-        for name, rows in per_method.items():
+                per_method.setdefault(name, []).append(pool.submit(quality_coverage, nbs, shapes))
+        for name, futures in per_method.items():
+            rows = [f.result() for f in futures]
             mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
             details.setdefault(name, {})[kind] = {
                 "geo_q": mean["geo_q"] / radius.geo, "geo_c": mean["geo_c"] / radius.geo,
@@ -330,7 +381,7 @@ def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: in
 
 
 def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
-                      progress: bool) -> Results:
+                      progress: bool, pool: DistancePool) -> Results:
     from tqdm import tqdm
 
     data = test.data
@@ -353,7 +404,7 @@ def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: in
         for name, model in methods.structedit.items():
             outputs[name] = structedit_apply(model, c, a, b, batch_size)
         for name, shapes in outputs.items():
-            geo, st, _ = distances(d, shapes)
+            geo, st, _ = pool.distances(d, shapes)
             results.setdefault(name, {})[column] = {"geo": geo.mean() / radius.geo, "st": st.mean() / radius.st}
     if not results:
         raise ValueError("the data has no edit-transfer tuples")
@@ -426,17 +477,21 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
     test = EvalSet.from_data(data, data.kinds, args.neighbors, args.seed)
     methods = load_models(args.model or default_models(args.task))
     progress = not args.quiet
-    with torch.no_grad():
-        radius = neighborhood_radius(test, args.radius_sources, progress)
-        details = None
-        if args.task == "recon":
-            results = evaluate_recon(test, methods, radius, args.limit, args.batch_size, progress)
-        elif args.task == "generate":
-            results, details = evaluate_generate(test, methods, radius, args.limit, args.samples, args.sigmas,
-                                                 args.batch_size, args.seed, progress)
-            details = order_methods(details)
-        else:
-            results = evaluate_transfer(test, methods, radius, args.limit, args.batch_size, progress)
+    pool = DistancePool(args.workers)
+    try:
+        with torch.no_grad():
+            radius = neighborhood_radius(test, args.radius_sources, progress, pool)
+            details = None
+            if args.task == "recon":
+                results = evaluate_recon(test, methods, radius, args.limit, args.batch_size, progress, pool)
+            elif args.task == "generate":
+                results, details = evaluate_generate(test, methods, radius, args.limit, args.samples, args.sigmas,
+                                                     args.batch_size, args.seed, progress, pool)
+                details = order_methods(details)
+            else:
+                results = evaluate_transfer(test, methods, radius, args.limit, args.batch_size, progress, pool)
+    finally:
+        pool.close()
     results = order_methods(results)
     return results, tables(args.task, results, details, radius)
 
@@ -448,7 +503,7 @@ def main(argv: Sequence[str]) -> int:
         rest = _without_task(argv)
         return int(importlib.import_module(DELEGATED[task]).main(rest) or 0)
     args = build_parser().parse_args(argv)
-    for name in ("limit", "neighbors", "samples", "radius_sources", "batch_size"):
+    for name in ("limit", "neighbors", "samples", "radius_sources", "batch_size", "workers"):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be at least 1")

@@ -65,6 +65,14 @@ def test_transfer_columns_and_identity_equal_a_direct_computation(synth_dir, tin
     assert results["StructEdit"]["avg"]["geo"] == pytest.approx(avg)
 
 
+@pytest.mark.slow
+def test_distance_workers_give_the_same_numbers(synth_dir, tiny_models, tmp_path):
+    one = evaluate("transfer", synth_dir, tmp_path / "1.json", tiny_models, "--kinds", "chair", "sofa")
+    two = evaluate("transfer", synth_dir, tmp_path / "2.json", tiny_models, "--kinds", "chair", "sofa",
+                   "--workers", "2")
+    assert one == two
+
+
 def test_generate_identity_covers_with_the_radius(synth_dir):
     data = SynthDataset(synth_dir, "test", kinds=["sofa"])
     test = EvalSet.from_data(data, data.kinds, 3, 0)

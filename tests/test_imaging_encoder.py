@@ -141,3 +141,22 @@ def test_from_pretrained_follows_the_stored_target_and_warns_on_other_weights(tm
     save_encoder(tiny_encoder(latent_dim=16), tmp_path / "stale.pt", {**target, "sha256": "0" * 64})
     with pytest.warns(UserWarning, match="retrained"):
         ImageToStructure.from_pretrained(tmp_path / "stale.pt")
+
+
+def test_structure_loss_is_differentiable_in_the_codes_and_logged():
+    from imaging.train import structure_loss
+
+    structurenet = tiny_structurenet(16)
+    structurenet.requires_grad_(False)
+    codes = structurenet.encode(SHAPES).clone().requires_grad_(True)
+    loss = structure_loss(structurenet, codes, SHAPES)
+    loss.backward()
+    assert loss.ndim == 0 and codes.grad.abs().sum() > 0
+    images, index = render_set(SHAPES, views=2, size=32, seed=0)
+    options = TrainOptions(steps=2, batch_size=4, warmup=1, eval_every=2, val_fraction=0.0, structure_weight=0.1)
+    history = train_encoder(tiny_encoder(latent_dim=16), images, index, shape_codes(structurenet, SHAPES), options,
+                            log=lambda s: None, progress=False, structurenet=structurenet, shapes=SHAPES)
+    assert history[-1]["structure"] > 0
+    with pytest.raises(ValueError, match="StructureNet"):
+        train_encoder(tiny_encoder(latent_dim=16), images, index, torch.zeros(4, 16), options, log=lambda s: None,
+                      progress=False)

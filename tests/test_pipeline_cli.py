@@ -34,6 +34,16 @@ def cloud_file(tmp_path):
     return path
 
 
+@pytest.fixture(autouse=True)
+def _restore_threads():
+    """The commands set torch's thread count; give the rest of the session its own back."""
+    import torch
+
+    threads = torch.get_num_threads()
+    yield
+    torch.set_num_threads(threads)
+
+
 @pytest.fixture
 def stand_ins(monkeypatch, cloud_file):
     """from_pretrained -> the oracle segmenter, a fixed-delta editor and a lookup image encoder."""
@@ -203,6 +213,9 @@ def test_large_cloud_warning_is_one_line(tmp_path, stand_ins, capsys, monkeypatc
     assert out.dtype == np.float32 and out.shape[1] == 3
 
 
-def test_bad_n(tmp_path, cloud_file, stand_ins, capsys):
+def test_bad_n_and_threads(tmp_path, cloud_file, stand_ins, capsys):
     assert run(edit_main, [cloud_file, "-n", "0", "--out", tmp_path / "o"]) == 2
     assert "-n must be at least 1" in capsys.readouterr().err
+    assert run(edit_main, [cloud_file, "--threads", "0", "--out", tmp_path / "o"]) == 2
+    assert "--threads must be at least 1" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
