@@ -1,7 +1,8 @@
 """Segmentation of the real labelled PartNet chair cloud (../shared/data/real/structurenet_example).
 
 PartNet's fine labels are mapped to the synthetic leaf labels (``segmentation.partnet_labels``);
-reports the semantic mIoU over the labels present, per-class IoU and the recovered tree, for
+reports the semantic mIoU (PartNet's: classes in the truth or the prediction; and over the true
+classes only), per-class IoU and the recovered tree, for
 several subsample seeds. The files are read from the shared folder at run time, never copied.
 python benchmarks/segmentation_real.py [--shared /work/shared] [--model PATH]
 """
@@ -37,7 +38,8 @@ def main() -> None:
     segmenter = PartSegmenter.from_pretrained(args.model)
     gt = partnet_to_classes(partnet, read_partnet_semantics(folder / "semantics.txt"), segmenter.classes)
     class_of_sem = {segmenter.taxonomy.id(c): k + 1 for k, c in enumerate(segmenter.classes)}
-    per_seed, total, trees = [], SemanticIoU(len(segmenter.classes)), []
+    per_seed, gt_only, total, trees = [], [], SemanticIoU(len(segmenter.classes)), []
+    present = np.unique(gt[gt > 0]) - 1
     for seed in range(args.seeds):
         result = segmenter.segment(points, seed=seed)
         pred = np.array([class_of_sem[s] for s in result.semantic])
@@ -45,6 +47,7 @@ def main() -> None:
         one.update(pred, gt)
         total.update(pred, gt)
         per_seed.append(one.miou())
+        gt_only.append(float(np.mean(one.per_class()[present])))
         counts = {}
         for _, part in result.shape.walk():
             if part.is_leaf:
@@ -53,7 +56,8 @@ def main() -> None:
     iou = total.per_class()
     rows = ["| metric | value |", "|---|---|",
             f"| mIoU (classes present, mean over {args.seeds} subsample seeds) | {np.mean(per_seed):.4f} |",
-            f"| mIoU per seed | {', '.join(f'{v:.3f}' for v in per_seed)} |"]
+            f"| mIoU per seed | {', '.join(f'{v:.3f}' for v in per_seed)} |",
+            f"| mIoU over the {len(present)} true classes only (mean over seeds) | {np.mean(gt_only):.4f} |"]
     rows += [f"| IoU {c.rsplit('/', 1)[-1]} | {v:.4f} |" for c, v in zip(segmenter.classes, iou) if np.isfinite(v)]
     rows += [f"| recovered leaves (seed 0) | {trees[0]} |"]
     truth = "3 back_surface_horizontal_bar, 2 back_frame_vertical_bar, 4 bar_stretcher, 4 leg, 5 seat parts (-> chair_seat)"

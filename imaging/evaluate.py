@@ -1,15 +1,19 @@
 """``structedit evaluate --task image --data DIR --json OUT [--limit N]``: images -> structure errors.
 
-On renders of a synthetic folder's test shapes from viewpoints never used in training (elevations
-40-50 degrees, ``augment.TEST_VIEWS``, above every training view; one seeded view per shape; grey
-shaded boxes on white, the look of a plain product photo), three methods predict a ``Shape``:
+Each test shape of a synthetic folder's test split is rendered once (seeded) from a viewpoint never
+used in training and three methods predict a ``Shape`` from the image:
 
 - ``encoder``: ``ImageToStructure.predict`` (crop by the border colour, encode, decode);
-- ``nearest``: the training shape whose render is nearest to the test image (L2 between 32 x 32
-  grey crops, each standardised to zero mean and unit norm), over a gallery of ``--gallery``
-  distinct training shapes per kind with ``--gallery-views`` training-range views each, rendered in
-  the same style;
+- ``nearest``: the training shape whose image is nearest to the test image (L2 between 32 x 32 grey
+  crops, each standardised to zero mean and unit norm), over a gallery of ``--gallery`` distinct
+  training shapes per kind with ``--gallery-views`` training-range views each, drawn the same way;
 - ``ceiling``: StructureNet's own reconstruction of the true shape (decode(encode(true))).
+
+Viewpoints (``--views``): ``unseen`` (default) draws elevations of 40-50 degrees, above every
+training view (``augment.TEST_VIEWS``; training: -5..35); ``training`` draws fresh cameras from the
+training ranges. Appearance (``--style``): ``random`` (default) is the training randomisation
+(``augment.render_augmented``: colours, textures, light, background, part geometry, blur, noise)
+with seeds no training image used; ``clean`` is grey shaded boxes on white (a plain product photo).
 
 Errors: ``geo_distance(true, predicted)`` and ``struct_distance(true, predicted)`` (unmatched nodes
 over the true tree's), averaged over the shapes. Shapes are the distinct shapes of each kind's test
@@ -26,10 +30,12 @@ import numpy as np
 
 from structedit.shape import Shape
 
-from .augment import TEST_VIEWS, TRAIN_VIEWS, ViewRange
+from .augment import TEST_VIEWS, TRAIN_VIEWS, ViewRange, render_augmented
 from .image_io import crop_to_foreground
 
 METHODS = ("encoder", "nearest", "ceiling")
+VIEWS = {"unseen": TEST_VIEWS, "training": TRAIN_VIEWS}
+STYLES = ("random", "clean")
 EVAL_SIZE = 128  # side of the test renders
 DESCRIPTOR_SIZE = 32
 
@@ -45,11 +51,17 @@ def distinct_entries(dataset, limit: int | None, seed: int) -> list[tuple[str, s
     return chosen
 
 
-def photo_render(shape: Shape, rng: np.random.Generator, views: ViewRange, size: int = EVAL_SIZE) -> np.ndarray:
-    """(size, size, 3) uint8: grey shaded boxes on white from a view drawn from ``views``."""
+def test_render(shape: Shape, rng: np.random.Generator, views: ViewRange, style: str = "random",
+                size: int = EVAL_SIZE) -> np.ndarray:
+    """(size, size, 3) uint8 image of ``shape`` from a view drawn from ``views``: the training
+    randomisation (``style="random"``) or grey shaded boxes on white (``"clean"``)."""
     from .render import render_shape
 
-    return render_shape(shape, views.sample(rng), size, colors="shaded", edges=False, supersample=1)
+    if style == "random":
+        return render_augmented(shape, rng, size, render_size=size * 4 // 3, views=views)
+    if style == "clean":
+        return render_shape(shape, views.sample(rng), size, colors="shaded", edges=False, supersample=1)
+    raise ValueError(f"unknown style {style!r}: use one of {', '.join(STYLES)}")
 
 
 def image_descriptor(images: np.ndarray) -> np.ndarray:
@@ -75,12 +87,16 @@ def mean_errors(truth: Sequence[Shape], predicted: Sequence[Shape]) -> dict[str,
 
 
 def evaluate(model, test_shapes: Sequence[Shape], gallery_shapes: Sequence[Shape], seed: int = 0,
-             gallery_views: int = 2, batch_size: int = 64,
+             views: str = "unseen", style: str = "random", gallery_views: int = 2, batch_size: int = 64,
              progress: Callable = lambda it, **kw: it) -> dict[str, dict[str, float]]:
-    """Errors of the three methods; ``model`` is an ``ImageToStructure``."""
-    images = np.stack([photo_render(s, np.random.default_rng([seed, 0, i]), TEST_VIEWS)
+    """Errors of the three methods; ``model`` is an ``ImageToStructure``. Seeds are offset by 10^6
+    so that no render shares a random stream with a training render (seeded by small integers)."""
+    if views not in VIEWS:
+        raise ValueError(f"unknown views {views!r}: use one of {', '.join(VIEWS)}")
+    base = 10 ** 6 + seed
+    images = np.stack([test_render(s, np.random.default_rng([base, 0, i]), VIEWS[views], style)
                        for i, s in enumerate(progress(test_shapes, desc="test renders"))])
-    gallery = np.stack([photo_render(s, np.random.default_rng([seed, 1, i, v]), TRAIN_VIEWS)
+    gallery = np.stack([test_render(s, np.random.default_rng([base, 1, i, v]), TRAIN_VIEWS, style)
                         for i, s in enumerate(progress(gallery_shapes, desc="gallery renders"))
                         for v in range(gallery_views)])
     owner = np.repeat(np.arange(len(gallery_shapes)), gallery_views)
@@ -110,6 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", type=int, default=None, help="test shapes per kind (default all distinct)")
     p.add_argument("--weights", help="image encoder weights (default: bundled image_encoder)")
     p.add_argument("--structurenet", help="StructureNet weights (default: the encoder's target)")
+    p.add_argument("--views", default="unseen", choices=list(VIEWS), help="test viewpoints (see above)")
+    p.add_argument("--style", default="random", choices=list(STYLES), help="test and gallery appearance")
     p.add_argument("--gallery", type=int, default=1000, help="distinct training shapes per kind for `nearest`")
     p.add_argument("--gallery-views", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
@@ -138,9 +156,10 @@ def main(argv: Sequence[str]) -> int:
     if not test_shapes:
         raise ValueError(f"{args.data}: the test split is empty")
     model = ImageToStructure.from_pretrained(args.weights, args.structurenet)
-    results = evaluate(model, test_shapes, gallery_shapes, args.seed, args.gallery_views,
+    results = evaluate(model, test_shapes, gallery_shapes, args.seed, args.views, args.style, args.gallery_views,
                        progress=lambda it, **kw: tqdm(it, mininterval=10, **kw))
     atomic_write_text(args.json, json.dumps(results, indent=1))
-    print(f"{len(test_shapes)} test shapes, gallery of {len(gallery_shapes)} training shapes")
+    print(f"{len(test_shapes)} test shapes, {args.views} views, {args.style} style, "
+          f"gallery of {len(gallery_shapes)} training shapes x {args.gallery_views} views")
     print(markdown_table(results))
     return 0

@@ -4,8 +4,12 @@
 
 1. normalise: bounding-box centre to the origin, farthest point at radius 1 (the synthetic shapes
    are unit-sphere normalised with y up, as PartNet; the input is assumed upright, y up);
-2. subsample ``config.n_points`` points at random (seeded; with repeats if the cloud is smaller);
-3. run the network: per-point semantics, K + 1 masks, per-mask confidence;
+2. subsample ``config.n_points`` points at random (seeded; with repeats if the cloud is smaller),
+   ``passes`` times;
+3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
+   input point averages the semantic probabilities of its nearest subsampled point of each pass
+   (test-time augmentation: +3 points of mIoU for 2 passes); the instances come from the first
+   pass alone (with the averaged semantics they got worse: more spurious fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
    points is dropped (its points become "other"); a mask's label is the leaf class of largest
    summed semantic probability over its points (PartNet's rule, never "other"). The points of a
@@ -16,8 +20,10 @@
    instance in small connected components (points within ``LINK`` times the subsample's median
    point spacing linked; smaller than ``min_points`` at the subsample's density) become "other":
    outliers the network or the propagation put into a part would otherwise blow up its box.
-   (Splitting large components into parts of their own was tried: it raised the struct distance.);
-6. ``semantic``: each input point takes its nearest subsampled point's semantic-head class;
+   (Splitting large components into parts of their own was tried: it raised the struct distance.)
+   Instances of the thin back-surface bars are cut at empty gaps across them (``split_parallel``,
+   ``PARALLEL_GAPS``): the network often gives two neighbouring bars one mask;
+6. ``semantic``: each input point's most probable averaged class;
 7. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
    frame, then mapped back to the input's frame; points the network called "other" (outliers)
    are given the part of their nearest labelled point, so ``point_part`` is always valid.
@@ -42,16 +48,14 @@ from .hierarchy import shape_from_instances
 from .network import PartSegNet, SegmenterConfig
 
 DEFAULT_WEIGHTS = "segmenter"
+PASSES = 2  # network passes over different subsamples; their semantics are averaged
 MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
-LINK = 4.0
+LINK = 4.0  # points closer than this many subsample spacings are connected
 PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
     "chair/chair_back/back_surface/back_surface_horizontal_bar": 0.015,
     "chair/chair_back/back_surface/back_surface_vertical_bar": 0.03,
-    "chair/chair_back/back_frame/back_frame_vertical_bar": 0.05,
-    "chair/chair_arm/armsupport": 0.05,
-    "chair/chair_base/leg": 0.05,
-    "chair/chair_base/bar_stretcher": 0.05,
 }
+GAP_RATIO = 1.5  # ... and wider than this many times the thickest piece it leaves
 SPLIT_SHARE = 0.05  # a mask's points of another predicted class than its label, above this share, split off
 
 
@@ -61,8 +65,8 @@ class SegmentationResult:
     point_part: (N,) index into ``shape.parts()`` (pre-order) of each point's leaf (always valid);
     semantic: (N,) taxonomy semantic id of each point's leaf label by the semantic head (PartNet's
     semantic segmentation, never "other"; it may differ from the label of the point's part);
-    instance: (N,) index into ``shape.leaves()`` of each point's leaf, -1 where the network said
-    "other" (outliers; they still have a ``point_part``);
+    instance: (N,) index into ``shape.leaves()`` of each point's leaf, -1 for the points of no part
+    (the network's "other", stray points: outliers; they still have a ``point_part``);
     confidence: (L,) the network's confidence of each leaf in ``shape.leaves()`` order."""
 
     shape: Shape
@@ -134,7 +138,11 @@ def split_parallel(points: np.ndarray, instance: np.ndarray, labels: list[int], 
                 coord = np.sort(local[:, axis])
                 step = np.diff(coord)
                 wide = np.flatnonzero(step > gaps[labels[i]])
-                if len(wide) and step[wide].max() > best:
+                if len(wide) == 0:
+                    continue
+                bounds = np.concatenate([[0], wide + 1, [len(coord)]])
+                thickest = max(coord[b - 1] - coord[a] for a, b in zip(bounds[:-1], bounds[1:]))
+                if step[wide].min() > GAP_RATIO * thickest and step[wide].max() > best:
                     best, cuts = step[wide].max(), (axis, (coord[wide] + coord[wide + 1]) / 2)
             if cuts is not None:
                 group = np.searchsorted(cuts[1], local[:, cuts[0]])
@@ -149,7 +157,8 @@ def split_parallel(points: np.ndarray, instance: np.ndarray, labels: list[int], 
 class PartSegmenter:
     """The trained network plus the post-processing that turns its masks into a ``Shape``."""
 
-    def __init__(self, model: PartSegNet, taxonomy: Taxonomy | None = None, min_points: int = MIN_POINTS):
+    def __init__(self, model: PartSegNet, taxonomy: Taxonomy | None = None, min_points: int = MIN_POINTS,
+                 passes: int = PASSES):
         self.model = model.eval()
         self.config: SegmenterConfig = model.config
         self.taxonomy = taxonomy or load_taxonomy("synthetic")
@@ -158,6 +167,9 @@ class PartSegmenter:
             raise ValueError(f"the network has {self.config.num_classes} classes, taxonomy "
                              f"{self.taxonomy.name} {len(self.classes)} leaf labels")
         self.min_points = min_points
+        if passes < 1:
+            raise ValueError(f"passes must be at least 1, got {passes}")
+        self.passes = passes
 
     @classmethod
     def from_pretrained(cls, name_or_path: str | os.PathLike | None = None) -> "PartSegmenter":
@@ -189,21 +201,20 @@ class PartSegmenter:
         net_points, centre, scale = normalize_points(points)  # float32 for the network
         norm = (points - centre) / scale  # float64 for the boxes
         rng = np.random.default_rng(seed)
-        n = self.config.n_points
-        if len(points) >= n:
-            sub = rng.permutation(len(points))[:n]
-        else:
-            sub = rng.permutation(np.concatenate([np.arange(len(points)), rng.integers(len(points), size=n - len(points))]))
-        # 3. network
-        sem_prob, mask_prob, conf = self.predict(net_points[sub])
+        subs = [self._subsample(len(points), rng) for _ in range(self.passes)]
+        # 3. network; the semantics of every point averaged over the passes
+        sem_prob, mask_prob, conf = self.predict(net_points[subs[0]])
+        sub_tree = cKDTree(norm[subs[0]])
+        nearest = sub_tree.query(norm)[1]
+        point_sem = sem_prob[nearest]  # (N, C+1)
+        for sub in subs[1:]:
+            point_sem += self.predict(net_points[sub])[0][cKDTree(norm[sub]).query(norm)[1]]
         # 4. instances on the subsample
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
         # 5. every input point takes its nearest subsampled point's instance
-        sub_tree = cKDTree(norm[sub])
-        _, nearest = sub_tree.query(norm)
         instance = inst_sub[nearest]
-        spacing = float(np.median(sub_tree.query(norm[sub], 2)[0][:, 1]))
-        min_size = self.min_points * len(points) / n
+        spacing = float(np.median(sub_tree.query(norm[subs[0]], 2)[0][:, 1]))
+        min_size = self.min_points * len(points) / self.config.n_points
         instance = drop_stray_points(norm, instance, LINK * spacing, min_size)
         gaps = {c + 1: PARALLEL_GAPS[p] for c, p in enumerate(self.classes) if p in PARALLEL_GAPS}
         instance, source = split_parallel(norm, instance, labels, gaps, min_size)
@@ -230,9 +241,16 @@ class PartSegmenter:
                 leaf = leaf_of_part[hit[0]]
                 confidence[leaf] = max(confidence[leaf], inst_conf[i])
         class_ids = np.array([self.taxonomy.id(c) for c in self.classes])
-        semantic = class_ids[sem_prob[:, 1:].argmax(axis=1)][nearest]
+        semantic = class_ids[point_sem[:, 1:].argmax(axis=1)]
         return SegmentationResult(shape, point_part, semantic,
                                   np.where(instance >= 0, leaf_of_part[point_part], -1), confidence)
+
+    def _subsample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """``config.n_points`` indices in random order (all points plus repeats if there are fewer)."""
+        n = self.config.n_points
+        if count >= n:
+            return rng.permutation(count)[:n]
+        return rng.permutation(np.concatenate([np.arange(count), rng.integers(count, size=n - count)]))
 
     def _instances(self, sem_prob: np.ndarray, mask_prob: np.ndarray, conf: np.ndarray):
         """-> instance id per subsampled point (n,) (-1 = other), label (1..C) and confidence per

@@ -25,10 +25,12 @@ def stool_data(tmp_path_factory):
     return root / "d"
 
 
-def test_evaluate_writes_all_methods(stool_data, tmp_path):
+@pytest.mark.parametrize("views,style", [("unseen", "random"), ("training", "clean")])
+def test_evaluate_writes_all_methods(stool_data, tmp_path, views, style):
     out = tmp_path / "r.json"
     code = main(["--task", "image", "--data", str(stool_data), "--json", str(out), "--limit", "2",
-                 "--gallery", "3", "--gallery-views", "1", "--weights", _weights(tmp_path)])
+                 "--gallery", "3", "--gallery-views", "1", "--weights", _weights(tmp_path), "--views", views,
+                 "--style", style])
     assert code == 0
     results = json.loads(out.read_text())
     assert set(results) == {"encoder", "nearest", "ceiling"}

@@ -124,3 +124,23 @@ def test_bundled_weights_segment_a_synthetic_chair_sensibly():
     assert (pred[labelled] == cloud.semantic[labelled]).mean() > 0.9
     assert struct_distance(truth, result.shape) <= 0.25
     assert sorted(p.label for p in result.shape.root.children) == ["chair_back", "chair_base", "chair_seat"]
+
+
+def test_split_parallel_bars_and_drop_stray_points():
+    from segmentation.segmenter import drop_stray_points, split_parallel
+
+    rng = np.random.default_rng(0)
+    bar = lambda y: np.stack([rng.uniform(-0.3, 0.3, 60), y + rng.uniform(-0.008, 0.008, 60),  # noqa: E731
+                              rng.uniform(-0.008, 0.008, 60)], 1)
+    two = np.concatenate([bar(0.0), bar(0.05)])
+    instance = np.zeros(120, dtype=np.int64)
+    out, source = split_parallel(two, instance, [2], {2: 0.015}, 5)
+    assert source.tolist() == [0, 0] and len(np.unique(out[:60])) == 1 and out[0] != out[60]
+    one = bar(0.0)
+    out, source = split_parallel(one, np.zeros(60, dtype=np.int64), [2], {2: 0.015}, 5)
+    assert source.tolist() == [0] and (out == 0).all()
+    out, _ = split_parallel(two, instance, [3], {2: 0.015}, 5)  # a label without a gap: kept whole
+    assert (out == 0).all()
+    stray = np.concatenate([one, [[2.0, 2.0, 2.0]]])
+    kept = drop_stray_points(stray, np.zeros(61, dtype=np.int64), 0.1, 5)
+    assert kept[-1] == -1 and (kept[:-1] == 0).all()
