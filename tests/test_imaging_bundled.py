@@ -23,4 +23,4 @@ def test_bundled_encoder_recovers_a_test_chair():
     predicted = model.predict(photo)
     predicted.validate()
     assert predicted.root.label == "chair" and len(predicted.leaves()) >= 4
-    assert geo_distance(truth, predicted) < 0.15
+    assert geo_distance(truth, predicted) < 0.12  # about 0.07 with the weights of 2026-12-13
