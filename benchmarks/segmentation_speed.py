@@ -43,7 +43,7 @@ def main() -> None:
         total.append(time.perf_counter() - t0)
     rows = ["| step | median s | min s | max s |", "|---|---|---|---|",
             f"| segment {args.points} points -> Shape | {np.median(total):.3f} | {min(total):.3f} | {max(total):.3f} |",
-            f"| of which the network ({segmenter.config.n_points} points) | {np.median(network):.3f} | "
+            f"| one network pass ({segmenter.config.n_points} points; segment makes {segmenter.passes}) | {np.median(network):.3f} | "
             f"{min(network):.3f} | {max(network):.3f} |"]
     note = (f"\n{args.runs} runs, {args.threads} torch thread(s), target < 1 s; the machine is shared, so "
             f"the minimum is the best estimate of the unloaded time. Result: {result.shape.num_nodes()} nodes.")
