@@ -37,7 +37,10 @@ from .pointcloud_io import PointCloud, check_points, read_cloud
 
 CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
 MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliably
-MAX_SEGMENT_POINTS = 200_000  # larger clouds are segmented from a subsample of this many points
+# Larger clouds are segmented from a seeded subsample of this many points (the network sees 2048
+# points anyway; the segmenter's post-processing of all points grows faster than linearly:
+# about 0.6 s at 20k points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core).
+MAX_SEGMENT_POINTS = 50_000
 
 
 @dataclass
