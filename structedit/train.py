@@ -146,10 +146,9 @@ def build_model(settings: RunSettings, config_dict: dict | None = None, taxonomy
 
 def training_samples(settings: RunSettings, run_dir: Path, dist_info: "DistInfo"):
     """The Dataset of the run: shapes (StructureNet) or (source, delta) pairs (StructEdit)."""
-    from .datasets import SynthDataset
     from .pairs import NeighborhoodPairs, ShapeCatalog, ShapeSamples, SyntheticBlockPairs
 
-    data = SynthDataset(settings.data, "train", kinds=settings.kinds)
+    data = open_train_split(settings)
     settings.kinds = data.kinds
     taxonomy = data.taxonomy.name
     if settings.model == "structurenet":
@@ -159,6 +158,20 @@ def training_samples(settings: RunSettings, run_dir: Path, dist_info: "DistInfo"
     shapes = ShapeCatalog(data, data.kinds)
     neighbors = knn_table(data, settings, run_dir, dist_info)
     return NeighborhoodPairs(shapes, neighbors, settings.seed), taxonomy
+
+
+def open_train_split(settings: RunSettings):
+    """The train split of a ``structedit synth`` folder (it holds index.json) or, otherwise, of a
+    StructureNet/PartNet folder (``<cat>_hier/*.json`` with split lists), read the same way."""
+    from .datasets import StructureNetDataset, SynthDataset
+
+    root = Path(settings.data)
+    if (root / "index.json").is_file():
+        return SynthDataset(root, "train", kinds=settings.kinds)
+    if settings.model == "structedit" and settings.neighborhood == "synthetic":
+        raise ValueError(f"{root}: --neighborhood synthetic needs a `structedit synth` folder; "
+                         "use --neighborhood geo or struct for a StructureNet folder")
+    return StructureNetDataset(root, "train")
 
 
 def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo"):

@@ -1,0 +1,53 @@
+"""`structedit train` reads a StructureNet/PartNet folder (`<cat>_hier/*.json` + split lists) too."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from structedit.train import main
+
+from train_fixtures import TINY
+
+
+@pytest.fixture
+def partnet_folder(shared_dir, tmp_path):
+    """A chair_hier folder of 4 jittered copies of the real StructureNet example chair."""
+    example = json.load(open(os.path.join(shared_dir, "data/real/structurenet_example/example_boxshape.json")))
+    hier = tmp_path / "partnet" / "chair_hier"
+    hier.mkdir(parents=True)
+    rng = np.random.default_rng(0)
+    for anno_id in range(4):
+        def jitter(node):
+            node["box"][:6] = (np.array(node["box"][:6]) * (1 + 0.05 * rng.standard_normal(6))).tolist()
+            node["box"][3:6] = np.abs(node["box"][3:6]).tolist()
+            for child in node.get("children", []):
+                jitter(child)
+        shape = json.loads(json.dumps(example))
+        jitter(shape)
+        (hier / f"{anno_id}.json").write_text(json.dumps(shape))
+    (hier / "train.txt").write_text("0\n1\n2\n3\n")
+    return tmp_path / "partnet"
+
+
+def test_structurenet_and_structedit_train_on_a_structurenet_folder(partnet_folder, tmp_path):
+    run = tmp_path / "snet"
+    assert main(["--data", str(partnet_folder), "--model", "structurenet", "--variant", "ae", "--out", str(run),
+                 "--steps", "2", "--batch-size", "2", "--threads", "1", "--workers", "0", *TINY]) == 0
+    from structedit import StructureNet
+
+    model = StructureNet.from_pretrained(str(run / "checkpoint.pt"))
+    assert model.taxonomy.name == "partnet_chair"
+    run = tmp_path / "se"
+    assert main(["--data", str(partnet_folder), "--model", "structedit", "--neighborhood", "geo", "--k", "2",
+                 "--out", str(run), "--steps", "2", "--batch-size", "2", "--threads", "1", "--workers", "0",
+                 *TINY]) == 0
+
+
+def test_synthetic_pairs_need_a_synth_folder(partnet_folder, tmp_path, capsys):
+    from structedit.cli_util import run_cli
+
+    code = run_cli("structedit train", main, ["--data", str(partnet_folder), "--out", str(tmp_path / "r"),
+                                              "--steps", "1", *TINY])
+    assert code == 2
+    assert "--neighborhood synthetic needs" in capsys.readouterr().err
