@@ -11,7 +11,6 @@ from __future__ import annotations
 import hashlib
 import os
 from dataclasses import asdict, dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -100,16 +99,9 @@ def prepare_image(image: ImageInput, size: int) -> np.ndarray:
 
 def resolve_weights(name_or_path: str | os.PathLike | None = None) -> Path:
     """A file path, or a bundled name (default ``image_encoder``) -> ``imaging/weights/<name>.pt``."""
-    name = DEFAULT_WEIGHTS if name_or_path is None else name_or_path
-    path = Path(name)
-    if path.is_file():
-        return path
-    text = str(name)
-    if "/" not in text and os.sep not in text:
-        bundled = resources.files("imaging") / "weights" / f"{text.removesuffix('.pt')}.pt"
-        if bundled.is_file():
-            return Path(str(bundled))
-    raise FileNotFoundError(f"no image encoder weights {text}: not a file and not bundled in imaging/weights/")
+    from structedit.pretrained import resolve_checkpoint
+
+    return resolve_checkpoint(DEFAULT_WEIGHTS if name_or_path is None else name_or_path, "imaging", "image encoder weights")
 
 
 def file_digest(path: str | os.PathLike) -> str:

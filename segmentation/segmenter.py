@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -78,14 +77,9 @@ class SegmentationResult:
 
 def resolve_weights(name_or_path: str | os.PathLike | None) -> Path:
     """A checkpoint path, or a bundled name under ``segmentation/weights`` (default ``segmenter``)."""
-    name = DEFAULT_WEIGHTS if name_or_path is None else str(name_or_path)
-    if Path(name).is_file():
-        return Path(name)
-    if "/" not in name and os.sep not in name:
-        bundled = resources.files("segmentation") / "weights" / f"{name.removesuffix('.pt')}.pt"
-        if bundled.is_file():
-            return Path(str(bundled))
-    raise FileNotFoundError(f"no segmenter weights {name}: not a file and not a bundled name ({DEFAULT_WEIGHTS})")
+    from structedit.pretrained import resolve_checkpoint
+
+    return resolve_checkpoint(DEFAULT_WEIGHTS if name_or_path is None else name_or_path, "segmentation", "segmenter weights")
 
 
 def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, min_size: float) -> np.ndarray:

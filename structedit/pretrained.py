@@ -28,17 +28,21 @@ FORMAT_VERSION = 1
 BUNDLED = ("structedit_vae", "structedit_ae", "structurenet_vae", "structurenet_ae")
 
 
-def resolve_checkpoint(name_or_path: str | os.PathLike) -> Path:
-    """The file a bundled name or a path refers to; OSError if there is none."""
+def resolve_checkpoint(name_or_path: str | os.PathLike, package: str = "structedit", what: str = "checkpoint") -> Path:
+    """The file a path or a bundled name (``<package>/weights/<name>.pt``) refers to.
+
+    FileNotFoundError if there is none. Every package of the toolkit resolves its weights here.
+    """
     path = Path(name_or_path)
     if path.is_file():
         return path
     name = str(name_or_path)
     if "/" not in name and os.sep not in name:
-        bundled = resources.files("structedit") / "weights" / f"{name.removesuffix('.pt')}.pt"
+        bundled = resources.files(package) / "weights" / f"{name.removesuffix('.pt')}.pt"
         if bundled.is_file():
             return Path(str(bundled))
-    raise FileNotFoundError(f"no checkpoint {name}: not a file and not a bundled name ({', '.join(BUNDLED)})")
+    known = ", ".join(BUNDLED) if package == "structedit" else f"the files in {package}/weights/"
+    raise FileNotFoundError(f"no {what} {name}: not a file and not a bundled name ({known})")
 
 
 def load_checkpoint(name_or_path: str | os.PathLike, model_class: str | None = None) -> dict[str, Any]:
