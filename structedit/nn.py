@@ -185,6 +185,11 @@ def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
     return 0.5 * (mu.pow(2) + logvar.exp() - 1 - logvar).sum(-1)
 
 
+def rotation_head(raw: torch.Tensor) -> torch.Tensor:
+    """Unit quaternions from the last 4 of 10 raw outputs, offset so zero means identity. (n, 10) -> (n, 4)."""
+    return F.normalize(raw[..., 6:] + raw.new_tensor(IDENTITY_QUAT), dim=-1)
+
+
 class BoxDecoder(nn.Module):
     """Feature (n, F) -> absolute box (n, 10): centre tanh, size 2 sigmoid, quaternion normalised."""
 
@@ -194,8 +199,7 @@ class BoxDecoder(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         raw = self.mlp(x)
-        quat = F.normalize(raw[..., 6:] + raw.new_tensor(IDENTITY_QUAT), dim=-1)
-        return torch.cat([torch.tanh(raw[..., :3]), 2 * torch.sigmoid(raw[..., 3:6]), quat], dim=-1)
+        return torch.cat([torch.tanh(raw[..., :3]), 2 * torch.sigmoid(raw[..., 3:6]), rotation_head(raw)], dim=-1)
 
 
 class BoxDeltaDecoder(nn.Module):
@@ -207,8 +211,7 @@ class BoxDeltaDecoder(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         raw = self.mlp(x)
-        quat = F.normalize(raw[..., 6:] + raw.new_tensor(IDENTITY_QUAT), dim=-1)
-        return torch.cat([raw[..., :6], quat], dim=-1)
+        return torch.cat([raw[..., :6], rotation_head(raw)], dim=-1)
 
 
 def apply_box_delta_torch(boxes: torch.Tensor, deltas: torch.Tensor) -> torch.Tensor:
@@ -254,7 +257,7 @@ def match_slots(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: tor
     then runs per parent.
     Returns (C,) long slot of each child.
     """
-    c, s = len(gt_boxes), slot_boxes.shape[1]
+    c = len(gt_boxes)
     if c == 0:
         return torch.zeros(0, dtype=torch.long, device=gt_boxes.device)
     cost = slot_costs(gt_boxes, slot_boxes.detach(), gt_parent).cpu().numpy()
