@@ -176,15 +176,8 @@ class EditPipeline:
         return SegmentedCloud(cloud, frame, shape, point_part, subsampled)
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
-        """``n`` deltas of ``source`` decoded from z ~ N(0, I), the codes ``StructEdit.generate``
-        draws for the same seed."""
-        import torch
-
-        if n < 1:
-            raise ValueError(f"the number of edits must be at least 1, got {n}")
-        g = torch.Generator().manual_seed(seed)
-        z = torch.randn(n, self.editor.config.feature_size, generator=g)
-        return self.editor.decode_delta([source] * n, z)
+        """``n`` deltas of ``source`` decoded from z ~ N(0, I): ``StructEdit.generate_deltas``."""
+        return self.editor.generate_deltas(source, n, seed)
 
     def transfer_delta(self, shape_a: Shape, shape_b: Shape, shape_c: Shape) -> ShapeDelta:
         """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``."""

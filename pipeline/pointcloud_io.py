@@ -1,5 +1,8 @@
 """Point clouds on disk: PLY (ascii, binary little/big endian), XYZ/PTS text, NPY/NPZ, PCD (open3d).
 
+The files are parsed by ``segmentation.point_io`` (one parser per format in the project); this
+module turns the parsed columns into a ``PointCloud`` and writes clouds back.
+
 A ``PointCloud`` holds points (N, 3), optional normals (N, 3), colours (N, 3) uint8 and extra
 per-point properties (``label``, ``part``, ``intensity`` ...). ``read_cloud`` remembers how the
 file was laid out (``CloudFormat``: kind, PLY encoding, column order, dtypes, NPZ keys) so that
@@ -20,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from segmentation.point_io import load_numpy, read_ply, read_text_table
 from structedit.atomic import atomic_path
 
 SUPPORTED = (".ply", ".xyz", ".xyzn", ".xyzrgb", ".pts", ".txt", ".npy", ".npz", ".pcd")
@@ -175,7 +179,7 @@ def read_cloud(path: str | Path) -> PointCloud:
     data = path.read_bytes()
     try:
         return {"xyz": _read_text, "pts": _read_text, "npy": _read_npy, "npz": _read_npz}[kind](data, kind)
-    except PointCloudError as e:
+    except ValueError as e:  # PointCloudError, or segmentation's PointFileError from the parsers
         raise PointCloudError(f"{path}: {e}") from None
 
 
@@ -205,8 +209,6 @@ NORMAL_NAMES = ("nx", "ny", "nz")
 
 def _read_ply(path: Path) -> PointCloud:
     """Vertex properties via ``segmentation.point_io.read_ply``; the encoding from the header."""
-    from segmentation.point_io import read_ply
-
     columns = read_ply(path)
     if not {"x", "y", "z"} <= set(columns):
         raise PointCloudError(f"{path}: PLY vertices lack x, y or z")
@@ -264,26 +266,7 @@ def _ply_storable(values: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------------------- text
 
 def _read_text(data: bytes, kind: str) -> PointCloud:
-    lines = [ln for ln in data.decode("utf-8", errors="replace").splitlines()
-             if ln.strip() and not ln.lstrip().startswith(("#", "//"))]
-    count_line = False
-    if lines and len(lines[0].split()) == 1 and len(lines) > 1 and len(lines[1].split()) > 1:
-        try:
-            int(lines[0])
-        except ValueError:
-            raise PointCloudError(f"cannot read the first line {lines[0]!r} as a point count") from None
-        count_line = True
-        lines = lines[1:]
-    if not lines:
-        return PointCloud(np.zeros((0, 3)), format=CloudFormat(kind=kind, columns=("x", "y", "z")))
-    k = len(lines[0].replace(",", " ").split())
-    try:
-        values = np.array(" ".join(lines).replace(",", " ").split(), dtype=np.float64)
-    except ValueError:
-        raise PointCloudError("a value is not a number") from None
-    if k < 3 or values.size != len(lines) * k:
-        raise PointCloudError(f"lines must all hold the same number (>= 3) of values; the first holds {k}")
-    values = values.reshape(len(lines), k)
+    values, count_line = read_text_table(data)
     names, scale = _guess_columns(values)
     columns = {n: values[:, i] for i, n in enumerate(names)}
     fmt = CloudFormat(kind=kind, columns=tuple(names), point_dtype="float64", color_scale=scale, count_line=count_line)
@@ -355,17 +338,8 @@ def _column(cloud: PointCloud, name: str, color_scale: int) -> tuple[np.ndarray,
 
 # ---------------------------------------------------------------------------------------- NPY / NPZ
 
-def _load_npy(data: bytes, what: str) -> np.ndarray:
-    import io
-
-    try:
-        return np.load(io.BytesIO(data), allow_pickle=False)
-    except (ValueError, OSError, EOFError) as e:
-        raise PointCloudError(f"corrupt {what} file ({str(e).splitlines()[0] if str(e) else type(e).__name__})") from None
-
-
 def _read_npy(data: bytes, kind: str) -> PointCloud:
-    a = _load_npy(data, "NPY")
+    a = load_numpy(data, "NPY")
     if not isinstance(a, np.ndarray) or a.ndim != 2 or a.shape[1] < 3 or not np.issubdtype(a.dtype, np.number):
         raise PointCloudError(f"expected an (N, 3) (or (N, k >= 3)) numeric array, got shape {getattr(a, 'shape', '?')}")
     names, scale = _guess_columns(a.astype(np.float64))
@@ -385,7 +359,7 @@ COLOR_KEYS = ("colors", "rgb", "colours")
 
 
 def _read_npz(data: bytes, kind: str) -> PointCloud:
-    z = _load_npy(data, "NPZ")
+    z = load_numpy(data, "NPZ")
     if not hasattr(z, "files"):
         raise PointCloudError("not an NPZ archive")
     try:

@@ -1,9 +1,11 @@
-"""A minimal point reader (PLY ascii / binary, XYZ/PTS, NPY/NPZ) and a labelled-PLY writer.
+"""The parsers of point files (PLY ascii / binary, XYZ/PTS text, NPY/NPZ) and a labelled-PLY writer.
 
 ``read_points(path) -> (N, 3) float64`` reads only the coordinates; every bad input raises
-``PointFileError`` (a ``ValueError``) with a one-line message naming the file. The pipeline's
-richer I/O (colours, normals, PCD) lives in ``pipeline``; this module has no dependency beyond numpy
-so that ``segmentation`` needs no ``pipeline`` import.
+``PointFileError`` (a ``ValueError``) with a one-line message naming the file. The parsers
+``read_ply``, ``read_text_table`` and ``load_numpy`` are the only ones in the project: the
+pipeline's richer I/O (``pipeline.pointcloud_io``: colours, normals, properties, writing a format
+back, PCD) is built on them, and this module depends on nothing beyond numpy so that
+``segmentation`` needs no ``pipeline`` import.
 """
 from __future__ import annotations
 
@@ -42,12 +44,12 @@ def read_points(path: str | os.PathLike) -> np.ndarray:
         if missing:
             raise PointFileError(f"{path}: PLY vertices lack the properties {', '.join(missing)}")
         points = np.stack([props[a] for a in "xyz"], axis=1)
-    elif suffix in TEXT_SUFFIXES:
-        points = _read_text(path)
-    elif suffix == ".npy":
-        points = _as_points(_load_numpy(path), path)
-    elif suffix == ".npz":
-        points = _read_npz(path)
+    elif suffix in (*TEXT_SUFFIXES, ".npy", ".npz"):
+        reader = {".npy": _read_npy, ".npz": _read_npz}.get(suffix, _read_text)
+        try:
+            points = reader(path.read_bytes())
+        except PointFileError as e:
+            raise PointFileError(f"{path}: {e}") from None
     else:
         raise PointFileError(f"{path}: unknown point format {suffix or '(none)'}: use .ply, .xyz, .pts, .npy or .npz")
     return _checked(points.astype(np.float64), path)
@@ -132,46 +134,80 @@ def _ply_binary_vertices(body: bytes, elements: list, order: str, path: Path) ->
     raise AssertionError("unreachable: vertex element checked by the caller")
 
 
-def _read_text(path: Path) -> np.ndarray:
-    rows = []
-    for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
-        tokens = line.replace(",", " ").split()
-        if not tokens or tokens[0].startswith(("#", "//")):
-            continue
-        if n == 1 and len(tokens) == 1 and tokens[0].isdigit():  # a point-count line (some .pts files)
-            continue
-        if len(tokens) < 3:
-            raise PointFileError(f"{path}:{n}: expected at least 3 numbers 'x y z', got {len(tokens)}")
-        try:
-            rows.append([float(t) for t in tokens[:3]])
-        except ValueError:
-            raise PointFileError(f"{path}:{n}: not a number in {line.strip()[:60]!r}") from None
-    return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+def read_text_table(data: bytes) -> tuple[np.ndarray, bool]:
+    """The numbers of an XYZ/PTS/TXT file -> ((N, k) float64 rows, whether line 1 was a point count).
 
-
-def _load_numpy(path: Path):
+    Blank lines and comments (``#``, ``//``) are skipped and commas count as spaces; every row must
+    hold the same number k >= 3 of values. A PTS file may start with a line holding the point count.
+    Raises ``PointFileError`` (without the file name; callers add it).
+    """
+    lines = [ln.replace(",", " ") for ln in data.decode("utf-8", errors="replace").splitlines()
+             if ln.strip() and not ln.lstrip().startswith(("#", "//"))]
+    count_line = len(lines) > 1 and len(lines[0].split()) == 1 and len(lines[1].split()) > 1
+    if count_line:
+        if not lines[0].strip().isdigit():
+            raise PointFileError(f"cannot read the first line {lines[0].strip()!r} as a point count")
+        lines = lines[1:]
+    if not lines:
+        return np.zeros((0, 3)), count_line
+    k = len(lines[0].split())
+    counts = [len(ln.split()) for ln in lines]
+    if k < 3 or any(c != k for c in counts):
+        row = next((i for i, c in enumerate(counts) if c != k or c < 3), 0)
+        raise PointFileError(f"row {row + 1}: every row needs the same number (at least 3 numbers) of values, "
+                             f"row 1 holds {k} and row {row + 1} holds {counts[row]}")
     try:
-        return np.load(path, allow_pickle=False)
+        values = np.array(" ".join(lines).split(), dtype=np.float64)
+    except ValueError:
+        row = next(i for i, ln in enumerate(lines) if not _all_numbers(ln))
+        raise PointFileError(f"row {row + 1}: not a number in {lines[row].strip()[:60]!r}") from None
+    return values.reshape(len(lines), k), count_line
+
+
+def _all_numbers(line: str) -> bool:
+    try:
+        [float(t) for t in line.split()]
+    except ValueError:
+        return False
+    return True
+
+
+def load_numpy(data: bytes, what: str = "NPY"):
+    """An array (``.npy``) or an archive (``.npz``) from a file's bytes, never unpickling; a
+    ``PointFileError`` (without the file name) for anything unreadable."""
+    try:
+        return np.load(io.BytesIO(data), allow_pickle=False)
     except (ValueError, EOFError, OSError) as e:
-        raise PointFileError(f"{path}: not a readable numpy file ({str(e).splitlines()[0] if str(e) else type(e).__name__})") from None
+        reason = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise PointFileError(f"corrupt {what} file: not a readable numpy file ({reason})") from None
 
 
-def _read_npz(path: Path) -> np.ndarray:
-    with _load_numpy(path) as archive:
-        keys = list(archive.keys())
-        if not keys:
-            raise PointFileError(f"{path}: the npz archive is empty")
-        key = next((k for k in NPZ_KEYS if k in keys), keys[0] if len(keys) == 1 else None)
-        if key is None:
-            raise PointFileError(f"{path}: npz holds {', '.join(keys)}; name the points array one of {', '.join(NPZ_KEYS)}")
-        return _as_points(archive[key], path)
+def _read_text(data: bytes) -> np.ndarray:
+    return read_text_table(data)[0][:, :3]
 
 
-def _as_points(array: np.ndarray, path: Path) -> np.ndarray:
+def _read_npy(data: bytes) -> np.ndarray:
+    return _as_points(load_numpy(data, "NPY"))
+
+
+def _read_npz(data: bytes) -> np.ndarray:
+    archive = load_numpy(data, "NPZ")
+    if not hasattr(archive, "files"):
+        raise PointFileError("not an NPZ archive")
+    keys = list(archive.files)
+    if not keys:
+        raise PointFileError("the npz archive is empty")
+    key = next((k for k in NPZ_KEYS if k in keys), keys[0] if len(keys) == 1 else None)
+    if key is None:
+        raise PointFileError(f"npz holds {', '.join(keys)}; name the points array one of {', '.join(NPZ_KEYS)}")
+    return _as_points(archive[key])
+
+
+def _as_points(array: np.ndarray) -> np.ndarray:
     if not isinstance(array, np.ndarray) or array.dtype.kind not in "fiu":
-        raise PointFileError(f"{path}: the array is not numeric")
+        raise PointFileError("the array is not numeric")
     if array.ndim != 2 or array.shape[1] < 3:
-        raise PointFileError(f"{path}: expected an (N, 3) array, got shape {tuple(array.shape)}")
+        raise PointFileError(f"expected an (N, 3) array, got shape {tuple(array.shape)}")
     return array[:, :3]
 
 

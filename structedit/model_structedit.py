@@ -392,11 +392,17 @@ class StructEdit(PretrainedMixin, nn.Module):
         return [apply_delta(s, d) for s, d in zip(sources, self.decode_delta(sources, z))]
 
     @torch.no_grad()
-    def generate(self, source: Shape, n: int, seed: int = 0) -> list[Shape]:
-        """``n`` edits of ``source`` from codes z ~ N(0, I) (reproducible for a seed)."""
+    def generate_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
+        """``n`` deltas of ``source`` decoded from codes z ~ N(0, I) (reproducible for a seed)."""
+        if n < 1:
+            raise ValueError(f"the number of edits must be at least 1, got {n}")
         g = torch.Generator().manual_seed(seed)
         z = torch.randn(n, self.config.feature_size, generator=g).to(self.device)
-        return self._apply_codes([source] * n, z)
+        return self.decode_delta([source] * n, z)
+
+    def generate(self, source: Shape, n: int, seed: int = 0) -> list[Shape]:
+        """``n`` edits of ``source``: the deltas of ``generate_deltas`` applied to it."""
+        return [apply_delta(source, d) for d in self.generate_deltas(source, n, seed)]
 
     @torch.no_grad()
     def transfer(self, source_a, target_b, source_c):

@@ -126,6 +126,11 @@ class DeltaEditor:
         return [ShapeDelta(self.delta.types.copy(), self.delta.box_deltas.copy(),
                            [(i, p.copy()) for i, p in self.delta.added]) for _ in sources]
 
+    def generate_deltas(self, source, n, seed=0):
+        if n < 1:
+            raise ValueError(f"the number of edits must be at least 1, got {n}")
+        return self.decode_delta([source] * n, None)
+
 
 def tiny_segmenter(seed: int = 0):
     """A randomly initialised tiny ``PartSegmenter`` (segmentation's tiny network, 256 points)."""

@@ -110,6 +110,10 @@ def test_generate_transfer_interpolate_give_valid_shapes():
     again = model.generate(source, n=6, seed=0)
     assert [s.num_nodes() for s in again] == [s.num_nodes() for s in shapes]
     assert all(np.allclose(a.root.box, b.root.box) for a, b in zip(shapes, again))
+    deltas = model.generate_deltas(source, n=6, seed=0)
+    assert [apply_delta(source, d).num_nodes() for d in deltas] == [s.num_nodes() for s in shapes]
+    with pytest.raises(ValueError, match="at least 1"):
+        model.generate_deltas(source, n=0)
     a, b, c = random_shape(4), random_shape(5), random_shape(6)
     one = model.transfer(a, b, c)
     check_shape(one)

@@ -118,6 +118,54 @@ def test_pcd_without_open3d_names_the_extra(tmp_path):
         read_cloud(tmp_path / "c.pcd")
 
 
+class FakeOpen3d:
+    """The part of open3d's API that ``pointcloud_io`` calls, storing clouds as .npz behind a .pcd
+    name: it checks our wiring (frames, normals, colours scaled to [0, 1], atomic writes), not PCD."""
+
+    class utility:
+        Vector3dVector = staticmethod(lambda a: np.asarray(a, dtype=np.float64))
+
+    class geometry:
+        class PointCloud:
+            def __init__(self, points=None):
+                self.points = np.zeros((0, 3)) if points is None else points
+                self.normals = np.zeros((0, 3))
+                self.colors = np.zeros((0, 3))
+
+            def has_normals(self):
+                return len(self.normals) > 0
+
+            def has_colors(self):
+                return len(self.colors) > 0
+
+    class io:
+        @staticmethod
+        def write_point_cloud(path, pc):
+            with open(path, "wb") as f:
+                np.savez(f, points=pc.points, normals=pc.normals, colors=pc.colors)
+            return True
+
+        @staticmethod
+        def read_point_cloud(path, format):
+            assert format == "pcd"
+            pc = FakeOpen3d.geometry.PointCloud()
+            with np.load(path) as z:
+                pc.points, pc.normals, pc.colors = z["points"], z["normals"], z["colors"]
+            return pc
+
+
+def test_pcd_round_trip_through_open3d(tmp_path, monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, "open3d", FakeOpen3d)
+    cloud = make_cloud(50)
+    write_cloud(cloud, tmp_path / "c.pcd")
+    assert [p.name for p in tmp_path.iterdir()] == ["c.pcd"]
+    back = read_cloud(tmp_path / "c.pcd")
+    assert back.format.kind == "pcd"
+    np.testing.assert_allclose(back.points, cloud.points)
+    np.testing.assert_allclose(back.normals, cloud.normals)
+    np.testing.assert_array_equal(back.colors, cloud.colors)
+
+
 @pytest.mark.parametrize("name,content,error,match", [
     ("missing.ply", None, FileNotFoundError, "no such file"),
     ("c.obj", b"v 0 0 0\n", PointCloudError, "unsupported point-cloud format"),
