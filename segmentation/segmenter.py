@@ -4,8 +4,8 @@
 
 1. normalise: bounding-box centre to the origin, farthest point at radius 1 (the synthetic shapes
    are unit-sphere normalised with y up, as PartNet; the input is assumed upright, y up);
-2. subsample ``config.n_points`` points at random (seeded; with repeats if the cloud is smaller),
-   ``passes`` times;
+2. subsample ``config.n_points`` points at random (seeded), ``passes`` times; a smaller cloud is
+   used whole (padded with repeats only up to the first layer's centre count, ``_subsample``);
 3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
    input point averages the semantic probabilities of its nearest subsampled point of each pass
    (test-time augmentation: +3 points of mIoU for 2 passes); the instances come from the first
@@ -16,11 +16,12 @@
    mask whose own most probable class is another one split off as an instance of that class when
    they are at least ``SPLIT_SHARE`` of the mask and ``min_points`` (a mask straddling a leg and a
    stretcher becomes both); smaller such fragments become "other";
-5. every input point takes the instance of its nearest subsampled point; then the points of each
-   instance in small connected components (points within ``LINK`` times the subsample's median
-   point spacing linked; smaller than ``min_points`` at the subsample's density) become "other":
-   outliers the network or the propagation put into a part would otherwise blow up its box.
-   (Splitting large components into parts of their own was tried: it raised the struct distance.)
+5. the subsampled points of each instance in small connected components (points within ``LINK``
+   times the subsample's median point spacing linked; fewer than ``min_points``) become "other":
+   outliers the network put into a part would otherwise blow up its box. This runs on the distinct
+   subsampled points, so its cost does not grow with the input (on every input point it took 73 s
+   for 200k points). (Splitting large components into parts of their own was tried: it raised the
+   struct distance.) Then every input point takes the instance of its nearest subsampled point.
    Instances of the thin back-surface bars are cut at empty gaps across them (``split_parallel``,
    ``PARALLEL_GAPS``): the network often gives two neighbouring bars one mask;
 6. ``semantic``: each input point's most probable averaged class;
@@ -203,13 +204,16 @@ class PartSegmenter:
         point_sem = sem_prob[nearest]  # (N, C+1)
         for sub in subs[1:]:
             point_sem += self.predict(net_points[sub])[0][cKDTree(norm[sub]).query(norm)[1]]
-        # 4. instances on the subsample
+        # 4. instances on the subsample, less their small detached pieces (on the distinct
+        # subsampled points, so that the cost does not grow with the input's size)
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
+        distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
+        sub_points = norm[distinct]
+        spacing = float(np.median(cKDTree(sub_points).query(sub_points, 2)[0][:, 1]))
+        inst_sub = drop_stray_points(sub_points, inst_sub[first], LINK * spacing, self.min_points)[inverse]
         # 5. every input point takes its nearest subsampled point's instance
         instance = inst_sub[nearest]
-        spacing = float(np.median(sub_tree.query(norm[subs[0]], 2)[0][:, 1]))
-        min_size = self.min_points * len(points) / self.config.n_points
-        instance = drop_stray_points(norm, instance, LINK * spacing, min_size)
+        min_size = self.min_points * max(1.0, len(points) / self.config.n_points)  # at the subsample's density
         gaps = {c + 1: PARALLEL_GAPS[p] for c, p in enumerate(self.classes) if p in PARALLEL_GAPS}
         instance, source = split_parallel(norm, instance, labels, gaps, min_size)
         labels, inst_conf = [labels[i] for i in source], inst_conf[source]
@@ -240,11 +244,18 @@ class PartSegmenter:
                                   np.where(instance >= 0, leaf_of_part[point_part], -1), confidence)
 
     def _subsample(self, count: int, rng: np.random.Generator) -> np.ndarray:
-        """``config.n_points`` indices in random order (all points plus repeats if there are fewer)."""
+        """Indices of the points the network sees, in random order: ``config.n_points`` of them;
+        all of a smaller cloud, plus repeats only up to the first layer's centre count.
+
+        Repeating points up to ``n_points`` collapses the k-NN groups onto copies: on held-out
+        clouds of 600 points that gave mIoU 0.49 against 0.81 with the distinct points alone
+        (300 points: 0.13 against 0.60 padded to 512).
+        """
         n = self.config.n_points
         if count >= n:
             return rng.permutation(count)[:n]
-        return rng.permutation(np.concatenate([np.arange(count), rng.integers(count, size=n - count)]))
+        pad = max(0, self.config.centres[0] - count)
+        return rng.permutation(np.concatenate([np.arange(count), rng.integers(count, size=pad)]))
 
     def _instances(self, sem_prob: np.ndarray, mask_prob: np.ndarray, conf: np.ndarray):
         """-> instance id per subsampled point (n,) (-1 = other), label (1..C) and confidence per

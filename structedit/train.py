@@ -294,12 +294,22 @@ def settings_for_run(args: argparse.Namespace, checkpoint: dict | None) -> RunSe
     return settings
 
 
+def cosine_factor(total_steps: int):
+    """step -> lr factor 0.5 (1 + cos(pi step / total)): 1 at step 0, 0 at ``total_steps``.
+
+    A closed form of the step, so that a resumed run with a new ``--steps`` continues on the new
+    curve (torch's ``CosineAnnealingLR`` is recursive: resumed at lr 0, it stays at 0).
+    """
+    total = max(1, total_steps)
+    return lambda step: 0.5 * (1.0 + math.cos(math.pi * min(step, total) / total))
+
+
 def make_optimizer(model, settings: RunSettings, total_steps: int):
     import torch
 
     optimizer = torch.optim.Adam(model.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
     if settings.schedule == "cosine":
-        scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(1, total_steps))
+        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, cosine_factor(total_steps))
     else:
         scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=settings.lr_step, gamma=settings.lr_gamma)
     return optimizer, scheduler
@@ -453,7 +463,9 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
         optimizer.load_state_dict(checkpoint["optimizer"])
         scheduler.load_state_dict(checkpoint["scheduler"])
         if settings.schedule == "cosine":  # --steps may re-target the end of a resumed run
-            scheduler.T_max = max(1, total)
+            scheduler.lr_lambdas = [cosine_factor(total)]
+            for group, base in zip(optimizer.param_groups, scheduler.base_lrs):
+                group["lr"] = base * scheduler.lr_lambdas[0](scheduler.last_epoch)
         step = checkpoint["step"]
         set_rng_state(checkpoint["rng"][dist_info.rank], device)
     elif dist_info.rank > 0:

@@ -51,6 +51,17 @@ def test_segment_any_count_and_scale(tiny_segmenter):
     assert np.array_equal(again.point_part, tiny_segmenter.segment(cloud.points, seed=1).point_part)
 
 
+def test_a_small_cloud_is_fed_whole_and_repeated_only_up_to_the_first_centres(tiny_segmenter):
+    rng = np.random.default_rng(0)
+    n, centres = tiny_segmenter.config.n_points, tiny_segmenter.config.centres[0]
+    assert sorted(tiny_segmenter._subsample(n + 10, rng)) != list(range(n + 10))
+    assert len(set(tiny_segmenter._subsample(n + 10, rng))) == n
+    middle = (n + centres) // 2  # between the centre count and the input size: all points, once
+    assert sorted(tiny_segmenter._subsample(middle, rng)) == list(range(middle))
+    few = tiny_segmenter._subsample(centres // 2, rng)
+    assert len(few) == centres and set(few) == set(range(centres // 2))
+
+
 def test_segment_rejects_bad_points(tiny_segmenter):
     with pytest.raises(ValueError, match=r"\(N, 3\)"):
         tiny_segmenter.segment(np.zeros((0, 3)))

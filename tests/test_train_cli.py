@@ -44,6 +44,18 @@ def test_resume_gives_the_state_of_an_uninterrupted_run(synth_dir, tmp_path):
     assert "resume at step 2/4" in log and "kl" in log and "diff_box" in log
 
 
+def test_a_finished_cosine_run_resumed_longer_follows_the_new_curve(synth_dir, tmp_path):
+    run = tmp_path / "run"
+    assert main(train_args(synth_dir, run, "--steps", "2", "--schedule", "cosine")) == 0
+    before = load(run)
+    assert before["optimizer"]["param_groups"][0]["lr"] == 0  # the end of the 2-step curve
+    assert main(["--out", str(run), "--resume", "--steps", "4", "--threads", "1", "--log-every", "1"]) == 0
+    after = load(run)
+    assert any(not torch.equal(before["model"][k], after["model"][k]) for k in before["model"])
+    lines = [ln for ln in (run / "log.txt").read_text().splitlines() if " step 3 lr " in ln]
+    assert len(lines) == 1 and float(lines[0].split(" lr ")[1].split()[0]) > 0
+
+
 def test_a_run_killed_after_a_checkpoint_resumes_exactly(synth_dir, tmp_path, monkeypatch):
     full, killed = tmp_path / "full", tmp_path / "killed"
     assert main(train_args(synth_dir, full, "--steps", "4")) == 0
