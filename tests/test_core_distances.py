@@ -111,10 +111,11 @@ def test_knn_struct_matches_brute_force(tiny_set):
     k = 4
     # the distance of source s to neighbour t is normalised by the neighbour's nodes
     idx, dist = _brute(tiny_set, lambda i, j: struct_distance(tiny_set[j], tiny_set[i]), k)
-    nb = knn_neighborhoods(tiny_set, k, "struct", progress=False)
-    np.testing.assert_array_equal(nb.indices, idx)
-    np.testing.assert_allclose(nb.distances, dist)
-    assert nb.radius == pytest.approx(dist.mean())
+    for workers in (1, 2):
+        nb = knn_neighborhoods(tiny_set, k, "struct", progress=False, workers=workers)
+        np.testing.assert_array_equal(nb.indices, idx)
+        np.testing.assert_allclose(nb.distances, dist)
+        assert nb.radius == pytest.approx(dist.mean())
 
 
 def test_knn_errors(tiny_set, tmp_path):
