@@ -1,7 +1,8 @@
 """Train the part segmenter on randomised clouds of a ``structedit synth`` folder's TRAIN split.
 
 ``python -m segmentation.train --data /work/data/synth --out /work/runs/seg --steps 2000 --batch 6 --seed 0``
-(the bundled weights: this, then ``--resume --steps 4500 --minutes 45 --lr 1e-3``, a warm restart).
+(the bundled weights: this, then ``--resume --steps 4500 --minutes 45 --lr 1e-3`` and
+``--resume --steps 10000 --lr 1e-3``, two warm restarts).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),
