@@ -199,17 +199,16 @@ class PartSegmenter:
         subs = [self._subsample(len(points), rng) for _ in range(self.passes)]
         # 3. network; the semantics of every point averaged over the passes
         sem_prob, mask_prob, conf = self.predict(net_points[subs[0]])
-        sub_tree = cKDTree(norm[subs[0]])
-        nearest = sub_tree.query(norm)[1]
+        distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
+        sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])
+        nearest = first[sub_tree.query(norm)[1]]  # (N,) positions in subs[0]
         point_sem = sem_prob[nearest]  # (N, C+1)
         for sub in subs[1:]:
             point_sem += self.predict(net_points[sub])[0][cKDTree(norm[sub]).query(norm)[1]]
         # 4. instances on the subsample, less their small detached pieces (on the distinct
         # subsampled points, so that the cost does not grow with the input's size)
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
-        distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
-        sub_points = norm[distinct]
-        spacing = float(np.median(cKDTree(sub_points).query(sub_points, 2)[0][:, 1]))
+        spacing = float(np.median(sub_tree.query(sub_points, 2)[0][:, 1]))
         inst_sub = drop_stray_points(sub_points, inst_sub[first], LINK * spacing, self.min_points)[inverse]
         # 5. every input point takes its nearest subsampled point's instance
         instance = inst_sub[nearest]

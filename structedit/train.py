@@ -462,10 +462,9 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
         model.load_state_dict(checkpoint["model"])
         optimizer.load_state_dict(checkpoint["optimizer"])
         scheduler.load_state_dict(checkpoint["scheduler"])
-        if settings.schedule == "cosine":  # --steps may re-target the end of a resumed run
-            scheduler.lr_lambdas = [cosine_factor(total)]
-            for group, base in zip(optimizer.param_groups, scheduler.base_lrs):
-                group["lr"] = base * scheduler.lr_lambdas[0](scheduler.last_epoch)
+        if settings.schedule == "cosine":  # --steps may re-target the end: the lr of the new curve
+            for group, base, factor in zip(optimizer.param_groups, scheduler.base_lrs, scheduler.lr_lambdas):
+                group["lr"] = base * factor(scheduler.last_epoch)
         step = checkpoint["step"]
         set_rng_state(checkpoint["rng"][dist_info.rank], device)
     elif dist_info.rank > 0:
