@@ -27,12 +27,22 @@ def test_within_kind_transfer_is_the_same_variant_switch():
             assert transfer_variant(kind, kind, a, b, a) == b
 
 
-def test_chair_to_sofa_keeps_base_changes_as_identity():
+def test_chair_to_sofa_carries_what_shows_on_a_sofa():
     a, c = v(0, 0, 0, 0), v(0, 0, 0, 0)
-    assert transfer_variant("chair", "sofa", a, v(2, 1, 3, 1), c) == v(2, 0, 0, 1)  # back+arm carried
-    assert transfer_variant("chair", "sofa", a, v(0, 1, 3, 0), c) == c  # legs+stretchers only: identity
+    # the leg index also resizes seat, back and arms, which a sofa has; the stretchers it has not
+    assert transfer_variant("chair", "sofa", a, v(2, 1, 3, 1), c) == v(2, 1, 0, 1)
+    assert transfer_variant("chair", "sofa", a, v(0, 0, 3, 0), c) == c  # stretchers only: identity
     # with a C of another variant, unchanged components stay as C's
-    assert transfer_variant("chair", "sofa", v(1, 0, 0, 0), v(1, 1, 0, 2), v(3, 1, 2, 1)) == v(3, 1, 2, 2)
+    assert transfer_variant("chair", "sofa", v(1, 0, 0, 0), v(1, 0, 0, 2), v(3, 1, 2, 1)) == v(3, 1, 2, 2)
+
+
+def test_cross_kind_transfer_is_the_variant_switch_on_the_target_geometry():
+    """Up to sub-indices the target kind ignores, D is C's source with B's variant (the original's list)."""
+    for target in ("sofa", "stool"):
+        for a in range(0, 96, 7):
+            for b in range(96):
+                d = transfer_variant("chair", target, a, b, a)
+                assert first_identical_variant(target, d) == first_identical_variant(target, b)
 
 
 def test_chair_to_stool_carries_only_the_base():
@@ -60,7 +70,7 @@ def test_sampled_tuples_follow_the_rules(column):
         else:
             assert a != b
             sa, sd = decode_variant(a % 96), decode_variant(d % 96)
-            kept = ("leg", "stretcher") if tgt == "sofa" else ("back", "arm")
+            kept = ("stretcher",) if tgt == "sofa" else ("back", "arm")
             assert all(sd[k] == sa[k] for k in kept)
         identity += first_identical_variant(tgt, c % 96) == first_identical_variant(tgt, d % 96)
     assert (identity > 0) == (src != tgt)
@@ -71,10 +81,10 @@ def test_too_few_test_sources_give_no_tuples():
 
 
 def test_identity_mapped_tuple_is_geometrically_the_source():
-    """A chair edit that only changes legs, sent to a sofa, leaves the sofa as it is."""
+    """A chair edit that only changes stretchers, sent to a sofa, leaves the sofa as it is."""
     tuples = sample_tuples("chair->sofa", TEST_SOURCES, seed=0, n=300)
-    a, b, c, d = next(t for t in tuples if decode_variant(t[0] % 96)["back"] == decode_variant(t[1] % 96)["back"]
-                      and decode_variant(t[0] % 96)["arm"] == decode_variant(t[1] % 96)["arm"])
+    a, b, c, d = next(t for t in tuples if all(decode_variant(t[0] % 96)[k] == decode_variant(t[1] % 96)[k]
+                                               for k in ("back", "leg", "arm")))
     params = source_params(0, "sofa", c // 96)
     assert shapes_equal(build_shape("sofa", params, c % 96).root, build_shape("sofa", params, d % 96).root)
     assert not shapes_equal(build_shape("chair", source_params(0, "chair", a // 96), a % 96).root,

@@ -8,11 +8,16 @@ variant is derived per component (back, leg, stretcher, arm):
     D's sub-index = B's  if the component carries over to the target kind and B changed it from A,
                     C's  otherwise (that part of the edit maps to the identity, as the paper does).
 
-Within a kind every component carries over, so ``D % 96 == B % 96`` (the original's eval list);
-from chairs to sofas only back and arms carry over (a sofa has no legs or stretchers), from chairs
-to stools only legs and stretchers. A within-kind tuple never has A and B identical shapes (for sofas
-and stools many variants coincide); a cross-kind tuple has A != B but may have D == C: an edit that
-only has no counterpart in the target kind.
+A component carries over when its sub-index changes the geometry of both kinds
+(``GEOMETRY_COMPONENTS``). Within a kind that is every component, so ``D % 96 == B % 96`` (the
+original's eval list). From chairs to sofas the back, leg and arm indices carry over and the
+stretcher index maps to the identity: a sofa has no legs, but the leg index also makes the seat
+thicker and the back and arms larger (``layout.py``), and those parts a sofa has, so that part of a
+leg edit does have a counterpart. From chairs to stools the leg and stretcher indices carry over and
+back and arm edits map to the identity. Either way D is the same variant switch as in the
+original's eval list, up to sub-indices that change nothing on the target kind. A within-kind tuple
+never has A and B identical shapes (for sofas and stools many variants coincide); a cross-kind tuple
+has A != B but may have D == C: an edit with no counterpart in the target kind.
 
 Sampling (``sample_tuples``): a stream seeded by (seed, column); each draw picks two different test
 sources uniformly, then A's and B's variants uniformly (rejected if the edit is empty as above);
@@ -24,7 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .variants import COMPONENTS, NUM_VARIANTS, PART_COMPONENTS, decode_variant, encode_variant, \
+from .variants import COMPONENTS, GEOMETRY_COMPONENTS, NUM_VARIANTS, decode_variant, encode_variant, \
     first_identical_variant
 
 COLUMNS = ("chair", "sofa", "stool", "chair->sofa", "chair->stool")
@@ -48,10 +53,11 @@ def column_filename(column: str) -> str:
 
 
 def transferable_components(source_kind: str, target_kind: str) -> tuple[str, ...]:
-    """Components whose change carries over from a ``source_kind`` edit to a ``target_kind`` shape."""
+    """Components whose change carries over from a ``source_kind`` edit to a ``target_kind`` shape:
+    every component within a kind, else those that change the geometry of both kinds."""
     if source_kind == target_kind:
         return COMPONENTS
-    return tuple(c for c in PART_COMPONENTS[source_kind] if c in PART_COMPONENTS[target_kind])
+    return tuple(c for c in GEOMETRY_COMPONENTS[source_kind] if c in GEOMETRY_COMPONENTS[target_kind])
 
 
 def transfer_variant(source_kind: str, target_kind: str, a: int, b: int, c: int) -> int:

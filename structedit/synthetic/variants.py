@@ -17,17 +17,11 @@ STRIDES = (24, 12, 3, 1)
 NUM_VARIANTS = 96
 KINDS = ("chair", "sofa", "stool")
 
-# Sub-indices that change a kind's geometry.
+# Sub-indices that change a kind's geometry (an edit of one kind carries over to another kind
+# through the sub-indices both use).
 GEOMETRY_COMPONENTS = {
     "chair": COMPONENTS,
     "sofa": ("back", "leg", "arm"),
-    "stool": ("leg", "stretcher"),
-}
-# Components a kind has as parts (what an edit of another kind can carry over to it): a sofa has
-# no legs or stretchers, a stool no back or arms.
-PART_COMPONENTS = {
-    "chair": COMPONENTS,
-    "sofa": ("back", "arm"),
     "stool": ("leg", "stretcher"),
 }
 
