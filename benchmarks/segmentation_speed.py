@@ -36,7 +36,7 @@ def main() -> None:
     total, network = [], []
     for run in range(args.runs):
         t0 = time.perf_counter()
-        segmenter.predict(cloud.points[: segmenter.config.n_points])
+        segmenter.predict(cloud.points[None, : segmenter.config.n_points])
         network.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         result = segmenter.segment(cloud.points, seed=run)

@@ -8,11 +8,14 @@
    used whole (padded with repeats only up to the first layer's centre count, ``_subsample``);
 3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
    input point averages the semantic probabilities of its nearest subsampled point of each pass
-   (test-time augmentation: +3 points of mIoU for 2 passes); the instances come from the first
-   pass alone (with the averaged semantics they got worse: more spurious fragments);
+   (test-time augmentation; mIoU on train-split clouds 0.862 for 1 pass, 0.883 for 2, 0.895 for 4,
+   0.901 for 8); the instances come from the first pass alone (with the averaged semantics they
+   got worse: more spurious fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
    points is dropped (its points become "other"); a mask's label is the leaf class of largest
-   summed semantic probability over its points (PartNet's rule, never "other"). The points of a
+   summed semantic probability over its points (PartNet's rule, never "other"); its confidence is
+   the network's times its points' mean mask and label probabilities (PartNet ranks by the network's
+   alone; on train-split clouds this ranking raised mAP from 0.801 to 0.826). The points of a
    mask whose own most probable class is another one split off as an instance of that class when
    they are at least ``SPLIT_SHARE`` of the mask and ``min_points`` (a mask straddling a leg and a
    stretcher becomes both); smaller such fragments become "other";
@@ -22,8 +25,9 @@
    subsampled points, so its cost does not grow with the input (on every input point it took 73 s
    for 200k points). (Splitting large components into parts of their own was tried: it raised the
    struct distance.) Then every input point takes the instance of its nearest subsampled point.
-   Instances of the thin back-surface bars are cut at empty gaps across them (``split_parallel``,
-   ``PARALLEL_GAPS``): the network often gives two neighbouring bars one mask;
+   Instances of the thin back-surface bars, the stretchers and the legs are cut at empty gaps
+   across them (``split_parallel``, ``PARALLEL_GAPS``): the network often gives two neighbouring
+   bars, or the two side stretchers, one mask (on train-split clouds: stretcher AP 0.47 -> 0.53);
 6. ``semantic``: each input point's most probable averaged class;
 7. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
    frame, then mapped back to the input's frame; points the network called "other" (outliers)
@@ -48,12 +52,14 @@ from .hierarchy import shape_from_instances
 from .network import PartSegNet, SegmenterConfig
 
 DEFAULT_WEIGHTS = "segmenter"
-PASSES = 2  # network passes over different subsamples; their semantics are averaged
+PASSES = 8  # network passes over different subsamples; their semantics are averaged
 MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
 LINK = 4.0  # points closer than this many subsample spacings are connected
 PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
     "chair/chair_back/back_surface/back_surface_horizontal_bar": 0.015,
     "chair/chair_back/back_surface/back_surface_vertical_bar": 0.03,
+    "chair/chair_base/bar_stretcher": 0.04,
+    "chair/chair_base/leg": 0.04,
 }
 GAP_RATIO = 1.5  # ... and wider than this many times the thickest piece it leaves
 SPLIT_SHARE = 0.05  # a mask's points of another predicted class than its label, above this share, split off
@@ -179,11 +185,11 @@ class PartSegmenter:
 
     @torch.no_grad()
     def predict(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """points: (n, 3) normalised, random order -> semantic probabilities (n, C+1), mask
-        probabilities (n, K+1), confidences (K,)."""
-        out = self.model(torch.as_tensor(points, dtype=torch.float32)[None])
-        return (out["sem_logits"][0].softmax(-1).numpy(), out["mask_logits"][0].softmax(-1).numpy(),
-                out["conf"][0].numpy())
+        """points: (P, n, 3) normalised, random order, P clouds in one batch -> semantic
+        probabilities (P, n, C+1), mask probabilities (P, n, K+1), confidences (P, K)."""
+        out = self.model(torch.as_tensor(points, dtype=torch.float32))
+        return (out["sem_logits"].softmax(-1).numpy(), out["mask_logits"].softmax(-1).numpy(),
+                out["conf"].numpy())
 
     def segment(self, points: np.ndarray, seed: int = 0) -> SegmentationResult:
         """points: (N, 3), any count and scale, y up -> ``SegmentationResult``."""
@@ -197,14 +203,15 @@ class PartSegmenter:
         norm = (points - centre) / scale  # float64 for the boxes
         rng = np.random.default_rng(seed)
         subs = [self._subsample(len(points), rng) for _ in range(self.passes)]
-        # 3. network; the semantics of every point averaged over the passes
-        sem_prob, mask_prob, conf = self.predict(net_points[subs[0]])
+        # 3. network, all passes in one batch; the semantics of every point averaged over the passes
+        sem_probs, mask_probs, confs = self.predict(net_points[np.stack(subs)])
+        sem_prob, mask_prob, conf = sem_probs[0], mask_probs[0], confs[0]
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
         sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])
         nearest = first[sub_tree.query(norm)[1]]  # (N,) positions in subs[0]
         point_sem = sem_prob[nearest]  # (N, C+1)
-        for sub in subs[1:]:
-            point_sem += self.predict(net_points[sub])[0][cKDTree(norm[sub]).query(norm)[1]]
+        for sub, probs in zip(subs[1:], sem_probs[1:]):
+            point_sem += probs[cKDTree(norm[sub]).query(norm)[1]]
         # 4. instances on the subsample, less their small detached pieces (on the distinct
         # subsampled points, so that the cost does not grow with the input's size)
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
@@ -258,7 +265,8 @@ class PartSegmenter:
 
     def _instances(self, sem_prob: np.ndarray, mask_prob: np.ndarray, conf: np.ndarray):
         """-> instance id per subsampled point (n,) (-1 = other), label (1..C) and confidence per
-        instance. Falls back to one instance per predicted class when no mask is valid."""
+        instance: the mask's confidence times its points' mean mask and label probabilities.
+        Falls back to one instance per predicted class when no mask is valid."""
         k = mask_prob.shape[1] - 1
         assign = mask_prob.argmax(axis=1)
         point_class = sem_prob[:, 1:].argmax(axis=1) + 1
@@ -274,7 +282,8 @@ class PartSegmenter:
                 if c == main or (len(piece) >= self.min_points and len(piece) >= SPLIT_SHARE * len(idx)):
                     instance[piece] = len(labels)
                     labels.append(int(c))
-                    confs.append(float(conf[m]))
+                    certainty = mask_prob[piece].max(axis=1).mean() * sem_prob[piece, c].mean()
+                    confs.append(float(conf[m] * certainty))
         if not labels:  # degenerate output: one part per predicted class
             for c in np.unique(point_class):
                 instance[point_class == c] = len(labels)

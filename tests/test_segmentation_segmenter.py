@@ -155,3 +155,15 @@ def test_split_parallel_bars_and_drop_stray_points():
     stray = np.concatenate([one, [[2.0, 2.0, 2.0]]])
     kept = drop_stray_points(stray, np.zeros(61, dtype=np.int64), 0.1, 5)
     assert kept[-1] == -1 and (kept[:-1] == 0).all()
+
+
+def test_instance_confidence_falls_with_uncertain_masks_and_labels(tiny_segmenter):
+    """Two masks with the same network confidence: the one whose points are unsure ranks lower."""
+    n, c, k = 40, tiny_segmenter.config.num_classes, tiny_segmenter.config.num_masks
+    sem = np.full((n, c + 1), 0.01)
+    mask = np.full((n, k + 1), 0.01)
+    sem[:20, 1], mask[:20, 0] = 0.9, 0.9  # sure points of mask 0, class 1
+    sem[20:, 2], mask[20:, 1] = 0.5, 0.5  # unsure points of mask 1, class 2
+    instance, labels, conf = tiny_segmenter._instances(sem, mask, np.full(k, 0.8))
+    assert labels == [1, 2] and (instance[:20] == 0).all() and (instance[20:] == 1).all()
+    assert conf[0] == pytest.approx(0.8 * 0.9 * 0.9) and conf[1] == pytest.approx(0.8 * 0.5 * 0.5)
