@@ -2,7 +2,8 @@
 
 ``python -m segmentation.train --data /work/data/synth --out /work/runs/seg --steps 2000 --batch 6 --seed 0``
 (the bundled weights: this, then ``--resume --steps 4500 --minutes 45 --lr 1e-3`` and
-``--resume --steps 10000 --lr 1e-3`` and ``--resume --steps 13000 --lr 1e-3``, warm restarts).
+``--resume --steps 10000 --lr 1e-3``, ``--resume --steps 13000 --lr 1e-3`` and
+``--resume --steps 17000 --lr 2e-3``, warm restarts).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),
