@@ -282,7 +282,7 @@ class PartSegmenter:
                 if c == main or (len(piece) >= self.min_points and len(piece) >= SPLIT_SHARE * len(idx)):
                     instance[piece] = len(labels)
                     labels.append(int(c))
-                    certainty = mask_prob[piece].max(axis=1).mean() * sem_prob[piece, c].mean()
+                    certainty = mask_prob[piece, m].mean() * sem_prob[piece, c].mean()  # m is their argmax
                     confs.append(float(conf[m] * certainty))
         if not labels:  # degenerate output: one part per predicted class
             for c in np.unique(point_class):
