@@ -1,16 +1,24 @@
 """PartNet's detection-by-segmentation network, small enough to train on a 2-core CPU.
 
 Backbone: PointNet++ SSG with kNN grouping. Sizes (defaults of ``SegmenterConfig``) were chosen for
-about a second per batch of 6-8 clouds of 2,048 points on one shared CPU thread, so that an hour or
-two of training sees ~30,000 clouds (PartNet used 10,000 points, 512/128 centres and widths up to
-1,024):
+about 0.4 s per batch of 6 clouds of 2,048 points on two CPU threads, so that a session's training
+sees ~90,000 clouds (PartNet used 10,000 points, 512/128 centres and widths up to 1,024). The first
+level stays narrow (it runs on the most points); the width goes where the context is:
 
 - SA1: 512 centres (the first points of the randomly ordered cloud), 16 neighbours, MLP [32, 32, 64];
-- SA2: 128 FPS centres, 16 neighbours, MLP [64, 64, 128];
-- global: MLP [128, 256], max-pooled;
-- FP3 (global -> SA2) [128], FP2 (-> SA1) [128, 64], FP1 (-> points, skip = xyz) [64, 64].
+- SA2: 128 FPS centres, 16 neighbours, MLP [128, 128, 256];
+- global: MLP [256, 512], max-pooled;
+- FP3 (global -> SA2) [256], FP2 (-> SA1) [128, 128], FP1 (-> points, skip = xyz) [128, 96].
 
-Heads on the 64-d point features (PartNet, reference §C.1): semantic logits over C + 1 classes
+SA1 takes the neighbours' coordinates as features besides their offsets; the centres' positions in
+the normalised frame (y up) also join the skip features of FP3 and FP2 (``xyz_skips``): which of
+two alike bars is the back frame's top one, or an arm's support rather than a leg, depends on where
+the bar is in the shape.
+(The first bundled network, 64-d point features and no position skips, confused exactly those:
+10% of back-surface horizontal bar points went to the frame's horizontal bar, 12% of arm-support
+points to the armrest.)
+
+Heads on the 96-d point features (PartNet, reference §C.1): semantic logits over C + 1 classes
 (0 = other), instance logits over K + 1 masks (softmax per point: K disjoint soft masks and an
 "other" mask) and, from the global feature, one confidence per mask (sigmoid).
 """
@@ -34,10 +42,11 @@ class SegmenterConfig:
     centres: tuple[int, int] = (512, 128)  # centres of SA1 (first points), SA2 (FPS)
     k: tuple[int, int] = (16, 16)  # neighbours per centre
     radii: tuple[float, float] = (0.05, 0.15)  # offset normalisation of SA1, SA2 (unit-sphere clouds)
-    sa_widths: tuple[list[int], list[int]] = ([32, 32, 64], [64, 64, 128])
-    global_widths: list[int] = field(default_factory=lambda: [128, 256])
-    fp_widths: tuple[list[int], list[int], list[int]] = ([128], [128, 64], [64, 64])
-    head_width: int = 64
+    sa_widths: tuple[list[int], list[int]] = ([32, 32, 64], [128, 128, 256])
+    global_widths: list[int] = field(default_factory=lambda: [256, 512])
+    fp_widths: tuple[list[int], list[int], list[int]] = ([256], [128, 128], [128, 96])
+    head_width: int = 96
+    xyz_skips: bool = True  # the centres' positions join the SA2 and SA1 skip features
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -57,8 +66,9 @@ class PartSegNet(nn.Module):
         self.sa1 = SetAbstraction(c.centres[0], c.k[0], c.radii[0], 3, c.sa_widths[0], sampling="first")
         self.sa2 = SetAbstraction(c.centres[1], c.k[1], c.radii[1], self.sa1.out_channels, c.sa_widths[1])
         self.glob = GlobalAbstraction(self.sa2.out_channels, c.global_widths)
-        self.fp3 = FeaturePropagation(self.glob.out_channels, self.sa2.out_channels, c.fp_widths[0])
-        self.fp2 = FeaturePropagation(self.fp3.out_channels, self.sa1.out_channels, c.fp_widths[1])
+        pos = 3 if c.xyz_skips else 0
+        self.fp3 = FeaturePropagation(self.glob.out_channels, self.sa2.out_channels + pos, c.fp_widths[0])
+        self.fp2 = FeaturePropagation(self.fp3.out_channels, self.sa1.out_channels + pos, c.fp_widths[1])
         self.fp1 = FeaturePropagation(self.fp2.out_channels, 3, c.fp_widths[2])
         width = self.fp1.out_channels
         self.sem_head = nn.Sequential(SharedMLP([width, c.head_width]), nn.Linear(c.head_width, c.num_classes + 1))
@@ -69,11 +79,13 @@ class PartSegNet(nn.Module):
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
         xyz0 = points  # (B, N, 3), points in random order
         xyz1, f1 = self.sa1(xyz0, xyz0)  # (B, 512, 3), (B, 512, 64)
-        xyz2, f2 = self.sa2(xyz1, f1)  # (B, 128, 3), (B, 128, 128)
-        g = self.glob(xyz2, f2)  # (B, 256)
-        h2 = self.fp3(xyz2, None, g, f2)  # (B, 128, 128)
-        h1 = self.fp2(xyz1, xyz2, h2, f1)  # (B, 512, 64)
-        h0 = self.fp1(xyz0, xyz1, h1, xyz0)  # (B, N, 64)
+        xyz2, f2 = self.sa2(xyz1, f1)  # (B, 128, 3), (B, 128, 256)
+        g = self.glob(xyz2, f2)  # (B, 512)
+        if self.config.xyz_skips:
+            f1, f2 = torch.cat([f1, xyz1], dim=-1), torch.cat([f2, xyz2], dim=-1)  # (B, 512, 67), (B, 128, 259)
+        h2 = self.fp3(xyz2, None, g, f2)  # (B, 128, 256)
+        h1 = self.fp2(xyz1, xyz2, h2, f1)  # (B, 512, 128)
+        h0 = self.fp1(xyz0, xyz1, h1, xyz0)  # (B, N, 96)
         return {
             "sem_logits": self.sem_head(h0),  # (B, N, C+1)
             "mask_logits": self.mask_head(h0),  # (B, N, K+1)

@@ -8,9 +8,10 @@
    used whole (padded with repeats only up to the first layer's centre count, ``_subsample``);
 3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
    input point averages the semantic probabilities of its nearest subsampled point of each pass
-   (test-time augmentation; mIoU on train-split clouds 0.862 for 1 pass, 0.883 for 2, 0.895 for 4,
-   0.901 for 8); the instances come from the first pass alone (with the averaged semantics they
-   got worse: more spurious fragments);
+   (test-time augmentation; mIoU on 150 train-split clouds 0.910 for 4 passes, 0.913 for 8; with
+   the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8); the instances
+   come from the first pass alone (with the averaged semantics they got worse: more spurious
+   fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
    points is dropped (its points become "other"); a mask's label is the leaf class of largest
    summed semantic probability over its points (PartNet's rule, never "other"); its confidence is

@@ -1,9 +1,8 @@
 """Train the part segmenter on randomised clouds of a ``structedit synth`` folder's TRAIN split.
 
-``python -m segmentation.train --data /work/data/synth --out /work/runs/seg --steps 2000 --batch 6 --seed 0``
-(the bundled weights: this, then ``--resume --steps 4500 --minutes 45 --lr 1e-3`` and
-``--resume --steps 10000 --lr 1e-3``, ``--resume --steps 13000 --lr 1e-3`` and
-``--resume --steps 17000 --lr 2e-3``, warm restarts).
+``python -m segmentation.train --data /work/data/synth --out /work/runs/seg_mid --steps 15000 --minutes 115
+--batch 6 --lr 2e-3 --seed 0 --threads 2`` made the bundled weights in one run (100 min on 2 threads;
+the step share, not the time budget, set its schedule throughout).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),
