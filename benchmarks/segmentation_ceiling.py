@@ -4,8 +4,8 @@ python benchmarks/segmentation_ceiling.py --data /work/data/synth --limit 300
 Samples exactly the clouds of ``structedit evaluate --task segment`` (same entries, seeds and
 randomisation) and gives every point the part whose true box surface is nearest (|signed distance|
 to the oriented box, in the cloud's frame). Its semantic mIoU and mAP@0.5 (every part predicted
-once, confidence 1) show what the noise, the rounded and cylindrical part surfaces and the parts
-that touch or overlap leave for any segmenter. Appends a table to benchmarks/RESULTS.md.
+once, confidence 1) show how many points the noise, the rounded and cylindrical part surfaces and
+the parts that touch or overlap put nearer another part's box than their own. Appends a table to benchmarks/RESULTS.md.
 """
 from __future__ import annotations
 

@@ -46,7 +46,7 @@ class SegmenterConfig:
     global_widths: list[int] = field(default_factory=lambda: [256, 512])
     fp_widths: tuple[list[int], list[int], list[int]] = ([256], [128, 128], [128, 96])
     head_width: int = 96
-    xyz_skips: bool = True  # the centres' positions join the SA2 and SA1 skip features
+    xyz_skips: bool = True  # the SA2 and SA1 centres' positions join FP3's and FP2's skip features
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -1,7 +1,7 @@
 """Train the part segmenter on randomised clouds of a ``structedit synth`` folder's TRAIN split.
 
 ``python -m segmentation.train --data /work/data/synth --out /work/runs/seg_mid --steps 15000 --minutes 115
---batch 6 --lr 2e-3 --seed 0 --threads 2`` made the bundled weights in one run (100 min on 2 threads;
+--batch 6 --lr 2e-3 --seed 0 --threads 2`` made the bundled weights in one run (103 min on 2 threads;
 the step share, not the time budget, set its schedule throughout).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
