@@ -418,7 +418,9 @@ def main(argv: Sequence[str]) -> int:
         torch.set_num_threads(args.threads)
     dist_info = init_distributed(args.device)
     try:
-        return train(args, run_dir, dist_info)
+        code = train(args, run_dir, dist_info)
+        dist_info.barrier()  # no rank tears its connections down while another still writes (gloo aborts)
+        return code
     finally:
         if dist_info.world > 1:
             import torch.distributed as dist
