@@ -8,8 +8,9 @@
    used whole (padded with repeats only up to the first layer's centre count, ``_subsample``);
 3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
    input point averages the semantic probabilities of its nearest subsampled point of each pass
-   (test-time augmentation; mIoU on 150 train-split clouds 0.910 for 4 passes, 0.913 for 8; with
-   the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8); the instances
+   (test-time augmentation; mIoU on 150 train-split clouds 0.910 for 4 passes, 0.913 for 8, which
+   would take warm ``EditPipeline.generate`` to its 0.5 s budget on one thread; with the first,
+   narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8); the instances
    come from the first pass alone (with the averaged semantics they got worse: more spurious
    fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
@@ -53,7 +54,7 @@ from .hierarchy import shape_from_instances
 from .network import PartSegNet, SegmenterConfig
 
 DEFAULT_WEIGHTS = "segmenter"
-PASSES = 8  # network passes over different subsamples; their semantics are averaged
+PASSES = 4  # network passes over different subsamples; their semantics are averaged
 MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
 LINK = 4.0  # points closer than this many subsample spacings are connected
 PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
