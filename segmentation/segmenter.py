@@ -55,7 +55,9 @@ from .network import PartSegNet, SegmenterConfig
 
 DEFAULT_WEIGHTS = "segmenter"
 PASSES = 4  # network passes over different subsamples; their semantics are averaged
-MIN_POINTS = 5  # of the subsampled points, for a mask to count as a part
+MIN_POINTS = 2  # of the subsampled points, for a mask to count as a part; on 150 train-split clouds
+# 5 / 4 / 3 / 2 gave mAP 0.868 / 0.882 / 0.891 / 0.901 and struct_distance 0.059 / 0.062 / 0.070 / 0.079:
+# a thin bar often has only a few subsampled points, and a missed part costs AP more than a fragment
 LINK = 4.0  # points closer than this many subsample spacings are connected
 PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
     "chair/chair_back/back_surface/back_surface_horizontal_bar": 0.015,
