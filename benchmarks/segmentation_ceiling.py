@@ -2,10 +2,11 @@
 
 python benchmarks/segmentation_ceiling.py --data /work/data/synth --limit 300
 Samples exactly the clouds of ``structedit evaluate --task segment`` (same entries, seeds and
-randomisation) and gives every point the part whose true box surface is nearest (|signed distance|
-to the oriented box, in the cloud's frame). Its semantic mIoU and mAP@0.5 (every part predicted
-once, confidence 1) show how many points the noise, the rounded and cylindrical part surfaces and
-the parts that touch or overlap put nearer another part's box than their own. Appends a table to benchmarks/RESULTS.md.
+randomisation: ``segmentation.evaluate.test_clouds``) and gives every point the part whose true box
+surface is nearest (``pipeline.backproject.nearest_leaf``, in the cloud's frame). Its semantic mIoU
+and mAP@0.5 (every part predicted once, confidence 1) show how many points the noise, the rounded
+and cylindrical part surfaces and the parts that touch or overlap put nearer another part's box
+than their own. Appends a table to benchmarks/RESULTS.md.
 """
 from __future__ import annotations
 
@@ -19,18 +20,6 @@ sys.path.insert(0, str(Path(__file__).parent))
 from results import append_result  # noqa: E402
 
 
-def box_surface_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """|signed distance| of points (N, 3) to the surfaces of oriented boxes (L, 10) -> (N, L)."""
-    from structedit.quaternion import quat_to_matrix
-
-    rot = quat_to_matrix(boxes[:, 6:10])  # (L, 3, 3), columns = box axes
-    local = np.einsum("lji,nlj->nli", rot, points[:, None, :] - boxes[None, :, :3])  # (N, L, 3)
-    q = np.abs(local) - boxes[None, :, 3:6] / 2
-    outside = np.linalg.norm(np.maximum(q, 0), axis=-1)
-    inside = np.minimum(q.max(axis=-1), 0)
-    return np.abs(outside + inside)
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--data", default="/work/data/synth")
@@ -39,20 +28,18 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
 
-    from segmentation.clouds import CloudConfig, leaf_classes, leaf_labels, make_cloud, transform_shape
-    from segmentation.evaluate import pick_entries
+    from pipeline.backproject import nearest_leaf
+    from segmentation.clouds import leaf_classes, leaf_labels
+    from segmentation.evaluate import pick_entries, test_clouds
     from segmentation.metrics import InstanceAP, SemanticIoU
     from structedit.datasets import SynthDataset
 
     dataset = SynthDataset(args.data, "test")
     classes = leaf_classes(dataset.taxonomy)
     sem_iou, inst_ap = SemanticIoU(len(classes)), InstanceAP(len(classes))
-    cfg = CloudConfig(n_points=args.points)
-    for i, (kind, shape_id) in enumerate(pick_entries(dataset, args.limit, args.seed)):
-        shape = dataset.load(kind, shape_id)
-        cloud = make_cloud(shape, np.random.default_rng([args.seed, i]), cfg)
-        leaves, leaf_cls, _ = leaf_labels(transform_shape(shape, cloud.transform))
-        nearest = box_surface_distance(cloud.points.astype(np.float64), np.stack([q.box for q in leaves])).argmin(1)
+    for _, cloud, truth in test_clouds(dataset, pick_entries(dataset, args.limit, args.seed), args.points, args.seed):
+        _, leaf_cls, part_idx = leaf_labels(truth)
+        nearest = np.searchsorted(part_idx, nearest_leaf(truth, cloud.points))  # (N,) leaf index
         sem_iou.update(leaf_cls[nearest], cloud.semantic)
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
         inst_ap.update(nearest[None] == gt_ids[:, None], leaf_cls[gt_ids], np.ones(len(gt_ids)),

@@ -43,6 +43,16 @@ def pick_entries(dataset, limit: int, seed: int) -> list[tuple[str, str]]:
     return picked[:limit]
 
 
+def test_clouds(dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0):
+    """The evaluation clouds: yields (kind, cloud, true shape moved into the cloud's frame) per entry;
+    entry i samples its cloud from the random stream ``(seed, i)``."""
+    cfg = CloudConfig(n_points=points)
+    for i, (kind, shape_id) in enumerate(entries):
+        shape = dataset.load(kind, shape_id)
+        cloud = make_cloud(shape, np.random.default_rng([seed, i]), cfg)
+        yield kind, cloud, transform_shape(shape, cloud.transform)
+
+
 def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0,
                        progress: bool = True) -> dict:
     """Metrics of ``segmenter`` over the clouds of ``entries`` (see the module docstring)."""
@@ -56,11 +66,9 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
     class_of_sem = {dataset.taxonomy.id(p): c + 1 for c, p in enumerate(classes)}
     sem_iou, inst_ap = SemanticIoU(len(classes)), InstanceAP(len(classes))
     geo, st, per_kind = [], [], {}
-    cfg = CloudConfig(n_points=points)
-    for i, (kind, shape_id) in enumerate(tqdm(entries, desc="segment", disable=not progress, mininterval=10)):
-        shape = dataset.load(kind, shape_id)
-        cloud = make_cloud(shape, np.random.default_rng([seed, i]), cfg)
-        truth = transform_shape(shape, cloud.transform)
+    clouds = test_clouds(dataset, entries, points, seed)
+    for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=len(entries), desc="segment", disable=not progress,
+                                                  mininterval=10)):
         result = segmenter.segment(cloud.points, seed=i)
         pred_class = np.array([class_of_sem[s] for s in result.semantic])
         sem_iou.update(pred_class, cloud.semantic)

@@ -11,9 +11,9 @@ level stays narrow (it runs on the most points); the width goes where the contex
 - FP3 (global -> SA2) [256], FP2 (-> SA1) [128, 128], FP1 (-> points, skip = xyz) [128, 96].
 
 SA1 takes the neighbours' coordinates as features besides their offsets; the centres' positions in
-the normalised frame (y up) also join the skip features of FP3 and FP2 (``xyz_skips``): which of
-two alike bars is the back frame's top one, or an arm's support rather than a leg, depends on where
-the bar is in the shape.
+the normalised frame (y up) also join the skip features of FP3 and FP2: which of two alike bars is
+the back frame's top one, or an arm's support rather than a leg, depends on where the bar is in
+the shape.
 (The first bundled network, 64-d point features and no position skips, confused exactly those:
 10% of back-surface horizontal bar points went to the frame's horizontal bar, 12% of arm-support
 points to the armrest.)
@@ -46,7 +46,6 @@ class SegmenterConfig:
     global_widths: list[int] = field(default_factory=lambda: [256, 512])
     fp_widths: tuple[list[int], list[int], list[int]] = ([256], [128, 128], [128, 96])
     head_width: int = 96
-    xyz_skips: bool = True  # the SA2 and SA1 centres' positions join FP3's and FP2's skip features
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -66,9 +65,8 @@ class PartSegNet(nn.Module):
         self.sa1 = SetAbstraction(c.centres[0], c.k[0], c.radii[0], 3, c.sa_widths[0], sampling="first")
         self.sa2 = SetAbstraction(c.centres[1], c.k[1], c.radii[1], self.sa1.out_channels, c.sa_widths[1])
         self.glob = GlobalAbstraction(self.sa2.out_channels, c.global_widths)
-        pos = 3 if c.xyz_skips else 0
-        self.fp3 = FeaturePropagation(self.glob.out_channels, self.sa2.out_channels + pos, c.fp_widths[0])
-        self.fp2 = FeaturePropagation(self.fp3.out_channels, self.sa1.out_channels + pos, c.fp_widths[1])
+        self.fp3 = FeaturePropagation(self.glob.out_channels, self.sa2.out_channels + 3, c.fp_widths[0])  # + xyz
+        self.fp2 = FeaturePropagation(self.fp3.out_channels, self.sa1.out_channels + 3, c.fp_widths[1])
         self.fp1 = FeaturePropagation(self.fp2.out_channels, 3, c.fp_widths[2])
         width = self.fp1.out_channels
         self.sem_head = nn.Sequential(SharedMLP([width, c.head_width]), nn.Linear(c.head_width, c.num_classes + 1))
@@ -81,8 +79,7 @@ class PartSegNet(nn.Module):
         xyz1, f1 = self.sa1(xyz0, xyz0)  # (B, 512, 3), (B, 512, 64)
         xyz2, f2 = self.sa2(xyz1, f1)  # (B, 128, 3), (B, 128, 256)
         g = self.glob(xyz2, f2)  # (B, 512)
-        if self.config.xyz_skips:
-            f1, f2 = torch.cat([f1, xyz1], dim=-1), torch.cat([f2, xyz2], dim=-1)  # (B, 512, 67), (B, 128, 259)
+        f1, f2 = torch.cat([f1, xyz1], dim=-1), torch.cat([f2, xyz2], dim=-1)  # skips with positions (B, 512, 67), (B, 128, 259)
         h2 = self.fp3(xyz2, None, g, f2)  # (B, 128, 256)
         h1 = self.fp2(xyz1, xyz2, h2, f1)  # (B, 512, 128)
         h0 = self.fp1(xyz0, xyz1, h1, xyz0)  # (B, N, 96)
