@@ -2,7 +2,7 @@
 
 python benchmarks/segmentation_ceiling.py --data /work/data/synth --limit 300
 Samples exactly the clouds of ``structedit evaluate --task segment`` (same entries, seeds and
-randomisation: ``segmentation.evaluate.test_clouds``) and gives every point the part whose true box
+randomisation: ``segmentation.evaluate.randomised_clouds``) and gives every point the part whose true box
 surface is nearest (``pipeline.backproject.nearest_leaf``, in the cloud's frame). Its semantic mIoU
 and mAP@0.5 (every part predicted once, confidence 1) show how many points the noise, the rounded
 and cylindrical part surfaces and the parts that touch or overlap put nearer another part's box
@@ -30,14 +30,14 @@ def main() -> None:
 
     from pipeline.backproject import nearest_leaf
     from segmentation.clouds import leaf_classes, leaf_labels
-    from segmentation.evaluate import pick_entries, test_clouds
+    from segmentation.evaluate import pick_entries, randomised_clouds
     from segmentation.metrics import InstanceAP, SemanticIoU
     from structedit.datasets import SynthDataset
 
     dataset = SynthDataset(args.data, "test")
     classes = leaf_classes(dataset.taxonomy)
     sem_iou, inst_ap = SemanticIoU(len(classes)), InstanceAP(len(classes))
-    for _, cloud, truth in test_clouds(dataset, pick_entries(dataset, args.limit, args.seed), args.points, args.seed):
+    for _, cloud, truth in randomised_clouds(dataset, pick_entries(dataset, args.limit, args.seed), args.points, args.seed):
         _, leaf_cls, part_idx = leaf_labels(truth)
         nearest = np.searchsorted(part_idx, nearest_leaf(truth, cloud.points))  # (N,) leaf index
         sem_iou.update(leaf_cls[nearest], cloud.semantic)

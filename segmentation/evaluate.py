@@ -43,9 +43,10 @@ def pick_entries(dataset, limit: int, seed: int) -> list[tuple[str, str]]:
     return picked[:limit]
 
 
-def test_clouds(dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0):
-    """The evaluation clouds: yields (kind, cloud, true shape moved into the cloud's frame) per entry;
-    entry i samples its cloud from the random stream ``(seed, i)``."""
+def randomised_clouds(dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0):
+    """Randomised clouds of a split's entries (the evaluation's, and ``segmentation.calibrate``'s on the
+    train split): yields (kind, cloud, true shape moved into the cloud's frame) per entry; entry i
+    samples its cloud from the random stream ``(seed, i)``."""
     cfg = CloudConfig(n_points=points)
     for i, (kind, shape_id) in enumerate(entries):
         shape = dataset.load(kind, shape_id)
@@ -66,7 +67,7 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
     class_of_sem = {dataset.taxonomy.id(p): c + 1 for c, p in enumerate(classes)}
     sem_iou, inst_ap = SemanticIoU(len(classes)), InstanceAP(len(classes))
     geo, st, per_kind = [], [], {}
-    clouds = test_clouds(dataset, entries, points, seed)
+    clouds = randomised_clouds(dataset, entries, points, seed)
     for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=len(entries), desc="segment", disable=not progress,
                                                   mininterval=10)):
         result = segmenter.segment(cloud.points, seed=i)

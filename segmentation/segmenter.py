@@ -8,9 +8,10 @@
    used whole (padded with repeats only up to the first layer's centre count, ``_subsample``);
 3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
    input point averages the semantic probabilities of its nearest subsampled point of each pass
-   (test-time augmentation; mIoU on 150 train-split clouds 0.910 for 4 passes, 0.913 for 8, which
-   would take warm ``EditPipeline.generate`` to its 0.5 s budget on one thread; with the first,
-   narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8); the instances
+   (test-time augmentation; mIoU on 150 train-split clouds 0.910 for 4 passes, 0.913 for 8 with the
+   15,000-step weights; 8 would take warm ``EditPipeline.generate`` to its 0.5 s budget on one
+   thread; with the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8;
+   mirrored or yawed passes gave the same as plain ones, within 0.001); the instances
    come from the first pass alone (with the averaged semantics they got worse: more spurious
    fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
@@ -30,7 +31,9 @@
    Instances of the thin back-surface bars, the stretchers and the legs are cut at empty gaps
    across them (``split_parallel``, ``PARALLEL_GAPS``): the network often gives two neighbouring
    bars, or the two side stretchers, one mask (on train-split clouds: stretcher AP 0.47 -> 0.53);
-6. ``semantic``: each input point's most probable averaged class;
+6. ``semantic``: each input point's most probable averaged class, after adding the checkpoint's
+   per-class log-probability offsets (``class_offsets``, fitted for mIoU on train-split clouds by
+   ``segmentation.calibrate``; zero for an uncalibrated network);
 7. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
    frame, then mapped back to the input's frame; points the network called "other" (outliers)
    are given the part of their nearest labelled point, so ``point_part`` is always valid.
@@ -56,7 +59,7 @@ from .network import PartSegNet, SegmenterConfig
 DEFAULT_WEIGHTS = "segmenter"
 PASSES = 4  # network passes over different subsamples; their semantics are averaged
 MIN_POINTS = 2  # of the subsampled points, for a mask to count as a part; on 150 train-split clouds
-# 5 / 4 / 3 / 2 gave mAP 0.868 / 0.882 / 0.891 / 0.901 and struct_distance 0.059 / 0.062 / 0.070 / 0.079:
+# (15,000-step weights) 5 / 4 / 3 / 2 gave mAP 0.868 / 0.882 / 0.891 / 0.901 and struct_distance 0.059 / 0.062 / 0.070 / 0.079:
 # a thin bar often has only a few subsampled points, and a missed part costs AP more than a fragment
 LINK = 4.0  # points closer than this many subsample spacings are connected
 PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
@@ -75,6 +78,8 @@ class SegmentationResult:
     point_part: (N,) index into ``shape.parts()`` (pre-order) of each point's leaf (always valid);
     semantic: (N,) taxonomy semantic id of each point's leaf label by the semantic head (PartNet's
     semantic segmentation, never "other"; it may differ from the label of the point's part);
+    semantic_prob: (N, C) the semantic head's probability of each leaf class (``PartSegmenter.classes``
+    order) averaged over the passes; with the "other" class's share the rows sum to 1;
     instance: (N,) index into ``shape.leaves()`` of each point's leaf, -1 for the points of no part
     (the network's "other", stray points: outliers; they still have a ``point_part``);
     confidence: (L,) the network's confidence of each leaf in ``shape.leaves()`` order."""
@@ -82,6 +87,7 @@ class SegmentationResult:
     shape: Shape
     point_part: np.ndarray
     semantic: np.ndarray
+    semantic_prob: np.ndarray
     instance: np.ndarray
     confidence: np.ndarray
 
@@ -163,7 +169,7 @@ class PartSegmenter:
     """The trained network plus the post-processing that turns its masks into a ``Shape``."""
 
     def __init__(self, model: PartSegNet, taxonomy: Taxonomy | None = None, min_points: int = MIN_POINTS,
-                 passes: int = PASSES):
+                 passes: int = PASSES, class_offsets: np.ndarray | None = None):
         self.model = model.eval()
         self.config: SegmenterConfig = model.config
         self.taxonomy = taxonomy or load_taxonomy("synthetic")
@@ -175,6 +181,10 @@ class PartSegmenter:
         if passes < 1:
             raise ValueError(f"passes must be at least 1, got {passes}")
         self.passes = passes
+        offsets = np.zeros(len(self.classes)) if class_offsets is None else np.asarray(class_offsets, dtype=np.float64)
+        if offsets.shape != (len(self.classes),) or not np.isfinite(offsets).all():
+            raise ValueError(f"class_offsets must be {len(self.classes)} finite numbers, got shape {offsets.shape}")
+        self.class_offsets = offsets  # (C,) added to the semantic log-probabilities (``segmentation.calibrate``)
 
     @classmethod
     def from_pretrained(cls, name_or_path: str | os.PathLike | None = None) -> "PartSegmenter":
@@ -182,10 +192,12 @@ class PartSegmenter:
         data = load_checkpoint(resolve_weights(name_or_path), "PartSegNet")
         model = PartSegNet(SegmenterConfig.from_dict(data["config"]))
         model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["model"].items()})
-        return cls(model)
+        offsets = data.get("class_offsets")
+        return cls(model, class_offsets=None if offsets is None else torch.as_tensor(offsets).numpy())
 
     def save_pretrained(self, path: str | os.PathLike, half: bool = True) -> None:
-        save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half))
+        save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half,
+                                              class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32)))
 
     @torch.no_grad()
     def predict(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -249,9 +261,16 @@ class PartSegmenter:
                 leaf = leaf_of_part[hit[0]]
                 confidence[leaf] = max(confidence[leaf], inst_conf[i])
         class_ids = np.array([self.taxonomy.id(c) for c in self.classes])
-        semantic = class_ids[point_sem[:, 1:].argmax(axis=1)]
-        return SegmentationResult(shape, point_part, semantic,
+        semantic_prob = point_sem[:, 1:] / self.passes
+        semantic = class_ids[self.calibrated_classes(semantic_prob)]
+        return SegmentationResult(shape, point_part, semantic, semantic_prob,
                                   np.where(instance >= 0, leaf_of_part[point_part], -1), confidence)
+
+    def calibrated_classes(self, semantic_prob: np.ndarray) -> np.ndarray:
+        """semantic_prob: (N, C) -> (N,) index into ``classes`` of the largest log-probability plus
+        ``class_offsets``."""
+        with np.errstate(divide="ignore"):
+            return (np.log(semantic_prob) + self.class_offsets).argmax(axis=1)
 
     def _subsample(self, count: int, rng: np.random.Generator) -> np.ndarray:
         """Indices of the points the network sees, in random order: ``config.n_points`` of them;

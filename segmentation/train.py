@@ -1,8 +1,10 @@
 """Train the part segmenter on randomised clouds of a ``structedit synth`` folder's TRAIN split.
 
 ``python -m segmentation.train --data /work/data/synth --out /work/runs/seg_mid --steps 15000 --minutes 115
---batch 6 --lr 2e-3 --seed 0 --threads 2`` made the bundled weights in one run (103 min on 2 threads;
-the step share, not the time budget, set its schedule throughout).
+--batch 6 --lr 2e-3 --seed 0 --threads 2`` (103 min on 2 threads; the step share set the schedule),
+then the same with ``--resume --steps 30000 --minutes 190`` (a warm restart: the schedule went on
+from the larger elapsed share, lr 8.7e-4, and the time budget ended it at step 27,090) made the
+bundled weights, calibrated by ``segmentation.calibrate``.
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),

@@ -116,6 +116,18 @@ def test_train_and_evaluate_commands(tmp_path):
     result = json.loads(out.read_text())
     assert {"miou", "map", "geo", "st"} <= set(result) and result["n"] == 2
     assert 0 <= result["miou"] <= 1 and result["st"] >= 0
+    from segmentation.calibrate import main as calibrate
+
+    calibrated = tmp_path / "calibrated.pt"
+    before = (run / "segmenter.pt").read_bytes()
+    assert calibrate(["--data", str(data), "--model", str(run / "segmenter.pt"), "--out", str(calibrated),
+                      "--clouds", "2", "--points", "256"]) == 0
+    assert (run / "segmenter.pt").read_bytes() == before
+    offsets = torch.load(calibrated, weights_only=True)["class_offsets"]
+    assert offsets.shape == (10,)
+    np.testing.assert_allclose(PartSegmenter.from_pretrained(calibrated).class_offsets, offsets.numpy())
+    with pytest.raises(ValueError, match="input checkpoint"):
+        calibrate(["--data", str(data), "--model", str(calibrated), "--out", str(calibrated)])
 
 
 @pytest.mark.slow
@@ -167,3 +179,34 @@ def test_instance_confidence_falls_with_uncertain_masks_and_labels(tiny_segmente
     instance, labels, conf = tiny_segmenter._instances(sem, mask, np.full(k, 0.8))
     assert labels == [1, 2] and (instance[:20] == 0).all() and (instance[20:] == 1).all()
     assert conf[0] == pytest.approx(0.8 * 0.9 * 0.9) and conf[1] == pytest.approx(0.8 * 0.5 * 0.5)
+
+
+def test_class_offsets_fit_raise_miou_and_steer_the_semantic_output(tmp_path, tiny_segmenter):
+    from segmentation.calibrate import confusion_miou, fit_class_offsets
+    from segmentation.metrics import SemanticIoU
+
+    rng = np.random.default_rng(0)
+    gt = rng.integers(0, 4, size=3000)  # classes 1..3, 0 = other
+    logits = rng.normal(size=(3000, 3)) + 2.0 * (gt[:, None] == np.arange(1, 4))
+    logits[:, 2] -= 2.5  # class 3 is under-predicted
+    log_prob = logits - np.log(np.exp(logits).sum(1, keepdims=True))
+    reference = SemanticIoU(3)
+    reference.update(log_prob.argmax(1) + 1, gt)
+    assert confusion_miou(log_prob[gt > 0].argmax(1) + 1, gt[gt > 0], 3) == pytest.approx(reference.miou())
+    offsets, before, after = fit_class_offsets(log_prob, gt)
+    assert before == pytest.approx(reference.miou()) and after > before + 0.05
+    assert offsets[2] - offsets[:2].mean() > 1.0
+
+    cloud = make_cloud(chair(), np.random.default_rng(3), CloudConfig(n_points=400))
+    plain = tiny_segmenter.segment(cloud.points)
+    assert plain.semantic_prob.shape == (400, len(tiny_segmenter.classes))
+    assert (plain.semantic_prob.sum(1) <= 1 + 1e-5).all()
+    steered = PartSegmenter(tiny_segmenter.model, class_offsets=np.eye(len(tiny_segmenter.classes))[4] * 1e3)
+    weights = tmp_path / "steered.pt"
+    steered.save_pretrained(weights)
+    loaded = PartSegmenter.from_pretrained(weights).segment(cloud.points)
+    target = tiny_segmenter.taxonomy.id(tiny_segmenter.classes[4])
+    assert (loaded.semantic == target).all() and not (plain.semantic == target).all()
+    np.testing.assert_array_equal(loaded.instance, plain.instance)  # the instances ignore the offsets
+    with pytest.raises(ValueError, match="class_offsets"):
+        PartSegmenter(tiny_segmenter.model, class_offsets=np.zeros(3))

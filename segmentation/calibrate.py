@@ -1,0 +1,118 @@
+"""Per-class offsets of the semantic log-probabilities, fitted for mIoU on train-split clouds.
+
+``python -m segmentation.calibrate --data DIR --model IN --out OUT [--clouds 150]`` segments
+randomised clouds of a ``structedit synth`` folder's TRAIN split (never its test split; the
+evaluation's randomisation, ``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their
+points and writes a copy of the IN checkpoint that carries the offsets (``class_offsets``); IN is
+never overwritten. ``PartSegmenter`` adds them to the log of its averaged semantic probabilities
+before the argmax of its ``semantic`` output; the instances do not use them.
+
+Why: cross-entropy training ranks a point's classes by probability, which favours the classes with
+many points, while mIoU weighs every class alike (a thin bar's few points count as much as the
+seat's many). On the 300 test clouds of ``structedit evaluate --task segment`` the offsets raised
+the bundled network's mIoU 0.9143 -> 0.9184 (mAP and struct_distance are unchanged: the instances
+do not use them). Smoothing the probabilities over each point's 8-32 nearest neighbours, or giving
+points their instance's label, lowered mIoU on train-split clouds (0.911 -> 0.899 / 0.886).
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+STEPS = (-0.6, -0.3, -0.15, 0.15, 0.3, 0.6)  # the moves of one offset tried per round
+ROUNDS = 4
+
+
+def confusion_miou(pred: np.ndarray, gt: np.ndarray, num_classes: int) -> float:
+    """Semantic mIoU (``metrics.SemanticIoU``'s) of pred, gt: (N,) classes 1..C with gt > 0."""
+    confusion = np.bincount(gt * (num_classes + 1) + pred, minlength=(num_classes + 1) ** 2)
+    confusion = confusion.reshape(num_classes + 1, num_classes + 1)[1:, 1:]
+    inter = np.diag(confusion).astype(np.float64)
+    union = confusion.sum(0) + confusion.sum(1) - inter
+    return float(np.mean(inter[union > 0] / union[union > 0]))
+
+
+def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[float] = STEPS,
+                      rounds: int = ROUNDS) -> tuple[np.ndarray, float, float]:
+    """Coordinate ascent on mIoU of ``argmax(log_prob + offsets)``.
+
+    log_prob: (N, C) log-probabilities of classes 1..C; gt: (N,) true classes 0..C (0 = other,
+    ignored). Each round tries every step on every class's offset in turn and keeps a move that
+    raises mIoU. Returns (offsets (C,), mIoU before, mIoU after).
+    """
+    keep = gt > 0
+    log_prob, gt = log_prob[keep], gt[keep]
+    num_classes = log_prob.shape[1]
+    offsets = np.zeros(num_classes)
+
+    def score(o: np.ndarray) -> float:
+        return confusion_miou((log_prob + o).argmax(axis=1) + 1, gt, num_classes)
+
+    start = best = score(offsets)
+    for _ in range(rounds):
+        for c in range(num_classes):
+            for step in steps:
+                trial = offsets.copy()
+                trial[c] += step
+                value = score(trial)
+                if value > best + 1e-6:
+                    best, offsets = value, trial
+    return offsets, start, best
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m segmentation.calibrate", description=__doc__.splitlines()[0])
+    p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
+    p.add_argument("--model", default=None, help="segmenter weights to calibrate (default: the bundled ones)")
+    p.add_argument("--out", required=True, help="the calibrated copy (never the input file)")
+    p.add_argument("--clouds", type=int, default=150, help="train-split clouds to fit on")
+    p.add_argument("--points", type=int, default=4096, help="points per cloud")
+    p.add_argument("--seed", type=int, default=1, help="seed of the shapes' pick and of the clouds")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    return p
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(list(argv))
+    import torch
+    from tqdm import tqdm
+
+    from structedit.datasets import SynthDataset
+
+    from .evaluate import pick_entries, randomised_clouds
+    from .segmenter import PartSegmenter, resolve_weights
+
+    if args.clouds < 1 or args.points < 16:
+        raise ValueError("--clouds must be positive and --points at least 16")
+    source, out = resolve_weights(args.model).resolve(), Path(args.out)
+    if out.exists() and out.resolve() == source:
+        raise ValueError(f"--out {out} is the input checkpoint; write the calibrated copy elsewhere")
+    torch.set_num_threads(args.threads)
+    dataset = SynthDataset(args.data, "train")
+    entries = pick_entries(dataset, args.clouds, args.seed)
+    if not entries:
+        raise ValueError(f"{args.data}: the train split is empty")
+    segmenter = PartSegmenter.from_pretrained(source)
+    log_probs, truths = [], []
+    clouds = randomised_clouds(dataset, entries, args.points, args.seed)
+    for i, (_, cloud, _) in enumerate(tqdm(clouds, total=len(entries), desc="calibrate", mininterval=10)):
+        with np.errstate(divide="ignore"):
+            log_probs.append(np.log(segmenter.segment(cloud.points, seed=i).semantic_prob))
+        truths.append(cloud.semantic)  # (N,) classes 0..C
+    offsets, before, after = fit_class_offsets(np.concatenate(log_probs), np.concatenate(truths))
+    segmenter.class_offsets = offsets
+    segmenter.save_pretrained(out)
+    names = ", ".join(f"{c.rsplit('/', 1)[-1]} {o:+.2f}" for c, o in zip(segmenter.classes, offsets))
+    print(f"mIoU on the {len(entries)} calibration clouds {before:.4f} -> {after:.4f}; offsets: {names}; wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from structedit.cli_util import run_cli
+
+    sys.exit(run_cli("segmentation.calibrate", main))
