@@ -26,15 +26,6 @@ STEPS = (-0.6, -0.3, -0.15, 0.15, 0.3, 0.6)  # the moves of one offset tried per
 ROUNDS = 4
 
 
-def confusion_miou(pred: np.ndarray, gt: np.ndarray, num_classes: int) -> float:
-    """Semantic mIoU (``metrics.SemanticIoU``'s) of pred, gt: (N,) classes 1..C with gt > 0."""
-    confusion = np.bincount(gt * (num_classes + 1) + pred, minlength=(num_classes + 1) ** 2)
-    confusion = confusion.reshape(num_classes + 1, num_classes + 1)[1:, 1:]
-    inter = np.diag(confusion).astype(np.float64)
-    union = confusion.sum(0) + confusion.sum(1) - inter
-    return float(np.mean(inter[union > 0] / union[union > 0]))
-
-
 def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[float] = STEPS,
                       rounds: int = ROUNDS) -> tuple[np.ndarray, float, float]:
     """Coordinate ascent on mIoU of ``argmax(log_prob + offsets)``.
@@ -43,13 +34,17 @@ def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[floa
     ignored). Each round tries every step on every class's offset in turn and keeps a move that
     raises mIoU. Returns (offsets (C,), mIoU before, mIoU after).
     """
+    from .metrics import SemanticIoU
+
     keep = gt > 0
     log_prob, gt = log_prob[keep], gt[keep]
     num_classes = log_prob.shape[1]
     offsets = np.zeros(num_classes)
 
     def score(o: np.ndarray) -> float:
-        return confusion_miou((log_prob + o).argmax(axis=1) + 1, gt, num_classes)
+        metric = SemanticIoU(num_classes)
+        metric.update((log_prob + o).argmax(axis=1) + 1, gt)
+        return metric.miou()
 
     start = best = score(offsets)
     for _ in range(rounds):

@@ -31,10 +31,11 @@ class SemanticIoU:
         pred, gt = np.asarray(pred).ravel(), np.asarray(gt).ravel()
         keep = gt > 0
         pred, gt = pred[keep], gt[keep]
-        c = np.arange(1, self.num_classes + 1)[:, None]
-        p, g = pred[None] == c, gt[None] == c  # (C, N')
-        self.intersection[1:] += (p & g).sum(axis=1)
-        self.union[1:] += (p | g).sum(axis=1)
+        size = self.num_classes + 1
+        confusion = np.bincount(gt * size + pred, minlength=size * size).reshape(size, size)  # (C+1, C+1)
+        hits = np.diag(confusion)
+        self.intersection += hits
+        self.union += confusion.sum(axis=0) + confusion.sum(axis=1) - hits
 
     def per_class(self) -> np.ndarray:
         """(C,) IoU of classes 1..C, NaN where a class never occurred."""

@@ -182,7 +182,7 @@ def test_instance_confidence_falls_with_uncertain_masks_and_labels(tiny_segmente
 
 
 def test_class_offsets_fit_raise_miou_and_steer_the_semantic_output(tmp_path, tiny_segmenter):
-    from segmentation.calibrate import confusion_miou, fit_class_offsets
+    from segmentation.calibrate import fit_class_offsets
     from segmentation.metrics import SemanticIoU
 
     rng = np.random.default_rng(0)
@@ -192,7 +192,6 @@ def test_class_offsets_fit_raise_miou_and_steer_the_semantic_output(tmp_path, ti
     log_prob = logits - np.log(np.exp(logits).sum(1, keepdims=True))
     reference = SemanticIoU(3)
     reference.update(log_prob.argmax(1) + 1, gt)
-    assert confusion_miou(log_prob[gt > 0].argmax(1) + 1, gt[gt > 0], 3) == pytest.approx(reference.miou())
     offsets, before, after = fit_class_offsets(log_prob, gt)
     assert before == pytest.approx(reference.miou()) and after > before + 0.05
     assert offsets[2] - offsets[:2].mean() > 1.0
