@@ -36,14 +36,15 @@ def main() -> None:
     total, network = [], []
     for run in range(args.runs):
         t0 = time.perf_counter()
-        segmenter.predict(cloud.points[None, : segmenter.config.n_points])
+        segmenter.predict(cloud.points[None, : segmenter.config.n_points], cloud.points)  # queried at all points
         network.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         result = segmenter.segment(cloud.points, seed=run)
         total.append(time.perf_counter() - t0)
     rows = ["| step | median s | min s | max s |", "|---|---|---|---|",
             f"| segment {args.points} points -> Shape | {np.median(total):.3f} | {min(total):.3f} | {max(total):.3f} |",
-            f"| one network pass ({segmenter.config.n_points} points; segment makes {segmenter.passes}) | {np.median(network):.3f} | "
+            f"| one network pass ({segmenter.config.n_points} points, queried at all {args.points}; "
+            f"segment makes {segmenter.passes}) | {np.median(network):.3f} | "
             f"{min(network):.3f} | {max(network):.3f} |"]
     note = (f"\n{args.runs} runs, {args.threads} torch thread(s), target < 1 s; the machine is shared, so "
             f"the minimum is the best estimate of the unloaded time. Result: {result.shape.num_nodes()} nodes.")

@@ -10,6 +10,9 @@ level stays narrow (it runs on the most points); the width goes where the contex
 - global: MLP [256, 512], max-pooled;
 - FP3 (global -> SA2) [256], FP2 (-> SA1) [128, 128], FP1 (-> points, skip = xyz) [128, 96].
 
+FP1 can also be queried at points the network did not see (``query``), so that every point of a
+larger cloud gets semantics of its own.
+
 SA1 takes the neighbours' coordinates as features besides their offsets; the centres' positions in
 the normalised frame (y up) also join the skip features of FP3 and FP2: which of two alike bars is
 the back frame's top one, or an arm's support rather than a leg, depends on where the bar is in
@@ -30,6 +33,8 @@ import torch
 from torch import nn
 
 from .pointnet2 import FeaturePropagation, GlobalAbstraction, SetAbstraction, SharedMLP
+
+QUERY_CHUNK = 8192  # query points per feature propagation (its k-NN distances are (B, chunk, centres))
 
 
 @dataclass
@@ -74,8 +79,11 @@ class PartSegNet(nn.Module):
         self.conf_head = nn.Sequential(SharedMLP([self.glob.out_channels, c.head_width]),
                                        nn.Linear(c.head_width, c.num_masks))
 
-    def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
-        xyz0 = points  # (B, N, 3), points in random order
+    def forward(self, points: torch.Tensor, query: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """points (B, N, 3) in random order; query (B, Q, 3), optional: more points of the same clouds
+        that get semantic logits of their own ("query_sem_logits" (B, Q, C+1)) from the last feature
+        propagation, QUERY_CHUNK at a time."""
+        xyz0 = points  # (B, N, 3)
         xyz1, f1 = self.sa1(xyz0, xyz0)  # (B, 512, 3), (B, 512, 64)
         xyz2, f2 = self.sa2(xyz1, f1)  # (B, 128, 3), (B, 128, 256)
         g = self.glob(xyz2, f2)  # (B, 512)
@@ -83,8 +91,12 @@ class PartSegNet(nn.Module):
         h2 = self.fp3(xyz2, None, g, f2)  # (B, 128, 256)
         h1 = self.fp2(xyz1, xyz2, h2, f1)  # (B, 512, 128)
         h0 = self.fp1(xyz0, xyz1, h1, xyz0)  # (B, N, 96)
-        return {
+        out = {
             "sem_logits": self.sem_head(h0),  # (B, N, C+1)
             "mask_logits": self.mask_head(h0),  # (B, N, K+1)
             "conf": torch.sigmoid(self.conf_head(g)),  # (B, K)
         }
+        if query is not None:
+            out["query_sem_logits"] = torch.cat([self.sem_head(self.fp1(q, xyz1, h1, q))
+                                                 for q in query.split(QUERY_CHUNK, dim=1)], dim=1)  # (B, Q, C+1)
+        return out

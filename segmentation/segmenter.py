@@ -7,8 +7,10 @@
 2. subsample ``config.n_points`` points at random (seeded), ``passes`` times; a smaller cloud is
    used whole (padded with repeats only up to the first layer's centre count, ``_subsample``);
 3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
-   input point averages the semantic probabilities of its nearest subsampled point of each pass
-   (test-time augmentation; mIoU on 150 train-split clouds 0.910 for 4 passes, 0.913 for 8 with the
+   input point gets semantic probabilities of its own from each pass (the last feature propagation
+   queried at all the input points; copying those of the nearest subsampled point instead gave
+   mIoU 0.916 against 0.921 on 150 train-split clouds with the 27,090-step weights), averaged over
+   the passes (test-time augmentation; with nearest copies mIoU 0.910 for 4 passes, 0.913 for 8 with the
    15,000-step weights; 8 would take warm ``EditPipeline.generate`` to its 0.5 s budget on one
    thread; with the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8;
    mirrored or yawed passes gave the same as plain ones, within 0.001); the instances
@@ -97,6 +99,17 @@ def resolve_weights(name_or_path: str | os.PathLike | None) -> Path:
     from structedit.pretrained import resolve_checkpoint
 
     return resolve_checkpoint(DEFAULT_WEIGHTS if name_or_path is None else name_or_path, "segmentation", "segmenter weights")
+
+
+def load_weights(model: PartSegNet, checkpoint: str | os.PathLike | dict) -> None:
+    """Load a segmenter checkpoint's weights (a path, a bundled name or the read dict) into ``model``
+    as float32; ValueError if its widths differ from the model's."""
+    data = checkpoint if isinstance(checkpoint, dict) else load_checkpoint(resolve_weights(checkpoint), "PartSegNet")
+    try:
+        model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["model"].items()})
+    except RuntimeError:
+        raise ValueError(f"{checkpoint if not isinstance(checkpoint, dict) else 'checkpoint'}: "
+                         "weights of other widths than this network's") from None
 
 
 def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, min_size: float) -> np.ndarray:
@@ -191,7 +204,7 @@ class PartSegmenter:
         """Load weights (``torch.load(weights_only=True)``): a path or a bundled name."""
         data = load_checkpoint(resolve_weights(name_or_path), "PartSegNet")
         model = PartSegNet(SegmenterConfig.from_dict(data["config"]))
-        model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["model"].items()})
+        load_weights(model, data)
         offsets = data.get("class_offsets")
         return cls(model, class_offsets=None if offsets is None else torch.as_tensor(offsets).numpy())
 
@@ -200,12 +213,15 @@ class PartSegmenter:
                                               class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32)))
 
     @torch.no_grad()
-    def predict(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """points: (P, n, 3) normalised, random order, P clouds in one batch -> semantic
-        probabilities (P, n, C+1), mask probabilities (P, n, K+1), confidences (P, K)."""
-        out = self.model(torch.as_tensor(points, dtype=torch.float32))
+    def predict(self, points: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """points: (P, n, 3) normalised, random order: P subsamples of one cloud in one batch; query:
+        (Q, 3) points of that cloud -> semantic probabilities (P, n, C+1), mask probabilities
+        (P, n, K+1), confidences (P, K), semantic probabilities of the query points (P, Q, C+1)."""
+        batch = torch.as_tensor(points, dtype=torch.float32)
+        query = torch.as_tensor(query, dtype=torch.float32).expand(len(batch), -1, -1)
+        out = self.model(batch, query)
         return (out["sem_logits"].softmax(-1).numpy(), out["mask_logits"].softmax(-1).numpy(),
-                out["conf"].numpy())
+                out["conf"].numpy(), out["query_sem_logits"].softmax(-1).numpy())
 
     def segment(self, points: np.ndarray, seed: int = 0) -> SegmentationResult:
         """points: (N, 3), any count and scale, y up -> ``SegmentationResult``."""
@@ -220,14 +236,12 @@ class PartSegmenter:
         rng = np.random.default_rng(seed)
         subs = [self._subsample(len(points), rng) for _ in range(self.passes)]
         # 3. network, all passes in one batch; the semantics of every point averaged over the passes
-        sem_probs, mask_probs, confs = self.predict(net_points[np.stack(subs)])
+        sem_probs, mask_probs, confs, point_sems = self.predict(net_points[np.stack(subs)], net_points)
         sem_prob, mask_prob, conf = sem_probs[0], mask_probs[0], confs[0]
+        point_sem = point_sems.mean(axis=0)  # (N, C+1)
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
         sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])
         nearest = first[sub_tree.query(norm)[1]]  # (N,) positions in subs[0]
-        point_sem = sem_prob[nearest]  # (N, C+1)
-        for sub, probs in zip(subs[1:], sem_probs[1:]):
-            point_sem += probs[cKDTree(norm[sub]).query(norm)[1]]
         # 4. instances on the subsample, less their small detached pieces (on the distinct
         # subsampled points, so that the cost does not grow with the input's size)
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
@@ -261,7 +275,7 @@ class PartSegmenter:
                 leaf = leaf_of_part[hit[0]]
                 confidence[leaf] = max(confidence[leaf], inst_conf[i])
         class_ids = np.array([self.taxonomy.id(c) for c in self.classes])
-        semantic_prob = point_sem[:, 1:] / self.passes
+        semantic_prob = point_sem[:, 1:]
         semantic = class_ids[self.calibrated_classes(semantic_prob)]
         return SegmentationResult(shape, point_part, semantic, semantic_prob,
                                   np.where(instance >= 0, leaf_of_part[point_part], -1), confidence)

@@ -4,7 +4,9 @@
 --batch 6 --lr 2e-3 --seed 0 --threads 2`` (103 min on 2 threads; the step share set the schedule),
 then the same with ``--resume --steps 30000 --minutes 190`` (a warm restart: the schedule went on
 from the larger elapsed share, lr 8.7e-4, and the time budget ended it at step 27,090) made the
-bundled weights, calibrated by ``segmentation.calibrate``.
+bundled weights, calibrated by ``segmentation.calibrate``. ``--init WEIGHTS`` fine-tunes other
+weights of the same widths, also at other ``--points`` / ``--centres`` / ``--k`` (a fine-tune at
+4,096 points did better on synthetic clouds and much worse on the real chair: benchmarks/RESULTS.md).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),
@@ -43,6 +45,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch", type=int, default=8)
     p.add_argument("--lr", type=float, default=2e-3)
     p.add_argument("--points", type=int, default=2048, help="points per training cloud")
+    p.add_argument("--centres", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
+                   help="centres of the two set abstractions (default 512 128)")
+    p.add_argument("--k", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
+                   help="neighbours per centre of the two set abstractions (default 16 16)")
+    p.add_argument("--init", default=None,
+                   help="start from these weights (a checkpoint of the same widths; fresh optimizer)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--checkpoint-every", type=int, default=100)
@@ -90,6 +98,7 @@ def main(argv: Sequence[str]) -> int:
 
     from .losses import segmentation_losses
     from .network import PartSegNet, SegmenterConfig
+    from .segmenter import load_weights
 
     if args.steps < 1 or args.batch < 1 or args.points < 16:
         raise ValueError("--steps and --batch must be positive and --points at least 16")
@@ -100,8 +109,11 @@ def main(argv: Sequence[str]) -> int:
     if not entries:
         raise ValueError(f"{args.data}: the train split is empty")
     n_classes = len(leaf_classes(dataset.taxonomy))
-    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, n_points=args.points)
+    sizes = {name: tuple(v) for name, v in (("centres", args.centres), ("k", args.k)) if v}
+    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, n_points=args.points, **sizes)
     model = PartSegNet(config)
+    if args.init:
+        load_weights(model, args.init)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

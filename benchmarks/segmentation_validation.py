@@ -1,0 +1,57 @@
+"""Choose segmenter settings on validation clouds: fresh randomised clouds of TRAIN-split shapes.
+
+python benchmarks/segmentation_validation.py --data /work/data/synth --models A.pt B.pt --passes 2 4 [--min-points 2 3]
+Appends one row per (model, pass count, minimum part size) to benchmarks/RESULTS.md: mIoU with and without the
+checkpoint's calibration offsets, mAP@0.5, struct_distance. The clouds are drawn from other random
+streams than ``segmentation.calibrate``'s (entries seed 456, cloud seed 777), so neither the test
+split nor the calibration's clouds take part in a choice. These are not test results.
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from results import append_result  # noqa: E402
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--data", default="/work/data/synth")
+    p.add_argument("--models", nargs="+", default=["segmenter"], help="checkpoints (default: the bundled one)")
+    p.add_argument("--passes", type=int, nargs="+", default=[4])
+    p.add_argument("--min-points", type=int, nargs="+", default=[None], help="subsampled points of a part")
+    p.add_argument("--clouds", type=int, default=150)
+    p.add_argument("--points", type=int, default=4096)
+    args = p.parse_args()
+    import torch
+
+    from segmentation.evaluate import evaluate_segmenter, pick_entries
+    from segmentation.segmenter import PartSegmenter
+    from structedit.datasets import SynthDataset
+
+    torch.set_num_threads(1)
+    dataset = SynthDataset(args.data, "train")
+    entries = pick_entries(dataset, args.clouds, 456)
+    rows = ["| model | passes | min points | mIoU | mIoU uncalibrated | mAP@0.5 | struct_distance |",
+            "|---|---|---|---|---|---|---|"]
+    for model, passes, min_points in itertools.product(args.models, args.passes, args.min_points):
+        segmenter = PartSegmenter.from_pretrained(model)
+        segmenter.passes, segmenter.min_points = passes, min_points or segmenter.min_points
+        r = evaluate_segmenter(segmenter, dataset, entries, args.points, 777, progress=False)
+        raw = r["miou"]
+        if segmenter.class_offsets.any():
+            segmenter.class_offsets[:] = 0
+            raw = evaluate_segmenter(segmenter, dataset, entries, args.points, 777, progress=False)["miou"]
+        rows.append(f"| {model} | {passes} | {segmenter.min_points} | {r['miou']:.4f} | {raw:.4f} | {r['map']:.4f} "
+                    f"| {r['st']:.4f} |")
+        print(rows[-1], flush=True)
+    note = (f"\n{args.clouds} train-split shapes of {args.data} (round-robin over the kinds, seed 456), "
+            f"{args.points}-point clouds from the random streams (777, i): validation, not test results.")
+    append_result("Segmenter: validation clouds (train-split shapes)", None, "\n".join(rows) + "\n" + note)
+
+
+if __name__ == "__main__":
+    main()
