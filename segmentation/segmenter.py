@@ -104,12 +104,12 @@ def resolve_weights(name_or_path: str | os.PathLike | None) -> Path:
 def load_weights(model: PartSegNet, checkpoint: str | os.PathLike | dict) -> None:
     """Load a segmenter checkpoint's weights (a path, a bundled name or the read dict) into ``model``
     as float32; ValueError if its widths differ from the model's."""
-    data = checkpoint if isinstance(checkpoint, dict) else load_checkpoint(resolve_weights(checkpoint), "PartSegNet")
+    read = isinstance(checkpoint, dict)
+    data = checkpoint if read else load_checkpoint(resolve_weights(checkpoint), "PartSegNet")
     try:
         model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["model"].items()})
     except RuntimeError:
-        raise ValueError(f"{checkpoint if not isinstance(checkpoint, dict) else 'checkpoint'}: "
-                         "weights of other widths than this network's") from None
+        raise ValueError(f"{'checkpoint' if read else checkpoint}: weights of other widths than this network's") from None
 
 
 def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, min_size: float) -> np.ndarray:
