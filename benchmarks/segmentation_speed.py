@@ -24,7 +24,7 @@ def main() -> None:
     args = p.parse_args()
     import torch
 
-    from segmentation.clouds import CloudConfig, make_cloud
+    from segmentation.clouds import CloudConfig, make_cloud, normalize_points
     from segmentation.segmenter import PartSegmenter
     from structedit.synthetic import build_shape, source_params
 
@@ -33,10 +33,11 @@ def main() -> None:
     shape = build_shape("chair", source_params(0, "chair", 190), 1 * 24 + 1 * 3 + 1)
     cloud = make_cloud(shape, np.random.default_rng(0), CloudConfig(n_points=args.points))
     segmenter.segment(cloud.points)  # warm-up
+    one_pass = np.arange(min(segmenter.config.n_points, args.points))[None]  # (1, n) subsample indices
     total, network = [], []
     for run in range(args.runs):
         t0 = time.perf_counter()
-        segmenter.predict(cloud.points[None, : segmenter.config.n_points], cloud.points)  # queried at all points
+        segmenter.predict(normalize_points(cloud.points)[0], one_pass)  # queried at all points
         network.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         result = segmenter.segment(cloud.points, seed=run)

@@ -1,10 +1,11 @@
 """Per-class offsets of the semantic log-probabilities, fitted for mIoU on train-split clouds.
 
-``python -m segmentation.calibrate --data DIR --model IN --out OUT [--clouds 150]`` segments
-randomised clouds of a ``structedit synth`` folder's TRAIN split (never its test split; the
+``python -m segmentation.calibrate --data DIR --model IN --out OUT [--clouds 150] [--centres SA1 SA2]
+[--k SA1 SA2]`` segments randomised clouds of a ``structedit synth`` folder's TRAIN split (never its test split; the
 evaluation's randomisation, ``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their
 points and writes a copy of the IN checkpoint that carries the offsets (``class_offsets``); IN is
-never overwritten. ``PartSegmenter`` adds them to the log of its averaged semantic probabilities
+never overwritten. ``--centres`` / ``--k`` set the inference sizes of the set abstractions first
+(they do not change the weights; the copy's config carries them). ``PartSegmenter`` adds them to the log of its averaged semantic probabilities
 before the argmax of its ``semantic`` output; the instances do not use them.
 
 Why: cross-entropy training ranks a point's classes by probability, which favours the classes with
@@ -66,6 +67,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clouds", type=int, default=150, help="train-split clouds to fit on")
     p.add_argument("--points", type=int, default=4096, help="points per cloud")
     p.add_argument("--seed", type=int, default=1, help="seed of the shapes' pick and of the clouds")
+    p.add_argument("--centres", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
+                   help="inference centres of the two set abstractions (default: the checkpoint's)")
+    p.add_argument("--k", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
+                   help="inference neighbours per centre (default: the checkpoint's)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     return p
 
@@ -91,6 +96,8 @@ def main(argv: Sequence[str]) -> int:
     if not entries:
         raise ValueError(f"{args.data}: the train split is empty")
     segmenter = PartSegmenter.from_pretrained(source)
+    if args.centres or args.k:
+        segmenter = segmenter.resized(centres=args.centres, k=args.k)
     log_probs, truths = [], []
     clouds = randomised_clouds(dataset, entries, args.points, args.seed)
     for i, (_, cloud, _) in enumerate(tqdm(clouds, total=len(entries), desc="calibrate", mininterval=10)):

@@ -3,7 +3,9 @@
 Each leaf part becomes a surface: a plain box, a rounded box (all edges rounded) or a cylinder /
 stadium along its longest axis (both inside the part's box, so the box stays the right answer).
 All parts of one label in a shape share a style (all legs cylinders, say). Then, in order:
-non-uniform density (a random exponential density gradient), missing regions (random plane cuts
+non-uniform density (a random exponential density gradient; in training, sometimes the same
+expected point count per part instead of per area, as StructureNet's part-sampled clouds with
+their 1,000 points per part have), missing regions (random plane cuts
 and sphere holes, each removing a bounded fraction), Gaussian surface noise, uniform outliers in
 the bounding box (labelled "other"), an optional anisotropic stretch (training only: it has no
 exact box counterpart for rotated parts), a random yaw about the up axis (y), a random isotropic
@@ -51,6 +53,7 @@ class CloudConfig:
     scale_range: tuple[float, float] = (0.5, 2.0)  # isotropic scale, log-uniform
     shift_max: float = 0.5  # translation ~ U(-shift_max, shift_max)^3
     anisotropic: float = 0.0  # per-axis stretch ~ U(1 - a, 1 + a) (training only)
+    part_balance: float = 0.0  # chance of the same expected point count per part (training only)
 
 
 @dataclass(frozen=True)
@@ -171,6 +174,8 @@ def make_cloud(shape: Shape, rng: np.random.Generator, cfg: CloudConfig = CloudC
     pool, idx = pool[keep], idx[keep]
     v = rng.normal(size=3)
     weight = np.exp(rng.uniform(0, cfg.density) * pool @ (v / np.linalg.norm(v)))
+    if cfg.part_balance > 0 and rng.random() < cfg.part_balance:
+        weight /= np.bincount(idx)[idx]
     choice = rng.choice(len(pool), size=n - n_out, replace=len(pool) < n - n_out, p=weight / weight.sum())
     points, idx = pool[choice], idx[choice]
     points = points + rng.normal(size=points.shape) * rng.uniform(0, cfg.noise_max)

@@ -10,8 +10,8 @@ level stays narrow (it runs on the most points); the width goes where the contex
 - global: MLP [256, 512], max-pooled;
 - FP3 (global -> SA2) [256], FP2 (-> SA1) [128, 128], FP1 (-> points, skip = xyz) [128, 96].
 
-FP1 can also be queried at points the network did not see (``query``), so that every point of a
-larger cloud gets semantics of its own.
+FP1 can also be queried at points the network did not see (``point_features``), so that every point
+of a larger cloud gets semantics of its own.
 
 SA1 takes the neighbours' coordinates as features besides their offsets; the centres' positions in
 the normalised frame (y up) also join the skip features of FP3 and FP2: which of two alike bars is
@@ -34,7 +34,7 @@ from torch import nn
 
 from .pointnet2 import FeaturePropagation, GlobalAbstraction, SetAbstraction, SharedMLP
 
-QUERY_CHUNK = 8192  # query points per feature propagation (its k-NN distances are (B, chunk, centres))
+QUERY_CHUNK = 8192  # query points per feature propagation (bounds its (B, chunk, features) tensors)
 
 
 @dataclass
@@ -79,24 +79,27 @@ class PartSegNet(nn.Module):
         self.conf_head = nn.Sequential(SharedMLP([self.glob.out_channels, c.head_width]),
                                        nn.Linear(c.head_width, c.num_masks))
 
-    def forward(self, points: torch.Tensor, query: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        """points (B, N, 3) in random order; query (B, Q, 3), optional: more points of the same clouds
-        that get semantic logits of their own ("query_sem_logits" (B, Q, C+1)) from the last feature
-        propagation, QUERY_CHUNK at a time."""
-        xyz0 = points  # (B, N, 3)
-        xyz1, f1 = self.sa1(xyz0, xyz0)  # (B, 512, 3), (B, 512, 64)
+    def encode(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """points (B, N, 3) in random order -> the SA1 centres (B, M, 3), their propagated features
+        (B, M, F) and the global feature (B, G): all that ``point_features`` needs."""
+        xyz1, f1 = self.sa1(points, points)  # (B, 512, 3), (B, 512, 64)
         xyz2, f2 = self.sa2(xyz1, f1)  # (B, 128, 3), (B, 128, 256)
         g = self.glob(xyz2, f2)  # (B, 512)
         f1, f2 = torch.cat([f1, xyz1], dim=-1), torch.cat([f2, xyz2], dim=-1)  # skips with positions (B, 512, 67), (B, 128, 259)
         h2 = self.fp3(xyz2, None, g, f2)  # (B, 128, 256)
-        h1 = self.fp2(xyz1, xyz2, h2, f1)  # (B, 512, 128)
-        h0 = self.fp1(xyz0, xyz1, h1, xyz0)  # (B, N, 96)
-        out = {
+        return xyz1, self.fp2(xyz1, xyz2, h2, f1), g  # ..., (B, 512, 128), (B, 512)
+
+    def point_features(self, xyz1: torch.Tensor, h1: torch.Tensor, xyz: torch.Tensor) -> torch.Tensor:
+        """The last feature propagation at any points xyz (B, Q, 3) of the encoded clouds, seen by the
+        network or not, QUERY_CHUNK at a time -> (B, Q, 96); each point's features depend on it alone."""
+        return torch.cat([self.fp1(q, xyz1, h1, q) for q in xyz.split(QUERY_CHUNK, dim=1)], dim=1)
+
+    def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
+        """points (B, N, 3) in random order -> the three heads' outputs on those points."""
+        xyz1, h1, g = self.encode(points)
+        h0 = self.point_features(xyz1, h1, points)  # (B, N, 96)
+        return {
             "sem_logits": self.sem_head(h0),  # (B, N, C+1)
             "mask_logits": self.mask_head(h0),  # (B, N, K+1)
             "conf": torch.sigmoid(self.conf_head(g)),  # (B, K)
         }
-        if query is not None:
-            out["query_sem_logits"] = torch.cat([self.sem_head(self.fp1(q, xyz1, h1, q))
-                                                 for q in query.split(QUERY_CHUNK, dim=1)], dim=1)  # (B, Q, C+1)
-        return out

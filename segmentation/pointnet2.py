@@ -73,8 +73,16 @@ class SharedMLP(nn.Module):
         self.out_channels = widths[-1]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """x: (..., C) -> (..., C'). In eval mode each BatchNorm is folded into its Linear (one
+        ``addmm`` per layer; the same result, less memory traffic)."""
         shape = x.shape
-        y = self.layers(x.reshape(-1, shape[-1]))  # (prod(...), C')
+        y = x.reshape(-1, shape[-1])  # (prod(...), C)
+        if self.training:
+            y = self.layers(y)
+        else:
+            for linear, norm, _ in zip(*[iter(self.layers)] * 3):
+                scale = norm.weight * torch.rsqrt(norm.running_var + norm.eps)  # (C',)
+                y = torch.addmm(norm.bias - norm.running_mean * scale, y, (linear.weight * scale[:, None]).t()).relu_()
         return y.reshape(*shape[:-1], self.out_channels)
 
 

@@ -43,7 +43,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -208,20 +208,32 @@ class PartSegmenter:
         offsets = data.get("class_offsets")
         return cls(model, class_offsets=None if offsets is None else torch.as_tensor(offsets).numpy())
 
+    def resized(self, centres: tuple[int, int] | None = None, k: tuple[int, int] | None = None) -> "PartSegmenter":
+        """A segmenter with the same weights and offsets whose set abstractions use other centre and
+        neighbour counts (sizes, not widths: no weight depends on them)."""
+        sizes = {name: tuple(v) for name, v in (("centres", centres), ("k", k)) if v is not None}
+        model = PartSegNet(replace(self.config, **sizes))
+        model.load_state_dict(self.model.state_dict())
+        return PartSegmenter(model, self.taxonomy, self.min_points, self.passes, self.class_offsets)
+
     def save_pretrained(self, path: str | os.PathLike, half: bool = True) -> None:
         save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half,
                                               class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32)))
 
     @torch.no_grad()
-    def predict(self, points: np.ndarray, query: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """points: (P, n, 3) normalised, random order: P subsamples of one cloud in one batch; query:
-        (Q, 3) points of that cloud -> semantic probabilities (P, n, C+1), mask probabilities
-        (P, n, K+1), confidences (P, K), semantic probabilities of the query points (P, Q, C+1)."""
-        batch = torch.as_tensor(points, dtype=torch.float32)
-        query = torch.as_tensor(query, dtype=torch.float32).expand(len(batch), -1, -1)
-        out = self.model(batch, query)
-        return (out["sem_logits"].softmax(-1).numpy(), out["mask_logits"].softmax(-1).numpy(),
-                out["conf"].numpy(), out["query_sem_logits"].softmax(-1).numpy())
+    def predict(self, points: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """points: (N, 3) one normalised cloud; first: (P, n) indices of P subsamples of it, run as one
+        batch -> for every point the semantic probabilities of each pass (P, N, C+1); for the first
+        subsample's points its semantic probabilities (n, C+1), mask probabilities (n, K+1) and
+        the mask confidences (K,). Each head runs only where its output is used."""
+        cloud = torch.as_tensor(points, dtype=torch.float32)
+        xyz1, h1, g = self.model.encode(cloud[torch.as_tensor(first)])
+        feats = self.model.point_features(xyz1, h1, cloud.expand(len(first), -1, -1))  # (P, N, F)
+        point_sems = self.model.sem_head(feats).softmax(-1)  # (P, N, C+1)
+        sub = torch.as_tensor(first[0])
+        mask_prob = self.model.mask_head(feats[0, sub]).softmax(-1)  # (n, K+1)
+        conf = torch.sigmoid(self.model.conf_head(g[:1]))[0]  # (K,)
+        return point_sems.numpy(), point_sems[0, sub].numpy(), mask_prob.numpy(), conf.numpy()
 
     def segment(self, points: np.ndarray, seed: int = 0) -> SegmentationResult:
         """points: (N, 3), any count and scale, y up -> ``SegmentationResult``."""
@@ -236,8 +248,7 @@ class PartSegmenter:
         rng = np.random.default_rng(seed)
         subs = [self._subsample(len(points), rng) for _ in range(self.passes)]
         # 3. network, all passes in one batch; the semantics of every point averaged over the passes
-        sem_probs, mask_probs, confs, point_sems = self.predict(net_points[np.stack(subs)], net_points)
-        sem_prob, mask_prob, conf = sem_probs[0], mask_probs[0], confs[0]
+        point_sems, sem_prob, mask_prob, conf = self.predict(net_points, np.stack(subs))
         point_sem = point_sems.mean(axis=0)  # (N, C+1)
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
         sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])

@@ -9,7 +9,9 @@ weights of the same widths, also at other ``--points`` / ``--centres`` / ``--k``
 4,096 points did better on synthetic clouds and much worse on the real chair: benchmarks/RESULTS.md).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
-(``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation),
+(``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation,
+and with ``--part-balance P`` a chance P of the same expected point count per part, as in
+StructureNet's part-sampled clouds),
 normalised as ``PartSegmenter`` normalises its input. The random stream of step ``s`` is seeded by
 ``(seed, s)``, so ``--resume`` continues exactly. Adam, linear warm-up then cosine decay over the
 run's progress: ``step / steps``, or with ``--minutes`` the larger of that and the elapsed share
@@ -51,6 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="neighbours per centre of the two set abstractions (default 16 16)")
     p.add_argument("--init", default=None,
                    help="start from these weights (a checkpoint of the same widths; fresh optimizer)")
+    p.add_argument("--part-balance", type=float, default=0.0,
+                   help="chance that a training cloud has the same expected point count per part")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--checkpoint-every", type=int, default=100)
@@ -126,7 +130,7 @@ def main(argv: Sequence[str]) -> int:
         optimizer.load_state_dict(state["optimizer"])
         start, spent = int(state["step"]), float(state.get("seconds", 0.0))
         print(f"resumed from step {start} ({spent:.0f} s spent)", flush=True)
-    cloud_cfg = dataclasses.replace(CloudConfig(n_points=args.points), anisotropic=0.1)
+    cloud_cfg = dataclasses.replace(CloudConfig(n_points=args.points), anisotropic=0.1, part_balance=args.part_balance)
 
     def elapsed() -> float:
         return spent + time.time() - t0

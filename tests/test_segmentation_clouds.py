@@ -55,6 +55,15 @@ def test_same_seed_same_cloud_other_seed_differs():
     assert not np.array_equal(a.points, c.points)
 
 
+def test_part_balance_evens_the_point_counts_of_the_parts():
+    def spread(part_balance):  # coefficient of variation of the points per leaf, over 4 clouds
+        cfg = clean_config(n_points=3000, density=0.0, part_balance=part_balance)
+        counts = [np.bincount(make_cloud(chair(), np.random.default_rng(s), cfg).leaf) for s in range(4)]
+        return np.mean([c.std() / c.mean() for c in counts])
+
+    assert spread(1.0) < 0.5 * spread(0.0)
+
+
 @pytest.mark.parametrize("style", STYLES)
 def test_shaped_surfaces_stay_inside_their_box(style):
     box = np.array([[0.1, 0.2, 0.3, 0.1, 0.6, 0.1, math.cos(0.3), 0, math.sin(0.3), 0]])

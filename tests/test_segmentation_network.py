@@ -32,7 +32,7 @@ def test_network_output_shapes():
     assert out["conf"].shape == (3, 24) and ((out["conf"] > 0) & (out["conf"] < 1)).all()
 
 
-def test_query_points_get_the_semantics_of_their_own_position(monkeypatch):
+def test_point_features_of_any_point_depend_on_its_position_alone(monkeypatch):
     import segmentation.network as network
 
     net = PartSegNet(tiny_config(num_classes=10)).eval()
@@ -40,13 +40,14 @@ def test_query_points_get_the_semantics_of_their_own_position(monkeypatch):
     query = torch.cat([points[:, :40], torch.rand(2, 30, 3)], dim=1)  # (2, 70, 3)
     monkeypatch.setattr(network, "QUERY_CHUNK", 16)  # several chunks
     with torch.no_grad():
-        out = net(points, query)
-        alone = net(points, query[:, 40:])["query_sem_logits"]
-    assert out["query_sem_logits"].shape == (2, 70, 11)
-    torch.testing.assert_close(out["query_sem_logits"][:, :40], out["sem_logits"][:, :40])  # the input's own points
-    torch.testing.assert_close(out["query_sem_logits"][:, 40:], alone)  # each query point independent of the others
-    assert not torch.allclose(out["query_sem_logits"][:, 40:41], out["query_sem_logits"][:, 41:42])
-    assert "query_sem_logits" not in net(points)
+        xyz1, h1, _ = net.encode(points)
+        feats = net.point_features(xyz1, h1, query)
+        alone = net.point_features(xyz1, h1, query[:, 40:])
+        sem = net(points)["sem_logits"]
+    assert feats.shape == (2, 70, net.fp1.out_channels)
+    torch.testing.assert_close(net.sem_head(feats[:, :40]), sem[:, :40])  # the input's own points
+    torch.testing.assert_close(feats[:, 40:], alone)  # each query point independent of the others
+    assert not torch.allclose(feats[:, 40:41], feats[:, 41:42])
 
 
 def test_config_round_trip():
