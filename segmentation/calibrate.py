@@ -1,11 +1,12 @@
 """Per-class offsets of the semantic log-probabilities, fitted for mIoU on train-split clouds.
 
 ``python -m segmentation.calibrate --data DIR --model IN --out OUT [--clouds 150] [--centres SA1 SA2]
-[--k SA1 SA2]`` segments randomised clouds of a ``structedit synth`` folder's TRAIN split (never its test split; the
+[--k SA1 SA2] [--net-points N]`` segments randomised clouds of a ``structedit synth`` folder's TRAIN split (never its test split; the
 evaluation's randomisation, ``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their
 points and writes a copy of the IN checkpoint that carries the offsets (``class_offsets``); IN is
-never overwritten. ``--centres`` / ``--k`` set the inference sizes of the set abstractions first
-(they do not change the weights; the copy's config carries them). ``PartSegmenter`` adds them to the log of its averaged semantic probabilities
+never overwritten. ``--net-points``, ``--centres`` and ``--k`` first set the points per network
+pass and the sizes of the set abstractions (they do not change the weights; the copy's config
+carries them). ``PartSegmenter`` adds them to the log of its averaged semantic probabilities
 before the argmax of its ``semantic`` output; the instances do not use them.
 
 Why: cross-entropy training ranks a point's classes by probability, which favours the classes with
@@ -67,6 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clouds", type=int, default=150, help="train-split clouds to fit on")
     p.add_argument("--points", type=int, default=4096, help="points per cloud")
     p.add_argument("--seed", type=int, default=1, help="seed of the shapes' pick and of the clouds")
+    p.add_argument("--net-points", type=int, default=None,
+                   help="points the network sees per pass (default: the checkpoint's)")
     p.add_argument("--centres", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
                    help="inference centres of the two set abstractions (default: the checkpoint's)")
     p.add_argument("--k", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
@@ -85,8 +88,8 @@ def main(argv: Sequence[str]) -> int:
     from .evaluate import pick_entries, randomised_clouds
     from .segmenter import PartSegmenter, resolve_weights
 
-    if args.clouds < 1 or args.points < 16:
-        raise ValueError("--clouds must be positive and --points at least 16")
+    if args.clouds < 1 or args.points < 16 or (args.net_points is not None and args.net_points < 16):
+        raise ValueError("--clouds must be positive and --points and --net-points at least 16")
     source, out = resolve_weights(args.model).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:
         raise ValueError(f"--out {out} is the input checkpoint; write the calibrated copy elsewhere")
@@ -96,8 +99,8 @@ def main(argv: Sequence[str]) -> int:
     if not entries:
         raise ValueError(f"{args.data}: the train split is empty")
     segmenter = PartSegmenter.from_pretrained(source)
-    if args.centres or args.k:
-        segmenter = segmenter.resized(centres=args.centres, k=args.k)
+    if args.net_points or args.centres or args.k:
+        segmenter = segmenter.resized(args.net_points, args.centres, args.k)
     log_probs, truths = [], []
     clouds = randomised_clouds(dataset, entries, args.points, args.seed)
     for i, (_, cloud, _) in enumerate(tqdm(clouds, total=len(entries), desc="calibrate", mininterval=10)):

@@ -10,6 +10,11 @@ level stays narrow (it runs on the most points); the width goes where the contex
 - global: MLP [256, 512], max-pooled;
 - FP3 (global -> SA2) [256], FP2 (-> SA1) [128, 128], FP1 (-> points, skip = xyz) [128, 96].
 
+The bundled checkpoint was trained at these sizes, then fine-tuned at twice every count: 4,096
+points, 1,024 / 256 centres, 32 / 32 neighbours. Doubling all of them together keeps each
+neighbourhood on the same share of the surface; a fine-tune that doubled the SA2 neighbours less
+(32 / 16) also gained on synthetic clouds but lost the real PartNet chair (mIoU 0.67 -> 0.46).
+
 FP1 can also be queried at points the network did not see (``point_features``), so that every point
 of a larger cloud gets semantics of its own.
 

@@ -4,8 +4,9 @@
 
 1. normalise: bounding-box centre to the origin, farthest point at radius 1 (the synthetic shapes
    are unit-sphere normalised with y up, as PartNet; the input is assumed upright, y up);
-2. subsample ``config.n_points`` points at random (seeded), ``passes`` times; a smaller cloud is
-   used whole (padded with repeats only up to the first layer's centre count, ``_subsample``);
+2. subsample ``config.n_points`` points at random (seeded; 4,096 for the bundled network),
+   ``passes`` times; a smaller cloud is used whole (padded with repeats only up to the first
+   layer's centre count, ``_subsample``);
 3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
    input point gets semantic probabilities of its own from each pass (the last feature propagation
    queried at all the input points; copying those of the nearest subsampled point instead gave
@@ -13,7 +14,8 @@
    the passes (test-time augmentation; with nearest copies mIoU 0.910 for 4 passes, 0.913 for 8 with the
    15,000-step weights; 8 would take warm ``EditPipeline.generate`` to its 0.5 s budget on one
    thread; with the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8;
-   mirrored or yawed passes gave the same as plain ones, within 0.001); the instances
+   mirrored or yawed passes gave the same as plain ones, within 0.001; the bundled 4,096-point
+   network: 0.935 / 0.937 for 3 / 4 passes, warm segmentation of 10k points 0.30 / 0.40 s); the instances
    come from the first pass alone (with the averaged semantics they got worse: more spurious
    fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
@@ -60,9 +62,10 @@ from .network import PartSegNet, SegmenterConfig
 
 DEFAULT_WEIGHTS = "segmenter"
 PASSES = 4  # network passes over different subsamples; their semantics are averaged
-MIN_POINTS = 2  # of the subsampled points, for a mask to count as a part; on 150 train-split clouds
-# (15,000-step weights) 5 / 4 / 3 / 2 gave mAP 0.868 / 0.882 / 0.891 / 0.901 and struct_distance 0.059 / 0.062 / 0.070 / 0.079:
-# a thin bar often has only a few subsampled points, and a missed part costs AP more than a fragment
+MIN_POINTS = 2  # per 2,048 subsampled points (4 of 4,096), for a mask to count as a part; on 150 train-split
+# clouds (15,000-step weights) 5 / 4 / 3 / 2 of 2,048 gave mAP 0.868 / 0.882 / 0.891 / 0.901 and struct_distance
+# 0.059 / 0.062 / 0.070 / 0.079: a thin bar often has only a few subsampled points, and a missed part costs AP more
+# than a fragment; of 4,096 points, 2 / 3 / 4 gave mAP 0.969 / 0.966 / 0.962 and struct_distance 0.086 / 0.075 / 0.070
 LINK = 4.0  # points closer than this many subsample spacings are connected
 PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
     "chair/chair_back/back_surface/back_surface_horizontal_bar": 0.015,
@@ -181,7 +184,7 @@ def split_parallel(points: np.ndarray, instance: np.ndarray, labels: list[int], 
 class PartSegmenter:
     """The trained network plus the post-processing that turns its masks into a ``Shape``."""
 
-    def __init__(self, model: PartSegNet, taxonomy: Taxonomy | None = None, min_points: int = MIN_POINTS,
+    def __init__(self, model: PartSegNet, taxonomy: Taxonomy | None = None, min_points: int | None = None,
                  passes: int = PASSES, class_offsets: np.ndarray | None = None):
         self.model = model.eval()
         self.config: SegmenterConfig = model.config
@@ -190,7 +193,7 @@ class PartSegmenter:
         if len(self.classes) != self.config.num_classes:
             raise ValueError(f"the network has {self.config.num_classes} classes, taxonomy "
                              f"{self.taxonomy.name} {len(self.classes)} leaf labels")
-        self.min_points = min_points
+        self.min_points = min_points or max(MIN_POINTS, round(MIN_POINTS * self.config.n_points / 2048))
         if passes < 1:
             raise ValueError(f"passes must be at least 1, got {passes}")
         self.passes = passes
@@ -208,13 +211,15 @@ class PartSegmenter:
         offsets = data.get("class_offsets")
         return cls(model, class_offsets=None if offsets is None else torch.as_tensor(offsets).numpy())
 
-    def resized(self, centres: tuple[int, int] | None = None, k: tuple[int, int] | None = None) -> "PartSegmenter":
-        """A segmenter with the same weights and offsets whose set abstractions use other centre and
-        neighbour counts (sizes, not widths: no weight depends on them)."""
+    def resized(self, n_points: int | None = None, centres: tuple[int, int] | None = None,
+                k: tuple[int, int] | None = None) -> "PartSegmenter":
+        """A segmenter with the same weights, offsets and passes that subsamples ``n_points`` and
+        whose set abstractions use other centre and neighbour counts (sizes, not widths: no weight
+        depends on them); its ``min_points`` is the default for its subsample."""
         sizes = {name: tuple(v) for name, v in (("centres", centres), ("k", k)) if v is not None}
-        model = PartSegNet(replace(self.config, **sizes))
+        model = PartSegNet(replace(self.config, **sizes, **({"n_points": n_points} if n_points else {})))
         model.load_state_dict(self.model.state_dict())
-        return PartSegmenter(model, self.taxonomy, self.min_points, self.passes, self.class_offsets)
+        return PartSegmenter(model, self.taxonomy, passes=self.passes, class_offsets=self.class_offsets)
 
     def save_pretrained(self, path: str | os.PathLike, half: bool = True) -> None:
         save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half,

@@ -3,10 +3,13 @@
 ``python -m segmentation.train --data /work/data/synth --out /work/runs/seg_mid --steps 15000 --minutes 115
 --batch 6 --lr 2e-3 --seed 0 --threads 2`` (103 min on 2 threads; the step share set the schedule),
 then the same with ``--resume --steps 30000 --minutes 190`` (a warm restart: the schedule went on
-from the larger elapsed share, lr 8.7e-4, and the time budget ended it at step 27,090) made the
-bundled weights, calibrated by ``segmentation.calibrate``. ``--init WEIGHTS`` fine-tunes other
-weights of the same widths, also at other ``--points`` / ``--centres`` / ``--k`` (a fine-tune at
-4,096 points did better on synthetic clouds and much worse on the real chair: benchmarks/RESULTS.md).
+from the larger elapsed share, lr 8.7e-4, and the time budget ended it at step 27,090), then a
+fine-tune at twice every size, ``--init <those weights> --points 4096 --centres 1024 256 --k 32 32
+--part-balance 0.4 --batch 6 --steps 9000 --minutes 72 --lr 5e-4 --seed 3 --threads 2`` (the time
+budget ended it at step 6,135), calibrated by ``segmentation.calibrate``, made the bundled weights.
+``--init WEIGHTS`` fine-tunes other weights of the same widths, also at other ``--points`` /
+``--centres`` / ``--k`` (a fine-tune at 4,096 points with 32 / 16 neighbours did better on synthetic
+clouds and much worse on the real chair: benchmarks/RESULTS.md).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation,

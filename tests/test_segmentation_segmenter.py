@@ -133,11 +133,11 @@ def test_train_and_evaluate_commands(tmp_path):
     calibrated = tmp_path / "calibrated.pt"
     before = (run / "segmenter.pt").read_bytes()
     assert calibrate(["--data", str(data), "--model", str(run / "segmenter.pt"), "--out", str(calibrated),
-                      "--clouds", "2", "--points", "256", "--centres", "48", "12", "--k", "6", "4"]) == 0
+                      "--clouds", "2", "--points", "256", "--net-points", "192", "--centres", "48", "12", "--k", "6", "4"]) == 0
     assert (run / "segmenter.pt").read_bytes() == before
     written = torch.load(calibrated, weights_only=True)
     offsets = written["class_offsets"]
-    assert offsets.shape == (10,) and (written["config"]["centres"], written["config"]["k"]) == ((48, 12), (6, 4))
+    assert offsets.shape == (10,) and (written["config"]["n_points"], written["config"]["centres"], written["config"]["k"]) == (192, (48, 12), (6, 4))
     assert all(torch.equal(written["model"][k], start["model"][k]) for k in weights)
     np.testing.assert_allclose(PartSegmenter.from_pretrained(calibrated).class_offsets, offsets.numpy())
     with pytest.raises(ValueError, match="input checkpoint"):
