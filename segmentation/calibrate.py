@@ -1,10 +1,10 @@
 """Per-class offsets of the semantic log-probabilities, fitted for mIoU on train-split clouds.
 
-``python -m segmentation.calibrate --data DIR --model IN --out OUT [--clouds 150] [--centres SA1 SA2]
-[--k SA1 SA2] [--net-points N]`` segments randomised clouds of a ``structedit synth`` folder's TRAIN split (never its test split; the
-evaluation's randomisation, ``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their
-points and writes a copy of the IN checkpoint that carries the offsets (``class_offsets``); IN is
-never overwritten. ``--net-points``, ``--centres`` and ``--k`` first set the points per network
+``python -m segmentation.calibrate --data DIR --model IN --out OUT [--clouds 150] [--net-points N]
+[--centres SA1 SA2] [--k SA1 SA2]`` segments randomised clouds of a ``structedit synth`` folder's
+TRAIN split (never its test split; the evaluation's randomisation, ``evaluate.randomised_clouds``),
+fits ``fit_class_offsets`` to their points and writes a copy of the IN checkpoint that carries the
+offsets (``class_offsets``); IN is never overwritten. ``--net-points``, ``--centres`` and ``--k`` first set the points per network
 pass and the sizes of the set abstractions (they do not change the weights; the copy's config
 carries them). ``PartSegmenter`` adds them to the log of its averaged semantic probabilities
 before the argmax of its ``semantic`` output; the instances do not use them.

@@ -109,6 +109,8 @@ def main(argv: Sequence[str]) -> int:
 
     if args.steps < 1 or args.batch < 1 or args.points < 16:
         raise ValueError("--steps and --batch must be positive and --points at least 16")
+    if not 0 <= args.part_balance <= 1:
+        raise ValueError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     dataset = SynthDataset(args.data, "train")

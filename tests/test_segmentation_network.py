@@ -5,7 +5,7 @@ import torch
 
 from segmentation.losses import WEIGHTS, gt_masks, segmentation_losses, soft_iou
 from segmentation.network import PartSegNet, SegmenterConfig
-from segmentation.pointnet2 import farthest_point_sample, gather, knn
+from segmentation.pointnet2 import SharedMLP, farthest_point_sample, gather, knn
 from segmentation.train import learning_rate, tiny_config
 from segmentation_fixtures import one_thread  # noqa: F401
 
@@ -48,6 +48,22 @@ def test_point_features_of_any_point_depend_on_its_position_alone(monkeypatch):
     torch.testing.assert_close(net.sem_head(feats[:, :40]), sem[:, :40])  # the input's own points
     torch.testing.assert_close(feats[:, 40:], alone)  # each query point independent of the others
     assert not torch.allclose(feats[:, 40:41], feats[:, 41:42])
+
+
+def test_eval_mode_folds_batch_norm_into_linear_with_the_same_result():
+    torch.manual_seed(0)
+    mlp = SharedMLP([5, 8, 4])
+    for layer in mlp.layers:
+        if isinstance(layer, torch.nn.BatchNorm1d):  # statistics and affine parameters far from the defaults
+            layer.running_mean.uniform_(-1, 1), layer.running_var.uniform_(0.5, 2)
+            layer.weight.data.uniform_(0.5, 2), layer.bias.data.uniform_(-1, 1)
+    x = torch.randn(3, 7, 5)
+    mlp.eval()
+    with torch.no_grad():
+        folded = mlp(x)
+        layered = mlp.layers(x.reshape(-1, 5)).reshape(3, 7, 4)  # Linear, BatchNorm, ReLU one by one
+    torch.testing.assert_close(folded, layered)
+    assert (layered > 0).any() and (layered == 0).any()
 
 
 def test_config_round_trip():

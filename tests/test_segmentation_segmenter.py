@@ -114,12 +114,15 @@ def test_train_and_evaluate_commands(tmp_path):
     # statistics) stay the same
     tuned = tmp_path / "tuned"
     assert train(["--data", str(data), "--out", str(tuned), "--batch", "2", "--points", "160", "--tiny", "--steps", "1",
-                  "--init", str(run / "segmenter.pt"), "--centres", "40", "10", "--k", "6", "4", "--lr", "0"]) == 0
+                  "--init", str(run / "segmenter.pt"), "--centres", "40", "10", "--k", "6", "4", "--lr", "0",
+                  "--part-balance", "0.5"]) == 0
     start, tuned_state = (torch.load(p / "segmenter.pt", weights_only=True) for p in (run, tuned))
     weights = [k for k in start["model"] if "running" not in k and "num_batches" not in k]
     assert len(weights) > 10 and all(torch.equal(start["model"][k], tuned_state["model"][k]) for k in weights)
     config = tuned_state["config"]
     assert (config["n_points"], config["centres"], config["k"]) == (160, (40, 10), (6, 4))
+    with pytest.raises(ValueError, match="part-balance"):
+        train(["--data", str(data), "--out", str(tmp_path / "pb"), "--part-balance", "40"])
     with pytest.raises(ValueError, match="other widths"):
         train(["--data", str(data), "--out", str(tmp_path / "wide"), "--steps", "1", "--init", str(run / "segmenter.pt")])
     out = tmp_path / "eval.json"
