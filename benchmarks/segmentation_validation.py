@@ -41,11 +41,7 @@ def main() -> None:
         segmenter = PartSegmenter.from_pretrained(model)
         segmenter.passes, segmenter.min_points = passes, min_points or segmenter.min_points
         r = evaluate_segmenter(segmenter, dataset, entries, args.points, 777, progress=False)
-        raw = r["miou"]
-        if segmenter.class_offsets.any():
-            segmenter.class_offsets[:] = 0
-            raw = evaluate_segmenter(segmenter, dataset, entries, args.points, 777, progress=False)["miou"]
-        rows.append(f"| {model} | {passes} | {segmenter.min_points} | {r['miou']:.4f} | {raw:.4f} | {r['map']:.4f} "
+        rows.append(f"| {model} | {passes} | {segmenter.min_points} | {r['miou']:.4f} | {r['miou_uncalibrated']:.4f} | {r['map']:.4f} "
                     f"| {r['st']:.4f} |")
         print(rows[-1], flush=True)
     note = (f"\n{args.clouds} train-split shapes of {args.data} (round-robin over the kinds, seed 456), "

@@ -3,7 +3,8 @@
 ``structedit evaluate --task segment --data DIR --json OUT [--limit N] [--model PATH]`` writes
 ``{"miou", "map", "geo", "st", ...}``: PartNet's semantic mIoU and mAP@0.5 (``metrics``) on the
 points of each cloud, and the mean ``geo_distance`` / ``struct_distance`` from the true tree (moved
-into the cloud's frame) to the recovered one. Test clouds have the training randomisation
+into the cloud's frame) to the recovered one (``miou_uncalibrated``: the mIoU without the checkpoint's
+class offsets). Test clouds have the training randomisation
 (``CloudConfig`` defaults, no anisotropic stretch) at ``--points`` points; shape i uses the random
 stream ``(seed, i)``, so a run is reproducible. ``--limit`` picks shapes round-robin over the kinds
 from a seeded permutation of each kind's test ids.
@@ -65,7 +66,7 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
 
     classes = leaf_classes(dataset.taxonomy)
     class_of_sem = {dataset.taxonomy.id(p): c + 1 for c, p in enumerate(classes)}
-    sem_iou, inst_ap = SemanticIoU(len(classes)), InstanceAP(len(classes))
+    sem_iou, raw_iou, inst_ap = SemanticIoU(len(classes)), SemanticIoU(len(classes)), InstanceAP(len(classes))
     geo, st, per_kind = [], [], {}
     clouds = randomised_clouds(dataset, entries, points, seed)
     for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=len(entries), desc="segment", disable=not progress,
@@ -73,6 +74,7 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
         result = segmenter.segment(cloud.points, seed=i)
         pred_class = np.array([class_of_sem[s] for s in result.semantic])
         sem_iou.update(pred_class, cloud.semantic)
+        raw_iou.update(result.semantic_prob.argmax(axis=1) + 1, cloud.semantic)  # without the class offsets
         leaf_cls = np.array([class_of_sem[truth.taxonomy.id(p)] for p, q in result.shape.walk() if q.is_leaf])
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
         true_cls = np.array([class_of_sem[truth.taxonomy.id(p)] for p, q in truth.walk() if q.is_leaf])
@@ -86,7 +88,8 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
         return {c.rsplit("/", 1)[-1]: (None if math.isnan(v) else float(v)) for c, v in zip(classes, values)}
 
     return {
-        "miou": sem_iou.miou(), "map": inst_ap.map(), "geo": float(np.mean(geo)), "st": float(np.mean(st)),
+        "miou": sem_iou.miou(), "miou_uncalibrated": raw_iou.miou(), "map": inst_ap.map(),
+        "geo": float(np.mean(geo)), "st": float(np.mean(st)),
         "n": len(entries), "points": points, "seed": seed,
         "per_class_iou": clean(sem_iou.per_class()), "per_class_ap": clean(inst_ap.per_class()),
         "per_kind": {k: {"n": len(v), "geo": float(np.mean([g for g, _ in v])), "st": float(np.mean([s for _, s in v]))}

@@ -32,7 +32,7 @@ Heads on the 96-d point features (PartNet, reference §C.1): semantic logits ove
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import torch
 from torch import nn
@@ -59,6 +59,14 @@ class SegmenterConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    def resized(self, n_points: int | None = None, centres: tuple[int, int] | None = None,
+                k: tuple[int, int] | None = None) -> "SegmenterConfig":
+        """A copy with the given input size, centre and neighbour counts (None keeps one); no weight
+        depends on them, so a checkpoint runs at any of them."""
+        given = {"n_points": n_points, "centres": centres, "k": k}
+        return replace(self, **{name: tuple(v) if isinstance(v, (list, tuple)) else v
+                                for name, v in given.items() if v is not None})
 
     @classmethod
     def from_dict(cls, data: dict) -> "SegmenterConfig":

@@ -45,7 +45,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -216,8 +216,7 @@ class PartSegmenter:
         """A segmenter with the same weights, offsets and passes that subsamples ``n_points`` and
         whose set abstractions use other centre and neighbour counts (sizes, not widths: no weight
         depends on them); its ``min_points`` is the default for its subsample."""
-        sizes = {name: tuple(v) for name, v in (("centres", centres), ("k", k)) if v is not None}
-        model = PartSegNet(replace(self.config, **sizes, **({"n_points": n_points} if n_points else {})))
+        model = PartSegNet(self.config.resized(n_points, centres, k))
         model.load_state_dict(self.model.state_dict())
         return PartSegmenter(model, self.taxonomy, passes=self.passes, class_offsets=self.class_offsets)
 

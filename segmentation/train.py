@@ -118,8 +118,7 @@ def main(argv: Sequence[str]) -> int:
     if not entries:
         raise ValueError(f"{args.data}: the train split is empty")
     n_classes = len(leaf_classes(dataset.taxonomy))
-    sizes = {name: tuple(v) for name, v in (("centres", args.centres), ("k", args.k)) if v}
-    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, n_points=args.points, **sizes)
+    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes).resized(args.points, args.centres, args.k)
     model = PartSegNet(config)
     if args.init:
         load_weights(model, args.init)
