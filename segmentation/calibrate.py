@@ -1,13 +1,15 @@
 """Per-class offsets of the semantic log-probabilities, fitted for mIoU on train-split clouds.
 
 ``python -m segmentation.calibrate --data DIR --model IN --out OUT [--clouds 150] [--net-points N]
-[--centres SA1 SA2] [--k SA1 SA2]`` segments randomised clouds of a ``structedit synth`` folder's
-TRAIN split (never its test split; the evaluation's randomisation, ``evaluate.randomised_clouds``),
-fits ``fit_class_offsets`` to their points and writes a copy of the IN checkpoint that carries the
-offsets (``class_offsets``); IN is never overwritten. ``--net-points``, ``--centres`` and ``--k`` first set the points per network
-pass and the sizes of the set abstractions (they do not change the weights; the copy's config
-carries them). ``PartSegmenter`` adds them to the log of its averaged semantic probabilities
-before the argmax of its ``semantic`` output; the instances do not use them.
+[--centres SA1 SA2] [--k SA1 SA2]`` takes ``PartSegmenter.segment``'s semantic probabilities
+(``semantic_probabilities``: the network passes without the instances) on randomised clouds of a
+``structedit synth`` folder's TRAIN split (never its test split; the evaluation's randomisation,
+``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their points and writes a copy of
+the IN checkpoint that carries the offsets (``class_offsets``); IN is never overwritten.
+``--net-points``, ``--centres`` and ``--k`` first set the points per network pass and the sizes of
+the set abstractions (they do not change the weights; the copy's config carries them).
+``PartSegmenter`` adds the offsets to the log of its averaged semantic probabilities before the
+argmax of its ``semantic`` output; the instances do not use them.
 
 Why: cross-entropy training ranks a point's classes by probability, which favours the classes with
 many points, while mIoU weighs every class alike (a thin bar's few points count as much as the
@@ -105,7 +107,7 @@ def main(argv: Sequence[str]) -> int:
     clouds = randomised_clouds(dataset, entries, args.points, args.seed)
     for i, (_, cloud, _) in enumerate(tqdm(clouds, total=len(entries), desc="calibrate", mininterval=10)):
         with np.errstate(divide="ignore"):
-            log_probs.append(np.log(segmenter.segment(cloud.points, seed=i).semantic_prob))
+            log_probs.append(np.log(segmenter.semantic_probabilities(cloud.points, seed=i)))
         truths.append(cloud.semantic)  # (N,) classes 0..C
     offsets, before, after = fit_class_offsets(np.concatenate(log_probs), np.concatenate(truths))
     segmenter.class_offsets = offsets

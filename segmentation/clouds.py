@@ -76,13 +76,17 @@ class CloudTransform:
 
 @dataclass
 class LabelledCloud:
-    """points (N, 3) float32; semantic, leaf, part (N,) int64; the transform from the shape's frame."""
+    """points (N, 3) float32; semantic, leaf, part (N,) int64; the transform from the shape's frame;
+    the surface each leaf was sampled from: styles (L,) indices into ``STYLES`` and roundness (L,)
+    (``sample_part_surfaces`` resamples them, noiseless, from the leaves' boxes)."""
 
     points: np.ndarray
     semantic: np.ndarray
     leaf: np.ndarray
     part: np.ndarray
     transform: CloudTransform
+    styles: np.ndarray
+    roundness: np.ndarray
 
 
 def transform_shape(shape: Shape, transform: CloudTransform) -> Shape:
@@ -169,7 +173,8 @@ def make_cloud(shape: Shape, rng: np.random.Generator, cfg: CloudConfig = CloudC
     styles = np.array([label_style[c] for c in cls])
     n = cfg.n_points
     n_out = int(round(rng.uniform(0, cfg.outlier_max_fraction) * n))
-    pool, idx = sample_part_surfaces(boxes, styles, 3 * n, rng, rng.uniform(0.3, 1.0, len(boxes)))
+    roundness = rng.uniform(0.3, 1.0, len(boxes))
+    pool, idx = sample_part_surfaces(boxes, styles, 3 * n, rng, roundness)
     keep = _missing_mask(pool, rng, cfg)
     pool, idx = pool[keep], idx[keep]
     v = rng.normal(size=3)
@@ -199,7 +204,7 @@ def make_cloud(shape: Shape, rng: np.random.Generator, cfg: CloudConfig = CloudC
     semantic = np.where(has, cls[leaf.clip(0)], 0)
     part = np.where(has, part_idx[leaf.clip(0)], -1)
     return LabelledCloud(points[order].astype(np.float32), semantic.astype(np.int64), leaf.astype(np.int64),
-                         part.astype(np.int64), transform)
+                         part.astype(np.int64), transform, styles, roundness)
 
 
 def normalize_points(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:

@@ -18,6 +18,16 @@ neighbourhood on the same share of the surface; a fine-tune that doubled the SA2
 FP1 can also be queried at points the network did not see (``point_features``), so that every point
 of a larger cloud gets semantics of its own.
 
+With ``local_k`` > 0, FP1's skip features are the point's position and its local geometry
+(``LocalGeometry``: the offsets of its ``local_k`` nearest input points, MLP ``local_widths``,
+max-pooled). The SA1 centres lie several point spacings apart, and nearly all wrongly labelled
+points lie within 0.04 of another part (a leg's top under the seat, a bar where it meets the
+frame): coarse features interpolated to a point cannot place it on the right side of such a
+junction; the shape of the surface right around it can. The bundled network has 16 neighbours and
+widths [32, 32], grown from the network without them (``segmentation.train --init --local-k``: its
+FP1 weights on the new inputs start at zero) and fine-tuned: on 150 validation clouds mIoU 0.937 ->
+0.942, mAP 0.966 -> 0.971.
+
 SA1 takes the neighbours' coordinates as features besides their offsets; the centres' positions in
 the normalised frame (y up) also join the skip features of FP3 and FP2: which of two alike bars is
 the back frame's top one, or an arm's support rather than a leg, depends on where the bar is in
@@ -37,7 +47,7 @@ from dataclasses import asdict, dataclass, field, replace
 import torch
 from torch import nn
 
-from .pointnet2 import FeaturePropagation, GlobalAbstraction, SetAbstraction, SharedMLP
+from .pointnet2 import FeaturePropagation, GlobalAbstraction, LocalGeometry, SetAbstraction, SharedMLP
 
 QUERY_CHUNK = 8192  # query points per feature propagation (bounds its (B, chunk, features) tensors)
 
@@ -56,6 +66,9 @@ class SegmenterConfig:
     global_widths: list[int] = field(default_factory=lambda: [256, 512])
     fp_widths: tuple[list[int], list[int], list[int]] = ([256], [128, 128], [128, 96])
     head_width: int = 96
+    local_k: int = 0  # neighbours of each point's local geometry, an FP1 skip (0: none, xyz alone)
+    local_radius: float = 0.025  # its offset normalisation
+    local_widths: list[int] = field(default_factory=lambda: [32, 32])
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -85,7 +98,9 @@ class PartSegNet(nn.Module):
         self.glob = GlobalAbstraction(self.sa2.out_channels, c.global_widths)
         self.fp3 = FeaturePropagation(self.glob.out_channels, self.sa2.out_channels + 3, c.fp_widths[0])  # + xyz
         self.fp2 = FeaturePropagation(self.fp3.out_channels, self.sa1.out_channels + 3, c.fp_widths[1])
-        self.fp1 = FeaturePropagation(self.fp2.out_channels, 3, c.fp_widths[2])
+        self.local = LocalGeometry(c.local_k, c.local_radius, c.local_widths) if c.local_k else None
+        local_channels = self.local.out_channels if self.local else 0
+        self.fp1 = FeaturePropagation(self.fp2.out_channels, 3 + local_channels, c.fp_widths[2])  # skip: xyz (+ local)
         width = self.fp1.out_channels
         self.sem_head = nn.Sequential(SharedMLP([width, c.head_width]), nn.Linear(c.head_width, c.num_classes + 1))
         self.mask_head = nn.Sequential(SharedMLP([width, c.head_width]), nn.Linear(c.head_width, c.num_masks + 1))
@@ -102,15 +117,19 @@ class PartSegNet(nn.Module):
         h2 = self.fp3(xyz2, None, g, f2)  # (B, 128, 256)
         return xyz1, self.fp2(xyz1, xyz2, h2, f1), g  # ..., (B, 512, 128), (B, 512)
 
-    def point_features(self, xyz1: torch.Tensor, h1: torch.Tensor, xyz: torch.Tensor) -> torch.Tensor:
-        """The last feature propagation at any points xyz (B, Q, 3) of the encoded clouds, seen by the
-        network or not, QUERY_CHUNK at a time -> (B, Q, 96); each point's features depend on it alone."""
-        return torch.cat([self.fp1(q, xyz1, h1, q) for q in xyz.split(QUERY_CHUNK, dim=1)], dim=1)
+    def point_features(self, cloud: torch.Tensor, xyz1: torch.Tensor, h1: torch.Tensor, xyz: torch.Tensor) -> torch.Tensor:
+        """The last feature propagation at any points xyz (B, Q, 3) of the encoded clouds (B, N, 3),
+        seen by the network or not, QUERY_CHUNK at a time -> (B, Q, 96); each point's features
+        depend on its position alone (and with ``local_k`` on its nearest points of ``cloud``)."""
+        def skip(q: torch.Tensor) -> torch.Tensor:
+            return torch.cat([q, self.local(q, cloud)], dim=-1) if self.local else q
+
+        return torch.cat([self.fp1(q, xyz1, h1, skip(q)) for q in xyz.split(QUERY_CHUNK, dim=1)], dim=1)
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
         """points (B, N, 3) in random order -> the three heads' outputs on those points."""
         xyz1, h1, g = self.encode(points)
-        h0 = self.point_features(xyz1, h1, points)  # (B, N, 96)
+        h0 = self.point_features(points, xyz1, h1, points)  # (B, N, 96)
         return {
             "sem_logits": self.sem_head(h0),  # (B, N, C+1)
             "mask_logits": self.mask_head(h0),  # (B, N, K+1)

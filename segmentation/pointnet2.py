@@ -37,11 +37,11 @@ def farthest_point_sample(xyz: torch.Tensor, m: int) -> torch.Tensor:
 
 
 def gather(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-    """Rows of ``x`` by per-batch indices. x: (B, N, C), idx: (B, ...) -> (B, ..., C)."""
-    b = x.shape[0]
-    flat = idx.reshape(b, -1)  # (B, P)
-    out = torch.gather(x, 1, flat[..., None].expand(-1, -1, x.shape[-1]))  # (B, P, C)
-    return out.reshape(*idx.shape, x.shape[-1])
+    """Rows of ``x`` by per-batch indices. x: (B, N, C), idx: (B, ...) -> (B, ..., C).
+    (``index_select`` on the rows of all clouds: about twice as fast as ``torch.gather`` on a CPU.)"""
+    b, n, c = x.shape
+    flat = idx.reshape(b, -1) + n * torch.arange(b, device=idx.device)[:, None]  # (B, P) rows of (B * N, C)
+    return x.reshape(b * n, c).index_select(0, flat.reshape(-1)).reshape(*idx.shape, c)
 
 
 def knn(query: torch.Tensor, ref: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -112,7 +112,26 @@ class SetAbstraction(nn.Module):
         _, nbr = knn(new_xyz, xyz, self.k)  # (B, M, k)
         offsets = (gather(xyz, nbr) - new_xyz[:, :, None, :]) / self.radius  # (B, M, k, 3)
         grouped = torch.cat([offsets, gather(feats, nbr)], dim=-1)  # (B, M, k, 3 + C)
-        return new_xyz, self.mlp(grouped).max(dim=2).values
+        return new_xyz, self.mlp(grouped).amax(dim=2)
+
+
+class LocalGeometry(nn.Module):
+    """The shape of the cloud right around each query point: its ``k`` nearest cloud points'
+    offsets divided by ``radius``, MLP, max-pooled. At the finest scale there is (the centres of
+    the set abstractions are coarser), so that the points on either side of a junction of two
+    parts can tell which surface they lie on."""
+
+    def __init__(self, k: int, radius: float, widths: list[int]):
+        super().__init__()
+        self.k, self.radius = k, radius
+        self.mlp = SharedMLP([3] + widths)
+        self.out_channels = widths[-1]
+
+    def forward(self, query: torch.Tensor, cloud: torch.Tensor) -> torch.Tensor:
+        """query: (B, Q, 3), cloud: (B, N, 3) -> (B, Q, C')."""
+        _, nbr = knn(query, cloud, self.k)  # (B, Q, k)
+        offsets = (gather(cloud, nbr) - query[:, :, None, :]) / self.radius  # (B, Q, k, 3)
+        return self.mlp(offsets).amax(dim=2)
 
 
 class GlobalAbstraction(nn.Module):
@@ -125,7 +144,7 @@ class GlobalAbstraction(nn.Module):
 
     def forward(self, xyz: torch.Tensor, feats: torch.Tensor) -> torch.Tensor:
         """xyz: (B, M, 3), feats: (B, M, C) -> (B, C')."""
-        return self.mlp(torch.cat([xyz, feats], dim=-1)).max(dim=1).values
+        return self.mlp(torch.cat([xyz, feats], dim=-1)).amax(dim=1)
 
 
 class FeaturePropagation(nn.Module):

@@ -14,8 +14,10 @@
    the passes (test-time augmentation; with nearest copies mIoU 0.910 for 4 passes, 0.913 for 8 with the
    15,000-step weights; 8 would take warm ``EditPipeline.generate`` to its 0.5 s budget on one
    thread; with the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8;
-   mirrored or yawed passes gave the same as plain ones, within 0.001; the bundled 4,096-point
-   network: 0.935 / 0.937 for 3 / 4 passes, warm segmentation of 10k points 0.30 / 0.40 s); the instances
+   mirrored or yawed passes gave the same as plain ones, within 0.001; the bundled network with
+   its local geometry: 0.941 / 0.942 for 3 / 4 passes, segmentation of 10k points about 0.4 / 0.55 s
+   on one thread, so ``EditPipeline`` runs 3); a point's local geometry (``PartSegNet``) comes from
+   its nearest points of the pass's subsample, seen or not itself; the instances
    come from the first pass alone (with the averaged semantics they got worse: more spurious
    fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
@@ -231,29 +233,39 @@ class PartSegmenter:
         subsample's points its semantic probabilities (n, C+1), mask probabilities (n, K+1) and
         the mask confidences (K,). Each head runs only where its output is used."""
         cloud = torch.as_tensor(points, dtype=torch.float32)
-        xyz1, h1, g = self.model.encode(cloud[torch.as_tensor(first)])
-        feats = self.model.point_features(xyz1, h1, cloud.expand(len(first), -1, -1))  # (P, N, F)
+        seen = cloud[torch.as_tensor(first)]  # (P, n, 3)
+        xyz1, h1, g = self.model.encode(seen)
+        feats = self.model.point_features(seen, xyz1, h1, cloud.expand(len(first), -1, -1))  # (P, N, F)
         point_sems = self.model.sem_head(feats).softmax(-1)  # (P, N, C+1)
         sub = torch.as_tensor(first[0])
         mask_prob = self.model.mask_head(feats[0, sub]).softmax(-1)  # (n, K+1)
         conf = torch.sigmoid(self.model.conf_head(g[:1]))[0]  # (K,)
         return point_sems.numpy(), point_sems[0, sub].numpy(), mask_prob.numpy(), conf.numpy()
 
-    def segment(self, points: np.ndarray, seed: int = 0) -> SegmentationResult:
-        """points: (N, 3), any count and scale, y up -> ``SegmentationResult``."""
+    def semantic_probabilities(self, points: np.ndarray, seed: int = 0) -> np.ndarray:
+        """points: (N, 3) -> (N, C) ``SegmentationResult.semantic_prob``, without the instances
+        and the hierarchy (steps 1-3 alone: what ``segmentation.calibrate`` fits to)."""
+        point_sems = self._network(points, seed)[5]  # (P, N, C+1)
+        return point_sems.mean(axis=0)[:, 1:]
+
+    def _network(self, points: np.ndarray, seed: int):
+        """Steps 1-3: points (N, 3) -> (float64 points, normalised (N, 3), centre (3,), scale,
+        subsamples (P, n), then ``predict``'s four outputs)."""
         points = np.asarray(points, dtype=np.float64)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
             raise ValueError(f"expected an (N, 3) array of points with N >= 1, got shape {points.shape}")
         if not np.isfinite(points).all():
             raise ValueError("points hold NaN or infinite coordinates")
-        # 1-2. normalise and subsample
         net_points, centre, scale = normalize_points(points)  # float32 for the network
-        norm = (points - centre) / scale  # float64 for the boxes
         rng = np.random.default_rng(seed)
-        subs = [self._subsample(len(points), rng) for _ in range(self.passes)]
-        # 3. network, all passes in one batch; the semantics of every point averaged over the passes
-        point_sems, sem_prob, mask_prob, conf = self.predict(net_points, np.stack(subs))
-        point_sem = point_sems.mean(axis=0)  # (N, C+1)
+        subs = np.stack([self._subsample(len(points), rng) for _ in range(self.passes)])
+        return (points, (points - centre) / scale, centre, scale, subs) + self.predict(net_points, subs)
+
+    def segment(self, points: np.ndarray, seed: int = 0) -> SegmentationResult:
+        """points: (N, 3), any count and scale, y up -> ``SegmentationResult``."""
+        # 1-3. normalise (float64 for the boxes), subsample, network on all passes in one batch
+        points, norm, centre, scale, subs, point_sems, sem_prob, mask_prob, conf = self._network(points, seed)
+        point_sem = point_sems.mean(axis=0)  # (N, C+1) the semantics of every point averaged over the passes
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
         sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])
         nearest = first[sub_tree.query(norm)[1]]  # (N,) positions in subs[0]

@@ -6,10 +6,13 @@ then the same with ``--resume --steps 30000 --minutes 190`` (a warm restart: the
 from the larger elapsed share, lr 8.7e-4, and the time budget ended it at step 27,090), then a
 fine-tune at twice every size, ``--init <those weights> --points 4096 --centres 1024 256 --k 32 32
 --part-balance 0.4 --batch 6 --steps 9000 --minutes 72 --lr 5e-4 --seed 3 --threads 2`` (the time
-budget ended it at step 6,135), calibrated by ``segmentation.calibrate``, made the bundled weights.
+budget ended it at step 6,135), calibrated by ``segmentation.calibrate``, then grown by the local
+geometry, ``--init <those weights> --local-k 16`` and the same sizes, ``--steps 9000 --minutes 95
+--lr 5e-4 --seed 4`` (step 5,579), and calibrated again: the bundled weights.
 ``--init WEIGHTS`` fine-tunes other weights of the same widths, also at other ``--points`` /
 ``--centres`` / ``--k`` (a fine-tune at 4,096 points with 32 / 16 neighbours did better on synthetic
-clouds and much worse on the real chair: benchmarks/RESULTS.md).
+clouds and much worse on the real chair: benchmarks/RESULTS.md), or the same widths without the
+local geometry into a network with ``--local-k`` (``initial_weights``).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation,
@@ -54,8 +57,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="centres of the two set abstractions (default 512 128)")
     p.add_argument("--k", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
                    help="neighbours per centre of the two set abstractions (default 16 16)")
+    p.add_argument("--local-k", type=int, default=0,
+                   help="neighbours of each point's local geometry, an FP1 input (default 0: none)")
     p.add_argument("--init", default=None,
-                   help="start from these weights (a checkpoint of the same widths; fresh optimizer)")
+                   help="start from these weights (a checkpoint of the same widths, or the same without "
+                        "the local geometry; fresh optimizer)")
     p.add_argument("--part-balance", type=float, default=0.0,
                    help="chance that a training cloud has the same expected point count per part")
     p.add_argument("--seed", type=int, default=0)
@@ -72,7 +78,26 @@ def tiny_config(**overrides):
 
     return SegmenterConfig(**{"centres": (32, 8), "k": (8, 4), "sa_widths": ([8, 16], [16, 16]),
                               "global_widths": [16], "fp_widths": ([16], [16], [16]), "head_width": 16,
-                              **overrides})
+                              "local_widths": [8], **overrides})
+
+
+def initial_weights(model, checkpoint: str) -> None:
+    """Load ``checkpoint`` into ``model``. A checkpoint without the local geometry also starts a
+    network with one: the branch keeps its fresh weights and FP1's first layer gets zero weights on
+    its inputs, so the network starts out computing what the checkpoint's does."""
+    from structedit.pretrained import load_checkpoint
+
+    from .segmenter import load_weights, resolve_weights
+
+    data = load_checkpoint(resolve_weights(checkpoint), "PartSegNet")
+    state = data["model"]
+    if model.local is not None and not any(k.startswith("local.") for k in state):
+        own = model.state_dict()
+        key = "fp1.mlp.layers.0.weight"  # (out, interpolated + xyz [+ local]) columns
+        grown = own[key].new_zeros(own[key].shape)
+        grown[:, :state[key].shape[1]] = state[key].float()
+        state = {**{k: v for k, v in own.items() if k.startswith("local.")}, **state, key: grown}
+    load_weights(model, {**data, "model": state})
 
 
 def learning_rate(step: int, progress: float, base: float) -> float:
@@ -105,10 +130,9 @@ def main(argv: Sequence[str]) -> int:
 
     from .losses import segmentation_losses
     from .network import PartSegNet, SegmenterConfig
-    from .segmenter import load_weights
 
-    if args.steps < 1 or args.batch < 1 or args.points < 16:
-        raise ValueError("--steps and --batch must be positive and --points at least 16")
+    if args.steps < 1 or args.batch < 1 or args.points < 16 or args.local_k < 0:
+        raise ValueError("--steps and --batch must be positive, --points at least 16 and --local-k not negative")
     if not 0 <= args.part_balance <= 1:
         raise ValueError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
     torch.set_num_threads(args.threads)
@@ -118,10 +142,11 @@ def main(argv: Sequence[str]) -> int:
     if not entries:
         raise ValueError(f"{args.data}: the train split is empty")
     n_classes = len(leaf_classes(dataset.taxonomy))
-    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes).resized(args.points, args.centres, args.k)
+    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, local_k=args.local_k)
+    config = config.resized(args.points, args.centres, args.k)
     model = PartSegNet(config)
     if args.init:
-        load_weights(model, args.init)
+        initial_weights(model, args.init)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

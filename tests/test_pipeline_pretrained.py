@@ -7,6 +7,7 @@ import pytest
 
 from pipeline import EditPipeline, read_cloud
 from pipeline.cli import analogy_main, edit_main
+from pipeline.edit_pipeline import SEGMENT_PASSES
 from structedit.cli_util import run_cli
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -46,6 +47,7 @@ def test_generate_on_the_example_chair(pipe):
     assert len(result.clouds) == 3
     check_result(result, len(cloud))
     assert len(result.source_shape.leaves()) >= 3  # the segmenter found several parts
+    assert pipe.component("segmenter").passes == SEGMENT_PASSES  # the bundled segmenter's default is 4
     lo, hi = cloud.points.min(0), cloud.points.max(0)
     kept = result.clouds[0].points[result.clouds[0].properties["is_new"] == 0]
     assert ((kept > lo - 0.5 * (hi - lo)) & (kept < hi + 0.5 * (hi - lo))).all()  # still in the input's frame

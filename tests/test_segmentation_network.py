@@ -32,22 +32,57 @@ def test_network_output_shapes():
     assert out["conf"].shape == (3, 24) and ((out["conf"] > 0) & (out["conf"] < 1)).all()
 
 
-def test_point_features_of_any_point_depend_on_its_position_alone(monkeypatch):
+@pytest.mark.parametrize("local_k", [0, 6])
+def test_point_features_of_any_point_depend_on_its_position_alone(monkeypatch, local_k):
     import segmentation.network as network
 
-    net = PartSegNet(tiny_config(num_classes=10)).eval()
+    net = PartSegNet(tiny_config(num_classes=10, local_k=local_k)).eval()
+    assert (net.local is None) == (local_k == 0)
     points = torch.rand(2, 128, 3)
     query = torch.cat([points[:, :40], torch.rand(2, 30, 3)], dim=1)  # (2, 70, 3)
     monkeypatch.setattr(network, "QUERY_CHUNK", 16)  # several chunks
     with torch.no_grad():
         xyz1, h1, _ = net.encode(points)
-        feats = net.point_features(xyz1, h1, query)
-        alone = net.point_features(xyz1, h1, query[:, 40:])
+        feats = net.point_features(points, xyz1, h1, query)
+        alone = net.point_features(points, xyz1, h1, query[:, 40:])
         sem = net(points)["sem_logits"]
     assert feats.shape == (2, 70, net.fp1.out_channels)
     torch.testing.assert_close(net.sem_head(feats[:, :40]), sem[:, :40])  # the input's own points
     torch.testing.assert_close(feats[:, 40:], alone)  # each query point independent of the others
     assert not torch.allclose(feats[:, 40:41], feats[:, 41:42])
+
+
+def test_local_geometry_sees_the_nearest_points_alone():
+    from segmentation.pointnet2 import LocalGeometry
+
+    torch.manual_seed(0)
+    local = LocalGeometry(4, 0.1, [8, 8]).eval()
+    cloud = torch.rand(1, 60, 3)
+    query = cloud[:, :5]
+    near = torch.cdist(query, cloud).topk(4, largest=False).indices.unique()  # each query's 4 nearest
+    far = cloud + 5.0  # every other point moved away
+    far[0, near] = cloud[0, near]
+    with torch.no_grad():
+        torch.testing.assert_close(local(query, cloud), local(query, far))
+        assert not torch.allclose(local(query, cloud), local(query + 0.05, cloud))  # offsets matter
+
+
+def test_a_checkpoint_without_local_geometry_starts_a_network_with_it_unchanged(tmp_path):
+    from segmentation.train import initial_weights
+    from structedit.pretrained import checkpoint_dict, save_checkpoint
+
+    torch.manual_seed(0)
+    plain = PartSegNet(tiny_config(num_classes=10))
+    plain.train()(torch.rand(2, 128, 3))  # batch-norm statistics away from the defaults
+    save_checkpoint(tmp_path / "plain.pt", checkpoint_dict(plain.eval(), plain.config.to_dict()))
+    grown = PartSegNet(tiny_config(num_classes=10, local_k=6))
+    initial_weights(grown, str(tmp_path / "plain.pt"))
+    points = torch.rand(2, 128, 3)
+    with torch.no_grad():
+        a, b = plain(points), grown.eval()(points)
+    for key in a:
+        torch.testing.assert_close(a[key], b[key])
+    assert grown.local.mlp.layers[0].weight.abs().sum() > 0  # the branch itself is not zero: it can learn
 
 
 def test_eval_mode_folds_batch_norm_into_linear_with_the_same_result():

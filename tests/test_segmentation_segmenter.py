@@ -49,6 +49,8 @@ def test_segment_any_count_and_scale(tiny_segmenter):
     check_result(tiny_segmenter.segment(small), small)
     again = tiny_segmenter.segment(cloud.points, seed=1)
     assert np.array_equal(again.point_part, tiny_segmenter.segment(cloud.points, seed=1).point_part)
+    np.testing.assert_array_equal(tiny_segmenter.semantic_probabilities(cloud.points, seed=1), again.semantic_prob)
+    assert not np.array_equal(tiny_segmenter.semantic_probabilities(cloud.points, seed=2), again.semantic_prob)
 
 
 def test_a_small_cloud_is_fed_whole_and_repeated_only_up_to_the_first_centres(tiny_segmenter):
@@ -121,6 +123,17 @@ def test_train_and_evaluate_commands(tmp_path):
     assert len(weights) > 10 and all(torch.equal(start["model"][k], tuned_state["model"][k]) for k in weights)
     config = tuned_state["config"]
     assert (config["n_points"], config["centres"], config["k"]) == (160, (40, 10), (6, 4))
+    # ... and to a network with the local geometry: the shared weights carry over, FP1's new inputs start at 0
+    local = tmp_path / "local"
+    assert train(["--data", str(data), "--out", str(local), "--batch", "2", "--points", "128", "--tiny", "--steps", "1",
+                  "--init", str(run / "segmenter.pt"), "--local-k", "5", "--lr", "0"]) == 0
+    local_state = torch.load(local / "segmenter.pt", weights_only=True)
+    first = "fp1.mlp.layers.0.weight"
+    assert local_state["config"]["local_k"] == 5 and any(k.startswith("local.") for k in local_state["model"])
+    assert all(torch.equal(start["model"][k], local_state["model"][k]) for k in weights if k != first)
+    old_columns = start["model"][first].shape[1]
+    assert torch.equal(local_state["model"][first][:, :old_columns], start["model"][first])
+    assert not local_state["model"][first][:, old_columns:].any()
     with pytest.raises(ValueError, match="part-balance"):
         train(["--data", str(data), "--out", str(tmp_path / "pb"), "--part-balance", "40"])
     with pytest.raises(ValueError, match="other widths"):
