@@ -9,8 +9,9 @@ randomisation: ``segmentation.evaluate.randomised_clouds``) and gives every poin
   overlap put nearer another part's box than their own;
 - whose true surface is nearest: the very surfaces the cloud was sampled from (each leaf's style
   and roundness, ``LabelledCloud.styles`` / ``roundness``) resampled noiseless and dense
-  (``SURFACE_SAMPLES`` points): about the best any classifier of single points can do, as the
-  noise is isotropic; what it still gets wrong, noise and contact leave truly ambiguous.
+  (``SURFACE_SAMPLES`` points): close to the best a point-by-point classifier can do (the noise is
+  isotropic; it ignores only the density and the missing regions); what it gets wrong is mostly
+  where noise and contact leave a point truly ambiguous.
 
 Semantic mIoU and mAP@0.5 (every part predicted once, confidence 1) per oracle. Appends a table
 to benchmarks/RESULTS.md.
