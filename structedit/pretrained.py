@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import pickle
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -51,7 +52,13 @@ def load_checkpoint(name_or_path: str | os.PathLike, model_class: str | None = N
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # unpickling errors of every kind: not a (safe) checkpoint
-        raise ValueError(f"{path}: not a readable model checkpoint ({e})") from None
+        if "Unsupported global" in str(e):  # torch's messages run to many lines
+            reason = "it holds objects other than tensors and plain data, refused by weights_only loading"
+        elif isinstance(e, pickle.UnpicklingError):
+            reason = "not a torch save file"
+        else:
+            reason = (str(e).strip().splitlines() or [type(e).__name__])[0][:120]
+        raise ValueError(f"{path}: not a readable model checkpoint ({reason})") from None
     if not isinstance(data, dict) or "config" not in data or "model" not in data:
         raise ValueError(f"{path}: not a model checkpoint (needs the keys 'config' and 'model')")
     found = data.get("model_class")

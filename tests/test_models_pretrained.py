@@ -1,4 +1,6 @@
 """Self-describing checkpoints: save/load round trips, trainer checkpoints, bundled names, errors."""
+from pathlib import Path
+
 import pytest
 import torch
 
@@ -55,6 +57,10 @@ def test_errors(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError):
         StructureNet.from_pretrained(tmp_path / "junk.pt")
+    torch.save({"config": {}, "model": {}, "code": Path}, tmp_path / "code.pt")  # a pickled class: refused, one line
+    with pytest.raises(ValueError, match="objects other than tensors") as refused:
+        StructureNet.from_pretrained(tmp_path / "code.pt")
+    assert "\n" not in str(refused.value)
     torch.save({"model": {}}, tmp_path / "noconfig.pt")
     with pytest.raises(ValueError, match="config"):
         StructureNet.from_pretrained(tmp_path / "noconfig.pt")
