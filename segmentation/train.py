@@ -84,16 +84,17 @@ def tiny_config(**overrides):
 def initial_weights(model, checkpoint: str) -> None:
     """Load ``checkpoint`` into ``model``. A checkpoint without the local geometry also starts a
     network with one: the branch keeps its fresh weights and FP1's first layer gets zero weights on
-    its inputs, so the network starts out computing what the checkpoint's does."""
+    its inputs, so the network starts out computing what the checkpoint's does. ValueError for
+other widths."""
     from structedit.pretrained import load_checkpoint
 
     from .segmenter import load_weights, resolve_weights
 
     data = load_checkpoint(resolve_weights(checkpoint), "PartSegNet")
     state = data["model"]
-    if model.local is not None and not any(k.startswith("local.") for k in state):
-        own = model.state_dict()
-        key = "fp1.mlp.layers.0.weight"  # (out, interpolated + xyz [+ local]) columns
+    own, key = model.state_dict(), "fp1.mlp.layers.0.weight"  # (out, interpolated + xyz [+ local]) columns
+    fits = key in state and state[key].shape[0] == own[key].shape[0] and state[key].shape[1] < own[key].shape[1]
+    if model.local is not None and fits and not any(k.startswith("local.") for k in state):
         grown = own[key].new_zeros(own[key].shape)
         grown[:, :state[key].shape[1]] = state[key].float()
         state = {**{k: v for k, v in own.items() if k.startswith("local.")}, **state, key: grown}

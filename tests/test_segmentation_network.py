@@ -83,6 +83,10 @@ def test_a_checkpoint_without_local_geometry_starts_a_network_with_it_unchanged(
     for key in a:
         torch.testing.assert_close(a[key], b[key])
     assert grown.local.mlp.layers[0].weight.abs().sum() > 0  # the branch itself is not zero: it can learn
+    wide = PartSegNet(tiny_config(num_classes=10, fp_widths=([16], [12], [16])))
+    save_checkpoint(tmp_path / "wide.pt", checkpoint_dict(wide, wide.config.to_dict()))
+    with pytest.raises(ValueError, match="other widths"):
+        initial_weights(PartSegNet(tiny_config(num_classes=10, local_k=6)), str(tmp_path / "wide.pt"))
 
 
 def test_eval_mode_folds_batch_norm_into_linear_with_the_same_result():
