@@ -245,26 +245,33 @@ class PartSegmenter:
     def semantic_probabilities(self, points: np.ndarray, seed: int = 0) -> np.ndarray:
         """points: (N, 3) -> (N, C) ``SegmentationResult.semantic_prob``, without the instances
         and the hierarchy (steps 1-3 alone: what ``segmentation.calibrate`` fits to)."""
-        point_sems = self._network(points, seed)[5]  # (P, N, C+1)
+        net_points, _, _ = self._normalised(points)
+        point_sems, *_ = self.predict(net_points, self._subsamples(len(net_points), seed))  # (P, N, C+1), ...
         return point_sems.mean(axis=0)[:, 1:]
 
-    def _network(self, points: np.ndarray, seed: int):
-        """Steps 1-3: points (N, 3) -> (float64 points, normalised (N, 3), centre (3,), scale,
-        subsamples (P, n), then ``predict``'s four outputs)."""
+    @staticmethod
+    def _normalised(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Step 1 on checked points (N, 3) -> (normalised float32 (N, 3), centre (3,), scale)."""
         points = np.asarray(points, dtype=np.float64)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
             raise ValueError(f"expected an (N, 3) array of points with N >= 1, got shape {points.shape}")
         if not np.isfinite(points).all():
             raise ValueError("points hold NaN or infinite coordinates")
-        net_points, centre, scale = normalize_points(points)  # float32 for the network
+        return normalize_points(points)
+
+    def _subsamples(self, count: int, seed: int) -> np.ndarray:
+        """Step 2: (passes, n) indices, seeded."""
         rng = np.random.default_rng(seed)
-        subs = np.stack([self._subsample(len(points), rng) for _ in range(self.passes)])
-        return (points, (points - centre) / scale, centre, scale, subs) + self.predict(net_points, subs)
+        return np.stack([self._subsample(count, rng) for _ in range(self.passes)])
 
     def segment(self, points: np.ndarray, seed: int = 0) -> SegmentationResult:
         """points: (N, 3), any count and scale, y up -> ``SegmentationResult``."""
-        # 1-3. normalise (float64 for the boxes), subsample, network on all passes in one batch
-        points, norm, centre, scale, subs, point_sems, sem_prob, mask_prob, conf = self._network(points, seed)
+        # 1-3. normalise, subsample, network on all passes in one batch
+        net_points, centre, scale = self._normalised(points)  # float32 for the network
+        points = np.asarray(points, dtype=np.float64)
+        norm = (points - centre) / scale  # float64 for the boxes
+        subs = self._subsamples(len(points), seed)
+        point_sems, sem_prob, mask_prob, conf = self.predict(net_points, subs)
         point_sem = point_sems.mean(axis=0)  # (N, C+1) the semantics of every point averaged over the passes
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
         sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])

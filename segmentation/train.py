@@ -85,7 +85,7 @@ def initial_weights(model, checkpoint: str) -> None:
     """Load ``checkpoint`` into ``model``. A checkpoint without the local geometry also starts a
     network with one: the branch keeps its fresh weights and FP1's first layer gets zero weights on
     its inputs, so the network starts out computing what the checkpoint's does. ValueError for
-other widths."""
+    other widths."""
     from structedit.pretrained import load_checkpoint
 
     from .segmenter import load_weights, resolve_weights
