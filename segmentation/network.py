@@ -28,12 +28,6 @@ widths [32, 32], grown from the network without them (``segmentation.train --ini
 FP1 weights on the new inputs start at zero) and fine-tuned: on 150 validation clouds mIoU 0.937 ->
 0.942, mAP 0.966 -> 0.971.
 
-With ``edge_k`` > 0, an edge convolution (``EdgeConv``, DGCNN's) refines FP1's output by the
-features of the point's ``edge_k`` nearest input points (the same neighbours as the local
-geometry's): a point at a junction sees not only the shape around it but what its neighbours on
-either side were taken for. Its last map starts at zero (``segmentation.train --init --edge-k``
-grows it into a trained network without changing its outputs).
-
 SA1 takes the neighbours' coordinates as features besides their offsets; the centres' positions in
 the normalised frame (y up) also join the skip features of FP3 and FP2: which of two alike bars is
 the back frame's top one, or an arm's support rather than a leg, depends on where the bar is in
@@ -53,7 +47,7 @@ from dataclasses import asdict, dataclass, field, replace
 import torch
 from torch import nn
 
-from .pointnet2 import EdgeConv, FeaturePropagation, GlobalAbstraction, LocalGeometry, SetAbstraction, SharedMLP, knn
+from .pointnet2 import FeaturePropagation, GlobalAbstraction, LocalGeometry, SetAbstraction, SharedMLP
 
 QUERY_CHUNK = 8192  # query points per feature propagation (bounds its (B, chunk, features) tensors)
 
@@ -75,8 +69,6 @@ class SegmenterConfig:
     local_k: int = 0  # neighbours of each point's local geometry, an FP1 skip (0: none, xyz alone)
     local_radius: float = 0.025  # its offset normalisation
     local_widths: list[int] = field(default_factory=lambda: [32, 32])
-    edge_k: int = 0  # neighbours of the edge convolution after FP1 (0: none)
-    edge_width: int = 32  # its hidden width
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -110,7 +102,6 @@ class PartSegNet(nn.Module):
         local_channels = self.local.out_channels if self.local else 0
         self.fp1 = FeaturePropagation(self.fp2.out_channels, 3 + local_channels, c.fp_widths[2])  # skip: xyz (+ local)
         width = self.fp1.out_channels
-        self.edge = EdgeConv(c.edge_k, c.local_radius, width, c.edge_width) if c.edge_k else None
         self.sem_head = nn.Sequential(SharedMLP([width, c.head_width]), nn.Linear(c.head_width, c.num_classes + 1))
         self.mask_head = nn.Sequential(SharedMLP([width, c.head_width]), nn.Linear(c.head_width, c.num_masks + 1))
         self.conf_head = nn.Sequential(SharedMLP([self.glob.out_channels, c.head_width]),
@@ -126,30 +117,19 @@ class PartSegNet(nn.Module):
         h2 = self.fp3(xyz2, None, g, f2)  # (B, 128, 256)
         return xyz1, self.fp2(xyz1, xyz2, h2, f1), g  # ..., (B, 512, 128), (B, 512)
 
-    def point_features(self, cloud: torch.Tensor, xyz1: torch.Tensor, h1: torch.Tensor,
-                       extra: torch.Tensor | None = None) -> torch.Tensor:
-        """The last feature propagation (and ``edge``) at the encoded clouds' points (B, N, 3)
-        and at points the network did not see, extra (B, E, 3), QUERY_CHUNK at a time -> (B, N + E,
-        96). Each point's features depend on its position and, with ``local_k`` or ``edge_k``, on
-        its nearest points of ``cloud`` alone, not on the other extra points."""
-        queries = cloud if extra is None else torch.cat([cloud, extra], dim=1)
-        chunks = queries.split(QUERY_CHUNK, dim=1)
-        k = max(self.config.local_k, self.config.edge_k)
-        nbrs = [knn(q, cloud, k)[1] if k else None for q in chunks]  # (B, chunk, k) nearest cloud points
+    def point_features(self, cloud: torch.Tensor, xyz1: torch.Tensor, h1: torch.Tensor, xyz: torch.Tensor) -> torch.Tensor:
+        """The last feature propagation at any points xyz (B, Q, 3) of the encoded clouds (B, N, 3),
+        seen by the network or not, QUERY_CHUNK at a time -> (B, Q, 96); each point's features
+        depend on its position alone (and with ``local_k`` on its nearest points of ``cloud``)."""
+        def skip(q: torch.Tensor) -> torch.Tensor:
+            return torch.cat([q, self.local(q, cloud)], dim=-1) if self.local else q
 
-        def skip(q: torch.Tensor, nbr: torch.Tensor | None) -> torch.Tensor:
-            return torch.cat([q, self.local(q, cloud, nbr)], dim=-1) if self.local else q
-
-        feats = [self.fp1(q, xyz1, h1, skip(q, nbr)) for q, nbr in zip(chunks, nbrs)]
-        if self.edge:
-            cloud_feats = torch.cat(feats, dim=1)[:, :cloud.shape[1]]  # (B, N, 96)
-            feats = [self.edge(q, f, cloud, cloud_feats, nbr) for q, f, nbr in zip(chunks, feats, nbrs)]
-        return torch.cat(feats, dim=1)
+        return torch.cat([self.fp1(q, xyz1, h1, skip(q)) for q in xyz.split(QUERY_CHUNK, dim=1)], dim=1)
 
     def forward(self, points: torch.Tensor) -> dict[str, torch.Tensor]:
         """points (B, N, 3) in random order -> the three heads' outputs on those points."""
         xyz1, h1, g = self.encode(points)
-        h0 = self.point_features(points, xyz1, h1)  # (B, N, 96)
+        h0 = self.point_features(points, xyz1, h1, points)  # (B, N, 96)
         return {
             "sem_logits": self.sem_head(h0),  # (B, N, C+1)
             "mask_logits": self.mask_head(h0),  # (B, N, K+1)

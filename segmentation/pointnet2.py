@@ -127,49 +127,11 @@ class LocalGeometry(nn.Module):
         self.mlp = SharedMLP([3] + widths)
         self.out_channels = widths[-1]
 
-    def forward(self, query: torch.Tensor, cloud: torch.Tensor, nbr: torch.Tensor) -> torch.Tensor:
-        """query: (B, Q, 3), cloud: (B, N, 3), nbr: (B, Q, >= k) indices of each query's nearest
-        cloud points, nearest first (``knn``) -> (B, Q, C')."""
-        offsets = (gather(cloud, nbr[..., :self.k]) - query[:, :, None, :]) / self.radius  # (B, Q, k, 3)
-        return self.mlp(offsets).amax(dim=2)
-
-
-class EdgeConv(nn.Module):
-    """Point features refined by those of the ``k`` nearest cloud points (DGCNN's edge convolution
-    at the finest scale): per neighbour, ReLU(BatchNorm(A (f_j - f_i) + B offset / ``radius``)),
-    max-pooled over the neighbours, a linear map back to the feature width, added to f_i. A is
-    applied to each point's features once, before the gather, not to every (point, neighbour) pair.
-    The last map starts at zero, so a network grown with this block starts out computing what it
-    did without it."""
-
-    def __init__(self, k: int, radius: float, channels: int, width: int):
-        super().__init__()
-        self.k, self.radius = k, radius
-        self.features = nn.Linear(channels, width, bias=False)
-        self.offsets = nn.Linear(3, width, bias=False)
-        self.norm = nn.BatchNorm1d(width)
-        self.out = nn.Linear(width, channels)
-        nn.init.zeros_(self.out.weight), nn.init.zeros_(self.out.bias)
-
-    def forward(self, query: torch.Tensor, feats: torch.Tensor, cloud: torch.Tensor, cloud_feats: torch.Tensor,
-                nbr: torch.Tensor) -> torch.Tensor:
-        """query: (B, Q, 3) with features feats (B, Q, F); cloud: (B, N, 3) with cloud_feats (B, N, F);
-        nbr: (B, Q, >= k) nearest cloud points, nearest first -> refined features (B, Q, F). In eval
-        mode the BatchNorm is folded into A and B."""
-        nbr = nbr[..., :self.k]
+    def forward(self, query: torch.Tensor, cloud: torch.Tensor) -> torch.Tensor:
+        """query: (B, Q, 3), cloud: (B, N, 3) -> (B, Q, C')."""
+        _, nbr = knn(query, cloud, self.k)  # (B, Q, k)
         offsets = (gather(cloud, nbr) - query[:, :, None, :]) / self.radius  # (B, Q, k, 3)
-        if self.training:
-            scale, shift = None, 0.0
-            a, b = self.features.weight, self.offsets.weight
-        else:
-            scale = self.norm.weight * torch.rsqrt(self.norm.running_var + self.norm.eps)  # (W,)
-            shift = self.norm.bias - self.norm.running_mean * scale
-            a, b = self.features.weight * scale[:, None], self.offsets.weight * scale[:, None]
-        own = feats @ a.t() - shift  # (B, Q, W)
-        h = gather(cloud_feats @ a.t(), nbr) - own[:, :, None, :] + offsets @ b.t()  # (B, Q, k, W)
-        if self.training:
-            h = self.norm(h.reshape(-1, h.shape[-1])).reshape(h.shape)
-        return feats + self.out(h.relu_().amax(dim=2))
+        return self.mlp(offsets).amax(dim=2)
 
 
 class GlobalAbstraction(nn.Module):

@@ -16,9 +16,8 @@
    thread; with the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8;
    mirrored or yawed passes gave the same as plain ones, within 0.001; the bundled network with
    its local geometry: 0.941 / 0.942 for 3 / 4 passes, segmentation of 10k points about 0.4 / 0.55 s
-   on one thread, so ``EditPipeline`` runs 3); a point's local geometry and edge convolution
-   (``PartSegNet``) take its nearest points of the pass's subsample, seen or not itself (the
-   subsample's features come first, the other points' after them: ``predict``); the instances
+   on one thread, so ``EditPipeline`` runs 3); a point's local geometry (``PartSegNet``) comes from
+   its nearest points of the pass's subsample, seen or not itself; the instances
    come from the first pass alone (with the averaged semantics they got worse: more spurious
    fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
@@ -228,23 +227,20 @@ class PartSegmenter:
                                               class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32)))
 
     @torch.no_grad()
-    def predict(self, points: np.ndarray, subs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """points: (N, 3) one normalised cloud; subs: (P, n) indices of P subsamples of it, run as one
+    def predict(self, points: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """points: (N, 3) one normalised cloud; first: (P, n) indices of P subsamples of it, run as one
         batch -> for every point the semantic probabilities of each pass (P, N, C+1); for the first
         subsample's points its semantic probabilities (n, C+1), mask probabilities (n, K+1) and
         the mask confidences (K,). Each head runs only where its output is used."""
-        cloud, n = torch.as_tensor(points, dtype=torch.float32), subs.shape[1]
-        unseen = np.stack([np.setdiff1d(np.arange(len(points)), row) for row in subs])  # (P, N - n), or (P, 0)
-        order = torch.as_tensor(np.concatenate([subs, unseen], axis=1))  # (P, n + R): the points of feats' rows
-        seen = cloud[order[:, :n]]  # (P, n, 3)
+        cloud = torch.as_tensor(points, dtype=torch.float32)
+        seen = cloud[torch.as_tensor(first)]  # (P, n, 3)
         xyz1, h1, g = self.model.encode(seen)
-        feats = self.model.point_features(seen, xyz1, h1, cloud[order[:, n:]])  # (P, n + R, F)
-        sems = self.model.sem_head(feats).softmax(-1)  # (P, n + R, C+1)
-        point_sems = sems.new_empty(len(subs), len(points), sems.shape[-1])
-        point_sems.scatter_(1, order[..., None].expand_as(sems), sems)  # (P, N, C+1); a repeated point's copies agree
-        mask_prob = self.model.mask_head(feats[0, :n]).softmax(-1)  # (n, K+1)
+        feats = self.model.point_features(seen, xyz1, h1, cloud.expand(len(first), -1, -1))  # (P, N, F)
+        point_sems = self.model.sem_head(feats).softmax(-1)  # (P, N, C+1)
+        sub = torch.as_tensor(first[0])
+        mask_prob = self.model.mask_head(feats[0, sub]).softmax(-1)  # (n, K+1)
         conf = torch.sigmoid(self.model.conf_head(g[:1]))[0]  # (K,)
-        return point_sems.numpy(), sems[0, :n].numpy(), mask_prob.numpy(), conf.numpy()
+        return point_sems.numpy(), point_sems[0, sub].numpy(), mask_prob.numpy(), conf.numpy()
 
     def semantic_probabilities(self, points: np.ndarray, seed: int = 0) -> np.ndarray:
         """points: (N, 3) -> (N, C) ``SegmentationResult.semantic_prob``, without the instances

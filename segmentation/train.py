@@ -12,8 +12,7 @@ geometry, ``--init <those weights> --local-k 16`` and the same sizes, ``--steps 
 ``--init WEIGHTS`` fine-tunes other weights of the same widths, also at other ``--points`` /
 ``--centres`` / ``--k`` (a fine-tune at 4,096 points with 32 / 16 neighbours did better on synthetic
 clouds and much worse on the real chair: benchmarks/RESULTS.md), or the same widths without the
-local geometry or the edge convolution into a network with ``--local-k`` / ``--edge-k``
-(``initial_weights``).
+local geometry into a network with ``--local-k`` (``initial_weights``).
 
 Every step draws ``--batch`` training shapes and samples a fresh randomised cloud of each
 (``clouds.make_cloud`` with a small anisotropic stretch on top of the evaluation randomisation,
@@ -60,11 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="neighbours per centre of the two set abstractions (default 16 16)")
     p.add_argument("--local-k", type=int, default=0,
                    help="neighbours of each point's local geometry, an FP1 input (default 0: none)")
-    p.add_argument("--edge-k", type=int, default=0,
-                   help="neighbours of the edge convolution after FP1 (default 0: none)")
     p.add_argument("--init", default=None,
                    help="start from these weights (a checkpoint of the same widths, or the same without "
-                        "the local geometry or the edge convolution; fresh optimizer)")
+                        "the local geometry; fresh optimizer)")
     p.add_argument("--part-balance", type=float, default=0.0,
                    help="chance that a training cloud has the same expected point count per part")
     p.add_argument("--seed", type=int, default=0)
@@ -85,10 +82,9 @@ def tiny_config(**overrides):
 
 
 def initial_weights(model, checkpoint: str) -> None:
-    """Load ``checkpoint`` into ``model``. A checkpoint without the local geometry or the edge
-    convolution also starts a network with them: a missing branch keeps its fresh weights, FP1's
-    first layer gets zero weights on the local geometry's inputs and the edge convolution's last
-    map is zero, so the network starts out computing what the checkpoint's does. ValueError for
+    """Load ``checkpoint`` into ``model``. A checkpoint without the local geometry also starts a
+    network with one: the branch keeps its fresh weights and FP1's first layer gets zero weights on
+    its inputs, so the network starts out computing what the checkpoint's does. ValueError for
     other widths."""
     from structedit.pretrained import load_checkpoint
 
@@ -102,8 +98,6 @@ def initial_weights(model, checkpoint: str) -> None:
         grown = own[key].new_zeros(own[key].shape)
         grown[:, :state[key].shape[1]] = state[key].float()
         state = {**{k: v for k, v in own.items() if k.startswith("local.")}, **state, key: grown}
-    if model.edge is not None and not any(k.startswith("edge.") for k in state):
-        state = {**{k: v for k, v in own.items() if k.startswith("edge.")}, **state}
     load_weights(model, {**data, "model": state})
 
 
@@ -138,9 +132,8 @@ def main(argv: Sequence[str]) -> int:
     from .losses import segmentation_losses
     from .network import PartSegNet, SegmenterConfig
 
-    if args.steps < 1 or args.batch < 1 or args.points < 16 or min(args.local_k, args.edge_k) < 0:
-        raise ValueError("--steps and --batch must be positive, --points at least 16, --local-k and --edge-k "
-                         "not negative")
+    if args.steps < 1 or args.batch < 1 or args.points < 16 or args.local_k < 0:
+        raise ValueError("--steps and --batch must be positive, --points at least 16 and --local-k not negative")
     if not 0 <= args.part_balance <= 1:
         raise ValueError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
     torch.set_num_threads(args.threads)
@@ -150,8 +143,7 @@ def main(argv: Sequence[str]) -> int:
     if not entries:
         raise ValueError(f"{args.data}: the train split is empty")
     n_classes = len(leaf_classes(dataset.taxonomy))
-    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, local_k=args.local_k,
-                                                                 edge_k=args.edge_k)
+    config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, local_k=args.local_k)
     config = config.resized(args.points, args.centres, args.k)
     model = PartSegNet(config)
     if args.init:

@@ -32,69 +32,50 @@ def test_network_output_shapes():
     assert out["conf"].shape == (3, 24) and ((out["conf"] > 0) & (out["conf"] < 1)).all()
 
 
-@pytest.mark.parametrize("local_k, edge_k", [(0, 0), (6, 0), (6, 4)])
-def test_point_features_of_any_point_depend_on_its_position_alone(monkeypatch, local_k, edge_k):
+@pytest.mark.parametrize("local_k", [0, 6])
+def test_point_features_of_any_point_depend_on_its_position_alone(monkeypatch, local_k):
     import segmentation.network as network
 
-    net = PartSegNet(tiny_config(num_classes=10, local_k=local_k, edge_k=edge_k)).eval()
-    assert (net.local is None) == (local_k == 0) and (net.edge is None) == (edge_k == 0)
-    if net.edge:
-        torch.nn.init.normal_(net.edge.out.weight)  # a trained edge convolution changes the features
+    net = PartSegNet(tiny_config(num_classes=10, local_k=local_k)).eval()
+    assert (net.local is None) == (local_k == 0)
     points = torch.rand(2, 128, 3)
-    extra = torch.cat([points[:, :40], torch.rand(2, 30, 3)], dim=1)  # (2, 70, 3)
+    query = torch.cat([points[:, :40], torch.rand(2, 30, 3)], dim=1)  # (2, 70, 3)
     monkeypatch.setattr(network, "QUERY_CHUNK", 16)  # several chunks
     with torch.no_grad():
         xyz1, h1, _ = net.encode(points)
-        feats = net.point_features(points, xyz1, h1, extra)
-        alone = net.point_features(points, xyz1, h1, extra[:, 40:])
+        feats = net.point_features(points, xyz1, h1, query)
+        alone = net.point_features(points, xyz1, h1, query[:, 40:])
         sem = net(points)["sem_logits"]
-    assert feats.shape == (2, 198, net.fp1.out_channels)
-    torch.testing.assert_close(net.sem_head(feats[:, :128]), sem)  # the input's own points
-    torch.testing.assert_close(feats[:, 128:168], feats[:, :40])  # a point's features where it is
-    torch.testing.assert_close(feats[:, 168:], alone[:, 128:])  # each extra point independent of the others
-    assert not torch.allclose(feats[:, 168:169], feats[:, 169:170])
+    assert feats.shape == (2, 70, net.fp1.out_channels)
+    torch.testing.assert_close(net.sem_head(feats[:, :40]), sem[:, :40])  # the input's own points
+    torch.testing.assert_close(feats[:, 40:], alone)  # each query point independent of the others
+    assert not torch.allclose(feats[:, 40:41], feats[:, 41:42])
 
 
-def test_local_geometry_and_edge_convolution_see_the_nearest_points_alone():
-    from segmentation.pointnet2 import EdgeConv, LocalGeometry
+def test_local_geometry_sees_the_nearest_points_alone():
+    from segmentation.pointnet2 import LocalGeometry
 
     torch.manual_seed(0)
-    local, edge = LocalGeometry(4, 0.1, [8, 8]).eval(), EdgeConv(4, 0.1, 6, 8).eval()
-    torch.nn.init.normal_(edge.out.weight)
-    cloud, feats = torch.rand(1, 60, 3), torch.randn(1, 60, 6)
+    local = LocalGeometry(4, 0.1, [8, 8]).eval()
+    cloud = torch.rand(1, 60, 3)
     query = cloud[:, :5]
-    nbr = knn(query, cloud, 4)[1]
-    far, far_feats = cloud + 5.0, feats + 3.0  # every other point moved away, its features changed
-    near = nbr.unique()
-    far[0, near], far_feats[0, near] = cloud[0, near], feats[0, near]
+    near = torch.cdist(query, cloud).topk(4, largest=False).indices.unique()  # each query's 4 nearest
+    far = cloud + 5.0  # every other point moved away
+    far[0, near] = cloud[0, near]
     with torch.no_grad():
-        torch.testing.assert_close(local(query, cloud, nbr), local(query, far, nbr))
-        assert not torch.allclose(local(query, cloud, nbr), local(query + 0.05, cloud, nbr))  # offsets matter
-        own = edge(query, feats[:, :5], cloud, feats, nbr)
-        torch.testing.assert_close(own, edge(query, feats[:, :5], far, far_feats, nbr))
-        moved = feats.clone()
-        moved[0, nbr[0, 0, 1]] += 1.0  # a neighbour's features matter
-        assert not torch.allclose(own[:, 0], edge(query, feats[:, :5], cloud, moved, nbr)[:, 0])
-        # eval mode folds the batch norm into the linear maps: the same as applying it
-        edge.norm.running_mean.uniform_(-1, 1), edge.norm.running_var.uniform_(0.5, 2), edge.norm.bias.data.uniform_(-1, 1)
-        pre = (gather(edge.features(feats), nbr) - edge.features(feats[:, :5])[:, :, None]
-               + edge.offsets((gather(cloud, nbr) - query[:, :, None]) / 0.1))  # (1, 5, 4, 8)
-        expected = feats[:, :5] + edge.out(edge.norm(pre.reshape(-1, 8)).reshape(pre.shape).relu().amax(dim=2))
-        torch.testing.assert_close(edge(query, feats[:, :5], cloud, feats, nbr), expected)
+        torch.testing.assert_close(local(query, cloud), local(query, far))
+        assert not torch.allclose(local(query, cloud), local(query + 0.05, cloud))  # offsets matter
 
 
-@pytest.mark.parametrize("start, branches", [({}, {"local_k": 6}), ({}, {"local_k": 6, "edge_k": 4}),
-                                             ({"local_k": 6}, {"local_k": 6, "edge_k": 4})])
-def test_a_checkpoint_without_local_geometry_or_edge_convolution_starts_a_network_with_them_unchanged(
-        tmp_path, start, branches):
+def test_a_checkpoint_without_local_geometry_starts_a_network_with_it_unchanged(tmp_path):
     from segmentation.train import initial_weights
     from structedit.pretrained import checkpoint_dict, save_checkpoint
 
     torch.manual_seed(0)
-    plain = PartSegNet(tiny_config(num_classes=10, **start))
+    plain = PartSegNet(tiny_config(num_classes=10))
     plain.train()(torch.rand(2, 128, 3))  # batch-norm statistics away from the defaults
     save_checkpoint(tmp_path / "plain.pt", checkpoint_dict(plain.eval(), plain.config.to_dict()))
-    grown = PartSegNet(tiny_config(num_classes=10, **branches))
+    grown = PartSegNet(tiny_config(num_classes=10, local_k=6))
     initial_weights(grown, str(tmp_path / "plain.pt"))
     points = torch.rand(2, 128, 3)
     with torch.no_grad():
@@ -102,12 +83,10 @@ def test_a_checkpoint_without_local_geometry_or_edge_convolution_starts_a_networ
     for key in a:
         torch.testing.assert_close(a[key], b[key])
     assert grown.local.mlp.layers[0].weight.abs().sum() > 0  # the branch itself is not zero: it can learn
-    if grown.edge:
-        assert grown.edge.features.weight.abs().sum() > 0 and not grown.edge.out.weight.any()
     wide = PartSegNet(tiny_config(num_classes=10, fp_widths=([16], [12], [16])))
     save_checkpoint(tmp_path / "wide.pt", checkpoint_dict(wide, wide.config.to_dict()))
     with pytest.raises(ValueError, match="other widths"):
-        initial_weights(PartSegNet(tiny_config(num_classes=10, **branches)), str(tmp_path / "wide.pt"))
+        initial_weights(PartSegNet(tiny_config(num_classes=10, local_k=6)), str(tmp_path / "wide.pt"))
 
 
 def test_eval_mode_folds_batch_norm_into_linear_with_the_same_result():

@@ -64,30 +64,6 @@ def test_a_small_cloud_is_fed_whole_and_repeated_only_up_to_the_first_centres(ti
     assert len(few) == centres and set(few) == set(range(centres // 2))
 
 
-@pytest.mark.parametrize("count", [700, 200, 20])  # more points than a pass sees, fewer, fewer than the centres
-def test_predict_gives_every_point_the_semantics_of_its_own_position(count):
-    import torch
-
-    from segmentation.network import PartSegNet
-    from segmentation.train import tiny_config
-
-    torch.manual_seed(0)
-    net = PartSegNet(tiny_config(n_points=256, local_k=6, edge_k=4)).eval()
-    torch.nn.init.normal_(net.edge.out.weight)
-    segmenter = PartSegmenter(net, passes=2)
-    points = make_cloud(chair(), np.random.default_rng(0), CloudConfig(n_points=700)).points[:count].astype(np.float32)
-    subs = segmenter._subsamples(count, seed=3)
-    point_sems, sem_prob, _, _ = segmenter.predict(points, subs)
-    assert point_sems.shape == (2, count, net.config.num_classes + 1)
-    with torch.no_grad():
-        for p, sub in enumerate(subs):
-            seen = torch.as_tensor(points[sub])[None]
-            xyz1, h1, _ = net.encode(seen)
-            feats = net.point_features(seen, xyz1, h1, torch.as_tensor(points)[None])[0, len(sub):]
-            np.testing.assert_allclose(point_sems[p], net.sem_head(feats).softmax(-1).numpy(), atol=1e-5)
-    np.testing.assert_allclose(sem_prob, point_sems[0, subs[0]], atol=1e-6)
-
-
 def test_segment_rejects_bad_points(tiny_segmenter):
     with pytest.raises(ValueError, match=r"\(N, 3\)"):
         tiny_segmenter.segment(np.zeros((0, 3)))
@@ -150,11 +126,10 @@ def test_train_and_evaluate_commands(tmp_path):
     # ... and to a network with the local geometry: the shared weights carry over, FP1's new inputs start at 0
     local = tmp_path / "local"
     assert train(["--data", str(data), "--out", str(local), "--batch", "2", "--points", "128", "--tiny", "--steps", "1",
-                  "--init", str(run / "segmenter.pt"), "--local-k", "5", "--edge-k", "4", "--lr", "0"]) == 0
+                  "--init", str(run / "segmenter.pt"), "--local-k", "5", "--lr", "0"]) == 0
     local_state = torch.load(local / "segmenter.pt", weights_only=True)
     first = "fp1.mlp.layers.0.weight"
     assert local_state["config"]["local_k"] == 5 and any(k.startswith("local.") for k in local_state["model"])
-    assert local_state["config"]["edge_k"] == 4 and not local_state["model"]["edge.out.weight"].any()
     assert all(torch.equal(start["model"][k], local_state["model"][k]) for k in weights if k != first)
     old_columns = start["model"][first].shape[1]
     assert torch.equal(local_state["model"][first][:, :old_columns], start["model"][first])
