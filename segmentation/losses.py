@@ -1,9 +1,6 @@
 """The training losses of PartNet's detection-by-segmentation (reference §C.1), as a named dict.
 
-- ``sem``: per-point cross-entropy over C + 1 classes (0 = other); with ``hard_weight`` g > 0 a
-  weighted mean with the detached weights (1 - p_true)^g (focal loss's modulation, normalised so
-  that the weights average 1): the ambiguous points where parts meet, where nearly all wrong
-  labels lie, get the gradient that the points in the middle of a part no longer need.
+- ``sem``: per-point cross-entropy over C + 1 classes (0 = other).
 - ``ins``: -mean soft IoU of the Hungarian-matched (prediction, ground truth) mask pairs; the
   matching runs in scipy on the detached 1 - IoU costs.
 - ``other``: -soft IoU of the "other" mask with the ground-truth unlabelled points.
@@ -39,20 +36,10 @@ def gt_masks(instance: torch.Tensor, max_instances: int) -> tuple[torch.Tensor, 
     return masks, masks.sum(-1) > 0
 
 
-def semantic_loss(logits: torch.Tensor, semantic: torch.Tensor, hard_weight: float = 0.0) -> torch.Tensor:
-    """logits: (B, N, C+1), semantic: (B, N) -> the (weighted) mean cross-entropy (module docstring)."""
-    ce = F.cross_entropy(logits.flatten(0, 1), semantic.flatten(), reduction="none")  # (B*N,)
-    if hard_weight <= 0:
-        return ce.mean()
-    weight = (1 - torch.exp(-ce.detach())).pow(hard_weight)  # (1 - p_true)^g
-    return (weight * ce).sum() / weight.sum().clamp_min(EPS)
-
-
 def segmentation_losses(out: dict[str, torch.Tensor], semantic: torch.Tensor,
-                        instance: torch.Tensor, hard_weight: float = 0.0) -> dict[str, torch.Tensor]:
+                        instance: torch.Tensor) -> dict[str, torch.Tensor]:
     """out: the network's outputs for B clouds of N points; semantic: (B, N) class ids (0 = other);
-    instance: (B, N) ids (-1 = other); hard_weight: ``sem``'s exponent g. Returns the named terms
-    and ``total``."""
+    instance: (B, N) ids (-1 = other). Returns the named terms and ``total``."""
     mask_logits = out["mask_logits"]  # (B, N, K+1)
     k = mask_logits.shape[-1] - 1
     prob = mask_logits.softmax(dim=-1).transpose(1, 2)  # (B, K+1, N)
@@ -81,7 +68,7 @@ def segmentation_losses(out: dict[str, torch.Tensor], semantic: torch.Tensor,
     pos = conf_target > 0.1
     conf = sum(err[m].mean() for m in (pos, ~pos) if m.any())
     terms = {
-        "sem": semantic_loss(out["sem_logits"], semantic, hard_weight),
+        "sem": F.cross_entropy(out["sem_logits"].flatten(0, 1), semantic.flatten()),
         "ins": ins,
         "other": other,
         "l21": l21,

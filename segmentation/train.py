@@ -64,8 +64,6 @@ def build_parser() -> argparse.ArgumentParser:
                         "the local geometry; fresh optimizer)")
     p.add_argument("--part-balance", type=float, default=0.0,
                    help="chance that a training cloud has the same expected point count per part")
-    p.add_argument("--hard-weight", type=float, default=0.0,
-                   help="exponent g of the semantic loss's weights (1 - p_true)^g (default 0: plain cross-entropy)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--checkpoint-every", type=int, default=100)
@@ -136,8 +134,6 @@ def main(argv: Sequence[str]) -> int:
 
     if args.steps < 1 or args.batch < 1 or args.points < 16 or args.local_k < 0:
         raise ValueError("--steps and --batch must be positive, --points at least 16 and --local-k not negative")
-    if args.hard_weight < 0:
-        raise ValueError(f"--hard-weight must not be negative, got {args.hard_weight}")
     if not 0 <= args.part_balance <= 1:
         raise ValueError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
     torch.set_num_threads(args.threads)
@@ -192,8 +188,7 @@ def main(argv: Sequence[str]) -> int:
         pts, sem, ins = training_batch(dataset, entries, rng, args.batch, cloud_cfg)
         for group in optimizer.param_groups:
             group["lr"] = lr = learning_rate(step, progress(step), args.lr)
-        terms = segmentation_losses(model(torch.from_numpy(pts)), torch.from_numpy(sem), torch.from_numpy(ins),
-                                    args.hard_weight)
+        terms = segmentation_losses(model(torch.from_numpy(pts)), torch.from_numpy(sem), torch.from_numpy(ins))
         optimizer.zero_grad()
         terms["total"].backward()
         optimizer.step()

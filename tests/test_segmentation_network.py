@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import torch
 
-from segmentation.losses import WEIGHTS, gt_masks, segmentation_losses, semantic_loss, soft_iou
+from segmentation.losses import WEIGHTS, gt_masks, segmentation_losses, soft_iou
 from segmentation.network import PartSegNet, SegmenterConfig
 from segmentation.pointnet2 import SharedMLP, farthest_point_sample, gather, knn
 from segmentation.train import learning_rate, tiny_config
@@ -136,22 +136,6 @@ def test_perfect_prediction_has_minimal_mask_terms():
     assert terms["sem"].item() < 1e-4 and terms["conf"].item() < 1e-6
     total = sum(WEIGHTS[k] * terms[k] for k in WEIGHTS)
     assert torch.isclose(terms["total"], total)
-
-
-def test_hard_weight_moves_the_semantic_gradient_to_uncertain_points():
-    logits = torch.tensor([[[0.0, 6.0, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, -1.0]]], requires_grad=True)  # (1, 3, 3)
-    sem = torch.tensor([[1, 1, 2]])  # point 0 sure and right, 1 unsure, 2 wrong
-    plain = semantic_loss(logits, sem)
-    assert torch.isclose(plain, torch.nn.functional.cross_entropy(logits[0], sem[0]))
-    ce = torch.nn.functional.cross_entropy(logits[0], sem[0], reduction="none").detach()
-    weight = (1 - torch.exp(-ce)) ** 2
-    hard = semantic_loss(logits, sem, hard_weight=2.0)
-    assert torch.isclose(hard, (weight * ce).sum() / weight.sum()) and hard > plain
-    grad_plain, = torch.autograd.grad(plain, logits)
-    grad_hard, = torch.autograd.grad(hard, logits)
-    share = lambda g: g[0].norm(dim=1) / g[0].norm(dim=1).sum()  # noqa: E731
-    assert share(grad_hard)[0] < 0.1 * share(grad_plain)[0]  # the sure point hardly counts any more
-    assert share(grad_hard)[2] > share(grad_plain)[2]
 
 
 def test_loss_decreases_on_a_tiny_batch():

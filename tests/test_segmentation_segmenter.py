@@ -108,7 +108,7 @@ def test_train_and_evaluate_commands(tmp_path):
     run = tmp_path / "run"
     common = ["--data", str(data), "--out", str(run), "--batch", "2", "--points", "128", "--tiny"]
     assert train(common + ["--steps", "2", "--checkpoint-every", "1"]) == 0
-    assert train(common + ["--steps", "3", "--resume", "--hard-weight", "1"]) == 0
+    assert train(common + ["--steps", "3", "--resume"]) == 0
     import torch
 
     assert torch.load(run / "last.pt", weights_only=True)["step"] == 3
@@ -136,8 +136,6 @@ def test_train_and_evaluate_commands(tmp_path):
     assert not local_state["model"][first][:, old_columns:].any()
     with pytest.raises(ValueError, match="part-balance"):
         train(["--data", str(data), "--out", str(tmp_path / "pb"), "--part-balance", "40"])
-    with pytest.raises(ValueError, match="hard-weight"):
-        train(["--data", str(data), "--out", str(tmp_path / "hw"), "--hard-weight", "-1"])
     with pytest.raises(ValueError, match="other widths"):
         train(["--data", str(data), "--out", str(tmp_path / "wide"), "--steps", "1", "--init", str(run / "segmenter.pt")])
     out = tmp_path / "eval.json"
