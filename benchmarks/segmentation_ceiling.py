@@ -9,9 +9,10 @@ randomisation: ``segmentation.evaluate.randomised_clouds``) and gives every poin
   overlap put nearer another part's box than their own;
 - whose true surface is nearest: the very surfaces the cloud was sampled from (each leaf's style
   and roundness, ``LabelledCloud.styles`` / ``roundness``) resampled noiseless and dense
-  (``SURFACE_SAMPLES`` points): close to the best a point-by-point classifier can do (the noise is
-  isotropic; it ignores only the density and the missing regions); what it gets wrong is mostly
-  where noise and contact leave a point truly ambiguous.
+  (``SURFACE_SAMPLES`` points, less those covered by another part, as in the clouds): close to the
+  best a point-by-point classifier can do (the noise is isotropic; it ignores only the density and
+  the missing regions); what it gets wrong is mostly where noise leaves a point near a junction
+  truly ambiguous.
 
 Semantic mIoU and mAP@0.5 (every part predicted once, confidence 1) per oracle. Appends a table
 to benchmarks/RESULTS.md.
@@ -40,7 +41,7 @@ def main() -> None:
     args = p.parse_args()
 
     from pipeline.backproject import nearest_leaf
-    from segmentation.clouds import leaf_classes, leaf_labels, sample_part_surfaces
+    from segmentation.clouds import COVER_TOLERANCE, leaf_classes, leaf_labels, sample_part_surfaces, uncovered
     from segmentation.evaluate import pick_entries, randomised_clouds
     from segmentation.metrics import InstanceAP, SemanticIoU
     from structedit.datasets import SynthDataset
@@ -53,8 +54,11 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     for _, cloud, truth in randomised_clouds(dataset, pick_entries(dataset, args.limit, args.seed), args.points, args.seed):
         leaves, leaf_cls, part_idx = leaf_labels(truth)
-        surface, surface_leaf = sample_part_surfaces(np.stack([p.box for p in leaves]), cloud.styles,
-                                                     SURFACE_SAMPLES, rng, cloud.roundness)  # already in the cloud's frame
+        boxes = np.stack([p.box for p in leaves])  # already in the cloud's frame
+        surface, surface_leaf = sample_part_surfaces(boxes, cloud.styles, SURFACE_SAMPLES, rng, cloud.roundness)
+        seen = uncovered(surface, surface_leaf, boxes, cloud.styles, cloud.roundness,
+                         COVER_TOLERANCE * cloud.transform.scale)  # the surface the cloud was sampled from
+        surface, surface_leaf = surface[seen], surface_leaf[seen]
         nearest = {"box": np.searchsorted(part_idx, nearest_leaf(truth, cloud.points)),  # (N,) leaf index
                    "surface": surface_leaf[cKDTree(surface).query(cloud.points)[1]]}
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
@@ -71,7 +75,7 @@ def main() -> None:
              for i, c in enumerate(classes)]
     note = (f"\n{args.limit} test shapes of {args.data} (the clouds of `structedit evaluate --task segment`, "
             f"{args.points} points, seed {args.seed}); each point takes the part whose true box surface, "
-            f"or whose true surface ({SURFACE_SAMPLES:,} noiseless samples of it), is nearest.")
+            f"or whose true surface ({SURFACE_SAMPLES:,} noiseless samples of it, less the covered ones), is nearest.")
     append_result("Segmentation ceiling: nearest true part box and nearest true surface", None, "\n".join(rows) + "\n" + note)
 
 

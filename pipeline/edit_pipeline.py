@@ -38,7 +38,8 @@ from .pointcloud_io import PointCloud, check_points, read_cloud
 CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
 MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliably
 SEGMENT_PASSES = 3  # network passes of the bundled segmenter here (its default 4 is for accuracy): on 150
-# validation clouds mIoU 0.9414 against 0.9423; warm ``generate`` of 10k points on one thread 0.45 s against 0.61 s
+# validation clouds mIoU 0.9610 against 0.9615; warm ``generate`` of 10k points on one thread 0.38 s (0.45 s and
+# 0.61 s for 3 and 4 passes when last compared, 2026-12-15)
 # Larger clouds are segmented from a seeded subsample of this many points (the network sees 2048
 # points anyway; the segmenter's post-processing of all points grows faster than linearly:
 # about 0.6 s at 20k points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core).

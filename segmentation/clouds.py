@@ -2,7 +2,12 @@
 
 Each leaf part becomes a surface: a plain box, a rounded box (all edges rounded) or a cylinder /
 stadium along its longest axis (both inside the part's box, so the box stays the right answer).
-All parts of one label in a shape share a style (all legs cylinders, say). Then, in order:
+All parts of one label in a shape share a style (all legs cylinders, say). Surface covered by
+another part is not sampled (``uncovered``): a leg's top face glued under the seat, and the patch of
+the seat's face under it, lie on the same spot with two labels, and no scan sees either. (Until
+2026-12-16 they were sampled: 1.4% of a test cloud's points and 39% of the bundled segmenter's
+wrong labels, a coin toss that it lost on 46% of them and the nearest-true-surface oracle on 42%;
+``CloudConfig.keep_covered`` brings them back.) Then, in order:
 non-uniform density (a random exponential density gradient; in training, sometimes the same
 expected point count per part instead of per area, as StructureNet's part-sampled clouds with
 their 1,000 points per part have), missing regions (random plane cuts
@@ -30,6 +35,7 @@ from structedit.shape import Part, Shape
 from structedit.taxonomy import Taxonomy
 
 STYLES = ("box", "rounded", "cylinder")
+COVER_TOLERANCE = 1e-4  # a surface point this close to another part's solid, or inside it, is covered
 
 
 @lru_cache(maxsize=None)
@@ -54,6 +60,7 @@ class CloudConfig:
     shift_max: float = 0.5  # translation ~ U(-shift_max, shift_max)^3
     anisotropic: float = 0.0  # per-axis stretch ~ U(1 - a, 1 + a) (training only)
     part_balance: float = 0.0  # chance of the same expected point count per part (training only)
+    keep_covered: bool = False  # also sample the surface covered by other parts (the protocol before 2026-12-16)
 
 
 @dataclass(frozen=True)
@@ -78,7 +85,8 @@ class CloudTransform:
 class LabelledCloud:
     """points (N, 3) float32; semantic, leaf, part (N,) int64; the transform from the shape's frame;
     the surface each leaf was sampled from: styles (L,) indices into ``STYLES`` and roundness (L,)
-    (``sample_part_surfaces`` resamples them, noiseless, from the leaves' boxes)."""
+    (``sample_part_surfaces`` resamples them, noiseless, from the leaves' boxes); covered (N,) bool:
+    sampled from surface that another part covers (only with ``CloudConfig.keep_covered``)."""
 
     points: np.ndarray
     semantic: np.ndarray
@@ -87,6 +95,7 @@ class LabelledCloud:
     transform: CloudTransform
     styles: np.ndarray
     roundness: np.ndarray
+    covered: np.ndarray
 
 
 def transform_shape(shape: Shape, transform: CloudTransform) -> Shape:
@@ -115,6 +124,29 @@ def leaf_labels(shape: Shape) -> tuple[list[Part], np.ndarray, np.ndarray]:
     return leaves, np.asarray(cls, dtype=np.int64), np.asarray(part_idx, dtype=np.int64)
 
 
+def _rounding(boxes: np.ndarray, styles: np.ndarray, roundness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which axes of each part's surface are rounded, and the rounding radius.
+
+    boxes: (M, 10); styles: (M,) indices into ``STYLES``; roundness: (M,) -> axes (M, 3) bool, radius (M,).
+    A rounded box rounds all three axes by ``roundness`` times its smallest half extent; a cylinder
+    rounds the two axes across its longest one by the smaller of their half extents (a stadium
+    where they differ); a box rounds none.
+    """
+    half = boxes[:, 3:6] / 2
+    axes = np.zeros((len(boxes), 3), dtype=bool)
+    radius = np.zeros(len(boxes))
+    rounded = styles == STYLES.index("rounded")
+    axes[rounded] = True
+    radius[rounded] = roundness[rounded] * half[rounded].min(axis=1)
+    cyl = np.flatnonzero(styles == STYLES.index("cylinder"))
+    long_axis = half[cyl].argmax(axis=1)
+    axes[cyl] = True
+    axes[cyl, long_axis] = False
+    cross = np.where(axes[cyl], half[cyl], np.inf)
+    radius[cyl] = cross.min(axis=1)
+    return axes, radius
+
+
 def sample_part_surfaces(boxes: np.ndarray, styles: np.ndarray, n: int, rng: np.random.Generator,
                          roundness: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Points on the shaped surfaces of the parts (each inside its box).
@@ -127,26 +159,45 @@ def sample_part_surfaces(boxes: np.ndarray, styles: np.ndarray, n: int, rng: np.
     points, idx = sample_box_surfaces(boxes, n, int(rng.integers(2**31)))
     rot = quat_to_matrix(boxes[:, 6:10])  # (M, 3, 3), columns = box axes
     local = np.einsum("nji,nj->ni", rot[idx], points - boxes[idx, :3])  # (n, 3) in the box frame
-    half = boxes[:, 3:6] / 2  # (M, 3)
     roundness = np.ones(len(boxes)) if roundness is None else np.asarray(roundness)
-    axes = np.zeros((len(boxes), 3), dtype=bool)  # which axes are rounded
-    radius = np.zeros(len(boxes))
-    rounded = styles == STYLES.index("rounded")
-    axes[rounded] = True
-    radius[rounded] = roundness[rounded] * half[rounded].min(axis=1)
-    cyl = np.flatnonzero(styles == STYLES.index("cylinder"))
-    long_axis = half[cyl].argmax(axis=1)
-    axes[cyl] = True
-    axes[cyl, long_axis] = False
-    cross = np.where(axes[cyl], half[cyl], np.inf)
-    radius[cyl] = cross.min(axis=1)
-    inner = half[idx] - radius[idx, None] * axes[idx]  # (n, 3)
+    axes, radius = _rounding(boxes, np.asarray(styles), roundness)
+    inner = boxes[idx, 3:6] / 2 - radius[idx, None] * axes[idx]  # (n, 3)
     core = np.clip(local, -inner, inner)
     offset = local - core
     norm = np.linalg.norm(offset, axis=1)
     push = norm > 1e-12
     local[push] = core[push] + radius[idx[push], None] * offset[push] / norm[push, None]
     return np.einsum("nij,nj->ni", rot[idx], local) + boxes[idx, :3], idx
+
+
+def part_sdf(points: np.ndarray, boxes: np.ndarray, styles: np.ndarray, roundness: np.ndarray) -> np.ndarray:
+    """Signed distance of each point to each part's shaped solid (negative inside).
+
+    points: (N, 3); boxes: (M, 10); styles, roundness: (M,) as in ``sample_part_surfaces`` -> (N, M).
+    """
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 10)
+    axes, radius = _rounding(boxes, np.asarray(styles), np.asarray(roundness, dtype=np.float64))
+    rot = quat_to_matrix(boxes[:, 6:10])  # (M, 3, 3)
+    local = np.abs(np.einsum("mji,nmj->nmi", rot, points[:, None] - boxes[None, :, :3]))  # (N, M, 3)
+    q = local - (boxes[:, 3:6] / 2 - radius[:, None] * axes)  # (N, M, 3) beyond the unrounded core
+    q_round = np.where(axes, q, -np.inf)  # the rounded axes collapse into one distance to the rounded core
+    round_out = np.linalg.norm(np.where(axes, np.maximum(q, 0), 0), axis=2)
+    d_round = np.where(axes.any(axis=1), round_out + np.minimum(q_round.max(axis=2), 0) - radius, -np.inf)
+    w = np.concatenate([d_round[..., None], np.where(axes, -np.inf, q)], axis=2)  # (N, M, 4)
+    return np.linalg.norm(np.maximum(w, 0), axis=2) + np.minimum(w.max(axis=2), 0)
+
+
+def uncovered(points: np.ndarray, idx: np.ndarray, boxes: np.ndarray, styles: np.ndarray,
+              roundness: np.ndarray, tolerance: float = COVER_TOLERANCE) -> np.ndarray:
+    """(N,) bool, False for surface points of part ``idx`` that lie in or on another part's solid.
+
+    points: (N, 3) noiseless surface samples; idx: (N,) their part; boxes, styles, roundness: (M,) the parts.
+    """
+    if len(boxes) < 2:
+        return np.ones(len(points), dtype=bool)
+    sdf = part_sdf(points, boxes, styles, roundness)  # (N, M)
+    sdf[np.arange(len(points)), idx] = np.inf
+    return sdf.min(axis=1) > tolerance
 
 
 def _missing_mask(points: np.ndarray, rng: np.random.Generator, cfg: CloudConfig) -> np.ndarray:
@@ -175,14 +226,17 @@ def make_cloud(shape: Shape, rng: np.random.Generator, cfg: CloudConfig = CloudC
     n_out = int(round(rng.uniform(0, cfg.outlier_max_fraction) * n))
     roundness = rng.uniform(0.3, 1.0, len(boxes))
     pool, idx = sample_part_surfaces(boxes, styles, 3 * n, rng, roundness)
+    covered = ~uncovered(pool, idx, boxes, styles, roundness)
+    if not cfg.keep_covered:
+        pool, idx, covered = pool[~covered], idx[~covered], covered[~covered]
     keep = _missing_mask(pool, rng, cfg)
-    pool, idx = pool[keep], idx[keep]
+    pool, idx, covered = pool[keep], idx[keep], covered[keep]
     v = rng.normal(size=3)
     weight = np.exp(rng.uniform(0, cfg.density) * pool @ (v / np.linalg.norm(v)))
     if cfg.part_balance > 0 and rng.random() < cfg.part_balance:
         weight /= np.bincount(idx)[idx]
     choice = rng.choice(len(pool), size=n - n_out, replace=len(pool) < n - n_out, p=weight / weight.sum())
-    points, idx = pool[choice], idx[choice]
+    points, idx, covered = pool[choice], idx[choice], np.concatenate([covered[choice], np.zeros(n_out, dtype=bool)])
     points = points + rng.normal(size=points.shape) * rng.uniform(0, cfg.noise_max)
     lo, hi = points.min(axis=0), points.max(axis=0)
     pad = 0.05 * (hi - lo)
@@ -204,7 +258,7 @@ def make_cloud(shape: Shape, rng: np.random.Generator, cfg: CloudConfig = CloudC
     semantic = np.where(has, cls[leaf.clip(0)], 0)
     part = np.where(has, part_idx[leaf.clip(0)], -1)
     return LabelledCloud(points[order].astype(np.float32), semantic.astype(np.int64), leaf.astype(np.int64),
-                         part.astype(np.int64), transform, styles, roundness)
+                         part.astype(np.int64), transform, styles, roundness, covered[order])
 
 
 def normalize_points(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:

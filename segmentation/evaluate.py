@@ -44,11 +44,12 @@ def pick_entries(dataset, limit: int, seed: int) -> list[tuple[str, str]]:
     return picked[:limit]
 
 
-def randomised_clouds(dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0):
+def randomised_clouds(dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0,
+                      keep_covered: bool = False):
     """Randomised clouds of a split's entries (the evaluation's, and ``segmentation.calibrate``'s on the
     train split): yields (kind, cloud, true shape moved into the cloud's frame) per entry; entry i
-    samples its cloud from the random stream ``(seed, i)``."""
-    cfg = CloudConfig(n_points=points)
+    samples its cloud from the random stream ``(seed, i)`` (``keep_covered``: see ``CloudConfig``)."""
+    cfg = CloudConfig(n_points=points, keep_covered=keep_covered)
     for i, (kind, shape_id) in enumerate(entries):
         shape = dataset.load(kind, shape_id)
         cloud = make_cloud(shape, np.random.default_rng([seed, i]), cfg)

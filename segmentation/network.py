@@ -26,7 +26,8 @@ frame): coarse features interpolated to a point cannot place it on the right sid
 junction; the shape of the surface right around it can. The bundled network has 16 neighbours and
 widths [32, 32], grown from the network without them (``segmentation.train --init --local-k``: its
 FP1 weights on the new inputs start at zero) and fine-tuned: on 150 validation clouds mIoU 0.937 ->
-0.942, mAP 0.966 -> 0.971.
+0.942, mAP 0.966 -> 0.971 (clouds with covered surface, ``clouds``), then fine-tuned again on the
+clouds without it: 0.958 -> 0.962, mAP 0.968 -> 0.971.
 
 SA1 takes the neighbours' coordinates as features besides their offsets; the centres' positions in
 the normalised frame (y up) also join the skip features of FP3 and FP2: which of two alike bars is

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from segmentation.clouds import (STYLES, CloudConfig, CloudTransform, leaf_classes, leaf_labels, make_cloud,
-                                 normalize_points, sample_part_surfaces, transform_shape)
+                                 normalize_points, part_sdf, sample_part_surfaces, transform_shape, uncovered)
 from structedit.quaternion import quat_to_matrix
 from segmentation_fixtures import chair, clean_config
 
@@ -76,6 +76,49 @@ def test_shaped_surfaces_stay_inside_their_box(style):
         assert np.allclose(r[side], 0.05, atol=1e-9)
     if style == "box":  # on a face
         assert np.isclose(np.abs(local) / (box[0, 3:6] / 2), 1).any(axis=1).all()
+
+
+@pytest.mark.parametrize("style", STYLES)
+def test_part_sdf_is_zero_on_the_surface_negative_inside_positive_outside(style):
+    box = np.array([[0.1, 0.2, 0.3, 0.2, 0.6, 0.1, math.cos(0.3), 0, math.sin(0.3), 0]])
+    styles, roundness = np.array([STYLES.index(style)]), np.array([0.5])
+    pts, _ = sample_part_surfaces(box, styles, 500, np.random.default_rng(0), roundness)
+    assert np.allclose(part_sdf(pts, box, styles, roundness), 0, atol=1e-9)
+    assert part_sdf(box[:, :3], box, styles, roundness)[0, 0] == pytest.approx(-0.05)  # centre: half the thinnest side
+    far = box[0, :3] + quat_to_matrix(box[0, 6:10]) @ np.array([0.0, 0.5, 0.0])  # 0.2 beyond the end along y
+    assert part_sdf(far[None], box, styles, roundness)[0, 0] == pytest.approx(0.2)
+
+
+def test_covered_surface_is_not_sampled():
+    """A leg standing under a seat: the leg's top face and the seat's patch on it are covered."""
+    seat = [0.0, 0.0, 0.0, 0.6, 0.1, 0.6, 1, 0, 0, 0]
+    leg = [0.2, -0.25, 0.2, 0.1, 0.4, 0.1, 1, 0, 0, 0]  # top face at y = -0.05, the seat's bottom
+    boxes, styles = np.array([seat, leg]), np.zeros(2, dtype=int)
+    pts, idx = sample_part_surfaces(boxes, styles, 20000, np.random.default_rng(0))
+    keep = uncovered(pts, idx, boxes, styles, np.ones(2))
+    foot = np.maximum(np.abs(pts[:, 0] - 0.2), np.abs(pts[:, 2] - 0.2)) - 0.05  # < 0 over the leg's footprint
+    low = np.abs(pts[:, 1] + 0.05)  # height off the seat's bottom
+    patch = (foot < 0) & (low < 1e-9)
+    assert patch.sum() > 20 and not keep[patch].any()  # both faces on the contact patch go
+    clear = (foot > 1e-3) | (low > 1e-3)  # the rest, a rim of 1e-3 (ten tolerances) aside
+    assert keep[clear].all() and keep[(idx == 1) & (pts[:, 1] > -0.06)].any()  # the leg's sides reach the seat
+
+
+def test_clouds_hold_no_covered_points_unless_asked():
+    shape = chair()
+    boxes = np.stack([p.box for p in shape.leaves()])
+
+    def other_sdf(cloud):  # (N,) signed distance to the nearest other leaf's solid
+        sdf = part_sdf(cloud.points.astype(np.float64), boxes, cloud.styles, cloud.roundness)
+        sdf[np.arange(len(sdf)), cloud.leaf] = np.inf
+        return sdf.min(axis=1)
+
+    cloud = make_cloud(shape, np.random.default_rng(2), clean_config(n_points=4000))
+    assert other_sdf(cloud).min() > 1e-4 and not cloud.covered.any()
+    assert len(np.unique(cloud.leaf)) == len(shape.leaves())
+    before = make_cloud(shape, np.random.default_rng(2), clean_config(n_points=4000, keep_covered=True))
+    assert before.covered.any() and (other_sdf(before)[before.covered] <= 1e-4).all()
+    assert (other_sdf(before)[~before.covered] > 1e-4).all()
 
 
 def test_transform_moves_cloud_and_shape_together():
