@@ -16,10 +16,10 @@
    thread; with the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8;
    mirrored or yawed passes gave the same as plain ones, within 0.001; the bundled network with
    its local geometry, on the clouds without covered surface: 0.961 / 0.962 for 3 / 4 passes,
-   segmentation of 10k points about 0.4 / 0.5 s on one thread, so ``EditPipeline`` runs 3); a point's local geometry (``PartSegNet``) comes from
-   its nearest points of the pass's subsample, seen or not itself; the instances
-   come from the first pass alone (with the averaged semantics they got worse: more spurious
-   fragments);
+   segmentation of 10k points about 0.4 / 0.5 s on one thread, so ``EditPipeline`` runs 3); a
+   point's local geometry (``PartSegNet``) comes from its nearest points of the pass's subsample,
+   seen or not itself; the instances come from the first pass alone (with the averaged semantics
+   they got worse: more spurious fragments);
 4. instances: each point goes to its most probable mask; a mask with fewer than ``min_points``
    points is dropped (its points become "other"); a mask's label is the leaf class of largest
    summed semantic probability over its points (PartNet's rule, never "other"); its confidence is
