@@ -19,29 +19,21 @@ to benchmarks/RESULTS.md.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).parent))
 from results import append_result  # noqa: E402
-
-SURFACE_SAMPLES = 200_000
+from segmentation_testset import SURFACE_SAMPLES, nearest_surface_leaf, test_cloud_parser  # noqa: E402
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--data", default="/work/data/synth")
-    p.add_argument("--limit", type=int, default=300)
-    p.add_argument("--points", type=int, default=4096)
-    p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args()
+    args = test_cloud_parser(__doc__.splitlines()[0], limit=300, model=False).parse_args()
 
     from pipeline.backproject import nearest_leaf
-    from segmentation.clouds import COVER_TOLERANCE, leaf_classes, leaf_labels, sample_part_surfaces, uncovered
+    from segmentation.clouds import leaf_classes, leaf_labels
     from segmentation.evaluate import pick_entries, randomised_clouds
     from segmentation.metrics import InstanceAP, SemanticIoU
     from structedit.datasets import SynthDataset
@@ -53,14 +45,9 @@ def main() -> None:
     inst_ap = {o: InstanceAP(len(classes)) for o in oracles}
     rng = np.random.default_rng(args.seed)
     for _, cloud, truth in randomised_clouds(dataset, pick_entries(dataset, args.limit, args.seed), args.points, args.seed):
-        leaves, leaf_cls, part_idx = leaf_labels(truth)
-        boxes = np.stack([p.box for p in leaves])  # already in the cloud's frame
-        surface, surface_leaf = sample_part_surfaces(boxes, cloud.styles, SURFACE_SAMPLES, rng, cloud.roundness)
-        seen = uncovered(surface, surface_leaf, boxes, cloud.styles, cloud.roundness,
-                         COVER_TOLERANCE * cloud.transform.scale)  # the surface the cloud was sampled from
-        surface, surface_leaf = surface[seen], surface_leaf[seen]
+        _, leaf_cls, part_idx = leaf_labels(truth)
         nearest = {"box": np.searchsorted(part_idx, nearest_leaf(truth, cloud.points)),  # (N,) leaf index
-                   "surface": surface_leaf[cKDTree(surface).query(cloud.points)[1]]}
+                   "surface": nearest_surface_leaf(cloud, truth, rng)}
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
         for o in oracles:
             sem_iou[o].update(leaf_cls[nearest[o]], cloud.semantic)

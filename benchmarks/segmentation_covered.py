@@ -12,30 +12,21 @@ Appends a table to benchmarks/RESULTS.md.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).parent))
 from results import append_result  # noqa: E402
-
-SURFACE_SAMPLES = 200_000
+from segmentation_testset import nearest_surface_leaf, test_cloud_parser  # noqa: E402
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--data", default="/work/data/synth")
-    p.add_argument("--limit", type=int, default=300)
-    p.add_argument("--points", type=int, default=4096)
-    p.add_argument("--model", default=None)
-    p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args()
+    args = test_cloud_parser(__doc__.splitlines()[0], limit=300).parse_args()
     import torch
 
-    from segmentation.clouds import leaf_classes, leaf_labels, sample_part_surfaces
+    from segmentation.clouds import leaf_classes, leaf_labels
     from segmentation.evaluate import pick_entries, randomised_clouds
     from segmentation.metrics import SemanticIoU
     from segmentation.segmenter import PartSegmenter
@@ -53,10 +44,8 @@ def main() -> None:
                                keep_covered=True)
     for i, (_, cloud, truth) in enumerate(clouds):
         pred = np.array([class_of_sem[s] for s in segmenter.segment(cloud.points, seed=i).semantic])
-        leaves, leaf_cls, _ = leaf_labels(truth)
-        surface, surface_leaf = sample_part_surfaces(np.stack([q.box for q in leaves]), cloud.styles,
-                                                     SURFACE_SAMPLES, rng, cloud.roundness)
-        oracle = leaf_cls[surface_leaf[cKDTree(surface).query(cloud.points)[1]]]
+        _, leaf_cls, _ = leaf_labels(truth)
+        oracle = leaf_cls[nearest_surface_leaf(cloud, truth, rng, with_covered=True)]
         every.update(pred, cloud.semantic)
         uncovered_only.update(pred, np.where(cloud.covered, 0, cloud.semantic))
         labelled = cloud.semantic > 0

@@ -5,22 +5,16 @@ Appends a table to benchmarks/RESULTS.md (targets: mIoU >= 0.95, mAP >= 0.90, st
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from results import append_result  # noqa: E402
+from segmentation_testset import test_cloud_parser  # noqa: E402
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--data", default="/work/data/synth")
-    p.add_argument("--limit", type=int, default=150)
-    p.add_argument("--points", type=int, default=4096)
-    p.add_argument("--model", default=None)
-    p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args()
+    args = test_cloud_parser(__doc__.splitlines()[0], limit=150).parse_args()
     import torch
 
     from segmentation.evaluate import evaluate_segmenter, pick_entries

@@ -236,13 +236,14 @@ def make_cloud(shape: Shape, rng: np.random.Generator, cfg: CloudConfig = CloudC
     if cfg.part_balance > 0 and rng.random() < cfg.part_balance:
         weight /= np.bincount(idx)[idx]
     choice = rng.choice(len(pool), size=n - n_out, replace=len(pool) < n - n_out, p=weight / weight.sum())
-    points, idx, covered = pool[choice], idx[choice], np.concatenate([covered[choice], np.zeros(n_out, dtype=bool)])
+    points, idx, covered = pool[choice], idx[choice], covered[choice]
     points = points + rng.normal(size=points.shape) * rng.uniform(0, cfg.noise_max)
     lo, hi = points.min(axis=0), points.max(axis=0)
     pad = 0.05 * (hi - lo)
     outliers = rng.uniform(lo - pad, hi + pad, size=(n_out, 3))
     points = np.concatenate([points, outliers])
     leaf = np.concatenate([idx, np.full(n_out, -1)])
+    covered = np.concatenate([covered, np.zeros(n_out, dtype=bool)])
     if cfg.anisotropic > 0:
         points = points * rng.uniform(1 - cfg.anisotropic, 1 + cfg.anisotropic, size=3)
     lo_s, hi_s = cfg.scale_range
