@@ -170,6 +170,26 @@ def sample_part_surfaces(boxes: np.ndarray, styles: np.ndarray, n: int, rng: np.
     return np.einsum("nij,nj->ni", rot[idx], local) + boxes[idx, :3], idx
 
 
+def _solid_sdf(local: np.ndarray, half: np.ndarray, axes: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Signed distance to a shaped solid from |coordinates| in its box frame (negative inside).
+
+    local: (..., 3) absolute coordinates; half: (..., 3) half extents; axes (..., 3), radius (...):
+    its rounding (``_rounding``) -> (...).
+    """
+    q = local - (half - radius[..., None] * axes)  # beyond the unrounded core
+    q_round = np.where(axes, q, -np.inf)  # the rounded axes collapse into one distance to the rounded core
+    round_out = np.linalg.norm(np.where(axes, np.maximum(q, 0), 0), axis=-1)
+    d_round = np.where(axes.any(axis=-1), round_out + np.minimum(q_round.max(axis=-1), 0) - radius, -np.inf)
+    w = np.concatenate([d_round[..., None], np.where(axes, -np.inf, q)], axis=-1)  # (..., 4)
+    return np.linalg.norm(np.maximum(w, 0), axis=-1) + np.minimum(w.max(axis=-1), 0)
+
+
+def _box_frame(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """points (N, 3), boxes (M, 10) -> (M, N, 3) absolute coordinates of the points in each box's frame."""
+    rot = quat_to_matrix(boxes[:, 6:10])  # (M, 3, 3), columns = box axes
+    return np.abs(np.matmul(points[None] - boxes[:, None, :3], rot))
+
+
 def part_sdf(points: np.ndarray, boxes: np.ndarray, styles: np.ndarray, roundness: np.ndarray) -> np.ndarray:
     """Signed distance of each point to each part's shaped solid (negative inside).
 
@@ -177,27 +197,29 @@ def part_sdf(points: np.ndarray, boxes: np.ndarray, styles: np.ndarray, roundnes
     """
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 10)
     axes, radius = _rounding(boxes, np.asarray(styles), np.asarray(roundness, dtype=np.float64))
-    rot = quat_to_matrix(boxes[:, 6:10])  # (M, 3, 3)
-    local = np.abs(np.einsum("mji,nmj->nmi", rot, points[:, None] - boxes[None, :, :3]))  # (N, M, 3)
-    q = local - (boxes[:, 3:6] / 2 - radius[:, None] * axes)  # (N, M, 3) beyond the unrounded core
-    q_round = np.where(axes, q, -np.inf)  # the rounded axes collapse into one distance to the rounded core
-    round_out = np.linalg.norm(np.where(axes, np.maximum(q, 0), 0), axis=2)
-    d_round = np.where(axes.any(axis=1), round_out + np.minimum(q_round.max(axis=2), 0) - radius, -np.inf)
-    w = np.concatenate([d_round[..., None], np.where(axes, -np.inf, q)], axis=2)  # (N, M, 4)
-    return np.linalg.norm(np.maximum(w, 0), axis=2) + np.minimum(w.max(axis=2), 0)
+    local = _box_frame(points, boxes)  # (M, N, 3)
+    return _solid_sdf(local, boxes[:, None, 3:6] / 2, axes[:, None], radius[:, None]).T
 
 
 def uncovered(points: np.ndarray, idx: np.ndarray, boxes: np.ndarray, styles: np.ndarray,
               roundness: np.ndarray, tolerance: float = COVER_TOLERANCE) -> np.ndarray:
-    """(N,) bool, False for surface points of part ``idx`` that lie in or on another part's solid.
+    """(N,) bool, False for surface points of part ``idx`` that lie in or on another part's solid
+    (within ``tolerance`` of it). Each solid lies inside its box, so only the (point, other part)
+    pairs within the box grown by ``tolerance`` need its signed distance.
 
     points: (N, 3) noiseless surface samples; idx: (N,) their part; boxes, styles, roundness: (M,) the parts.
     """
-    if len(boxes) < 2:
-        return np.ones(len(points), dtype=bool)
-    sdf = part_sdf(points, boxes, styles, roundness)  # (N, M)
-    sdf[np.arange(len(points)), idx] = np.inf
-    return sdf.min(axis=1) > tolerance
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 10)
+    local = _box_frame(points, boxes)  # (M, N, 3)
+    half = boxes[:, 3:6] / 2
+    near = (local <= half[:, None] + tolerance).all(axis=2)  # (M, N)
+    near[idx, np.arange(len(points))] = False
+    part, point = np.nonzero(near)
+    axes, radius = _rounding(boxes, np.asarray(styles), np.asarray(roundness, dtype=np.float64))
+    inside = _solid_sdf(local[part, point], half[part], axes[part], radius[part]) <= tolerance
+    keep = np.ones(len(points), dtype=bool)
+    keep[point[inside]] = False
+    return keep
 
 
 def _missing_mask(points: np.ndarray, rng: np.random.Generator, cfg: CloudConfig) -> np.ndarray:
