@@ -14,7 +14,9 @@
    so the codes are pulled towards ones that decode to the right parts, not only towards mu;
 4. checkpoints ``RUN/checkpoint.pt`` (atomic, ``--resume`` continues bit for bit) and a log of the
    losses in ``RUN/log.txt``; ``--export`` writes the compact float16 bundle with the name and the
-   SHA-256 of the StructureNet weights it targets.
+   SHA-256 of the StructureNet weights it targets, and the run's provenance (``structedit.provenance``:
+   data fingerprint, split, seed, steps, schedule, every command with its git commit, the
+   StructureNet's own record as the parent).
 """
 from __future__ import annotations
 
@@ -127,11 +129,12 @@ def validation_loss(encoder: ImageEncoder, images: np.ndarray, codes: torch.Tens
 def train_encoder(encoder: ImageEncoder, images: np.ndarray, shape_index: np.ndarray, codes: torch.Tensor,
                   options: TrainOptions, run_dir: str | Path | None = None, resume: bool = False,
                   log: Callable[[str], None] = print, progress: bool = True, structurenet=None,
-                  shapes: Sequence[Shape] | None = None) -> list[dict]:
+                  shapes: Sequence[Shape] | None = None, provenance: dict | None = None) -> list[dict]:
     """Train ``encoder`` in place on (N, S, S, 3) uint8 renders of shapes ``shape_index`` (N,) whose
     codes are (num_shapes, D). Returns the history of validation rows (step, train, val, lr, seconds;
     val is the code MSE). ``options.structure_weight`` > 0 needs the frozen ``structurenet`` and the
-    ``shapes`` (num_shapes of them).
+    ``shapes`` (num_shapes of them). ``provenance`` (``structedit.provenance``) is stored in the
+    checkpoints, its step count kept up to date.
     """
     if options.structure_weight > 0:
         if structurenet is None or shapes is None:
@@ -157,10 +160,14 @@ def train_encoder(encoder: ImageEncoder, images: np.ndarray, shape_index: np.nda
         encoder.set_code_statistics(codes[np.flatnonzero(~held)])
 
     def save() -> None:
+        extra = {}
+        if provenance is not None:
+            provenance["steps"] = provenance["invocations"][-1]["end_step"] = step
+            extra["provenance"] = provenance
         if path is not None:
             save_checkpoint(path, checkpoint_dict(encoder, encoder.config.to_dict(), optimizer=optimizer.state_dict(),
                                                   generator=generator.get_state(), step=step, history=history,
-                                                  seconds=seconds, options=asdict(options)))
+                                                  seconds=seconds, options=asdict(options), **extra))
 
     encoder.train()
     start, running, count = time.time() - seconds, {}, 0
@@ -236,6 +243,7 @@ def main(argv: Sequence[str]) -> int:
     from structedit.datasets import SynthDataset
     from structedit.model_structurenet import StructureNet
     from structedit.pretrained import resolve_checkpoint
+    from structedit.provenance import command_line, invocation, parent_record, previous_invocations, run_record
     from tqdm import tqdm
 
     from .dataset import load_or_render, pick_shapes, shape_codes
@@ -269,12 +277,22 @@ def main(argv: Sequence[str]) -> int:
     options = TrainOptions(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                            eval_every=args.eval_every, checkpoint_every=args.eval_every,
                            max_minutes=args.max_minutes, structure_weight=args.structure_weight)
+    resumed = load_checkpoint(run / CHECKPOINT) if args.resume and (run / CHECKPOINT).is_file() else None
+    start = int(resumed["step"]) if resumed else 0
+    command = command_line("python -m imaging.train", argv)
+    provenance = run_record(
+        data=args.data, split="train", seed=args.seed, steps=start,
+        schedule=f"warm-up {options.warmup} steps, then cosine from lr {args.lr:g} to 5% at step {args.steps}"
+                 + (f" (a command stops after {args.max_minutes:g} min)" if args.max_minutes else ""),
+        invocations=previous_invocations(resumed) + [invocation(command, start)],
+        parent=parent_record(weights), max_shapes=args.max_shapes, views=args.views,
+        val_fraction=options.val_fraction, structure_weight=args.structure_weight)
     history = train_encoder(encoder, images, shape_index, codes, options, run, args.resume, log,
-                            progress=not args.no_progress, structurenet=structurenet, shapes=shapes)
+                            progress=not args.no_progress, structurenet=structurenet, shapes=shapes,
+                            provenance=provenance)
     if args.export:
-        save_encoder(encoder, args.export, target, half=True,
-                     training={"command": "python -m imaging.train " + " ".join(argv),
-                               "history": history[-1:] if history else []})
+        save_encoder(encoder, args.export, target, half=True, provenance=provenance,
+                     training={"command": command, "history": history[-1:] if history else []})
         log(f"exported {args.export}")
     log_file.close()
     return 0

@@ -5,7 +5,9 @@
 (``semantic_probabilities``: the network passes without the instances) on randomised clouds of a
 ``structedit synth`` folder's TRAIN split (never its test split; the evaluation's randomisation,
 ``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their points and writes a copy of
-the IN checkpoint that carries the offsets (``class_offsets``); IN is never overwritten.
+the IN checkpoint that carries the offsets (``class_offsets``) and its provenance (the
+calibration's command, data fingerprint and seed, with IN's own record as its parent); IN is never
+overwritten.
 ``--net-points``, ``--centres`` and ``--k`` first set the points per network pass and the sizes of
 the set abstractions (they do not change the weights; the copy's config carries them).
 ``PartSegmenter`` adds the offsets to the log of its averaged semantic probabilities before the
@@ -86,6 +88,7 @@ def main(argv: Sequence[str]) -> int:
     from tqdm import tqdm
 
     from structedit.datasets import SynthDataset
+    from structedit.provenance import command_line, invocation, parent_record, run_record
 
     from .evaluate import pick_entries, randomised_clouds
     from .segmenter import PartSegmenter, resolve_weights
@@ -111,7 +114,11 @@ def main(argv: Sequence[str]) -> int:
         truths.append(cloud.semantic)  # (N,) classes 0..C
     offsets, before, after = fit_class_offsets(np.concatenate(log_probs), np.concatenate(truths))
     segmenter.class_offsets = offsets
-    segmenter.save_pretrained(out)
+    provenance = run_record(data=args.data, split="train", seed=args.seed, steps=0,
+                            schedule="none: per-class offsets fitted by a grid search, the weights are the parent's",
+                            invocations=[invocation(command_line("python -m segmentation.calibrate", argv), 0)],
+                            parent=parent_record(source), clouds=len(entries), points=args.points)
+    segmenter.save_pretrained(out, provenance=provenance)
     names = ", ".join(f"{c.rsplit('/', 1)[-1]} {o:+.2f}" for c, o in zip(segmenter.classes, offsets))
     print(f"mIoU on the {len(entries)} calibration clouds {before:.4f} -> {after:.4f}; offsets: {names}; wrote {out}")
     return 0

@@ -222,9 +222,11 @@ class PartSegmenter:
         model.load_state_dict(self.model.state_dict())
         return PartSegmenter(model, self.taxonomy, passes=self.passes, class_offsets=self.class_offsets)
 
-    def save_pretrained(self, path: str | os.PathLike, half: bool = True) -> None:
+    def save_pretrained(self, path: str | os.PathLike, half: bool = True, **extra) -> None:
+        """Write config, weights and class offsets (``extra``: more entries, e.g. ``provenance``)."""
         save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half,
-                                              class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32)))
+                                              class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32),
+                                              **extra))
 
     @torch.no_grad()
     def predict(self, points: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -25,7 +25,9 @@ of the time budget (the run then ends on time on a busy machine; the schedule, a
 depends on the machine's speed; without ``--minutes`` a run is exactly reproducible).
 ``OUT/last.pt`` (model, optimizer, step, config) is written every ``--checkpoint-every`` steps and
 at the end, with ``OUT/segmenter.pt``: the float16 weights + config that are bundled as
-``segmentation/weights/segmenter.pt``.
+``segmentation/weights/segmenter.pt``. Both carry the run's provenance (``structedit.provenance``:
+data fingerprint, split, seed, steps, schedule, every command with its git commit, and the
+``--init`` weights' own record); ``structedit info OUT/segmenter.pt`` prints it.
 """
 from __future__ import annotations
 
@@ -128,9 +130,11 @@ def main(argv: Sequence[str]) -> int:
 
     from structedit.datasets import SynthDataset
     from structedit.pretrained import checkpoint_dict, save_checkpoint
+    from structedit.provenance import command_line, invocation, parent_record, previous_invocations, run_record
 
     from .losses import segmentation_losses
     from .network import PartSegNet, SegmenterConfig
+    from .segmenter import resolve_weights
 
     if args.steps < 1 or args.batch < 1 or args.points < 16 or args.local_k < 0:
         raise ValueError("--steps and --batch must be positive, --points at least 16 and --local-k not negative")
@@ -148,6 +152,7 @@ def main(argv: Sequence[str]) -> int:
     model = PartSegNet(config)
     if args.init:
         initial_weights(model, args.init)
+    state = None
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -160,6 +165,16 @@ def main(argv: Sequence[str]) -> int:
         optimizer.load_state_dict(state["optimizer"])
         start, spent = int(state["step"]), float(state.get("seconds", 0.0))
         print(f"resumed from step {start} ({spent:.0f} s spent)", flush=True)
+    if state is not None:  # a resumed run keeps the record of the weights it started from
+        parent = (state.get("provenance") or {}).get("parent")
+    else:
+        parent = parent_record(resolve_weights(args.init)) if args.init else None
+    budget = f", or the elapsed share of {args.minutes:g} min if larger" if args.minutes else ""
+    provenance = run_record(
+        data=args.data, split="train", seed=args.seed, steps=start,
+        schedule=f"warm-up {WARMUP} steps, then cosine from lr {args.lr:g} to 1% over step/{args.steps}{budget}",
+        invocations=previous_invocations(state) + [invocation(command_line("python -m segmentation.train", argv), start)],
+        parent=parent, batch=args.batch, points=args.points, part_balance=args.part_balance)
     cloud_cfg = dataclasses.replace(CloudConfig(n_points=args.points), anisotropic=0.1, part_balance=args.part_balance)
 
     def elapsed() -> float:
@@ -170,9 +185,12 @@ def main(argv: Sequence[str]) -> int:
         return max(share, elapsed() / (60 * args.minutes)) if args.minutes else share
 
     def save(step: int) -> None:
+        provenance["steps"] = provenance["invocations"][-1]["end_step"] = step
         save_checkpoint(out / "last.pt", checkpoint_dict(model, config.to_dict(), optimizer=optimizer.state_dict(),
-                                                         step=step, seconds=elapsed(), args=vars(args)))
-        save_checkpoint(out / "segmenter.pt", checkpoint_dict(model, config.to_dict(), half=True, step=step))
+                                                         step=step, seconds=elapsed(), args=vars(args),
+                                                         provenance=provenance))
+        save_checkpoint(out / "segmenter.pt", checkpoint_dict(model, config.to_dict(), half=True, step=step,
+                                                              provenance=provenance))
 
     model.train()
     running: dict[str, float] = {}

@@ -18,6 +18,7 @@ SUBCOMMANDS = {
     "segment": ("segmentation.cli", "point cloud -> part hierarchy"),
     "image2shape": ("imaging.cli", "image -> part hierarchy"),
     "show": ("structedit.show", "draw a shape's boxes to a PNG"),
+    "info": ("structedit.info", "a checkpoint's model, config and provenance"),
 }
 
 

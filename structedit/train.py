@@ -20,6 +20,11 @@ Choices where the paper is silent or the original is wrong:
   by DDP (gloo on CPU, nccl on CUDA); only rank 0 writes.
 - ``--export NAME.pt`` writes the compact bundle ``from_pretrained`` loads (no optimizer state);
   without ``--data`` it exports the last checkpoint of ``--out`` and trains nothing.
+- Checkpoints and bundles carry their provenance (``structedit.provenance``): the data folder's
+  fingerprint, the split, seed, steps and schedule, and every command that worked on the run
+  (with the git commit); ``structedit info FILE`` prints it. ``--stop-after S`` ends a command at
+  step S as if it had been stopped there (the run's length and schedule stay those of ``--steps``):
+  what ``benchmarks/reproduce_weights.sh`` uses to replay runs that were stopped and resumed.
 """
 from __future__ import annotations
 
@@ -100,6 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hidden", type=int, help="feature/hidden size override (tiny runs)")
     p.add_argument("--latent", type=int, help="latent size override (tiny runs)")
     p.add_argument("--resume", action="store_true", help="continue from RUN_DIR's last checkpoint")
+    p.add_argument("--stop-after", type=int, metavar="S",
+                   help="end this command after step S with a checkpoint, as if stopped there (the schedule "
+                        "still runs to --steps; --resume continues)")
     p.add_argument("--overwrite", action="store_true", help="start afresh in a non-empty RUN_DIR")
     p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes (default 0)")
@@ -345,27 +353,50 @@ def gather_rng_states(device, dist_info: DistInfo) -> list[dict]:
 
 
 def save_run_checkpoint(path: Path, *, settings, config, model, optimizer, scheduler, step, total_steps,
-                        rng_states) -> None:
-    """Write the run's state atomically; also a ``from_pretrained`` checkpoint (``structedit.pretrained``)."""
+                        rng_states, provenance: dict) -> None:
+    """Write the run's state atomically; also a ``from_pretrained`` checkpoint (``structedit.pretrained``).
+    ``provenance`` (``run_provenance``) is stored with its step count brought up to ``step``."""
     from .pretrained import checkpoint_dict, save_checkpoint
 
+    provenance["steps"] = provenance["invocations"][-1]["end_step"] = step
     save_checkpoint(path, checkpoint_dict(
         model, config.to_dict(), train_format=FORMAT, settings=_jsonable(asdict(settings)),
         optimizer=optimizer.state_dict(), scheduler=scheduler.state_dict(), step=step,
-        total_steps=total_steps, world_size=len(rng_states), rng=rng_states))
+        total_steps=total_steps, world_size=len(rng_states), rng=rng_states, provenance=provenance))
+
+
+def run_provenance(settings: RunSettings, total_steps: int, command: str, step: int,
+                   checkpoint: dict | None) -> dict:
+    """The provenance record of a run (``structedit.provenance``): the resumed checkpoint's
+    commands, then this one."""
+    from .provenance import invocation, previous_invocations, run_record
+
+    if settings.schedule == "cosine":
+        schedule = f"cosine from lr {settings.lr:g} to 0 at step {total_steps} (closed form: a resume with new --steps re-targets it)"
+    else:
+        schedule = f"step: lr {settings.lr:g} x{settings.lr_gamma:g} every {settings.lr_step} steps"
+    return run_record(data=settings.data, split="train", seed=settings.seed, steps=step, schedule=schedule,
+                      invocations=previous_invocations(checkpoint) + [invocation(command, step)],
+                      model=settings.model, variant=settings.variant, neighborhood=settings.neighborhood,
+                      batch_size=settings.batch_size, total_steps=total_steps)
 
 
 def _jsonable(d: dict) -> dict:
     return json.loads(json.dumps(d))
 
 
-def export_bundle(checkpoint: dict, path: str | os.PathLike, half: bool = True) -> Path:
+def export_bundle(checkpoint: dict, path: str | os.PathLike, half: bool = True, command: str | None = None) -> Path:
     """Write the model of a run checkpoint as the compact bundle ``from_pretrained`` loads
-    (config and weights only; ``half``: float16 weights)."""
+    (config, weights and the run's provenance, if it has one; ``half``: float16 weights;
+    ``command``: the exporting command, recorded beside the provenance)."""
+    from .pretrained import checkpoint_dict, save_checkpoint
+
     settings = RunSettings.from_dict(checkpoint["settings"])
-    model, _ = build_model(settings, checkpoint["config"])
+    model, config = build_model(settings, checkpoint["config"])
     model.load_state_dict(checkpoint["model"])
-    model.save_pretrained(path, half=half)
+    provenance = checkpoint.get("provenance")
+    extra = {} if provenance is None else {"provenance": {**provenance, "export_command": command}}
+    save_checkpoint(path, checkpoint_dict(model, config.to_dict(), half=half, **extra))
     return Path(path)
 
 
@@ -397,15 +428,18 @@ def total_steps_for(args: argparse.Namespace, checkpoint: dict | None, epoch_siz
 
 
 def main(argv: Sequence[str]) -> int:
+    from .provenance import command_line
+
     args = build_parser().parse_args(argv)
+    command = command_line("structedit train", argv)
     run_dir = Path(args.out)
     if args.export and args.data is None and not args.resume:
         checkpoint = run_dir / CHECKPOINT
         if not checkpoint.exists():
             raise ValueError(f"{run_dir} has no {CHECKPOINT} to export")
-        print(f"exported {export_bundle(read_run_checkpoint(checkpoint), args.export, half=not args.fp32)}")
+        print(f"exported {export_bundle(read_run_checkpoint(checkpoint), args.export, not args.fp32, command)}")
         return 0
-    for name in ("steps", "batch_size", "checkpoint_every", "log_every", "k"):
+    for name in ("steps", "batch_size", "checkpoint_every", "log_every", "k", "stop_after"):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be at least 1")
@@ -418,7 +452,7 @@ def main(argv: Sequence[str]) -> int:
         torch.set_num_threads(args.threads)
     dist_info = init_distributed(args.device)
     try:
-        code = train(args, run_dir, dist_info)
+        code = train(args, run_dir, dist_info, command)
         dist_info.barrier()  # no rank tears its connections down while another still writes (gloo aborts)
         return code
     finally:
@@ -428,7 +462,7 @@ def main(argv: Sequence[str]) -> int:
             dist.destroy_process_group()
 
 
-def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
+def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, command: str) -> int:
     import torch
     from torch.utils.data import DataLoader
     from tqdm import tqdm
@@ -471,6 +505,8 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
         set_rng_state(checkpoint["rng"][dist_info.rank], device)
     elif dist_info.rank > 0:
         torch.manual_seed(settings.seed * 1_000_003 + dist_info.rank)  # each process its own noise
+    stop = total if args.stop_after is None else min(total, max(step, args.stop_after))
+    provenance = run_provenance(settings, total, command, step, checkpoint) if rank0 else None
 
     loss_module = _loss_module(model)
     if dist_info.world > 1:
@@ -478,7 +514,7 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
 
         loss_module = DistributedDataParallel(loss_module, find_unused_parameters=True)
     model_cls, _ = model_classes(settings.model)
-    loader = DataLoader(samples, batch_sampler=StepBatches(step, total, settings.batch_size, dist_info.rank,
+    loader = DataLoader(samples, batch_sampler=StepBatches(step, stop, settings.batch_size, dist_info.rank,
                                                            dist_info.world),
                         collate_fn=model_cls.collate, num_workers=args.workers,
                         generator=torch.Generator().manual_seed(settings.seed))
@@ -514,24 +550,24 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
         if rank0 and (step % 10 == 0 or step == total):
             bar.set_postfix_str(shown.text(), refresh=False)
             shown = LossMeter()
-        if step % args.log_every == 0 or step == total:
+        if step % args.log_every == 0 or step == stop:
             now = time.perf_counter()
             rate = meter.count * per_step / max(now - tick, 1e-9)
             _log(log, f"step {step} lr {scheduler.get_last_lr()[0]:.4g} {meter.text()} "
                       f"grad_norm {float(grad_norm):.4g} samples/s {rate:.1f}")
             meter, tick = LossMeter(), now
-        if step % args.checkpoint_every == 0 or step == total:
+        if step % args.checkpoint_every == 0 or step == stop:
             rng_states = gather_rng_states(device, dist_info)
             if rank0:
                 save_run_checkpoint(run_dir / CHECKPOINT, settings=settings, config=config, model=model,
                                 optimizer=optimizer, scheduler=scheduler, step=step, total_steps=total,
-                                rng_states=rng_states)
+                                rng_states=rng_states, provenance=provenance)
     bar.close()
     if rank0:
-        _log(log, f"done at step {step}; checkpoint {run_dir / CHECKPOINT}")
+        _log(log, f"{'done' if step == total else 'stopped'} at step {step}; checkpoint {run_dir / CHECKPOINT}")
         log.close()
         if args.export:
-            print(f"exported {export_bundle(read_run_checkpoint(run_dir / CHECKPOINT), args.export, half=not args.fp32)}")
+            print(f"exported {export_bundle(read_run_checkpoint(run_dir / CHECKPOINT), args.export, not args.fp32, command)}")
     return 0
 
 

@@ -21,6 +21,12 @@ def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path):
     assert '"step": 4' in log and "exported" in log
     assert main([*argv[:-5], "--steps", "6", "--eval-every", "2", "--resume", "--no-progress"]) == 0
     assert "resumed from" in (run / "log.txt").read_text()
+    import torch
+
+    exported = torch.load(export, weights_only=True)["provenance"]
+    assert exported["steps"] == 4 and exported["parent"]["file"] == str(tmp_path / "sn.pt")
+    resumed = torch.load(run / "checkpoint.pt", weights_only=True)["provenance"]
+    assert resumed["steps"] == 6 and [i["end_step"] for i in resumed["invocations"]] == [4, 6]
     model = ImageToStructure.from_pretrained(export)
     assert model.image_size == 32
     model.predict(render_shape(tiny_chair(), size=40)).validate()
