@@ -46,8 +46,10 @@ def check_output_dir(out: str | os.PathLike, overwrite: bool, inputs: Sequence[s
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise NotADirectoryError(f"cannot create output folder {out}: {ancestor} is not a folder")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise PermissionError(f"cannot write to {ancestor} (creating output folder {out})")
+    try:  # a real write, not os.access: root passes that check even where nobody can write (/proc)
+        os.rmdir(tempfile.mkdtemp(dir=ancestor, prefix=".structedit-probe-"))
+    except OSError:
+        raise PermissionError(f"cannot write to {ancestor} (creating output folder {out})") from None
     return out
 
 

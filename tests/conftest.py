@@ -1,5 +1,6 @@
 """Shared test settings: deterministic, CPU, no hypothesis deadlines on a shared 2-core machine."""
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 torch.set_num_threads(1)  # 2 threads on a shared 2-core machine are much slower, and results vary
 
-SHARED = os.path.join(os.path.dirname(__file__), "..", "..", "shared")
+REAL_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "real"  # ../shared beside the checkout
 
 
 @pytest.fixture(autouse=True)
@@ -23,9 +24,9 @@ def _seed_everything():
 
 
 @pytest.fixture
-def shared_dir():
-    """../shared beside the checkout (real third-party files; read, never copied)."""
-    path = os.path.abspath(SHARED)
-    if not os.path.isdir(path):
-        pytest.skip("../shared is not beside this checkout")
-    return path
+def real_data_dir() -> Path:
+    """../shared/data/real beside the checkout: released third-party files, read by the format
+    checks (marked ``thirdparty``) and never copied; those checks skip without it."""
+    if not REAL_DATA.is_dir():
+        pytest.skip("../shared/data/real is not beside this checkout (third-party format checks)")
+    return REAL_DATA

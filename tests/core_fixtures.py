@@ -1,20 +1,64 @@
 """Test trees for the core tests: random shapes that follow the synthetic taxonomy, and edits."""
 from __future__ import annotations
 
+import atexit
+import json
+import math
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from structedit.quaternion import quat_canonical, quat_mul
 from structedit.shape import MAX_CHILDREN, Part, Shape
 from structedit.taxonomy import load_taxonomy
 
-REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "real"  # ../shared beside the checkout
-EXAMPLE = REAL / "structurenet_example" / "example_boxshape.json"
-PARTNET_LISTS = REAL / "partnet_label_hierarchies"
-needs_real_data = pytest.mark.skipif(not EXAMPLE.exists(), reason="../shared/data/real is not beside this checkout")
 SYNTHETIC = load_taxonomy("synthetic")
+
+
+def _node(label: str, center, size, yaw: float = 0.0, children=None, edges=None) -> dict:
+    """A StructureNet JSON node: box = centre, full sizes, xdir, ydir (a rotation of ``yaw`` rad about y)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    node = {"id": 0, "label": label, "box": [*center, *size, c, 0.0, -s, 0.0, 1.0, 0.0]}
+    if children:
+        node["children"] = children
+    if edges:
+        node["edges"] = edges
+    return node
+
+
+def partnet_chair_dict() -> dict:
+    """A PartNet chair in the StructureNet hierarchy JSON, written by the tests (13 nodes, y up):
+    chair / {chair_back / back_surface / back_single_surface, chair_seat / seat_surface /
+    seat_single_surface, chair_base / regular_leg_base / 4 legs}, with ``edges`` on the root and the
+    leg base as the released files have them. Parts are slightly rotated, as real annotations are."""
+    legs = [_node("leg", (0.23 * sx, -0.52, 0.1 + 0.21 * sz), (0.14, 0.58, 0.14), yaw=0.02 * sx * sz)
+            for sx, sz in ((-1, -1), (-1, 1), (1, -1), (1, 1))]
+    sym = [{"part_a": 0, "part_b": 1, "type": "ROT_SYM", "params": []},
+           {"part_a": 0, "part_b": 1, "type": "TRANS_SYM", "params": []}]
+    adj = [{"part_a": 0, "part_b": 1, "type": "ADJ", "params": []}, {"part_a": 1, "part_b": 0, "type": "ADJ", "params": []}]
+    return _node("chair", (0.0061, 0.1139, 0.1048), (0.63, 1.78, 0.58), 0.001, [
+        _node("chair_back", (0.004, 0.5, -0.145), (0.66, 1.15, 0.15), 0.01, [
+            _node("back_surface", (0.002, 0.5, -0.136), (0.645, 1.12, 0.13), -0.02, [
+                _node("back_single_surface", (-0.017, 0.48, -0.158), (0.7, 1.1, 0.147), 0.008)])]),
+        _node("chair_seat", (-0.008, -0.147, 0.108), (0.645, 0.183, 0.543), 0.004, [
+            _node("seat_surface", (-0.01, -0.15, 0.09), (0.63, 0.24, 0.52), -0.003, [
+                _node("seat_single_surface", (-0.003, -0.14, 0.09), (0.64, 0.21, 0.61), 0.012)])]),
+        _node("chair_base", (0.01, -0.53, 0.1), (0.61, 0.6, 0.58), 0.0, [
+            _node("regular_leg_base", (0.003, -0.5, 0.09), (0.62, 0.56, 0.51), 0.0, legs, edges=sym)]),
+    ], edges=adj)
+
+
+def _write_partnet_chair() -> Path:
+    folder = Path(tempfile.mkdtemp(prefix="partnet_chair_"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    path = folder / "chair_boxshape.json"
+    path.write_text(json.dumps(partnet_chair_dict()))
+    return path
+
+
+PARTNET_CHAIR = _write_partnet_chair()  # the chair above, written once per test session
 
 
 def random_quat(rng: np.random.Generator) -> np.ndarray:

@@ -3,7 +3,7 @@ import json
 
 import numpy as np
 import pytest
-from core_fixtures import EXAMPLE, needs_real_data, box, random_edit, random_shape, small_chair
+from core_fixtures import PARTNET_CHAIR, box, random_edit, random_shape, small_chair
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -33,9 +33,8 @@ def test_delta_round_trip_random_trees(seed, unrelated):
     assert compute_delta(source, source.copy()).is_identity()
 
 
-@needs_real_data
 def test_identity_and_serialisation_on_example():
-    shape = load_shape(EXAMPLE)
+    shape = load_shape(PARTNET_CHAIR)
     delta = compute_delta(shape, shape.copy())
     assert delta.is_identity() and delta.num_source_nodes == 13 and (delta.types == KEEP).all()
     d = ShapeDelta.from_dict(json.loads(json.dumps(delta.to_dict())))

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 import torch
-from core_fixtures import EXAMPLE, needs_real_data, box, random_edit, random_shape, small_chair
+from core_fixtures import PARTNET_CHAIR, box, random_edit, random_shape, small_chair
 from scipy.spatial.distance import cdist
 
 from structedit.box import sample_box_surfaces
@@ -51,9 +51,8 @@ def test_shape_points_deterministic_and_cached():
     assert not np.array_equal(shape_points(b, 512, 3), p)
 
 
-@needs_real_data
 def test_struct_distance_hand_cases():
-    example = load_shape(EXAMPLE)
+    example = load_shape(PARTNET_CHAIR)
     assert struct_distance(example, example.copy()) == 0.0
     fewer = example.copy()
     del fewer.root.children[2].children[0].children[1]  # one leg less

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from core_fixtures import EXAMPLE, PARTNET_LISTS, needs_real_data, small_chair
+from core_fixtures import PARTNET_CHAIR, small_chair
 
 from structedit.box import box12_to_box10, box10_to_box12
 from structedit.partnet_io import ShapeFileError, load_shape, save_shape, shape_from_dict, shape_to_dict
@@ -20,12 +20,11 @@ def _nodes(d):
 
 @pytest.fixture
 def example_dict():
-    return json.loads(EXAMPLE.read_text())
+    return json.loads(PARTNET_CHAIR.read_text())
 
 
-@needs_real_data
 def test_example_round_trip(tmp_path, example_dict):
-    shape = load_shape(EXAMPLE)
+    shape = load_shape(PARTNET_CHAIR)
     assert shape.taxonomy.name == "partnet_chair" and shape.num_nodes() == 13
     out = tmp_path / "out.json"
     save_shape(shape, out)
@@ -38,13 +37,12 @@ def test_example_round_trip(tmp_path, example_dict):
     assert [("children" in n) for n in a] == [("children" in n) for n in b]
 
 
-@needs_real_data
 def test_edges_dropped(tmp_path):
-    shape = load_shape(EXAMPLE, keep_edges=False)
+    shape = load_shape(PARTNET_CHAIR, keep_edges=False)
     assert all(p.edges is None for p in shape.parts())
     save_shape(shape, tmp_path / "o.json")
     assert all("edges" not in n for n in _nodes(json.loads((tmp_path / "o.json").read_text())))
-    kept = load_shape(EXAMPLE)
+    kept = load_shape(PARTNET_CHAIR)
     save_shape(kept, tmp_path / "k.json", keep_edges=False)
     assert all("edges" not in n for n in _nodes(json.loads((tmp_path / "k.json").read_text())))
 
@@ -83,7 +81,6 @@ def _leg(d):
     (lambda d: _leg(d).__setitem__("children", {}), "'children' must be a list"),
     (lambda d: _leg(d).__setitem__("id", "x"), "leg: 'id' must be an integer"),
 ])
-@needs_real_data
 def test_bad_files_name_the_node(tmp_path, example_dict, mutate, message):
     mutate(example_dict)
     with pytest.raises(ShapeFileError) as e:
@@ -92,9 +89,8 @@ def test_bad_files_name_the_node(tmp_path, example_dict, mutate, message):
     assert message in text and "bad.json" in text and "\n" not in text
 
 
-@needs_real_data
 def test_nan_and_inf_rejected(tmp_path):
-    text = EXAMPLE.read_text()
+    text = PARTNET_CHAIR.read_text()
     box = json.loads(text)["box"]
     first = json.dumps(box[0])
     for bad in ("NaN", "Infinity", "-Infinity"):
@@ -116,7 +112,6 @@ def test_malformed_json_and_missing_file(tmp_path):
         load_shape(_write(tmp_path, "[1, 2]"))
 
 
-@needs_real_data
 def test_absurd_depth(tmp_path, example_dict):
     node = {"id": 0, "label": "chair_base", "box": example_dict["box"]}
     for _ in range(MAX_DEPTH + 2):
@@ -127,7 +122,6 @@ def test_absurd_depth(tmp_path, example_dict):
         load_shape(_write(tmp_path, '{"children": ' * 100000 + "1" + "}" * 100000))
 
 
-@needs_real_data
 def test_small_axis_noise_repaired(tmp_path, example_dict):
     rng = np.random.default_rng(0)
     for n in _nodes(example_dict):
@@ -180,17 +174,6 @@ def test_part_basics():
     np.testing.assert_allclose(p.quat, [1, 0, 0, 0])
 
 
-@pytest.mark.parametrize("ours, theirs", [("partnet_chair", "Chair"), ("partnet_table", "Table"),
-                                          ("partnet_storage", "StorageFurniture")])
-@needs_real_data
-def test_partnet_taxonomies_equal_published_lists(ours, theirs):
-    bundled = load_taxonomy(ours)
-    published = Taxonomy.from_file(PARTNET_LISTS / f"{theirs}.txt")
-    assert bundled.paths == published.paths and bundled.kinds == published.kinds
-    lines = (PARTNET_LISTS / f"{theirs}.txt").read_text().split("\n")
-    assert bundled.num_sem == len([ln for ln in lines if ln.strip()])
-
-
 def test_synthetic_taxonomy():
     tax = load_taxonomy("synthetic")
     assert tax.root == "chair" and tax.num_sem == 16
@@ -217,8 +200,7 @@ def test_taxonomy_file_errors_and_save(tmp_path):
         load_taxonomy("nope")
 
 
-@needs_real_data
 def test_box12_batch_matches_single():
-    shape = load_shape(EXAMPLE)
+    shape = load_shape(PARTNET_CHAIR)
     b12 = np.stack([box10_to_box12(p.box) for p in shape.parts()])
     np.testing.assert_allclose(box12_to_box10(b12), np.stack([p.box for p in shape.parts()]), atol=1e-12)

@@ -1,7 +1,7 @@
 """structedit show: the PNG is not blank and bad input gives a one-line error."""
 import numpy as np
 import pytest
-from core_fixtures import EXAMPLE, needs_real_data, small_chair
+from core_fixtures import PARTNET_CHAIR, small_chair
 
 from structedit.cli import main as structedit_main
 from structedit.show import draw_shape, label_color
@@ -33,10 +33,9 @@ def test_label_colors_fixed_and_distinct():
     assert label_color("chair/chair_seat") != label_color("chair/chair_base/leg")
 
 
-@needs_real_data
 def test_cli_show(tmp_path, capsys):
     out = tmp_path / "example.png"
-    assert structedit_main(["show", str(EXAMPLE), "--out", str(out), "--size", "96", "--all",
+    assert structedit_main(["show", str(PARTNET_CHAIR), "--out", str(out), "--size", "96", "--all",
                             "--azimuth", "30", "--elevation", "10"]) == 0
     assert _read_png(out).shape == (96, 96, 3)
     bad = tmp_path / "bad.json"

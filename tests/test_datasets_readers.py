@@ -4,6 +4,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from core_fixtures import PARTNET_CHAIR
 from synthetic_fixtures import TINY_KINDS, TINY_SOURCES, TINY_TUPLES, tiny_dataset
 
 from structedit import save_shape
@@ -11,8 +12,6 @@ from structedit.datasets import StructureNetDataset, SynthDataset
 from structedit.shape import shapes_equal
 from structedit.synthetic import build_shape, source_params
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "shared" / "data" / "real" / "structurenet_example" / \
-    "example_boxshape.json"
 
 
 def test_synth_splits_and_ids():
@@ -111,10 +110,8 @@ def test_structurenet_load(structurenet_folder):
 
 
 def test_structurenet_reads_the_released_format(tmp_path):
-    if not EXAMPLE.is_file():
-        pytest.skip("the shared StructureNet example is not on this machine")
     (tmp_path / "chair_hier").mkdir()
-    shutil.copy(EXAMPLE, tmp_path / "chair_hier" / "1.json")
+    shutil.copy(PARTNET_CHAIR, tmp_path / "chair_hier" / "1.json")
     ds = StructureNetDataset(tmp_path, "all")
     shape = ds.load("chair", "1")
     assert ds.taxonomy.name == "partnet_chair" and shape.num_nodes() > 10

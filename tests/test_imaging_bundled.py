@@ -1,4 +1,4 @@
-"""The bundled image encoder on a render of an unseen synthetic chair (skipped without weights)."""
+"""The bundled image encoder on a render of an unseen synthetic chair (a missing file fails)."""
 from pathlib import Path
 
 import pytest
@@ -13,10 +13,10 @@ WEIGHTS = Path(imaging.__file__).parent / "weights" / "image_encoder.pt"
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not WEIGHTS.is_file(), reason="no bundled imaging/weights/image_encoder.pt")
 def test_bundled_encoder_recovers_a_test_chair():
     from imaging.image_to_structure import ImageToStructure
 
+    assert WEIGHTS.is_file(), "the bundled imaging/weights/image_encoder.pt is missing"
     model = ImageToStructure.from_pretrained()
     truth = build_shape("chair", source_params(0, "chair", 199), 30)  # a test source of the default synth set
     photo = render_shape(truth, Camera(azimuth=35, elevation=20), 240, colors="shaded")

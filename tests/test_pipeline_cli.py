@@ -142,16 +142,22 @@ def test_output_that_is_a_file(tmp_path, cloud_file, stand_ins, capsys):
     assert "is not a folder" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root can write anywhere")
 def test_unwritable_output_parent(tmp_path, cloud_file, stand_ins, capsys):
-    locked = tmp_path / "locked"
-    locked.mkdir()
-    locked.chmod(0o500)
+    """Under /proc not even root can make a folder; elsewhere a read-only parent stands in."""
+    from pathlib import Path
+
+    proc = Path("/proc/self")
+    locked = proc.parent if proc.is_dir() else tmp_path / "locked"
+    if locked != proc.parent:
+        locked.mkdir()
+        locked.chmod(0o500)
     try:
-        assert run(edit_main, [cloud_file, "--out", locked / "edits"]) == 2
+        assert run(edit_main, [cloud_file, "--out", locked / "structedit_edits"]) == 2
         assert "cannot write" in capsys.readouterr().err
+        assert not (locked / "structedit_edits").exists()
     finally:
-        locked.chmod(0o700)
+        if locked != proc.parent:
+            locked.chmod(0o700)
 
 
 def test_failure_midway_leaves_no_output(tmp_path, cloud_file, stand_ins, monkeypatch):

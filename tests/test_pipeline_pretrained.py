@@ -1,4 +1,4 @@
-"""The bundled models end to end on the example files (slow; skipped while weights are missing)."""
+"""The bundled models end to end on the example files (slow; a missing or broken bundled file fails)."""
 import json
 from pathlib import Path
 
@@ -26,10 +26,7 @@ def _restore_threads():
 @pytest.fixture(scope="module")
 def pipe():
     pipe = EditPipeline.from_pretrained()
-    try:
-        pipe.load("segmenter", "editor")
-    except (OSError, ImportError) as e:
-        pytest.skip(f"bundled weights not available: {e}")
+    pipe.load("segmenter", "editor")
     return pipe
 
 
@@ -60,22 +57,13 @@ def test_transfer_between_example_clouds(pipe):
 
 def test_cli_on_the_example(tmp_path):
     out = tmp_path / "edits"
-    try:
-        code = run_cli("edit_pointcloud", edit_main, [str(EXAMPLES / "chair.ply"), "-n", "2", "--out", str(out)])
-    except ImportError as e:
-        pytest.skip(str(e))
-    if code == 2 and not out.exists():
-        pytest.skip("bundled weights not available")
-    assert code == 0
+    assert run_cli("edit_pointcloud", edit_main, [str(EXAMPLES / "chair.ply"), "-n", "2", "--out", str(out)]) == 0
     summary = json.loads((out / "chair_summary.json").read_text())
     assert len(summary["edits"]) == 2 and (out / "chair_preview.png").stat().st_size > 1000
 
 
 def test_image_analogy_on_the_example_images(pipe, tmp_path):
-    try:
-        pipe.load("image_encoder")
-    except (OSError, ImportError) as e:
-        pytest.skip(f"bundled image encoder not available: {e}")
+    pipe.load("image_encoder")
     out = tmp_path / "a"
     assert run_cli("pointcloud_analogy", analogy_main, [str(EXAMPLES / "edit_a.png"), str(EXAMPLES / "edit_b.png"),
                                                        str(EXAMPLES / "chair.ply"), "--out", str(out)]) == 0

@@ -162,10 +162,7 @@ def test_train_and_evaluate_commands(tmp_path):
 
 @pytest.mark.slow
 def test_bundled_weights_segment_a_synthetic_chair_sensibly():
-    try:
-        segmenter = PartSegmenter.from_pretrained()
-    except FileNotFoundError:
-        pytest.skip("no bundled segmenter weights")
+    segmenter = PartSegmenter.from_pretrained()
     shape = chair(back=0, stretcher=0, arm=0)
     cloud = make_cloud(shape, np.random.default_rng(0), CloudConfig(n_points=4096, yaw_max=math.radians(20)))
     truth = transform_shape(shape, cloud.transform)

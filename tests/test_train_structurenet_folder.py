@@ -1,19 +1,18 @@
 """`structedit train` reads a StructureNet/PartNet folder (`<cat>_hier/*.json` + split lists) too."""
 import json
-import os
 
 import numpy as np
 import pytest
+from core_fixtures import partnet_chair_dict
+from train_fixtures import TINY
 
 from structedit.train import main
 
-from train_fixtures import TINY
-
 
 @pytest.fixture
-def partnet_folder(shared_dir, tmp_path):
-    """A chair_hier folder of 4 jittered copies of the real StructureNet example chair."""
-    example = json.load(open(os.path.join(shared_dir, "data/real/structurenet_example/example_boxshape.json")))
+def partnet_folder(tmp_path):
+    """A chair_hier folder of 4 jittered copies of a PartNet-format chair."""
+    example = partnet_chair_dict()
     hier = tmp_path / "partnet" / "chair_hier"
     hier.mkdir(parents=True)
     rng = np.random.default_rng(0)
