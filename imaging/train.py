@@ -54,6 +54,7 @@ class TrainOptions:
     eval_every: int = 250  # steps between validations (and log lines)
     checkpoint_every: int = 250  # steps between checkpoints
     max_minutes: float | None = None  # stop (with a checkpoint) after this much training time
+    stop_after: int | None = None  # stop (with a checkpoint) after this step; the schedule still runs to steps
     structure_weight: float = 0.0  # weight of the decoded-structure loss (needs the StructureNet)
 
 
@@ -187,7 +188,8 @@ def train_encoder(encoder: ImageEncoder, images: np.ndarray, shape_index: np.nda
         count += 1
         done = step + 1
         seconds = time.time() - start
-        out_of_time = options.max_minutes is not None and seconds > 60 * options.max_minutes
+        out_of_time = ((options.max_minutes is not None and seconds > 60 * options.max_minutes)
+                       or (options.stop_after is not None and done >= options.stop_after))
         if done % options.eval_every == 0 or done == options.steps or out_of_time:
             row = {"step": done, "train": running["code"] / count,
                    **{k: v / count for k, v in running.items() if k != "code"},
@@ -230,6 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-every", type=int, default=TrainOptions.eval_every)
     p.add_argument("--structure-weight", type=float, default=0.0, help="weight of the decoded-structure loss")
     p.add_argument("--max-minutes", type=float, default=None, help="stop training after this long")
+    p.add_argument("--stop-after", type=int, default=None, metavar="S",
+                   help="stop after step S, as if stopped there (the schedule still runs to --steps)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--resume", action="store_true", help="continue RUN/checkpoint.pt")
@@ -276,7 +280,8 @@ def main(argv: Sequence[str]) -> int:
     encoder = ImageEncoder(config)
     options = TrainOptions(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                            eval_every=args.eval_every, checkpoint_every=args.eval_every,
-                           max_minutes=args.max_minutes, structure_weight=args.structure_weight)
+                           max_minutes=args.max_minutes, stop_after=args.stop_after,
+                           structure_weight=args.structure_weight)
     resumed = load_checkpoint(run / CHECKPOINT) if args.resume and (run / CHECKPOINT).is_file() else None
     start = int(resumed["step"]) if resumed else 0
     command = command_line("python -m imaging.train", argv)

@@ -1,0 +1,111 @@
+#!/usr/bin/env bash
+# Rebuild every bundled weights file from `structedit synth`, replaying the recorded training runs.
+#
+#   bash benchmarks/reproduce_weights.sh                  # DATA=data/synth RUNS=runs/reproduce OUT=runs/reproduce/weights
+#   DRY_RUN=1 bash benchmarks/reproduce_weights.sh        # print the commands only
+#   STAGES="structedit segmenter" bash benchmarks/reproduce_weights.sh   # a subset (imaging needs structurenet)
+#
+# The commands are those of benchmarks/RESULTS.md ("Bundled weights" sections, the segmenter
+# sections "fine-tuned at twice every size", "with local geometry", "covered surface left out",
+# and the imaging stages), with the data folder, the run folders and the outputs as variables. A
+# run that was stopped by hand and resumed with another --steps is replayed with --stop-after at
+# the step where it was stopped, because the cosine schedule of a resumed run re-targets its end
+# (`structedit train` docstring). The outputs go to $OUT/<package>/weights/, never over the
+# bundled files; compare them with `structedit info` and `structedit evaluate`.
+#
+# The files it writes follow the recorded data, seeds, steps and schedules but are NOT bit-identical
+# to the bundled ones, for reasons no command can undo:
+# - the first StructEdit/StructureNet stages (up to steps 400/400/800/3300) ran with torch's
+#   recursive CosineAnnealingLR, whose re-targeting on resume differs slightly from today's closed
+#   form (their checkpoints were then patched by one line to resume under the closed form);
+# - every segmenter stage ends on a time budget (--minutes), and its schedule follows the larger of
+#   the step share and the elapsed-time share, so it depends on the machine's speed and load;
+# - the segmenter stages before "seg_cov" were trained on clouds that still held the surface one
+#   part covers on another; today's sampler leaves it out (segmentation.train has no switch back).
+# The image encoder's second stage ended on --max-minutes at step 2902 and is replayed with
+# --stop-after 2902 (its schedule depends on the step only, so the replay follows it exactly).
+#
+# Time on the 2-core CPU machine that made the bundled files: about 12 hours in all (StructEdit VAE
+# ~1.5 h, the other three ~1.5 h together, the segmenter ~7.7 h of time budgets, imaging ~0.7 h).
+set -euo pipefail
+
+DATA=${DATA:-data/synth}
+RUNS=${RUNS:-runs/reproduce}
+OUT=${OUT:-$RUNS/weights}
+STAGES=${STAGES:-"synth structedit structurenet segmenter imaging"}
+SE=$OUT/structedit/weights
+SEG=$OUT/segmentation/weights
+IMG=$OUT/imaging/weights
+
+run() {
+    echo "+ $*"
+    if [ -z "${DRY_RUN:-}" ]; then "$@"; fi
+}
+
+wants() { [[ " $STAGES " == *" $1 "* ]]; }
+
+run mkdir -p "$RUNS" "$SE" "$SEG" "$IMG"
+
+if wants synth && [ ! -f "$DATA/index.json" ]; then
+    run structedit synth --out "$DATA" --sources 200 --seed 0
+fi
+
+if wants structedit; then
+    # StructEdit VAE: 2500 (stopped at 550) -> 1400 (stopped at 800) -> 2000 (at 1050) -> 2600 (at 1600) -> 3300 -> 16000
+    R=$RUNS/structedit_vae
+    run structedit train --data "$DATA" --model structedit --variant vae --neighborhood synthetic --out "$R" --steps 2500 --threads 1 --workers 1 --batch-size 32 --seed 0 --schedule cosine --checkpoint-every 50 --log-every 25 --stop-after 550
+    run structedit train --out "$R" --resume --steps 1400 --threads 1 --workers 1 --checkpoint-every 50 --log-every 25 --stop-after 800
+    run structedit train --out "$R" --resume --steps 2000 --threads 1 --workers 1 --checkpoint-every 50 --log-every 25 --stop-after 1050
+    run structedit train --out "$R" --resume --steps 2600 --threads 1 --workers 1 --checkpoint-every 50 --log-every 25 --stop-after 1600
+    run structedit train --out "$R" --resume --steps 3300 --threads 1 --workers 1 --checkpoint-every 50 --log-every 25
+    run structedit train --data "$DATA" --out "$R" --resume --steps 16000 --threads 1 --workers 1 --checkpoint-every 250
+    run structedit train --out "$R" --export "$SE/structedit_vae.pt"
+
+    # StructEdit AE: 800 -> 5500 (stopped at 1250) -> 4500
+    R=$RUNS/structedit_ae
+    run structedit train --data "$DATA" --model structedit --variant ae --neighborhood synthetic --out "$R" --steps 800 --threads 1 --workers 1 --batch-size 32 --seed 0 --schedule cosine --checkpoint-every 25 --log-every 25
+    run structedit train --data "$DATA" --out "$R" --resume --steps 5500 --threads 1 --workers 1 --checkpoint-every 250 --stop-after 1250
+    run structedit train --data "$DATA" --out "$R" --resume --steps 4500 --threads 1 --workers 1 --checkpoint-every 250
+    run structedit train --out "$R" --export "$SE/structedit_ae.pt"
+fi
+
+if wants structurenet; then
+    # StructureNet AE: 1200 (stopped at 100) -> 500 (stopped at 300) -> 400 -> 4000
+    R=$RUNS/structurenet_ae
+    run structedit train --data "$DATA" --model structurenet --variant ae --out "$R" --steps 1200 --threads 1 --workers 1 --batch-size 32 --seed 0 --schedule cosine --checkpoint-every 100 --log-every 25 --stop-after 100
+    run structedit train --out "$R" --resume --steps 500 --threads 1 --workers 1 --checkpoint-every 100 --log-every 25 --stop-after 300
+    run structedit train --out "$R" --resume --steps 400 --threads 1 --workers 1 --checkpoint-every 100 --log-every 25
+    run structedit train --data "$DATA" --out "$R" --resume --steps 4000 --threads 1 --workers 1 --checkpoint-every 250
+    run structedit train --out "$R" --export "$SE/structurenet_ae.pt"
+
+    # StructureNet VAE: 400 -> 6000
+    R=$RUNS/structurenet_vae
+    run structedit train --data "$DATA" --model structurenet --variant vae --out "$R" --steps 400 --threads 1 --workers 1 --batch-size 32 --seed 0 --schedule cosine --checkpoint-every 25 --log-every 25
+    run structedit train --data "$DATA" --out "$R" --resume --steps 6000 --threads 1 --workers 1 --checkpoint-every 250
+    run structedit train --out "$R" --export "$SE/structurenet_vae.pt"
+fi
+
+if wants segmenter; then
+    # 1. the network from scratch: 15000 steps (the 115-minute budget never set the schedule)
+    run python -m segmentation.train --data "$DATA" --out "$RUNS/seg_mid" --steps 15000 --minutes 115 --batch 6 --lr 2e-3 --seed 0 --threads 2 --checkpoint-every 250
+    # 2. a warm restart to 30000 steps in a copy of that run (190 minutes, resumes included; ended at step 27,090)
+    run cp -r "$RUNS/seg_mid" "$RUNS/seg_long"
+    run python -m segmentation.train --data "$DATA" --out "$RUNS/seg_long" --steps 30000 --minutes 190 --batch 6 --lr 2e-3 --seed 0 --threads 2 --checkpoint-every 250 --resume
+    run python -m segmentation.calibrate --data "$DATA" --model "$RUNS/seg_long/segmenter.pt" --out "$RUNS/seg_long_cal.pt"
+    # 3. fine-tuned at twice every size (72 minutes; ended at step 6,135), calibrated on 300 clouds
+    run python -m segmentation.train --data "$DATA" --out "$RUNS/seg_x2" --init "$RUNS/seg_long_cal.pt" --points 4096 --centres 1024 256 --k 32 32 --batch 6 --steps 9000 --minutes 72 --lr 5e-4 --seed 3 --threads 2 --part-balance 0.4
+    run python -m segmentation.calibrate --data "$DATA" --model "$RUNS/seg_x2/segmenter.pt" --out "$RUNS/seg_x2_cal.pt" --clouds 300 --threads 2
+    # 4. grown by the local geometry (95 minutes; ended at step 5,579), calibrated
+    run python -m segmentation.train --data "$DATA" --out "$RUNS/seg_local" --init "$RUNS/seg_x2_cal.pt" --points 4096 --centres 1024 256 --k 32 32 --local-k 16 --batch 6 --steps 9000 --minutes 95 --lr 5e-4 --seed 4 --threads 2 --part-balance 0.4
+    run python -m segmentation.calibrate --data "$DATA" --model "$RUNS/seg_local/segmenter.pt" --out "$RUNS/seg_local_cal.pt" --clouds 300 --threads 2
+    # 5. fine-tuned on clouds without covered surface (95 minutes; ended at step 3,902), calibrated: the bundled file
+    run python -m segmentation.train --data "$DATA" --out "$RUNS/seg_cov" --init "$RUNS/seg_local_cal.pt" --points 4096 --centres 1024 256 --k 32 32 --local-k 16 --part-balance 0.4 --batch 6 --steps 9000 --minutes 95 --lr 3e-4 --seed 6 --threads 2
+    run python -m segmentation.calibrate --data "$DATA" --model "$RUNS/seg_cov/segmenter.pt" --out "$SEG/segmenter.pt" --clouds 300 --threads 2
+fi
+
+if wants imaging; then
+    # the encoder regresses the codes of the StructureNet AE rebuilt above: 2400 steps, then 2400 -> 2902 with the structure loss
+    R=$RUNS/imaging
+    run python -m imaging.train --data "$DATA" --out "$R" --structurenet "$SE/structurenet_ae.pt" --max-shapes 8000 --views 3 --image-size 96 --steps 2400 --batch-size 48 --lr 2e-3 --eval-every 200 --max-minutes 32 --seed 0 --threads 1 --no-progress
+    run python -m imaging.train --data "$DATA" --out "$R" --structurenet "$SE/structurenet_ae.pt" --max-shapes 8000 --views 3 --image-size 96 --steps 3000 --batch-size 48 --lr 2e-3 --eval-every 100 --stop-after 2902 --structure-weight 0.05 --seed 0 --threads 1 --resume --no-progress --export "$IMG/image_encoder.pt"
+fi

@@ -1,0 +1,52 @@
+"""benchmarks/reproduce_weights.sh: every command parses, every bundled file is rebuilt, and the
+replayed runs reach the recorded step counts (a dry run: nothing is trained)."""
+import importlib
+import os
+import shlex
+import subprocess
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "reproduce_weights.sh"
+PARSERS = {("structedit", "train"): "structedit.train", ("structedit", "synth"): "structedit.synthetic.cli",
+           ("python", "-m", "segmentation.train"): "segmentation.train",
+           ("python", "-m", "segmentation.calibrate"): "segmentation.calibrate",
+           ("python", "-m", "imaging.train"): "imaging.train"}
+BUNDLED = {"structedit/weights/structedit_vae.pt": 16000, "structedit/weights/structedit_ae.pt": 4500,
+           "structedit/weights/structurenet_ae.pt": 4000, "structedit/weights/structurenet_vae.pt": 6000,
+           "segmentation/weights/segmenter.pt": None, "imaging/weights/image_encoder.pt": None}
+
+
+def dry_run(tmp_path) -> list[list[str]]:
+    env = {**os.environ, "DRY_RUN": "1", "DATA": str(tmp_path / "synth"), "RUNS": str(tmp_path / "runs"),
+           "OUT": str(tmp_path / "out")}
+    done = subprocess.run(["bash", str(SCRIPT)], env=env, capture_output=True, text=True, check=True)
+    assert not (tmp_path / "runs").exists()  # a dry run writes nothing
+    return [shlex.split(line[2:]) for line in done.stdout.splitlines() if line.startswith("+ ")]
+
+
+def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
+    commands = dry_run(tmp_path)
+    steps: dict[str, int] = {}
+    written = {}
+    for argv in commands:
+        if argv[0] in ("mkdir", "cp"):
+            continue
+        prefix = next(p for p in PARSERS if tuple(argv[:len(p)]) == p)
+        args = importlib.import_module(PARSERS[prefix]).build_parser().parse_args(argv[len(prefix):])
+        if prefix == ("structedit", "train"):
+            if args.export:
+                written[args.export] = steps[args.out]
+                continue
+            end = args.steps if args.stop_after is None else args.stop_after
+            if args.resume:
+                assert steps[args.out] < end, argv  # each resume starts where the last command stopped
+            else:
+                assert args.out not in steps and args.data and args.schedule == "cosine"
+            steps[args.out] = end
+        elif prefix[-1] == "segmentation.calibrate":
+            written[args.out] = None
+        elif prefix[-1] == "imaging.train" and args.export:
+            written[args.export] = None
+    out = tmp_path / "out"
+    assert {str(Path(p).relative_to(out)): s for p, s in written.items() if Path(p).is_relative_to(out)} == BUNDLED
+    assert commands[1][:2] == ["structedit", "synth"] and "--sources" in commands[1]
