@@ -44,6 +44,17 @@ def test_resume_gives_the_state_of_an_uninterrupted_run(synth_dir, tmp_path):
     assert "resume at step 2/4" in log and "kl" in log and "diff_box" in log
 
 
+def test_stop_after_then_resume_gives_the_uninterrupted_cosine_run(synth_dir, tmp_path):
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert main(train_args(synth_dir, full, "--steps", "4", "--schedule", "cosine")) == 0
+    assert main(train_args(synth_dir, part, "--steps", "4", "--schedule", "cosine", "--stop-after", "3")) == 0
+    stopped = load(part)
+    assert stopped["step"] == 3 and stopped["total_steps"] == 4 and stopped["optimizer"]["param_groups"][0]["lr"] > 0
+    assert "stopped at step 3" in (part / "log.txt").read_text()
+    assert main(["--out", str(part), "--resume", "--threads", "1"]) == 0
+    assert_same_state(load(full), load(part))
+
+
 def test_a_finished_cosine_run_resumed_longer_follows_the_new_curve(synth_dir, tmp_path):
     run = tmp_path / "run"
     assert main(train_args(synth_dir, run, "--steps", "2", "--schedule", "cosine")) == 0
