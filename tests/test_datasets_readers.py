@@ -1,7 +1,6 @@
 """``SynthDataset`` and ``StructureNetDataset``: ids, splits, loading, caching, tuples, errors."""
 import json
 import shutil
-from pathlib import Path
 
 import pytest
 from core_fixtures import PARTNET_CHAIR

@@ -1,7 +1,6 @@
 """edit_pointcloud / pointcloud_analogy with stand-in components: outputs, errors, no partial output."""
 import hashlib
 import json
-import os
 
 import numpy as np
 import pytest
