@@ -101,3 +101,20 @@ def test_segmenter_training_and_calibration_chain_their_provenance(synth_dir, tm
     assert cal_record["seed"] == 7 and cal_record["clouds"] == 2 and cal_record["steps"] == 0
     assert cal_record["parent"]["provenance"]["parent"]["provenance"] == record
     assert cal_record["invocations"][0]["command"].startswith("python -m segmentation.calibrate --data ")
+
+
+BUNDLED = ("structedit/weights/structedit_vae.pt", "structedit/weights/structedit_ae.pt",
+           "structedit/weights/structurenet_ae.pt", "structedit/weights/structurenet_vae.pt",
+           "segmentation/weights/segmenter.pt", "imaging/weights/image_encoder.pt")
+
+
+@pytest.mark.parametrize("relative", BUNDLED)
+def test_info_reads_every_bundled_file(relative, capsys):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / relative
+    assert structedit_main(["info", str(path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["parameters"] > 10_000 and info["config"]
+    record = info["provenance"]  # files trained before provenance existed have none (never invented)
+    assert record is None or (record["data_fingerprint"].startswith("sha256:") and record["invocations"])
