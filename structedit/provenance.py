@@ -36,25 +36,33 @@ def data_fingerprint(folder: str | os.PathLike) -> tuple[str, int]:
     each: the split lists, the transfer tuples).
 
     Deterministic (sorted paths; modification times are left out, so a folder regenerated with
-    the same content keeps its fingerprint) and cheap: one ``stat`` per file, 57,600 shapes in
-    well under a second. Hidden files (atomic writes' temporaries) are skipped.
+    the same content keeps its fingerprint) and cheap: one ``stat`` per file (the 57,600-shape set:
+    about 2 s on the shared 2-core machine under load). Hidden files (atomic writes' temporaries)
+    are skipped.
     """
     root = Path(folder)
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such data folder")
-    digest, count = hashlib.sha256(), 0
-    for dirpath, dirnames, filenames in os.walk(root):
-        dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
-        rel_dir = Path(dirpath).relative_to(root)
-        for name in sorted(f for f in filenames if not f.startswith(".")):
-            path = Path(dirpath) / name
-            size = path.stat().st_size
-            rel = (rel_dir / name).as_posix()
-            digest.update(f"{rel}\t{size}\n".encode())
-            if name == "index.json" or (name.endswith(".txt") and size <= TEXT_LIMIT):
-                digest.update(path.read_bytes())
-            count += 1
-    return f"sha256:{digest.hexdigest()}", count
+    files, pending = [], [""]  # (relative posix path, size, path); folders still to list
+    while pending:  # plain os calls: pathlib costs 5x more per file here
+        rel_dir = pending.pop()
+        with os.scandir(os.path.join(root, rel_dir)) as listing:
+            for entry in listing:
+                if entry.name.startswith("."):
+                    continue
+                rel = f"{rel_dir}/{entry.name}" if rel_dir else entry.name
+                if entry.is_dir():
+                    pending.append(rel)
+                else:
+                    files.append((rel, entry.stat().st_size, entry.path))
+    digest = hashlib.sha256()
+    for rel, size, path in sorted(files):
+        digest.update(f"{rel}\t{size}\n".encode())
+        name = rel.rsplit("/", 1)[-1]
+        if name == "index.json" or (name.endswith(".txt") and size <= TEXT_LIMIT):
+            with open(path, "rb") as f:
+                digest.update(f.read())
+    return f"sha256:{digest.hexdigest()}", len(files)
 
 
 def git_state(where: str | os.PathLike | None = None) -> tuple[str | None, bool | None]:
