@@ -24,9 +24,11 @@ def _seed_everything():
 
 
 @pytest.fixture
-def real_data_dir() -> Path:
+def real_data_dir(request) -> Path:
     """../shared/data/real beside the checkout: released third-party files, read by the format
-    checks (marked ``thirdparty``) and never copied; those checks skip without it."""
+    checks (marked ``thirdparty``, and only by them) and never copied; those checks skip without it."""
+    if request.node.get_closest_marker("thirdparty") is None:
+        pytest.fail("only tests marked thirdparty (checks of third-party file formats) may read ../shared")
     if not REAL_DATA.is_dir():
         pytest.skip("../shared/data/real is not beside this checkout (third-party format checks)")
     return REAL_DATA
