@@ -173,7 +173,8 @@ def main(argv: Sequence[str]) -> int:
     provenance = run_record(
         data=args.data, split="train", seed=args.seed, steps=start,
         schedule=f"warm-up {WARMUP} steps, then cosine from lr {args.lr:g} to 1% over step/{args.steps}{budget}",
-        invocations=previous_invocations(state) + [invocation(command_line("python -m segmentation.train", argv), start)],
+        invocations=[*previous_invocations(state),
+                     invocation(command_line("python -m segmentation.train", argv), start)],
         parent=parent, batch=args.batch, points=args.points, part_balance=args.part_balance)
     cloud_cfg = dataclasses.replace(CloudConfig(n_points=args.points), anisotropic=0.1, part_balance=args.part_balance)
 

@@ -72,8 +72,9 @@ def main(argv: Sequence[str]) -> int:
     if args.json:
         print(json.dumps({"file": str(path), **info}, indent=1, default=str))
         return 0
-    lines = [f"file: {path}", f"model: {info['model_class']} (format {info['format_version']}), {info['parameters']:,} parameters, "
-             f"{info['dtype']}",
+    lines = [f"file: {path}",
+             f"model: {info['model_class']} (format {info['format_version']}), "
+             f"{info['parameters']:,} parameters, {info['dtype']}",
              "config:", *_lines(info["config"], "  ")]
     if info["other"]:
         lines += ["other entries:", *_lines(info["other"], "  ")]

@@ -372,7 +372,8 @@ def run_provenance(settings: RunSettings, total_steps: int, command: str, step: 
     from .provenance import invocation, previous_invocations, run_record
 
     if settings.schedule == "cosine":
-        schedule = f"cosine from lr {settings.lr:g} to 0 at step {total_steps} (closed form: a resume with new --steps re-targets it)"
+        schedule = (f"cosine from lr {settings.lr:g} to 0 at step {total_steps} "
+                    "(closed form: a resume with new --steps re-targets it)")
     else:
         schedule = f"step: lr {settings.lr:g} x{settings.lr_gamma:g} every {settings.lr_step} steps"
     return run_record(data=settings.data, split="train", seed=settings.seed, steps=step, schedule=schedule,
@@ -567,7 +568,8 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, command:
         _log(log, f"{'done' if step == total else 'stopped'} at step {step}; checkpoint {run_dir / CHECKPOINT}")
         log.close()
         if args.export:
-            print(f"exported {export_bundle(read_run_checkpoint(run_dir / CHECKPOINT), args.export, not args.fp32, command)}")
+            bundle = export_bundle(read_run_checkpoint(run_dir / CHECKPOINT), args.export, not args.fp32, command)
+            print(f"exported {bundle}")
     return 0
 
 

@@ -37,7 +37,8 @@ def partnet_chair_dict() -> dict:
             for sx, sz in ((-1, -1), (-1, 1), (1, -1), (1, 1))]
     sym = [{"part_a": 0, "part_b": 1, "type": "ROT_SYM", "params": []},
            {"part_a": 0, "part_b": 1, "type": "TRANS_SYM", "params": []}]
-    adj = [{"part_a": 0, "part_b": 1, "type": "ADJ", "params": []}, {"part_a": 1, "part_b": 0, "type": "ADJ", "params": []}]
+    adj = [{"part_a": 0, "part_b": 1, "type": "ADJ", "params": []},
+           {"part_a": 1, "part_b": 0, "type": "ADJ", "params": []}]
     return _node("chair", (0.0061, 0.1139, 0.1048), (0.63, 1.78, 0.58), 0.001, [
         _node("chair_back", (0.004, 0.5, -0.145), (0.66, 1.15, 0.15), 0.01, [
             _node("back_surface", (0.002, 0.5, -0.136), (0.645, 1.12, 0.13), -0.02, [

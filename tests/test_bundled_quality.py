@@ -136,7 +136,8 @@ def test_transfer_check_fails_for_shuffled_weights(name):
 @pytest.mark.parametrize("name", STRUCTEDIT)
 def test_transfer_check_fails_when_the_example_is_ignored(name, monkeypatch):
     model = StructEdit.from_pretrained(name)
-    monkeypatch.setattr(model, "encode_delta", lambda sources, deltas: torch.zeros(len(sources), model.config.feature_size))
+    monkeypatch.setattr(model, "encode_delta",
+                        lambda sources, deltas: torch.zeros(len(sources), model.config.feature_size))
     ok, text = transfer_ok(model)
     assert not ok, text
 

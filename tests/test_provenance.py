@@ -50,7 +50,8 @@ def test_train_records_provenance_through_resume_stop_and_export(synth_dir, tmp_
     assert only["git_commit"] == commit  # None outside a git checkout
     assert train(["--out", str(run), "--resume", "--threads", "1", "--export", str(bundle)]) == 0
     record = torch.load(bundle, weights_only=True)["provenance"]
-    assert record["steps"] == 6 and [(i["start_step"], i["end_step"]) for i in record["invocations"]] == [(0, 2), (2, 6)]
+    assert record["steps"] == 6
+    assert [(i["start_step"], i["end_step"]) for i in record["invocations"]] == [(0, 2), (2, 6)]
     assert record["invocations"][1]["command"].endswith(f"--export {bundle}")
 
     capsys.readouterr()

@@ -52,7 +52,8 @@ def test_released_structurenet_files_read(real_data_dir, tmp_path):
 
 def test_partnet_label_hierarchies_equal_the_bundled_taxonomies(real_data_dir):
     lists = real_data_dir / "partnet_label_hierarchies"
-    for ours, theirs in (("partnet_chair", "Chair"), ("partnet_table", "Table"), ("partnet_storage", "StorageFurniture")):
+    pairs = (("partnet_chair", "Chair"), ("partnet_table", "Table"), ("partnet_storage", "StorageFurniture"))
+    for ours, theirs in pairs:
         bundled = load_taxonomy(ours)
         published = Taxonomy.from_file(lists / f"{theirs}.txt")
         assert bundled.paths == published.paths and bundled.kinds == published.kinds, ours
