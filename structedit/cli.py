@@ -18,11 +18,13 @@ SUBCOMMANDS = {
     "segment": ("segmentation.cli", "point cloud -> part hierarchy"),
     "image2shape": ("imaging.cli", "image -> part hierarchy"),
     "show": ("structedit.show", "draw a shape's boxes to a PNG"),
+    "import-shapeassembly": ("structedit.shapeassembly.cli", "ShapeAssembly programs -> StructureNet folder"),
 }
 
 
 def usage() -> str:
-    rows = "\n".join(f"  {name:<12} {text}" for name, (_, text) in SUBCOMMANDS.items())
+    width = max(map(len, SUBCOMMANDS))
+    rows = "\n".join(f"  {name:<{width}} {text}" for name, (_, text) in SUBCOMMANDS.items())
     return f"usage: structedit <command> [options]\n\ncommands:\n{rows}\n\n'structedit <command> -h' for help."
 
 

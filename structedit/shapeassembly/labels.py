@@ -461,6 +461,8 @@ def _storage_part(scene: _Scene, body: _Unit, i: int) -> tuple[str, str]:
     near = 0.08
     if e.max() < 0.08 * scene.size.max():
         return "handle", ""
+    if _is_bar(e, 4.0) and np.sort(e)[1] <= 0.1 * scene.size.max():
+        return ("cabinet_frame/frame_vertical_bar" if _long_axis(e) == Y else "cabinet_frame/frame_horizontal_bar"), "frame"
     if _is_plate(e):
         thin = _thin_axis(e)
         if thin == X:
@@ -474,12 +476,12 @@ def _storage_part(scene: _Scene, body: _Unit, i: int) -> tuple[str, str]:
             return "shelf", f"shelf{i}"
         if leaf.mid[Z] < body.mid[Z]:
             return "cabinet_frame/back_panel", "frame"
-        if e[Y] >= e[X]:
+        if e[Y] >= e[X] or (e[X] >= 0.8 * body.ext[X] and e[Y] >= 0.8 * body.ext[Y]):
             return "cabinet_door/cabinet_door_surface", f"door{i}"
         return "drawer/drawer_box/drawer_front", f"drawer_front{i}"
-    if _is_bar(e):
-        return ("cabinet_frame/frame_vertical_bar" if _long_axis(e) == Y else "cabinet_frame/frame_horizontal_bar"), "frame"
-    return "cabinet_frame/back_panel", "frame"  # a solid block of the body: kept with the frame
+    if leaf.mid[Z] > body.mid[Z] and e[X] < 0.8 * body.ext[X]:  # a solid box in the front: a closed drawer
+        return "drawer/drawer_box/drawer_front", f"drawer_front{i}"
+    return "cabinet_frame/back_panel", "frame"  # a solid block at the back or across the body: kept with the frame
 
 
 # -- the shape ------------------------------------------------------------------------------------------

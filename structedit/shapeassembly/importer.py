@@ -1,0 +1,96 @@
+"""ShapeAssembly programs -> a StructureNet folder of labelled, unit-sphere, y-up part hierarchies.
+
+Output layout (what ``StructureNetDataset`` reads)::
+
+    DIR/<cat>_hier/<id>.json          one PartNet-format hierarchy per program (``label_program``)
+    DIR/<cat>_hier/train.txt          ids of the train split (successfully imported ones)
+    DIR/<cat>_hier/test.txt           ids of the held-out test split
+    DIR/<cat>_hier/import_failures.txt   "<id>\\t<reason>" per program that failed (skipped)
+
+``<cat>`` is ``chair``, ``table`` or ``storagefurniture`` (category ``storage``; root label
+``storage_furniture``). The test split is our own, since only PartNet's train programs are public:
+the ``round(test_fraction * n)`` ids of the source folder with the smallest SHA-256 of
+``"<seed>:<id>"``, so it depends only on the seed, the fraction and the set of ids (not on their
+order, nor on which programs fail). Every file is written atomically; a failing program leaves no
+file. Programs fail when they cannot be parsed or executed, or when the labelled tree breaks the
+limits (a node with more than 10 children, as StructureNet's lists leave out).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+from ..atomic import atomic_write_text
+from ..partnet_io import shape_to_dict
+from ..shape import ShapeError
+from .executor import execute_file
+from .labels import label_program
+from .program import ProgramError
+
+FOLDERS = {"chair": "chair_hier", "table": "table_hier", "storage": "storagefurniture_hier"}
+SPLITS = ("train", "test", "all")
+
+
+@dataclass
+class ImportReport:
+    """What one import did: ids written per split, and (id, reason) of the programs skipped."""
+
+    folder: Path
+    written: dict[str, list[str]] = field(default_factory=lambda: {"train": [], "test": []})
+    failures: list[tuple[str, str]] = field(default_factory=list)
+
+
+def program_ids(source: Path) -> dict[str, Path]:
+    """The programs of a folder (``<id>.txt``) or a single file, by id, sorted by id."""
+    if source.is_file():
+        return {source.stem: source}
+    if not source.is_dir():
+        raise FileNotFoundError(f"{source}: no such file or folder")
+    files = sorted(source.glob("*.txt"), key=lambda p: (not p.stem.isdigit(), int(p.stem) if p.stem.isdigit() else 0,
+                                                         p.stem))
+    if not files:
+        raise ValueError(f"{source}: no program files (<id>.txt)")
+    return {p.stem: p for p in files}
+
+
+def test_ids(ids: Iterable[str], fraction: float, seed: int) -> set[str]:
+    """The held-out ids: the ``round(fraction * n)`` with the smallest SHA-256 of ``"<seed>:<id>"``."""
+    if not 0 <= fraction < 1:
+        raise ValueError(f"the test fraction must be in [0, 1), got {fraction}")
+    ids = list(ids)
+    ranked = sorted(ids, key=lambda i: hashlib.sha256(f"{seed}:{i}".encode()).hexdigest())
+    return set(ranked[: round(fraction * len(ids))])
+
+
+def import_programs(source: str | Path, category: str, out: str | Path, split: str = "all",
+                    test_fraction: float = 0.15, seed: int = 0, progress: bool = False) -> ImportReport:
+    """Execute, label, normalise and write every program of ``source`` of the chosen ``split``."""
+    from tqdm import tqdm
+
+    if category not in FOLDERS:
+        raise ValueError(f"unknown category {category!r}: use one of {', '.join(FOLDERS)}")
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}: use one of {', '.join(SPLITS)}")
+    programs = program_ids(Path(source))
+    held_out = test_ids(programs, test_fraction, seed)
+    folder = Path(out) / FOLDERS[category]
+    folder.mkdir(parents=True, exist_ok=True)
+    report = ImportReport(folder)
+    chosen = [i for i in programs if split == "all" or (i in held_out) == (split == "test")]
+    for shape_id in tqdm(chosen, unit="program", disable=not progress, desc=f"import {category}"):
+        try:
+            shape = label_program(execute_file(programs[shape_id]), category, normalize=True, name=shape_id)
+            text = json.dumps(shape_to_dict(shape), indent=1)
+        except (ProgramError, ShapeError) as e:
+            report.failures.append((shape_id, str(e)))
+            continue
+        atomic_write_text(folder / f"{shape_id}.json", text)
+        report.written["test" if shape_id in held_out else "train"].append(shape_id)
+    for name in ("train", "test"):
+        if split in (name, "all"):
+            atomic_write_text(folder / f"{name}.txt", "".join(f"{i}\n" for i in report.written[name]))
+    atomic_write_text(folder / "import_failures.txt", "".join(f"{i}\t{why}\n" for i, why in report.failures))
+    return report
