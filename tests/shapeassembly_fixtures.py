@@ -33,6 +33,8 @@ TABLE = """Assembly Program_0 {
 \tattach(top, bbox, 0.5, 1.0, 0.5, 0.5, 1.0, 0.5)
 \tsqueeze(leg, bbox, top, bot, 0.05, 0.05)
 \treflect(leg, X)
+\treflect(leg, Z)
+\treflect(cube2, Z)
 }
 """
 

@@ -56,7 +56,7 @@ def program_ids(source: Path) -> dict[str, Path]:
     return {p.stem: p for p in files}
 
 
-def test_ids(ids: Iterable[str], fraction: float, seed: int) -> set[str]:
+def held_out_ids(ids: Iterable[str], fraction: float, seed: int) -> set[str]:
     """The held-out ids: the ``round(fraction * n)`` with the smallest SHA-256 of ``"<seed>:<id>"``."""
     if not 0 <= fraction < 1:
         raise ValueError(f"the test fraction must be in [0, 1), got {fraction}")
@@ -75,7 +75,7 @@ def import_programs(source: str | Path, category: str, out: str | Path, split: s
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}: use one of {', '.join(SPLITS)}")
     programs = program_ids(Path(source))
-    held_out = test_ids(programs, test_fraction, seed)
+    held_out = held_out_ids(programs, test_fraction, seed)
     folder = Path(out) / FOLDERS[category]
     folder.mkdir(parents=True, exist_ok=True)
     report = ImportReport(folder)
