@@ -88,3 +88,31 @@ def test_too_many_children_is_a_shape_error():
                         "Assembly Program_1 {\n\tbbox = Cuboid(1.0, 0.9, 1.0, True)\n" + slats)
     with pytest.raises(ShapeError, match="children, at most 10"):
         label_program(executed(text), "chair")
+
+
+STOOL = """Assembly Program_0 {
+\tbbox = Cuboid(1.0, 0.8, 1.0, True)
+\tseat = Cuboid(1.0, 0.06, 1.0, True)
+\tleg = Cuboid(0.05, 0.74, 0.05, True)
+\tbar = Cuboid(0.04, 0.04, 1.2, False)
+\tattach(seat, bbox, 0.5, 1.0, 0.5, 0.5, 1.0, 0.5)
+\tattach(leg, bbox, 0.5, 0.0, 0.5, 0.025, 0.0, 0.025)
+\tattach(bar, bbox, 0.5, 0.5, 0.0, 0.05, 0.3, 0.05)
+\tattach(bar, bbox, 0.5, 0.5, 1.0, 0.95, 0.3, 0.95)
+\treflect(leg, X)
+\treflect(leg, Z)
+\treflect(cube3, Z)
+\treflect(bar, X)
+}
+"""
+
+
+def test_a_stool_with_crossed_stretchers_keeps_its_seat():
+    """The diagonal bars' bounds look like a low slab; their own sizes say they are bars."""
+    result = executed(STOOL)
+    bar = next(c for c in result.leaves if c.name == "bar")
+    assert abs(bar.axes[0, 2]) > 0.5  # the bar really is turned toward the diagonal
+    labels = labels_by_name(STOOL, "chair")
+    assert labels["seat"] == "chair/chair_seat/seat_surface/seat_single_surface"
+    assert labels["bar"] == labels["cube6"] == "chair/chair_base/regular_leg_base/bar_stretcher"
+    assert [labels[n] for n in ("leg", "cube3", "cube4", "cube5")] == ["chair/chair_base/regular_leg_base/leg"] * 4

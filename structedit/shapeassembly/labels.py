@@ -49,11 +49,16 @@ X, Y, Z = 0, 1, 2
 
 @dataclass
 class _Leaf:
-    """A leaf cuboid with its world axis-aligned bounds."""
+    """A leaf cuboid with its world axis-aligned bounds (for positions) and its form (for shape tests).
+
+    form : (3,) the cuboid's own sizes along the world axes nearest its own axes, so a rotated bar
+    (an X stretcher) is still a bar; the bounds' extents when two own axes are nearest the same one.
+    """
 
     cuboid: PlacedCuboid
     lo: np.ndarray
     hi: np.ndarray
+    form: np.ndarray
 
     @property
     def ext(self) -> np.ndarray:
@@ -95,7 +100,13 @@ class _Scene:
             c = node.cuboid
             corners = c.center + (_CORNERS * c.size) @ c.axes.T
             self._index[id(node)] = len(self.leaves)
-            self.leaves.append(_Leaf(c, corners.min(0), corners.max(0)))
+            lo, hi = corners.min(0), corners.max(0)
+            nearest = np.abs(c.axes).argmax(axis=0)  # the world axis nearest each own axis
+            form = hi - lo
+            if len(set(nearest.tolist())) == 3:
+                form = np.empty(3)
+                form[nearest] = np.abs(c.size)
+            self.leaves.append(_Leaf(c, lo, hi, form))
 
     def unit(self, node: ExecNode) -> _Unit:
         ids = [self._index[id(n)] for n in _leaf_nodes(node)]
@@ -178,14 +189,14 @@ def _label_chair(scene: _Scene) -> list[tuple[str, str]]:
 
 def _find_seat(scene: _Scene) -> int:
     """The largest horizontal slab in the lower three quarters of the chair (anywhere for a stool)."""
-    slabs = [i for i, leaf in enumerate(scene.leaves) if leaf.ext[Y] <= 0.9 * min(leaf.ext[X], leaf.ext[Z])
-             and leaf.ext[X] >= 0.35 * scene.size[X] and leaf.ext[Z] >= 0.3 * scene.size[Z]]
+    slabs = [i for i, leaf in enumerate(scene.leaves) if leaf.form[Y] <= 0.9 * min(leaf.form[X], leaf.form[Z])
+             and leaf.form[X] >= 0.35 * scene.size[X] and leaf.form[Z] >= 0.3 * scene.size[Z]]
     low = [i for i in slabs if scene.height(scene.leaves[i].mid[Y]) <= 0.75]
-    best = max(low or slabs, key=lambda i: scene.leaves[i].ext[X] * scene.leaves[i].ext[Z], default=None)
+    best = max(low or slabs, key=lambda i: scene.leaves[i].form[X] * scene.leaves[i].form[Z], default=None)
     if best is None:  # no slab: the largest footprint in the lower three quarters, else anywhere
         low = [i for i, leaf in enumerate(scene.leaves) if scene.height(leaf.mid[Y]) <= 0.75] or \
             list(range(len(scene.leaves)))
-        best = max(low, key=lambda i: scene.leaves[i].ext[X] * scene.leaves[i].ext[Z])
+        best = max(low, key=lambda i: scene.leaves[i].form[X] * scene.leaves[i].form[Z])
     return best
 
 
@@ -224,11 +235,11 @@ def _chair_leaves(scene: _Scene, group: str, ids: list[int], seat: int) -> list[
     s = leaves[seat]
     if group == "chair_seat":
         return [("seat_surface/seat_single_surface" if i == seat else
-                 "seat_frame/seat_frame_bar" if _is_bar(leaves[i].ext) else "seat_support", "seat") for i in ids]
+                 "seat_frame/seat_frame_bar" if _is_bar(leaves[i].form) else "seat_support", "seat") for i in ids]
     if group == "chair_arm":
         out = []
         for i in ids:
-            e = leaves[i].ext
+            e = leaves[i].form
             side = "left" if leaves[i].mid[X] < s.mid[X] else "right"
             if e[Y] >= max(e[X], e[Z]):
                 path = "arm_near_vertical_bar"
@@ -246,7 +257,7 @@ def _chair_leaves(scene: _Scene, group: str, ids: list[int], seat: int) -> list[
 def _back_leaves(scene: _Scene, ids: list[int]) -> list[str]:
     leaves = scene.leaves
     back = scene.group(ids)
-    area = [leaves[i].ext[X] * leaves[i].ext[Y] for i in ids]
+    area = [leaves[i].form[X] * leaves[i].form[Y] for i in ids]
     main = int(np.argmax(area))
     single = len(ids) == 1 or area[main] >= 0.4 * back.ext[X] * back.ext[Y]
     out = []
@@ -254,7 +265,7 @@ def _back_leaves(scene: _Scene, ids: list[int]) -> list[str]:
         leaf = leaves[i]
         if single and k == main:
             out.append("back_surface/back_single_surface")
-        elif leaf.ext[Y] > leaf.ext[X]:
+        elif leaf.form[Y] > leaf.form[X]:
             side = min(leaf.mid[X] - back.lo[X], back.hi[X] - leaf.mid[X]) <= 0.12 * back.ext[X]
             out.append("back_frame/back_frame_vertical_bar" if side else "back_surface/back_surface_vertical_bar")
         else:
@@ -266,14 +277,14 @@ def _back_leaves(scene: _Scene, ids: list[int]) -> list[str]:
 def _base_leaves(scene: _Scene, ids: list[int], centre: np.ndarray, span: np.ndarray, category: str) -> list[str]:
     """Leaves of a chair or table base: star, pedestal or regular leg base (``span``: the seat/top extents)."""
     leaves = scene.leaves
-    column = [i for i in ids if leaves[i].ext[Y] >= 2 * max(leaves[i].ext[X], leaves[i].ext[Z])
+    column = [i for i in ids if leaves[i].form[Y] >= 2 * max(leaves[i].form[X], leaves[i].form[Z])
               and abs(leaves[i].mid[X] - centre[X]) <= 0.15 * span[X]
               and abs(leaves[i].mid[Z] - centre[Z]) <= 0.15 * span[Z]]
-    corner_legs = [i for i in ids if i not in column and leaves[i].ext[Y] >= 1.5 * max(leaves[i].ext[X], leaves[i].ext[Z])
+    corner_legs = [i for i in ids if i not in column and leaves[i].form[Y] >= 1.5 * max(leaves[i].form[X], leaves[i].form[Z])
                    and scene.height(leaves[i].lo[Y]) < 0.05]
     if column and not corner_legs:
         low = [i for i in ids if i not in column and scene.height(leaves[i].mid[Y]) < 0.25]
-        radial = sum(1 for i in low if _is_bar(leaves[i].ext) and _long_axis(leaves[i].ext) != Y) >= 3
+        radial = sum(1 for i in low if _is_bar(leaves[i].form) and _long_axis(leaves[i].form) != Y) >= 3
         out = []
         for i in ids:
             if i in column:
@@ -288,7 +299,7 @@ def _base_leaves(scene: _Scene, ids: list[int], centre: np.ndarray, span: np.nda
     out = []
     for i in ids:
         leaf = leaves[i]
-        e = leaf.ext
+        e = leaf.form
         on_floor = scene.height(leaf.lo[Y]) < 0.03
         if e[Y] >= max(e[X], e[Z]) or not _is_bar(e, 2.0) and e[Y] >= 0.5 * max(e[X], e[Z]):
             out.append("regular_leg_base/leg")
@@ -319,13 +330,13 @@ def _label_table(scene: _Scene) -> list[tuple[str, str]]:
     labels: list[tuple[str, str]] = [("", "")] * len(leaves)
     for i in groups["tabletop"]:
         leaf = leaves[i]
-        flat_top = leaf.hi[Y] >= t.hi[Y] - tolerance and leaf.ext[Y] <= 0.5 * min(leaf.ext[X], leaf.ext[Z])
-        board = i == top or flat_top and not _is_bar(leaf.ext)
+        flat_top = leaf.hi[Y] >= t.hi[Y] - tolerance and leaf.form[Y] <= 0.5 * min(leaf.form[X], leaf.form[Z])
+        board = i == top or flat_top and not _is_bar(leaf.form)
         path = "tabletop_surface/board" if board else "tabletop_surface/bar" if flat_top else "tabletop_frame/bar"
         labels[i] = (f"table/regular_table/tabletop/{path}", "top")
     base = groups.get("table_base", [])
     if base:
-        if any(_is_plate(leaves[i].ext) and np.sort(leaves[i].ext)[1] >= 0.3 * scene.size[Y] for i in base):
+        if any(_is_plate(leaves[i].form) and np.sort(leaves[i].form)[1] >= 0.3 * scene.size[Y] for i in base):
             paths = _drawer_base_leaves(scene, base)
         else:
             paths = _base_leaves(scene, base, t.mid, t.ext, "table")
@@ -338,7 +349,7 @@ def _find_tabletop(scene: _Scene) -> int:
     """The highest large horizontal slab, else the leaf with the highest top."""
     footprint = scene.size[X] * scene.size[Z]
     slabs = [i for i, leaf in enumerate(scene.leaves)
-             if leaf.ext[X] * leaf.ext[Z] >= 0.3 * footprint and leaf.ext[Y] <= 0.5 * min(leaf.ext[X], leaf.ext[Z])]
+             if leaf.form[X] * leaf.form[Z] >= 0.3 * footprint and leaf.form[Y] <= 0.5 * min(leaf.form[X], leaf.form[Z])]
     if slabs:
         return max(slabs, key=lambda i: scene.leaves[i].mid[Y])
     return max(range(len(scene.leaves)), key=lambda i: scene.leaves[i].hi[Y])
@@ -365,7 +376,7 @@ def _drawer_base_leaves(scene: _Scene, ids: list[int]) -> list[str]:
     out = []
     for i in ids:
         leaf = leaves[i]
-        e = leaf.ext
+        e = leaf.form
         if _is_plate(e):
             thin = _thin_axis(e)
             if thin == X:
@@ -393,11 +404,11 @@ def _label_storage(scene: _Scene) -> list[tuple[str, str]]:
     leaves = scene.leaves
     size = scene.size
     base = [i for i, leaf in enumerate(leaves) if scene.height(leaf.hi[Y]) <= 0.15 and not
-            (_is_plate(leaf.ext) and _thin_axis(leaf.ext) == Y and leaf.ext[X] >= 0.7 * size[X])]
+            (_is_plate(leaf.form) and _thin_axis(leaf.form) == Y and leaf.form[X] >= 0.7 * size[X])]
     body = scene.group([i for i in range(len(leaves)) if i not in base] or list(range(len(leaves))))
     labels: list[tuple[str, str]] = [("", "")] * len(leaves)
     for i in base:
-        e = leaves[i].ext
+        e = leaves[i].form
         panel = _is_plate(e) and _thin_axis(e) != Y
         labels[i] = ("cabinet_base/panel_base/base_side_panel" if panel else "cabinet_base/foot_base/foot", "base")
     drawer_units = _drawer_units(scene, body)
@@ -430,11 +441,11 @@ def _drawer_units(scene: _Scene, body: _Unit) -> list[_Unit]:
         children = scene.children(u)
         if not children:
             continue
-        fronts = [i for i in u.leaves if _is_plate(scene.leaves[i].ext) and _thin_axis(scene.leaves[i].ext) == Z
+        fronts = [i for i in u.leaves if _is_plate(scene.leaves[i].form) and _thin_axis(scene.leaves[i].form) == Z
                   and scene.leaves[i].hi[Z] >= u.hi[Z] - 0.02 * body.ext[Z]]
         small = u.ext[X] <= 0.9 * body.ext[X] or u.ext[Y] <= 0.5 * body.ext[Y]
         if 2 <= len(u.leaves) <= 8 and fronts and small and u.ext[Z] >= 0.3 * body.ext[Z] \
-                and scene.leaves[fronts[0]].ext[X] >= scene.leaves[fronts[0]].ext[Y]:
+                and scene.leaves[fronts[0]].form[X] >= scene.leaves[fronts[0]].form[Y]:
             out.append(u)
         else:
             stack.extend(children)
@@ -443,7 +454,7 @@ def _drawer_units(scene: _Scene, body: _Unit) -> list[_Unit]:
 
 def _drawer_part(scene: _Scene, drawer: _Unit, i: int) -> str:
     leaf = scene.leaves[i]
-    e = leaf.ext
+    e = leaf.form
     if e.max() < 0.25 * drawer.ext.max() and not _is_plate(e):
         return "handle"
     thin = _thin_axis(e)
@@ -457,7 +468,7 @@ def _drawer_part(scene: _Scene, drawer: _Unit, i: int) -> str:
 def _storage_part(scene: _Scene, body: _Unit, i: int) -> tuple[str, str]:
     """A body leaf outside drawer sub-programs: a frame panel or bar, a shelf, a door or drawer front."""
     leaf = scene.leaves[i]
-    e = leaf.ext
+    e = leaf.form
     near = 0.08
     if e.max() < 0.08 * scene.size.max():
         return "handle", ""
