@@ -46,13 +46,14 @@ def main() -> int:
         programs = train + test + len(report.failures)
         why = collections.Counter(reason(m) for _, m in report.failures)
         skipped = "; ".join(f"{n} {r}" for r, n in why.most_common()) or "none"
-        rows.append(f"| {category} | {report.folder.name} | {programs} | {train + test} ({100 * (train + test) / programs:.1f}%) "
+        share = 100 * (train + test) / programs
+        rows.append(f"| {category} | {report.folder.name} | {programs} | {train + test} ({share:.1f}%) "
                     f"| {train} | {test} | {skipped} | {seconds:.0f} | {os.getloadavg()[0]:.1f} |")
         total.update(programs=programs, train=train, test=test, seconds=seconds)
     table = ("| category | folder | programs | imported | train | test | skipped | seconds | load (1 min) |\n"
              "|---|---|---|---|---|---|---|---|---|\n" + "\n".join(rows)
-             + f"\n| all | | {total['programs']} | {total['train'] + total['test']} | {total['train']} | {total['test']} "
-               f"| | {total['seconds']:.0f} | |"
+             + f"\n| all | | {total['programs']} | {total['train'] + total['test']} | {total['train']} "
+               f"| {total['test']} | | {total['seconds']:.0f} | |"
              + f"\n\nTest split: our own, {args.test_fraction:.0%} of each category's ids by seeded hash (seed "
                f"{args.seed}); only PartNet's train programs are public. One process, one thread, on a machine "
                "shared with other jobs (load average in the last column).")

@@ -1,4 +1,4 @@
-"""Accuracy of the ShapeAssembly labeller on shapes with known labels (SYNTHETIC ONLY), and label counts on real programs.
+"""ShapeAssembly labeller: accuracy on shapes with known labels (SYNTHETIC ONLY) and label counts on real programs.
 
 1. Synthetic chairs, sofas and stools (``structedit synth``; test split, every ``--stride``-th shape)
    are turned into the executor's output form: leaf cuboids in a tree of sub-programs. Two forms:
@@ -146,8 +146,8 @@ def main() -> int:
     parser.add_argument("--no-append", action="store_true", help="print only, do not append to RESULTS.md")
     args = parser.parse_args()
     start = time.perf_counter()
-    table = (f"Synthetic only (no real program has known labels): synthetic {args.split}-split shapes in the executor's "
-             "output form, labelled back.\n\n" + synthetic_tables(args.synth, args.stride, args.split))
+    table = (f"Synthetic only (no real program has known labels): synthetic {args.split}-split shapes in the "
+             "executor's output form, labelled back.\n\n" + synthetic_tables(args.synth, args.stride, args.split))
     table += ("\n\nReal programs: level-1 labels given (no ground truth). 'over the tree limits': shapes "
               "refused for a node with more than 10 children (StructureNet's limit).\n\n"
               + real_table(args.data, args.real_per_category))

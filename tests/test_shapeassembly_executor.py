@@ -188,4 +188,5 @@ def test_matches_the_original_executions(shared_dir):
         for ours, theirs in zip(leaves, reference["leaves"]):
             np.testing.assert_allclose(ours.center, theirs["center"], atol=1e-4)
             np.testing.assert_allclose(ours.size, theirs["size"], atol=1e-4)
-            np.testing.assert_allclose(ours.axes, np.array([theirs["xdir"], theirs["ydir"], theirs["zdir"]]).T, atol=1e-4)
+            axes = np.array([theirs["xdir"], theirs["ydir"], theirs["zdir"]]).T
+            np.testing.assert_allclose(ours.axes, axes, atol=1e-4)

@@ -19,7 +19,8 @@ def chair_programs(tmp_path):
     """Ten chair programs (one broken), each stretched a little differently."""
     src = tmp_path / "programs"
     for k in range(9):
-        write_program(src, str(100 + k), CHAIR.replace("Cuboid(1.0, 2.0, 1.0, True)", f"Cuboid(1.0, {2 + k / 10}, 1.0, True)"))
+        stretched = CHAIR.replace("Cuboid(1.0, 2.0, 1.0, True)", f"Cuboid(1.0, {2 + k / 10}, 1.0, True)")
+        write_program(src, str(100 + k), stretched)
     write_program(src, "200", BROKEN)
     return src
 
@@ -50,7 +51,7 @@ def test_import_writes_a_structurenet_folder_and_lists_failures(chair_programs, 
 def test_split_is_seeded_and_a_single_split_can_be_imported(chair_programs, tmp_path):
     ids = [str(100 + k) for k in range(9)] + ["200"]
     assert held_out_ids(ids, 0.3, 0) == held_out_ids(list(reversed(ids)), 0.3, 0)
-    assert held_out_ids(ids, 0.3, 0) != held_out_ids(ids, 0.3, 1) or held_out_ids(ids, 0.3, 1) != held_out_ids(ids, 0.3, 2)
+    assert len({frozenset(held_out_ids(ids, 0.3, seed)) for seed in range(5)}) > 1  # the seed matters
     out = tmp_path / "only_test"
     assert main(["import-shapeassembly", str(chair_programs), "--category", "chair", "--out", str(out),
                  "--split", "test", "--test-fraction", "0.3", "--quiet"]) == 0

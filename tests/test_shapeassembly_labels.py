@@ -56,7 +56,8 @@ def test_unnormalised_shape_keeps_program_units():
 def test_table_top_and_legs():
     labels = labels_by_name(TABLE, "table")
     assert labels["top"] == "table/regular_table/tabletop/tabletop_surface/board"
-    assert sorted(set(v for k, v in labels.items() if k != "top")) == ["table/regular_table/table_base/regular_leg_base/leg"]
+    legs = {v for k, v in labels.items() if k != "top"}
+    assert legs == {"table/regular_table/table_base/regular_leg_base/leg"}
     assert len(labels) == 5
 
 
@@ -82,8 +83,8 @@ def test_unknown_category_is_refused():
 def test_too_many_children_is_a_shape_error():
     from structedit.shape import ShapeError
 
-    slats = "".join(f"\ts{i} = Cuboid(0.05, 0.9, 0.05, True)\n\tattach(s{i}, bbox, 0.5, 0.0, 0.5, {0.05 + i * 0.07:.2f}, 0.0, 0.05)\n"
-                    for i in range(12))
+    slats = "".join(f"\ts{i} = Cuboid(0.05, 0.9, 0.05, True)\n"
+                    f"\tattach(s{i}, bbox, 0.5, 0.0, 0.5, {0.05 + i * 0.07:.2f}, 0.0, 0.05)\n" for i in range(12))
     text = CHAIR.replace("Assembly Program_1 {\n\tbbox = Cuboid(1.0, 0.9, 1.0, True)\n",
                         "Assembly Program_1 {\n\tbbox = Cuboid(1.0, 0.9, 1.0, True)\n" + slats)
     with pytest.raises(ShapeError, match="children, at most 10"):

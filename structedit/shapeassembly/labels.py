@@ -280,7 +280,8 @@ def _base_leaves(scene: _Scene, ids: list[int], centre: np.ndarray, span: np.nda
     column = [i for i in ids if leaves[i].form[Y] >= 2 * max(leaves[i].form[X], leaves[i].form[Z])
               and abs(leaves[i].mid[X] - centre[X]) <= 0.15 * span[X]
               and abs(leaves[i].mid[Z] - centre[Z]) <= 0.15 * span[Z]]
-    corner_legs = [i for i in ids if i not in column and leaves[i].form[Y] >= 1.5 * max(leaves[i].form[X], leaves[i].form[Z])
+    corner_legs = [i for i in ids if i not in column
+                   and leaves[i].form[Y] >= 1.5 * max(leaves[i].form[X], leaves[i].form[Z])
                    and scene.height(leaves[i].lo[Y]) < 0.05]
     if column and not corner_legs:
         low = [i for i in ids if i not in column and scene.height(leaves[i].mid[Y]) < 0.25]
@@ -349,7 +350,8 @@ def _find_tabletop(scene: _Scene) -> int:
     """The highest large horizontal slab, else the leaf with the highest top."""
     footprint = scene.size[X] * scene.size[Z]
     slabs = [i for i, leaf in enumerate(scene.leaves)
-             if leaf.form[X] * leaf.form[Z] >= 0.3 * footprint and leaf.form[Y] <= 0.5 * min(leaf.form[X], leaf.form[Z])]
+             if leaf.form[X] * leaf.form[Z] >= 0.3 * footprint
+             and leaf.form[Y] <= 0.5 * min(leaf.form[X], leaf.form[Z])]
     if slabs:
         return max(slabs, key=lambda i: scene.leaves[i].mid[Y])
     return max(range(len(scene.leaves)), key=lambda i: scene.leaves[i].hi[Y])
@@ -473,7 +475,8 @@ def _storage_part(scene: _Scene, body: _Unit, i: int) -> tuple[str, str]:
     if e.max() < 0.08 * scene.size.max():
         return "handle", ""
     if _is_bar(e, 4.0) and np.sort(e)[1] <= 0.1 * scene.size.max():
-        return ("cabinet_frame/frame_vertical_bar" if _long_axis(e) == Y else "cabinet_frame/frame_horizontal_bar"), "frame"
+        bar = "frame_vertical_bar" if _long_axis(e) == Y else "frame_horizontal_bar"
+        return f"cabinet_frame/{bar}", "frame"
     if _is_plate(e):
         thin = _thin_axis(e)
         if thin == X:
