@@ -19,11 +19,13 @@ SUBCOMMANDS = {
     "image2shape": ("imaging.cli", "image -> part hierarchy"),
     "show": ("structedit.show", "draw a shape's boxes to a PNG"),
     "info": ("structedit.info", "a checkpoint's model, config and provenance"),
+    "import-shapeassembly": ("structedit.shapeassembly.cli", "ShapeAssembly programs -> StructureNet folder"),
 }
 
 
 def usage() -> str:
-    rows = "\n".join(f"  {name:<12} {text}" for name, (_, text) in SUBCOMMANDS.items())
+    width = max(map(len, SUBCOMMANDS))
+    rows = "\n".join(f"  {name:<{width}} {text}" for name, (_, text) in SUBCOMMANDS.items())
     return f"usage: structedit <command> [options]\n\ncommands:\n{rows}\n\n'structedit <command> -h' for help."
 
 
