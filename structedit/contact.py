@@ -1,0 +1,321 @@
+"""Contacts between part boxes, and the step that keeps an edited shape in one piece.
+
+An edit moves, scales, deletes and adds boxes one by one, so parts that touched can drift apart
+(a top rail over its slats, a new arm beside the seat). ``hold_contacts`` repairs that after
+``apply_delta``: it nudges the leaf boxes of the edited shape (a translation and a size change per
+leaf, box orientations kept) by the smallest least-squares amounts that close the gaps
+
+- between every pair of leaves that touched in the source (gap below ``tolerance``), and
+- between every added leaf and the leaves it should attach to: the edited leaves with the labels
+  that its model touched (its model: the source leaf with the same label path, nearest in size;
+  a new leg touches what the old legs touched, the seat), or, for a part with no model, the
+  nearest leaf among its parent's other descendants and the nearest leaf elsewhere.
+
+Choices the issue leaves open: a contact holds when the gap between the two solid boxes is at
+most ``target`` (half the tolerance; overlaps are never pushed apart); gaps are measured by
+alternating projections between the two boxes (exact for convex sets, to the iteration count);
+the problem is a hinge, solved by a few Gauss-Newton rounds over the contacts that are open;
+changes are penalised by squared size, four times less for added leaves than for kept ones
+(the edit put the kept parts where they are; the added ones are guesses). Pairs of same-label
+leaves that mirror each other across a plane normal to an axis of the root box are tied: their
+translations are mirror images and their size changes equal, so symmetric parts stay symmetric.
+Inner boxes are left as the edit made them.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .quaternion import quat_to_matrix
+from .shape import Shape
+
+TOLERANCE = 0.04  # boxes closer than this touch (unit-sphere units: ~2.5 point spacings of a 10k-point chair)
+PROJECTIONS = 24  # alternating-projection steps of a gap measurement
+ROUNDS = 4  # Gauss-Newton rounds of the hinge problem
+CONTACT_WEIGHT = 1e3  # weight of a contact row against a unit change of one box parameter
+TIE_WEIGHT = 1e2  # weight of a symmetry row
+ADDED_COST = 0.25  # cost of changing an added leaf, relative to a kept leaf the edit left as it was
+EDITED_COST = 25.0  # cost of changing a kept leaf that the edit moved or resized (it carries the edit)
+EDITED_CHANGE = 0.01  # a kept leaf whose centre or sizes changed by more than this was edited
+MIN_SIZE = 1e-3  # sizes are kept at least this large
+SIZE_MATCH = 0.1  # relative size difference under which two same-label leaves can be mirror twins
+AXIS_ALIGN = 0.95  # |cos| between a twin pair's offset and a root axis for the pair to be tied
+
+
+@dataclass
+class ContactReport:
+    """What ``hold_contacts`` did. contacts: pairs enforced; open_before / open_after: pairs whose
+    gap exceeded the target before / after; max_gap_before / after: the largest gap of an enforced
+    pair; max_shift / mean_shift: centre displacement of the leaves (over all leaves);
+    max_resize: the largest size change of a leaf along one axis (unit-sphere units)."""
+
+    contacts: int = 0
+    open_before: int = 0
+    open_after: int = 0
+    max_gap_before: float = 0.0
+    max_gap_after: float = 0.0
+    max_shift: float = 0.0
+    mean_shift: float = 0.0
+    max_resize: float = 0.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def project_onto_boxes(points: np.ndarray, boxes: np.ndarray, rot: np.ndarray | None = None) -> np.ndarray:
+    """The nearest point of each solid box. points (M, 3), boxes (M, 10), rot (M, 3, 3) the boxes'
+    rotation matrices (columns = box axes; computed when not given) -> (M, 3)."""
+    rot = quat_to_matrix(boxes[:, 6:10]) if rot is None else rot
+    local = np.einsum("mji,mj->mi", rot, points - boxes[:, :3])
+    half = boxes[:, 3:6] / 2
+    return np.einsum("mij,mj->mi", rot, np.clip(local, -half, half)) + boxes[:, :3]
+
+
+def box_gaps(boxes_a: np.ndarray, boxes_b: np.ndarray, steps: int = PROJECTIONS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gaps between pairs of solid boxes and their closest points.
+
+    boxes_a, boxes_b : (M, 10) -> gap (M,) (0 where they overlap), point_a (M, 3) on box a,
+    point_b (M, 3) on box b. Alternating projections from the centre of a, until they settle.
+    """
+    rot_a, rot_b = quat_to_matrix(boxes_a[:, 6:10]), quat_to_matrix(boxes_b[:, 6:10])
+    p = boxes_a[:, :3].copy()
+    for _ in range(steps):
+        q = project_onto_boxes(p, boxes_b, rot_b)
+        p, before = project_onto_boxes(q, boxes_a, rot_a), p
+        if np.abs(p - before).max() < 1e-9:
+            break
+    q = project_onto_boxes(p, boxes_b, rot_b)
+    return np.linalg.norm(q - p, axis=1), p, q
+
+
+def touching_pairs(shape: Shape, tolerance: float = TOLERANCE) -> tuple[list[tuple[int, int]], np.ndarray]:
+    """Pairs (i < j) of leaves (pre-order indices) whose boxes are within ``tolerance``, and gaps."""
+    parts = shape.parts()
+    leaves = [i for i, p in enumerate(parts) if p.is_leaf]
+    pairs = [(a, b) for k, a in enumerate(leaves) for b in leaves[k + 1:]]
+    if not pairs:
+        return [], np.zeros(0)
+    boxes = np.stack([p.box for p in parts])
+    i, j = np.array(pairs).T
+    gap = box_gaps(boxes[i], boxes[j])[0]
+    near = gap < tolerance
+    return [pairs[k] for k in np.flatnonzero(near)], gap[near]
+
+
+def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int],
+                     tolerance: float = TOLERANCE) -> list[tuple[int, int]]:
+    """The leaf pairs (edited pre-order indices) that should touch after the edit (module docstring)."""
+    src_parts, edit_parts = source.parts(), edited.parts()
+    src_paths = [path for path, _ in source.walk()]
+    edit_paths = [path for path, _ in edited.walk()]
+    edit_leaves = [j for j, p in enumerate(edit_parts) if p.is_leaf]
+    src_pairs, _ = touching_pairs(source, tolerance)
+    wanted = set()
+    for a, b in src_pairs:
+        ea, eb = node_map.get(a), node_map.get(b)
+        if ea is not None and eb is not None and edit_parts[ea].is_leaf and edit_parts[eb].is_leaf:
+            wanted.add((min(ea, eb), max(ea, eb)))
+
+    touched: dict[int, set[str]] = {}  # source leaf -> label paths of the leaves it touches
+    for a, b in src_pairs:
+        touched.setdefault(a, set()).add(src_paths[b])
+        touched.setdefault(b, set()).add(src_paths[a])
+    kept = set(node_map.values())
+    added = [j for j in edit_leaves if j not in kept or not src_parts[_inverse(node_map, j)].is_leaf]
+    if not added:
+        return sorted(wanted)
+    boxes = np.stack([p.box for p in edit_parts])
+    descendants = _descendants(edited)
+    parent = _parents(edited)
+    for k in added:
+        models = [i for i, p in enumerate(src_parts) if p.is_leaf and src_paths[i] == edit_paths[k]]
+        others = [j for j in edit_leaves if j != k]
+        if not others:
+            continue
+        gap = dict(zip(others, box_gaps(np.repeat(boxes[k][None], len(others), 0), boxes[others])[0]))
+        targets = []
+        if models:
+            size = edit_parts[k].size
+            model = min(models, key=lambda i: np.abs(np.sort(src_parts[i].size) - np.sort(size)).sum())
+            for label in touched.get(model, ()):
+                same = [j for j in others if edit_paths[j] == label]
+                if same:
+                    targets.append(min(same, key=gap.get))
+        if not targets:  # no model, or nothing its model touched is left
+            inside = [j for j in others if j in descendants.get(parent.get(k, 0), set())]
+            outside = [j for j in others if j not in inside]
+            targets = [min(group, key=gap.get) for group in (inside, outside) if group]
+        wanted.update((min(k, j), max(k, j)) for j in targets)
+    return sorted(wanted)
+
+
+def mirror_twins(shape: Shape) -> list[tuple[int, int, np.ndarray]]:
+    """Pairs of same-label leaves of equal size that mirror each other across a plane normal to an
+    axis of the root box: (i, j, plane normal (3,))."""
+    parts = shape.parts()
+    paths = [path for path, _ in shape.walk()]
+    axes = quat_to_matrix(shape.root.quat[None])[0].T  # (3, 3) rows = root axes
+    leaves = [i for i, p in enumerate(parts) if p.is_leaf]
+    twins = []
+    for k, a in enumerate(leaves):
+        for b in leaves[k + 1:]:
+            if paths[a] != paths[b]:
+                continue
+            sa, sb = parts[a].size, parts[b].size
+            if np.abs(sa - sb).max() > SIZE_MATCH * max(sa.max(), sb.max(), MIN_SIZE):
+                continue
+            offset = parts[a].center - parts[b].center
+            length = np.linalg.norm(offset)
+            if length < MIN_SIZE:
+                continue
+            align = np.abs(axes @ (offset / length))
+            if align.max() > AXIS_ALIGN:
+                twins.append((a, b, axes[int(align.argmax())]))
+    return twins
+
+
+def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolerance: float = TOLERANCE,
+                  rounds: int = ROUNDS) -> tuple[Shape, ContactReport]:
+    """A copy of ``edited`` whose leaf boxes are nudged so that the attachment pairs touch (module
+    docstring), and a report. node_map : {source pre-order index: edited pre-order index} of the
+    surviving source nodes (``pipeline.backproject.apply_delta_tracked`` gives it)."""
+    out = edited.copy()
+    parts = out.parts()
+    pairs = attachment_pairs(source, edited, node_map, tolerance)
+    report = ContactReport(contacts=len(pairs))
+    if not pairs:
+        return out, report
+    leaves = [j for j, p in enumerate(parts) if p.is_leaf]
+    slot = {j: s for s, j in enumerate(leaves)}
+    start = np.stack([parts[j].box for j in leaves])  # (L, 10)
+    boxes = start.copy()
+    i, j = np.array([(slot[a], slot[b]) for a, b in pairs]).T
+    target = tolerance / 2
+    cost = _change_costs(source, edited, node_map, leaves)
+    floor = _floor_rows(source, edited, node_map, leaves, tolerance)
+    twins = [(slot[a], slot[b], n) for a, b, n in mirror_twins(edited)]
+    rot = quat_to_matrix(start[:, 6:10])  # (L, 3, 3), fixed: orientations are kept
+
+    gap0 = box_gaps(boxes[i], boxes[j])[0]
+    report.open_before = int((gap0 > target + 1e-6).sum())
+    report.max_gap_before = float(gap0.max())
+    if report.open_before:
+        for _ in range(rounds):
+            gap, pa, pb = box_gaps(boxes[i], boxes[j])
+            open_ = gap > target + 1e-6
+            if not open_.any():
+                break
+            step = _solve(boxes, start, rot, cost, i[open_], j[open_], gap[open_], pa[open_], pb[open_], target, twins, floor)
+            boxes[:, :3] += step[:, :3]
+            boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
+    gap = box_gaps(boxes[i], boxes[j])[0]
+    report.open_after = int((gap > target + 1e-6).sum())
+    report.max_gap_after = float(gap.max())
+    shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
+    report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
+    report.max_resize = float(np.abs(boxes[:, 3:6] - start[:, 3:6]).max())
+    for s, jj in enumerate(leaves):
+        parts[jj].box = boxes[s]
+    return out, report
+
+
+def _solve(boxes, start, rot, cost, i, j, gap, pa, pb, target, twins, floor) -> np.ndarray:
+    """One Gauss-Newton step (L, 6): translation and size change of every leaf, minimising the
+    squared total change (from ``start``, weighted by ``cost``) plus the open contacts' residuals
+    ``gap' - target`` (linearised), the symmetry ties and the floor rows (``_floor_rows``)."""
+    n_leaves = len(boxes)
+    normal = (pb - pa) / np.maximum(gap, 1e-12)[:, None]  # (C, 3) from a to b
+    rows, rhs = [], []
+    for c in range(len(i)):
+        row = np.zeros(6 * n_leaves)
+        for box, point, sign in ((i[c], pa[c], 1.0), (j[c], pb[c], -1.0)):
+            size = np.maximum(boxes[box, 3:6], MIN_SIZE)
+            u = rot[box].T @ (point - boxes[box, :3]) / size  # local position in [-0.5, 0.5]
+            row[6 * box:6 * box + 3] += sign * normal[c]
+            row[6 * box + 3:6 * box + 6] += sign * (rot[box].T @ normal[c]) * u
+        rows.append(CONTACT_WEIGHT * row)
+        rhs.append(CONTACT_WEIGHT * (gap[c] - target))
+    reflect = [np.eye(3) - 2 * np.outer(n, n) for _, _, n in twins]
+    for (a, b, _), h in zip(twins, reflect):
+        for k in range(3):  # t_a = H t_b (their centres stay mirror images), ds_a = ds_b
+            row = np.zeros(6 * n_leaves)
+            row[6 * a + k] = 1.0
+            row[6 * b:6 * b + 3] -= h[k]
+            rows.append(TIE_WEIGHT * row)
+            row = np.zeros(6 * n_leaves)
+            row[6 * a + 3 + k], row[6 * b + 3 + k] = 1.0, -1.0
+            rows.append(TIE_WEIGHT * row)
+            rhs += [0.0, 0.0]
+    for slot_, coefficients in floor:
+        row = np.zeros(6 * n_leaves)
+        row[6 * slot_:6 * slot_ + 6] = coefficients
+        rows.append(TIE_WEIGHT * row)
+        rhs.append(-TIE_WEIGHT * float(coefficients @ np.concatenate([boxes[slot_, :3] - start[slot_, :3],
+                                                                      boxes[slot_, 3:6] - start[slot_, 3:6]])))
+    # Regularise the total change from the start: x = step, so penalise (current - start) + step.
+    done = np.concatenate([boxes[:, :3] - start[:, :3], boxes[:, 3:6] - start[:, 3:6]], axis=1).ravel()
+    weight = np.sqrt(np.repeat(cost, 6))
+    a = np.vstack([np.array(rows), np.diag(weight)])
+    b = np.concatenate([np.array(rhs), -weight * done])
+    return np.linalg.lstsq(a, b, rcond=None)[0].reshape(n_leaves, 6)
+
+
+def _change_costs(source: Shape, edited: Shape, node_map: dict[int, int], leaves: list[int]) -> np.ndarray:
+    """(L,) cost of changing each edited leaf: ``ADDED_COST`` for added leaves, ``EDITED_COST`` for
+    kept leaves the edit moved or resized by more than ``EDITED_CHANGE``, 1 for the others."""
+    src_parts, edit_parts = source.parts(), edited.parts()
+    origin = {j: i for i, j in node_map.items()}
+    cost = np.full(len(leaves), ADDED_COST)
+    for s, j in enumerate(leaves):
+        if j in origin and src_parts[origin[j]].is_leaf:
+            change = np.abs(edit_parts[j].box[:6] - src_parts[origin[j]].box[:6]).max()
+            cost[s] = EDITED_COST if change > EDITED_CHANGE else 1.0
+    return cost
+
+
+def _floor_rows(source: Shape, edited: Shape, node_map: dict[int, int], leaves: list[int],
+                tolerance: float) -> list[tuple[int, np.ndarray]]:
+    """The kept leaves that stood on the source's floor (their lowest point within ``tolerance``
+    of the shape's, along -y, the models' down), and the added leaves the edit put there, keep
+    their lowest point: (leaf slot, (6,) gradient
+    of that point's height with respect to the leaf's translation and size change)."""
+    src_parts, edit_parts = source.parts(), edited.parts()
+
+    def bottom(box):
+        reach = np.abs(quat_to_matrix(box[None, 6:10])[0][1]) @ box[3:6] / 2  # half height along y
+        return box[1] - reach
+
+    floor = min(bottom(p.box) for p in source.leaves())
+    origin = {j: i for i, j in node_map.items()}
+    rows = []
+    for s, j in enumerate(leaves):
+        kept = j in origin and src_parts[origin[j]].is_leaf
+        if bottom(src_parts[origin[j]].box if kept else edit_parts[j].box) < floor + tolerance:
+            r = quat_to_matrix(edit_parts[j].box[None, 6:10])[0]
+            rows.append((s, np.concatenate([[0.0, 1.0, 0.0], -np.abs(r[1]) / 2])))
+    return rows
+
+
+def _inverse(node_map: dict[int, int], edited_index: int) -> int:
+    return next(i for i, j in node_map.items() if j == edited_index)
+
+
+def _parents(shape: Shape) -> dict[int, int]:
+    """{pre-order index: parent's pre-order index} for every node but the root."""
+    index = {id(p): k for k, p in enumerate(shape.parts())}
+    return {index[id(c)]: index[id(p)] for p in shape.parts() for c in p.children}
+
+
+def _descendants(shape: Shape) -> dict[int, set[int]]:
+    """{pre-order index: pre-order indices of all nodes below it}."""
+    parts = shape.parts()
+    index = {id(p): k for k, p in enumerate(parts)}
+    out: dict[int, set[int]] = {}
+    for k in reversed(range(len(parts))):
+        below = set()
+        for c in parts[k].children:
+            below.add(index[id(c)])
+            below |= out[index[id(c)]]
+        out[k] = below
+    return out
