@@ -10,18 +10,29 @@ that comes without its delta. Then
   (``p' = R_e diag(k) R_s^T (p - c_s) + c_e``); normals go through the inverse transpose
   ``R_e diag(1/k) R_s^T`` and are re-normalised (a pure rotation for uniform scaling);
 - points of deleted nodes (and of nodes under a deleted ancestor) are dropped;
-- every edited leaf that receives no points (the added parts) is sampled uniformly on its box
-  surface at the density of the input: points per unit box area of the source nodes that own
-  points. New points get their box face normal, the mean input colour, zeros for the other
-  properties, and ``is_new = 1``.
+- a kept leaf whose box area changed by more than ``SCALE_TOLERANCE`` is resampled to the density
+  it had (count x area ratio): a seeded subset where it shrank, and where it grew new points
+  between some of its points and near neighbours (``_resampled``: the fields of the first point,
+  normals interpolated), so that the spacing stays the input's;
+- every edited leaf that receives no points (the added parts) copies a real part: the part of
+  the input with the same label path (any one, the edit may have deleted it; the one nearest in
+  box size), else the one of a ``PartDonor`` (the example cloud B of a transfer), else the same
+  local label in either. The model's points, colours, normals and other properties are mapped from
+  its box into the new box and resampled as above to ``area x density`` points (the input's
+  density: points per unit box area of its nodes that own points). Only a part with no model
+  anywhere is sampled on its box surface, with face normals, the mean colour of the nearest kept
+  part and zeros for the other properties.
 
-The output cloud carries two extra properties: ``edit_part`` (pre-order index into
-``edited.parts()`` of each point's node) and ``is_new`` (1 for sampled points).
+The output cloud carries two extra properties: ``part`` (pre-order index into ``edited.parts()``
+of each point's node; it replaces a ``part`` property of the input) and ``is_new`` (1 for every
+point that is not an input point carried over: the points of added parts and the points that
+fill grown parts).
 """
 from __future__ import annotations
 
 import warnings
 from dataclasses import asdict, dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -38,6 +49,8 @@ from .pointcloud_io import PointCloud, concatenate
 MOVE_TOLERANCE = 0.01  # centre shift in unit-sphere units (1% of the shape's radius)
 ROTATE_TOLERANCE = np.radians(2.0)  # rotation angle
 SCALE_TOLERANCE = 0.02  # relative size change along any box axis
+NEIGHBOURS = 10  # new points of a grown part lie between a point and one of this many nearest
+CANDIDATES = 4  # ... the best of this many candidates (4 and 10: spacing 0.93-1.03x the input's on the tests' chair)
 MIN_SIZE = 1e-9  # box extents below this are treated as flat: no scaling along that axis
 _TAG = -(10 ** 12)  # temporary node ids that mark source nodes while a delta is applied
 
@@ -48,10 +61,12 @@ class EditSummary:
     kept = source leaves still present (moved and scaled are among them: centre shifted by more
     than ``MOVE_TOLERANCE`` or turned by more than ``ROTATE_TOLERANCE``; a size changed by more
     than ``SCALE_TOLERANCE``, in the unit-sphere frame), deleted = the others,
-    added = edited leaves that no source node became. Points: in = input, kept = carried over,
-    moved = carried over by a non-identity map, deleted = dropped, added = sampled, out = total.
-    Added parts are the edited leaves sampled anew: the new parts, and also a kept inner node whose
-    children were all deleted (it is a leaf of the edited shape, so its box is part of its surface).
+    added = edited leaves that no source node became, copied = those of them filled from a real
+    part (the others are sampled on their box). Points: in = input, kept = carried over, moved =
+    carried over by a non-identity map, deleted = dropped (with their part, or thinned out of a
+    shrunk part), added = new (``is_new``), sampled = the new points on box surfaces, out = total.
+    Added parts are the edited leaves that receive no input points: the new parts, and also a kept
+    inner node whose children were all deleted (it is a leaf of the edited shape).
     """
 
     parts_kept: int
@@ -59,11 +74,13 @@ class EditSummary:
     parts_scaled: int
     parts_deleted: int
     parts_added: int
+    parts_copied: int
     points_in: int
     points_kept: int
     points_moved: int
     points_deleted: int
     points_added: int
+    points_sampled: int
     points_out: int
 
     def to_dict(self) -> dict:
@@ -128,16 +145,43 @@ def cloud_density(point_part: np.ndarray, source: Shape) -> float:
     return len(point_part) / area if area > 0 else 0.0
 
 
+def point_spacing(points: np.ndarray) -> float:
+    """The median distance of a point to its nearest other point. points (N, 3), N >= 2."""
+    from scipy.spatial import cKDTree
+
+    return float(np.median(cKDTree(points).query(points, 2)[0][:, 1]))
+
+
+@dataclass
+class PartDonor:
+    """A segmented cloud whose parts added parts may copy. cloud : in the unit frame of ``shape``;
+    point_part : (N,) pre-order node of ``shape`` of every point; density : points per unit box
+    area (default ``cloud_density``)."""
+
+    cloud: PointCloud
+    point_part: np.ndarray
+    shape: Shape
+    density: float | None = None
+
+    def __post_init__(self):
+        self.point_part = np.asarray(self.point_part, dtype=np.int64)
+        if self.density is None:
+            self.density = cloud_density(self.point_part, self.shape)
+
+
 def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited: Shape,
                 node_map: dict[int, int], density: float | None = None, seed: int = 0,
-                max_new_points: int | None = None) -> tuple[PointCloud, EditSummary]:
+                max_new_points: int | None = None, donors: Sequence[PartDonor] = (),
+                resample: bool = True) -> tuple[PointCloud, EditSummary]:
     """The edited cloud and a summary (see the module docstring).
 
     cloud : N points in the frame of ``source``; point_part : (N,) int, pre-order source node of
     each point; node_map : {source node index: edited node index}; density : points per unit
-    area for added parts (default: ``cloud_density``); seed : for sampling the added parts;
-    max_new_points : at most this many sampled points in all (default 4 N; more are thinned evenly,
-    with a warning: a guard against degenerate decoded boxes).
+    area for added parts (default: ``cloud_density``); seed : for the new points;
+    max_new_points : at most this many new points in all (default 4 N; more are thinned evenly,
+    with a warning: a guard against degenerate decoded boxes); donors : other clouds whose parts
+    added parts may copy (after the input's own); resample : keep the density of scaled parts
+    (False: their points only follow the box map).
     """
     src_parts, edit_parts = source.parts(), edited.parts()
     point_part = np.asarray(point_part, dtype=np.int64)
@@ -148,6 +192,9 @@ def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited
     bad = [(i, j) for i, j in node_map.items() if not (0 <= i < len(src_parts) and 0 <= j < len(edit_parts))]
     if bad:
         raise ValueError(f"node_map entries {bad[:3]} are outside the source or edited tree")
+    rng = np.random.default_rng(seed)
+    density = cloud_density(point_part, source) if density is None else density
+    cloud = _without_part(cloud)
 
     # 1. one affine map per surviving source node
     survivors = np.array(sorted(node_map), dtype=np.int64)
@@ -164,36 +211,161 @@ def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited
 
     # 2. carry over the points of surviving nodes, drop the others
     keep = target[point_part] >= 0
-    kept = cloud.subset(keep)
+    kept = _mapped(cloud.subset(keep), a[point_part[keep]], b[point_part[keep]], nmat[point_part[keep]])
     owner = point_part[keep]
-    points = np.einsum("nij,nj->ni", a[owner], kept.points) + b[owner]
-    normals = None
-    if kept.normals is not None:
-        normals = _unit(np.einsum("nij,nj->ni", nmat[owner], kept.normals))
-    kept = kept.with_points(points, normals)
-    kept.properties["edit_part"] = target[owner].astype(np.int32)
+    kept.properties["part"] = target[owner].astype(np.int32)
     kept.properties["is_new"] = np.zeros(len(kept), dtype=np.uint8)
+    point_moved = (moved | scaled)[owner]
 
-    # 3. sample the edited leaves that received no points
-    density = cloud_density(point_part, source) if density is None else density
+    # 3. resample the kept leaves whose area changed, copy or sample the empty leaves
+    pieces, budget = [kept], 4 * len(cloud) if max_new_points is None else max_new_points
+    if resample:
+        pieces = _resample_scaled(kept, owner, src_boxes, edit_boxes, target, rng)
     filled = set(target[owner].tolist())
     empty = [j for j, p in enumerate(edit_parts) if p.is_leaf and j not in filled]
-    cap = 4 * len(cloud) if max_new_points is None else max_new_points
-    new = _sample_parts(edit_boxes, empty, density, seed, kept, cap)
-    out = kept if new is None else concatenate([kept, new])
+    library = [PartDonor(cloud, point_part, source, density), *donors]
+    copies, sampled = [], []
+    for j in empty:
+        model = _find_model(library, edited, j)
+        if model is None:
+            sampled.append(j)
+        else:
+            copies.append(_copy_part(model, edit_boxes[j], j, density, cloud, kept, rng))
+    fallback = _sample_parts(edit_boxes, sampled, density, seed, cloud, kept, budget)
+    out = _cap_new(concatenate(pieces + copies + ([fallback] if fallback is not None else [])), budget, rng)
 
     src_leaves = np.array([i for i, p in enumerate(src_parts) if p.is_leaf])
-    point_moved = (moved | scaled)[owner]
+    carried = out.properties["is_new"] == 0
+    new_sampled = np.isin(out.properties["part"], sampled) & ~carried
     summary = EditSummary(
         parts_kept=int((target[src_leaves] >= 0).sum()),
         parts_moved=int(moved[src_leaves].sum()),
         parts_scaled=int(scaled[src_leaves].sum()),
         parts_deleted=int((target[src_leaves] < 0).sum()),
-        parts_added=len(empty),
-        points_in=len(cloud), points_kept=len(kept), points_moved=int(point_moved.sum()),
-        points_deleted=len(cloud) - len(kept), points_added=len(out) - len(kept), points_out=len(out),
+        parts_added=len(empty), parts_copied=len(copies),
+        points_in=len(cloud), points_kept=int(carried.sum()), points_moved=int(point_moved.sum()),
+        points_deleted=len(cloud) - int(carried.sum()), points_added=int((~carried).sum()),
+        points_sampled=int(new_sampled.sum()), points_out=len(out),
     )
     return out, summary
+
+
+def _without_part(cloud: PointCloud) -> PointCloud:
+    """The cloud without a ``part`` / ``is_new`` property (the output's own)."""
+    if not {"part", "is_new"} & set(cloud.properties):
+        return cloud
+    out = cloud.subset(np.arange(len(cloud)))
+    out.properties.pop("part", None)
+    out.properties.pop("is_new", None)
+    return out
+
+
+def _mapped(cloud: PointCloud, a: np.ndarray, b: np.ndarray, nmat: np.ndarray) -> PointCloud:
+    """The cloud with every point mapped by its own affine map. a (n, 3, 3), b (n, 3), nmat (n, 3, 3)."""
+    points = np.einsum("nij,nj->ni", a, cloud.points) + b
+    normals = None if cloud.normals is None else _unit(np.einsum("nij,nj->ni", nmat, cloud.normals))
+    return cloud.with_points(points, normals)
+
+
+def _resample_scaled(kept: PointCloud, owner: np.ndarray, src_boxes: np.ndarray, edit_boxes: np.ndarray,
+                     target: np.ndarray, rng: np.random.Generator) -> list[PointCloud]:
+    """``kept`` split into its unchanged points and, per source node whose box area changed by
+    more than ``SCALE_TOLERANCE``, that node's points resampled to count x area ratio."""
+    src_area = box_surface_area(src_boxes)
+    edit_area = np.zeros(len(src_boxes))
+    alive = target >= 0
+    edit_area[alive] = box_surface_area(edit_boxes[target[alive]])
+    ratio = np.where(src_area > 0, edit_area / np.maximum(src_area, MIN_SIZE), 1.0)
+    changed = alive & (np.abs(ratio - 1) > SCALE_TOLERANCE)
+    if not changed[owner].any():
+        return [kept]
+    pieces = [kept.subset(~changed[owner])]
+    for i in np.flatnonzero(changed):
+        mine = np.flatnonzero(owner == i)
+        if len(mine):
+            pieces.append(_resampled(kept.subset(mine), int(round(len(mine) * ratio[i])), rng))
+    return pieces
+
+
+def _resampled(part: PointCloud, count: int, rng: np.random.Generator) -> PointCloud:
+    """``count`` points of one part: a subset if it has more, else all of them plus new points
+    (module docstring), with ``is_new = 1``. Each new point is the best of ``CANDIDATES`` random
+    points on segments from a random point to one of its ``NEIGHBOURS`` nearest: the one farthest
+    from the part's points (Mitchell's best candidate), so that new points fill the gaps of a
+    stretched part and the spacing stays the input's."""
+    if count <= len(part):
+        return part.subset(np.sort(rng.choice(len(part), count, replace=False)))
+    if len(part) < 2:
+        return part
+    from scipy.spatial import cKDTree
+
+    extra, k = count - len(part), min(NEIGHBOURS, len(part) - 1)
+    tree = cKDTree(part.points)
+    near = tree.query(part.points, k + 1)[1]  # (n, k + 1), the first is the point itself
+    first = rng.integers(len(part), size=(extra, CANDIDATES))
+    second = near[first, rng.integers(1, k + 1, size=(extra, CANDIDATES))]
+    t = rng.random((extra, CANDIDATES, 1))
+    candidates = (1 - t) * part.points[first] + t * part.points[second]  # (extra, C, 3)
+    best = tree.query(candidates.reshape(-1, 3))[0].reshape(extra, CANDIDATES).argmax(axis=1)
+    pick = np.arange(extra)
+    first, second, t = first[pick, best], second[pick, best], t[pick, best]
+    normals = None if part.normals is None else _unit((1 - t) * part.normals[first] + t * part.normals[second])
+    new = part.subset(first).with_points(candidates[pick, best], normals)
+    new.properties["is_new"] = np.ones(extra, dtype=np.uint8)
+    return concatenate([part, new])
+
+
+def _find_model(library: Sequence[PartDonor], edited: Shape, leaf: int) -> tuple[PartDonor, int] | None:
+    """The donor part an added leaf copies: same label path first (the input before the other
+    donors), then the same local label; among candidates, the nearest in box size; only parts
+    that own points. (donor, its node) or None."""
+    path, part = list(edited.walk())[leaf]
+    for same in (lambda p, q: p == q, lambda p, q: p.rsplit("/", 1)[-1] == q.rsplit("/", 1)[-1]):
+        for donor in library:
+            owners = set(np.unique(donor.point_part).tolist())
+            nodes = [i for i, (p, node) in enumerate(donor.shape.walk())
+                     if node.is_leaf and i in owners and same(p, path)]
+            if nodes:
+                sizes = np.stack([donor.shape.parts()[i].size for i in nodes])
+                return donor, nodes[int(np.abs(sizes - part.size).sum(axis=1).argmin())]
+    return None
+
+
+def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density: float, like: PointCloud,
+               kept: PointCloud, rng: np.random.Generator) -> PointCloud:
+    """The points of a donor part mapped into ``box`` (10,) and resampled to ``area x density``
+    points, in the layout of ``like`` (its properties, as its dtypes; the donor's colours, or those
+    of the nearest kept part when the donor has none)."""
+    donor, i = model
+    part = donor.cloud.subset(donor.point_part == i)
+    a, b, n = box_maps(donor.shape.parts()[i].box[None], box[None])
+    part = _mapped(part, np.repeat(a, len(part), 0), np.repeat(b, len(part), 0), np.repeat(n, len(part), 0))
+    props = {k: part.properties[k].astype(v.dtype) if k in part.properties and part.properties[k].shape[1:] == v.shape[1:]
+             else np.zeros((len(part),) + v.shape[1:], dtype=v.dtype) for k, v in like.properties.items()}
+    colors = None
+    if like.colors is not None:
+        colors = part.colors if part.colors is not None else np.tile(_nearest_part_color(kept, box[:3]), (len(part), 1))
+    normals = None
+    if like.normals is not None:
+        normals = part.normals if part.normals is not None else _box_face_normals(np.repeat(box[None], len(part), 0),
+                                                                                   part.points)
+    props["part"] = np.full(len(part), node, dtype=np.int32)
+    props["is_new"] = np.ones(len(part), dtype=np.uint8)
+    part = PointCloud(part.points, normals, colors, props, like.format)
+    count = max(1, int(round(box_surface_area(box[None])[0] * density)))
+    return _resampled(part, count, rng)
+
+
+def _cap_new(cloud: PointCloud, cap: int, rng: np.random.Generator) -> PointCloud:
+    """``cloud`` with its new points thinned evenly to ``cap`` (with a warning) if it has more."""
+    new = np.flatnonzero(cloud.properties["is_new"] == 1)
+    if len(new) <= cap:
+        return cloud
+    warnings.warn(f"the edit would add {len(new)} points; thinned to {cap}", stacklevel=3)
+    drop = rng.choice(new, len(new) - cap, replace=False)
+    keep = np.ones(len(cloud), dtype=bool)
+    keep[drop] = False
+    return cloud.subset(keep)
 
 
 def _changed_nodes(src_boxes: np.ndarray, edit_boxes: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -211,10 +383,11 @@ def _changed_nodes(src_boxes: np.ndarray, edit_boxes: np.ndarray, target: np.nda
     return moved, scaled
 
 
-def _sample_parts(boxes: np.ndarray, nodes: list[int], density: float, seed: int,
-                  like: PointCloud, cap: int) -> PointCloud | None:
+def _sample_parts(boxes: np.ndarray, nodes: list[int], density: float, seed: int, like: PointCloud,
+                  kept: PointCloud, cap: int) -> PointCloud | None:
     """Points on the surfaces of ``boxes[nodes]`` (``round(area * density)`` each, at most ``cap``
-    in all) with the per-point fields of ``like``: face normals, its mean colour, zero properties."""
+    in all) in the layout of ``like``: face normals, the colour of the nearest kept part (``kept``:
+    the carried points with their ``part``), zero properties."""
     counts = np.rint(box_surface_area(boxes[nodes].reshape(-1, 10)) * density).astype(int)
     if counts.sum() > cap:
         warnings.warn(f"the added parts would get {counts.sum()} points; thinned to {cap}", stacklevel=3)
@@ -227,12 +400,20 @@ def _sample_parts(boxes: np.ndarray, nodes: list[int], density: float, seed: int
     normals = _box_face_normals(boxes[node], points) if like.normals is not None else None
     colors = None
     if like.colors is not None:
-        mean = like.colors.mean(axis=0) if len(like) else np.full(3, 128.0)
-        colors = np.tile(np.rint(mean).astype(np.uint8), (len(points), 1))
+        colors = np.concatenate([np.tile(_nearest_part_color(kept, boxes[j, :3]), (len(p), 1)) for j, p, _ in chunks])
     props = {k: np.zeros((len(points),) + v.shape[1:], dtype=v.dtype) for k, v in like.properties.items()}
-    props["edit_part"] = node.astype(np.int32)
+    props["part"] = node.astype(np.int32)
     props["is_new"] = np.ones(len(points), dtype=np.uint8)
     return PointCloud(points, normals, colors, props, like.format)
+
+
+def _nearest_part_color(kept: PointCloud, point: np.ndarray) -> np.ndarray:
+    """(3,) uint8 mean colour of the kept part with the point nearest to ``point`` (grey if none)."""
+    if not len(kept):
+        return np.full(3, 128, dtype=np.uint8)
+    nearest = int(np.linalg.norm(kept.points - point, axis=1).argmin())
+    mine = kept.properties["part"] == kept.properties["part"][nearest]
+    return np.rint(kept.colors[mine].mean(axis=0)).astype(np.uint8)
 
 
 def _box_face_normals(boxes: np.ndarray, points: np.ndarray) -> np.ndarray:

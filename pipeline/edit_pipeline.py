@@ -64,7 +64,7 @@ class EditResult:
     """The edits of one cloud.
 
     clouds : edited clouds in the input's frame and format, with the per-point properties
-        ``edit_part`` (pre-order node of ``shapes[i]``) and ``is_new`` (1 = sampled on an added part);
+        ``part`` (pre-order node of ``shapes[i]``) and ``is_new`` (1 = a new point, not an input point);
     source_shape : the segmented part hierarchy (unit-sphere frame, ``frame.shape_from_unit`` maps it);
     shapes : the edited hierarchies (unit-sphere frame); deltas : source_shape -> shapes[i];
     summaries : what each edit did; source : the segmented input.

@@ -36,7 +36,7 @@ def preview_image(result: EditResult, tile: int = TILE, columns: int = COLUMNS) 
     panels = [(source.cloud.points, part_colors(source.shape)[source.point_part], "source")]
     for k, (cloud, shape, s) in enumerate(zip(result.clouds, result.shapes, result.summaries)):
         title = f"edit {k:02d}: +{s.parts_added} -{s.parts_deleted} parts, {s.parts_moved} moved"
-        panels.append((cloud.points, part_colors(shape)[cloud.properties["edit_part"]], title))
+        panels.append((cloud.points, part_colors(shape)[cloud.properties["part"]], title))
     columns = min(columns, len(panels))
     rows = -(-len(panels) // columns)
     cell = tile + TITLE_HEIGHT

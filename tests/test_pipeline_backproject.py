@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.backproject import (apply_delta_tracked, backproject, box_maps, cloud_density, match_nodes,
-                                  nearest_leaf)
+from pipeline.backproject import (PartDonor, apply_delta_tracked, backproject, box_maps, cloud_density, match_nodes,
+                                  nearest_leaf, point_spacing)
 from pipeline.pointcloud_io import PointCloud
 from structedit.box import box_surface_area
 from structedit.delta import DELETE, apply_delta, compute_delta
@@ -20,11 +20,11 @@ SEAT = 1
 BACK = 7
 
 
-def edit(shape, delta, n=3000, normals=None):
+def edit(shape, delta, n=3000, normals=None, **options):
     points, part = labelled_cloud(shape, n)
     cloud = PointCloud(points, normals if normals is not None else None)
     edited, node_map = apply_delta_tracked(shape, delta)
-    out, summary = backproject(cloud, part, shape, edited, node_map)
+    out, summary = backproject(cloud, part, shape, edited, node_map, **options)
     return cloud, part, edited, out, summary
 
 
@@ -48,7 +48,7 @@ def test_scaled_by_two_along_x_and_normals_by_inverse_transpose():
     delta.box_deltas[SEAT, 3] = shape.parts()[SEAT].size[0]  # size x doubles
     n = 3000
     normals = np.tile([1.0, 1.0, 0.0], (n, 1)) / math.sqrt(2)
-    cloud, part, edited, out, summary = edit(shape, delta, n, normals)
+    cloud, part, edited, out, summary = edit(shape, delta, n, normals, resample=False)
     seat = part == SEAT
     centre = shape.parts()[SEAT].center
     np.testing.assert_allclose(out.points[seat], centre + (cloud.points[seat] - centre) * [2, 1, 1], atol=1e-12)
@@ -96,7 +96,7 @@ def test_added_part_gets_area_times_density_points_on_its_box():
     assert new.sum() == round(box_surface_area(bar.box[None])[0] * density) == summary.points_added
     assert summary.parts_added == 1
     bar_index = next(j for j, p in enumerate(edited.parts()) if p.label == "bar_stretcher")
-    assert (out.properties["edit_part"][new] == bar_index).all()
+    assert (out.properties["part"][new] == bar_index).all()
     local = np.abs(out.points[new] - bar.center)
     assert (local <= bar.size / 2 + 1e-9).all()
     on_face = np.isclose(local, bar.size / 2).any(axis=1)
@@ -192,3 +192,92 @@ def test_ground_truth_delta_reproduces_the_target_cloud():
     d_src = float(chamfer(torch.as_tensor(points)[None], t[None])[0])
     floor = float(chamfer(torch.as_tensor(shape_points(target, len(out), seed=6).copy())[None], t[None])[0])
     assert d_out < 1.1 * floor < 0.6 * d_src  # as close as two samples of the target itself
+
+
+def coloured_cloud(shape, n=4000, seed=0):
+    """A cloud of ``shape`` whose colour and ``label`` property say the source part of each point."""
+    points, part = labelled_cloud(shape, n, seed)
+    colors = np.stack([part * 20, part, 255 - part], axis=1).astype(np.uint8)
+    return PointCloud(points, colors=colors, properties={"label": part.astype(np.int16)}), part
+
+
+def test_new_leg_copies_an_old_legs_points_colours_and_properties():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.added.append((2, leaf("leg", (0, -0.35, 0), (0.06, 0.5, 0.06))))
+    cloud, part = coloured_cloud(shape)
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, summary = backproject(cloud, part, shape, edited, node_map)
+    new = out.properties["is_new"] == 1
+    assert summary.parts_added == summary.parts_copied == 1 and summary.points_sampled == 0
+    leg_points = (part >= 3) & (part <= 6)
+    assert set(out.properties["label"][new].tolist()) <= {3, 4, 5, 6}  # a leg's own property values
+    assert set(map(tuple, out.colors[new])) <= set(map(tuple, cloud.colors[leg_points]))
+    assert abs(new.sum() - (part == LEG).sum()) <= 0.1 * (part == LEG).sum()  # same box, same density
+    local = np.abs(out.points[new] - [0, -0.35, 0])
+    assert (local <= np.array([0.03, 0.25, 0.03]) + 1e-9).all()
+
+
+def test_part_only_the_donor_has_is_copied_from_the_donor():
+    shape = chair()
+    example = chair()
+    example.root.children[1].children.append(leaf("bar_stretcher", (0, -0.4, 0), (0.5, 0.04, 0.04)))
+    donor_cloud, donor_part = coloured_cloud(example, 4000, seed=1)
+    donor_cloud.colors[:] = [1, 2, 3]
+    delta = identity_delta(shape)
+    delta.added.append((2, leaf("bar_stretcher", (0, -0.3, 0.1), (0.4, 0.04, 0.04))))
+    cloud, part = coloured_cloud(shape)
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, summary = backproject(cloud, part, shape, edited, node_map,
+                               donors=[PartDonor(donor_cloud, donor_part, example)])
+    new = out.properties["is_new"] == 1
+    assert summary.parts_copied == 1 and new.any()
+    assert (out.colors[new] == [1, 2, 3]).all()
+    bar_node = 7  # pre-order index of the bar in the example
+    assert (out.properties["label"][new] == bar_node).all()
+    assert (np.abs(out.points[new] - [0, -0.3, 0.1]) <= np.array([0.2, 0.02, 0.02]) + 1e-9).all()
+
+
+def test_part_with_no_model_is_sampled_in_the_colour_of_the_nearest_kept_part():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.added.append((2, leaf("bar_stretcher", (0.25, -0.4, 0), (0.04, 0.04, 0.4))))  # between two legs
+    cloud, part = coloured_cloud(shape)
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, summary = backproject(cloud, part, shape, edited, node_map)
+    new = out.properties["is_new"] == 1
+    assert summary.parts_copied == 0 and summary.points_sampled == new.sum() > 0
+    leg_colors = {tuple(np.rint(cloud.colors[part == k].mean(axis=0)).astype(int)) for k in (5, 6)}
+    assert {tuple(c) for c in out.colors[new].astype(int)} <= leg_colors
+
+
+def test_scaled_parts_keep_the_input_density_and_spacing():
+    shape = chair()
+    delta = identity_delta(shape)
+    seat_size = shape.parts()[SEAT].size
+    delta.box_deltas[SEAT, 3] = seat_size[0]  # twice as wide
+    delta.box_deltas[BACK + 2, 4] = -0.5 * shape.parts()[BACK + 2].size[1]  # back half as high
+    n = 6000
+    cloud, part = coloured_cloud(shape, n)
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, summary = backproject(cloud, part, shape, edited, node_map, seed=3)
+    for node, source_node in ((SEAT, SEAT), (9, BACK + 2)):
+        ratio = box_surface_area(edited.parts()[node].box[None])[0] / box_surface_area(shape.parts()[source_node].box[None])[0]
+        count = (out.properties["part"] == node).sum()
+        assert abs(count - ratio * (part == source_node).sum()) <= 1
+    grown = (out.properties["part"] == SEAT)
+    assert (out.properties["is_new"][grown] == 1).sum() > 0.4 * grown.sum()
+    spacing = point_spacing(cloud.points)
+    assert 0.75 * spacing <= point_spacing(out.points[grown]) <= 1.25 * spacing
+    assert summary.points_out == len(out) == summary.points_kept + summary.points_added
+
+
+def test_an_input_part_property_is_replaced_by_the_edited_part():
+    shape = chair()
+    points, part = labelled_cloud(shape, 2000)
+    cloud = PointCloud(points, properties={"part": np.full(2000, 99, dtype=np.int32)})
+    delta = identity_delta(shape)
+    delta.types[BACK:] = DELETE
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, _ = backproject(cloud, part, shape, edited, node_map)
+    np.testing.assert_array_equal(out.properties["part"], [node_map[i] for i in part[part < BACK]])

@@ -74,7 +74,7 @@ def test_edit_pointcloud_writes_clouds_preview_and_summary(tmp_path, cloud_file,
                      "chair_preview.png", "chair_source_shape.json", "chair_summary.json"]
     edited = read_cloud(out / "chair_edit_00.ply")
     assert edited.format.encoding == "ascii" and edited.colors is not None
-    assert {"label", "edit_part", "is_new"} <= set(edited.properties)
+    assert {"label", "part", "is_new"} <= set(edited.properties)
     summary = json.loads((out / "chair_summary.json").read_text())
     assert summary["mode"] == "generate" and len(summary["edits"]) == 2
     assert summary["edits"][0]["parts_added"] == 1 and summary["edits"][0]["cloud"] == "chair_edit_00.ply"
