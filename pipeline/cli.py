@@ -22,6 +22,8 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT}/)")
     parser.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
     parser.add_argument("--no-preview", action="store_true", help="do not draw the preview PNG")
+    parser.add_argument("--no-contact", action="store_true",
+                        help="skip the contact step that keeps touching parts touching after an edit")
     parser.add_argument("--segmenter", default=None, help="segmentation weights: bundled name or path")
     parser.add_argument("--editor", default="structedit_vae", help="StructEdit weights: bundled name or path")
     parser.add_argument("--threads", type=int, default=1,
@@ -95,7 +97,8 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     if args.threads < 1:
         raise ValueError(f"--threads must be at least 1, got {args.threads}")
     torch.set_num_threads(args.threads)
-    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder)
+    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder,
+                                        contact=not args.no_contact)
     return pipe, [pipe.read(path) for path in inputs]
 
 

@@ -12,6 +12,9 @@ or passed in explicitly (tests pass tiny models):
 
 The pipeline works on deltas, not edited shapes, so that every surviving source part knows the
 edited part it became (``apply_delta_tracked``) and back-projection moves its points exactly.
+After each delta a contact step (``structedit.contact.hold_contacts``; ``contact=False`` turns it
+off) nudges the edited leaf boxes so that parts that touched still touch and added parts attach.
+In a transfer, added parts may copy the parts of the example cloud B (``PartDonor``).
 
 Choices the paper leaves open: clouds are normalised to the unit sphere (``Frame``) before
 segmentation and every output is mapped back to the input frame; clouds larger than
@@ -31,7 +34,7 @@ import numpy as np
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.shape import Shape
 
-from .backproject import EditSummary, apply_delta_tracked, backproject, nearest_leaf
+from .backproject import EditSummary, PartDonor, apply_delta_tracked, backproject, nearest_leaf
 from .frame import Frame
 from .pointcloud_io import PointCloud, check_points, read_cloud
 
@@ -67,7 +70,9 @@ class EditResult:
         ``part`` (pre-order node of ``shapes[i]``) and ``is_new`` (1 = a new point, not an input point);
     source_shape : the segmented part hierarchy (unit-sphere frame, ``frame.shape_from_unit`` maps it);
     shapes : the edited hierarchies (unit-sphere frame); deltas : source_shape -> shapes[i];
-    summaries : what each edit did; source : the segmented input.
+    summaries : what each edit did; source : the segmented input; contacts : what the contact
+    step did to each edit (empty when it is off); examples : the example pair A, B of a transfer
+    (``SegmentedCloud``s) or of an analogy (``Shape``s, unit frame), else None.
     """
 
     clouds: list[PointCloud]
@@ -76,6 +81,8 @@ class EditResult:
     summaries: list[EditSummary]
     deltas: list[ShapeDelta] = field(default_factory=list)
     source: SegmentedCloud | None = None
+    contacts: list = field(default_factory=list)
+    examples: tuple | None = None
 
     @property
     def frame(self) -> Frame:
@@ -87,11 +94,12 @@ class EditPipeline:
 
     def __init__(self, segmenter: Any = None, editor: Any = None, image_encoder: Any = None, *,
                  max_segment_points: int = MAX_SEGMENT_POINTS, min_points: int = MIN_POINTS,
-                 loaders: dict[str, Callable[[], Any]] | None = None):
+                 loaders: dict[str, Callable[[], Any]] | None = None, contact: bool = True):
         self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder}
         self._loaders = dict(loaders or {})
         self.max_segment_points = max_segment_points
         self.min_points = min_points
+        self.contact = contact
 
     @classmethod
     def from_pretrained(cls, segmenter: str | None = None, editor: str = "structedit_vae",
@@ -190,17 +198,25 @@ class EditPipeline:
         return self.editor.decode_delta([shape_c], z)[0]
 
     def apply(self, source: SegmentedCloud, deltas: Sequence[ShapeDelta], seed: int = 0,
-              progress: bool = False) -> EditResult:
-        """Apply each delta to the source shape and back-project it onto the cloud (input frame)."""
+              progress: bool = False, donors: Sequence[SegmentedCloud] = ()) -> EditResult:
+        """Apply each delta to the source shape, hold its contacts (``self.contact``) and
+        back-project it onto the cloud (input frame); added parts may copy the parts of ``donors``."""
+        from structedit.contact import hold_contacts
+
         unit_cloud = source.cloud.with_points(source.frame.to_unit(source.cloud.points))
-        clouds, shapes, summaries = [], [], []
+        donors = [PartDonor(d.cloud.with_points(d.frame.to_unit(d.cloud.points)), d.point_part, d.shape) for d in donors]
+        clouds, shapes, summaries, contacts = [], [], [], []
         for i, delta in enumerate(_progress(deltas, "back-projecting", progress)):
             edited, node_map = apply_delta_tracked(source.shape, delta)
-            out, summary = backproject(unit_cloud, source.point_part, source.shape, edited, node_map, seed=seed + i)
+            if self.contact:
+                edited, report = hold_contacts(source.shape, edited, node_map)
+                contacts.append(report)
+            out, summary = backproject(unit_cloud, source.point_part, source.shape, edited, node_map,
+                                       seed=seed + i, donors=donors)
             clouds.append(out.with_points(source.frame.from_unit(out.points)))
             shapes.append(edited)
             summaries.append(summary)
-        return EditResult(clouds, source.shape, shapes, summaries, list(deltas), source)
+        return EditResult(clouds, source.shape, shapes, summaries, list(deltas), source, contacts)
 
     # ------------------------------------------------------------------------------ use cases
 
@@ -216,7 +232,9 @@ class EditPipeline:
         a, b = self.segment(cloud_a, seed), self.segment(cloud_b, seed)  # 1. segment the example pair
         source = self.segment(cloud_c, seed)                             # 2. and the cloud to edit
         delta = self.transfer_delta(a.shape, b.shape, source.shape)      # 3. encode A -> B, decode on C
-        return self.apply(source, [delta], seed, progress)               # 4. apply and move the points
+        result = self.apply(source, [delta], seed, progress, donors=[b]) # 4. apply and move the points
+        result.examples = (a, b)
+        return result
 
     def analogy(self, image_a: Any, image_b: Any, cloud: CloudInput, seed: int = 0,
                 progress: bool = False) -> EditResult:
@@ -225,7 +243,9 @@ class EditPipeline:
         shape_b = self.image_encoder.predict(image_b)
         source = self.segment(cloud, seed)                                # 2. segment the cloud
         delta = self.transfer_delta(shape_a, shape_b, source.shape)       # 3. encode A -> B, decode on it
-        return self.apply(source, [delta], seed, progress)                # 4. apply and move the points
+        result = self.apply(source, [delta], seed, progress)              # 4. apply and move the points
+        result.examples = (shape_a, shape_b)
+        return result
 
     __call__ = generate
 

@@ -118,7 +118,7 @@ def test_large_cloud_is_segmented_from_a_subsample_and_every_point_is_edited():
     delta.box_deltas[SEAT, :3] = [0, 0.05, 0]
     seg = OracleSegmenter((shape, points))
     seg.shapes[500] = seg.shapes[3000]
-    pipe = EditPipeline(seg, DeltaEditor(delta), max_segment_points=500)
+    pipe = EditPipeline(seg, DeltaEditor(delta), max_segment_points=500, contact=False)
     with pytest.warns(UserWarning, match="segmenting a random subset of 500"):
         result = pipe.generate(points, n=1)
     assert seg.calls == [500]
