@@ -6,8 +6,12 @@ only when everything was written, so a failure leaves no partial output behind.
 
 Files, for an input ``<stem><suffix>``: ``<stem>_edit_<k><suffix>`` (the edited clouds, in the
 input's format and frame), ``<stem>_edit_<k>_shape.json`` and ``<stem>_source_shape.json`` (the
-part hierarchies in the input frame, StructureNet JSON), ``<stem>_preview.png`` and
-``<stem>_summary.json``.
+part hierarchies in the input frame, StructureNet JSON), ``<stem>_preview.png``,
+``<stem>_viewer.html`` (``pipeline.viewer``) and ``<stem>_summary.json``.
+
+Every edited cloud written as PLY carries ``red green blue`` (uchar) for every point: the input's
+colours (new points: those of the part they copy) when it had colours, else the colour of each
+point's part (as in the preview); and the properties ``part`` and ``is_new``.
 """
 from __future__ import annotations
 
@@ -22,7 +26,7 @@ from typing import Iterator, Sequence
 from structedit.partnet_io import save_shape
 
 from .edit_pipeline import EditResult
-from .pointcloud_io import write_cloud
+from .pointcloud_io import PointCloud, cloud_format_kind, write_cloud
 
 
 def check_output_dir(out: str | os.PathLike, overwrite: bool, inputs: Sequence[str | os.PathLike] = ()) -> Path:
@@ -78,26 +82,42 @@ def staged_dir(out: str | os.PathLike, overwrite: bool) -> Iterator[Path]:
 
 
 def write_result(result: EditResult, folder: Path, stem: str, suffix: str, preview: bool = True,
-                 info: dict | None = None) -> list[Path]:
-    """Write the clouds, shapes, preview and summary of ``result`` into ``folder``; the paths."""
+                 info: dict | None = None, viewer: bool = True) -> list[Path]:
+    """Write the clouds, shapes, preview, viewer and summary of ``result`` into ``folder``; the
+    paths of the clouds."""
+    from .preview import part_colors
+
     frame = result.frame
     written = []
     save_shape(frame.shape_from_unit(result.source_shape), folder / f"{stem}_source_shape.json")
     edits = []
-    for k, (cloud, shape, summary) in enumerate(zip(result.clouds, result.shapes, result.summaries)):
+    contacts = result.contacts or [None] * len(result.clouds)
+    for k, (cloud, shape, summary, contact) in enumerate(zip(result.clouds, result.shapes, result.summaries, contacts)):
         cloud_path = folder / f"{stem}_edit_{k:02d}{suffix}"
         shape_path = folder / f"{stem}_edit_{k:02d}_shape.json"
+        if cloud.colors is None and cloud_format_kind(cloud_path) == "ply":
+            cloud = PointCloud(cloud.points, cloud.normals, part_colors(shape)[cloud.properties["part"]],
+                               cloud.properties, cloud.format)
         write_cloud(cloud, cloud_path)
         save_shape(frame.shape_from_unit(shape), shape_path)
         written.append(cloud_path)
-        edits.append({"cloud": cloud_path.name, "shape": shape_path.name, **summary.to_dict()})
+        edits.append({"cloud": cloud_path.name, "shape": shape_path.name, **summary.to_dict(),
+                      "contact": None if contact is None else contact.to_dict()})
     if preview:
         from .preview import save_preview
 
         save_preview(result, folder / f"{stem}_preview.png")
+    if viewer:
+        from .viewer import save_viewer
+
+        mode = (info or {}).get("mode", "edits")
+        save_viewer(result, folder / f"{stem}_viewer.html", f"{stem}{suffix}: {mode}",
+                    f"{len(result.source.cloud)} points, {len(result.source_shape.leaves())} parts, "
+                    f"{len(result.clouds)} edit(s)" + ("" if result.contacts else ", contact step off"))
     summary = {**(info or {}), "points": len(result.source.cloud), "frame": frame.to_dict(),
                "segmented_from_subsample": result.source.subsampled,
                "source_shape": f"{stem}_source_shape.json", "source_parts": len(result.source_shape.leaves()),
-               "preview": f"{stem}_preview.png" if preview else None, "edits": edits}
+               "preview": f"{stem}_preview.png" if preview else None,
+               "viewer": f"{stem}_viewer.html" if viewer else None, "edits": edits}
     (folder / f"{stem}_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return written

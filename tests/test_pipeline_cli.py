@@ -71,7 +71,7 @@ def test_edit_pointcloud_writes_clouds_preview_and_summary(tmp_path, cloud_file,
     assert run(edit_main, [cloud_file, "-n", "2", "--out", out]) == 0
     names = sorted(p.name for p in out.iterdir())
     assert names == ["chair_edit_00.ply", "chair_edit_00_shape.json", "chair_edit_01.ply", "chair_edit_01_shape.json",
-                     "chair_preview.png", "chair_source_shape.json", "chair_summary.json"]
+                     "chair_preview.png", "chair_source_shape.json", "chair_summary.json", "chair_viewer.html"]
     edited = read_cloud(out / "chair_edit_00.ply")
     assert edited.format.encoding == "ascii" and edited.colors is not None
     assert {"label", "part", "is_new"} <= set(edited.properties)
@@ -91,7 +91,7 @@ def test_like_transfers_one_edit_and_keeps_the_input_format(tmp_path, stand_ins,
     assert run(edit_main, [tmp_path / "c.xyz", "--like", tmp_path / "a.xyz", tmp_path / "b.xyz", "--out", out,
                            "-n", "3", "--no-preview"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["c_edit_00.xyz", "c_edit_00_shape.json", "c_source_shape.json",
-                                                     "c_summary.json"]
+                                                     "c_summary.json", "c_viewer.html"]
     assert np.loadtxt(out / "c_edit_00.xyz").shape[1] == 3
     assert "-n is ignored with --like" in capsys.readouterr().err
 
