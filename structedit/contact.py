@@ -9,15 +9,20 @@ leaf, box orientations kept) by the smallest least-squares amounts that close th
 - between every added leaf and the leaves it should attach to: the edited leaves with the labels
   that its model touched (its model: the source leaf with the same label path, nearest in size;
   a new leg touches what the old legs touched, the seat), or, for a part with no model, the
-  nearest leaf among its parent's other descendants and the nearest leaf elsewhere.
+  nearest leaf of another label among its parent's other descendants (a new slat attaches to the
+  frame, never to its sibling slats; a stretcher to a leg); and every added subtree that touches
+  nothing outside itself that way gets its one nearest pair (leaf inside, leaf of another label
+  outside) when that gap is under ``REACH``, so a new arm reaches the seat or the back (a part
+  placed farther away is left where the edit put it).
 
-Choices the issue leaves open: a contact holds when the gap between the two solid boxes is at
-most ``target`` (half the tolerance; overlaps are never pushed apart); gaps are measured by
-alternating projections between the two boxes (exact for convex sets, to the iteration count);
-the problem is a hinge, solved by a few Gauss-Newton rounds over the contacts that are open;
+Choices the issue leaves open: an open contact (gap between the two solid boxes above the
+tolerance) is closed to half the tolerance (overlaps are never pushed apart); gaps are measured
+by alternating projections between the two boxes (exact for convex sets, to the iteration
+count); the problem is a hinge, solved by a few Gauss-Newton rounds, each over the contacts that
+were open in any round so far;
 changes are penalised by squared size, four times less for added leaves than for kept ones
 (the edit put the kept parts where they are; the added ones are guesses). Pairs of same-label
-leaves that mirror each other across a plane normal to an axis of the root box are tied: their
+leaves that mirror each other across a vertical plane normal to an axis of the root box are tied: their
 translations are mirror images and their size changes equal, so symmetric parts stay symmetric.
 Inner boxes are left as the edit made them.
 """
@@ -31,7 +36,7 @@ from .quaternion import quat_to_matrix
 from .shape import Shape
 
 TOLERANCE = 0.04  # boxes closer than this touch (unit-sphere units: ~2.5 point spacings of a 10k-point chair)
-PROJECTIONS = 24  # alternating-projection steps of a gap measurement
+PROJECTIONS = 16  # alternating-projection steps of a gap measurement
 ROUNDS = 4  # Gauss-Newton rounds of the hinge problem
 CONTACT_WEIGHT = 1e3  # weight of a contact row against a unit change of one box parameter
 TIE_WEIGHT = 1e2  # weight of a symmetry row
@@ -40,13 +45,14 @@ EDITED_COST = 25.0  # cost of changing a kept leaf that the edit moved or resize
 EDITED_CHANGE = 0.01  # a kept leaf whose centre or sizes changed by more than this was edited
 MIN_SIZE = 1e-3  # sizes are kept at least this large
 SIZE_MATCH = 0.1  # relative size difference under which two same-label leaves can be mirror twins
+REACH = 0.15  # an added subtree with no other attachment is pulled to the rest only from this near
 AXIS_ALIGN = 0.95  # |cos| between a twin pair's offset and a root axis for the pair to be tied
 
 
 @dataclass
 class ContactReport:
     """What ``hold_contacts`` did. contacts: pairs enforced; open_before / open_after: pairs whose
-    gap exceeded the target before / after; max_gap_before / after: the largest gap of an enforced
+    gap exceeded the tolerance before / after; max_gap_before / after: the largest gap of an enforced
     pair; max_shift / mean_shift: centre displacement of the leaves (over all leaves);
     max_resize: the largest size change of a leaf along one axis (unit-sphere units)."""
 
@@ -63,30 +69,30 @@ class ContactReport:
         return asdict(self)
 
 
-def project_onto_boxes(points: np.ndarray, boxes: np.ndarray, rot: np.ndarray | None = None) -> np.ndarray:
-    """The nearest point of each solid box. points (M, 3), boxes (M, 10), rot (M, 3, 3) the boxes'
-    rotation matrices (columns = box axes; computed when not given) -> (M, 3)."""
-    rot = quat_to_matrix(boxes[:, 6:10]) if rot is None else rot
-    local = np.einsum("mji,mj->mi", rot, points - boxes[:, :3])
-    half = boxes[:, 3:6] / 2
-    return np.einsum("mij,mj->mi", rot, np.clip(local, -half, half)) + boxes[:, :3]
-
-
 def box_gaps(boxes_a: np.ndarray, boxes_b: np.ndarray, steps: int = PROJECTIONS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gaps between pairs of solid boxes and their closest points.
 
     boxes_a, boxes_b : (M, 10) -> gap (M,) (0 where they overlap), point_a (M, 3) on box a,
-    point_b (M, 3) on box b. Alternating projections from the centre of a, until they settle.
+    point_b (M, 3) on box b. Alternating projections from the centre of a, until they settle
+    (to 1e-6), worked in the frame of box a (projecting onto a is then a clip).
     """
     rot_a, rot_b = quat_to_matrix(boxes_a[:, 6:10]), quat_to_matrix(boxes_b[:, 6:10])
-    p = boxes_a[:, :3].copy()
+    half_a, half_b = boxes_a[:, 3:6] / 2, boxes_b[:, 3:6] / 2
+    rel = np.einsum("mji,mjk->mik", rot_a, rot_b)  # (M, 3, 3): b's axes in a's frame
+    offset = np.einsum("mji,mj->mi", rot_a, boxes_b[:, :3] - boxes_a[:, :3])  # b's centre in a's frame
+
+    def onto_b(p):
+        local = np.clip(np.einsum("mji,mj->mi", rel, p - offset), -half_b, half_b)
+        return np.einsum("mij,mj->mi", rel, local) + offset
+
+    p = np.zeros_like(offset)
     for _ in range(steps):
-        q = project_onto_boxes(p, boxes_b, rot_b)
-        p, before = project_onto_boxes(q, boxes_a, rot_a), p
-        if np.abs(p - before).max() < 1e-9:
+        p, before = np.clip(onto_b(p), -half_a, half_a), p
+        if np.abs(p - before).max() < 1e-6:
             break
-    q = project_onto_boxes(p, boxes_b, rot_b)
-    return np.linalg.norm(q - p, axis=1), p, q
+    q = onto_b(p)
+    to_world = lambda x: np.einsum("mij,mj->mi", rot_a, x) + boxes_a[:, :3]  # noqa: E731
+    return np.linalg.norm(q - p, axis=1), to_world(p), to_world(q)
 
 
 def touching_pairs(shape: Shape, tolerance: float = TOLERANCE) -> tuple[list[tuple[int, int]], np.ndarray]:
@@ -103,14 +109,15 @@ def touching_pairs(shape: Shape, tolerance: float = TOLERANCE) -> tuple[list[tup
     return [pairs[k] for k in np.flatnonzero(near)], gap[near]
 
 
-def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int],
-                     tolerance: float = TOLERANCE) -> list[tuple[int, int]]:
-    """The leaf pairs (edited pre-order indices) that should touch after the edit (module docstring)."""
+def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int], tolerance: float = TOLERANCE,
+                     source_pairs: list[tuple[int, int]] | None = None) -> list[tuple[int, int]]:
+    """The leaf pairs (edited pre-order indices) that should touch after the edit (module
+    docstring). source_pairs : ``touching_pairs(source, tolerance)[0]`` when already known."""
     src_parts, edit_parts = source.parts(), edited.parts()
     src_paths = [path for path, _ in source.walk()]
     edit_paths = [path for path, _ in edited.walk()]
     edit_leaves = [j for j, p in enumerate(edit_parts) if p.is_leaf]
-    src_pairs, _ = touching_pairs(source, tolerance)
+    src_pairs = touching_pairs(source, tolerance)[0] if source_pairs is None else source_pairs
     wanted = set()
     for a, b in src_pairs:
         ea, eb = node_map.get(a), node_map.get(b)
@@ -128,12 +135,16 @@ def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int],
     boxes = np.stack([p.box for p in edit_parts])
     descendants = _descendants(edited)
     parent = _parents(edited)
+    k_all, j_all = np.array([(k, j) for k in added for j in edit_leaves if j != k]).reshape(-1, 2).T
+    gaps = box_gaps(boxes[k_all], boxes[j_all])[0] if len(k_all) else np.zeros(0)
+    gap_of = dict(zip(zip(k_all.tolist(), j_all.tolist()), gaps))
     for k in added:
         models = [i for i, p in enumerate(src_parts) if p.is_leaf and src_paths[i] == edit_paths[k]]
         others = [j for j in edit_leaves if j != k]
         if not others:
             continue
-        gap = dict(zip(others, box_gaps(np.repeat(boxes[k][None], len(others), 0), boxes[others])[0]))
+        strangers = [j for j in others if edit_paths[j] != edit_paths[k]]
+        gap = dict(zip(j_all[k_all == k].tolist(), gaps[k_all == k]))
         targets = []
         if models:
             size = edit_parts[k].size
@@ -143,16 +154,25 @@ def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int],
                 if same:
                     targets.append(min(same, key=gap.get))
         if not targets:  # no model, or nothing its model touched is left
-            inside = [j for j in others if j in descendants.get(parent.get(k, 0), set())]
-            outside = [j for j in others if j not in inside]
-            targets = [min(group, key=gap.get) for group in (inside, outside) if group]
+            inside = [j for j in strangers if j in descendants.get(parent.get(k, 0), set())]
+            targets = [min(inside, key=gap.get)] if inside else []
         wanted.update((min(k, j), max(k, j)) for j in targets)
+    for root in {_added_root(k, parent, kept) for k in added}:  # every added subtree holds on to the rest
+        members = ({root} | descendants[root]) & set(added)
+        if any((a in members) != (b in members) for a, b in wanted):
+            continue
+        between = [(gap_of[k, j], k, j) for k in members for j in edit_leaves
+                   if j not in members and edit_paths[j] != edit_paths[k]]
+        if between and min(between)[0] < REACH:
+            _, k, j = min(between)
+            wanted.add((min(k, j), max(k, j)))
     return sorted(wanted)
 
 
 def mirror_twins(shape: Shape) -> list[tuple[int, int, np.ndarray]]:
-    """Pairs of same-label leaves of equal size that mirror each other across a plane normal to an
-    axis of the root box: (i, j, plane normal (3,))."""
+    """Pairs of same-label leaves of equal size that mirror each other across a vertical plane
+    normal to a horizontal axis of the root box (left-right or front-back; parts stacked along
+    the up axis y, slats say, are not twins): (i, j, plane normal (3,))."""
     parts = shape.parts()
     paths = [path for path, _ in shape.walk()]
     axes = quat_to_matrix(shape.root.quat[None])[0].T  # (3, 3) rows = root axes
@@ -170,19 +190,21 @@ def mirror_twins(shape: Shape) -> list[tuple[int, int, np.ndarray]]:
             if length < MIN_SIZE:
                 continue
             align = np.abs(axes @ (offset / length))
-            if align.max() > AXIS_ALIGN:
-                twins.append((a, b, axes[int(align.argmax())]))
+            best = int(align.argmax())
+            if align[best] > AXIS_ALIGN and abs(axes[best][1]) < 1 - AXIS_ALIGN:
+                twins.append((a, b, axes[best]))
     return twins
 
 
 def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolerance: float = TOLERANCE,
-                  rounds: int = ROUNDS) -> tuple[Shape, ContactReport]:
+                  rounds: int = ROUNDS, source_pairs: list[tuple[int, int]] | None = None) -> tuple[Shape, ContactReport]:
     """A copy of ``edited`` whose leaf boxes are nudged so that the attachment pairs touch (module
     docstring), and a report. node_map : {source pre-order index: edited pre-order index} of the
-    surviving source nodes (``pipeline.backproject.apply_delta_tracked`` gives it)."""
+    surviving source nodes (``pipeline.backproject.apply_delta_tracked`` gives it); source_pairs :
+    ``touching_pairs(source, tolerance)[0]``, to compute it once for many edits of one source."""
     out = edited.copy()
     parts = out.parts()
-    pairs = attachment_pairs(source, edited, node_map, tolerance)
+    pairs = attachment_pairs(source, edited, node_map, tolerance, source_pairs)
     report = ContactReport(contacts=len(pairs))
     if not pairs:
         return out, report
@@ -197,20 +219,19 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     twins = [(slot[a], slot[b], n) for a, b, n in mirror_twins(edited)]
     rot = quat_to_matrix(start[:, 6:10])  # (L, 3, 3), fixed: orientations are kept
 
-    gap0 = box_gaps(boxes[i], boxes[j])[0]
-    report.open_before = int((gap0 > target + 1e-6).sum())
-    report.max_gap_before = float(gap0.max())
-    if report.open_before:
-        for _ in range(rounds):
-            gap, pa, pb = box_gaps(boxes[i], boxes[j])
-            open_ = gap > target + 1e-6
-            if not open_.any():
-                break
-            step = _solve(boxes, start, rot, cost, i[open_], j[open_], gap[open_], pa[open_], pb[open_], target, twins, floor)
-            boxes[:, :3] += step[:, :3]
-            boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
     gap = box_gaps(boxes[i], boxes[j])[0]
-    report.open_after = int((gap > target + 1e-6).sum())
+    report.open_before = int((gap > tolerance).sum())
+    report.max_gap_before = float(gap.max())
+    active = np.zeros(len(pairs), dtype=bool)  # a pair once open stays in the problem (no hinge flip-flop)
+    for _ in range(rounds if report.open_before else 0):
+        gap, pa, pb = box_gaps(boxes[i], boxes[j])
+        active |= gap > target + 1e-6
+        step = _solve(boxes, start, rot, cost, i[active], j[active], gap[active], pa[active], pb[active], target,
+                      twins, floor)
+        boxes[:, :3] += step[:, :3]
+        boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
+    gap = box_gaps(boxes[i], boxes[j])[0]
+    report.open_after = int((gap > tolerance).sum())
     report.max_gap_after = float(gap.max())
     shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
     report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
@@ -256,9 +277,9 @@ def _solve(boxes, start, rot, cost, i, j, gap, pa, pb, target, twins, floor) -> 
     # Regularise the total change from the start: x = step, so penalise (current - start) + step.
     done = np.concatenate([boxes[:, :3] - start[:, :3], boxes[:, 3:6] - start[:, 3:6]], axis=1).ravel()
     weight = np.sqrt(np.repeat(cost, 6))
-    a = np.vstack([np.array(rows), np.diag(weight)])
-    b = np.concatenate([np.array(rhs), -weight * done])
-    return np.linalg.lstsq(a, b, rcond=None)[0].reshape(n_leaves, 6)
+    a, b = np.array(rows), np.array(rhs)
+    normal_matrix = a.T @ a + np.diag(weight ** 2)  # the normal equations of [a; diag(w)] x = [b; -w done]
+    return np.linalg.solve(normal_matrix, a.T @ b - weight ** 2 * done).reshape(n_leaves, 6)
 
 
 def _change_costs(source: Shape, edited: Shape, node_map: dict[int, int], leaves: list[int]) -> np.ndarray:
@@ -299,6 +320,14 @@ def _floor_rows(source: Shape, edited: Shape, node_map: dict[int, int], leaves: 
 
 def _inverse(node_map: dict[int, int], edited_index: int) -> int:
     return next(i for i, j in node_map.items() if j == edited_index)
+
+
+def _added_root(node: int, parent: dict[int, int], kept: set[int]) -> int:
+    """The topmost node of the added subtree that holds ``node`` (a node the edit added, or a kept
+    inner node that became a leaf: then itself)."""
+    while node in parent and parent[node] not in kept:
+        node = parent[node]
+    return node
 
 
 def _parents(shape: Shape) -> dict[int, int]:
