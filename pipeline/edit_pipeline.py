@@ -201,16 +201,18 @@ class EditPipeline:
               progress: bool = False, donors: Sequence[SegmentedCloud] = ()) -> EditResult:
         """Apply each delta to the source shape, hold its contacts (``self.contact``) and
         back-project it onto the cloud (input frame); added parts may copy the parts of ``donors``."""
-        from structedit.contact import hold_contacts, touching_pairs
+        from structedit.contact import contact_anchors, hold_contacts, touching_pairs
 
         unit_cloud = source.cloud.with_points(source.frame.to_unit(source.cloud.points))
         donors = [PartDonor(d.cloud.with_points(d.frame.to_unit(d.cloud.points)), d.point_part, d.shape) for d in donors]
         clouds, shapes, summaries, contacts = [], [], [], []
-        touching = touching_pairs(source.shape)[0] if self.contact else None
+        if self.contact:  # once per source: its touching parts and where their points meet
+            touching = touching_pairs(source.shape)[0]
+            anchors = contact_anchors(source.shape, unit_cloud.points, source.point_part, touching)
         for i, delta in enumerate(_progress(deltas, "back-projecting", progress)):
             edited, node_map = apply_delta_tracked(source.shape, delta)
             if self.contact:
-                edited, report = hold_contacts(source.shape, edited, node_map, source_pairs=touching)
+                edited, report = hold_contacts(source.shape, edited, node_map, source_pairs=touching, anchors=anchors)
                 contacts.append(report)
             out, summary = backproject(unit_cloud, source.point_part, source.shape, edited, node_map,
                                        seed=seed + i, donors=donors)

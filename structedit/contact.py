@@ -196,12 +196,39 @@ def mirror_twins(shape: Shape) -> list[tuple[int, int, np.ndarray]]:
     return twins
 
 
+def contact_anchors(shape: Shape, points: np.ndarray, point_part: np.ndarray, pairs: list[tuple[int, int]],
+                    tolerance: float = TOLERANCE) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]]:
+    """Where the points of touching parts meet: for each pair (i, j) of ``pairs`` (pre-order leaf
+    indices of ``shape``) whose points come within ``tolerance``, the closest pair of points, each
+    as box-local coordinates of its own box (in units of its sizes, [-0.5, 0.5]^3), and their
+    distance. points (N, 3) in the frame of ``shape``; point_part (N,) pre-order node of each."""
+    from scipy.spatial import cKDTree
+
+    parts = shape.parts()
+    trees, anchors = {}, {}
+    for i, j in pairs:
+        pi, pj = points[point_part == i], points[point_part == j]
+        if not len(pi) or not len(pj):
+            continue
+        if i not in trees:
+            trees[i] = cKDTree(pi)
+        distance, nearest = trees[i].query(pj)
+        k = int(distance.argmin())
+        if distance[k] <= tolerance:
+            anchors[(i, j)] = (_box_local(parts[i].box, pi[nearest[k]]), _box_local(parts[j].box, pj[k]),
+                               float(distance[k]))
+    return anchors
+
+
 def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolerance: float = TOLERANCE,
-                  rounds: int = ROUNDS, source_pairs: list[tuple[int, int]] | None = None) -> tuple[Shape, ContactReport]:
+                  rounds: int = ROUNDS, source_pairs: list[tuple[int, int]] | None = None,
+                  anchors: dict | None = None) -> tuple[Shape, ContactReport]:
     """A copy of ``edited`` whose leaf boxes are nudged so that the attachment pairs touch (module
     docstring), and a report. node_map : {source pre-order index: edited pre-order index} of the
     surviving source nodes (``pipeline.backproject.apply_delta_tracked`` gives it); source_pairs :
-    ``touching_pairs(source, tolerance)[0]``, to compute it once for many edits of one source."""
+    ``touching_pairs(source, tolerance)[0]``, to compute it once for many edits of one source;
+    anchors : ``contact_anchors`` of the source's points: a kept pair with an anchor keeps its
+    two anchor points (which move with their boxes) as close as they were, instead of its boxes."""
     out = edited.copy()
     parts = out.parts()
     pairs = attachment_pairs(source, edited, node_map, tolerance, source_pairs)
@@ -213,26 +240,27 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     start = np.stack([parts[j].box for j in leaves])  # (L, 10)
     boxes = start.copy()
     i, j = np.array([(slot[a], slot[b]) for a, b in pairs]).T
-    target = tolerance / 2
+    witness, target = _witnesses(pairs, node_map, anchors or {})
+    anchored = ~np.isnan(witness[:, 0, 0])
     cost = _change_costs(source, edited, node_map, leaves)
     floor = _floor_rows(source, edited, node_map, leaves, tolerance)
     twins = [(slot[a], slot[b], n) for a, b, n in mirror_twins(edited)]
     rot = quat_to_matrix(start[:, 6:10])  # (L, 3, 3), fixed: orientations are kept
 
-    gap = box_gaps(boxes[i], boxes[j])[0]
-    report.open_before = int((gap > tolerance).sum())
-    report.max_gap_before = float(gap.max())
+    gap = _pair_points(boxes, rot, i, j, witness)[0]
+    report.open_before = int((gap - target > tolerance / 2).sum())
+    report.max_gap_before = float((gap - target).max())
     active = np.zeros(len(pairs), dtype=bool)  # a pair once open stays in the problem (no hinge flip-flop)
     for _ in range(rounds if report.open_before else 0):
-        gap, pa, pb = box_gaps(boxes[i], boxes[j])
-        active |= gap > target + 1e-6
-        step = _solve(boxes, start, rot, cost, i[active], j[active], gap[active], pa[active], pb[active], target,
-                      twins, floor)
+        gap, pa, pb = _pair_points(boxes, rot, i, j, witness)
+        active |= gap > target + 1e-4
+        step = _solve(boxes, start, rot, cost, i[active], j[active], gap[active], pa[active], pb[active],
+                      target[active], anchored[active], twins, floor)
         boxes[:, :3] += step[:, :3]
         boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
-    gap = box_gaps(boxes[i], boxes[j])[0]
-    report.open_after = int((gap > tolerance).sum())
-    report.max_gap_after = float(gap.max())
+    gap = _pair_points(boxes, rot, i, j, witness)[0]
+    report.open_after = int((gap - target > tolerance / 2).sum())
+    report.max_gap_after = float((gap - target).max())
     shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
     report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
     report.max_resize = float(np.abs(boxes[:, 3:6] - start[:, 3:6]).max())
@@ -241,22 +269,62 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     return out, report
 
 
-def _solve(boxes, start, rot, cost, i, j, gap, pa, pb, target, twins, floor) -> np.ndarray:
+def _witnesses(pairs: list[tuple[int, int]], node_map: dict[int, int], anchors: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Per edited pair: (P, 2, 3) anchor coordinates (NaN where the pair has no anchor) and (P,)
+    the distance to restore (the anchors' source distance; 0 for the closest points of boxes)."""
+    origin = {e: s for s, e in node_map.items()}
+    witness = np.full((len(pairs), 2, 3), np.nan)
+    target = np.zeros(len(pairs))
+    for k, (a, b) in enumerate(pairs):
+        sa, sb = origin.get(a), origin.get(b)
+        if sa is None or sb is None:
+            continue
+        key, flip = ((sa, sb), False) if sa < sb else ((sb, sa), True)
+        if key in anchors:
+            ua, ub, distance = anchors[key]
+            witness[k] = (ub, ua) if flip else (ua, ub)
+            target[k] = distance
+    return witness, target
+
+
+def _pair_points(boxes: np.ndarray, rot: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 witness: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance and the two points of each pair: its anchors where it has them, else the closest
+    points of its boxes. -> (P,), (P, 3), (P, 3)."""
+    gap, pa, pb = box_gaps(boxes[i], boxes[j])
+    w = ~np.isnan(witness[:, 0, 0])
+    if w.any():
+        pa[w] = np.einsum("pij,pj->pi", rot[i[w]], witness[w, 0] * boxes[i[w], 3:6]) + boxes[i[w], :3]
+        pb[w] = np.einsum("pij,pj->pi", rot[j[w]], witness[w, 1] * boxes[j[w], 3:6]) + boxes[j[w], :3]
+        gap[w] = np.linalg.norm(pb[w] - pa[w], axis=1)
+    return gap, pa, pb
+
+
+def _box_local(box: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """(3,) coordinates of a point in a box's frame, in units of its sizes."""
+    rot = quat_to_matrix(box[None, 6:10])[0]
+    return rot.T @ (point - box[:3]) / np.maximum(box[3:6], MIN_SIZE)
+
+
+def _solve(boxes, start, rot, cost, i, j, gap, pa, pb, target, anchored, twins, floor) -> np.ndarray:
     """One Gauss-Newton step (L, 6): translation and size change of every leaf, minimising the
     squared total change (from ``start``, weighted by ``cost``) plus the open contacts' residuals
-    ``gap' - target`` (linearised), the symmetry ties and the floor rows (``_floor_rows``)."""
+    (linearised: for boxes ``gap' - target`` along the gap's direction, so they may slide; for
+    anchored pairs the whole offset of the two anchors, ``pb' - pa' = target x direction``), the
+    symmetry ties and the floor rows (``_floor_rows``)."""
     n_leaves = len(boxes)
     normal = (pb - pa) / np.maximum(gap, 1e-12)[:, None]  # (C, 3) from a to b
     rows, rhs = [], []
     for c in range(len(i)):
-        row = np.zeros(6 * n_leaves)
+        directions = np.eye(3) if anchored[c] else normal[c][None]
+        block = np.zeros((len(directions), 6 * n_leaves))
         for box, point, sign in ((i[c], pa[c], 1.0), (j[c], pb[c], -1.0)):
             size = np.maximum(boxes[box, 3:6], MIN_SIZE)
             u = rot[box].T @ (point - boxes[box, :3]) / size  # local position in [-0.5, 0.5]
-            row[6 * box:6 * box + 3] += sign * normal[c]
-            row[6 * box + 3:6 * box + 6] += sign * (rot[box].T @ normal[c]) * u
-        rows.append(CONTACT_WEIGHT * row)
-        rhs.append(CONTACT_WEIGHT * (gap[c] - target))
+            block[:, 6 * box:6 * box + 3] += sign * directions
+            block[:, 6 * box + 3:6 * box + 6] += sign * (directions @ rot[box]) * u  # d point = R (u * d size)
+        rows.extend(CONTACT_WEIGHT * block)
+        rhs.extend(CONTACT_WEIGHT * (gap[c] - target[c]) * (directions @ normal[c]))
     reflect = [np.eye(3) - 2 * np.outer(n, n) for _, _, n in twins]
     for (a, b, _), h in zip(twins, reflect):
         for k in range(3):  # t_a = H t_b (their centres stay mirror images), ds_a = ds_b

@@ -43,7 +43,7 @@ def test_source_contacts_of_the_chair():
 def test_an_edit_that_breaks_nothing_is_left_alone():
     shape = chair()
     delta = identity_delta(shape)
-    delta.box_deltas[BACK_LEAF, 1] = 0.02  # the back a little higher: still on the seat
+    delta.box_deltas[BACK_LEAF, 1] = 0.01  # the back a little higher: still within the tolerance of the seat
     edited, node_map = apply_delta_tracked(shape, delta)
     out, report = hold_contacts(shape, edited, node_map)
     assert report.open_before == 0 and report.max_shift == 0

@@ -1,0 +1,150 @@
+"""Floating parts in edited clouds with and without the contact step, how far it moves boxes, and
+E_t with and without it on the synthetic transfer benchmark.
+
+1. Floating parts (``edit_clouds.floating_parts``: no point within 2.5x the input's spacing, the
+   median nearest-neighbour distance, of a point of another part) over every edit of
+   ``EditPipeline.generate(cloud, n=8)`` on real-like clouds (``edit_clouds``: scan-like clouds of
+   synthetic test sources, the real PartNet chair), the same deltas applied with and without the
+   step; the unedited segmented source for reference. Per data source.
+2. Box moves of the step (unit-sphere units): per edit the largest and the mean centre shift of a
+   leaf and the largest size change; contacts enforced and left open.
+3. E_t (``structedit evaluate --task transfer``'s protocol, its code): StructEdit's transfer of
+   A -> B onto C, the edited shape with and without ``hold_contacts``, geo and structural distance
+   to D over r_N (here from ``--radius-sources`` sources per kind), per column; Identity for scale.
+
+``python benchmarks/contact.py [--clouds 6] [--points 10000] [--tuples 60] [--radius-sources 20]``
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from edit_clouds import floating_parts, real_chair, scan_like_clouds  # noqa: E402
+from results import append_result  # noqa: E402
+
+
+def floating_table(clouds, n_edits: int, seed: int) -> tuple[str, list]:
+    """Markdown rows of floating parts per data source, and every contact report."""
+    import warnings
+
+    from pipeline import EditPipeline
+    from pipeline.backproject import point_spacing
+
+    on = EditPipeline.from_pretrained()
+    off = EditPipeline(on.segmenter, on.editor, contact=False)
+    counts: dict[str, np.ndarray] = {}
+    reports = []
+    for name, points in clouds:
+        group = name.split("/")[0]
+        spacing = point_spacing(points)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            source = on.segment(points, seed)
+            deltas = on.propose_deltas(source.shape, n_edits, seed)
+            with_step = on.apply(source, deltas, seed)
+            without = off.apply(source, deltas, seed)
+        c = counts.setdefault(group, np.zeros(6, dtype=np.int64))
+        c[0:2] += floating_parts(points, source.point_part, spacing)
+        for a, b in zip(without.clouds, with_step.clouds):
+            c[2:4] += floating_parts(a.points, a.properties["part"], spacing)
+            c[4:6] += floating_parts(b.points, b.properties["part"], spacing)
+        reports += with_step.contacts
+        print(f"{name}: floating source {c[0]}/{c[1]}, edits without {c[2]}/{c[3]}, with {c[4]}/{c[5]}", flush=True)
+    rows = ["| data | clouds | source | edits, no contact step | edits, contact step |", "|---|---|---|---|---|"]
+    total = sum(counts.values())
+    for group, c in [*counts.items(), ("all", total)]:
+        n = sum(1 for name, _ in clouds if group == "all" or name.startswith(group + "/"))
+        rows.append(f"| {group} | {n} | " + " | ".join(f"{100 * c[k] / max(c[k + 1], 1):.1f}% ({c[k]}/{c[k + 1]})"
+                                                      for k in (0, 2, 4)) + " |")
+    return "\n".join(rows), reports
+
+
+def moves_table(reports) -> str:
+    def stats(values):
+        v = np.asarray(values)
+        return f"{v.mean():.3f} | {np.median(v):.3f} | {np.percentile(v, 95):.3f} | {v.max():.3f}"
+
+    rows = ["| per edit (unit-sphere units) | mean | median | 95th pct | max |", "|---|---|---|---|---|",
+            f"| largest leaf centre shift | {stats([r.max_shift for r in reports])} |",
+            f"| mean leaf centre shift | {stats([r.mean_shift for r in reports])} |",
+            f"| largest size change | {stats([r.max_resize for r in reports])} |",
+            f"| contacts enforced | {stats([r.contacts for r in reports])} |",
+            f"| contacts open before | {stats([r.open_before for r in reports])} |",
+            f"| contacts open after | {stats([r.open_after for r in reports])} |"]
+    return "\n".join(rows)
+
+
+def transfer_table(data_dir: str, tuples: int, radius_sources: int, seed: int) -> str:
+    import torch
+
+    from pipeline.backproject import apply_delta_tracked
+    from structedit.contact import hold_contacts
+    from structedit.datasets import SynthDataset
+    from structedit.delta import compute_delta
+    from structedit.evaluate import TRANSFER_COLUMNS, DistancePool, EvalSet, chunks, neighborhood_radius
+    from structedit.model_structedit import StructEdit
+
+    data = SynthDataset(data_dir, "test")
+    test = EvalSet.from_data(data, data.kinds, 20, seed)
+    model = StructEdit.from_pretrained("structedit_vae")
+    pool = DistancePool()
+    with torch.no_grad():
+        radius = neighborhood_radius(test, radius_sources, False, pool)
+        rows = ["| column | tuples | Identity geo / st | StructEdit geo / st | StructEdit + contact geo / st |",
+                "|---|---|---|---|---|"]
+        for column in TRANSFER_COLUMNS:
+            ab_kind, cd_kind = data.column_kinds(column)
+            chosen = data.transfer_tuples(column)[:tuples]
+            a, b = ([data.load(ab_kind, t[i]) for t in chosen] for i in (0, 1))
+            c, d = ([data.load(cd_kind, t[i]) for t in chosen] for i in (2, 3))
+            plain, held = [], []
+            for sl in chunks(len(c), 64):
+                z = model.encode_delta(a[sl], [compute_delta(x, y) for x, y in zip(a[sl], b[sl])])
+                for shape, delta in zip(c[sl], model.decode_delta(c[sl], z)):
+                    edited, node_map = apply_delta_tracked(shape, delta)
+                    plain.append(edited)
+                    held.append(hold_contacts(shape, edited, node_map)[0])
+            cells = []
+            for outs in (c, plain, held):
+                geo, st, _ = pool.distances(d, outs)
+                cells.append(f"{geo.mean() / radius.geo:.3f} / {st.mean() / radius.st:.3f}")
+            rows.append(f"| {column} | {len(chosen)} | " + " | ".join(cells) + " |")
+            print(rows[-1], flush=True)
+    return "\n".join(rows) + f"\n\nr_N from {radius_sources} sources per kind: {radius.text()}"
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--data", default="/work/data/synth")
+    p.add_argument("--shared", default=str(HERE.parents[1] / "shared"))
+    p.add_argument("--clouds", type=int, default=6, help="scan-like clouds per kind (default 6)")
+    p.add_argument("--points", type=int, default=10_000, help="points per scan-like cloud (default 10000)")
+    p.add_argument("--edits", type=int, default=8, help="edits per cloud (default 8)")
+    p.add_argument("--tuples", type=int, default=60, help="transfer tuples per column (default 60)")
+    p.add_argument("--radius-sources", type=int, default=20, help="sources per kind for r_N (default 20)")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    start = time.perf_counter()
+    clouds = scan_like_clouds(args.data, args.clouds, args.points, args.seed) + real_chair(args.shared)
+    floating, reports = floating_table(clouds, args.edits, args.seed)
+    moves = moves_table(reports)
+    transfer = transfer_table(args.data, args.tuples, args.radius_sources, args.seed)
+    table = (f"Floating parts (no point within 2.5x the input's spacing of another part), {args.edits} edits per cloud, "
+             f"scan-like clouds of {args.points} points (synthetic test sources) and the real PartNet chair "
+             f"(18,000 points):\n\n{floating}\n\nWhat the contact step moves ({len(reports)} edits):\n\n{moves}\n\n"
+             f"E_t (synthetic transfer benchmark, distances to D over r_N):\n\n{transfer}\n\n"
+             f"({time.perf_counter() - start:.0f} s)")
+    append_result("Contact step: floating parts, box moves, E_t", None, table)
+
+
+if __name__ == "__main__":
+    main()
