@@ -44,7 +44,7 @@ def test_edits_are_exact_in_the_input_frame():
     delta = identity_delta(chair())
     delta.box_deltas[LEG, :3] = [0.1, 0.0, 0.0]  # in the unit frame
     delta.types[7:] = DELETE  # the back
-    pipe = EditPipeline(OracleSegmenter((shape, points)), DeltaEditor(delta))
+    pipe = EditPipeline(OracleSegmenter((shape, points)), DeltaEditor(delta), contact=False)
     result = pipe.generate(points, n=1)
     out = result.clouds[0]
     frame = result.frame
