@@ -122,7 +122,7 @@ def transfer_table(data_dir: str, tuples: int, radius_sources: int, seed: int) -
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--data", default="/work/data/synth")
-    p.add_argument("--shared", default=str(HERE.parents[1] / "shared"))
+    p.add_argument("--shared", default="/work/shared", help="the shared folder holding data/real (default /work/shared)")
     p.add_argument("--clouds", type=int, default=6, help="scan-like clouds per kind (default 6)")
     p.add_argument("--points", type=int, default=10_000, help="points per scan-like cloud (default 10000)")
     p.add_argument("--edits", type=int, default=8, help="edits per cloud (default 8)")

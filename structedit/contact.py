@@ -37,7 +37,7 @@ from .shape import Shape
 
 TOLERANCE = 0.04  # boxes closer than this touch (unit-sphere units: ~2.5 point spacings of a 10k-point chair)
 PROJECTIONS = 16  # alternating-projection steps of a gap measurement
-ROUNDS = 4  # Gauss-Newton rounds of the hinge problem
+ROUNDS = 8  # Gauss-Newton rounds of the hinge problem
 CONTACT_WEIGHT = 1e3  # weight of a contact row against a unit change of one box parameter
 TIE_WEIGHT = 1e2  # weight of a symmetry row
 ADDED_COST = 0.25  # cost of changing an added leaf, relative to a kept leaf the edit left as it was
@@ -215,8 +215,9 @@ def contact_anchors(shape: Shape, points: np.ndarray, point_part: np.ndarray, pa
         distance, nearest = trees[i].query(pj)
         k = int(distance.argmin())
         if distance[k] <= tolerance:
-            anchors[(i, j)] = (_box_local(parts[i].box, pi[nearest[k]]), _box_local(parts[j].box, pj[k]),
-                               float(distance[k]))
+            boxes = np.stack([parts[i].box, parts[j].box])
+            local = _box_local(boxes, quat_to_matrix(boxes[:, 6:10]), np.stack([pi[nearest[k]], pj[k]]))
+            anchors[(i, j)] = (local[0], local[1], float(distance[k]))
     return anchors
 
 
@@ -250,12 +251,27 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     gap = _pair_points(boxes, rot, i, j, witness)[0]
     report.open_before = int((gap - target > tolerance / 2).sum())
     report.max_gap_before = float((gap - target).max())
-    active = np.zeros(len(pairs), dtype=bool)  # a pair once open stays in the problem (no hinge flip-flop)
+    # A pair enters the problem when it is open and stays (no hinge flip-flop), with its two points
+    # fixed in their boxes from then on (anchors from the start; a box pair's closest points and
+    # gap direction when it opens), so every round solves a linear problem.
+    held = anchored.copy()
+    points = witness.copy()  # (P, 2, 3) box-local coordinates of the held points
+    normal = np.full((len(pairs), 3), np.nan)  # the fixed gap direction of held box pairs
     for _ in range(rounds if report.open_before else 0):
-        gap, pa, pb = _pair_points(boxes, rot, i, j, witness)
-        active |= gap > target + 1e-4
-        step = _solve(boxes, start, rot, cost, i[active], j[active], gap[active], pa[active], pb[active],
-                      target[active], anchored[active], twins, floor)
+        gap, pa, pb = _pair_points(boxes, rot, i, j, points)
+        fresh = ~held & (gap > target + 1e-4)
+        if fresh.any():
+            points[fresh, 0] = _box_local(boxes[i[fresh]], rot[i[fresh]], pa[fresh])
+            points[fresh, 1] = _box_local(boxes[j[fresh]], rot[j[fresh]], pb[fresh])
+            normal[fresh] = (pb[fresh] - pa[fresh]) / gap[fresh, None]
+            held |= fresh
+        _, pa, pb = _pair_points(boxes, rot, i, j, points)
+        direction = np.where(anchored[:, None], (pb - pa) / np.maximum(np.linalg.norm(pb - pa, axis=1), 1e-12)[:, None],
+                             normal)
+        distance = ((pb - pa) * direction).sum(axis=1)  # along the direction (a box pair may overlap: < 0)
+        h = held
+        step = _solve(boxes, start, rot, cost, i[h], j[h], distance[h], direction[h], pa[h], pb[h], target[h],
+                      anchored[h], twins, floor)
         boxes[:, :3] += step[:, :3]
         boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
     gap = _pair_points(boxes, rot, i, j, witness)[0]
@@ -289,8 +305,9 @@ def _witnesses(pairs: list[tuple[int, int]], node_map: dict[int, int], anchors: 
 
 def _pair_points(boxes: np.ndarray, rot: np.ndarray, i: np.ndarray, j: np.ndarray,
                  witness: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Distance and the two points of each pair: its anchors where it has them, else the closest
-    points of its boxes. -> (P,), (P, 3), (P, 3)."""
+    """Distance and the two points of each pair: its held points (``witness``: box-local
+    coordinates, NaN where none) where it has them, else the closest points of its boxes.
+    -> (P,), (P, 3), (P, 3)."""
     gap, pa, pb = box_gaps(boxes[i], boxes[j])
     w = ~np.isnan(witness[:, 0, 0])
     if w.any():
@@ -300,31 +317,31 @@ def _pair_points(boxes: np.ndarray, rot: np.ndarray, i: np.ndarray, j: np.ndarra
     return gap, pa, pb
 
 
-def _box_local(box: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """(3,) coordinates of a point in a box's frame, in units of its sizes."""
-    rot = quat_to_matrix(box[None, 6:10])[0]
-    return rot.T @ (point - box[:3]) / np.maximum(box[3:6], MIN_SIZE)
+def _box_local(boxes: np.ndarray, rot: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(M, 3) coordinates of points in their boxes' frames, in units of the sizes. boxes (M, 10),
+    rot (M, 3, 3) their rotation matrices, points (M, 3)."""
+    return np.einsum("mji,mj->mi", rot, points - boxes[:, :3]) / np.maximum(boxes[:, 3:6], MIN_SIZE)
 
 
-def _solve(boxes, start, rot, cost, i, j, gap, pa, pb, target, anchored, twins, floor) -> np.ndarray:
+def _solve(boxes, start, rot, cost, i, j, distance, direction, pa, pb, target, anchored, twins, floor) -> np.ndarray:
     """One Gauss-Newton step (L, 6): translation and size change of every leaf, minimising the
-    squared total change (from ``start``, weighted by ``cost``) plus the open contacts' residuals
-    (linearised: for boxes ``gap' - target`` along the gap's direction, so they may slide; for
-    anchored pairs the whole offset of the two anchors, ``pb' - pa' = target x direction``), the
-    symmetry ties and the floor rows (``_floor_rows``)."""
+    squared total change (from ``start``, weighted by ``cost``) plus the held contacts' residuals
+    (box pairs: ``distance' - target`` along their fixed direction, so they may slide; anchored
+    pairs: the whole offset of the two anchors, ``pb' - pa' = target x direction``), the
+    symmetry ties and the floor rows (``_floor_rows``). Points move with their boxes:
+    ``d p = t + R (u * d size)``, u the point's box-local coordinates."""
     n_leaves = len(boxes)
-    normal = (pb - pa) / np.maximum(gap, 1e-12)[:, None]  # (C, 3) from a to b
     rows, rhs = [], []
     for c in range(len(i)):
-        directions = np.eye(3) if anchored[c] else normal[c][None]
+        directions = np.eye(3) if anchored[c] else direction[c][None]
         block = np.zeros((len(directions), 6 * n_leaves))
         for box, point, sign in ((i[c], pa[c], 1.0), (j[c], pb[c], -1.0)):
             size = np.maximum(boxes[box, 3:6], MIN_SIZE)
-            u = rot[box].T @ (point - boxes[box, :3]) / size  # local position in [-0.5, 0.5]
+            u = rot[box].T @ (point - boxes[box, :3]) / size
             block[:, 6 * box:6 * box + 3] += sign * directions
-            block[:, 6 * box + 3:6 * box + 6] += sign * (directions @ rot[box]) * u  # d point = R (u * d size)
+            block[:, 6 * box + 3:6 * box + 6] += sign * (directions @ rot[box]) * u
         rows.extend(CONTACT_WEIGHT * block)
-        rhs.extend(CONTACT_WEIGHT * (gap[c] - target[c]) * (directions @ normal[c]))
+        rhs.extend(CONTACT_WEIGHT * (distance[c] - target[c]) * (directions @ direction[c]))
     reflect = [np.eye(3) - 2 * np.outer(n, n) for _, _, n in twins]
     for (a, b, _), h in zip(twins, reflect):
         for k in range(3):  # t_a = H t_b (their centres stay mirror images), ds_a = ds_b

@@ -1,0 +1,56 @@
+"""Output files people can look at: RGB on every PLY point, a preview with two views, a legend and
+the example pair."""
+import numpy as np
+
+from pipeline import EditPipeline, PointCloud, read_cloud
+from pipeline.outputs import write_result
+from pipeline.preview import TILE, TITLE_HEIGHT, VIEWS, legend, part_colors, preview_image, result_panels
+
+from pipeline_fixtures import DeltaEditor, OracleSegmenter, chair, identity_delta, labelled_cloud, leaf
+
+
+def run(cloud, examples=False):
+    delta = identity_delta(chair())
+    delta.added.append((2, leaf("bar_stretcher", (0, -0.45, 0), (0.5, 0.04, 0.04))))
+    pipe = EditPipeline(OracleSegmenter((chair(), cloud.points)), DeltaEditor(delta))
+    if examples:
+        return pipe.transfer(cloud, cloud, cloud)
+    return pipe.generate(cloud, n=2)
+
+
+def test_ply_outputs_carry_part_colours_when_the_input_has_none(tmp_path):
+    points, _ = labelled_cloud(chair(), 1500)
+    result = run(PointCloud(points))
+    write_result(result, tmp_path, "c", ".ply", preview=False)
+    out = read_cloud(tmp_path / "c_edit_00.ply")
+    assert out.colors is not None and {"part", "is_new"} <= set(out.properties)
+    np.testing.assert_array_equal(out.colors, part_colors(result.shapes[0])[out.properties["part"]])
+    assert out.properties["is_new"].any()
+
+
+def test_ply_outputs_keep_the_inputs_colours(tmp_path):
+    points, part = labelled_cloud(chair(), 1500)
+    colors = np.stack([part * 25, 255 - part * 25, np.full_like(part, 7)], axis=1).astype(np.uint8)
+    result = run(PointCloud(points, colors=colors))
+    write_result(result, tmp_path, "c", ".ply", preview=False)
+    out = read_cloud(tmp_path / "c_edit_00.ply")
+    old = out.properties["is_new"] == 0
+    assert set(map(tuple, out.colors[old])) <= set(map(tuple, colors))
+    assert (out.colors[:, 2] == 7).all()  # new points take a real part's colours too
+
+
+def test_preview_has_two_views_the_example_pair_and_a_legend():
+    points, _ = labelled_cloud(chair(), 1500)
+    result = run(PointCloud(points), examples=True)
+    panels = result_panels(result)
+    assert [p.kind for p in panels] == ["example", "example", "source", "edit"]
+    image = preview_image(result)
+    cell = TITLE_HEIGHT + len(VIEWS) * TILE
+    assert image.shape[1] == 4 * TILE and image.shape[0] > cell
+    entries = legend(panels)
+    assert {"leg", "chair_seat", "bar_stretcher"} <= {label for label, _ in entries}
+    strip = image[cell:].reshape(-1, 3)
+    for _, color in entries:
+        assert (strip == color).all(axis=1).sum() >= 100  # a swatch of every label
+    first, second = image[TITLE_HEIGHT:TITLE_HEIGHT + TILE], image[TITLE_HEIGHT + TILE:cell]
+    assert (first != 255).any() and (second != 255).any() and not np.array_equal(first, second)
