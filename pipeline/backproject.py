@@ -18,10 +18,11 @@ that comes without its delta. Then
   the input with the same label path (any one, the edit may have deleted it; the one nearest in
   box size), else the one of a ``PartDonor`` (the example cloud B of a transfer), else the same
   local label in either. The model's points, colours, normals and other properties are mapped from
-  its box into the new box and resampled as above to ``area x density`` points (the input's
-  density: points per unit box area of its nodes that own points). Only a part with no model
-  anywhere is sampled on its box surface, with face normals, the mean colour of the nearest kept
-  part and zeros for the other properties.
+  its box into the new box and resampled as above (its count x box area ratio x the input's
+  density / the donor's). Only a part with no model anywhere is sampled on its box surface
+  (``area x density`` points), with face normals, the mean colour of the nearest kept part and
+  zeros for the other properties. Densities are points per unit area estimated from the spacing
+  (``surface_density``), so new points get the input's spacing.
 
 The output cloud carries two extra properties: ``part`` (pre-order index into ``edited.parts()``
 of each point's node; it replaces a ``part`` property of the input) and ``is_new`` (1 for every
@@ -137,12 +138,11 @@ def box_maps(source_boxes: np.ndarray, edited_boxes: np.ndarray) -> tuple[np.nda
     return a, b, n
 
 
-def cloud_density(point_part: np.ndarray, source: Shape) -> float:
-    """Points per unit box surface area over the source nodes that own points."""
-    boxes = np.stack([p.box for p in source.parts()])
-    owners = np.unique(point_part)
-    area = float(box_surface_area(boxes[owners]).sum())
-    return len(point_part) / area if area > 0 else 0.0
+def surface_density(points: np.ndarray) -> float:
+    """Points per unit area of a uniform random surface sample whose ``point_spacing`` is that of
+    ``points``: for a Poisson process of density rho the median nearest-neighbour distance is
+    ``sqrt(ln 2 / (pi rho))``. points (N, 3), N >= 2."""
+    return float(np.log(2) / (np.pi * max(point_spacing(points), MIN_SIZE) ** 2))
 
 
 def point_spacing(points: np.ndarray) -> float:
@@ -155,8 +155,8 @@ def point_spacing(points: np.ndarray) -> float:
 @dataclass
 class PartDonor:
     """A segmented cloud whose parts added parts may copy. cloud : in the unit frame of ``shape``;
-    point_part : (N,) pre-order node of ``shape`` of every point; density : points per unit box
-    area (default ``cloud_density``)."""
+    point_part : (N,) pre-order node of ``shape`` of every point; density : its points per unit
+    area (default ``surface_density``)."""
 
     cloud: PointCloud
     point_part: np.ndarray
@@ -166,7 +166,7 @@ class PartDonor:
     def __post_init__(self):
         self.point_part = np.asarray(self.point_part, dtype=np.int64)
         if self.density is None:
-            self.density = cloud_density(self.point_part, self.shape)
+            self.density = surface_density(self.cloud.points)
 
 
 def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited: Shape,
@@ -176,8 +176,8 @@ def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited
     """The edited cloud and a summary (see the module docstring).
 
     cloud : N points in the frame of ``source``; point_part : (N,) int, pre-order source node of
-    each point; node_map : {source node index: edited node index}; density : points per unit
-    area for added parts (default: ``cloud_density``); seed : for the new points;
+    each point; node_map : {source node index: edited node index}; density : the input's points
+    per unit area (default: ``surface_density``); seed : for the new points;
     max_new_points : at most this many new points in all (default 4 N; more are thinned evenly,
     with a warning: a guard against degenerate decoded boxes); donors : other clouds whose parts
     added parts may copy (after the input's own); resample : keep the density of scaled parts
@@ -193,7 +193,7 @@ def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited
     if bad:
         raise ValueError(f"node_map entries {bad[:3]} are outside the source or edited tree")
     rng = np.random.default_rng(seed)
-    density = cloud_density(point_part, source) if density is None else density
+    density = surface_density(cloud.points) if density is None and len(cloud) > 1 else (density or 0.0)
     cloud = _without_part(cloud)
 
     # 1. one affine map per surviving source node
@@ -333,8 +333,8 @@ def _find_model(library: Sequence[PartDonor], edited: Shape, leaf: int) -> tuple
 
 def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density: float, like: PointCloud,
                kept: PointCloud, rng: np.random.Generator) -> PointCloud:
-    """The points of a donor part mapped into ``box`` (10,) and resampled to ``area x density``
-    points, in the layout of ``like`` (its properties, as its dtypes; the donor's colours, or those
+    """The points of a donor part mapped into ``box`` (10,) and resampled to as many points as it
+    has, times the box area ratio, times ``density`` / the donor's density, in the layout of ``like`` (its properties, as its dtypes; the donor's colours, or those
     of the nearest kept part when the donor has none)."""
     donor, i = model
     part = donor.cloud.subset(donor.point_part == i)
@@ -352,7 +352,8 @@ def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density
     props["part"] = np.full(len(part), node, dtype=np.int32)
     props["is_new"] = np.ones(len(part), dtype=np.uint8)
     part = PointCloud(part.points, normals, colors, props, like.format)
-    count = max(1, int(round(box_surface_area(box[None])[0] * density)))
+    area_ratio = box_surface_area(box[None])[0] / max(box_surface_area(donor.shape.parts()[i].box[None])[0], MIN_SIZE)
+    count = max(1, int(round(len(part) * area_ratio * density / max(donor.density, MIN_SIZE))))
     return _resampled(part, count, rng)
 
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.backproject import (PartDonor, apply_delta_tracked, backproject, box_maps, cloud_density, match_nodes,
-                                  nearest_leaf, point_spacing)
+from pipeline.backproject import (PartDonor, apply_delta_tracked, backproject, box_maps, match_nodes,
+                                  nearest_leaf, point_spacing, surface_density)
 from pipeline.pointcloud_io import PointCloud
 from structedit.box import box_surface_area
 from structedit.delta import DELETE, apply_delta, compute_delta
@@ -90,10 +90,10 @@ def test_added_part_gets_area_times_density_points_on_its_box():
     delta.added.append((2, bar))
     n = 4000
     cloud, part, edited, out, summary = edit(shape, delta, n, np.tile([0, 1.0, 0], (n, 1)))
-    density = n / box_surface_area(shape.leaf_boxes()).sum()
-    assert math.isclose(cloud_density(part, shape), density)
+    density = surface_density(cloud.points)
     new = out.properties["is_new"] == 1
     assert new.sum() == round(box_surface_area(bar.box[None])[0] * density) == summary.points_added
+    assert 0.75 <= point_spacing(out.points[new]) / point_spacing(cloud.points) <= 1.25
     assert summary.parts_added == 1
     bar_index = next(j for j, p in enumerate(edited.parts()) if p.label == "bar_stretcher")
     assert (out.properties["part"][new] == bar_index).all()
