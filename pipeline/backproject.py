@@ -165,6 +165,7 @@ class PartDonor:
 
     def __post_init__(self):
         self.point_part = np.asarray(self.point_part, dtype=np.int64)
+        self.owners = set(np.unique(self.point_part).tolist())  # the nodes that own points
         if self.density is None:
             self.density = surface_density(self.cloud.points)
 
@@ -322,9 +323,8 @@ def _find_model(library: Sequence[PartDonor], edited: Shape, leaf: int) -> tuple
     path, part = list(edited.walk())[leaf]
     for same in (lambda p, q: p == q, lambda p, q: p.rsplit("/", 1)[-1] == q.rsplit("/", 1)[-1]):
         for donor in library:
-            owners = set(np.unique(donor.point_part).tolist())
             nodes = [i for i, (p, node) in enumerate(donor.shape.walk())
-                     if node.is_leaf and i in owners and same(p, path)]
+                     if node.is_leaf and i in donor.owners and same(p, path)]
             if nodes:
                 sizes = np.stack([donor.shape.parts()[i].size for i in nodes])
                 return donor, nodes[int(np.abs(sizes - part.size).sum(axis=1).argmin())]

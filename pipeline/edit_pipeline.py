@@ -34,7 +34,7 @@ import numpy as np
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.shape import Shape
 
-from .backproject import EditSummary, PartDonor, apply_delta_tracked, backproject, nearest_leaf
+from .backproject import EditSummary, PartDonor, apply_delta_tracked, backproject, nearest_leaf, surface_density
 from .frame import Frame
 from .pointcloud_io import PointCloud, check_points, read_cloud
 
@@ -205,6 +205,7 @@ class EditPipeline:
 
         unit_cloud = source.cloud.with_points(source.frame.to_unit(source.cloud.points))
         donors = [PartDonor(d.cloud.with_points(d.frame.to_unit(d.cloud.points)), d.point_part, d.shape) for d in donors]
+        density = surface_density(unit_cloud.points)
         clouds, shapes, summaries, contacts = [], [], [], []
         if self.contact:  # once per source: its touching parts and where their points meet
             touching = touching_pairs(source.shape)[0]
@@ -215,7 +216,7 @@ class EditPipeline:
                 edited, report = hold_contacts(source.shape, edited, node_map, source_pairs=touching, anchors=anchors)
                 contacts.append(report)
             out, summary = backproject(unit_cloud, source.point_part, source.shape, edited, node_map,
-                                       seed=seed + i, donors=donors)
+                                       density=density, seed=seed + i, donors=donors)
             clouds.append(out.with_points(source.frame.from_unit(out.points)))
             shapes.append(edited)
             summaries.append(summary)

@@ -69,14 +69,17 @@ class ContactReport:
         return asdict(self)
 
 
-def box_gaps(boxes_a: np.ndarray, boxes_b: np.ndarray, steps: int = PROJECTIONS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def box_gaps(boxes_a: np.ndarray, boxes_b: np.ndarray, steps: int = PROJECTIONS, rot_a: np.ndarray | None = None,
+             rot_b: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gaps between pairs of solid boxes and their closest points.
 
     boxes_a, boxes_b : (M, 10) -> gap (M,) (0 where they overlap), point_a (M, 3) on box a,
-    point_b (M, 3) on box b. Alternating projections from the centre of a, until they settle
-    (to 1e-6), worked in the frame of box a (projecting onto a is then a clip).
+    point_b (M, 3) on box b; rot_a, rot_b : (M, 3, 3) their rotation matrices when known.
+    Alternating projections from the centre of a, until they settle (to 1e-6), worked in the
+    frame of box a (projecting onto a is then a clip).
     """
-    rot_a, rot_b = quat_to_matrix(boxes_a[:, 6:10]), quat_to_matrix(boxes_b[:, 6:10])
+    rot_a = quat_to_matrix(boxes_a[:, 6:10]) if rot_a is None else rot_a
+    rot_b = quat_to_matrix(boxes_b[:, 6:10]) if rot_b is None else rot_b
     half_a, half_b = boxes_a[:, 3:6] / 2, boxes_b[:, 3:6] / 2
     rel = np.einsum("mji,mjk->mik", rot_a, rot_b)  # (M, 3, 3): b's axes in a's frame
     offset = np.einsum("mji,mj->mi", rot_a, boxes_b[:, :3] - boxes_a[:, :3])  # b's centre in a's frame
@@ -308,8 +311,10 @@ def _pair_points(boxes: np.ndarray, rot: np.ndarray, i: np.ndarray, j: np.ndarra
     """Distance and the two points of each pair: its held points (``witness``: box-local
     coordinates, NaN where none) where it has them, else the closest points of its boxes.
     -> (P,), (P, 3), (P, 3)."""
-    gap, pa, pb = box_gaps(boxes[i], boxes[j])
     w = ~np.isnan(witness[:, 0, 0])
+    gap, pa, pb = np.zeros(len(i)), np.zeros((len(i), 3)), np.zeros((len(i), 3))
+    if (~w).any():
+        gap[~w], pa[~w], pb[~w] = box_gaps(boxes[i[~w]], boxes[j[~w]], rot_a=rot[i[~w]], rot_b=rot[j[~w]])
     if w.any():
         pa[w] = np.einsum("pij,pj->pi", rot[i[w]], witness[w, 0] * boxes[i[w], 3:6]) + boxes[i[w], :3]
         pb[w] = np.einsum("pij,pj->pi", rot[j[w]], witness[w, 1] * boxes[j[w], 3:6]) + boxes[j[w], :3]
