@@ -15,16 +15,28 @@ leaf, box orientations kept) by the smallest least-squares amounts that close th
   outside) when that gap is under ``REACH``, so a new arm reaches the seat or the back (a part
   placed farther away is left where the edit put it).
 
-Choices the issue leaves open: an open contact (gap between the two solid boxes above the
-tolerance) is closed to half the tolerance (overlaps are never pushed apart); gaps are measured
-by alternating projections between the two boxes (exact for convex sets, to the iteration
-count); the problem is a hinge, solved by a few Gauss-Newton rounds, each over the contacts that
-were open in any round so far;
-changes are penalised by squared size, four times less for added leaves than for kept ones
-(the edit put the kept parts where they are; the added ones are guesses). Pairs of same-label
-leaves that mirror each other across a vertical plane normal to an axis of the root box are tied: their
-translations are mirror images and their size changes equal, so symmetric parts stay symmetric.
-Inner boxes are left as the edit made them.
+Choices the issue leaves open:
+
+- Where a pair touches: with ``anchors`` (``contact_anchors``: the closest pair of points of the
+  two source parts, fixed in their boxes, so they move with them) the pair keeps its anchors as
+  close as they were; without, its boxes are closed to touching (gap 0). Box gaps are measured by
+  alternating projections between the two solid boxes (exact for convex sets, to the iteration
+  count); overlaps count as gap 0.
+- A pair whose gap exceeds ``REACH`` is left open: parts that far apart were parted on purpose,
+  or by a wrong edit that small moves cannot mend (moving the user's unchanged legs 0.3 to meet a
+  misplaced stretcher is worse than leaving it).
+- The problem is a hinge, solved by ``ROUNDS`` Gauss-Newton rounds: a pair joins when it is open
+  and stays, with its two points fixed in their boxes from then on (a box pair: its closest
+  points and gap direction when it joined, along which it may slide), so each round is linear.
+- Changes are penalised by their squared size: ``EDITED_COST`` for kept leaves the edit moved or
+  resized (they carry the edit, which must not be undone), 1 for kept leaves it left as they were,
+  ``ADDED_COST`` for added leaves (guesses). Leaves that stood on the floor (the lowest point of
+  the source, along -y) keep their lowest point, so a raised seat stretches its legs instead of
+  lifting them off the ground.
+- Pairs of same-label leaves of equal size that mirror each other across a vertical plane normal
+  to a horizontal axis of the root box are tied: their translations are mirror images and their
+  size changes equal, so symmetric parts stay symmetric.
+- Orientations and inner boxes are left as the edit made them.
 """
 from __future__ import annotations
 
@@ -45,18 +57,20 @@ EDITED_COST = 25.0  # cost of changing a kept leaf that the edit moved or resize
 EDITED_CHANGE = 0.01  # a kept leaf whose centre or sizes changed by more than this was edited
 MIN_SIZE = 1e-3  # sizes are kept at least this large
 SIZE_MATCH = 0.1  # relative size difference under which two same-label leaves can be mirror twins
-REACH = 0.15  # an added subtree with no other attachment is pulled to the rest only from this near
+REACH = 0.15  # contacts farther apart than this are left open (and an added subtree is attached only from this near)
 AXIS_ALIGN = 0.95  # |cos| between a twin pair's offset and a root axis for the pair to be tied
 
 
 @dataclass
 class ContactReport:
-    """What ``hold_contacts`` did. contacts: pairs enforced; open_before / open_after: pairs whose
-    gap exceeded the tolerance before / after; max_gap_before / after: the largest gap of an enforced
+    """What ``hold_contacts`` did. contacts: attachment pairs; out_of_reach: those left alone
+    because their gap exceeded ``REACH``; open_before / open_after: pairs whose gap exceeded half
+    the tolerance before / after (the out-of-reach ones stay open); max_gap_before / after: the largest gap of an enforced
     pair; max_shift / mean_shift: centre displacement of the leaves (over all leaves);
     max_resize: the largest size change of a leaf along one axis (unit-sphere units)."""
 
     contacts: int = 0
+    out_of_reach: int = 0
     open_before: int = 0
     open_after: int = 0
     max_gap_before: float = 0.0
@@ -254,12 +268,15 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     gap = _pair_points(boxes, rot, i, j, witness)[0]
     report.open_before = int((gap - target > tolerance / 2).sum())
     report.max_gap_before = float((gap - target).max())
+    reach = gap - target <= REACH  # farther apart: parted on purpose, or beyond small moves
+    report.out_of_reach = int((~reach).sum())
+    i, j, witness, target, anchored = i[reach], j[reach], witness[reach], target[reach], anchored[reach]
     # A pair enters the problem when it is open and stays (no hinge flip-flop), with its two points
     # fixed in their boxes from then on (anchors from the start; a box pair's closest points and
     # gap direction when it opens), so every round solves a linear problem.
     held = anchored.copy()
     points = witness.copy()  # (P, 2, 3) box-local coordinates of the held points
-    normal = np.full((len(pairs), 3), np.nan)  # the fixed gap direction of held box pairs
+    normal = np.full((len(i), 3), np.nan)  # the fixed gap direction of held box pairs
     for _ in range(rounds if report.open_before else 0):
         gap, pa, pb = _pair_points(boxes, rot, i, j, points)
         fresh = ~held & (gap > target + 1e-4)
@@ -278,8 +295,8 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
         boxes[:, :3] += step[:, :3]
         boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
     gap = _pair_points(boxes, rot, i, j, witness)[0]
-    report.open_after = int((gap - target > tolerance / 2).sum())
-    report.max_gap_after = float((gap - target).max())
+    report.open_after = int((gap - target > tolerance / 2).sum()) + report.out_of_reach
+    report.max_gap_after = float(max((gap - target).max(initial=0.0), report.max_gap_before if report.out_of_reach else 0.0))
     shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
     report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
     report.max_resize = float(np.abs(boxes[:, 3:6] - start[:, 3:6]).max())

@@ -71,7 +71,7 @@ def test_lifted_seat_pulls_the_legs_up_not_the_seat_down():
 def test_new_leg_attaches_like_the_old_ones_and_a_new_arm_reaches_the_seat():
     shape = chair()
     delta = identity_delta(shape)
-    delta.added.append((2, leaf("leg", (0, -0.4, 0), (0.06, 0.3, 0.06))))  # too short: misses the seat
+    delta.added.append((2, leaf("leg", (0, -0.4, 0), (0.06, 0.4, 0.06))))  # too short: 0.1 below the seat
     arm = Part("chair_arm", [0.42, 0.15, 0, 0.06, 0.3, 0.5, 1, 0, 0, 0], [
         leaf("arm_horizontal_bar", (0.42, 0.28, 0), (0.06, 0.04, 0.5)),
         leaf("arm_vertical_bar", (0.42, 0.15, 0.2), (0.04, 0.24, 0.04))])  # floats 0.09 beside the seat
@@ -109,3 +109,13 @@ def test_mirror_twins_of_the_chair_are_its_leg_pairs_across_the_root_axes():
     assert {(a, b) for a, b, _ in twins} == {(3, 4), (3, 5), (4, 6), (5, 6)}
     for _, _, normal in twins:
         assert np.abs(normal).max() == pytest.approx(1.0)
+
+
+def test_parts_parted_beyond_reach_are_left_where_the_edit_put_them():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.box_deltas[3, 1] = -0.4  # a leg dropped far below the seat
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, report = hold_contacts(shape, edited, node_map)
+    assert report.out_of_reach == 1 and report.open_after == 1
+    np.testing.assert_array_equal(out.parts()[3].box, edited.parts()[3].box)
