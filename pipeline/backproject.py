@@ -194,7 +194,8 @@ def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited
     if bad:
         raise ValueError(f"node_map entries {bad[:3]} are outside the source or edited tree")
     rng = np.random.default_rng(seed)
-    density = surface_density(cloud.points) if density is None and len(cloud) > 1 else (density or 0.0)
+    if density is None:
+        density = surface_density(cloud.points) if len(cloud) > 1 else 0.0
     cloud = _without_part(cloud)
 
     # 1. one affine map per surviving source node
