@@ -294,6 +294,8 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
                       anchored[h], twins, floor)
         boxes[:, :3] += step[:, :3]
         boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
+        if not fresh.any() and np.abs(step).max() < 1e-4:  # settled
+            break
     gap = _pair_points(boxes, rot, i, j, witness)[0]
     report.open_after = int((gap - target > tolerance / 2).sum()) + report.out_of_reach
     report.max_gap_after = float(max((gap - target).max(initial=0.0), report.max_gap_before if report.out_of_reach else 0.0))
@@ -352,39 +354,42 @@ def _solve(boxes, start, rot, cost, i, j, distance, direction, pa, pb, target, a
     pairs: the whole offset of the two anchors, ``pb' - pa' = target x direction``), the
     symmetry ties and the floor rows (``_floor_rows``). Points move with their boxes:
     ``d p = t + R (u * d size)``, u the point's box-local coordinates."""
-    n_leaves = len(boxes)
-    rows, rhs = [], []
-    for c in range(len(i)):
-        directions = np.eye(3) if anchored[c] else direction[c][None]
-        block = np.zeros((len(directions), 6 * n_leaves))
-        for box, point, sign in ((i[c], pa[c], 1.0), (j[c], pb[c], -1.0)):
-            size = np.maximum(boxes[box, 3:6], MIN_SIZE)
-            u = rot[box].T @ (point - boxes[box, :3]) / size
-            block[:, 6 * box:6 * box + 3] += sign * directions
-            block[:, 6 * box + 3:6 * box + 6] += sign * (directions @ rot[box]) * u
-        rows.extend(CONTACT_WEIGHT * block)
-        rhs.extend(CONTACT_WEIGHT * (distance[c] - target[c]) * (directions @ direction[c]))
-    reflect = [np.eye(3) - 2 * np.outer(n, n) for _, _, n in twins]
-    for (a, b, _), h in zip(twins, reflect):
-        for k in range(3):  # t_a = H t_b (their centres stay mirror images), ds_a = ds_b
-            row = np.zeros(6 * n_leaves)
-            row[6 * a + k] = 1.0
-            row[6 * b:6 * b + 3] -= h[k]
-            rows.append(TIE_WEIGHT * row)
-            row = np.zeros(6 * n_leaves)
-            row[6 * a + 3 + k], row[6 * b + 3 + k] = 1.0, -1.0
-            rows.append(TIE_WEIGHT * row)
-            rhs += [0.0, 0.0]
-    for slot_, coefficients in floor:
-        row = np.zeros(6 * n_leaves)
-        row[6 * slot_:6 * slot_ + 6] = coefficients
-        rows.append(TIE_WEIGHT * row)
-        rhs.append(-TIE_WEIGHT * float(coefficients @ np.concatenate([boxes[slot_, :3] - start[slot_, :3],
-                                                                      boxes[slot_, 3:6] - start[slot_, 3:6]])))
+    n_leaves, width = len(boxes), 6 * len(boxes)
+    eye = np.eye(3)
+    counts = np.where(anchored, 3, 1)
+    pair = np.repeat(np.arange(len(i)), counts)  # (R,) the contact of each row
+    within = np.arange(len(pair)) - np.repeat(np.cumsum(counts) - counts, counts)  # row index within its contact
+    row_dir = np.where(anchored[pair][:, None], eye[within.clip(max=2)], direction[pair] if len(pair) else eye[:0])
+    contact = np.zeros((len(pair), width))
+    rows_index = np.arange(len(pair))
+    for box, point, sign in ((i[pair], pa[pair], 1.0), (j[pair], pb[pair], -1.0)):
+        u = np.einsum("rji,rj->ri", rot[box], point - boxes[box, :3]) / np.maximum(boxes[box, 3:6], MIN_SIZE)
+        ds = np.einsum("rk,rkj->rj", row_dir, rot[box]) * u  # d point along the row = dir . R (u * d size)
+        for k in range(3):
+            np.add.at(contact, (rows_index, 6 * box + k), sign * row_dir[:, k])
+            np.add.at(contact, (rows_index, 6 * box + 3 + k), sign * ds[:, k])
+    rows = [CONTACT_WEIGHT * contact]
+    rhs = [CONTACT_WEIGHT * (distance - target)[pair] * (row_dir * direction[pair]).sum(axis=1)]
+    if twins:  # t_a = H t_b (their centres stay mirror images), ds_a = ds_b
+        tie = np.zeros((6 * len(twins), width))
+        for t, (a, b, n) in enumerate(twins):
+            tie[6 * t:6 * t + 3, 6 * a:6 * a + 3] = eye
+            tie[6 * t:6 * t + 3, 6 * b:6 * b + 3] = -(eye - 2 * np.outer(n, n))
+            tie[6 * t + 3:6 * t + 6, 6 * a + 3:6 * a + 6] = eye
+            tie[6 * t + 3:6 * t + 6, 6 * b + 3:6 * b + 6] = -eye
+        rows.append(TIE_WEIGHT * tie)
+        rhs.append(np.zeros(len(tie)))
+    done = np.concatenate([boxes[:, :3] - start[:, :3], boxes[:, 3:6] - start[:, 3:6]], axis=1)  # (L, 6)
+    if floor:
+        ground = np.zeros((len(floor), width))
+        for r, (slot_, coefficients) in enumerate(floor):
+            ground[r, 6 * slot_:6 * slot_ + 6] = coefficients
+        rows.append(TIE_WEIGHT * ground)
+        rhs.append(-TIE_WEIGHT * (ground @ done.ravel()))
     # Regularise the total change from the start: x = step, so penalise (current - start) + step.
-    done = np.concatenate([boxes[:, :3] - start[:, :3], boxes[:, 3:6] - start[:, 3:6]], axis=1).ravel()
+    done = done.ravel()
     weight = np.sqrt(np.repeat(cost, 6))
-    a, b = np.array(rows), np.array(rhs)
+    a, b = np.vstack(rows), np.concatenate(rhs)
     normal_matrix = a.T @ a + np.diag(weight ** 2)  # the normal equations of [a; diag(w)] x = [b; -w done]
     return np.linalg.solve(normal_matrix, a.T @ b - weight ** 2 * done).reshape(n_leaves, 6)
 
