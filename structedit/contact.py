@@ -1,0 +1,462 @@
+"""Contacts between part boxes, and the step that keeps an edited shape in one piece.
+
+An edit moves, scales, deletes and adds boxes one by one, so parts that touched can drift apart
+(a top rail over its slats, a new arm beside the seat). ``hold_contacts`` repairs that after
+``apply_delta``: it nudges the leaf boxes of the edited shape (a translation and a size change per
+leaf, box orientations kept) by the smallest least-squares amounts that close the gaps
+
+- between every pair of leaves that touched in the source (gap below ``tolerance``), and
+- between every added leaf and the leaves it should attach to: the edited leaves with the labels
+  that its model touched (its model: the source leaf with the same label path, nearest in size;
+  a new leg touches what the old legs touched, the seat), or, for a part with no model, the
+  nearest leaf of another label among its parent's other descendants (a new slat attaches to the
+  frame, never to its sibling slats; a stretcher to a leg); and every added subtree that touches
+  nothing outside itself that way gets its one nearest pair (leaf inside, leaf of another label
+  outside) when that gap is under ``REACH``, so a new arm reaches the seat or the back (a part
+  placed farther away is left where the edit put it).
+
+Choices the issue leaves open:
+
+- Where a pair touches: with ``anchors`` (``contact_anchors``: the closest pair of points of the
+  two source parts, fixed in their boxes, so they move with them) the pair keeps its anchors as
+  close as they were; without, its boxes are closed to touching (gap 0). Box gaps are measured by
+  alternating projections between the two solid boxes (exact for convex sets, to the iteration
+  count); overlaps count as gap 0.
+- A pair whose gap exceeds ``REACH`` is left open: parts that far apart were parted on purpose,
+  or by a wrong edit that small moves cannot mend (moving the user's unchanged legs 0.3 to meet a
+  misplaced stretcher is worse than leaving it).
+- The problem is a hinge, solved by ``ROUNDS`` Gauss-Newton rounds: a pair joins when it is open
+  and stays, with its two points fixed in their boxes from then on (a box pair: its closest
+  points and gap direction when it joined, along which it may slide), so each round is linear.
+- Changes are penalised by their squared size: ``EDITED_COST`` for kept leaves the edit moved or
+  resized (they carry the edit, which must not be undone), 1 for kept leaves it left as they were,
+  ``ADDED_COST`` for added leaves (guesses). Leaves that stood on the floor (the lowest point of
+  the source, along -y) keep their lowest point, so a raised seat stretches its legs instead of
+  lifting them off the ground.
+- Pairs of same-label leaves of equal size that mirror each other across a vertical plane normal
+  to a horizontal axis of the root box are tied: their translations are mirror images and their
+  size changes equal, so symmetric parts stay symmetric.
+- Orientations and inner boxes are left as the edit made them.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .quaternion import quat_to_matrix
+from .shape import Shape
+
+TOLERANCE = 0.04  # boxes closer than this touch (unit-sphere units: ~2.5 point spacings of a 10k-point chair)
+PROJECTIONS = 16  # alternating-projection steps of a gap measurement
+ROUNDS = 8  # Gauss-Newton rounds of the hinge problem
+CONTACT_WEIGHT = 1e3  # weight of a contact row against a unit change of one box parameter
+TIE_WEIGHT = 1e2  # weight of a symmetry row
+ADDED_COST = 0.25  # cost of changing an added leaf, relative to a kept leaf the edit left as it was
+EDITED_COST = 25.0  # cost of changing a kept leaf that the edit moved or resized (it carries the edit)
+EDITED_CHANGE = 0.01  # a kept leaf whose centre or sizes changed by more than this was edited
+MIN_SIZE = 1e-3  # sizes are kept at least this large
+SIZE_MATCH = 0.1  # relative size difference under which two same-label leaves can be mirror twins
+REACH = 0.15  # contacts farther apart than this are left open (and an added subtree is attached only from this near)
+AXIS_ALIGN = 0.95  # |cos| between a twin pair's offset and a root axis for the pair to be tied
+
+
+@dataclass
+class ContactReport:
+    """What ``hold_contacts`` did. contacts: attachment pairs; out_of_reach: those left alone
+    because their gap exceeded ``REACH``; open_before / open_after: pairs whose gap exceeded half
+    the tolerance before / after (the out-of-reach ones stay open); max_gap_before / after: the largest gap of an enforced
+    pair; max_shift / mean_shift: centre displacement of the leaves (over all leaves);
+    max_resize: the largest size change of a leaf along one axis (unit-sphere units)."""
+
+    contacts: int = 0
+    out_of_reach: int = 0
+    open_before: int = 0
+    open_after: int = 0
+    max_gap_before: float = 0.0
+    max_gap_after: float = 0.0
+    max_shift: float = 0.0
+    mean_shift: float = 0.0
+    max_resize: float = 0.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def box_gaps(boxes_a: np.ndarray, boxes_b: np.ndarray, steps: int = PROJECTIONS, rot_a: np.ndarray | None = None,
+             rot_b: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gaps between pairs of solid boxes and their closest points.
+
+    boxes_a, boxes_b : (M, 10) -> gap (M,) (0 where they overlap), point_a (M, 3) on box a,
+    point_b (M, 3) on box b; rot_a, rot_b : (M, 3, 3) their rotation matrices when known.
+    Alternating projections from the centre of a, until they settle (to 1e-6), worked in the
+    frame of box a (projecting onto a is then a clip).
+    """
+    rot_a = quat_to_matrix(boxes_a[:, 6:10]) if rot_a is None else rot_a
+    rot_b = quat_to_matrix(boxes_b[:, 6:10]) if rot_b is None else rot_b
+    half_a, half_b = boxes_a[:, 3:6] / 2, boxes_b[:, 3:6] / 2
+    rel = np.einsum("mji,mjk->mik", rot_a, rot_b)  # (M, 3, 3): b's axes in a's frame
+    offset = np.einsum("mji,mj->mi", rot_a, boxes_b[:, :3] - boxes_a[:, :3])  # b's centre in a's frame
+
+    def onto_b(p):
+        local = np.clip(np.einsum("mji,mj->mi", rel, p - offset), -half_b, half_b)
+        return np.einsum("mij,mj->mi", rel, local) + offset
+
+    p = np.zeros_like(offset)
+    for _ in range(steps):
+        p, before = np.clip(onto_b(p), -half_a, half_a), p
+        if np.abs(p - before).max() < 1e-6:
+            break
+    q = onto_b(p)
+    to_world = lambda x: np.einsum("mij,mj->mi", rot_a, x) + boxes_a[:, :3]  # noqa: E731
+    return np.linalg.norm(q - p, axis=1), to_world(p), to_world(q)
+
+
+def touching_pairs(shape: Shape, tolerance: float = TOLERANCE) -> tuple[list[tuple[int, int]], np.ndarray]:
+    """Pairs (i < j) of leaves (pre-order indices) whose boxes are within ``tolerance``, and gaps."""
+    parts = shape.parts()
+    leaves = [i for i, p in enumerate(parts) if p.is_leaf]
+    pairs = [(a, b) for k, a in enumerate(leaves) for b in leaves[k + 1:]]
+    if not pairs:
+        return [], np.zeros(0)
+    boxes = np.stack([p.box for p in parts])
+    i, j = np.array(pairs).T
+    gap = box_gaps(boxes[i], boxes[j])[0]
+    near = gap < tolerance
+    return [pairs[k] for k in np.flatnonzero(near)], gap[near]
+
+
+def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int], tolerance: float = TOLERANCE,
+                     source_pairs: list[tuple[int, int]] | None = None) -> list[tuple[int, int]]:
+    """The leaf pairs (edited pre-order indices) that should touch after the edit (module
+    docstring). source_pairs : ``touching_pairs(source, tolerance)[0]`` when already known."""
+    src_parts, edit_parts = source.parts(), edited.parts()
+    src_paths = [path for path, _ in source.walk()]
+    edit_paths = [path for path, _ in edited.walk()]
+    edit_leaves = [j for j, p in enumerate(edit_parts) if p.is_leaf]
+    src_pairs = touching_pairs(source, tolerance)[0] if source_pairs is None else source_pairs
+    wanted = set()
+    for a, b in src_pairs:
+        ea, eb = node_map.get(a), node_map.get(b)
+        if ea is not None and eb is not None and edit_parts[ea].is_leaf and edit_parts[eb].is_leaf:
+            wanted.add((min(ea, eb), max(ea, eb)))
+
+    touched: dict[int, set[str]] = {}  # source leaf -> label paths of the leaves it touches
+    for a, b in src_pairs:
+        touched.setdefault(a, set()).add(src_paths[b])
+        touched.setdefault(b, set()).add(src_paths[a])
+    kept = set(node_map.values())
+    added = [j for j in edit_leaves if j not in kept or not src_parts[_inverse(node_map, j)].is_leaf]
+    if not added:
+        return sorted(wanted)
+    boxes = np.stack([p.box for p in edit_parts])
+    descendants = _descendants(edited)
+    parent = _parents(edited)
+    k_all, j_all = np.array([(k, j) for k in added for j in edit_leaves if j != k]).reshape(-1, 2).T
+    gaps = box_gaps(boxes[k_all], boxes[j_all])[0] if len(k_all) else np.zeros(0)
+    gap_of = dict(zip(zip(k_all.tolist(), j_all.tolist()), gaps))
+    for k in added:
+        models = [i for i, p in enumerate(src_parts) if p.is_leaf and src_paths[i] == edit_paths[k]]
+        others = [j for j in edit_leaves if j != k]
+        if not others:
+            continue
+        strangers = [j for j in others if edit_paths[j] != edit_paths[k]]
+        gap = dict(zip(j_all[k_all == k].tolist(), gaps[k_all == k]))
+        targets = []
+        if models:
+            size = edit_parts[k].size
+            model = min(models, key=lambda i: np.abs(np.sort(src_parts[i].size) - np.sort(size)).sum())
+            for label in touched.get(model, ()):
+                same = [j for j in others if edit_paths[j] == label]
+                if same:
+                    targets.append(min(same, key=gap.get))
+        if not targets:  # no model, or nothing its model touched is left
+            inside = [j for j in strangers if j in descendants.get(parent.get(k, 0), set())]
+            targets = [min(inside, key=gap.get)] if inside else []
+        wanted.update((min(k, j), max(k, j)) for j in targets)
+    for root in {_added_root(k, parent, kept) for k in added}:  # every added subtree holds on to the rest
+        members = ({root} | descendants[root]) & set(added)
+        if any((a in members) != (b in members) for a, b in wanted):
+            continue
+        between = [(gap_of[k, j], k, j) for k in members for j in edit_leaves
+                   if j not in members and edit_paths[j] != edit_paths[k]]
+        if between and min(between)[0] < REACH:
+            _, k, j = min(between)
+            wanted.add((min(k, j), max(k, j)))
+    return sorted(wanted)
+
+
+def mirror_twins(shape: Shape) -> list[tuple[int, int, np.ndarray]]:
+    """Pairs of same-label leaves of equal size that mirror each other across a vertical plane
+    normal to a horizontal axis of the root box (left-right or front-back; parts stacked along
+    the up axis y, slats say, are not twins): (i, j, plane normal (3,))."""
+    parts = shape.parts()
+    paths = [path for path, _ in shape.walk()]
+    axes = quat_to_matrix(shape.root.quat[None])[0].T  # (3, 3) rows = root axes
+    leaves = [i for i, p in enumerate(parts) if p.is_leaf]
+    twins = []
+    for k, a in enumerate(leaves):
+        for b in leaves[k + 1:]:
+            if paths[a] != paths[b]:
+                continue
+            sa, sb = parts[a].size, parts[b].size
+            if np.abs(sa - sb).max() > SIZE_MATCH * max(sa.max(), sb.max(), MIN_SIZE):
+                continue
+            offset = parts[a].center - parts[b].center
+            length = np.linalg.norm(offset)
+            if length < MIN_SIZE:
+                continue
+            align = np.abs(axes @ (offset / length))
+            best = int(align.argmax())
+            if align[best] > AXIS_ALIGN and abs(axes[best][1]) < 1 - AXIS_ALIGN:
+                twins.append((a, b, axes[best]))
+    return twins
+
+
+def contact_anchors(shape: Shape, points: np.ndarray, point_part: np.ndarray, pairs: list[tuple[int, int]],
+                    tolerance: float = TOLERANCE) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]]:
+    """Where the points of touching parts meet: for each pair (i, j) of ``pairs`` (pre-order leaf
+    indices of ``shape``) whose points come within ``tolerance``, the closest pair of points, each
+    as box-local coordinates of its own box (in units of its sizes, [-0.5, 0.5]^3), and their
+    distance. points (N, 3) in the frame of ``shape``; point_part (N,) pre-order node of each."""
+    from scipy.spatial import cKDTree
+
+    parts = shape.parts()
+    trees, anchors = {}, {}
+    for i, j in pairs:
+        pi, pj = points[point_part == i], points[point_part == j]
+        if not len(pi) or not len(pj):
+            continue
+        if i not in trees:
+            trees[i] = cKDTree(pi)
+        distance, nearest = trees[i].query(pj)
+        k = int(distance.argmin())
+        if distance[k] <= tolerance:
+            boxes = np.stack([parts[i].box, parts[j].box])
+            local = _box_local(boxes, quat_to_matrix(boxes[:, 6:10]), np.stack([pi[nearest[k]], pj[k]]))
+            anchors[(i, j)] = (local[0], local[1], float(distance[k]))
+    return anchors
+
+
+def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolerance: float = TOLERANCE,
+                  rounds: int = ROUNDS, source_pairs: list[tuple[int, int]] | None = None,
+                  anchors: dict | None = None) -> tuple[Shape, ContactReport]:
+    """A copy of ``edited`` whose leaf boxes are nudged so that the attachment pairs touch (module
+    docstring), and a report. node_map : {source pre-order index: edited pre-order index} of the
+    surviving source nodes (``pipeline.backproject.apply_delta_tracked`` gives it); source_pairs :
+    ``touching_pairs(source, tolerance)[0]``, to compute it once for many edits of one source;
+    anchors : ``contact_anchors`` of the source's points: a kept pair with an anchor keeps its
+    two anchor points (which move with their boxes) as close as they were, instead of its boxes."""
+    out = edited.copy()
+    parts = out.parts()
+    pairs = attachment_pairs(source, edited, node_map, tolerance, source_pairs)
+    report = ContactReport(contacts=len(pairs))
+    if not pairs:
+        return out, report
+    leaves = [j for j, p in enumerate(parts) if p.is_leaf]
+    slot = {j: s for s, j in enumerate(leaves)}
+    start = np.stack([parts[j].box for j in leaves])  # (L, 10)
+    boxes = start.copy()
+    i, j = np.array([(slot[a], slot[b]) for a, b in pairs]).T
+    witness, target = _witnesses(pairs, node_map, anchors or {})
+    anchored = ~np.isnan(witness[:, 0, 0])
+    cost = _change_costs(source, edited, node_map, leaves)
+    floor = _floor_rows(source, edited, node_map, leaves, tolerance)
+    twins = [(slot[a], slot[b], n) for a, b, n in mirror_twins(edited)]
+    rot = quat_to_matrix(start[:, 6:10])  # (L, 3, 3), fixed: orientations are kept
+
+    gap = _pair_points(boxes, rot, i, j, witness)[0]
+    report.open_before = int((gap - target > tolerance / 2).sum())
+    report.max_gap_before = float((gap - target).max())
+    reach = gap - target <= REACH  # farther apart: parted on purpose, or beyond small moves
+    report.out_of_reach = int((~reach).sum())
+    i, j, witness, target, anchored = i[reach], j[reach], witness[reach], target[reach], anchored[reach]
+    # A pair enters the problem when it is open and stays (no hinge flip-flop), with its two points
+    # fixed in their boxes from then on (anchors from the start; a box pair's closest points and
+    # gap direction when it opens), so every round solves a linear problem.
+    held = anchored.copy()
+    points = witness.copy()  # (P, 2, 3) box-local coordinates of the held points
+    normal = np.full((len(i), 3), np.nan)  # the fixed gap direction of held box pairs
+    for _ in range(rounds if report.open_before else 0):
+        gap, pa, pb = _pair_points(boxes, rot, i, j, points)
+        fresh = ~held & (gap > target + 1e-4)
+        if fresh.any():
+            points[fresh, 0] = _box_local(boxes[i[fresh]], rot[i[fresh]], pa[fresh])
+            points[fresh, 1] = _box_local(boxes[j[fresh]], rot[j[fresh]], pb[fresh])
+            normal[fresh] = (pb[fresh] - pa[fresh]) / gap[fresh, None]
+            held |= fresh
+        _, pa, pb = _pair_points(boxes, rot, i, j, points)
+        direction = np.where(anchored[:, None], (pb - pa) / np.maximum(np.linalg.norm(pb - pa, axis=1), 1e-12)[:, None],
+                             normal)
+        distance = ((pb - pa) * direction).sum(axis=1)  # along the direction (a box pair may overlap: < 0)
+        h = held
+        step = _solve(boxes, start, rot, cost, i[h], j[h], distance[h], direction[h], pa[h], pb[h], target[h],
+                      anchored[h], twins, floor)
+        boxes[:, :3] += step[:, :3]
+        boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
+        if not fresh.any() and np.abs(step).max() < 1e-4:  # settled
+            break
+    gap = _pair_points(boxes, rot, i, j, witness)[0]
+    report.open_after = int((gap - target > tolerance / 2).sum()) + report.out_of_reach
+    report.max_gap_after = float(max((gap - target).max(initial=0.0), report.max_gap_before if report.out_of_reach else 0.0))
+    shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
+    report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
+    report.max_resize = float(np.abs(boxes[:, 3:6] - start[:, 3:6]).max())
+    for s, jj in enumerate(leaves):
+        parts[jj].box = boxes[s]
+    return out, report
+
+
+def _witnesses(pairs: list[tuple[int, int]], node_map: dict[int, int], anchors: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Per edited pair: (P, 2, 3) anchor coordinates (NaN where the pair has no anchor) and (P,)
+    the distance to restore (the anchors' source distance; 0 for the closest points of boxes)."""
+    origin = {e: s for s, e in node_map.items()}
+    witness = np.full((len(pairs), 2, 3), np.nan)
+    target = np.zeros(len(pairs))
+    for k, (a, b) in enumerate(pairs):
+        sa, sb = origin.get(a), origin.get(b)
+        if sa is None or sb is None:
+            continue
+        key, flip = ((sa, sb), False) if sa < sb else ((sb, sa), True)
+        if key in anchors:
+            ua, ub, distance = anchors[key]
+            witness[k] = (ub, ua) if flip else (ua, ub)
+            target[k] = distance
+    return witness, target
+
+
+def _pair_points(boxes: np.ndarray, rot: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 witness: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance and the two points of each pair: its held points (``witness``: box-local
+    coordinates, NaN where none) where it has them, else the closest points of its boxes.
+    -> (P,), (P, 3), (P, 3)."""
+    w = ~np.isnan(witness[:, 0, 0])
+    gap, pa, pb = np.zeros(len(i)), np.zeros((len(i), 3)), np.zeros((len(i), 3))
+    if (~w).any():
+        gap[~w], pa[~w], pb[~w] = box_gaps(boxes[i[~w]], boxes[j[~w]], rot_a=rot[i[~w]], rot_b=rot[j[~w]])
+    if w.any():
+        pa[w] = np.einsum("pij,pj->pi", rot[i[w]], witness[w, 0] * boxes[i[w], 3:6]) + boxes[i[w], :3]
+        pb[w] = np.einsum("pij,pj->pi", rot[j[w]], witness[w, 1] * boxes[j[w], 3:6]) + boxes[j[w], :3]
+        gap[w] = np.linalg.norm(pb[w] - pa[w], axis=1)
+    return gap, pa, pb
+
+
+def _box_local(boxes: np.ndarray, rot: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(M, 3) coordinates of points in their boxes' frames, in units of the sizes. boxes (M, 10),
+    rot (M, 3, 3) their rotation matrices, points (M, 3)."""
+    return np.einsum("mji,mj->mi", rot, points - boxes[:, :3]) / np.maximum(boxes[:, 3:6], MIN_SIZE)
+
+
+def _solve(boxes, start, rot, cost, i, j, distance, direction, pa, pb, target, anchored, twins, floor) -> np.ndarray:
+    """One Gauss-Newton step (L, 6): translation and size change of every leaf, minimising the
+    squared total change (from ``start``, weighted by ``cost``) plus the held contacts' residuals
+    (box pairs: ``distance' - target`` along their fixed direction, so they may slide; anchored
+    pairs: the whole offset of the two anchors, ``pb' - pa' = target x direction``), the
+    symmetry ties and the floor rows (``_floor_rows``). Points move with their boxes:
+    ``d p = t + R (u * d size)``, u the point's box-local coordinates."""
+    n_leaves, width = len(boxes), 6 * len(boxes)
+    eye = np.eye(3)
+    counts = np.where(anchored, 3, 1)
+    pair = np.repeat(np.arange(len(i)), counts)  # (R,) the contact of each row
+    within = np.arange(len(pair)) - np.repeat(np.cumsum(counts) - counts, counts)  # row index within its contact
+    row_dir = np.where(anchored[pair][:, None], eye[within.clip(max=2)], direction[pair] if len(pair) else eye[:0])
+    contact = np.zeros((len(pair), width))
+    rows_index = np.arange(len(pair))
+    for box, point, sign in ((i[pair], pa[pair], 1.0), (j[pair], pb[pair], -1.0)):
+        u = np.einsum("rji,rj->ri", rot[box], point - boxes[box, :3]) / np.maximum(boxes[box, 3:6], MIN_SIZE)
+        ds = np.einsum("rk,rkj->rj", row_dir, rot[box]) * u  # d point along the row = dir . R (u * d size)
+        for k in range(3):
+            np.add.at(contact, (rows_index, 6 * box + k), sign * row_dir[:, k])
+            np.add.at(contact, (rows_index, 6 * box + 3 + k), sign * ds[:, k])
+    rows = [CONTACT_WEIGHT * contact]
+    rhs = [CONTACT_WEIGHT * (distance - target)[pair] * (row_dir * direction[pair]).sum(axis=1)]
+    if twins:  # t_a = H t_b (their centres stay mirror images), ds_a = ds_b
+        tie = np.zeros((6 * len(twins), width))
+        for t, (a, b, n) in enumerate(twins):
+            tie[6 * t:6 * t + 3, 6 * a:6 * a + 3] = eye
+            tie[6 * t:6 * t + 3, 6 * b:6 * b + 3] = -(eye - 2 * np.outer(n, n))
+            tie[6 * t + 3:6 * t + 6, 6 * a + 3:6 * a + 6] = eye
+            tie[6 * t + 3:6 * t + 6, 6 * b + 3:6 * b + 6] = -eye
+        rows.append(TIE_WEIGHT * tie)
+        rhs.append(np.zeros(len(tie)))
+    done = np.concatenate([boxes[:, :3] - start[:, :3], boxes[:, 3:6] - start[:, 3:6]], axis=1)  # (L, 6)
+    if floor:
+        ground = np.zeros((len(floor), width))
+        for r, (slot_, coefficients) in enumerate(floor):
+            ground[r, 6 * slot_:6 * slot_ + 6] = coefficients
+        rows.append(TIE_WEIGHT * ground)
+        rhs.append(-TIE_WEIGHT * (ground @ done.ravel()))
+    # Regularise the total change from the start: x = step, so penalise (current - start) + step.
+    done = done.ravel()
+    weight = np.sqrt(np.repeat(cost, 6))
+    a, b = np.vstack(rows), np.concatenate(rhs)
+    normal_matrix = a.T @ a + np.diag(weight ** 2)  # the normal equations of [a; diag(w)] x = [b; -w done]
+    return np.linalg.solve(normal_matrix, a.T @ b - weight ** 2 * done).reshape(n_leaves, 6)
+
+
+def _change_costs(source: Shape, edited: Shape, node_map: dict[int, int], leaves: list[int]) -> np.ndarray:
+    """(L,) cost of changing each edited leaf: ``ADDED_COST`` for added leaves, ``EDITED_COST`` for
+    kept leaves the edit moved or resized by more than ``EDITED_CHANGE``, 1 for the others."""
+    src_parts, edit_parts = source.parts(), edited.parts()
+    origin = {j: i for i, j in node_map.items()}
+    cost = np.full(len(leaves), ADDED_COST)
+    for s, j in enumerate(leaves):
+        if j in origin and src_parts[origin[j]].is_leaf:
+            change = np.abs(edit_parts[j].box[:6] - src_parts[origin[j]].box[:6]).max()
+            cost[s] = EDITED_COST if change > EDITED_CHANGE else 1.0
+    return cost
+
+
+def _floor_rows(source: Shape, edited: Shape, node_map: dict[int, int], leaves: list[int],
+                tolerance: float) -> list[tuple[int, np.ndarray]]:
+    """The kept leaves that stood on the source's floor (their lowest point within ``tolerance``
+    of the shape's, along -y, the models' down), and the added leaves the edit put there, keep
+    their lowest point: (leaf slot, (6,) gradient
+    of that point's height with respect to the leaf's translation and size change)."""
+    src_parts, edit_parts = source.parts(), edited.parts()
+
+    def bottom(box):
+        reach = np.abs(quat_to_matrix(box[None, 6:10])[0][1]) @ box[3:6] / 2  # half height along y
+        return box[1] - reach
+
+    floor = min(bottom(p.box) for p in source.leaves())
+    origin = {j: i for i, j in node_map.items()}
+    rows = []
+    for s, j in enumerate(leaves):
+        kept = j in origin and src_parts[origin[j]].is_leaf
+        if bottom(src_parts[origin[j]].box if kept else edit_parts[j].box) < floor + tolerance:
+            r = quat_to_matrix(edit_parts[j].box[None, 6:10])[0]
+            rows.append((s, np.concatenate([[0.0, 1.0, 0.0], -np.abs(r[1]) / 2])))
+    return rows
+
+
+def _inverse(node_map: dict[int, int], edited_index: int) -> int:
+    return next(i for i, j in node_map.items() if j == edited_index)
+
+
+def _added_root(node: int, parent: dict[int, int], kept: set[int]) -> int:
+    """The topmost node of the added subtree that holds ``node`` (a node the edit added, or a kept
+    inner node that became a leaf: then itself)."""
+    while node in parent and parent[node] not in kept:
+        node = parent[node]
+    return node
+
+
+def _parents(shape: Shape) -> dict[int, int]:
+    """{pre-order index: parent's pre-order index} for every node but the root."""
+    index = {id(p): k for k, p in enumerate(shape.parts())}
+    return {index[id(c)]: index[id(p)] for p in shape.parts() for c in p.children}
+
+
+def _descendants(shape: Shape) -> dict[int, set[int]]:
+    """{pre-order index: pre-order indices of all nodes below it}."""
+    parts = shape.parts()
+    index = {id(p): k for k, p in enumerate(parts)}
+    out: dict[int, set[int]] = {}
+    for k in reversed(range(len(parts))):
+        below = set()
+        for c in parts[k].children:
+            below.add(index[id(c)])
+            below |= out[index[id(c)]]
+        out[k] = below
+    return out
