@@ -56,7 +56,7 @@ def labelled_points(shape, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 def gt_segmented(shape, points, part):
     from pipeline.edit_pipeline import SegmentedCloud
     from pipeline.frame import Frame
-    from pipeline.pointcloud_io import PointCloud
+    from segmentation.point_io import PointCloud
 
     frame = Frame.fit(points)
     return SegmentedCloud(PointCloud(points), frame, frame.shape_to_unit(shape), part)

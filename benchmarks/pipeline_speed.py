@@ -35,7 +35,7 @@ def make_cloud(path: Path) -> None:
     import make_examples
 
     make_examples.N_POINTS = N_POINTS
-    from pipeline.pointcloud_io import write_cloud
+    from segmentation.point_io import write_cloud
 
     write_cloud(make_examples.example_cloud(make_examples.example_shape(*make_examples.CLOUDS["chair.ply"]), 0), path)
 

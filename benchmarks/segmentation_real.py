@@ -28,12 +28,12 @@ def main() -> None:
 
     from segmentation.metrics import SemanticIoU
     from segmentation.partnet_labels import partnet_to_classes, read_partnet_semantics
-    from segmentation.point_io import read_points
+    from segmentation.point_io import read_cloud
     from segmentation.segmenter import PartSegmenter
 
     torch.set_num_threads(1)
     folder = Path(args.shared) / "data" / "real" / "structurenet_example"
-    points = read_points(folder / "example_pc.pts")
+    points = read_cloud(folder / "example_pc.pts").points
     partnet = np.loadtxt(folder / "example_pc-sem.label", dtype=np.int64)
     segmenter = PartSegmenter.from_pretrained(args.model)
     gt = partnet_to_classes(partnet, read_partnet_semantics(folder / "semantics.txt"), segmenter.classes)

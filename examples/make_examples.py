@@ -41,7 +41,7 @@ def example_shape(kind: str, source: int, sub: dict):
 
 def example_cloud(shape, seed: int):
     """A labelled ``PointCloud`` of ``N_POINTS`` points on the shape's part surfaces."""
-    from pipeline.pointcloud_io import PointCloud
+    from segmentation.point_io import PointCloud
     from segmentation.clouds import CloudConfig, make_cloud
 
     config = CloudConfig(n_points=N_POINTS, missing_prob=0.0, outlier_max_fraction=0.0, noise_max=0.003,
@@ -54,7 +54,7 @@ def main() -> None:
     import cv2
 
     from imaging.render import render_shape
-    from pipeline.pointcloud_io import write_cloud
+    from segmentation.point_io import write_cloud
     from structedit.atomic import atomic_path
 
     for seed, (name, spec) in enumerate(CLOUDS.items()):

@@ -32,6 +32,7 @@ from structedit.shape import Shape
 
 from .augment import TEST_VIEWS, TRAIN_VIEWS, ViewRange, render_augmented
 from .image_io import crop_to_foreground
+from structedit.errors import InputError
 
 METHODS = ("encoder", "nearest", "ceiling")
 VIEWS = {"unseen": TEST_VIEWS, "training": TRAIN_VIEWS}
@@ -61,7 +62,7 @@ def test_render(shape: Shape, rng: np.random.Generator, views: ViewRange, style:
         return render_augmented(shape, rng, size, render_size=size * 4 // 3, views=views)
     if style == "clean":
         return render_shape(shape, views.sample(rng), size, colors="shaded", edges=False, supersample=1)
-    raise ValueError(f"unknown style {style!r}: use one of {', '.join(STYLES)}")
+    raise InputError(f"unknown style {style!r}: use one of {', '.join(STYLES)}")
 
 
 def image_descriptor(images: np.ndarray) -> np.ndarray:
@@ -92,7 +93,7 @@ def evaluate(model, test_shapes: Sequence[Shape], gallery_shapes: Sequence[Shape
     """Errors of the three methods; ``model`` is an ``ImageToStructure``. Seeds are offset by 10^6
     so that no render shares a random stream with a training render (seeded by small integers)."""
     if views not in VIEWS:
-        raise ValueError(f"unknown views {views!r}: use one of {', '.join(VIEWS)}")
+        raise InputError(f"unknown views {views!r}: use one of {', '.join(VIEWS)}")
     base = 10 ** 6 + seed
     images = np.stack([test_render(s, np.random.default_rng([base, 0, i]), VIEWS[views], style)
                        for i, s in enumerate(progress(test_shapes, desc="test renders"))])
@@ -138,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     if args.limit is not None and args.limit < 1:
-        raise ValueError(f"--limit must be at least 1, got {args.limit}")
+        raise InputError(f"--limit must be at least 1, got {args.limit}")
     import torch
     from tqdm import tqdm
 
@@ -154,7 +155,7 @@ def main(argv: Sequence[str]) -> int:
     test_shapes = [test.load(k, i) for k, i in distinct_entries(test, args.limit, args.seed)]
     gallery_shapes = [train.load(k, i) for k, i in distinct_entries(train, args.gallery, args.seed + 1)]
     if not test_shapes:
-        raise ValueError(f"{args.data}: the test split is empty")
+        raise InputError(f"{args.data}: the test split is empty")
     model = ImageToStructure.from_pretrained(args.weights, args.structurenet)
     results = evaluate(model, test_shapes, gallery_shapes, args.seed, args.views, args.style, args.gallery_views,
                        progress=lambda it, **kw: tqdm(it, mininterval=10, **kw))

@@ -13,6 +13,7 @@ from typing import Sequence, Union
 
 import cv2
 import numpy as np
+from structedit.errors import InputError
 
 ImageInput = Union[str, os.PathLike, np.ndarray]
 FOREGROUND_THRESHOLD = 40  # sum of |channel - border colour| above which a pixel is the object
@@ -32,7 +33,7 @@ def load_image(image: ImageInput, background: Sequence[int] = (255, 255, 255)) -
             raise FileNotFoundError(f"image not found: {path}")
         array = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if array is None:
-            raise ValueError(f"cannot read image {path}: not an image file or corrupt")
+            raise InputError(f"cannot read image {path}: not an image file or corrupt")
         if array.ndim == 3 and array.shape[2] == 3:
             array = cv2.cvtColor(array, cv2.COLOR_BGR2RGB)
         elif array.ndim == 3 and array.shape[2] == 4:
@@ -46,7 +47,7 @@ def to_rgb(array: np.ndarray, background: Sequence[int] = (255, 255, 255)) -> np
     if a.ndim == 2:
         a = a[..., None]
     if a.ndim != 3 or a.shape[2] not in (1, 3, 4) or a.shape[0] == 0 or a.shape[1] == 0:
-        raise ValueError(f"an image must be (H, W), (H, W, 3) or (H, W, 4), got shape {a.shape}")
+        raise InputError(f"an image must be (H, W), (H, W, 3) or (H, W, 4), got shape {a.shape}")
     if a.dtype == np.uint8:
         f = a.astype(np.float64)
     elif a.dtype == np.uint16:

@@ -2,7 +2,7 @@
 ``edit_pointcloud`` / ``pointcloud_analogy`` commands."""
 from .backproject import EditSummary, backproject
 from .edit_pipeline import EditPipeline, EditResult
-from .pointcloud_io import PointCloud, PointCloudError, read_cloud, write_cloud
+from segmentation.point_io import PointCloud, PointCloudError, read_cloud, write_cloud
 
 __all__ = ["EditPipeline", "EditResult", "EditSummary", "PointCloud", "PointCloudError", "backproject",
            "read_cloud", "write_cloud"]

@@ -31,7 +31,7 @@ from structedit.matching import match_children
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 
-from .pointcloud_io import PointCloud, concatenate
+from segmentation.point_io import PointCloud, concatenate
 
 # What the summary counts as moved / scaled (the points always follow the exact map): a decoded
 # delta is never exactly the identity, so changes below these are reported as "kept as is".

@@ -12,40 +12,53 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
 
-from structedit.cli_util import run_cli
+from segmentation.orientation import UP_AXES
+from structedit.cli_util import add_device_option, make_parser, run_cli
+from structedit.errors import InputError
 
 DEFAULT_OUT = "edits"
+INPUT_HELP = ("input cloud (.ply .xyz .pts .txt .npy .npz, .pcd with open3d) or mesh (.obj .off .stl .glb "
+              ".gltf, .ply with faces: sampled)")
+
+
+def add_input_options(parser: argparse.ArgumentParser) -> None:
+    """--up, --points and --force: how an input file is read and checked."""
+    parser.add_argument("--up", choices=UP_AXES, default="y", help="the input's up axis (ModelNet/ShapeNet files: z)")
+    parser.add_argument("--points", type=int, default=10_000, help="points sampled on a mesh input (seeded by --seed)")
+    parser.add_argument("--force", action="store_true",
+                        help="edit even a cloud refused as degenerate or not furniture")
 
 
 def _common_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seed", type=int, default=0, help="seed of the edits and of sampled points (default 0)")
-    parser.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT}/)")
+    add_input_options(parser)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the edits and of sampled points")
+    parser.add_argument("--out", default=DEFAULT_OUT, help="output folder")
     parser.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
     parser.add_argument("--no-preview", action="store_true", help="do not draw the preview PNG")
-    parser.add_argument("--segmenter", default=None, help="segmentation weights: bundled name or path")
+    parser.add_argument("--segmenter", default="segmenter", help="segmentation weights: bundled name or path")
     parser.add_argument("--editor", default="structedit_vae", help="StructEdit weights: bundled name or path")
     parser.add_argument("--threads", type=int, default=1,
-                        help="torch CPU threads (default 1: the models are small, one thread is fastest on most machines)")
+                        help="torch CPU threads (the models are small: one thread is fastest on most machines)")
+    add_device_option(parser)
 
 
 def edit_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="edit_pointcloud",
-        description="Propose structure-aware edits of a point cloud (or transfer the edit a -> b onto it).")
-    parser.add_argument("cloud", help="input cloud: .ply, .xyz, .pts, .npy, .npz (.pcd with open3d)")
-    parser.add_argument("-n", type=int, default=None, help="number of edits (default 8; one with --like)")
-    parser.add_argument("--like", nargs=2, metavar=("A", "B"), help="apply the edit shown by cloud A -> cloud B")
+    parser = make_parser(
+        "edit_pointcloud", "Propose structure-aware edits of a point cloud (or transfer the edit a -> b onto it).")
+    parser.add_argument("cloud", help=INPUT_HELP)
+    parser.add_argument("-n", type=int, default=None, help="number of edits (default: 8; one with --like)")
+    parser.add_argument("--like", nargs=2, metavar=("A", "B"), default=None,
+                        help="apply the edit shown by cloud A -> cloud B (default: none, propose edits)")
     _common_options(parser)
     return parser
 
 
 def analogy_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="pointcloud_analogy", description="Apply the edit shown by image A -> image B to a point cloud.")
+    parser = make_parser("pointcloud_analogy", "Apply the edit shown by image A -> image B to a point cloud.")
     parser.add_argument("image_a", help="image of the shape before the edit")
     parser.add_argument("image_b", help="image of the shape after the edit")
-    parser.add_argument("cloud", help="input cloud: .ply, .xyz, .pts, .npy, .npz (.pcd with open3d)")
-    parser.add_argument("--image-encoder", default=None, help="image encoder weights: bundled name or path")
+    parser.add_argument("cloud", help=INPUT_HELP)
+    parser.add_argument("--image-encoder", default="image_encoder", help="image encoder weights: bundled name or path")
     _common_options(parser)
     return parser
 
@@ -54,7 +67,7 @@ def edit_main(argv: Sequence[str]) -> int:
     args = edit_parser().parse_args(argv)
     n = 8 if args.n is None else args.n
     if n < 1:
-        raise ValueError(f"-n must be at least 1, got {n}")
+        raise InputError(f"-n must be at least 1, got {n}")
     with _warnings_as_messages("edit_pointcloud"):
         if args.like and args.n is not None:
             warnings.warn("-n is ignored with --like: a transfer gives one edit")
@@ -91,21 +104,34 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     from .edit_pipeline import EditPipeline
     from .outputs import check_output_dir
 
+    from structedit.cli_util import resolve_device
+
     check_output_dir(args.out, args.overwrite, [*inputs, *others])
     if args.threads < 1:
-        raise ValueError(f"--threads must be at least 1, got {args.threads}")
+        raise InputError(f"--threads must be at least 1, got {args.threads}")
+    if args.points < 1:
+        raise InputError(f"--points must be at least 1, got {args.points}")
+    device = resolve_device(args.device)
     torch.set_num_threads(args.threads)
-    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder)
-    return pipe, [pipe.read(path) for path in inputs]
+    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder,
+                                        up=args.up, force=args.force, mesh_points=args.points).to(device)
+    return pipe, [pipe.read(path, seed=args.seed) for path in inputs]
 
 
 def _write(args, result, info: dict) -> int:
+    from segmentation.point_io import output_suffix
+
     from .outputs import staged_dir, write_result
 
     source = Path(args.cloud)
-    info = {"input": str(source), "seed": args.seed, **info}
+    segmented = result.source
+    info = {"input": str(source), "seed": args.seed, **info,
+            "yaw_scores": segmented.yaw_scores.tolist(),
+            "recognition_score": segmented.recognition, "forced": args.force,
+            "mesh_points": segmented.cloud.format.mesh_points, "device": str(args.device)}
     with staged_dir(args.out, args.overwrite) as folder:
-        names = write_result(result, folder, source.stem, source.suffix, preview=not args.no_preview, info=info)
+        names = write_result(result, folder, source.stem, output_suffix(source), preview=not args.no_preview,
+                             info=info)
     for name, s in zip(names, result.summaries):
         print(f"{Path(args.out) / name.name}: {s.points_in} -> {s.points_out} points; parts kept {s.parts_kept} "
               f"(moved {s.parts_moved}, scaled {s.parts_scaled}), deleted {s.parts_deleted}, added {s.parts_added}")

@@ -13,8 +13,12 @@ or passed in explicitly (tests pass tiny models):
 The pipeline works on deltas, not edited shapes, so that every surviving source part knows the
 edited part it became (``apply_delta_tracked``) and back-projection moves its points exactly.
 
-Choices the paper leaves open: clouds are normalised to the unit sphere (``Frame``) before
-segmentation and every output is mapped back to the input frame; clouds larger than
+Choices the paper leaves open: clouds are turned upright (``up``: the input's up axis), normalised
+to the unit sphere and turned about the up axis to face as the training shapes (the yaw the
+segmenter finds, ``PartSegmenter.find_yaw``) before segmentation and editing (``Frame``); every
+output is mapped back to the input frame. Degenerate clouds and clouds the recogniser does not
+take for furniture (``segmentation.recogniser``) raise ``NotFurnitureError`` unless ``force``.
+Meshes are sampled to ``mesh_points`` points (``segmentation.point_io``). Clouds larger than
 ``max_segment_points`` are segmented from a seeded random subset and the other points take the
 part whose box surface is nearest (so the edit still moves every point); points the segmenter
 leaves unlabelled are assigned the same way.
@@ -31,9 +35,11 @@ import numpy as np
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.shape import Shape
 
+from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
+from segmentation.recogniser import check_furniture
+
 from .backproject import EditSummary, apply_delta_tracked, backproject, nearest_leaf
 from .frame import Frame
-from .pointcloud_io import PointCloud, check_points, read_cloud
 
 CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
 MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliably
@@ -48,15 +54,19 @@ MAX_SEGMENT_POINTS = 50_000
 
 @dataclass
 class SegmentedCloud:
-    """A cloud and its parts. cloud: as given (input frame); frame: its unit-sphere frame;
+    """A cloud and its parts. cloud: as given (input frame); frame: its upright unit-sphere frame;
     shape: the part hierarchy in the unit frame; point_part: (N,) pre-order node of every point;
-    subsampled: whether segmentation saw only a subsample."""
+    subsampled: whether segmentation saw only a subsample; yaw_scores: the segmenter's score of
+    each candidate yaw (empty if it searched none); recognition: the recogniser's score (None
+    without a recogniser)."""
 
     cloud: PointCloud
     frame: Frame
     shape: Shape
     point_part: np.ndarray
     subsampled: bool = False
+    yaw_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    recognition: float | None = None
 
 
 @dataclass
@@ -86,12 +96,18 @@ class EditPipeline:
     """Structure-aware edits of point clouds (see the module docstring)."""
 
     def __init__(self, segmenter: Any = None, editor: Any = None, image_encoder: Any = None, *,
+                 recogniser: Any = None, up: str = "y", force: bool = False, mesh_points: int = MESH_POINTS,
                  max_segment_points: int = MAX_SEGMENT_POINTS, min_points: int = MIN_POINTS,
                  loaders: dict[str, Callable[[], Any]] | None = None):
-        self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder}
+        self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder,
+                            "recogniser": recogniser}
         self._loaders = dict(loaders or {})
+        self.up = up
+        self.force = force
+        self.mesh_points = mesh_points
         self.max_segment_points = max_segment_points
         self.min_points = min_points
+        self.device = "cpu"
 
     @classmethod
     def from_pretrained(cls, segmenter: str | None = None, editor: str = "structedit_vae",
@@ -116,8 +132,28 @@ class EditPipeline:
 
             return ImageToStructure.from_pretrained(image_encoder)
 
-        loaders = {"segmenter": load_segmenter, "editor": load_editor, "image_encoder": load_image_encoder}
+        def load_recogniser():
+            from segmentation.recogniser import FurnitureRecogniser, weights_digest
+            from segmentation.segmenter import resolve_weights
+
+            model = FurnitureRecogniser.from_pretrained()
+            if model.segmenter_sha256 != weights_digest(resolve_weights(segmenter)):
+                warnings.warn("the bundled recogniser was fitted to other segmenter weights: clouds are only "
+                              "checked for degenerate shapes", stacklevel=3)
+                return None
+            return model
+
+        loaders = {"segmenter": load_segmenter, "editor": load_editor, "image_encoder": load_image_encoder,
+                   "recogniser": load_recogniser}
         return cls(loaders=loaders, **options)
+
+    def to(self, device) -> "EditPipeline":
+        """Run the models on ``device`` (those loaded now and those loaded later); returns self."""
+        self.device = device
+        for component in self._components.values():
+            if hasattr(component, "to"):
+                component.to(device)
+        return self
 
     # ---------------------------------------------------------------------------- components
 
@@ -126,7 +162,8 @@ class EditPipeline:
         if self._components.get(name) is None:
             if name not in self._loaders:
                 raise ValueError(f"this pipeline has no {name.replace('_', ' ')}: pass one or use from_pretrained()")
-            self._components[name] = self._loaders[name]()
+            component = self._loaders.pop(name)()  # a loader runs once, even if it gives None
+            self._components[name] = component.to(self.device) if hasattr(component, "to") else component
         return self._components[name]
 
     def load(self, *names: str, progress: bool = False) -> None:
@@ -147,24 +184,37 @@ class EditPipeline:
     def image_encoder(self):
         return self.component("image_encoder")
 
+    @property
+    def recogniser(self):
+        """The furniture recogniser, or None (then only degenerate clouds are refused)."""
+        if self._components["recogniser"] is None and "recogniser" not in self._loaders:
+            return None
+        return self.component("recogniser")
+
     # ---------------------------------------------------------------------------------- steps
 
-    def read(self, cloud: CloudInput, where: str = "point cloud") -> PointCloud:
-        """A path, an (N, 3) array or a ``PointCloud`` -> a checked ``PointCloud`` (never modified)."""
+    def read(self, cloud: CloudInput, where: str = "point cloud", seed: int = 0) -> PointCloud:
+        """A path, an (N, 3) array or a ``PointCloud`` -> a checked ``PointCloud`` (never modified);
+        a mesh file is sampled to ``mesh_points`` points, seeded by ``seed``."""
         if isinstance(cloud, PointCloud):
             check_points(cloud.points, self.min_points, where)
             return cloud
         if isinstance(cloud, (str, os.PathLike)):
-            result = read_cloud(cloud)
+            result = read_cloud(cloud, points=self.mesh_points, seed=seed)
             check_points(result.points, self.min_points, str(cloud))
             return result
         return PointCloud(check_points(np.asarray(cloud), self.min_points, where))
 
-    def segment(self, cloud: CloudInput, seed: int = 0) -> SegmentedCloud:
-        """Normalise, segment (a seeded subsample of large clouds) and label every point."""
-        cloud = self.read(cloud)
-        frame = Frame.fit(cloud.points)
-        unit = frame.to_unit(cloud.points)
+    def segment(self, cloud: CloudInput, seed: int = 0, up: str | None = None) -> SegmentedCloud:
+        """Turn upright (``up``, default ``self.up``), normalise, refuse what is not furniture
+        (unless ``force``), segment (a seeded subsample of large clouds; the segmenter finds the
+        yaw) and label every point."""
+        where = str(cloud) if isinstance(cloud, (str, os.PathLike)) else "the cloud"
+        cloud = self.read(cloud, seed=seed)
+        if not self.force:
+            check_furniture(cloud.points, where)
+        upright = Frame.fit(cloud.points, up or self.up)
+        unit = upright.to_unit(cloud.points)
         subsampled = len(unit) > self.max_segment_points
         index = np.arange(len(unit))
         if subsampled:
@@ -172,13 +222,22 @@ class EditPipeline:
                           "the edits still move every point", stacklevel=2)
             index = np.sort(np.random.default_rng(seed).choice(len(unit), self.max_segment_points, replace=False))
         result = self.segmenter.segment(unit[index].astype(np.float32))
-        shape = result.shape
+        recognition = None
+        features = getattr(result, "features", np.zeros(0))
+        if self.recogniser is not None and len(features):
+            recognition = float(self.recogniser.score(features)[0])
+            if not self.force:
+                self.recogniser.check(features, where)
+        frame = Frame.fit(cloud.points, upright.up, getattr(result, "yaw", 0.0))  # faced as the training shapes
+        shape = frame.shape_to_unit(upright.shape_from_unit(result.shape))
+        unit = frame.to_unit(cloud.points)
         point_part = np.full(len(unit), -1, dtype=np.int64)
         point_part[index] = np.asarray(result.point_part, dtype=np.int64)
         missing = point_part < 0
         if missing.any():
             point_part[missing] = nearest_leaf(shape, unit[missing])
-        return SegmentedCloud(cloud, frame, shape, point_part, subsampled)
+        return SegmentedCloud(cloud, frame, shape, point_part, subsampled,
+                              np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition)
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source`` decoded from z ~ N(0, I): ``StructEdit.generate_deltas``."""
@@ -192,38 +251,41 @@ class EditPipeline:
     def apply(self, source: SegmentedCloud, deltas: Sequence[ShapeDelta], seed: int = 0,
               progress: bool = False) -> EditResult:
         """Apply each delta to the source shape and back-project it onto the cloud (input frame)."""
-        unit_cloud = source.cloud.with_points(source.frame.to_unit(source.cloud.points))
+        frame = source.frame
+        unit_cloud = source.cloud.with_points(frame.to_unit(source.cloud.points),
+                                              frame.directions_to_unit(source.cloud.normals))
         clouds, shapes, summaries = [], [], []
         for i, delta in enumerate(_progress(deltas, "back-projecting", progress)):
             edited, node_map = apply_delta_tracked(source.shape, delta)
             out, summary = backproject(unit_cloud, source.point_part, source.shape, edited, node_map, seed=seed + i)
-            clouds.append(out.with_points(source.frame.from_unit(out.points)))
+            clouds.append(out.with_points(frame.from_unit(out.points), frame.directions_from_unit(out.normals)))
             shapes.append(edited)
             summaries.append(summary)
         return EditResult(clouds, source.shape, shapes, summaries, list(deltas), source)
 
     # ------------------------------------------------------------------------------ use cases
 
-    def generate(self, cloud: CloudInput, n: int = 8, seed: int = 0, progress: bool = False) -> EditResult:
-        """``n`` plausible edits of a cloud."""
-        source = self.segment(cloud, seed)                      # 1. read, normalise, segment
+    def generate(self, cloud: CloudInput, n: int = 8, seed: int = 0, progress: bool = False,
+                 up: str | None = None) -> EditResult:
+        """``n`` plausible edits of a cloud (``up``: its up axis, default ``self.up``)."""
+        source = self.segment(cloud, seed, up)                  # 1. read, turn upright, normalise, segment
         deltas = self.propose_deltas(source.shape, n, seed)     # 2. sample n deltas of its shape
         return self.apply(source, deltas, seed, progress)       # 3. apply them and move the points
 
     def transfer(self, cloud_a: CloudInput, cloud_b: CloudInput, cloud_c: CloudInput, seed: int = 0,
-                 progress: bool = False) -> EditResult:
-        """The edit shown by cloud A -> cloud B, applied to cloud C."""
-        a, b = self.segment(cloud_a, seed), self.segment(cloud_b, seed)  # 1. segment the example pair
-        source = self.segment(cloud_c, seed)                             # 2. and the cloud to edit
+                 progress: bool = False, up: str | None = None) -> EditResult:
+        """The edit shown by cloud A -> cloud B, applied to cloud C (all three with up axis ``up``)."""
+        a, b = self.segment(cloud_a, seed, up), self.segment(cloud_b, seed, up)  # 1. segment the example pair
+        source = self.segment(cloud_c, seed, up)                                 # 2. and the cloud to edit
         delta = self.transfer_delta(a.shape, b.shape, source.shape)      # 3. encode A -> B, decode on C
         return self.apply(source, [delta], seed, progress)               # 4. apply and move the points
 
     def analogy(self, image_a: Any, image_b: Any, cloud: CloudInput, seed: int = 0,
-                progress: bool = False) -> EditResult:
-        """The edit shown by image A -> image B, applied to a cloud."""
+                progress: bool = False, up: str | None = None) -> EditResult:
+        """The edit shown by image A -> image B, applied to a cloud (up axis ``up``)."""
         shape_a = self.image_encoder.predict(image_a)                     # 1. images -> shapes
         shape_b = self.image_encoder.predict(image_b)
-        source = self.segment(cloud, seed)                                # 2. segment the cloud
+        source = self.segment(cloud, seed, up)                            # 2. segment the cloud
         delta = self.transfer_delta(shape_a, shape_b, source.shape)       # 3. encode A -> B, decode on it
         return self.apply(source, [delta], seed, progress)                # 4. apply and move the points
 

@@ -22,7 +22,7 @@ from typing import Iterator, Sequence
 from structedit.partnet_io import save_shape
 
 from .edit_pipeline import EditResult
-from .pointcloud_io import write_cloud
+from segmentation.point_io import write_cloud
 
 
 def check_output_dir(out: str | os.PathLike, overwrite: bool, inputs: Sequence[str | os.PathLike] = ()) -> Path:

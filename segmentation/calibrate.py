@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+from structedit.errors import InputError
 
 STEPS = (-0.6, -0.3, -0.15, 0.15, 0.3, 0.6)  # the moves of one offset tried per round
 ROUNDS = 4
@@ -91,15 +92,15 @@ def main(argv: Sequence[str]) -> int:
     from .segmenter import PartSegmenter, resolve_weights
 
     if args.clouds < 1 or args.points < 16 or (args.net_points is not None and args.net_points < 16):
-        raise ValueError("--clouds must be positive and --points and --net-points at least 16")
+        raise InputError("--clouds must be positive and --points and --net-points at least 16")
     source, out = resolve_weights(args.model).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:
-        raise ValueError(f"--out {out} is the input checkpoint; write the calibrated copy elsewhere")
+        raise InputError(f"--out {out} is the input checkpoint; write the calibrated copy elsewhere")
     torch.set_num_threads(args.threads)
     dataset = SynthDataset(args.data, "train")
     entries = pick_entries(dataset, args.clouds, args.seed)
     if not entries:
-        raise ValueError(f"{args.data}: the train split is empty")
+        raise InputError(f"{args.data}: the train split is empty")
     segmenter = PartSegmenter.from_pretrained(source)
     if args.net_points or args.centres or args.k:
         segmenter = segmenter.resized(args.net_points, args.centres, args.k)

@@ -11,6 +11,8 @@ from a seeded permutation of each kind's test ids.
 """
 from __future__ import annotations
 
+from structedit.errors import InputError
+
 import argparse
 import json
 import math
@@ -108,12 +110,12 @@ def main(argv: Sequence[str]) -> int:
     from .segmenter import PartSegmenter
 
     if args.limit < 1 or args.points < 16:
-        raise ValueError("--limit must be positive and --points at least 16")
+        raise InputError("--limit must be positive and --points at least 16")
     torch.set_num_threads(args.threads)
     dataset = SynthDataset(args.data, "test")
     entries = pick_entries(dataset, args.limit, args.seed)
     if not entries:
-        raise ValueError(f"{args.data}: the test split is empty")
+        raise InputError(f"{args.data}: the test split is empty")
     segmenter = PartSegmenter.from_pretrained(args.model)
     result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed)
     result["model"] = args.model or "bundled"

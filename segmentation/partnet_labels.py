@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from structedit.errors import InputError
 
 S = "chair/"
 PARTNET_CHAIR_TO_SYNTHETIC: dict[str, str | None] = {
@@ -65,7 +66,7 @@ def read_partnet_semantics(path: str | os.PathLike) -> dict[int, str]:
         if not tokens:
             continue
         if len(tokens) != 3 or not tokens[0].isdigit():
-            raise ValueError(f"{path}:{n}: expected '<id> <label/path> <kind>'")
+            raise InputError(f"{path}:{n}: expected '<id> <label/path> <kind>'")
         ids[int(tokens[0])] = tokens[1]
     return ids
 
@@ -80,5 +81,5 @@ def partnet_to_classes(labels: np.ndarray, semantics: dict[int, str], classes: t
             table[pid] = 0 if target is None else index[target]
     unknown = sorted(set(np.unique(labels).tolist()) - set(table))
     if unknown:
-        raise ValueError(f"PartNet label ids {unknown[:5]} are not leaf labels of the chair semantics")
+        raise InputError(f"PartNet label ids {unknown[:5]} are not leaf labels of the chair semantics")
     return np.array([table[int(v)] for v in labels], dtype=np.int64)

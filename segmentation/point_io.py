@@ -1,21 +1,235 @@
-"""The parsers of point files (PLY ascii / binary, XYZ/PTS text, NPY/NPZ) and a labelled-PLY writer.
+"""Point clouds and meshes on disk: the one reader and writer stack of every command.
 
-``read_points(path) -> (N, 3) float64`` reads only the coordinates; every bad input raises
-``PointFileError`` (a ``ValueError``) with a one-line message naming the file. The parsers
-``read_ply``, ``read_text_table`` and ``load_numpy`` are the only ones in the project: the
-pipeline's richer I/O (``pipeline.pointcloud_io``: colours, normals, properties, writing a format
-back, PCD) is built on them, and this module depends on nothing beyond numpy so that
-``segmentation`` needs no ``pipeline`` import.
+Clouds: PLY (ascii, binary little/big endian), XYZ/PTS/TXT/ASC text, NPY/NPZ, PCD (with open3d).
+Meshes: OBJ, OFF, STL, GLB/GLTF and a PLY with faces are sampled with trimesh, area-weighted
+(``points`` samples, 10,000 by default, seeded; a scene's meshes are merged with their transforms),
+each sample with its face's normal and, where the mesh has them, its colour; a mesh file without
+faces (an OBJ of vertices alone) is read as the cloud of its vertices. A sampled mesh is written
+back as a PLY (``output_suffix``).
+
+A ``PointCloud`` holds points (N, 3), optional normals (N, 3), colours (N, 3) uint8 and extra
+per-point properties (``label``, ``part``, ``intensity`` ...). ``read_cloud`` remembers how the
+file was laid out (``CloudFormat``: kind, PLY encoding, column order, dtypes, NPZ keys) so that
+``write_cloud(cloud, path, cloud.format)`` writes the same format back. Writes are atomic. Every
+bad input raises ``PointCloudError`` (an ``InputError``) with one line naming the file; files
+that cannot be opened raise ``OSError``.
+
+Text columns are interpreted by count (3: xyz; 4: xyz intensity; 6: xyz + normals when the three
+extra columns are unit vectors, else colours when they look like colours (0..255 integers or
+[0, 1] floats); 7: xyz intensity rgb; 9: xyz normals rgb; anything else: xyz + ``column_<k>``).
+A PTS file may start with a line holding the point count; blank lines and ``#`` / ``//`` comments
+are skipped and commas count as spaces. Colours read as floats in [0, 1] are stored as uint8 and
+written back as floats. NPY/NPZ files are never unpickled.
+
+This module needs nothing beyond numpy (trimesh for meshes, open3d for PCD, both imported when
+used), so ``segmentation`` reads files without importing ``pipeline``.
 """
 from __future__ import annotations
 
 import io
-import os
+import re
+import warnings
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from structedit.atomic import atomic_path
+from structedit.errors import InputError
+
+CLOUD_SUFFIXES = (".ply", ".xyz", ".xyzn", ".xyzrgb", ".pts", ".txt", ".asc", ".npy", ".npz", ".pcd")
+MESH_SUFFIXES = (".obj", ".off", ".stl", ".glb", ".gltf")
+SUPPORTED = CLOUD_SUFFIXES + MESH_SUFFIXES
+MESH_POINTS = 10_000  # default number of points sampled on a mesh
+OPEN3D_HINT = "pip install structedit-toolkit[open3d]"
+
+
+class PointCloudError(InputError):
+    """A point-cloud or mesh file, or an array, that cannot be used; the message names the file or the problem."""
+
+
+@dataclass
+class CloudFormat:
+    """How a cloud was stored, so that it can be written back the same way.
+
+    kind : "ply" | "xyz" | "pts" | "npy" | "npz" | "pcd".
+    encoding : PLY "ascii" | "binary_little_endian" | "binary_big_endian".
+    columns : text / NPY column names in file order (x, y, z, nx.., red.., other property names).
+    point_dtype : dtype of the coordinates in the file.
+    color_scale : 255 for 0..255 colours, 1 for [0, 1] float colours in the file.
+    points_key : the NPZ key of the coordinates ("points" or "xyz"); colors_key likewise.
+    count_line : a PTS file whose first line is the point count.
+    other_arrays : NPZ entries that are not per-point, written back verbatim.
+    mesh_points : the number of points sampled when the file was a mesh (0: a cloud).
+    """
+
+    kind: str = "ply"
+    encoding: str = "binary_little_endian"
+    columns: tuple[str, ...] = ()
+    point_dtype: str = "float32"
+    color_scale: int = 255
+    points_key: str = "points"
+    colors_key: str = "colors"
+    count_line: bool = False
+    other_arrays: dict = field(default_factory=dict)
+    mesh_points: int = 0
+
+
+@dataclass(eq=False)
+class PointCloud:
+    """points : (N, 3) float64; normals : (N, 3) float64 or None; colors : (N, 3) uint8 or None;
+    properties : name -> (N,) or (N, k) array of any other per-point values;
+    format : how it was stored (``CloudFormat``); new clouds default to binary PLY.
+    """
+
+    points: np.ndarray
+    normals: np.ndarray | None = None
+    colors: np.ndarray | None = None
+    properties: dict[str, np.ndarray] = field(default_factory=dict)
+    format: CloudFormat = field(default_factory=CloudFormat)
+
+    def __post_init__(self):
+        self.points = np.asarray(self.points, dtype=np.float64)
+        if self.points.ndim != 2 or self.points.shape[1] != 3:
+            raise PointCloudError(f"points must be an (N, 3) array, got shape {self.points.shape}")
+        n = len(self.points)
+        if self.normals is not None:
+            self.normals = np.asarray(self.normals, dtype=np.float64)
+            if self.normals.shape != (n, 3):
+                raise PointCloudError(f"normals must be ({n}, 3), got {self.normals.shape}")
+        if self.colors is not None:
+            self.colors = np.asarray(self.colors)
+            if self.colors.shape != (n, 3):
+                raise PointCloudError(f"colors must be ({n}, 3), got {self.colors.shape}")
+            if self.colors.dtype != np.uint8:
+                self.colors = _to_uint8_colors(self.colors)
+        self.properties = {k: np.asarray(v) for k, v in self.properties.items()}
+        for k, v in self.properties.items():
+            if v.ndim == 0 or len(v) != n:
+                raise PointCloudError(f"property {k!r} has {v.shape} values for {n} points")
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def subset(self, index: np.ndarray) -> "PointCloud":
+        """The cloud of the points selected by a boolean mask or an index array (same format)."""
+        return PointCloud(self.points[index],
+                          None if self.normals is None else self.normals[index],
+                          None if self.colors is None else self.colors[index],
+                          {k: v[index] for k, v in self.properties.items()}, self.format)
+
+    def with_points(self, points: np.ndarray, normals: np.ndarray | None = None) -> "PointCloud":
+        """The same cloud with new coordinates (and normals, when given)."""
+        return replace(self, points=points, normals=self.normals if normals is None else normals,
+                       properties=dict(self.properties))
+
+
+def concatenate(clouds: list[PointCloud]) -> PointCloud:
+    """One cloud of all points, in the format of the first. Normals, colours and properties
+    are kept when every cloud has them."""
+    first = clouds[0]
+
+    def cat(get):
+        values = [get(c) for c in clouds]
+        return None if any(v is None for v in values) else np.concatenate(values)
+
+    names = [k for k in first.properties if all(k in c.properties for c in clouds)]
+    props = {k: np.concatenate([c.properties[k] for c in clouds]) for k in names}
+    return PointCloud(cat(lambda c: c.points), cat(lambda c: c.normals), cat(lambda c: c.colors),
+                      props, first.format)
+
+
+def check_points(points: np.ndarray, min_points: int = 256, where: str = "point cloud") -> np.ndarray:
+    """Raise ``PointCloudError`` for clouds the pipeline cannot edit; return (N, 3) float64.
+
+    Errors: not an (N, 3) array, no points, fewer than ``min_points``, NaN or infinite coordinates.
+    """
+    a = np.asarray(points)
+    if a.ndim != 2 or a.shape[-1] != 3:
+        raise PointCloudError(f"{where}: expected an (N, 3) array of points, got shape {a.shape}")
+    if not np.issubdtype(a.dtype, np.number):
+        raise PointCloudError(f"{where}: coordinates must be numbers, got dtype {a.dtype}")
+    if len(a) == 0:
+        raise PointCloudError(f"{where}: the cloud has no points")
+    if len(a) < min_points:
+        raise PointCloudError(f"{where}: only {len(a)} points, at least {min_points} are needed")
+    bad = ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        raise PointCloudError(f"{where}: {int(bad.sum())} points have NaN or infinite coordinates "
+                              f"(first at index {int(np.argmax(bad))})")
+    return a.astype(np.float64, copy=False)
+
+
+def cloud_format_kind(path: str | Path) -> str:
+    """The format kind of a file name by its extension ("mesh" for the mesh formats other than
+    PLY); ``PointCloudError`` if unsupported."""
+    suffix = Path(path).suffix.lower()
+    kinds = {".ply": "ply", ".xyz": "xyz", ".xyzn": "xyz", ".xyzrgb": "xyz", ".txt": "xyz", ".asc": "xyz", ".pts": "pts",
+             ".npy": "npy", ".npz": "npz", ".pcd": "pcd", **{s: "mesh" for s in MESH_SUFFIXES}}
+    if suffix not in kinds:
+        raise PointCloudError(f"{path}: unsupported point-cloud format {suffix or '(no extension)'!r} "
+                              f"(supported: {', '.join(SUPPORTED)})")
+    return kinds[suffix]
+
+
+def output_suffix(path: str | Path) -> str:
+    """The extension of the clouds written for an input file: its own for a cloud format, ``.ply``
+    for a mesh."""
+    suffix = Path(path).suffix.lower()
+    return ".ply" if suffix in MESH_SUFFIXES else Path(path).suffix
+
+
+def read_cloud(path: str | Path, points: int = MESH_POINTS, seed: int = 0) -> PointCloud:
+    """Read a point cloud, or sample ``points`` points on a mesh (seeded by ``seed``); the format
+    comes from the extension (a PLY with faces is a mesh). The file is never modified.
+
+    Raises FileNotFoundError / IsADirectoryError / PermissionError (OSError) for files that
+    cannot be opened and ``PointCloudError`` for unsupported or corrupt contents.
+    """
+    path = Path(path)
+    kind = cloud_format_kind(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such file")
+    if path.is_dir():
+        raise IsADirectoryError(f"{path}: is a directory, not a point-cloud file")
+    if path.stat().st_size == 0:
+        raise PointCloudError(f"{path}: the file is empty")
+    if points < 1:
+        raise PointCloudError(f"the number of points to sample on a mesh must be at least 1, got {points}")
+    if kind == "mesh":
+        return _read_mesh(path, points, seed)
+    if kind == "pcd":
+        return _read_pcd(path)
+    data = path.read_bytes()
+    if kind == "ply":
+        if _ply_has_faces(data, path):
+            return _read_mesh(path, points, seed)
+        return _read_ply(data, path)
+    try:
+        return {"xyz": _read_text, "pts": _read_text, "npy": _read_npy, "npz": _read_npz}[kind](data, kind)
+    except PointCloudError as e:
+        raise PointCloudError(f"{path}: {e}") from None
+
+
+def write_cloud(cloud: PointCloud, path: str | Path, fmt: CloudFormat | None = None) -> None:
+    """Write ``cloud`` atomically in ``fmt`` (default: ``cloud.format`` when its kind matches the
+    extension, else the extension's kind with default settings); clouds only, not meshes."""
+    path = Path(path)
+    kind = cloud_format_kind(path)
+    if kind == "mesh":
+        raise PointCloudError(f"{path}: clouds are written as {', '.join(CLOUD_SUFFIXES)}, not as a mesh")
+    fmt = fmt or cloud.format
+    if fmt.kind != kind:
+        fmt = CloudFormat(kind=kind)
+    if kind == "pcd":
+        return _write_pcd(cloud, path)
+    writer = {"ply": _write_ply, "xyz": _write_text, "pts": _write_text, "npy": _write_npy, "npz": _write_npz}[kind]
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            writer(cloud, fmt, f)
+
+
+# ---------------------------------------------------------------------------------------- PLY
 
 PLY_TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -24,54 +238,37 @@ PLY_TYPES = {
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }
 PLY_FORMATS = {"ascii": None, "binary_little_endian": "<", "binary_big_endian": ">"}
-TEXT_SUFFIXES = (".xyz", ".pts", ".txt", ".asc")
-NPZ_KEYS = ("points", "xyz", "pts", "pos", "positions", "vertices")
+NUMPY_TO_PLY = {"i1": "char", "u1": "uchar", "i2": "short", "u2": "ushort", "i4": "int", "u4": "uint",
+                "f4": "float", "f8": "double"}
+COLOR_NAMES = (("red", "green", "blue"), ("r", "g", "b"), ("diffuse_red", "diffuse_green", "diffuse_blue"))
+NORMAL_NAMES = ("nx", "ny", "nz")
 
 
-class PointFileError(ValueError):
-    """A point file that cannot be read; the message names the file."""
+def _read_ply(data: bytes, path: Path) -> PointCloud:
+    """A PLY cloud: its vertex properties (``read_ply``) and its encoding."""
+    columns = read_ply(data, path)
+    if not {"x", "y", "z"} <= set(columns):
+        raise PointCloudError(f"{path}: PLY vertices lack x, y or z")
+    fmt = CloudFormat(kind="ply", encoding=_ply_header(data, path)[0], columns=tuple(columns),
+                      point_dtype=columns["x"].dtype.name)
+    return _cloud_from_columns(columns, fmt)
 
 
-def read_points(path: str | os.PathLike) -> np.ndarray:
-    """Point coordinates of a PLY, XYZ/PTS/TXT, NPY or NPZ file -> (N, 3) float64, N >= 1, finite."""
-    path = Path(path)
-    if not path.is_file():
-        raise PointFileError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix == ".ply":
-        props = read_ply(path)
-        missing = [a for a in "xyz" if a not in props]
-        if missing:
-            raise PointFileError(f"{path}: PLY vertices lack the properties {', '.join(missing)}")
-        points = np.stack([props[a] for a in "xyz"], axis=1)
-    elif suffix in (*TEXT_SUFFIXES, ".npy", ".npz"):
-        reader = {".npy": _read_npy, ".npz": _read_npz}.get(suffix, _read_text)
-        try:
-            points = reader(path.read_bytes())
-        except PointFileError as e:
-            raise PointFileError(f"{path}: {e}") from None
-    else:
-        raise PointFileError(f"{path}: unknown point format {suffix or '(none)'}: use .ply, .xyz, .pts, .npy or .npz")
-    return _checked(points.astype(np.float64), path)
-
-
-def read_ply(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """All scalar vertex properties of a PLY file (ascii or binary) -> {name: (N,) array}."""
-    path = Path(path)
-    data = path.read_bytes()
+def _ply_header(data: bytes, path: Path) -> tuple[str, list, int]:
+    """(format, elements [name, count, [(property, dtype or None for a list)]], body offset)."""
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
-        raise PointFileError(f"{path}: not a PLY file (no 'ply' magic or no 'end_header')")
+        raise PointCloudError(f"{path}: not a PLY file (no 'ply' magic or no 'end_header')")
     body_start = data.index(b"\n", end) + 1 if b"\n" in data[end:] else len(data)
     header = data[:end].decode("ascii", errors="replace").splitlines()
-    fmt, elements = None, []  # elements: [name, count, [(prop name, dtype or None for a list)]]
+    fmt, elements = None, []
     for line in header[1:]:
         tokens = line.split()
         if not tokens or tokens[0] in ("comment", "obj_info"):
             continue
         if tokens[0] == "format" and len(tokens) >= 2:
             if tokens[1] not in PLY_FORMATS:
-                raise PointFileError(f"{path}: unknown PLY format {tokens[1]!r}")
+                raise PointCloudError(f"{path}: unknown PLY format {tokens[1]!r}")
             fmt = tokens[1]
         elif tokens[0] == "element" and len(tokens) == 3 and tokens[2].isdigit():
             elements.append([tokens[1], int(tokens[2]), []])
@@ -81,14 +278,24 @@ def read_ply(path: str | os.PathLike) -> dict[str, np.ndarray]:
             elif tokens[1] in PLY_TYPES:
                 elements[-1][2].append((tokens[2], PLY_TYPES[tokens[1]]))
             else:
-                raise PointFileError(f"{path}: unknown PLY property type {tokens[1]!r}")
+                raise PointCloudError(f"{path}: unknown PLY property type {tokens[1]!r}")
         else:
-            raise PointFileError(f"{path}: bad PLY header line {line.strip()!r}")
+            raise PointCloudError(f"{path}: bad PLY header line {line.strip()!r}")
     if fmt is None:
-        raise PointFileError(f"{path}: PLY header has no format line")
-    names = [e[0] for e in elements]
-    if "vertex" not in names:
-        raise PointFileError(f"{path}: PLY file has no vertex element")
+        raise PointCloudError(f"{path}: PLY header has no format line")
+    if "vertex" not in [e[0] for e in elements]:
+        raise PointCloudError(f"{path}: PLY file has no vertex element")
+    return fmt, elements, body_start
+
+
+def _ply_has_faces(data: bytes, path: Path) -> bool:
+    return any(name == "face" and count > 0 for name, count, _ in _ply_header(data, path)[1])
+
+
+def read_ply(data: bytes, path: str | Path = "PLY") -> dict[str, np.ndarray]:
+    """All scalar vertex properties of a PLY file's bytes (ascii or binary) -> {name: (N,) array};
+    ``path`` names the file in errors."""
+    fmt, elements, body_start = _ply_header(data, path)
     body = data[body_start:]
     if fmt == "ascii":
         return _ply_ascii_vertices(body, elements, path)
@@ -101,16 +308,16 @@ def _ply_ascii_vertices(body: bytes, elements: list, path: Path) -> dict[str, np
     for name, count, props in elements:
         if name == "vertex":
             if any(dtype is None for _, dtype in props):
-                raise PointFileError(f"{path}: list properties in PLY vertices are not supported")
+                raise PointCloudError(f"{path}: list properties in PLY vertices are not supported")
             rows = lines[start:start + count]
             if len(rows) < count:
-                raise PointFileError(f"{path}: PLY declares {count} vertices, the file holds {len(rows)}")
+                raise PointCloudError(f"{path}: PLY declares {count} vertices, the file holds {len(rows)}")
             try:
                 table = np.loadtxt(io.StringIO("\n".join(rows)), dtype=np.float64, ndmin=2)
             except ValueError:
-                raise PointFileError(f"{path}: PLY vertex lines are not numbers") from None
+                raise PointCloudError(f"{path}: PLY vertex lines are not numbers") from None
             if count and table.shape[1] != len(props):
-                raise PointFileError(f"{path}: PLY vertex lines have {table.shape[1]} values, "
+                raise PointCloudError(f"{path}: PLY vertex lines have {table.shape[1]} values, "
                                      f"the header declares {len(props)}")
             table = table.reshape(count, len(props))
             return {pname: table[:, k].astype(dtype) for k, (pname, dtype) in enumerate(props)}
@@ -122,31 +329,76 @@ def _ply_binary_vertices(body: bytes, elements: list, order: str, path: Path) ->
     offset = 0
     for name, count, props in elements:
         if any(dtype is None for _, dtype in props):
-            raise PointFileError(f"{path}: list properties in a binary PLY {name} element before or in "
+            raise PointCloudError(f"{path}: list properties in a binary PLY {name} element before or in "
                                  "the vertices are not supported")
         dtype = np.dtype([(pname, order + code) for pname, code in props])
         if name == "vertex":
             if len(body) < offset + count * dtype.itemsize:
-                raise PointFileError(f"{path}: binary PLY is truncated (declares {count} vertices)")
+                raise PointCloudError(f"{path}: binary PLY is truncated (declares {count} vertices)")
             table = np.frombuffer(body, dtype=dtype, count=count, offset=offset)
             return {pname: table[pname].astype(table[pname].dtype.newbyteorder("=")) for pname, _ in props}
         offset += count * dtype.itemsize
     raise AssertionError("unreachable: vertex element checked by the caller")
 
 
+def _write_ply(cloud: PointCloud, fmt: CloudFormat, f) -> None:
+    point_code = np.dtype(fmt.point_dtype).str[1:] if fmt.point_dtype in ("float32", "float64") else "f4"
+    columns: list[tuple[str, np.ndarray]] = [(a, cloud.points[:, i].astype(point_code)) for i, a in enumerate("xyz")]
+    if cloud.normals is not None:
+        columns += [(a, cloud.normals[:, i].astype("f4")) for i, a in enumerate(NORMAL_NAMES)]
+    if cloud.colors is not None:
+        names = next((c for c in COLOR_NAMES if c[0] in fmt.columns), COLOR_NAMES[0])
+        columns += [(a, cloud.colors[:, i]) for i, a in enumerate(names)]
+    for name, values in cloud.properties.items():
+        if values.ndim != 1:
+            warnings.warn(f"property {name!r} is not one value per point; not written to PLY", stacklevel=3)
+            continue
+        columns.append((name, _ply_storable(values)))
+    order = list(fmt.columns) + [n for n, _ in columns if n not in fmt.columns]
+    rank = {n: i for i, n in enumerate(order)}
+    columns.sort(key=lambda c: rank[c[0]])
+    encoding = fmt.encoding if fmt.encoding in ("ascii", "binary_little_endian", "binary_big_endian") else "binary_little_endian"
+    header = ["ply", f"format {encoding} 1.0", "comment written by structedit-toolkit", f"element vertex {len(cloud)}"]
+    header += [f"property {NUMPY_TO_PLY[v.dtype.str[1:]]} {n}" for n, v in columns]
+    f.write(("\n".join(header) + "\nend_header\n").encode("ascii"))
+    if encoding == "ascii":
+        formats = ["%.9g" if v.dtype.kind == "f" else "%d" for _, v in columns]
+        np.savetxt(f, np.stack([v.astype(np.float64) for _, v in columns], axis=1), fmt=formats)
+    else:
+        bo = "<" if encoding == "binary_little_endian" else ">"
+        dtype = np.dtype([(n, bo + v.dtype.str[1:]) for n, v in columns])
+        table = np.empty(len(cloud), dtype=dtype)
+        for n, v in columns:
+            table[n] = v
+        f.write(table.tobytes())
+
+
+def _ply_storable(values: np.ndarray) -> np.ndarray:
+    """The same values in a dtype PLY can store (64-bit integers become 32-bit, bools uchar)."""
+    if values.dtype == bool:
+        return values.astype("u1")
+    if values.dtype.kind in "iu" and values.dtype.itemsize == 8:
+        return values.astype("i4" if values.dtype.kind == "i" else "u4")
+    if values.dtype.str[1:] not in NUMPY_TO_PLY:
+        return values.astype("f8")
+    return values
+
+
+# ---------------------------------------------------------------------------------------- text
+
 def read_text_table(data: bytes) -> tuple[np.ndarray, bool]:
     """The numbers of an XYZ/PTS/TXT file -> ((N, k) float64 rows, whether line 1 was a point count).
 
     Blank lines and comments (``#``, ``//``) are skipped and commas count as spaces; every row must
     hold the same number k >= 3 of values. A PTS file may start with a line holding the point count.
-    Raises ``PointFileError`` (without the file name; callers add it).
+    Raises ``PointCloudError`` (without the file name; callers add it).
     """
     lines = [ln.replace(",", " ") for ln in data.decode("utf-8", errors="replace").splitlines()
              if ln.strip() and not ln.lstrip().startswith(("#", "//"))]
     count_line = len(lines) > 1 and len(lines[0].split()) == 1 and len(lines[1].split()) > 1
     if count_line:
         if not lines[0].strip().isdigit():
-            raise PointFileError(f"cannot read the first line {lines[0].strip()!r} as a point count")
+            raise PointCloudError(f"cannot read the first line {lines[0].strip()!r} as a point count")
         lines = lines[1:]
     if not lines:
         return np.zeros((0, 3)), count_line
@@ -154,13 +406,13 @@ def read_text_table(data: bytes) -> tuple[np.ndarray, bool]:
     counts = [len(ln.split()) for ln in lines]
     if k < 3 or any(c != k for c in counts):
         row = next((i for i, c in enumerate(counts) if c != k or c < 3), 0)
-        raise PointFileError(f"row {row + 1}: every row needs the same number (at least 3 numbers) of values, "
+        raise PointCloudError(f"row {row + 1}: every row needs the same number (at least 3 numbers) of values, "
                              f"row 1 holds {k} and row {row + 1} holds {counts[row]}")
     try:
         values = np.array(" ".join(lines).split(), dtype=np.float64)
     except ValueError:
         row = next(i for i, ln in enumerate(lines) if not _all_numbers(ln))
-        raise PointFileError(f"row {row + 1}: not a number in {lines[row].strip()[:60]!r}") from None
+        raise PointCloudError(f"row {row + 1}: not a number in {lines[row].strip()[:60]!r}") from None
     return values.reshape(len(lines), k), count_line
 
 
@@ -172,76 +424,239 @@ def _all_numbers(line: str) -> bool:
     return True
 
 
+def _read_text(data: bytes, kind: str) -> PointCloud:
+    values, count_line = read_text_table(data)
+    names, scale = _guess_columns(values)
+    columns = {n: values[:, i] for i, n in enumerate(names)}
+    fmt = CloudFormat(kind=kind, columns=tuple(names), point_dtype="float64", color_scale=scale, count_line=count_line)
+    return _cloud_from_columns(columns, fmt)
+
+
+def _guess_columns(values: np.ndarray) -> tuple[list[str], int]:
+    """Column names of an (N, k) table (see the module docstring) and the colour scale."""
+    k = values.shape[1]
+    names = ["x", "y", "z"] + [f"column_{i}" for i in range(3, k)]
+
+    def color_scale(block):
+        if block.size and ((block >= 0) & (block <= 255) & (block == np.round(block))).all() and block.max() > 1:
+            return 255
+        if block.size and ((block >= 0) & (block <= 1)).all():
+            return 1
+        return 0
+
+    unit = lambda block: bool(np.allclose(np.linalg.norm(block, axis=1), 1, atol=1e-3))
+    scale = 255
+    if k == 4:
+        names[3] = "intensity"
+    elif k == 6 and unit(values[:, 3:6]):
+        names[3:6] = NORMAL_NAMES
+    elif k == 6 and color_scale(values[:, 3:6]):
+        names[3:6], scale = COLOR_NAMES[0], color_scale(values[:, 3:6])
+    elif k == 7 and color_scale(values[:, 4:7]):
+        names[3], names[4:7], scale = "intensity", COLOR_NAMES[0], color_scale(values[:, 4:7])
+    elif k == 9 and unit(values[:, 3:6]) and color_scale(values[:, 6:9]):
+        names[3:9], scale = NORMAL_NAMES + COLOR_NAMES[0], color_scale(values[:, 6:9])
+    return names, scale
+
+
+def _default_columns(cloud: PointCloud, colors: bool) -> list[str]:
+    """x, y, z, then the normals and (when ``colors``) the colours the cloud has."""
+    names = ["x", "y", "z"] + (list(NORMAL_NAMES) if cloud.normals is not None else [])
+    return names + (list(COLOR_NAMES[0]) if colors and cloud.colors is not None else [])
+
+
+def _write_text(cloud: PointCloud, fmt: CloudFormat, f) -> None:
+    names = list(fmt.columns) or _default_columns(cloud, colors=True)
+    table = np.empty((len(cloud), len(names)))
+    formats = []
+    for i, n in enumerate(names):
+        table[:, i], is_int = _column(cloud, n, fmt.color_scale)
+        formats.append("%d" if is_int else "%.9g")
+    if fmt.count_line:
+        f.write(f"{len(cloud)}\n".encode())
+    np.savetxt(f, table, fmt=formats, delimiter=" ")
+
+
+def _column(cloud: PointCloud, name: str, color_scale: int) -> tuple[np.ndarray, bool]:
+    """The values of one named column of ``cloud`` (zeros where the cloud lacks it), and whether
+    they are integers."""
+    n = len(cloud)
+    if name in "xyz" and len(name) == 1:
+        return cloud.points[:, "xyz".index(name)], False
+    if name in NORMAL_NAMES:
+        return (np.zeros(n) if cloud.normals is None else cloud.normals[:, NORMAL_NAMES.index(name)]), False
+    for names in COLOR_NAMES:
+        if name in names:
+            c = np.zeros(n) if cloud.colors is None else cloud.colors[:, names.index(name)].astype(np.float64)
+            return (c, True) if color_scale == 255 else (c / 255.0, False)
+    v = cloud.properties.get(name)
+    if v is None:
+        return np.zeros(n), True
+    return v.astype(np.float64), v.dtype.kind in "iub"
+
+
+# ---------------------------------------------------------------------------------------- NPY / NPZ
+
 def load_numpy(data: bytes, what: str = "NPY"):
     """An array (``.npy``) or an archive (``.npz``) from a file's bytes, never unpickling; a
-    ``PointFileError`` (without the file name) for anything unreadable."""
+    ``PointCloudError`` (without the file name) for anything unreadable."""
     try:
         return np.load(io.BytesIO(data), allow_pickle=False)
     except (ValueError, EOFError, OSError) as e:
         reason = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise PointFileError(f"corrupt {what} file: not a readable numpy file ({reason})") from None
+        raise PointCloudError(f"corrupt {what} file: not a readable numpy file ({reason})") from None
 
 
-def _read_text(data: bytes) -> np.ndarray:
-    return read_text_table(data)[0][:, :3]
+
+def _read_npy(data: bytes, kind: str) -> PointCloud:
+    a = load_numpy(data, "NPY")
+    if not isinstance(a, np.ndarray) or a.ndim != 2 or a.shape[1] < 3 or not np.issubdtype(a.dtype, np.number):
+        raise PointCloudError(f"expected an (N, 3) (or (N, k >= 3)) numeric array, got shape {getattr(a, 'shape', '?')}")
+    names, scale = _guess_columns(a.astype(np.float64))
+    columns = {n: a[:, i] for i, n in enumerate(names)}
+    return _cloud_from_columns(columns, CloudFormat(kind="npy", columns=tuple(names), point_dtype=a.dtype.name,
+                                                    color_scale=scale))
 
 
-def _read_npy(data: bytes) -> np.ndarray:
-    return _as_points(load_numpy(data, "NPY"))
+def _write_npy(cloud: PointCloud, fmt: CloudFormat, f) -> None:
+    names = list(fmt.columns) or _default_columns(cloud, colors=False)
+    table = np.stack([_column(cloud, n, fmt.color_scale)[0] for n in names], axis=1)
+    np.save(f, table.astype(fmt.point_dtype if fmt.point_dtype in ("float32", "float64") else "float32"))
 
 
-def _read_npz(data: bytes) -> np.ndarray:
-    archive = load_numpy(data, "NPZ")
-    if not hasattr(archive, "files"):
-        raise PointFileError("not an NPZ archive")
-    keys = list(archive.files)
-    if not keys:
-        raise PointFileError("the npz archive is empty")
-    key = next((k for k in NPZ_KEYS if k in keys), keys[0] if len(keys) == 1 else None)
+POINT_KEYS = ("points", "xyz", "pts", "pos", "positions", "vertices", "coords")
+COLOR_KEYS = ("colors", "rgb", "colours")
+
+
+def _read_npz(data: bytes, kind: str) -> PointCloud:
+    z = load_numpy(data, "NPZ")
+    if not hasattr(z, "files"):
+        raise PointCloudError("not an NPZ archive")
+    try:
+        arrays = {k: z[k] for k in z.files}
+    except (ValueError, OSError, EOFError) as e:
+        raise PointCloudError(f"corrupt NPZ archive ({e})") from None
+    key = next((k for k in POINT_KEYS if k in arrays), next(iter(arrays)) if len(arrays) == 1 else None)
     if key is None:
-        raise PointFileError(f"npz holds {', '.join(keys)}; name the points array one of {', '.join(NPZ_KEYS)}")
-    return _as_points(archive[key])
-
-
-def _as_points(array: np.ndarray) -> np.ndarray:
-    if not isinstance(array, np.ndarray) or array.dtype.kind not in "fiu":
-        raise PointFileError("the array is not numeric")
-    if array.ndim != 2 or array.shape[1] < 3:
-        raise PointFileError(f"expected an (N, 3) array, got shape {tuple(array.shape)}")
-    return array[:, :3]
-
-
-def _checked(points: np.ndarray, path: Path) -> np.ndarray:
-    if len(points) == 0:
-        raise PointFileError(f"{path}: the file holds no points")
-    bad = ~np.isfinite(points).all(axis=1)
-    if bad.any():
-        raise PointFileError(f"{path}: {int(bad.sum())} points have NaN or infinite coordinates "
-                             f"(first at row {int(np.flatnonzero(bad)[0])})")
-    return points
-
-
-def write_labelled_ply(path: str | os.PathLike, points: np.ndarray, semantic: np.ndarray,
-                       instance: np.ndarray, part: np.ndarray) -> None:
-    """Write a binary little-endian PLY with float x, y, z and int semantic, instance, part per point.
-
-    points: (N, 3); semantic, instance, part: (N,) ints (-1 where a point has none). Atomic.
-    """
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    columns = {"semantic": semantic, "instance": instance, "part": part}
+        raise PointCloudError(f"NPZ has no points: name the points array one of {', '.join(POINT_KEYS)} "
+                              f"(it holds {', '.join(sorted(arrays)) or 'nothing'})")
+    points = arrays.pop(key)
+    if points.ndim != 2 or points.shape[1] != 3 or not np.issubdtype(points.dtype, np.number):
+        raise PointCloudError(f"NPZ {key!r}: expected an (N, 3) numeric array, got shape {points.shape}")
     n = len(points)
-    for name, values in columns.items():
-        if np.shape(values) != (n,):
-            raise ValueError(f"{name} must have shape ({n},), got {np.shape(values)}")
-    table = np.empty(n, dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"),
-                               ("semantic", "<i4"), ("instance", "<i4"), ("part", "<i4")])
-    for k, axis in enumerate("xyz"):
-        table[axis] = points[:, k]
-    for name, values in columns.items():
-        table[name] = np.asarray(values, dtype=np.int64)
-    header = ("ply\nformat binary_little_endian 1.0\ncomment structedit segment\n"
-              f"element vertex {n}\n"
-              "property float x\nproperty float y\nproperty float z\n"
-              "property int semantic\nproperty int instance\nproperty int part\nend_header\n")
+    normals = arrays.pop("normals", None)
+    ckey = next((k for k in COLOR_KEYS if k in arrays), "colors")
+    colors = arrays.pop(ckey, None)
+    scale = 255
+    if colors is not None and colors.dtype.kind == "f":
+        scale = 1
+    per_point = {k: v for k, v in arrays.items() if v.ndim >= 1 and len(v) == n}
+    other = {k: v for k, v in arrays.items() if k not in per_point}
+    fmt = CloudFormat(kind="npz", point_dtype=points.dtype.name, points_key=key, colors_key=ckey,
+                      color_scale=scale, other_arrays=other)
+    try:
+        return PointCloud(points, normals, None if colors is None else _to_uint8_colors(colors), per_point, fmt)
+    except PointCloudError as e:
+        raise PointCloudError(f"NPZ: {e}") from None
+
+
+def _write_npz(cloud: PointCloud, fmt: CloudFormat, f) -> None:
+    dtype = fmt.point_dtype if fmt.point_dtype in ("float32", "float64") else "float32"
+    arrays = dict(fmt.other_arrays)
+    arrays[fmt.points_key] = cloud.points.astype(dtype)
+    if cloud.normals is not None:
+        arrays["normals"] = cloud.normals.astype(dtype)
+    if cloud.colors is not None:
+        arrays[fmt.colors_key] = cloud.colors if fmt.color_scale == 255 else (cloud.colors / 255.0).astype(np.float32)
+    arrays.update(cloud.properties)
+    np.savez(f, **arrays)
+
+
+# ---------------------------------------------------------------------------------------- meshes
+
+def _read_mesh(path: Path, n_points: int, seed: int) -> PointCloud:
+    """``n_points`` area-weighted samples of a mesh's surface (seeded), with face normals and the
+    mesh's colours where it has them; the vertices alone for a mesh without faces."""
+    import trimesh
+
+    try:  # trimesh raises many kinds of exception for a corrupt file; each is an input error here
+        loaded = trimesh.load(str(path), process=False)
+    except Exception as e:
+        reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise PointCloudError(f"{path}: cannot read the mesh ({reason})") from None
+    parts = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]  # a scene's meshes, transformed
+    meshes = [m for m in parts if isinstance(m, trimesh.Trimesh) and len(m.faces)]
+    fmt = CloudFormat(kind="ply", mesh_points=n_points)
+    if not meshes:
+        vertices = [np.asarray(m.vertices) for m in parts if len(getattr(m, "vertices", ()))]
+        if not vertices:
+            raise PointCloudError(f"{path}: the mesh has neither faces nor vertices")
+        return PointCloud(np.concatenate(vertices), format=replace(fmt, mesh_points=0))
+    mesh = meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
+    vertices = np.asarray(mesh.vertices)
+    if not np.isfinite(vertices).all():
+        raise PointCloudError(f"{path}: the mesh has NaN or infinite vertex coordinates")
+    if not mesh.area > 0:
+        raise PointCloudError(f"{path}: the mesh's faces have no area to sample")
+    points, face = trimesh.sample.sample_surface(mesh, n_points, seed=seed)
+    visual = mesh.visual
+    if visual.kind == "texture":
+        visual = visual.to_color()
+    colors = np.asarray(visual.face_colors)[face, :3] if visual.kind in ("vertex", "face") else None
+    return PointCloud(points, np.asarray(mesh.face_normals)[face], colors, format=fmt)
+
+
+# ---------------------------------------------------------------------------------------- PCD
+
+def _open3d():
+    try:
+        import open3d
+    except ImportError:
+        raise PointCloudError(f"PCD files need the optional open3d package: {OPEN3D_HINT}") from None
+    return open3d
+
+
+def _read_pcd(path: Path) -> PointCloud:
+    o3d = _open3d()
+    pc = o3d.io.read_point_cloud(str(path), format="pcd")
+    points = np.asarray(pc.points)
+    if len(points) == 0 and path.stat().st_size > 0:
+        raise PointCloudError(f"{path}: corrupt or empty PCD file")
+    normals = np.asarray(pc.normals) if pc.has_normals() else None
+    colors = np.asarray(pc.colors) if pc.has_colors() else None
+    return PointCloud(points, normals, None if colors is None else _to_uint8_colors(colors),
+                      format=CloudFormat(kind="pcd", point_dtype="float64"))
+
+
+def _write_pcd(cloud: PointCloud, path: Path) -> None:
+    o3d = _open3d()
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud.points))
+    if cloud.normals is not None:
+        pc.normals = o3d.utility.Vector3dVector(cloud.normals)
+    if cloud.colors is not None:
+        pc.colors = o3d.utility.Vector3dVector(cloud.colors / 255.0)
     with atomic_path(path) as tmp:
-        tmp.write_bytes(header.encode("ascii") + table.tobytes())
+        if not o3d.io.write_point_cloud(str(tmp), pc):
+            raise OSError(f"{path}: open3d could not write the PCD file")
+
+
+# ---------------------------------------------------------------------------------------- shared
+
+def _to_uint8_colors(c: np.ndarray) -> np.ndarray:
+    """Colours as uint8: floats in [0, 1] are scaled by 255, anything else clipped to 0..255."""
+    c = np.asarray(c)
+    if c.dtype.kind == "f" and c.size and np.nanmax(c) <= 1.0:
+        c = c * 255.0
+    return np.clip(np.round(np.nan_to_num(c.astype(np.float64))), 0, 255).astype(np.uint8)
+
+
+def _cloud_from_columns(columns: dict[str, np.ndarray], fmt: CloudFormat) -> PointCloud:
+    """Split named columns into points, normals, colours and the other properties."""
+    points = np.stack([columns.pop(a) for a in "xyz"], axis=1)
+    normals = np.stack([columns.pop(a) for a in NORMAL_NAMES], axis=1) if set(NORMAL_NAMES) <= set(columns) else None
+    colors = None
+    for names in COLOR_NAMES:
+        if set(names) <= set(columns):
+            colors = _to_uint8_colors(np.stack([columns.pop(a) for a in names], axis=1))
+            break
+    return PointCloud(points, normals, colors, columns, fmt)

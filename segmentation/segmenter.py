@@ -47,7 +47,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -55,12 +55,15 @@ import torch
 from scipy.spatial import cKDTree
 
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
+from structedit.quaternion import matrix_to_quat, quat_mul, quat_to_matrix
 from structedit.shape import Shape
 from structedit.taxonomy import Taxonomy, load_taxonomy
 
 from .clouds import leaf_classes, normalize_points
 from .hierarchy import shape_from_instances
 from .network import PartSegNet, SegmenterConfig
+from .orientation import footprint_yaw, yaw_matrix
+from structedit.errors import InputError
 
 DEFAULT_WEIGHTS = "segmenter"
 PASSES = 4  # network passes over different subsamples; their semantics are averaged
@@ -77,6 +80,10 @@ PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates t
 }
 GAP_RATIO = 1.5  # ... and wider than this many times the thickest piece it leaves
 SPLIT_SHARE = 0.05  # a mask's points of another predicted class than its label, above this share, split off
+YAW_STEPS = 4  # candidate yaws of the search: the footprint's axes turned by k quarter turns
+YAW_SEARCH_SIZES = (2048, (512, 128), (16, 16))  # points, centres, neighbours of the search's passes: the
+# training sizes; on 60 validation clouds (train-split shapes, any yaw) they found the front of 95% of the chairs
+# at a third of the cost of the full sizes (1,024 points: 100%, but sofas 85% against 100%)
 
 
 @dataclass
@@ -89,7 +96,11 @@ class SegmentationResult:
     order) averaged over the passes; with the "other" class's share the rows sum to 1;
     instance: (N,) index into ``shape.leaves()`` of each point's leaf, -1 for the points of no part
     (the network's "other", stray points: outliers; they still have a ``point_part``);
-    confidence: (L,) the network's confidence of each leaf in ``shape.leaves()`` order."""
+    confidence: (L,) the network's confidence of each leaf in ``shape.leaves()`` order;
+    yaw: the turn about y (radians) that took the input into the frame the network saw
+    (``yaw_matrix(yaw) @ p``); the shape is mapped back, so it is in the input's frame all the same;
+    yaw_scores: (YAW_STEPS,) the search's score of each candidate yaw (empty without a search);
+    features: (G,) the network's global feature of the first pass (what ``recogniser`` compares)."""
 
     shape: Shape
     point_part: np.ndarray
@@ -97,6 +108,9 @@ class SegmentationResult:
     semantic_prob: np.ndarray
     instance: np.ndarray
     confidence: np.ndarray
+    yaw: float = 0.0
+    yaw_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    features: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def resolve_weights(name_or_path: str | os.PathLike | None) -> Path:
@@ -114,7 +128,7 @@ def load_weights(model: PartSegNet, checkpoint: str | os.PathLike | dict) -> Non
     try:
         model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["model"].items()})
     except RuntimeError:
-        raise ValueError(f"{'checkpoint' if read else checkpoint}: weights of other widths than this network's") from None
+        raise InputError(f"{'checkpoint' if read else checkpoint}: weights of other widths than this network's") from None
 
 
 def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, min_size: float) -> np.ndarray:
@@ -203,6 +217,7 @@ class PartSegmenter:
         if offsets.shape != (len(self.classes),) or not np.isfinite(offsets).all():
             raise ValueError(f"class_offsets must be {len(self.classes)} finite numbers, got shape {offsets.shape}")
         self.class_offsets = offsets  # (C,) added to the semantic log-probabilities (``segmentation.calibrate``)
+        self._search_net: PartSegNet | None = None  # the network at ``YAW_SEARCH_SIZES``, made when first used
 
     @classmethod
     def from_pretrained(cls, name_or_path: str | os.PathLike | None = None) -> "PartSegmenter":
@@ -226,21 +241,32 @@ class PartSegmenter:
         save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half,
                                               class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32)))
 
+    @property
+    def device(self) -> torch.device:
+        return next(self.model.parameters()).device
+
+    def to(self, device: torch.device | str) -> "PartSegmenter":
+        """Move the network to ``device`` (in place; returns self). Inputs and outputs stay numpy."""
+        self.model.to(device)
+        self._search_net = None
+        return self
+
     @torch.no_grad()
-    def predict(self, points: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def predict(self, points: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, ...]:
         """points: (N, 3) one normalised cloud; first: (P, n) indices of P subsamples of it, run as one
         batch -> for every point the semantic probabilities of each pass (P, N, C+1); for the first
-        subsample's points its semantic probabilities (n, C+1), mask probabilities (n, K+1) and
-        the mask confidences (K,). Each head runs only where its output is used."""
-        cloud = torch.as_tensor(points, dtype=torch.float32)
-        seen = cloud[torch.as_tensor(first)]  # (P, n, 3)
+        subsample's points its semantic probabilities (n, C+1), mask probabilities (n, K+1), the mask
+        confidences (K,) and the first pass's global feature (G,). Each head runs only where its
+        output is used."""
+        cloud = torch.as_tensor(points, dtype=torch.float32, device=self.device)
+        seen = cloud[torch.as_tensor(first, device=self.device)]  # (P, n, 3)
         xyz1, h1, g = self.model.encode(seen)
         feats = self.model.point_features(seen, xyz1, h1, cloud.expand(len(first), -1, -1))  # (P, N, F)
         point_sems = self.model.sem_head(feats).softmax(-1)  # (P, N, C+1)
-        sub = torch.as_tensor(first[0])
+        sub = torch.as_tensor(first[0], device=self.device)
         mask_prob = self.model.mask_head(feats[0, sub]).softmax(-1)  # (n, K+1)
         conf = torch.sigmoid(self.model.conf_head(g[:1]))[0]  # (K,)
-        return point_sems.numpy(), point_sems[0, sub].numpy(), mask_prob.numpy(), conf.numpy()
+        return tuple(t.cpu().numpy() for t in (point_sems, point_sems[0, sub], mask_prob, conf, g[0]))
 
     def semantic_probabilities(self, points: np.ndarray, seed: int = 0) -> np.ndarray:
         """points: (N, 3) -> (N, C) ``SegmentationResult.semantic_prob``, without the instances
@@ -250,28 +276,93 @@ class PartSegmenter:
         return point_sems.mean(axis=0)[:, 1:]
 
     @staticmethod
-    def _normalised(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        """Step 1 on checked points (N, 3) -> (normalised float32 (N, 3), centre (3,), scale)."""
+    def _checked(points: np.ndarray) -> np.ndarray:
+        """points as an (N, 3) float64 array, N >= 1, finite; ValueError otherwise."""
         points = np.asarray(points, dtype=np.float64)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
             raise ValueError(f"expected an (N, 3) array of points with N >= 1, got shape {points.shape}")
         if not np.isfinite(points).all():
             raise ValueError("points hold NaN or infinite coordinates")
-        return normalize_points(points)
+        return points
+
+    @classmethod
+    def _normalised(cls, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Step 1 on points (N, 3) -> (normalised float32 (N, 3), centre (3,), scale)."""
+        return normalize_points(cls._checked(points))
 
     def _subsamples(self, count: int, seed: int) -> np.ndarray:
         """Step 2: (passes, n) indices, seeded."""
         rng = np.random.default_rng(seed)
         return np.stack([self._subsample(count, rng) for _ in range(self.passes)])
 
-    def segment(self, points: np.ndarray, seed: int = 0) -> SegmentationResult:
-        """points: (N, 3), any count and scale, y up -> ``SegmentationResult``."""
+    @torch.no_grad()
+    def yaw_scores(self, points: np.ndarray, yaws: np.ndarray, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """points: (N, 3) y up; yaws: (Y,) candidate turns about y -> (Y,) the network's certainty
+        of each turned copy (the mean over the subsampled points of the largest semantic
+        probability; one pass each at ``YAW_SEARCH_SIZES``, all in one batch) and the subsample
+        (n,) it used."""
+        if self._search_net is None and self.config.n_points > YAW_SEARCH_SIZES[0]:
+            self._search_net = PartSegNet(self.config.resized(*YAW_SEARCH_SIZES)).to(self.device).eval()
+            self._search_net.load_state_dict(self.model.state_dict())
+        net = self._search_net or self.model  # a network no larger than the search's sizes runs as it is
+        n = net.config.n_points
+        first = np.random.default_rng(seed).permutation(len(points))[:n]
+        if len(first) < n:
+            first = self._subsample(len(points), np.random.default_rng(seed))
+        turned = np.stack([self._normalised(points[first] @ yaw_matrix(y).T)[0] for y in yaws])  # (Y, n, 3)
+        seen = torch.as_tensor(turned, device=self.device)
+        xyz1, h1, _ = net.encode(seen)
+        sems = net.sem_head(net.point_features(seen, xyz1, h1, seen)).softmax(-1)  # (Y, n, C+1)
+        return sems.max(-1).values.mean(-1).cpu().numpy(), first
+
+    def find_yaw(self, points: np.ndarray, seed: int = 0) -> tuple[float, np.ndarray]:
+        """The turn about y that takes an upright cloud (N, 3) into the network's frame: the
+        footprint's axes lined up with x and z (``footprint_yaw``), then the one of ``YAW_STEPS``
+        quarter turns of it that the network is most certain of (``yaw_scores``) -> (yaw, scores)."""
+        base = footprint_yaw(points)
+        yaws = base + np.arange(YAW_STEPS) * (2 * np.pi / YAW_STEPS)
+        scores, _ = self.yaw_scores(points, yaws, seed)
+        return float(np.angle(np.exp(1j * yaws[int(scores.argmax())]))), scores
+
+    @torch.no_grad()
+    def features(self, points: np.ndarray, seed: int = 0, yaw: float | None = None) -> np.ndarray:
+        """points (N, 3) -> (G,) ``SegmentationResult.features`` without the segmentation: the global
+        feature of the first pass, after the yaw search when ``yaw`` is None."""
+        points = self._checked(points)
+        if yaw is None:
+            yaw, _ = self.find_yaw(points, seed)
+        net_points, _, _ = normalize_points(points @ yaw_matrix(yaw).T)
+        first = self._subsamples(len(points), seed)[:1]
+        seen = torch.as_tensor(net_points, device=self.device)[torch.as_tensor(first, device=self.device)]
+        return self.model.encode(seen)[2][0].cpu().numpy()
+
+    def segment(self, points: np.ndarray, seed: int = 0, yaw: float | None = None) -> SegmentationResult:
+        """points: (N, 3), any count, scale and turn about y, y up -> ``SegmentationResult`` in
+        the input's frame. ``yaw`` None searches the turn (``find_yaw``); a number uses that one
+        (0: the cloud as given, facing as the training shapes)."""
+        points = self._checked(points)
+        scores = np.zeros(0)
+        if yaw is None:
+            yaw, scores = self.find_yaw(points, seed)
+        if yaw == 0:
+            return replace(self._segment_upright(points, seed), yaw_scores=scores)
+        turn = yaw_matrix(yaw)
+        result = self._segment_upright(points @ turn.T, seed)
+        q_back = matrix_to_quat(turn.T)
+        for _, part in result.shape.walk():
+            box = part.box.copy()
+            box[:3] = turn.T @ box[:3]
+            box[6:10] = quat_mul(q_back, box[6:10])
+            part.box = box
+        return replace(result, yaw=float(yaw), yaw_scores=scores)
+
+    def _segment_upright(self, points: np.ndarray, seed: int) -> SegmentationResult:
+        """Steps 1-7 of the module docstring on checked points (N, 3) in the network's frame."""
         # 1-3. normalise, subsample, network on all passes in one batch
-        net_points, centre, scale = self._normalised(points)  # float32 for the network
-        points = np.asarray(points, dtype=np.float64)
+        net_points, centre, scale = normalize_points(points)  # float32 for the network
         norm = (points - centre) / scale  # float64 for the boxes
         subs = self._subsamples(len(points), seed)
-        point_sems, sem_prob, mask_prob, conf = self.predict(net_points, subs)
+        point_sems, sem_prob, mask_prob, conf, features = self.predict(net_points, subs)
         point_sem = point_sems.mean(axis=0)  # (N, C+1) the semantics of every point averaged over the passes
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
         sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])
@@ -312,7 +403,8 @@ class PartSegmenter:
         semantic_prob = point_sem[:, 1:]
         semantic = class_ids[self.calibrated_classes(semantic_prob)]
         return SegmentationResult(shape, point_part, semantic, semantic_prob,
-                                  np.where(instance >= 0, leaf_of_part[point_part], -1), confidence)
+                                  np.where(instance >= 0, leaf_of_part[point_part], -1), confidence,
+                                  features=features)
 
     def calibrated_classes(self, semantic_prob: np.ndarray) -> np.ndarray:
         """semantic_prob: (N, C) -> (N,) index into ``classes`` of the largest log-probability plus

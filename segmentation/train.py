@@ -40,6 +40,7 @@ from typing import Sequence
 import numpy as np
 
 from .clouds import CloudConfig, leaf_classes, make_cloud, normalize_points
+from structedit.errors import InputError
 
 WARMUP = 100
 
@@ -133,15 +134,15 @@ def main(argv: Sequence[str]) -> int:
     from .network import PartSegNet, SegmenterConfig
 
     if args.steps < 1 or args.batch < 1 or args.points < 16 or args.local_k < 0:
-        raise ValueError("--steps and --batch must be positive, --points at least 16 and --local-k not negative")
+        raise InputError("--steps and --batch must be positive, --points at least 16 and --local-k not negative")
     if not 0 <= args.part_balance <= 1:
-        raise ValueError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
+        raise InputError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     dataset = SynthDataset(args.data, "train")
     entries = dataset.entries()
     if not entries:
-        raise ValueError(f"{args.data}: the train split is empty")
+        raise InputError(f"{args.data}: the train split is empty")
     n_classes = len(leaf_classes(dataset.taxonomy))
     config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, local_k=args.local_k)
     config = config.resized(args.points, args.centres, args.k)
@@ -155,7 +156,7 @@ def main(argv: Sequence[str]) -> int:
     if args.resume and (out / "last.pt").is_file():
         state = torch.load(out / "last.pt", map_location="cpu", weights_only=True)
         if SegmenterConfig.from_dict(state["config"]) != config:
-            raise ValueError(f"{out / 'last.pt'}: made with another network configuration")
+            raise InputError(f"{out / 'last.pt'}: made with another network configuration")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
         start, spent = int(state["step"]), float(state.get("seconds", 0.0))

@@ -27,6 +27,7 @@ from typing import Protocol, Sequence
 from .partnet_io import guess_taxonomy, load_shape, part_from_dict
 from .shape import Shape
 from .taxonomy import Taxonomy, load_taxonomy
+from .errors import InputError
 
 SPLITS = ("train", "test", "all")
 FILTERED_SUFFIX = "_no_other_less_than_10_parts"  # StructureNet's lists of shapes within the limits
@@ -61,10 +62,10 @@ class _CachedShapes:
     def _kind(self, kind: str | None) -> str:
         if kind is None:
             if len(self.kinds) != 1:
-                raise ValueError(f"the dataset holds several kinds ({', '.join(self.kinds)}); name one")
+                raise InputError(f"the dataset holds several kinds ({', '.join(self.kinds)}); name one")
             return self.kinds[0]
         if kind not in self.kinds:
-            raise ValueError(f"kind {kind!r} is not in this dataset (kinds: {', '.join(self.kinds)})")
+            raise InputError(f"kind {kind!r} is not in this dataset (kinds: {', '.join(self.kinds)})")
         return kind
 
     def path(self, kind: str, id: str) -> Path:
@@ -108,16 +109,16 @@ class SynthDataset(_CachedShapes):
         try:
             self.index = json.loads(index_path.read_text())
         except json.JSONDecodeError as e:
-            raise ValueError(f"{index_path}: malformed JSON at line {e.lineno}") from None
+            raise InputError(f"{index_path}: malformed JSON at line {e.lineno}") from None
         if self.index.get("format") != INDEX_FORMAT:
-            raise ValueError(f"{index_path}: not a {INDEX_FORMAT} index")
+            raise InputError(f"{index_path}: not a {INDEX_FORMAT} index")
         if split not in SPLITS:
-            raise ValueError(f"unknown split {split!r}: use one of {', '.join(SPLITS)}")
+            raise InputError(f"unknown split {split!r}: use one of {', '.join(SPLITS)}")
         written = tuple(self.index["kinds"])
         kinds = written if kinds is None else tuple(kinds)
         missing = [k for k in kinds if k not in written]
         if missing:
-            raise ValueError(f"{self.root}: holds no {', '.join(missing)} (kinds: {', '.join(written)})")
+            raise InputError(f"{self.root}: holds no {', '.join(missing)} (kinds: {', '.join(written)})")
         self.split = split
         self.kinds = kinds
         self.taxonomy = load_taxonomy("synthetic")
@@ -164,14 +165,14 @@ class SynthDataset(_CachedShapes):
         """(A, B, C, D) ids of a column ("chair", "sofa", "stool", "chair->sofa", "chair->stool"):
         A, B of ``column_kinds(column)[0]``, C, D of ``[1]``; all from the test sources."""
         if column not in self.index["transfer"]:
-            raise ValueError(f"{self.root}: no transfer tuples for column {column!r} "
+            raise InputError(f"{self.root}: no transfer tuples for column {column!r} "
                              f"(columns: {', '.join(self.index['transfer'])})")
         rows = []
         path = self.root / self.index["transfer"][column]
         for n, line in enumerate(path.read_text().splitlines(), 1):
             t = line.split()
             if len(t) != 4:
-                raise ValueError(f"{path}:{n}: expected 4 ids 'A B C D'")
+                raise InputError(f"{path}:{n}: expected 4 ids 'A B C D'")
             rows.append(tuple(t))
         return rows
 
@@ -207,11 +208,11 @@ class StructureNetDataset(_CachedShapes):
         else:
             folders = {p.name[: -len("_hier")]: p for p in sorted(self.root.glob("*_hier")) if p.is_dir()}
         if not folders:
-            raise ValueError(f"{self.root}: no <category>_hier folder (StructureNet format)")
+            raise InputError(f"{self.root}: no <category>_hier folder (StructureNet format)")
         if categories is not None:
             missing = [c for c in categories if c not in folders]
             if missing:
-                raise ValueError(f"{self.root}: no {missing[0]}_hier folder (found: {', '.join(folders)})")
+                raise InputError(f"{self.root}: no {missing[0]}_hier folder (found: {', '.join(folders)})")
             folders = {c: folders[c] for c in categories}
         self.split = split
         self.kinds = tuple(folders)
@@ -252,7 +253,7 @@ class StructureNetDataset(_CachedShapes):
             return load_taxonomy(names.pop())
         first = next(((c, i) for c, i in self.entries()), None)
         if first is None:
-            raise ValueError(f"{self.root}: the split is empty, cannot guess the taxonomy; pass one")
+            raise InputError(f"{self.root}: the split is empty, cannot guess the taxonomy; pass one")
         data = json.loads(self.path(*first).read_text())
         return guess_taxonomy(part_from_dict(data, keep_edges=False))
 

@@ -50,6 +50,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
+from .errors import InputError
 
 TASKS = ("recon", "generate", "transfer", "segment", "image")
 DELEGATED = {"segment": "segmentation.evaluate", "image": "imaging.evaluate"}
@@ -202,14 +203,14 @@ def neighborhood_radius(test: EvalSet, per_kind: int, progress: bool, pool: Dist
             refs += nbs
             outs += [test.data.load(kind, s)] * len(nbs)
     if not refs:
-        raise ValueError("no test sources to compute r_N from")
+        raise InputError("no test sources to compute r_N from")
     with tqdm(total=1, desc=f"r_N ({len(refs)} pairs)", disable=not progress) as bar:
         # quality normalises by the generated (here: source) nodes: unmatched / |source|
         geo, st, st_q = pool.distances(refs, outs)
         bar.update(1)
     r = Radius(float(geo.mean()), float(st.mean()), float(st_q.mean()))
     if min(r.geo, r.st, r.st_q) <= 0:
-        raise ValueError(f"degenerate neighbourhoods ({r.text()}): the test sources equal their neighbours")
+        raise InputError(f"degenerate neighbourhoods ({r.text()}): the test sources equal their neighbours")
     return r
 
 
@@ -233,7 +234,7 @@ def load_models(names: Sequence[str]) -> Methods:
     for name in names:
         kind = load_checkpoint(name).get("model_class")
         if kind not in modules:
-            raise ValueError(f"{name}: not a StructEdit or StructureNet checkpoint")
+            raise InputError(f"{name}: not a StructEdit or StructureNet checkpoint")
         model_cls = getattr(importlib.import_module(modules[kind]), kind)
         found[kind].append((Path(str(name)).stem, model_cls.from_pretrained(name)))
 
@@ -263,7 +264,7 @@ def default_models(task: str) -> list[str]:
             names.append(candidate)
             break
         else:
-            raise ValueError(f"no bundled weights {name}; pass --model")
+            raise InputError(f"no bundled weights {name}; pass --model")
     return names
 
 
@@ -388,7 +389,7 @@ def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: in
     columns = [c for c in TRANSFER_COLUMNS
                if c in data.index["transfer"] and all(k in test.kinds for k in data.column_kinds(c))]
     if not columns:
-        raise ValueError("the data has no edit-transfer tuples for the kinds evaluated")
+        raise InputError("the data has no edit-transfer tuples for the kinds evaluated")
     results: Results = {}
     for column in tqdm(columns, desc="transfer", disable=not progress):
         ab_kind, cd_kind = data.column_kinds(column)
@@ -407,7 +408,7 @@ def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: in
             geo, st, _ = pool.distances(d, shapes)
             results.setdefault(name, {})[column] = {"geo": geo.mean() / radius.geo, "st": st.mean() / radius.st}
     if not results:
-        raise ValueError("the data has no edit-transfer tuples")
+        raise InputError("the data has no edit-transfer tuples")
     return with_average(_floats(results))
 
 
@@ -506,7 +507,7 @@ def main(argv: Sequence[str]) -> int:
     for name in ("limit", "neighbors", "samples", "radius_sources", "batch_size", "workers"):
         value = getattr(args, name)
         if value is not None and value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be at least 1")
+            raise InputError(f"--{name.replace('_', '-')} must be at least 1")
     if args.threads:
         import torch
 

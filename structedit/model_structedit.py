@@ -59,6 +59,7 @@ from .pretrained import ConfigDict, PretrainedMixin
 from .quaternion import quat_canonical
 from .shape import MAX_CHILDREN, Part, Shape
 from .taxonomy import load_taxonomy
+from .errors import InputError
 
 ADD = 2  # the encoder's third component type (KEEP = 0, DELETE = 1 come from structedit.delta)
 NUM_TYPES = 3
@@ -395,7 +396,7 @@ class StructEdit(PretrainedMixin, nn.Module):
     def generate_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source`` decoded from codes z ~ N(0, I) (reproducible for a seed)."""
         if n < 1:
-            raise ValueError(f"the number of edits must be at least 1, got {n}")
+            raise InputError(f"the number of edits must be at least 1, got {n}")
         g = torch.Generator().manual_seed(seed)
         z = torch.randn(n, self.config.feature_size, generator=g).to(self.device)
         return self.decode_delta([source] * n, z)

@@ -29,6 +29,7 @@ import numpy as np
 from .atomic import atomic_path
 from .distances import GEO_POINTS, _sampled, struct_distance
 from .shape import Shape
+from .errors import InputError
 
 METRICS = ("geo", "struct")
 
@@ -59,9 +60,9 @@ class Neighborhoods:
                 nb = cls(z["indices"].astype(np.int64), z["distances"].astype(np.float64),
                          float(z["radius"]), str(z["metric"]), int(z["k"]))
         except (KeyError, ValueError) as e:
-            raise ValueError(f"{path}: not a neighbourhood file ({e})") from None
+            raise InputError(f"{path}: not a neighbourhood file ({e})") from None
         if nb.indices.shape != nb.distances.shape or nb.indices.shape[1:] != (nb.k,) or nb.metric not in METRICS:
-            raise ValueError(f"{path}: inconsistent neighbourhood file")
+            raise InputError(f"{path}: inconsistent neighbourhood file")
         return nb
 
 
@@ -71,12 +72,12 @@ def knn_neighborhoods(shapes: Sequence[Shape], k: int, metric: str = "geo", batc
     """The k nearest other shapes of every shape in ``shapes`` (see the module docstring)."""
     n = len(shapes)
     if metric not in METRICS:
-        raise ValueError(f"unknown metric {metric!r}: use 'geo' or 'struct'")
+        raise InputError(f"unknown metric {metric!r}: use 'geo' or 'struct'")
     if not 1 <= k < n:
-        raise ValueError(f"k must be in 1..{n - 1} for {n} shapes, got {k}")
+        raise InputError(f"k must be in 1..{n - 1} for {n} shapes, got {k}")
     if metric == "geo":
         if backend not in ("kdtree", "torch"):
-            raise ValueError(f"unknown backend {backend!r}: use 'kdtree' or 'torch'")
+            raise InputError(f"unknown backend {backend!r}: use 'kdtree' or 'torch'")
         indices, distances = _geo_knn(shapes, k, batch_size, progress, n_points, seed, backend, device)
     else:
         indices, distances = _struct_knn(shapes, k, progress, workers)

@@ -24,6 +24,7 @@ from torch.utils.data import Dataset, Sampler
 
 from .delta import ShapeDelta, compute_delta
 from .shape import Shape
+from .errors import InputError
 
 
 def epoch_order(seed: int, epoch: int, count: int) -> np.ndarray:
@@ -36,7 +37,7 @@ class _EpochPermutation:
 
     def __init__(self, seed: int, count: int):
         if count == 0:
-            raise ValueError("no training shapes")
+            raise InputError("no training shapes")
         self.seed, self.count = seed, count
         self._epoch, self._order = -1, np.empty(0, dtype=np.int64)
 
@@ -115,7 +116,7 @@ class SyntheticBlockPairs(Dataset):
             for shape_id in data.ids(kind):
                 groups.setdefault(data.source(shape_id), []).append(shape_id)
             if not groups:
-                raise ValueError(f"no {kind} shapes in the training split")
+                raise InputError(f"no {kind} shapes in the training split")
             self.blocks[kind] = [groups[s] for s in sorted(groups)]
 
     def epoch_size(self) -> int:

@@ -14,9 +14,10 @@ from .atomic import atomic_write_text
 from .box import BoxError, box10_to_box12, box12_to_box10
 from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape, ShapeError
 from .taxonomy import BUILTIN, Taxonomy, load_taxonomy
+from .errors import InputError
 
 
-class ShapeFileError(ValueError):
+class ShapeFileError(InputError):
     """A shape file that cannot be read; the message names the file and the node."""
 
 
@@ -151,7 +152,7 @@ def load_shape(path: str | Path, taxonomy: Taxonomy | str | None = None, keep_ed
 
 
 def _reject_constant(name: str):
-    raise ValueError(f"the file holds {name}, which is not a number")
+    raise InputError(f"the file holds {name}, which is not a number")
 
 
 def save_shape(shape: Shape, path: str | Path, keep_edges: bool = True) -> None:

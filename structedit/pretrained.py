@@ -24,6 +24,7 @@ from typing import Any
 import torch
 
 from .atomic import atomic_path
+from .errors import InputError
 
 FORMAT_VERSION = 1
 BUNDLED = ("structedit_vae", "structedit_ae", "structurenet_vae", "structurenet_ae")
@@ -58,12 +59,12 @@ def load_checkpoint(name_or_path: str | os.PathLike, model_class: str | None = N
             reason = "not a torch save file"
         else:
             reason = (str(e).strip().splitlines() or [type(e).__name__])[0][:120]
-        raise ValueError(f"{path}: not a readable model checkpoint ({reason})") from None
+        raise InputError(f"{path}: not a readable model checkpoint ({reason})") from None
     if not isinstance(data, dict) or "config" not in data or "model" not in data:
-        raise ValueError(f"{path}: not a model checkpoint (needs the keys 'config' and 'model')")
+        raise InputError(f"{path}: not a model checkpoint (needs the keys 'config' and 'model')")
     found = data.get("model_class")
     if model_class is not None and found is not None and found != model_class:
-        raise ValueError(f"{path}: a {found} checkpoint, not {model_class}")
+        raise InputError(f"{path}: a {found} checkpoint, not {model_class}")
     return data
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from .atomic import atomic_path
 from .quaternion import quat_to_matrix
 from .shape import Shape
+from .errors import InputError
 
 # the 6 faces of the unit cube [-0.5, 0.5]^3 as corner-index quads of _CORNERS
 _CORNERS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
@@ -50,7 +51,7 @@ def draw_shape(shape: Shape, path: str | Path, size: int = 512, azimuth: float =
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     if size < 32 or size > 8192:
-        raise ValueError(f"--size must be in 32..8192, got {size}")
+        raise InputError(f"--size must be in 32..8192, got {size}")
     nodes = [(p, part) for p, part in shape.walk() if all_nodes or part.is_leaf]
     corners = box_corners(np.stack([part.box for _, part in nodes]))  # (B, 8, 3)
     fig = plt.figure(figsize=(size / 100, size / 100), dpi=100)

@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+from .errors import InputError
 
 KINDS = ("subcomponents", "subtypes", "leaf")
 BUILTIN = ("synthetic", "partnet_chair", "partnet_table", "partnet_storage")
@@ -84,7 +85,7 @@ class Taxonomy:
             if tokens[0].isdigit():
                 tokens = tokens[1:]
             if len(tokens) != 2:
-                raise ValueError(f"{path}:{n}: expected '<label/path> <kind>'")
+                raise InputError(f"{path}:{n}: expected '<label/path> <kind>'")
             paths.append(tokens[0])
             kinds.append(tokens[1])
         return cls(name or path.stem, tuple(paths), tuple(kinds))
@@ -101,4 +102,4 @@ def load_taxonomy(name: str = "synthetic") -> Taxonomy:
             return Taxonomy.from_file(f, name)
     if Path(name).is_file():
         return Taxonomy.from_file(name)
-    raise ValueError(f"unknown taxonomy {name!r}: use one of {', '.join(BUILTIN)} or a file path")
+    raise InputError(f"unknown taxonomy {name!r}: use one of {', '.join(BUILTIN)} or a file path")

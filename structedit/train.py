@@ -33,6 +33,7 @@ import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Sequence
+from .errors import InputError
 
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.txt"
@@ -130,7 +131,7 @@ def make_config(config_cls, settings: RunSettings, taxonomy: str):
         overrides["latent_size" if "latent_size" in names else "feature_size"] = settings.latent
     missing = [n for n in overrides if n not in names]
     if missing:
-        raise ValueError(f"{config_cls.__name__} has no setting {missing[0]}")
+        raise InputError(f"{config_cls.__name__} has no setting {missing[0]}")
     return config_cls(**overrides)
 
 
@@ -169,7 +170,7 @@ def open_train_split(settings: RunSettings):
     if (root / "index.json").is_file():
         return SynthDataset(root, "train", kinds=settings.kinds)
     if settings.model == "structedit" and settings.neighborhood == "synthetic":
-        raise ValueError(f"{root}: --neighborhood synthetic needs a `structedit synth` folder; "
+        raise InputError(f"{root}: --neighborhood synthetic needs a `structedit synth` folder; "
                          "use --neighborhood geo or struct for a StructureNet folder")
     return StructureNetDataset(root, "train")
 
@@ -186,7 +187,7 @@ def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo")
     sizes = [len(data.ids(kind)) for kind in settings.kinds]
     k = min(settings.k, min(sizes) - 1)
     if k < 1:
-        raise ValueError("geo/struct neighbourhoods need at least 2 training shapes of each kind")
+        raise InputError("geo/struct neighbourhoods need at least 2 training shapes of each kind")
     cache = run_dir / f"neighbors_{settings.neighborhood}_k{k}_{'-'.join(settings.kinds)}.npy"
     if dist_info.rank == 0 and not cache.exists():
         from .neighborhoods import knn_neighborhoods
@@ -233,12 +234,12 @@ def resolve_device(name: str, dist_info: DistInfo):
 
     if name.startswith("cuda"):
         if not torch.cuda.is_available():
-            raise ValueError("--device cuda: CUDA is not available on this machine")
+            raise InputError("--device cuda: CUDA is not available on this machine")
         if dist_info.world > 1:
             name = f"cuda:{dist_info.local_rank}"
         torch.cuda.set_device(torch.device(name))
     elif name != "cpu":
-        raise ValueError(f"--device must be cpu or cuda, not {name!r}")
+        raise InputError(f"--device must be cpu or cuda, not {name!r}")
     return torch.device(name)
 
 
@@ -261,9 +262,9 @@ def check_run_dir(run_dir: Path, resume: bool, overwrite: bool) -> Path | None:
     if resume:
         return checkpoint if checkpoint.exists() else None
     if run_dir.is_dir() and any(run_dir.iterdir()) and not overwrite:
-        raise ValueError(f"{run_dir} exists and is not empty (--resume continues it, --overwrite starts afresh)")
+        raise InputError(f"{run_dir} exists and is not empty (--resume continues it, --overwrite starts afresh)")
     if run_dir.exists() and not run_dir.is_dir():
-        raise ValueError(f"{run_dir} is not a folder")
+        raise InputError(f"{run_dir} is not a folder")
     return None
 
 
@@ -273,7 +274,7 @@ def read_run_checkpoint(path: Path) -> dict:
 
     ckpt = torch.load(path, map_location="cpu", weights_only=True)
     if not isinstance(ckpt, dict) or ckpt.get("train_format") != FORMAT:
-        raise ValueError(f"{path} is not a `structedit train` checkpoint")
+        raise InputError(f"{path} is not a `structedit train` checkpoint")
     return ckpt
 
 
@@ -284,12 +285,12 @@ def settings_for_run(args: argparse.Namespace, checkpoint: dict | None) -> RunSe
         given["kinds"] = tuple(given["kinds"])
     if checkpoint is None:
         if "data" not in given:
-            raise ValueError("--data is required to start a run")
+            raise InputError("--data is required to start a run")
         return RunSettings(**given)
     settings = RunSettings.from_dict(checkpoint["settings"])
     for name, value in given.items():
         if value != getattr(settings, name):
-            raise ValueError(f"--{name.replace('_', '-')} {value} differs from the resumed run's "
+            raise InputError(f"--{name.replace('_', '-')} {value} differs from the resumed run's "
                              f"{getattr(settings, name)} (a resumed run keeps its settings)")
     return settings
 
@@ -402,15 +403,15 @@ def main(argv: Sequence[str]) -> int:
     if args.export and args.data is None and not args.resume:
         checkpoint = run_dir / CHECKPOINT
         if not checkpoint.exists():
-            raise ValueError(f"{run_dir} has no {CHECKPOINT} to export")
+            raise InputError(f"{run_dir} has no {CHECKPOINT} to export")
         print(f"exported {export_bundle(read_run_checkpoint(checkpoint), args.export, half=not args.fp32)}")
         return 0
     for name in ("steps", "batch_size", "checkpoint_every", "log_every", "k"):
         value = getattr(args, name)
         if value is not None and value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be at least 1")
+            raise InputError(f"--{name.replace('_', '-')} must be at least 1")
     if args.workers < 0:
-        raise ValueError("--workers must be 0 or more")
+        raise InputError("--workers must be 0 or more")
 
     import torch
 
@@ -440,7 +441,7 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo) -> int:
     checkpoint = read_run_checkpoint(checkpoint_path) if checkpoint_path else None
     settings = settings_for_run(args, checkpoint)
     if checkpoint is not None and checkpoint["world_size"] != dist_info.world:
-        raise ValueError(f"the checkpoint was written by {checkpoint['world_size']} processes, "
+        raise InputError(f"the checkpoint was written by {checkpoint['world_size']} processes, "
                          f"this run has {dist_info.world}")
     dist_info.barrier()  # every process has checked RUN_DIR before rank 0 writes to it
     rank0 = dist_info.rank == 0

@@ -7,7 +7,7 @@ import pytest
 
 from pipeline.backproject import (apply_delta_tracked, backproject, box_maps, cloud_density, match_nodes,
                                   nearest_leaf)
-from pipeline.pointcloud_io import PointCloud
+from segmentation.point_io import PointCloud
 from structedit.box import box_surface_area
 from structedit.delta import DELETE, apply_delta, compute_delta
 from structedit.distances import shape_points

@@ -8,7 +8,7 @@ import pytest
 
 from pipeline import EditPipeline, PointCloud, read_cloud, write_cloud
 from pipeline.cli import analogy_main, edit_main
-from pipeline.pointcloud_io import CloudFormat
+from segmentation.point_io import CloudFormat
 from structedit.cli_util import run_cli
 from structedit.delta import DELETE
 
@@ -169,7 +169,7 @@ def test_failure_midway_leaves_no_output(tmp_path, cloud_file, stand_ins, monkey
 
 @pytest.mark.parametrize("name,content,match", [
     ("missing.ply", None, "no such file"),
-    ("chair.obj", "v 0 0 0\n", "unsupported point-cloud format"),
+    ("chair.ply2", "v 0 0 0\n", "unsupported point-cloud format"),
     ("short.ply", "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nend_header\n1\n", "declares 5 vertices"),
     ("nox.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n", "lack x, y or z"),
     ("few.xyz", "\n".join(["0 0 0"] * 50), "only 50 points, at least 256"),

@@ -1,90 +1,295 @@
-"""The point reader: PLY ascii / binary (both endians), XYZ/PTS, NPY/NPZ, and one-line errors."""
+"""Point-cloud and mesh files: every cloud format round-trips its points, normals, colours and extra
+properties; meshes are sampled; bad files give one-line errors."""
+import struct
+
 import numpy as np
 import pytest
 
-from segmentation.point_io import PointFileError, read_ply, read_points, write_labelled_ply
-
-POINTS = np.array([[0.0, 1.0, 2.0], [-1.5, 0.25, 3.0], [1e3, -2e-3, 0.5]])
-
-
-def ply_bytes(fmt: str, points=POINTS, extra_face=True) -> bytes:
-    n = len(points)
-    header = (f"ply\nformat {fmt} 1.0\ncomment test\nelement vertex {n}\nproperty float x\nproperty float y\n"
-              "property float z\nproperty uchar red\n")
-    header += ("element face 1\nproperty list uchar int vertex_indices\n" if extra_face else "") + "end_header\n"
-    if fmt == "ascii":
-        body = "".join(f"{x} {y} {z} 7\n" for x, y, z in points) + ("3 0 1 2\n" if extra_face else "")
-        return (header + body).encode()
-    order = "<" if fmt == "binary_little_endian" else ">"
-    table = np.empty(n, dtype=[("x", order + "f4"), ("y", order + "f4"), ("z", order + "f4"), ("r", "u1")])
-    table["x"], table["y"], table["z"], table["r"] = points[:, 0], points[:, 1], points[:, 2], 7
-    face = bytes([3]) + np.array([0, 1, 2], dtype=order + "i4").tobytes() if extra_face else b""
-    return header.encode() + table.tobytes() + face
+from segmentation.point_io import (CloudFormat, PointCloud, PointCloudError, check_points, concatenate,
+                                   output_suffix, read_cloud, write_cloud)
+from structedit.errors import InputError
 
 
-@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
-def test_ply_formats(tmp_path, fmt):
-    path = tmp_path / "cloud.ply"
-    path.write_bytes(ply_bytes(fmt))
-    pts = read_points(path)
-    assert pts.shape == (3, 3) and pts.dtype == np.float64
-    assert np.allclose(pts, POINTS.astype(np.float32))
-    assert (read_ply(path)["red"] == 7).all()
+def make_cloud(n=300, seed=0) -> PointCloud:
+    rng = np.random.default_rng(seed)
+    normals = rng.normal(size=(n, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return PointCloud(rng.normal(size=(n, 3)), normals, rng.integers(0, 256, (n, 3)).astype(np.uint8),
+                      {"label": rng.integers(0, 7, n).astype(np.int32), "confidence": rng.random(n).astype(np.float32)})
 
 
-def test_text_formats(tmp_path):
-    (tmp_path / "a.xyz").write_text("# comment\n" + "".join(f"{x} {y} {z} 0.1 0.2 0.3\n" for x, y, z in POINTS))
-    (tmp_path / "b.pts").write_text("3\n" + "".join(f"{x},{y},{z}\n" for x, y, z in POINTS))
-    assert np.allclose(read_points(tmp_path / "a.xyz"), POINTS)
-    assert np.allclose(read_points(tmp_path / "b.pts"), POINTS)
+@pytest.mark.parametrize("encoding", ["ascii", "binary_little_endian", "binary_big_endian"])
+def test_ply_round_trip_keeps_everything(tmp_path, encoding):
+    cloud = make_cloud()
+    path = tmp_path / "c.ply"
+    write_cloud(cloud, path, CloudFormat(kind="ply", encoding=encoding))
+    back = read_cloud(path)
+    assert back.format.encoding == encoding
+    np.testing.assert_allclose(back.points, cloud.points, atol=1e-6)
+    np.testing.assert_allclose(back.normals, cloud.normals, atol=1e-6)
+    np.testing.assert_array_equal(back.colors, cloud.colors)
+    np.testing.assert_array_equal(back.properties["label"], cloud.properties["label"])
+    assert back.properties["label"].dtype == np.int32
+    np.testing.assert_allclose(back.properties["confidence"], cloud.properties["confidence"], atol=1e-6)
+    write_cloud(back, tmp_path / "again.ply")  # its own format, remembered
+    assert read_cloud(tmp_path / "again.ply").format.encoding == encoding
 
 
-def test_numpy_formats(tmp_path):
-    np.save(tmp_path / "a.npy", np.hstack([POINTS, np.ones((3, 3))]).astype(np.float32))
-    np.savez(tmp_path / "b.npz", points=POINTS, normals=np.ones((3, 3)))
-    np.savez(tmp_path / "c.npz", whatever=POINTS)
-    for name in ("a.npy", "b.npz", "c.npz"):
-        assert np.allclose(read_points(tmp_path / name), POINTS, rtol=1e-6)
+def test_reads_handwritten_ascii_ply_with_rgb_names_and_an_empty_face_element(tmp_path):
+    text = ("ply\nformat ascii 1.0\ncomment by hand\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\nproperty uchar r\nproperty uchar g\nproperty uchar b\nproperty int part\n"
+            "element face 0\nproperty list uchar int vertex_indices\nend_header\n"
+            "0 0 0 255 0 0 1\n1 0 0 0 255 0 2\n0 1 0 0 0 255 3\n")
+    (tmp_path / "h.ply").write_text(text)
+    cloud = read_cloud(tmp_path / "h.ply")
+    np.testing.assert_array_equal(cloud.points, [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    np.testing.assert_array_equal(cloud.colors, [[255, 0, 0], [0, 255, 0], [0, 0, 255]])
+    np.testing.assert_array_equal(cloud.properties["part"], [1, 2, 3])
 
 
-def test_labelled_ply_round_trip(tmp_path):
-    path = tmp_path / "labelled.ply"
-    write_labelled_ply(path, POINTS, np.array([1, 2, 3]), np.array([0, -1, 1]), np.array([4, 5, 6]))
-    props = read_ply(path)
-    assert np.allclose(read_points(path), POINTS.astype(np.float32))
-    assert props["instance"].tolist() == [0, -1, 1] and props["part"].tolist() == [4, 5, 6]
-    with pytest.raises(ValueError, match="semantic"):
-        write_labelled_ply(path, POINTS, np.array([1]), np.zeros(3), np.zeros(3))
+def test_reads_handwritten_big_endian_ply(tmp_path):
+    header = b"ply\nformat binary_big_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\nproperty double z\nend_header\n"
+    (tmp_path / "b.ply").write_bytes(header + struct.pack(">6d", 1, 2, 3, 4, 5, 6))
+    cloud = read_cloud(tmp_path / "b.ply")
+    np.testing.assert_array_equal(cloud.points, [[1, 2, 3], [4, 5, 6]])
+    assert cloud.format.point_dtype == "float64"
 
 
-@pytest.mark.parametrize("name, content, message", [
-    ("empty.xyz", "", "no points"),
-    ("nan.xyz", "0 0 0\nnan 1 2\n", "NaN"),
-    ("short.xyz", "0 0\n", "at least 3 numbers"),
-    ("words.xyz", "a b c\n", "not a number"),
-    ("bad.ply", "hello", "not a PLY"),
-    ("nov.ply", "ply\nformat ascii 1.0\nelement face 0\nend_header\n", "no vertex"),
-    ("trunc.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
-                  "property float z\nend_header\n\0\0", "truncated"),
-    ("noz.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n",
-     "lack"),
-    ("cloud.obj", "v 0 0 0\n", "unknown point format"),
-    ("bad.npy", "not numpy", "not a readable numpy"),
+@pytest.mark.parametrize("columns,expect", [(3, (None, None)), (6, ("normals", None)), (9, ("normals", "colors"))])
+def test_xyz_columns_are_interpreted_and_written_back(tmp_path, columns, expect):
+    cloud = make_cloud()
+    table = np.concatenate([cloud.points, cloud.normals, cloud.colors], axis=1)[:, :columns]
+    np.savetxt(tmp_path / "c.xyz", table, fmt="%.10g")
+    back = read_cloud(tmp_path / "c.xyz")
+    np.testing.assert_allclose(back.points, cloud.points, atol=1e-8)
+    assert (back.normals is not None) == (expect[0] == "normals")
+    assert (back.colors is not None) == (expect[1] == "colors")
+    write_cloud(back, tmp_path / "out.xyz")
+    assert np.loadtxt(tmp_path / "out.xyz").shape == (len(cloud), columns)
+
+
+def test_pts_with_count_line_intensity_and_colours(tmp_path):
+    rows = ["3", "0 0 0 -120 10 20 30", "1 0 0 5 40 50 60", "0 1 0 7 70 80 90"]
+    (tmp_path / "s.pts").write_text("\n".join(rows) + "\n")
+    cloud = read_cloud(tmp_path / "s.pts")
+    np.testing.assert_array_equal(cloud.colors, [[10, 20, 30], [40, 50, 60], [70, 80, 90]])
+    np.testing.assert_array_equal(cloud.properties["intensity"], [-120, 5, 7])
+    write_cloud(cloud, tmp_path / "o.pts")
+    assert (tmp_path / "o.pts").read_text().split("\n") == rows + [""]
+
+
+def test_xyz_float_colours_in_unit_range(tmp_path):
+    (tmp_path / "c.xyzrgb").write_text("0 0 0 1 0.5 0\n1 1 1 0 0 1\n")
+    cloud = read_cloud(tmp_path / "c.xyzrgb")
+    np.testing.assert_array_equal(cloud.colors, [[255, 128, 0], [0, 0, 255]])
+    write_cloud(cloud, tmp_path / "o.xyzrgb")
+    np.testing.assert_allclose(np.loadtxt(tmp_path / "o.xyzrgb")[:, 3:], [[1, 128 / 255, 0], [0, 0, 1]], atol=1e-6)
+
+
+def test_npy_round_trip_keeps_dtype(tmp_path):
+    points = np.random.default_rng(0).normal(size=(50, 3)).astype(np.float32)
+    np.save(tmp_path / "p.npy", points)
+    cloud = read_cloud(tmp_path / "p.npy")
+    write_cloud(cloud, tmp_path / "o.npy")
+    out = np.load(tmp_path / "o.npy")
+    assert out.dtype == np.float32
+    np.testing.assert_array_equal(out, points)
+
+
+def test_npz_keys_round_trip(tmp_path):
+    cloud = make_cloud(40)
+    np.savez(tmp_path / "c.npz", xyz=cloud.points, normals=cloud.normals, colors=cloud.colors,
+             label=cloud.properties["label"], scale=np.float64(2.5))
+    back = read_cloud(tmp_path / "c.npz")
+    np.testing.assert_array_equal(back.properties["label"], cloud.properties["label"])
+    write_cloud(back, tmp_path / "o.npz")
+    out = np.load(tmp_path / "o.npz")
+    assert set(out.files) == {"xyz", "normals", "colors", "label", "scale"}
+    np.testing.assert_array_equal(out["xyz"], cloud.points)
+    assert float(out["scale"]) == 2.5
+
+
+def test_pcd_without_open3d_names_the_extra(tmp_path):
+    try:
+        import open3d  # noqa: F401
+        pytest.skip("open3d is installed")
+    except ImportError:
+        pass
+    (tmp_path / "c.pcd").write_text("# .PCD v0.7\n")
+    with pytest.raises(PointCloudError, match=r"pip install structedit-toolkit\[open3d\]"):
+        read_cloud(tmp_path / "c.pcd")
+
+
+class FakeOpen3d:
+    """The part of open3d's API that ``point_io`` calls, storing clouds as .npz behind a .pcd
+    name: it checks our wiring (frames, normals, colours scaled to [0, 1], atomic writes), not PCD."""
+
+    class utility:
+        Vector3dVector = staticmethod(lambda a: np.asarray(a, dtype=np.float64))
+
+    class geometry:
+        class PointCloud:
+            def __init__(self, points=None):
+                self.points = np.zeros((0, 3)) if points is None else points
+                self.normals = np.zeros((0, 3))
+                self.colors = np.zeros((0, 3))
+
+            def has_normals(self):
+                return len(self.normals) > 0
+
+            def has_colors(self):
+                return len(self.colors) > 0
+
+    class io:
+        @staticmethod
+        def write_point_cloud(path, pc):
+            with open(path, "wb") as f:
+                np.savez(f, points=pc.points, normals=pc.normals, colors=pc.colors)
+            return True
+
+        @staticmethod
+        def read_point_cloud(path, format):
+            assert format == "pcd"
+            pc = FakeOpen3d.geometry.PointCloud()
+            with np.load(path) as z:
+                pc.points, pc.normals, pc.colors = z["points"], z["normals"], z["colors"]
+            return pc
+
+
+def test_pcd_round_trip_through_open3d(tmp_path, monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, "open3d", FakeOpen3d)
+    cloud = make_cloud(50)
+    write_cloud(cloud, tmp_path / "c.pcd")
+    assert [p.name for p in tmp_path.iterdir()] == ["c.pcd"]
+    back = read_cloud(tmp_path / "c.pcd")
+    assert back.format.kind == "pcd"
+    np.testing.assert_allclose(back.points, cloud.points)
+    np.testing.assert_allclose(back.normals, cloud.normals)
+    np.testing.assert_array_equal(back.colors, cloud.colors)
+
+
+@pytest.mark.parametrize("name,content,error,match", [
+    ("missing.ply", None, FileNotFoundError, "no such file"),
+    ("c.ply2", b"v 0 0 0\n", PointCloudError, "unsupported point-cloud format"),
+    ("empty.ply", b"", PointCloudError, "empty"),
+    ("junk.ply", b"hello world\n", PointCloudError, "not a PLY file"),
+    ("short.ply", b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\n"
+                  b"property float y\nproperty float z\nend_header\n\x00\x00", PointCloudError, "truncated"),
+    ("nov.ply", b"ply\nformat ascii 1.0\nelement face 0\nend_header\n", PointCloudError, "no vertex"),
+    ("noz.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n",
+     PointCloudError, "lack"),
+    ("short.xyz", b"0 0\n", PointCloudError, "at least 3 numbers"),
+    ("junk.obj", b"\x00\x01garbage", PointCloudError, "junk.obj"),
+    ("flat.stl", b"solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 2 0 0\n"
+                 b"endloop\nendfacet\nendsolid s\n", PointCloudError, "no area"),
+    ("words.xyz", b"1 2 3\n4 five 6\n", PointCloudError, "not a number"),
+    ("ragged.xyz", b"1 2 3\n4 5\n", PointCloudError, "same number"),
+    ("bad.npy", b"\x93NUMPY garbage", PointCloudError, "corrupt NPY"),
 ])
-def test_errors_are_one_line(tmp_path, name, content, message):
+def test_bad_files_give_one_clear_error(tmp_path, name, content, error, match):
     path = tmp_path / name
-    path.write_text(content)
-    with pytest.raises(PointFileError, match=message) as e:
-        read_points(path)
-    assert "\n" not in str(e.value) and name in str(e.value)
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(error, match=match) as info:
+        read_cloud(path)
+    assert "\n" not in str(info.value) and name in str(info.value)
+    assert isinstance(info.value, (InputError, OSError))
 
 
-def test_missing_file_and_bad_arrays(tmp_path):
-    with pytest.raises(PointFileError, match="no such file"):
-        read_points(tmp_path / "missing.ply")
-    np.save(tmp_path / "flat.npy", np.zeros(5))
-    with pytest.raises(PointFileError, match=r"\(N, 3\)"):
-        read_points(tmp_path / "flat.npy")
+@pytest.mark.parametrize("array,match", [
+    (np.zeros((0, 3)), "no points"),
+    (np.zeros((100, 3)), "only 100 points"),
+    (np.zeros((300, 2)), r"\(N, 3\)"),
+    (np.zeros((300, 3, 1)), r"\(N, 3\)"),
+    (np.where(np.arange(900).reshape(300, 3) == 31, np.nan, 0.0), "1 points have NaN"),
+])
+def test_check_points_rejects(array, match):
+    with pytest.raises(PointCloudError, match=match):
+        check_points(array, min_points=256)
+
+
+def test_npy_of_wrong_rank_is_rejected(tmp_path):
+    np.save(tmp_path / "flat.npy", np.zeros(30))
+    with pytest.raises(PointCloudError, match="expected an"):
+        read_cloud(tmp_path / "flat.npy")
+
+
+def test_write_is_atomic_and_leaves_nothing_on_failure(tmp_path):
+    cloud = make_cloud(10)
+    with pytest.raises(OSError):
+        write_cloud(cloud, tmp_path / "no_such_dir" / "c.ply")
+    (tmp_path / "c.ply").write_text("old")
+    bad = PointCloud(cloud.points, properties={"name": np.array(["abc"] * 10)})
+    with pytest.raises(ValueError):
+        write_cloud(bad, tmp_path / "c.ply")
+    assert (tmp_path / "c.ply").read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["c.ply"]
+
+
+def test_subset_and_concatenate_keep_fields():
+    cloud = make_cloud(20)
+    parts = concatenate([cloud.subset(np.arange(5)), cloud.subset(np.arange(5, 20))])
+    np.testing.assert_array_equal(parts.points, cloud.points)
+    np.testing.assert_array_equal(parts.colors, cloud.colors)
+    np.testing.assert_array_equal(parts.properties["label"], cloud.properties["label"])
+
+
+def test_npz_with_one_array_or_unknown_keys(tmp_path):
+    np.savez(tmp_path / "one.npz", whatever=np.ones((4, 3)))
+    np.testing.assert_array_equal(read_cloud(tmp_path / "one.npz").points, np.ones((4, 3)))
     np.savez(tmp_path / "two.npz", a=np.zeros((2, 3)), b=np.zeros((2, 3)))
-    with pytest.raises(PointFileError, match="name the points array"):
-        read_points(tmp_path / "two.npz")
+    with pytest.raises(PointCloudError, match="name the points array"):
+        read_cloud(tmp_path / "two.npz")
+
+
+def box_mesh():
+    import trimesh
+
+    mesh = trimesh.creation.box(extents=(2.0, 1.0, 0.5))
+    mesh.visual.face_colors = np.tile([200, 30, 10, 255], (len(mesh.faces), 1))
+    return mesh
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".off", ".stl", ".glb", ".ply"])
+def test_meshes_are_sampled_on_their_surface(tmp_path, suffix):
+    mesh = box_mesh()
+    path = tmp_path / f"box{suffix}"
+    mesh.export(path)
+    cloud = read_cloud(path, points=3000, seed=4)
+    assert len(cloud) == 3000 and cloud.format.kind == "ply" and cloud.format.mesh_points == 3000
+    half = np.array([1.0, 0.5, 0.25])
+    # every sample lies on the box surface, and area-weighted: the big faces (2 x 1) get most points
+    assert np.allclose(np.abs(cloud.points).max(axis=0), half, atol=1e-6)
+    on_face = np.isclose(np.abs(cloud.points), half, atol=1e-6)
+    assert on_face.any(axis=1).all()
+    share_big = on_face[:, 2].mean()  # the faces z = +-0.25 hold 2 * 2 of the 7 units of area
+    assert abs(share_big - 4 / 7) < 0.05
+    np.testing.assert_allclose(np.linalg.norm(cloud.normals, axis=1), 1, atol=1e-6)
+    if suffix in (".obj", ".ply", ".glb"):  # formats whose trimesh export keeps the face colours
+        assert cloud.colors is not None
+    again = read_cloud(path, points=3000, seed=4)
+    np.testing.assert_array_equal(again.points, cloud.points)
+    assert not np.array_equal(read_cloud(path, points=3000, seed=5).points, cloud.points)
+    assert output_suffix(path) == ".ply"
+
+
+def test_gltf_scene_is_merged_with_its_transforms(tmp_path):
+    import trimesh
+
+    scene = trimesh.Scene()
+    scene.add_geometry(box_mesh(), transform=trimesh.transformations.translation_matrix([10, 0, 0]))
+    scene.export(tmp_path / "s.gltf")
+    cloud = read_cloud(tmp_path / "s.gltf", points=500)
+    assert len(cloud) == 500 and np.allclose(cloud.points[:, 0].mean(), 10, atol=0.1)
+
+
+def test_obj_of_vertices_alone_is_a_cloud(tmp_path):
+    (tmp_path / "v.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n")
+    cloud = read_cloud(tmp_path / "v.obj")
+    assert len(cloud) == 4 and cloud.format.mesh_points == 0
+    assert output_suffix(tmp_path / "c.xyz") == ".xyz"
+
+
+def test_clouds_are_not_written_as_meshes(tmp_path):
+    with pytest.raises(PointCloudError, match="not as a mesh"):
+        write_cloud(make_cloud(5), tmp_path / "c.obj")

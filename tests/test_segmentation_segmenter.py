@@ -47,10 +47,31 @@ def test_segment_any_count_and_scale(tiny_segmenter):
         assert np.all(np.abs(result.shape.root.center - (points.min(0) + points.max(0)) / 2) < 0.6 * scale)
     small = cloud.points[:40]  # fewer points than the network's input: sampled with repeats
     check_result(tiny_segmenter.segment(small), small)
-    again = tiny_segmenter.segment(cloud.points, seed=1)
-    assert np.array_equal(again.point_part, tiny_segmenter.segment(cloud.points, seed=1).point_part)
+    again = tiny_segmenter.segment(cloud.points, seed=1, yaw=0.0)
+    assert np.array_equal(again.point_part, tiny_segmenter.segment(cloud.points, seed=1, yaw=0.0).point_part)
     np.testing.assert_array_equal(tiny_segmenter.semantic_probabilities(cloud.points, seed=1), again.semantic_prob)
     assert not np.array_equal(tiny_segmenter.semantic_probabilities(cloud.points, seed=2), again.semantic_prob)
+
+
+def test_a_turned_cloud_is_segmented_as_the_original_and_mapped_back(tiny_segmenter):
+    """The network sees ``points @ yaw_matrix(yaw).T``: a copy turned by ``a`` segmented with
+    ``yaw + a`` gets the same labels, with boxes turned by ``a`` (the shape is in the input's frame)."""
+    from segmentation.orientation import yaw_matrix
+
+    cloud = make_cloud(chair(), np.random.default_rng(3), CloudConfig(n_points=700))
+    points = cloud.points.astype(np.float64)
+    turned = points @ yaw_matrix(-1.0).T
+    a = tiny_segmenter.segment(points, seed=2, yaw=0.3)
+    b = tiny_segmenter.segment(turned, seed=2, yaw=1.3)
+    assert b.yaw == pytest.approx(1.3) and a.yaw == pytest.approx(0.3)
+    np.testing.assert_array_equal(a.semantic, b.semantic)
+    assert (a.point_part == b.point_part).mean() > 0.99
+    check_result(b, turned)  # every point inside its leaf's (turned back) box
+    centres = np.stack([p.box[:3] for p in a.shape.leaves()]) @ yaw_matrix(-1.0).T
+    np.testing.assert_allclose(np.stack([p.box[:3] for p in b.shape.leaves()]), centres, atol=1e-4)
+    searched = tiny_segmenter.segment(turned, seed=2)
+    assert len(searched.yaw_scores) == 4 and searched.features.ndim == 1
+    check_result(searched, turned)
 
 
 def test_a_small_cloud_is_fed_whole_and_repeated_only_up_to_the_first_centres(tiny_segmenter):

@@ -9,6 +9,7 @@ from typing import Sequence
 
 from .transfer import TUPLES_PER_COLUMN
 from .variants import KINDS, NUM_VARIANTS
+from ..errors import InputError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     if args.tuples < 0:
-        raise ValueError(f"--tuples must be at least 0, got {args.tuples}")
+        raise InputError(f"--tuples must be at least 0, got {args.tuples}")
     from .writer import write_dataset
 
     start = time.perf_counter()

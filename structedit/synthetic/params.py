@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+from ..errors import InputError
 
 RANGES = {
     "leg_width": (0.02, 0.07),
@@ -63,5 +64,5 @@ def sample_params(rng: np.random.Generator) -> SourceParams:
 def source_params(seed: int, kind: str, source: int) -> SourceParams:
     """The parameters of source ``source`` of ``kind`` in the dataset made with ``seed``."""
     if kind not in KIND_STREAMS:
-        raise ValueError(f"unknown kind {kind!r}: use one of {', '.join(KIND_STREAMS)}")
+        raise InputError(f"unknown kind {kind!r}: use one of {', '.join(KIND_STREAMS)}")
     return sample_params(np.random.default_rng([seed, KIND_STREAMS[kind], source]))

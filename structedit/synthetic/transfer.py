@@ -29,6 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..errors import InputError
 from .variants import COMPONENTS, GEOMETRY_COMPONENTS, NUM_VARIANTS, decode_variant, encode_variant, \
     first_identical_variant
 
@@ -41,7 +42,7 @@ MAX_DRAWS_PER_TUPLE = 20
 def column_kinds(column: str) -> tuple[str, str]:
     """'chair->sofa' -> ('chair', 'sofa'); 'sofa' -> ('sofa', 'sofa')."""
     if column not in COLUMNS:
-        raise ValueError(f"unknown transfer column {column!r}: use one of {', '.join(COLUMNS)}")
+        raise InputError(f"unknown transfer column {column!r}: use one of {', '.join(COLUMNS)}")
     source, _, target = column.partition("->")
     return source, target or source
 

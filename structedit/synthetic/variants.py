@@ -11,6 +11,8 @@ variant is the one with the unused sub-indices set to 0.
 """
 from __future__ import annotations
 
+from ..errors import InputError
+
 COMPONENTS = ("back", "leg", "stretcher", "arm")
 COUNTS = (4, 2, 4, 3)
 STRIDES = (24, 12, 3, 1)
@@ -28,7 +30,7 @@ GEOMETRY_COMPONENTS = {
 
 def check_kind(kind: str) -> str:
     if kind not in KINDS:
-        raise ValueError(f"unknown kind {kind!r}: use one of {', '.join(KINDS)}")
+        raise InputError(f"unknown kind {kind!r}: use one of {', '.join(KINDS)}")
     return kind
 
 

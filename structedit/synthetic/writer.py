@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from ..errors import InputError
 from ..atomic import atomic_write_text
 from ..partnet_io import save_shape
 from .grammar import build_shape
@@ -90,7 +91,7 @@ def prepare_output(out: Path, overwrite: bool) -> None:
     if out.exists() and not out.is_dir():
         raise NotADirectoryError(f"{out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not overwrite:
-        raise ValueError(f"{out} is not empty; choose a new folder or pass --overwrite")
+        raise InputError(f"{out} is not empty; choose a new folder or pass --overwrite")
     out.mkdir(parents=True, exist_ok=True)
 
 
@@ -101,13 +102,13 @@ def write_dataset(out: str | os.PathLike, sources: int, seed: int = 0, kinds: Se
     from tqdm import tqdm
 
     if sources < 1:
-        raise ValueError(f"--sources must be at least 1, got {sources}")
+        raise InputError(f"--sources must be at least 1, got {sources}")
     kinds = list(dict.fromkeys(check_kind(k) for k in kinds))
     if not kinds:
-        raise ValueError("no kinds to generate")
+        raise InputError("no kinds to generate")
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {workers}")
+        raise InputError(f"--workers must be at least 1, got {workers}")
     out = Path(out)
     prepare_output(out, overwrite)
     for kind in kinds:
