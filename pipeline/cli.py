@@ -12,21 +12,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
 
-from segmentation.orientation import UP_AXES
+from segmentation.cli import add_input_options
 from structedit.cli_util import add_device_option, make_parser, run_cli
 from structedit.errors import InputError
 
 DEFAULT_OUT = "edits"
 INPUT_HELP = ("input cloud (.ply .xyz .pts .txt .npy .npz, .pcd with open3d) or mesh (.obj .off .stl .glb "
               ".gltf, .ply with faces: sampled)")
-
-
-def add_input_options(parser: argparse.ArgumentParser) -> None:
-    """--up, --points and --force: how an input file is read and checked."""
-    parser.add_argument("--up", choices=UP_AXES, default="y", help="the input's up axis (ModelNet/ShapeNet files: z)")
-    parser.add_argument("--points", type=int, default=10_000, help="points sampled on a mesh input (seeded by --seed)")
-    parser.add_argument("--force", action="store_true",
-                        help="edit even a cloud refused as degenerate or not furniture")
 
 
 def _common_options(parser: argparse.ArgumentParser) -> None:

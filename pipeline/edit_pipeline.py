@@ -133,15 +133,9 @@ class EditPipeline:
             return ImageToStructure.from_pretrained(image_encoder)
 
         def load_recogniser():
-            from segmentation.recogniser import FurnitureRecogniser, weights_digest
-            from segmentation.segmenter import resolve_weights
+            from segmentation.recogniser import recogniser_for
 
-            model = FurnitureRecogniser.from_pretrained()
-            if model.segmenter_sha256 != weights_digest(resolve_weights(segmenter)):
-                warnings.warn("the bundled recogniser was fitted to other segmenter weights: clouds are only "
-                              "checked for degenerate shapes", stacklevel=3)
-                return None
-            return model
+            return recogniser_for(segmenter)
 
         loaders = {"segmenter": load_segmenter, "editor": load_editor, "image_encoder": load_image_encoder,
                    "recogniser": load_recogniser}

@@ -1,10 +1,13 @@
 """``structedit segment cloud.ply --out parts.json [--labels labelled.ply]``: cloud -> part hierarchy.
 
-Reads PLY (ascii / binary), XYZ/PTS/TXT, NPY or NPZ (``point_io.read_points``), segments it with
-``PartSegmenter`` (bundled weights unless ``--model``), writes the hierarchy as StructureNet/PartNet
-JSON in the input's frame and, with ``--labels``, the cloud as a PLY with per-point ``semantic``
-(taxonomy id of the point's leaf label), ``instance`` (leaf index, -1 for outliers) and ``part``
-(index into the hierarchy's pre-order nodes).
+Reads any cloud or mesh ``segmentation.point_io`` reads (meshes sampled to ``--points``), turns it
+upright (``--up``), refuses degenerate clouds and clouds the recogniser does not take for
+furniture (``segmentation.recogniser``; ``--force`` segments them anyway), segments it with
+``PartSegmenter`` (bundled weights unless ``--segmenter``; the yaw is searched), writes the
+hierarchy as StructureNet/PartNet JSON in the input's frame and, with ``--labels``, the cloud
+(its points in the input's order, with its own colours, normals and properties) plus per-point
+``semantic`` (taxonomy id of the point's leaf label), ``instance`` (leaf index, -1 for outliers)
+and ``part`` (index into the hierarchy's pre-order nodes).
 """
 from __future__ import annotations
 
@@ -12,29 +15,70 @@ import argparse
 from typing import Sequence
 
 
+def add_input_options(parser: argparse.ArgumentParser) -> None:
+    """--up, --points and --force: how an input file is read and checked (every cloud command)."""
+    from .orientation import UP_AXES
+
+    parser.add_argument("--up", choices=UP_AXES, default="y", help="the input's up axis (ModelNet/ShapeNet files: z)")
+    parser.add_argument("--points", type=int, default=10_000, help="points sampled on a mesh input (seeded by --seed)")
+    parser.add_argument("--force", action="store_true",
+                        help="go on with a cloud refused as degenerate or not furniture")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit segment", description=__doc__.splitlines()[0])
-    p.add_argument("cloud", help="input point cloud (.ply, .xyz, .pts, .txt, .npy, .npz), y up")
+    from structedit.cli_util import add_alias, add_device_option, make_parser
+
+    p = make_parser("structedit segment", __doc__.splitlines()[0])
+    p.add_argument("cloud", help="input point cloud or mesh (any format edit_pointcloud reads)")
     p.add_argument("--out", required=True, help="output hierarchy JSON")
-    p.add_argument("--labels", default=None, help="also write the labelled cloud to this PLY file")
-    p.add_argument("--model", default=None, help="segmenter weights (default: the bundled ones)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the network's point subsample")
+    p.add_argument("--labels", default=None,
+                   help="also write the cloud with its labels to this file (.ply, or any cloud format)")
+    p.add_argument("--segmenter", default="segmenter", help="segmenter weights: bundled name or path")
+    add_alias(p, "--model", "--segmenter")
+    p.add_argument("--seed", type=int, default=0, help="seed of the network's point subsample and of mesh sampling")
+    add_input_options(p)
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    add_device_option(p)
     return p
 
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
+    import numpy as np
+    import torch
+
+    from structedit.cli_util import resolve_device
+    from structedit.errors import InputError
     from structedit.partnet_io import save_shape
 
-    from .point_io import read_points, write_labelled_ply
+    from .orientation import rotate_shape, up_matrix
+    from .point_io import check_points, read_cloud, write_cloud
+    from .recogniser import check_furniture, recogniser_for
     from .segmenter import PartSegmenter
 
-    points = read_points(args.cloud)
-    result = PartSegmenter.from_pretrained(args.model).segment(points, seed=args.seed)
-    save_shape(result.shape, args.out)
+    if args.threads < 1 or args.points < 1:
+        raise InputError("--threads and --points must be at least 1")
+    device = resolve_device(args.device)
+    torch.set_num_threads(args.threads)
+    cloud = read_cloud(args.cloud, points=args.points, seed=args.seed)
+    points = check_points(cloud.points, 1, args.cloud)
+    if not args.force:
+        check_furniture(points, args.cloud)
+    turn = up_matrix(args.up)
+    segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
+    result = segmenter.segment(points @ turn.T, seed=args.seed)
+    if not args.force:
+        recogniser = recogniser_for(args.segmenter)
+        if recogniser is not None:
+            recogniser.check(result.features, args.cloud)
+    shape = rotate_shape(result.shape, turn.T)
+    save_shape(shape, args.out)
     if args.labels:
-        write_labelled_ply(args.labels, points, result.semantic, result.instance, result.point_part)
-    leaves = result.shape.leaves()
-    print(f"{len(points)} points -> {result.shape.num_nodes()} parts ({len(leaves)} leaves); wrote {args.out}"
-          + (f" and {args.labels}" if args.labels else ""))
+        labels = {"semantic": result.semantic, "instance": result.instance, "part": result.point_part}
+        labelled = cloud.subset(np.arange(len(cloud)))
+        labelled.properties.update({k: np.asarray(v, dtype=np.int32) for k, v in labels.items()})
+        write_cloud(labelled, args.labels)
+    leaves = shape.leaves()
+    print(f"{len(points)} points -> {shape.num_nodes()} parts ({len(leaves)} leaves; up {args.up}, yaw "
+          f"{np.degrees(result.yaw):.0f} degrees); wrote {args.out}" + (f" and {args.labels}" if args.labels else ""))
     return 0

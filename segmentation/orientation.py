@@ -36,6 +36,21 @@ def yaw_matrix(yaw: float) -> np.ndarray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
+def rotate_shape(shape, rotation: np.ndarray):
+    """A copy of a ``Shape`` turned about the origin by the (3, 3) proper rotation: centres and
+    box orientations turned, sizes kept."""
+    from structedit.quaternion import matrix_to_quat, quat_mul
+
+    turn = matrix_to_quat(rotation)
+    out = shape.copy()
+    for _, part in out.walk():
+        box = part.box.copy()
+        box[:3] = rotation @ box[:3]
+        box[6:10] = quat_mul(turn, box[6:10])
+        part.box = box
+    return out
+
+
 def footprint_yaw(points: np.ndarray) -> float:
     """points (N, 3), y up -> the angle in (-pi/4, pi/4] of the smallest rectangle around their
     x-z footprint (``boxes.fit_obb``'s upright box): ``yaw_matrix`` of it lines the rectangle up

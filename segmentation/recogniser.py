@@ -139,6 +139,25 @@ class FurnitureRecogniser:
                                     f"{self.threshold:.2f}; --force edits it anyway")
 
 
+def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureRecogniser | None:
+    """The bundled recogniser when it was fitted to these segmenter weights (a name or path;
+    None: the bundled ones); otherwise a warning and None (then only degenerate clouds are refused)."""
+    import warnings
+
+    from .segmenter import resolve_weights
+
+    try:
+        model = FurnitureRecogniser.from_pretrained()
+    except FileNotFoundError:
+        warnings.warn("no bundled recogniser: clouds are only checked for degenerate shapes", stacklevel=2)
+        return None
+    if model.segmenter_sha256 != weights_digest(resolve_weights(segmenter_weights)):
+        warnings.warn("the bundled recogniser was fitted to other segmenter weights: clouds are only "
+                      "checked for degenerate shapes", stacklevel=2)
+        return None
+    return model
+
+
 def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:
     """Raise ``NotFurnitureError`` for a degenerate cloud (``degenerate_reason``)."""
     reason = degenerate_reason(points)

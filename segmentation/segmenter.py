@@ -55,14 +55,14 @@ import torch
 from scipy.spatial import cKDTree
 
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
-from structedit.quaternion import matrix_to_quat, quat_mul, quat_to_matrix
+from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 from structedit.taxonomy import Taxonomy, load_taxonomy
 
 from .clouds import leaf_classes, normalize_points
 from .hierarchy import shape_from_instances
 from .network import PartSegNet, SegmenterConfig
-from .orientation import footprint_yaw, yaw_matrix
+from .orientation import footprint_yaw, rotate_shape, yaw_matrix
 from structedit.errors import InputError
 
 DEFAULT_WEIGHTS = "segmenter"
@@ -348,13 +348,7 @@ class PartSegmenter:
             return replace(self._segment_upright(points, seed), yaw_scores=scores)
         turn = yaw_matrix(yaw)
         result = self._segment_upright(points @ turn.T, seed)
-        q_back = matrix_to_quat(turn.T)
-        for _, part in result.shape.walk():
-            box = part.box.copy()
-            box[:3] = turn.T @ box[:3]
-            box[6:10] = quat_mul(q_back, box[6:10])
-            part.box = box
-        return replace(result, yaw=float(yaw), yaw_scores=scores)
+        return replace(result, shape=rotate_shape(result.shape, turn.T), yaw=float(yaw), yaw_scores=scores)
 
     def _segment_upright(self, points: np.ndarray, seed: int) -> SegmentationResult:
         """Steps 1-7 of the module docstring on checked points (N, 3) in the network's frame."""

@@ -101,3 +101,14 @@ def resolve_device(name: str):
     if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
         raise InputError(f"--device {name!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
     return device
+
+
+def add_alias(parser: argparse.ArgumentParser, old: str, new: str) -> None:
+    """Accept the old spelling ``old`` of the option ``new`` too, hidden from the help."""
+    action = next(a for a in parser._actions if new in a.option_strings)
+    if action.nargs == 0:  # a flag
+        parser.add_argument(old, dest=action.dest, action="store_const", const=action.const,
+                            default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+        return
+    parser.add_argument(old, dest=action.dest, type=action.type, nargs=action.nargs, choices=action.choices,
+                        default=argparse.SUPPRESS, help=argparse.SUPPRESS)

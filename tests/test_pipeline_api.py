@@ -172,3 +172,58 @@ def test_tiny_real_components_end_to_end():
     for r in (result, moved):
         for cloud, s in zip(r.clouds, r.summaries):
             assert len(cloud) == s.points_kept + s.points_added and np.isfinite(cloud.points).all()
+
+
+class TurnedOracle:
+    """A segmenter stand-in that knows the cloud's yaw: it reports ``yaw`` and the chair in the
+    frame of the points it is given (the upright cloud, turned by minus the yaw)."""
+
+    def __init__(self, unit_shape, yaw):
+        self.unit_shape, self.yaw = unit_shape, yaw
+
+    def segment(self, points):
+        from types import SimpleNamespace
+
+        from pipeline.backproject import nearest_leaf
+
+        shape = Frame.fit(points, "y", self.yaw).shape_from_unit(self.unit_shape)
+        part = nearest_leaf(shape, points)
+        return SimpleNamespace(shape=shape, point_part=part, yaw=self.yaw, yaw_scores=np.arange(4.0))
+
+
+def test_any_up_axis_and_yaw_edit_in_the_upright_frame_and_map_back():
+    from segmentation.orientation import up_matrix, yaw_matrix
+
+    points, shape, part = input_cloud()
+    unit_shape = Frame.fit(points).shape_to_unit(shape)
+    turn = yaw_matrix(0.7) @ up_matrix("z")
+    given = points @ turn  # the chair lying with z up, turned about it
+    delta = identity_delta(chair())
+    delta.box_deltas[LEG, :3] = [0.1, 0.0, 0.0]  # in the upright unit frame
+    pipe = EditPipeline(TurnedOracle(unit_shape, 0.7), DeltaEditor(delta), up="z")
+    result = pipe.generate(given, n=1)
+    frame = result.frame
+    assert frame.up == "z" and frame.yaw == pytest.approx(0.7)
+    assert frame.to_dict()["up"] == "z" and result.source.yaw_scores.tolist() == [0, 1, 2, 3]
+    np.testing.assert_allclose(np.stack([p.box for p in result.source_shape.leaves()]),
+                               np.stack([p.box for p in unit_shape.leaves()]), atol=1e-6)
+    found = result.source.point_part
+    assert (found == part).mean() > 0.95
+    shift = np.where((found == LEG)[:, None], np.array([0.1 * frame.scale, 0, 0]) @ turn, 0.0)
+    np.testing.assert_allclose(result.clouds[0].points, given + shift, atol=1e-9)  # back in the input's frame
+
+
+def test_degenerate_clouds_are_refused_unless_forced():
+    from segmentation.recogniser import NotFurnitureError
+
+    points, shape, _ = input_cloud()
+    pipe = EditPipeline(OracleSegmenter((shape, points)), DeltaEditor(identity_delta(chair())))
+    rng = np.random.default_rng(0)
+    line = np.outer(rng.random(400), [1.0, 2.0, 3.0])
+    plane = np.c_[rng.random(400), rng.random(400), np.zeros(400)]
+    for cloud, reason in ((np.ones((400, 3)), "one spot"), (line, "line"), (plane, "plane"),
+                          (np.repeat(points[:10], 40, axis=0), "only 10 distinct points")):
+        with pytest.raises(NotFurnitureError, match=reason):
+            pipe.generate(cloud, n=1)
+    pipe.force = True
+    assert len(pipe.generate(plane, n=1).clouds) == 1

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from segmentation.clouds import CloudConfig, make_cloud, transform_shape
-from segmentation.point_io import read_ply
+from segmentation.point_io import read_cloud
 from segmentation.segmenter import PartSegmenter, resolve_weights
 from structedit import load_shape, struct_distance
 from structedit.quaternion import quat_to_matrix
@@ -105,10 +105,38 @@ def test_save_load_round_trip_and_cli(tmp_path, tiny_segmenter):
     assert main([str(tmp_path / "cloud.npy"), "--out", str(tmp_path / "parts.json"),
                  "--labels", str(tmp_path / "labelled.ply"), "--model", str(weights)]) == 0
     shape = load_shape(tmp_path / "parts.json")
-    props = read_ply(tmp_path / "labelled.ply")
+    labelled = read_cloud(tmp_path / "labelled.ply")
+    props = labelled.properties
     assert len(props["part"]) == 500 and props["part"].max() < shape.num_nodes()
+    np.testing.assert_allclose(labelled.points, cloud.points, atol=1e-6)  # the input's points, in its order
+    assert set(props) == {"semantic", "instance", "part"}
     with pytest.raises(FileNotFoundError):
         resolve_weights(tmp_path / "nothing.pt")
+
+
+def test_segment_cli_reads_other_up_axes_and_refuses_degenerate_clouds(tmp_path, tiny_segmenter, capsys):
+    from segmentation.cli import main
+    from segmentation.orientation import up_matrix
+    from structedit.cli import main as structedit
+
+    weights = tmp_path / "seg.pt"
+    tiny_segmenter.save_pretrained(weights)
+    points = make_cloud(chair(), np.random.default_rng(2), CloudConfig(n_points=500)).points.astype(np.float64)
+    np.save(tmp_path / "y.npy", points)
+    np.save(tmp_path / "z.npy", points @ up_matrix("z"))  # the same cloud with z up
+    for name, up in (("y", "y"), ("z", "z")):
+        assert main([str(tmp_path / f"{name}.npy"), "--up", up, "--out", str(tmp_path / f"{name}.json"),
+                     "--labels", str(tmp_path / f"{name}.ply"), "--segmenter", str(weights)]) == 0
+    y, z = read_cloud(tmp_path / "y.ply"), read_cloud(tmp_path / "z.ply")
+    assert (y.properties["part"] == z.properties["part"]).all()
+    np.testing.assert_allclose(z.points, points @ up_matrix("z"), atol=1e-5)  # written in the input's frame
+    centres = lambda f: np.stack([p.box[:3] for p in load_shape(tmp_path / f).leaves()])
+    np.testing.assert_allclose(centres("z.json"), centres("y.json") @ up_matrix("z"), atol=1e-4)
+    capsys.readouterr()
+    np.savetxt(tmp_path / "same.xyz", np.ones((400, 3)))
+    assert structedit(["segment", str(tmp_path / "same.xyz"), "--out", str(tmp_path / "o.json")]) == 2
+    err = capsys.readouterr().err
+    assert "one spot" in err and "--force" in err and err.count("\n") == 1
 
 
 def test_structedit_segment_errors_are_one_line(tmp_path, capsys):
