@@ -6,15 +6,18 @@ from typing import Sequence
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit image2shape",
-                                description="Predict a part hierarchy (StructureNet boxes) from an image of an object "
-                                            "on a plain background.")
+    from structedit.cli_util import add_alias, add_device_option, make_parser
+
+    p = make_parser("structedit image2shape", "Predict a part hierarchy (StructureNet boxes) from an image of an "
+                                              "object on a plain background.")
     p.add_argument("image", help="PNG/JPG (or any OpenCV format), grey, RGB or RGBA, any size")
     p.add_argument("--out", required=True, help="shape JSON to write (StructureNet hierarchy format)")
-    p.add_argument("--preview", help="also draw the predicted boxes to this PNG")
-    p.add_argument("--weights", help="image encoder weights (default: the bundled image_encoder)")
+    p.add_argument("--preview", help="also draw the predicted boxes to this PNG (default: no preview)")
+    p.add_argument("--image-encoder", default="image_encoder", help="image encoder weights: bundled name or path")
+    add_alias(p, "--weights", "--image-encoder")
     p.add_argument("--structurenet", help="StructureNet weights (default: the one the encoder was trained for)")
-    p.add_argument("--preview-size", type=int, default=256)
+    p.add_argument("--preview-size", type=int, default=256, help="preview width and height in pixels")
+    add_device_option(p)
     return p
 
 
@@ -23,14 +26,16 @@ def main(argv: Sequence[str]) -> int:
     import cv2
 
     from structedit.atomic import atomic_path
+    from structedit.cli_util import resolve_device
     from structedit.partnet_io import save_shape
 
     from .image_io import load_image
     from .image_to_structure import ImageToStructure
     from .render import render_shape
 
+    device = resolve_device(args.device)
     image = load_image(args.image)  # fails before the models load for a missing or corrupt file
-    model = ImageToStructure.from_pretrained(args.weights, args.structurenet)
+    model = ImageToStructure.from_pretrained(args.image_encoder, args.structurenet).to(device)
     shape = model.predict(image)
     save_shape(shape, args.out)
     print(f"wrote {args.out} ({shape.num_nodes()} parts, {len(shape.leaves())} leaves)")

@@ -120,19 +120,23 @@ def markdown_table(results: dict[str, dict[str, float]]) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit evaluate --task image", description=__doc__.split("\n\n")[0])
+    from structedit.cli_util import add_alias, add_device_option, make_parser
+
+    p = make_parser("structedit evaluate --task image", __doc__.split("\n\n")[0])
     p.add_argument("--task", default="image", choices=["image"], help="accepted and ignored")
     p.add_argument("--data", required=True, help="a `structedit synth` folder")
     p.add_argument("--json", required=True, help="results file to write")
-    p.add_argument("--limit", type=int, default=None, help="test shapes per kind (default all distinct)")
-    p.add_argument("--weights", help="image encoder weights (default: bundled image_encoder)")
+    p.add_argument("--limit", type=int, default=None, help="test shapes per kind (default: all distinct)")
+    p.add_argument("--image-encoder", default="image_encoder", help="image encoder weights: bundled name or path")
+    add_alias(p, "--weights", "--image-encoder")
     p.add_argument("--structurenet", help="StructureNet weights (default: the encoder's target)")
     p.add_argument("--views", default="unseen", choices=list(VIEWS), help="test viewpoints (see above)")
     p.add_argument("--style", default="random", choices=list(STYLES), help="test and gallery appearance")
     p.add_argument("--gallery", type=int, default=1000, help="distinct training shapes per kind for `nearest`")
-    p.add_argument("--gallery-views", type=int, default=2)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    p.add_argument("--gallery-views", type=int, default=2, help="renders per gallery shape")
+    p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick and the views")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    add_device_option(p)
     return p
 
 
@@ -144,10 +148,12 @@ def main(argv: Sequence[str]) -> int:
     from tqdm import tqdm
 
     from structedit.atomic import atomic_write_text
+    from structedit.cli_util import resolve_device
     from structedit.datasets import SynthDataset
 
     from .image_to_structure import ImageToStructure
 
+    device = resolve_device(args.device)
     if args.threads:
         torch.set_num_threads(args.threads)
     test = SynthDataset(args.data, "test")
@@ -156,7 +162,7 @@ def main(argv: Sequence[str]) -> int:
     gallery_shapes = [train.load(k, i) for k, i in distinct_entries(train, args.gallery, args.seed + 1)]
     if not test_shapes:
         raise InputError(f"{args.data}: the test split is empty")
-    model = ImageToStructure.from_pretrained(args.weights, args.structurenet)
+    model = ImageToStructure.from_pretrained(args.image_encoder, args.structurenet).to(device)
     results = evaluate(model, test_shapes, gallery_shapes, args.seed, args.views, args.style, args.gallery_views,
                        progress=lambda it, **kw: tqdm(it, mininterval=10, **kw))
     atomic_write_text(args.json, json.dumps(results, indent=1))

@@ -49,6 +49,12 @@ class ImageToStructure:
             structurenet = StructureNet.from_pretrained(path)
         return cls(encoder, structurenet)
 
+    def to(self, device: torch.device | str) -> "ImageToStructure":
+        """Move the encoder and the StructureNet to ``device`` (in place; returns self)."""
+        self.encoder.to(device)
+        self.structurenet.to(device)
+        return self
+
     @property
     def image_size(self) -> int:
         return self.encoder.config.image_size
@@ -60,7 +66,7 @@ class ImageToStructure:
     @torch.no_grad()
     def encode(self, images: Sequence[ImageInput]) -> torch.Tensor:
         """Paths or arrays -> (B, D) StructureNet codes."""
-        return self.encoder(self.prepare(images))
+        return self.encoder(self.prepare(images).to(next(self.encoder.parameters()).device))
 
     def predict_batch(self, images: Sequence[ImageInput]) -> list[Shape]:
         """One decoded ``Shape`` per image."""

@@ -53,6 +53,7 @@ class TrainOptions:
     checkpoint_every: int = 250  # steps between checkpoints
     max_minutes: float | None = None  # stop (with a checkpoint) after this much training time
     structure_weight: float = 0.0  # weight of the decoded-structure loss (needs the StructureNet)
+    device: str = "cpu"  # torch device of the encoder (and the StructureNet); images and codes stay on the CPU
 
 
 def structure_loss(structurenet, codes: torch.Tensor, shapes: Sequence[Shape]) -> torch.Tensor:
@@ -116,10 +117,11 @@ def validation_loss(encoder: ImageEncoder, images: np.ndarray, codes: torch.Tens
     """Mean standardised code MSE of (N, S, S, 3) uint8 images against (N, D) codes (eval mode)."""
     was_training = encoder.training
     encoder.eval()
+    device = encoder.code_mean.device
     total = 0.0
     for i in range(0, len(images), batch_size):
-        x = images_to_tensor(images[i:i + batch_size])
-        total += float(encoder_loss(encoder, x, codes[i:i + batch_size])["code"]) * len(x)
+        x = images_to_tensor(images[i:i + batch_size]).to(device)
+        total += float(encoder_loss(encoder, x, codes[i:i + batch_size].to(device))["code"]) * len(x)
     encoder.train(was_training)
     return total / max(len(images), 1)
 
@@ -136,7 +138,8 @@ def train_encoder(encoder: ImageEncoder, images: np.ndarray, shape_index: np.nda
     if options.structure_weight > 0:
         if structurenet is None or shapes is None:
             raise ValueError("the decoded-structure loss needs the StructureNet and the shapes")
-        structurenet.eval().requires_grad_(False)
+        structurenet.eval().requires_grad_(False).to(options.device)
+    encoder.to(options.device)  # before the optimizer, so that a resumed optimizer state lands there too
     held = split_shapes(len(codes), options.val_fraction, options.seed)
     train_idx = torch.from_numpy(np.flatnonzero(~held[shape_index]))
     val_idx = np.flatnonzero(held[shape_index])
@@ -169,10 +172,10 @@ def train_encoder(encoder: ImageEncoder, images: np.ndarray, shape_index: np.nda
         for group in optimizer.param_groups:
             group["lr"] = learning_rate(step, options)
         pick = train_idx[torch.randint(len(train_idx), (options.batch_size,), generator=generator)].numpy()
-        x = jitter(images_to_tensor(images[pick]), generator)
+        x = jitter(images_to_tensor(images[pick]), generator).to(options.device)
         batch_shapes = [shapes[i] for i in shape_index[pick]] if options.structure_weight > 0 else None
-        loss = encoder_loss(encoder, x, codes[shape_index[pick]], options.structure_weight, structurenet,
-                            batch_shapes)
+        loss = encoder_loss(encoder, x, codes[shape_index[pick]].to(options.device), options.structure_weight,
+                            structurenet, batch_shapes)
         optimizer.zero_grad(set_to_none=True)
         loss["total"].backward()
         optimizer.step()
@@ -208,26 +211,32 @@ def _progress(steps: range, enabled: bool):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m imaging.train", description=__doc__.split("\n\n")[0])
+    from structedit.cli_util import add_alias, add_device_option, make_parser
+
+    p = make_parser("python -m imaging.train", __doc__.split("\n\n")[0])
     p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
     p.add_argument("--out", required=True, help="run folder: renders, checkpoint, log")
     p.add_argument("--structurenet", default="structurenet_ae", help="frozen StructureNet: bundled name or file")
     p.add_argument("--renders", help="render cache (default RUN/renders.npz)")
     p.add_argument("--max-shapes", type=int, default=8000, help="training shapes drawn from the split")
     p.add_argument("--views", type=int, default=3, help="randomised renders per shape")
-    p.add_argument("--image-size", type=int, default=96)
+    p.add_argument("--image-size", type=int, default=96, help="encoder input width and height in pixels")
     p.add_argument("--channels", default="24,32,48,64,96,128", help="conv block widths")
-    p.add_argument("--steps", type=int, default=TrainOptions.steps)
-    p.add_argument("--batch-size", type=int, default=TrainOptions.batch_size)
-    p.add_argument("--lr", type=float, default=TrainOptions.lr)
-    p.add_argument("--eval-every", type=int, default=TrainOptions.eval_every)
+    p.add_argument("--steps", type=int, default=TrainOptions.steps, help="optimizer steps")
+    p.add_argument("--batch-size", type=int, default=TrainOptions.batch_size, help="images per step")
+    p.add_argument("--lr", type=float, default=TrainOptions.lr, help="peak learning rate")
+    p.add_argument("--eval-every", type=int, default=TrainOptions.eval_every,
+                   help="steps between validations and checkpoints")
     p.add_argument("--structure-weight", type=float, default=0.0, help="weight of the decoded-structure loss")
-    p.add_argument("--max-minutes", type=float, default=None, help="stop training after this long")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-minutes", type=float, default=None, help="stop training after this long (default: no limit)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick, renders and batches")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--resume", action="store_true", help="continue RUN/checkpoint.pt")
-    p.add_argument("--export", help="write the float16 bundle here at the end (e.g. imaging/weights/image_encoder.pt)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--export", help="write the float16 bundle here at the end, e.g. imaging/weights/image_encoder.pt "
+                                    "(default: no export)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_alias(p, "--no-progress", "--quiet")
+    add_device_option(p)
     return p
 
 
@@ -239,8 +248,11 @@ def main(argv: Sequence[str]) -> int:
     from tqdm import tqdm
 
     from .dataset import load_or_render, pick_shapes, shape_codes
+    from structedit.cli_util import resolve_device
+
     from .encoder import EncoderConfig, file_digest, save_encoder
 
+    device = resolve_device(args.device)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     run = Path(args.out)
@@ -254,7 +266,7 @@ def main(argv: Sequence[str]) -> int:
 
     log(f"imaging.train {' '.join(argv)}")
     keys, shapes = pick_shapes(SynthDataset(args.data, "train"), args.max_shapes, args.seed)
-    bar = None if args.no_progress else (lambda it: tqdm(it, desc="render", unit="shape", mininterval=10))
+    bar = None if args.quiet else (lambda it: tqdm(it, desc="render", unit="shape", mininterval=10))
     images, shape_index = load_or_render(args.renders or run / "renders.npz", keys, shapes, args.views,
                                          args.image_size, args.seed, bar)
     log(f"{len(shapes)} shapes, {len(images)} renders of {args.image_size}px")
@@ -268,9 +280,9 @@ def main(argv: Sequence[str]) -> int:
     encoder = ImageEncoder(config)
     options = TrainOptions(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                            eval_every=args.eval_every, checkpoint_every=args.eval_every,
-                           max_minutes=args.max_minutes, structure_weight=args.structure_weight)
+                           max_minutes=args.max_minutes, structure_weight=args.structure_weight, device=str(device))
     history = train_encoder(encoder, images, shape_index, codes, options, run, args.resume, log,
-                            progress=not args.no_progress, structurenet=structurenet, shapes=shapes)
+                            progress=not args.quiet, structurenet=structurenet, shapes=shapes)
     if args.export:
         save_encoder(encoder, args.export, target, half=True,
                      training={"command": "python -m imaging.train " + " ".join(argv),

@@ -64,9 +64,12 @@ def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[floa
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m segmentation.calibrate", description=__doc__.splitlines()[0])
+    from structedit.cli_util import add_alias, make_parser
+
+    p = make_parser("python -m segmentation.calibrate", __doc__.splitlines()[0])
     p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
-    p.add_argument("--model", default=None, help="segmenter weights to calibrate (default: the bundled ones)")
+    p.add_argument("--segmenter", default="segmenter", help="segmenter weights to calibrate: bundled name or path")
+    add_alias(p, "--model", "--segmenter")
     p.add_argument("--out", required=True, help="the calibrated copy (never the input file)")
     p.add_argument("--clouds", type=int, default=150, help="train-split clouds to fit on")
     p.add_argument("--points", type=int, default=4096, help="points per cloud")
@@ -93,7 +96,7 @@ def main(argv: Sequence[str]) -> int:
 
     if args.clouds < 1 or args.points < 16 or (args.net_points is not None and args.net_points < 16):
         raise InputError("--clouds must be positive and --points and --net-points at least 16")
-    source, out = resolve_weights(args.model).resolve(), Path(args.out)
+    source, out = resolve_weights(args.segmenter).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:
         raise InputError(f"--out {out} is the input checkpoint; write the calibrated copy elsewhere")
     torch.set_num_threads(args.threads)

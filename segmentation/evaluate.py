@@ -24,15 +24,21 @@ from .clouds import CloudConfig, leaf_classes, make_cloud, transform_shape
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit evaluate --task segment", description=__doc__.splitlines()[0])
+    from structedit.cli_util import add_alias, add_device_option, make_parser
+
+    p = make_parser("structedit evaluate --task segment", __doc__.splitlines()[0])
     p.add_argument("--task", default="segment", help="accepted and ignored (the dispatcher's argument)")
     p.add_argument("--data", required=True, help="a `structedit synth` folder")
     p.add_argument("--json", required=True, help="output JSON file")
     p.add_argument("--limit", type=int, default=300, help="number of test shapes")
-    p.add_argument("--model", default=None, help="segmenter weights (default: the bundled ones)")
+    p.add_argument("--segmenter", default="segmenter", help="segmenter weights: bundled name or path")
+    add_alias(p, "--model", "--segmenter")
     p.add_argument("--points", type=int, default=4096, help="points per test cloud")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--yaw", choices=("search", "given"), default="search",
+                   help="search the clouds' yaw (as `segment` does) or segment them as given (within the training yaws)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick and of the clouds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    add_device_option(p)
     return p
 
 
@@ -59,8 +65,9 @@ def randomised_clouds(dataset, entries: list[tuple[str, str]], points: int = 409
 
 
 def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0,
-                       progress: bool = True) -> dict:
-    """Metrics of ``segmenter`` over the clouds of ``entries`` (see the module docstring)."""
+                       progress: bool = True, search_yaw: bool = True) -> dict:
+    """Metrics of ``segmenter`` over the clouds of ``entries`` (see the module docstring); with
+    ``search_yaw`` False the clouds are segmented as given (``segment(yaw=0)``)."""
     from tqdm import tqdm
 
     from structedit.distances import geo_distance, struct_distance
@@ -74,7 +81,7 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
     clouds = randomised_clouds(dataset, entries, points, seed)
     for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=len(entries), desc="segment", disable=not progress,
                                                   mininterval=10)):
-        result = segmenter.segment(cloud.points, seed=i)
+        result = segmenter.segment(cloud.points, seed=i, yaw=None if search_yaw else 0.0)
         pred_class = np.array([class_of_sem[s] for s in result.semantic])
         sem_iou.update(pred_class, cloud.semantic)
         raw_iou.update(result.semantic_prob.argmax(axis=1) + 1, cloud.semantic)  # without the class offsets
@@ -105,20 +112,23 @@ def main(argv: Sequence[str]) -> int:
     import torch
 
     from structedit.atomic import atomic_write_text
+    from structedit.cli_util import resolve_device
     from structedit.datasets import SynthDataset
 
     from .segmenter import PartSegmenter
 
     if args.limit < 1 or args.points < 16:
         raise InputError("--limit must be positive and --points at least 16")
+    device = resolve_device(args.device)
     torch.set_num_threads(args.threads)
     dataset = SynthDataset(args.data, "test")
     entries = pick_entries(dataset, args.limit, args.seed)
     if not entries:
         raise InputError(f"{args.data}: the test split is empty")
-    segmenter = PartSegmenter.from_pretrained(args.model)
-    result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed)
-    result["model"] = args.model or "bundled"
+    segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
+    result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed, search_yaw=args.yaw == "search")
+    result["model"] = args.segmenter
+    result["yaw"] = args.yaw
     atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
     print(json.dumps({k: result[k] for k in ("miou", "map", "geo", "st", "n")}))
     return 0

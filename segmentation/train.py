@@ -46,13 +46,18 @@ WARMUP = 100
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m segmentation.train", description=__doc__.splitlines()[0])
+    from structedit.cli_util import add_alias, add_device_option, make_parser
+
+    p = make_parser("python -m segmentation.train", __doc__.splitlines()[0])
     p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
     p.add_argument("--out", default="runs/seg", help="run folder for checkpoints and the exported weights")
     p.add_argument("--steps", type=int, default=2500, help="the most optimisation steps")
-    p.add_argument("--minutes", type=float, default=None, help="time budget (training wall time, resumes included)")
-    p.add_argument("--batch", type=int, default=8)
-    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--max-minutes", type=float, default=None,
+                   help="time budget: training wall time, resumes included (default: none)")
+    add_alias(p, "--minutes", "--max-minutes")
+    p.add_argument("--batch-size", type=int, default=8, help="clouds per step")
+    add_alias(p, "--batch", "--batch-size")
+    p.add_argument("--lr", type=float, default=2e-3, help="peak learning rate")
     p.add_argument("--points", type=int, default=2048, help="points per training cloud")
     p.add_argument("--centres", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
                    help="centres of the two set abstractions (default 512 128)")
@@ -65,11 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "the local geometry; fresh optimizer)")
     p.add_argument("--part-balance", type=float, default=0.0,
                    help="chance that a training cloud has the same expected point count per part")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the weights and the training clouds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    p.add_argument("--checkpoint-every", type=int, default=100)
+    p.add_argument("--checkpoint-every", type=int, default=100, help="steps between checkpoints")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
     p.add_argument("--tiny", action="store_true", help="a tiny network (tests)")
+    add_device_option(p)
     return p
 
 
@@ -133,8 +139,11 @@ def main(argv: Sequence[str]) -> int:
     from .losses import segmentation_losses
     from .network import PartSegNet, SegmenterConfig
 
-    if args.steps < 1 or args.batch < 1 or args.points < 16 or args.local_k < 0:
-        raise InputError("--steps and --batch must be positive, --points at least 16 and --local-k not negative")
+    from structedit.cli_util import resolve_device
+
+    if args.steps < 1 or args.batch_size < 1 or args.points < 16 or args.local_k < 0:
+        raise InputError("--steps and --batch-size must be positive, --points at least 16 and --local-k not negative")
+    device = resolve_device(args.device)
     if not 0 <= args.part_balance <= 1:
         raise InputError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
     torch.set_num_threads(args.threads)
@@ -149,6 +158,7 @@ def main(argv: Sequence[str]) -> int:
     model = PartSegNet(config)
     if args.init:
         initial_weights(model, args.init)
+    model.to(device)  # before the optimizer, so that a resumed optimizer state lands there too
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -168,7 +178,7 @@ def main(argv: Sequence[str]) -> int:
 
     def progress(step: int) -> float:
         share = step / args.steps
-        return max(share, elapsed() / (60 * args.minutes)) if args.minutes else share
+        return max(share, elapsed() / (60 * args.max_minutes)) if args.max_minutes else share
 
     def save(step: int) -> None:
         save_checkpoint(out / "last.pt", checkpoint_dict(model, config.to_dict(), optimizer=optimizer.state_dict(),
@@ -182,14 +192,15 @@ def main(argv: Sequence[str]) -> int:
                file=sys.stderr)
     for step in bar:
         if progress(step) >= 1:
-            print(f"time budget of {args.minutes} min spent at step {step}", flush=True)
+            print(f"time budget of {args.max_minutes} min spent at step {step}", flush=True)
             save(step)
             break
         rng = np.random.default_rng([args.seed, step])
-        pts, sem, ins = training_batch(dataset, entries, rng, args.batch, cloud_cfg)
+        pts, sem, ins = training_batch(dataset, entries, rng, args.batch_size, cloud_cfg)
         for group in optimizer.param_groups:
             group["lr"] = lr = learning_rate(step, progress(step), args.lr)
-        terms = segmentation_losses(model(torch.from_numpy(pts)), torch.from_numpy(sem), torch.from_numpy(ins))
+        pts, sem, ins = (torch.from_numpy(a).to(device) for a in (pts, sem, ins))
+        terms = segmentation_losses(model(pts), sem, ins)
         optimizer.zero_grad()
         terms["total"].backward()
         optimizer.step()

@@ -9,7 +9,7 @@ import importlib
 import sys
 from typing import Sequence
 
-from .cli_util import run_cli
+from .cli_util import run_cli, version
 
 SUBCOMMANDS = {
     "synth": ("structedit.synthetic.cli", "write the synthetic chair/sofa/stool dataset"),
@@ -23,7 +23,8 @@ SUBCOMMANDS = {
 
 def usage() -> str:
     rows = "\n".join(f"  {name:<12} {text}" for name, (_, text) in SUBCOMMANDS.items())
-    return f"usage: structedit <command> [options]\n\ncommands:\n{rows}\n\n'structedit <command> -h' for help."
+    return (f"usage: structedit [--version] <command> [options]\n\ncommands:\n{rows}\n\n"
+            "'structedit <command> -h' for help; every command takes --debug (full tracebacks).")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -31,6 +32,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(usage())
         return 0 if argv else 2
+    if argv[0] == "--version":
+        print(f"structedit {version()}")
+        return 0
     name, rest = argv[0], argv[1:]
     if name not in SUBCOMMANDS:
         print(f"structedit: error: unknown command {name!r}\n\n{usage()}", file=sys.stderr)

@@ -65,14 +65,16 @@ IDENTITY = "Identity"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit evaluate", description=__doc__.split("\n\n")[0])
-    p.add_argument("--task", required=True, choices=TASKS)
+    from .cli_util import add_device_option, make_parser
+
+    p = make_parser("structedit evaluate", __doc__.split("\n\n")[0])
+    p.add_argument("--task", required=True, choices=TASKS, help="what to evaluate (segment and image take their own options)")
     p.add_argument("--json", required=True, metavar="OUT", help="write {method: {column: {geo, st}}} here")
     p.add_argument("--data", required=True, help="a folder written by `structedit synth` (its test split)")
     p.add_argument("--model", nargs="+", metavar="NAME_OR_PATH",
                    help="StructEdit / StructureNet checkpoints or bundled names (default: the bundled "
                         "structedit_vae and structurenet_ae (recon) or structurenet_vae)")
-    p.add_argument("--limit", type=int, help="evaluate the first N sources / tuples of each column")
+    p.add_argument("--limit", type=int, help="evaluate the first N sources / tuples of each column (default: all)")
     p.add_argument("--kinds", nargs="+", help="kinds to evaluate (default: all of the data)")
     p.add_argument("--neighbors", type=int, default=20, help="neighbours per source (default 20)")
     p.add_argument("--samples", type=int, default=100, help="generated samples per source (default 100)")
@@ -84,6 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, help="torch threads (default: torch's)")
     p.add_argument("--workers", type=int, default=1, help="processes computing distances (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_device_option(p)
     return p
 
 
@@ -225,8 +228,8 @@ class Methods:
     structurenet: dict[str, object]
 
 
-def load_models(names: Sequence[str]) -> Methods:
-    """Load checkpoints / bundled names; each goes to StructEdit or StructureNet by its class."""
+def load_models(names: Sequence[str], device="cpu") -> Methods:
+    """Load checkpoints / bundled names onto ``device``; each goes to StructEdit or StructureNet by its class."""
     from .pretrained import load_checkpoint
 
     modules = {"StructEdit": "structedit.model_structedit", "StructureNet": "structedit.model_structurenet"}
@@ -236,7 +239,7 @@ def load_models(names: Sequence[str]) -> Methods:
         if kind not in modules:
             raise InputError(f"{name}: not a StructEdit or StructureNet checkpoint")
         model_cls = getattr(importlib.import_module(modules[kind]), kind)
-        found[kind].append((Path(str(name)).stem, model_cls.from_pretrained(name)))
+        found[kind].append((Path(str(name)).stem, model_cls.from_pretrained(name).to(device)))
 
     def named(label: str, models: list) -> dict[str, object]:
         if len(models) == 1:
@@ -381,15 +384,24 @@ def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: in
     return results, details
 
 
+def transfer_columns(test: EvalSet) -> list[str]:
+    """The transfer columns of the kinds evaluated that have tuples; InputError if there are none
+    (checked before any work)."""
+    data = test.data
+    columns = [c for c in TRANSFER_COLUMNS
+               if c in data.index["transfer"] and all(k in test.kinds for k in data.column_kinds(c))]
+    columns = [c for c in columns if data.transfer_tuples(c)]
+    if not columns:
+        raise InputError(f"{data.root}: no edit-transfer tuples for the kinds evaluated ({', '.join(test.kinds)})")
+    return columns
+
+
 def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
                       progress: bool, pool: DistancePool) -> Results:
     from tqdm import tqdm
 
     data = test.data
-    columns = [c for c in TRANSFER_COLUMNS
-               if c in data.index["transfer"] and all(k in test.kinds for k in data.column_kinds(c))]
-    if not columns:
-        raise InputError("the data has no edit-transfer tuples for the kinds evaluated")
+    columns = transfer_columns(test)
     results: Results = {}
     for column in tqdm(columns, desc="transfer", disable=not progress):
         ab_kind, cd_kind = data.column_kinds(column)
@@ -474,9 +486,16 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
 
     from .datasets import SynthDataset
 
+    from .cli_util import resolve_device
+
+    device = resolve_device(args.device)
     data = SynthDataset(args.data, "test", kinds=args.kinds)
     test = EvalSet.from_data(data, data.kinds, args.neighbors, args.seed)
-    methods = load_models(args.model or default_models(args.task))
+    if not any(test.sources.values()):
+        raise InputError(f"{args.data}: the test split has no shapes of the kinds evaluated")
+    if args.task == "transfer":
+        transfer_columns(test)
+    methods = load_models(args.model or default_models(args.task), device)
     progress = not args.quiet
     pool = DistancePool(args.workers)
     try:

@@ -7,7 +7,6 @@ so the same part type has the same colour in every picture and every run. y is u
 """
 from __future__ import annotations
 
-import argparse
 import colorsys
 import hashlib
 from pathlib import Path
@@ -16,9 +15,10 @@ from typing import Sequence
 import numpy as np
 
 from .atomic import atomic_path
+from .cli_util import make_parser
+from .errors import InputError
 from .quaternion import quat_to_matrix
 from .shape import Shape
-from .errors import InputError
 
 # the 6 faces of the unit cube [-0.5, 0.5]^3 as corner-index quads of _CORNERS
 _CORNERS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
@@ -78,8 +78,8 @@ def draw_shape(shape: Shape, path: str | Path, size: int = 512, azimuth: float =
         plt.close(fig)
 
 
-def main(argv: Sequence[str]) -> int:
-    parser = argparse.ArgumentParser(prog="structedit show", description=__doc__.splitlines()[0])
+def build_parser():
+    parser = make_parser("structedit show", __doc__.splitlines()[0])
     parser.add_argument("shape", help="hierarchy JSON file (StructureNet / PartNet format)")
     parser.add_argument("--out", required=True, help="PNG file to write")
     parser.add_argument("--size", type=int, default=512, help="image width and height in pixels")
@@ -87,7 +87,11 @@ def main(argv: Sequence[str]) -> int:
     parser.add_argument("--elevation", type=float, default=20.0, help="view elevation in degrees")
     parser.add_argument("--all", action="store_true", help="also draw internal boxes (translucent)")
     parser.add_argument("--taxonomy", default=None, help="taxonomy name or file (default: guessed)")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(argv)
     from .partnet_io import load_shape
 
     shape = load_shape(args.shape, args.taxonomy)

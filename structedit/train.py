@@ -78,7 +78,9 @@ RUN_OPTIONS = [f.name for f in fields(RunSettings)]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit train", description=__doc__.split("\n\n")[0])
+    from .cli_util import make_parser
+
+    p = make_parser("structedit train", __doc__.split("\n\n")[0])
     p.add_argument("--data", help="a folder written by `structedit synth` (its train split is used)")
     p.add_argument("--model", choices=sorted(MODELS), help="default structedit")
     p.add_argument("--variant", choices=("vae", "ae"), help="default vae")
@@ -98,17 +100,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr-gamma", type=float, help="lr factor of the step schedule (default 0.9)")
     p.add_argument("--clip", type=float, help="clip the gradient norm to this (default 0: off)")
     p.add_argument("--seed", type=int, help="default 0")
-    p.add_argument("--hidden", type=int, help="feature/hidden size override (tiny runs)")
-    p.add_argument("--latent", type=int, help="latent size override (tiny runs)")
+    p.add_argument("--hidden", type=int, help="feature/hidden size override for tiny runs (default: the model's)")
+    p.add_argument("--latent", type=int, help="latent size override for tiny runs (default: the model's)")
     p.add_argument("--resume", action="store_true", help="continue from RUN_DIR's last checkpoint")
     p.add_argument("--overwrite", action="store_true", help="start afresh in a non-empty RUN_DIR")
-    p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
+    p.add_argument("--device", default="cpu", help="torch device: cpu or cuda (default cpu)")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes (default 0)")
     p.add_argument("--threads", type=int, help="torch threads per process (default: torch's)")
     p.add_argument("--checkpoint-every", type=int, default=500, help="steps between checkpoints (default 500)")
     p.add_argument("--log-every", type=int, default=50, help="steps between log.txt lines (default 50)")
     p.add_argument("--export", metavar="NAME.pt", help="write the bundle from_pretrained loads (after training, "
-                   "or at once from RUN_DIR's last checkpoint when --data is not given)")
+                   "or at once from RUN_DIR's last checkpoint when --data is not given; default: no export)")
     p.add_argument("--fp32", action="store_true", help="export float32 weights (default float16)")
     return p
 

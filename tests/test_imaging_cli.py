@@ -22,7 +22,7 @@ def test_image2shape_writes_shape_and_preview(tmp_path):
     cv2.imwrite(str(photo), render_shape(tiny_chair(), size=80)[..., ::-1])
     out, preview = tmp_path / "shape.json", tmp_path / "preview.png"
     code = run_cli("structedit image2shape", main,
-                   [str(photo), "--out", str(out), "--preview", str(preview), "--weights", _weights(tmp_path),
+                   [str(photo), "--out", str(out), "--preview", str(preview), "--image-encoder", _weights(tmp_path),
                     "--preview-size", "64"])
     assert code == 0
     load_shape(out).validate()

@@ -13,13 +13,13 @@ def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path):
     run, export = tmp_path / "run", tmp_path / "enc.pt"
     argv = ["--data", str(stool_data), "--out", str(run), "--structurenet", str(tmp_path / "sn.pt"),
             "--max-shapes", "6", "--views", "2", "--image-size", "32", "--channels", "8,8,16",
-            "--batch-size", "4", "--steps", "4", "--eval-every", "2", "--no-progress"]
+            "--batch-size", "4", "--steps", "4", "--eval-every", "2", "--quiet"]
     assert main(argv + ["--export", str(export)]) == 0
     with np.load(run / "renders.npz") as data:
         assert data["images"].shape == (12, 32, 32, 3)
     log = (run / "log.txt").read_text()
     assert '"step": 4' in log and "exported" in log
-    assert main([*argv[:-5], "--steps", "6", "--eval-every", "2", "--resume", "--no-progress"]) == 0
+    assert main([*argv[:-5], "--steps", "6", "--eval-every", "2", "--resume", "--quiet"]) == 0
     assert "resumed from" in (run / "log.txt").read_text()
     model = ImageToStructure.from_pretrained(export)
     assert model.image_size == 32

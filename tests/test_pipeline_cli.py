@@ -53,7 +53,8 @@ def stand_ins(monkeypatch, cloud_file):
     made = {}
 
     def fake(cls, **names):
-        made["pipe"] = EditPipeline(segmenter, DeltaEditor(chair_delta()), encoder)
+        options = {k: names[k] for k in ("up", "force", "mesh_points") if k in names}
+        made["pipe"] = EditPipeline(segmenter, DeltaEditor(chair_delta()), encoder, **options)
         made["names"] = names
         return made["pipe"]
 
@@ -218,4 +219,51 @@ def test_bad_n_and_threads(tmp_path, cloud_file, stand_ins, capsys):
     assert "-n must be at least 1" in capsys.readouterr().err
     assert run(edit_main, [cloud_file, "--threads", "0", "--out", tmp_path / "o"]) == 2
     assert "--threads must be at least 1" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_meshes_are_sampled_and_written_as_ply_clouds(tmp_path, stand_ins):
+    import trimesh
+
+    from structedit.quaternion import quat_to_matrix
+
+    boxes = []
+    for part in chair().leaves():
+        transform = np.eye(4)
+        transform[:3, :3], transform[:3, 3] = quat_to_matrix(part.box[6:10]), part.box[:3]
+        boxes.append(trimesh.creation.box(extents=part.box[3:6], transform=transform))
+    trimesh.util.concatenate(boxes).export(tmp_path / "mesh_chair.obj")
+    out = tmp_path / "out"
+    assert run(edit_main, [tmp_path / "mesh_chair.obj", "--points", "1500", "-n", "1", "--out", out,
+                           "--no-preview", "--up", "y", "--device", "cpu"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["mesh_chair_edit_00.ply", "mesh_chair_edit_00_shape.json",
+                                                     "mesh_chair_source_shape.json", "mesh_chair_summary.json"]
+    summary = json.loads((out / "mesh_chair_summary.json").read_text())
+    assert summary["mesh_points"] == 1500 and summary["frame"]["up"] == "y" and summary["device"] == "cpu"
+    assert stand_ins["names"]["mesh_points"] == 1500
+
+
+def test_up_axis_reaches_the_pipeline_and_the_summary(tmp_path, cloud_file, stand_ins):
+    from segmentation.orientation import up_matrix
+
+    z_up = tmp_path / "z.npy"
+    np.save(z_up, read_cloud(cloud_file).points @ up_matrix("z"))
+    out = tmp_path / "out"
+    assert run(edit_main, [z_up, "--up", "z", "-n", "1", "--out", out, "--no-preview"]) == 0
+    summary = json.loads((out / "z_summary.json").read_text())
+    assert summary["frame"]["up"] == "z" and "yaw_degrees" in summary["frame"]
+    from scipy.spatial import cKDTree
+
+    given, edited = np.load(z_up), np.load(out / "z_edit_00.npy")
+    still = cKDTree(given).query(edited)[0] < 1e-6  # the parts the edit keeps in place (the seat, ...)
+    assert 0.3 < still.mean() < 1  # written back in the input's frame
+
+
+def test_bad_device_and_degenerate_input_are_one_line(tmp_path, cloud_file, stand_ins, capsys):
+    assert run(edit_main, [cloud_file, "--device", "warp-drive", "--out", tmp_path / "o"]) == 2
+    assert "--device 'warp-drive'" in capsys.readouterr().err
+    np.savetxt(tmp_path / "same.xyz", np.ones((400, 3)))
+    assert run(edit_main, [tmp_path / "same.xyz", "--out", tmp_path / "o"]) == 2
+    err = capsys.readouterr().err
+    assert "one spot" in err and "--force" in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()

@@ -155,7 +155,7 @@ def test_train_and_evaluate_commands(tmp_path):
 
     data = write_tiny_synth(tmp_path / "synth")
     run = tmp_path / "run"
-    common = ["--data", str(data), "--out", str(run), "--batch", "2", "--points", "128", "--tiny"]
+    common = ["--data", str(data), "--out", str(run), "--batch-size", "2", "--points", "128", "--tiny"]
     assert train(common + ["--steps", "2", "--checkpoint-every", "1"]) == 0
     assert train(common + ["--steps", "3", "--resume"]) == 0
     import torch

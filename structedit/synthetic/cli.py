@@ -7,19 +7,19 @@ import sys
 import time
 from typing import Sequence
 
+from ..cli_util import make_parser
+from ..errors import InputError
 from .transfer import TUPLES_PER_COLUMN
 from .variants import KINDS, NUM_VARIANTS
-from ..errors import InputError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="structedit synth",
-                                     description="Write the synthetic chair/sofa/stool dataset.")
+    parser = make_parser("structedit synth", "Write the synthetic chair/sofa/stool dataset.")
     parser.add_argument("--out", required=True, help="output folder (new or empty, unless --overwrite)")
     parser.add_argument("--sources", type=int, default=200, help="source shapes per kind (96 variants each)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the parameters and the transfer tuples")
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS), help="kinds to generate")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: the CPU count)")
     parser.add_argument("--tuples", type=int, default=TUPLES_PER_COLUMN,
                         help="edit-transfer tuples per column (from the test sources)")
     parser.add_argument("--overwrite", action="store_true", help="write into a non-empty folder")

@@ -1,0 +1,106 @@
+"""Every command: --version, --debug, defaults in --help, --device, old option spellings, and
+run_cli's split between input errors (one line, exit 2) and bugs (traceback, exit 1)."""
+import importlib
+
+import pytest
+
+from structedit.cli_util import HelpFormatter, resolve_device, run_cli
+from structedit.errors import InputError
+
+PARSERS = [
+    ("pipeline.cli", "edit_parser"), ("pipeline.cli", "analogy_parser"), ("segmentation.cli", "build_parser"),
+    ("structedit.evaluate", "build_parser"), ("segmentation.evaluate", "build_parser"),
+    ("imaging.evaluate", "build_parser"), ("structedit.train", "build_parser"), ("segmentation.train", "build_parser"),
+    ("imaging.train", "build_parser"), ("segmentation.calibrate", "build_parser"),
+    ("segmentation.recogniser", "build_parser"), ("imaging.cli", "build_parser"),
+    ("structedit.synthetic.cli", "build_parser"), ("structedit.show", "build_parser"),
+]
+DEVICE_COMMANDS = {"pipeline.cli:edit_parser", "pipeline.cli:analogy_parser", "segmentation.cli:build_parser",
+                   "structedit.evaluate:build_parser", "segmentation.evaluate:build_parser",
+                   "imaging.evaluate:build_parser", "structedit.train:build_parser",
+                   "segmentation.train:build_parser", "imaging.train:build_parser", "imaging.cli:build_parser",
+                   "segmentation.recogniser:build_parser"}
+
+
+def parser_of(module, name):
+    return getattr(importlib.import_module(module), name)()
+
+
+@pytest.mark.parametrize("module,name", PARSERS)
+def test_every_option_shows_its_default_and_there_is_version_and_debug(module, name, capsys):
+    parser = parser_of(module, name)
+    formatter = HelpFormatter(parser.prog)
+    for action in parser._actions:
+        if not action.option_strings or action.nargs == 0 or action.required or action.help == "==SUPPRESS==":
+            continue
+        assert "default" in formatter._get_help_string(action).lower(), (parser.prog, action.option_strings)
+    options = {o for a in parser._actions for o in a.option_strings}
+    assert {"--version", "--debug"} <= options
+    assert ("--device" in options) == (f"{module}:{name}" in DEVICE_COMMANDS)
+    with pytest.raises(SystemExit) as done:
+        parser.parse_args(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip().startswith(parser.prog)
+    assert "--debug" in parser.format_help()
+
+
+def test_one_name_for_one_thing_old_spellings_still_parse():
+    seg_train = parser_of("segmentation.train", "build_parser")
+    args = seg_train.parse_args(["--data", "d", "--batch", "3", "--minutes", "2"])
+    assert (args.batch_size, args.max_minutes) == (3, 2.0)
+    assert "--batch " not in seg_train.format_help() and "--minutes" not in seg_train.format_help()
+    segment = parser_of("segmentation.cli", "build_parser")
+    assert segment.parse_args(["c.ply", "--out", "o.json", "--model", "w.pt"]).segmenter == "w.pt"
+    assert segment.parse_args(["c.ply", "--out", "o.json"]).segmenter == "segmenter"
+    assert parser_of("imaging.cli", "build_parser").parse_args(["i.png", "--out", "o", "--weights", "e.pt"]).image_encoder == "e.pt"
+    assert parser_of("imaging.train", "build_parser").parse_args(["--data", "d", "--out", "o", "--no-progress"]).quiet
+    for module, name in PARSERS:  # the segmenter weights are --segmenter wherever they are an option
+        options = {o for a in parser_of(module, name)._actions for o in a.option_strings if a.help != "==SUPPRESS=="}
+        assert not {"--batch", "--minutes", "--weights", "--no-progress"} & options
+
+
+def test_devices():
+    assert str(resolve_device("cpu")) == "cpu"
+    with pytest.raises(InputError, match="not a torch device"):
+        resolve_device("gpu0")
+    import torch
+
+    if not torch.cuda.is_available():
+        with pytest.raises(InputError, match="no cuda device"):
+            resolve_device("cuda")
+
+
+@pytest.mark.parametrize("command", [["segment", "c.ply", "--out", "o.json", "--device", "nonsense"],
+                                     ["evaluate", "--task", "segment", "--data", "d", "--json", "o", "--device", "x"],
+                                     ["image2shape", "i.png", "--out", "o.json", "--device", "tpu"]])
+def test_a_bad_device_is_one_line_and_exit_2(tmp_path, capsys, command):
+    from structedit.cli import main
+
+    assert main(command) == 2
+    err = capsys.readouterr().err
+    assert "--device" in err and err.count("\n") == 1
+
+
+def test_run_cli_input_errors_bugs_and_debug(capsys):
+    def bad_input(argv):
+        raise InputError("the file is no good\nsecond line")
+
+    def bug(argv):
+        return {}["missing"]
+
+    assert run_cli("prog", bad_input, []) == 2
+    assert capsys.readouterr().err == "prog: error: the file is no good\n"
+    assert run_cli("prog", lambda argv: (_ for _ in ()).throw(FileNotFoundError("x.ply: no such file")), []) == 2
+    assert capsys.readouterr().err == "prog: error: x.ply: no such file\n"
+    assert run_cli("prog", bug, []) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "KeyError" in err and "internal error" in err
+    assert run_cli("prog", bad_input, ["--debug"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" in err and err.endswith("prog: error: the file is no good\n")
+
+
+def test_structedit_version(capsys):
+    from structedit.cli import main
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith("structedit ")
