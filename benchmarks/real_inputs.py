@@ -23,16 +23,17 @@ REAL_BOTTLE = Path("/work/shared/data/real/partnet_record_bottle_3763/point_samp
 MESH_POINTS = 10_000
 
 
-def synthetic_test_clouds(data: str, per_kind: int, seed: int = 0, points: int = 4096):
-    """{"synthetic <kind>": [(N, 3) clouds]} of the test split's shapes (``evaluate --task segment``'s clouds)."""
+def synthetic_test_clouds(data: str, per_kind: int, seed: int = 0, points: int = 4096, labelled: bool = False):
+    """{"synthetic <kind>": [(N, 3) clouds]} of the test split's shapes (``evaluate --task segment``'s
+    clouds; their yaw within the training range); ``labelled``: the ``LabelledCloud``s instead."""
     from segmentation.evaluate import pick_entries, randomised_clouds
     from structedit.datasets import SynthDataset
 
     dataset = SynthDataset(data, "test")
     entries = pick_entries(dataset, per_kind * len(dataset.kinds), seed)
-    out: dict[str, list[np.ndarray]] = {}
+    out: dict[str, list] = {}
     for kind, cloud, _ in randomised_clouds(dataset, entries, points, seed):
-        out.setdefault(f"synthetic {kind}", []).append(cloud.points.astype(np.float64))
+        out.setdefault(f"synthetic {kind}", []).append(cloud if labelled else cloud.points.astype(np.float64))
     return out
 
 

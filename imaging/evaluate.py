@@ -28,11 +28,11 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from structedit.errors import InputError
 from structedit.shape import Shape
 
 from .augment import TEST_VIEWS, TRAIN_VIEWS, ViewRange, render_augmented
 from .image_io import crop_to_foreground
-from structedit.errors import InputError
 
 METHODS = ("encoder", "nearest", "ceiling")
 VIEWS = {"unseen": TEST_VIEWS, "training": TRAIN_VIEWS}

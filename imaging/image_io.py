@@ -13,6 +13,7 @@ from typing import Sequence, Union
 
 import cv2
 import numpy as np
+
 from structedit.errors import InputError
 
 ImageInput = Union[str, os.PathLike, np.ndarray]

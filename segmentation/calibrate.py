@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
 from structedit.errors import InputError
 
 STEPS = (-0.6, -0.3, -0.15, 0.15, 0.3, 0.6)  # the moves of one offset tried per round

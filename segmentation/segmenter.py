@@ -54,6 +54,7 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from structedit.errors import InputError
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
@@ -63,7 +64,6 @@ from .clouds import leaf_classes, normalize_points
 from .hierarchy import shape_from_instances
 from .network import PartSegNet, SegmenterConfig
 from .orientation import footprint_yaw, rotate_shape, yaw_matrix
-from structedit.errors import InputError
 
 DEFAULT_WEIGHTS = "segmenter"
 PASSES = 4  # network passes over different subsamples; their semantics are averaged

@@ -39,8 +39,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .clouds import CloudConfig, leaf_classes, make_cloud, normalize_points
 from structedit.errors import InputError
+
+from .clouds import CloudConfig, leaf_classes, make_cloud, normalize_points
 
 WARMUP = 100
 

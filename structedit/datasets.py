@@ -24,10 +24,10 @@ import json
 from pathlib import Path
 from typing import Protocol, Sequence
 
+from .errors import InputError
 from .partnet_io import guess_taxonomy, load_shape, part_from_dict
 from .shape import Shape
 from .taxonomy import Taxonomy, load_taxonomy
-from .errors import InputError
 
 SPLITS = ("train", "test", "all")
 FILTERED_SUFFIX = "_no_other_less_than_10_parts"  # StructureNet's lists of shapes within the limits

@@ -50,6 +50,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
+
 from .errors import InputError
 
 TASKS = ("recon", "generate", "transfer", "segment", "image")

@@ -52,6 +52,7 @@ from torch import nn
 
 from .batch import DeltaBatch, TreeBatch
 from .delta import DELETE, IDENTITY_BOX_DELTA, KEEP, ShapeDelta, apply_delta, compute_delta
+from .errors import InputError
 from .model_structurenet import TreeDecoder, TreeEncoder, allowed_children, one_hot
 from .nn import (BoxDeltaDecoder, ChildSlotDecoder, Sampler, SetPool, SkipMLP, apply_box_delta_torch, box_loss,
                  kl_divergence, match_slots)
@@ -59,7 +60,6 @@ from .pretrained import ConfigDict, PretrainedMixin
 from .quaternion import quat_canonical
 from .shape import MAX_CHILDREN, Part, Shape
 from .taxonomy import load_taxonomy
-from .errors import InputError
 
 ADD = 2  # the encoder's third component type (KEEP = 0, DELETE = 1 come from structedit.delta)
 NUM_TYPES = 3

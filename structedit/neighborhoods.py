@@ -28,8 +28,8 @@ import numpy as np
 
 from .atomic import atomic_path
 from .distances import GEO_POINTS, _sampled, struct_distance
-from .shape import Shape
 from .errors import InputError
+from .shape import Shape
 
 METRICS = ("geo", "struct")
 

@@ -23,8 +23,8 @@ import numpy as np
 from torch.utils.data import Dataset, Sampler
 
 from .delta import ShapeDelta, compute_delta
-from .shape import Shape
 from .errors import InputError
+from .shape import Shape
 
 
 def epoch_order(seed: int, epoch: int, count: int) -> np.ndarray:

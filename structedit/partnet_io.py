@@ -12,9 +12,9 @@ import numpy as np
 
 from .atomic import atomic_write_text
 from .box import BoxError, box10_to_box12, box12_to_box10
+from .errors import InputError
 from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape, ShapeError
 from .taxonomy import BUILTIN, Taxonomy, load_taxonomy
-from .errors import InputError
 
 
 class ShapeFileError(InputError):

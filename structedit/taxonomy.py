@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+
 from .errors import InputError
 
 KINDS = ("subcomponents", "subtypes", "leaf")

@@ -33,6 +33,7 @@ import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Sequence
+
 from .errors import InputError
 
 CHECKPOINT = "checkpoint.pt"

@@ -23,8 +23,8 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from ..errors import InputError
 from ..atomic import atomic_write_text
+from ..errors import InputError
 from ..partnet_io import save_shape
 from .grammar import build_shape
 from .params import source_params
