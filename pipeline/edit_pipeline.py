@@ -32,11 +32,10 @@ from typing import Any, Callable, Sequence, Union
 
 import numpy as np
 
-from structedit.delta import ShapeDelta, compute_delta
-from structedit.shape import Shape
-
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
 from segmentation.recogniser import check_furniture
+from structedit.delta import ShapeDelta, compute_delta
+from structedit.shape import Shape
 
 from .backproject import EditSummary, apply_delta_tracked, backproject, nearest_leaf
 from .frame import Frame

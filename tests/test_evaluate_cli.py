@@ -110,3 +110,22 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("structedit evaluate: error:") and len(err.splitlines()) == 1
     assert run_cli("structedit evaluate", main, argv[:4] + ["--json", "o.json", "--limit", "0"]) == 2
+
+
+def test_a_folder_without_transfer_tuples_fails_before_any_work(synth_dir, tiny_models, tmp_path, capsys,
+                                                                 monkeypatch):
+    import shutil
+
+    import structedit.evaluate
+
+    data = tmp_path / "no_tuples"
+    shutil.copytree(synth_dir, data)
+    index = json.loads((data / "index.json").read_text())
+    index["transfer"] = {}
+    (data / "index.json").write_text(json.dumps(index))
+    monkeypatch.setattr(structedit.evaluate, "neighborhood_radius", lambda *a, **k: pytest.fail("did work"))
+    argv = ["--task", "transfer", "--data", str(data), "--json", str(tmp_path / "t.json"), "--model", *tiny_models]
+    assert run_cli("structedit evaluate", main, argv) == 2
+    err = capsys.readouterr().err
+    assert "no edit-transfer tuples" in err and err.count("\n") == 1
+    assert not (tmp_path / "t.json").exists()
