@@ -2,8 +2,18 @@
 
 ``segment(points)`` in numbered steps:
 
+0. yaw (``find_yaw``, unless ``segment(yaw=...)`` gives one): the network was trained on shapes
+   turned at most 45 degrees about y, so the cloud is turned to face as they do. The smallest
+   rectangle around its x-z footprint gives four candidate turns (its sides along x and z, a
+   quarter turn apart); one pass of the network at ``YAW_SEARCH_SIZES`` on each (one batch) and
+   the candidate with the largest mean top semantic probability wins (the segmenter's own
+   confidence; on 60 validation clouds, train-split shapes at any yaw, it found the front of 19
+   of 20 chairs and 20 of 20 sofas; stools look alike from all four sides). The footprint turns
+   with the cloud, so any turn of a cloud gets the same candidates and the same labels. The
+   shape is turned back into the input's frame; ``SegmentationResult.yaw`` says by how much;
 1. normalise: bounding-box centre to the origin, farthest point at radius 1 (the synthetic shapes
-   are unit-sphere normalised with y up, as PartNet; the input is assumed upright, y up);
+   are unit-sphere normalised with y up, as PartNet; the input must be upright, y up: callers
+   turn other up axes first, ``orientation.up_matrix``);
 2. subsample ``config.n_points`` points at random (seeded; 4,096 for the bundled network),
    ``passes`` times; a smaller cloud is used whole (padded with repeats only up to the first
    layer's centre count, ``_subsample``);
