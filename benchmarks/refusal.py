@@ -42,36 +42,41 @@ def main() -> None:
     segmenter = PartSegmenter.from_pretrained()
     recogniser = FurnitureRecogniser.from_pretrained(args.recogniser)
 
-    def check(points: np.ndarray, seed: int) -> tuple[str, float]:
-        """-> (why it is refused or "", the recogniser's score (nan for a degenerate cloud))."""
+    def check(points: np.ndarray, seed: int) -> tuple[str, dict]:
+        """-> (why it is refused or "", the recogniser's scores over their thresholds (nan if degenerate))."""
         reason = degenerate_reason(points)
         if reason:
-            return "degenerate: " + reason, float("nan")
+            return "degenerate: " + reason, {"network": float("nan"), "geometry": float("nan")}
         unit = Frame.fit(points).to_unit(points).astype(np.float32)
-        score = float(recogniser.score(segmenter.features(unit, seed=seed))[0])
-        return ("not recognised" if score > recogniser.threshold else ""), score
+        scores = recogniser.scores(segmenter.features(unit, seed=seed), unit)
+        refused = [k for k, v in scores.items() if v > 1]
+        return (f"not recognised ({', '.join(refused)})" if refused else ""), scores
 
     furniture = {**synthetic_test_clouds(args.data, args.per_kind, args.seed), **mesh_furniture(args.meshes, args.seed),
                  **real_chair()}
-    rows = ["| furniture source | clouds | refused (goal 0) | scores: median / max |", "|---|---|---|---|"]
+    rows = ["| furniture source | clouds | refused (goal 0) | network score: median / max | geometry score: "
+            "median / max |", "|---|---|---|---|---|"]
     false_refusals = 0
     for name, clouds in furniture.items():
         results = [check(c, i) for i, c in enumerate(clouds)]
         refused = sum(bool(r) for r, _ in results)
         false_refusals += refused
-        scores = [s for _, s in results]
-        rows.append(f"| {name} | {len(clouds)} | {refused} | {np.nanmedian(scores):.2f} / {np.nanmax(scores):.2f} |")
+        net, geo = ([s[k] for _, s in results] for k in ("network", "geometry"))
+        rows.append(f"| {name} | {len(clouds)} | {refused} | {np.nanmedian(net):.2f} / {np.nanmax(net):.2f} | "
+                    f"{np.nanmedian(geo):.2f} / {np.nanmax(geo):.2f} |")
         print(rows[-1], flush=True)
-    rows += ["", "| not furniture | refused (goal: yes) | why | score |", "|---|---|---|---|"]
+    rows += ["", "| not furniture | refused (goal: yes) | why | network score | geometry score |", "|---|---|---|---|---|"]
     accepted = 0
     for name, points in non_furniture(args.seed).items():
-        reason, score = check(points, 0)
+        reason, scores = check(points, 0)
         accepted += not reason
-        rows.append(f"| {name} | {'yes' if reason else '**no**'} | {reason or '-'} | {score:.2f} |")
+        rows.append(f"| {name} | {'yes' if reason else '**no**'} | {reason or '-'} | {scores['network']:.2f} | "
+                    f"{scores['geometry']:.2f} |")
         print(rows[-1], flush=True)
-    rows.append(f"\nThreshold {recogniser.threshold:.2f} (the {100 * 0.99:.0f}th percentile of the training clouds' "
-                f"scores times 1.5). False refusals: {false_refusals} of {sum(map(len, furniture.values()))} "
-                f"furniture clouds; non-furniture accepted: {accepted} of {len(non_furniture(args.seed))}.")
+    rows.append(f"\nScores are over each model's threshold (above 1: refused; a threshold is the {100 * 0.99:.0f}th "
+                f"percentile of the training clouds' scores times 1.5). False refusals: {false_refusals} of "
+                f"{sum(map(len, furniture.values()))} furniture clouds; non-furniture accepted: {accepted} of "
+                f"{len(non_furniture(args.seed))}.")
     append_result("Refusal of clouds that are not furniture", None, "\n".join(rows))
 
 

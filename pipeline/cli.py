@@ -119,7 +119,7 @@ def _write(args, result, info: dict) -> int:
     segmented = result.source
     info = {"input": str(source), "seed": args.seed, **info,
             "yaw_scores": segmented.yaw_scores.tolist(),
-            "recognition_score": segmented.recognition, "forced": args.force,
+            "recognition": segmented.recognition, "forced": args.force,
             "mesh_points": segmented.cloud.format.mesh_points, "device": str(args.device)}
     with staged_dir(args.out, args.overwrite) as folder:
         names = write_result(result, folder, source.stem, output_suffix(source), preview=not args.no_preview,

@@ -56,8 +56,8 @@ class SegmentedCloud:
     """A cloud and its parts. cloud: as given (input frame); frame: its upright unit-sphere frame;
     shape: the part hierarchy in the unit frame; point_part: (N,) pre-order node of every point;
     subsampled: whether segmentation saw only a subsample; yaw_scores: the segmenter's score of
-    each candidate yaw (empty if it searched none); recognition: the recogniser's score (None
-    without a recogniser)."""
+    each candidate yaw (empty if it searched none); recognition: the recogniser's scores over their
+    thresholds (``FurnitureRecogniser.scores``; None without a recogniser)."""
 
     cloud: PointCloud
     frame: Frame
@@ -65,7 +65,7 @@ class SegmentedCloud:
     point_part: np.ndarray
     subsampled: bool = False
     yaw_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    recognition: float | None = None
+    recognition: dict[str, float] | None = None
 
 
 @dataclass
@@ -218,9 +218,9 @@ class EditPipeline:
         recognition = None
         features = getattr(result, "features", np.zeros(0))
         if self.recogniser is not None and len(features):
-            recognition = float(self.recogniser.score(features)[0])
+            recognition = self.recogniser.scores(features, unit[index])
             if not self.force:
-                self.recogniser.check(features, where)
+                self.recogniser.check(features, unit[index], where)
         frame = Frame.fit(cloud.points, upright.up, getattr(result, "yaw", 0.0))  # faced as the training shapes
         shape = frame.shape_to_unit(upright.shape_from_unit(result.shape))
         unit = frame.to_unit(cloud.points)

@@ -70,7 +70,7 @@ def main(argv: Sequence[str]) -> int:
     if not args.force:
         recogniser = recogniser_for(args.segmenter)
         if recogniser is not None:
-            recogniser.check(result.features, args.cloud)
+            recogniser.check(result.features, points @ turn.T, args.cloud)
     shape = rotate_shape(result.shape, turn.T)
     save_shape(shape, args.out)
     if args.labels:

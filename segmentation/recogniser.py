@@ -5,19 +5,25 @@ Two checks, both before any edit (``--force`` skips them):
 1. ``degenerate_reason(points)``: too few distinct points (fewer than ``MIN_DISTINCT``), all points
    in one spot, on a line or in a plane (the principal extents: the second or third below
    ``FLAT_RATIO`` of the first). Pure geometry, no model.
-2. ``FurnitureRecogniser``: a distance of the segmenter's global feature of the cloud (the
-   max-pooled 512-d feature of its first pass, after the yaw search: ``SegmentationResult.features``)
-   to the features of training clouds. Choice: a one-class model, fitted on furniture alone,
-   so nothing is tuned to the kinds of non-furniture it is shown: the features are standardised,
-   projected on their ``COMPONENTS`` principal axes, and the score is the Mahalanobis distance
-   there (whitened PCA) plus the standardised residual off those axes, each divided by its
-   mean on the training clouds; a cloud is refused when its score is above the ``QUANTILE``
-   of the training clouds' scores times ``MARGIN``. Only the segmenter's own network is used, so
-   a recogniser belongs to one segmenter checkpoint (its sha256 is stored and checked).
+2. ``FurnitureRecogniser``: two one-class models fitted on furniture alone (so nothing is tuned to
+   the kinds of non-furniture it is shown), each a distance to the training clouds' features
+   (``OneClassModel``: the features standardised, projected on their ``COMPONENTS`` principal
+   axes, the Mahalanobis distance there (whitened PCA) plus the standardised residual off those
+   axes, each divided by its mean on the training clouds); a cloud is refused when either score
+   is above the ``QUANTILE`` of the training clouds' scores times ``MARGIN``:
+   - ``network``: the segmenter's global feature of the cloud (the max-pooled 512-d feature of
+     its first pass after the yaw search, ``SegmentationResult.features``). Alone it let boxes,
+     cylinders, a torus and a car through (they are made of the same flat and round pieces as
+     the training shapes; ``benchmarks/refusal.py``, first run), hence
+   - ``geometry``: ``shape_descriptor``, where the points are about the up axis: the share of
+     points in each (height, radius) cell and how much of the way round the shape is at each
+     height (a chair's back covers one side, a box or a cylinder every side), plus its extents.
+   The network model belongs to one segmenter checkpoint (its sha256 is stored and checked).
 
 Fitting (training data only, randomised clouds of a ``structedit synth`` folder's train split,
 with other random streams than the segmenter's training, calibration and validation):
-``python -m segmentation.recogniser --data /work/data/synth --out segmentation/weights/recogniser.pt``.
+``python -m segmentation.recogniser --data /work/data/synth --out segmentation/weights/recogniser.pt``
+(``--reuse-network`` keeps the network model of an earlier file and fits the geometry alone).
 The file is a plain dict of tensors and numbers (``torch.load(weights_only=True)``).
 """
 from __future__ import annotations
@@ -63,37 +69,36 @@ def degenerate_reason(points: np.ndarray) -> str | None:
 
 
 @dataclass
-class FurnitureRecogniser:
-    """mean, std : (G,) of the training features; axes : (G, COMPONENTS) principal axes of the
-    standardised features; variances : (COMPONENTS,); scale_in, scale_out : the training means of
-    the distance in and off those axes; threshold : the largest accepted ``score``;
-    segmenter_sha256 : the checkpoint the features came from."""
+class OneClassModel:
+    """A one-class distance to training features. mean, std : (G,); axes : (G, K) principal axes
+    of the standardised features; variances : (K,); scale_in, scale_out : the training means of the
+    distance in and off those axes; threshold : the largest accepted ``score``."""
 
     mean: np.ndarray
     std: np.ndarray
     axes: np.ndarray
     variances: np.ndarray
-    scale_in: float
-    scale_out: float
-    threshold: float
-    segmenter_sha256: str = ""
+    scale_in: float = 1.0
+    scale_out: float = 1.0
+    threshold: float = np.inf
 
     @classmethod
-    def fit(cls, features: np.ndarray, segmenter_sha256: str = "") -> "FurnitureRecogniser":
-        """features: (M, G) global features of training clouds."""
+    def fit(cls, features: np.ndarray, std_floor: float = 1e-6) -> "OneClassModel":
+        """features: (M, G) of training clouds; ``std_floor`` is added to every feature's spread."""
         from sklearn.decomposition import PCA
 
-        mean, std = features.mean(axis=0), features.std(axis=0) + 1e-6
-        pca = PCA(n_components=min(COMPONENTS, len(features) - 1), random_state=0).fit((features - mean) / std)
-        model = cls(mean, std, pca.components_.T, pca.explained_variance_, 1.0, 1.0, np.inf, segmenter_sha256)
+        mean, std = features.mean(axis=0), features.std(axis=0) + std_floor
+        k = min(COMPONENTS, len(features) - 1, features.shape[1])
+        pca = PCA(n_components=k, random_state=0).fit((features - mean) / std)
+        model = cls(mean, std, pca.components_.T, np.maximum(pca.explained_variance_, 1e-12))
         inside, outside = model._distances(features)
-        model.scale_in, model.scale_out = float(inside.mean()), float(outside.mean())
+        model.scale_in, model.scale_out = float(inside.mean()), float(max(outside.mean(), 1e-9))
         model.threshold = float(np.quantile(model.score(features), QUANTILE) * MARGIN)
         return model
 
     def _distances(self, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         z = (np.atleast_2d(features) - self.mean) / self.std  # (B, G)
-        coords = z @ self.axes  # (B, COMPONENTS)
+        coords = z @ self.axes  # (B, K)
         inside = np.sqrt((coords ** 2 / self.variances).sum(axis=1))
         outside = np.linalg.norm(z - coords @ self.axes.T, axis=1)
         return inside, outside
@@ -103,19 +108,86 @@ class FurnitureRecogniser:
         inside, outside = self._distances(features)
         return (inside / self.scale_in + outside / self.scale_out) / 2
 
-    def recognises(self, features: np.ndarray) -> bool:
-        return bool(self.score(features)[0] <= self.threshold)
+    def to_dict(self) -> tuple[dict, dict]:
+        """(tensors, numbers) for a checkpoint."""
+        tensors = {k: torch.as_tensor(np.asarray(getattr(self, k), dtype=np.float32))
+                   for k in ("mean", "std", "axes", "variances")}
+        return tensors, {"scale_in": self.scale_in, "scale_out": self.scale_out, "threshold": self.threshold}
 
-    # ----------------------------------------------------------------------------- files
+    @classmethod
+    def from_dict(cls, tensors: dict, numbers: dict) -> "OneClassModel":
+        arrays = {k: tensors[k].double().numpy() for k in ("mean", "std", "axes", "variances")}
+        return cls(**arrays, **{k: float(numbers[k]) for k in ("scale_in", "scale_out", "threshold")})
+
+
+HEIGHT_BINS, RADIUS_BINS, SECTORS = 8, 4, 8
+
+
+def shape_descriptor(points: np.ndarray) -> np.ndarray:
+    """points (N, 3), y up, any yaw -> (HEIGHT_BINS * (RADIUS_BINS + 1) + 3,) features that do not
+    change with the yaw: about the centre of the footprint rectangle (``footprint_yaw``), scaled into
+    the unit sphere, the log share of points in each (height, radius) cell, the share of the
+    ``SECTORS`` directions covered at each height (a chair's back covers one side, a box or a
+    cylinder all of them) and the footprint's two sides (sorted) and the height."""
+    from .orientation import footprint_yaw, yaw_matrix
+
+    p = np.asarray(points, dtype=np.float64) @ yaw_matrix(footprint_yaw(points)).T
+    p = p - (p.min(axis=0) + p.max(axis=0)) / 2
+    p /= max(float(np.linalg.norm(p, axis=1).max()), 1e-12)
+    y, r, angle = p[:, 1], np.hypot(p[:, 0], p[:, 2]), np.arctan2(p[:, 2], p[:, 0])
+    h = np.clip(((y + 1) / 2 * HEIGHT_BINS).astype(int), 0, HEIGHT_BINS - 1)
+    cells = np.bincount(h * RADIUS_BINS + np.clip((r * RADIUS_BINS).astype(int), 0, RADIUS_BINS - 1),
+                        minlength=HEIGHT_BINS * RADIUS_BINS) / len(p)
+    sector = np.clip(((angle + np.pi) / (2 * np.pi) * SECTORS).astype(int), 0, SECTORS - 1)
+    outer = r > 0.3
+    hits = np.zeros((HEIGHT_BINS, SECTORS))
+    np.add.at(hits, (h[outer], sector[outer]), 1)
+    coverage = (hits > 0.002 * len(p)).mean(axis=1)  # (HEIGHT_BINS,)
+    extent = np.ptp(p, axis=0)
+    return np.concatenate([np.log(cells + 1e-3), coverage, np.sort(extent[[0, 2]]), extent[1:2]])
+
+
+@dataclass
+class FurnitureRecogniser:
+    """Two one-class models (module docstring): ``network`` on the segmenter's global feature,
+    ``geometry`` on ``shape_descriptor``; segmenter_sha256: the checkpoint the features came from."""
+
+    network: OneClassModel
+    geometry: OneClassModel
+    segmenter_sha256: str = ""
+
+    @classmethod
+    def fit(cls, features: np.ndarray, descriptors: np.ndarray, segmenter_sha256: str = "") -> "FurnitureRecogniser":
+        """features: (M, G) global features and descriptors: (M, D) of the same training clouds."""
+        return cls(OneClassModel.fit(features), OneClassModel.fit(descriptors, std_floor=0.05), segmenter_sha256)
+
+    def scores(self, features: np.ndarray, points: np.ndarray) -> dict[str, float]:
+        """features: (G,) of a cloud, points: (N, 3) its upright cloud -> each model's score over its threshold
+        (above 1: refused)."""
+        return {"network": float(self.network.score(features)[0] / self.network.threshold),
+                "geometry": float(self.geometry.score(shape_descriptor(points))[0] / self.geometry.threshold)}
+
+    def recognises(self, features: np.ndarray, points: np.ndarray) -> bool:
+        return max(self.scores(features, points).values()) <= 1
+
+    def check(self, features: np.ndarray, points: np.ndarray, where: str = "the cloud") -> None:
+        """Raise ``NotFurnitureError`` when either model finds the cloud unlike the training clouds."""
+        scores = self.scores(features, points)
+        if max(scores.values()) > 1:
+            text = ", ".join(f"{k} {v:.2f}" for k, v in scores.items())
+            raise NotFurnitureError(f"{where}: not recognised as furniture (a chair, sofa or stool): its distances "
+                                    f"to the training clouds over the largest accepted are {text}; "
+                                    "--force edits it anyway")
 
     def save(self, path: str | os.PathLike) -> None:
         from structedit.pretrained import save_checkpoint
 
-        tensors = {k: torch.as_tensor(np.asarray(getattr(self, k), dtype=np.float32))
-                   for k in ("mean", "std", "axes", "variances")}
-        config = {"scale_in": self.scale_in, "scale_out": self.scale_out, "threshold": self.threshold,
-                  "segmenter_sha256": self.segmenter_sha256, "quantile": QUANTILE, "margin": MARGIN}
-        save_checkpoint(path, {"format_version": 1, "model_class": "FurnitureRecogniser", "config": config,
+        tensors, config = {}, {"segmenter_sha256": self.segmenter_sha256, "quantile": QUANTILE, "margin": MARGIN}
+        for name in ("network", "geometry"):
+            t, numbers = getattr(self, name).to_dict()
+            tensors.update({f"{name}.{k}": v for k, v in t.items()})
+            config[name] = numbers
+        save_checkpoint(path, {"format_version": 2, "model_class": "FurnitureRecogniser", "config": config,
                                "model": tensors})
 
     @classmethod
@@ -125,18 +197,10 @@ class FurnitureRecogniser:
 
         path = resolve_checkpoint(name_or_path or DEFAULT_WEIGHTS, "segmentation", "recogniser")
         data = load_checkpoint(path, "FurnitureRecogniser")
-        arrays = {k: v.double().numpy() for k, v in data["model"].items()}
-        c = data["config"]
-        return cls(arrays["mean"], arrays["std"], arrays["axes"], arrays["variances"], float(c["scale_in"]),
-                   float(c["scale_out"]), float(c["threshold"]), str(c.get("segmenter_sha256", "")))
-
-    def check(self, features: np.ndarray, where: str = "the cloud") -> None:
-        """Raise ``NotFurnitureError`` when the features are unlike the training clouds'."""
-        if len(features) and not self.recognises(features):
-            score = float(self.score(features)[0])
-            raise NotFurnitureError(f"{where}: not recognised as furniture (a chair, sofa or stool): its "
-                                    f"distance to the training clouds is {score:.2f}, the largest accepted "
-                                    f"{self.threshold:.2f}; --force edits it anyway")
+        models = {name: OneClassModel.from_dict({k.split(".", 1)[1]: v for k, v in data["model"].items()
+                                                 if k.startswith(name + ".")}, data["config"][name])
+                  for name in ("network", "geometry")}
+        return cls(**models, segmenter_sha256=str(data["config"].get("segmenter_sha256", "")))
 
 
 def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureRecogniser | None:
@@ -169,9 +233,10 @@ def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:
 
 
 def training_features(segmenter, data: str, clouds: int, points: int = 4096, seed: int = CLOUD_SEED,
-                      progress: bool = True) -> np.ndarray:
-    """(clouds, G) features of randomised clouds of the train split's shapes, as ``segment`` computes
-    them (the yaw searched first); cloud i uses the random stream ``(seed, i)``."""
+                      progress: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
+    """(clouds, G) global features (as ``segment`` computes them, the yaw searched first; None without
+    a segmenter) and (clouds, D) ``shape_descriptor``s of randomised clouds of the train split's
+    shapes; cloud i uses the random stream ``(seed, i)``."""
     from tqdm import tqdm
 
     from structedit.datasets import SynthDataset
@@ -183,11 +248,13 @@ def training_features(segmenter, data: str, clouds: int, points: int = 4096, see
     entries = pick_entries(dataset, clouds, seed)
     if not entries:
         raise InputError(f"{data}: the train split is empty")
-    rows = []
+    rows, descriptors = [], []
     for i, (kind, shape_id) in enumerate(tqdm(entries, desc="features", disable=not progress, mininterval=10)):
         cloud = make_cloud(dataset.load(kind, shape_id), np.random.default_rng([seed, i]), CloudConfig(n_points=points))
-        rows.append(segmenter.features(cloud.points, seed=i))
-    return np.stack(rows)
+        descriptors.append(shape_descriptor(cloud.points))
+        if segmenter is not None:
+            rows.append(segmenter.features(cloud.points, seed=i))
+    return (np.stack(rows) if rows else None), np.stack(descriptors)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -200,6 +267,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clouds", type=int, default=900, help="training clouds to fit on")
     p.add_argument("--points", type=int, default=4096, help="points per cloud")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--reuse-network", default=None, metavar="RECOGNISER.pt",
+                   help="take the network model from this earlier recogniser fitted by this command with the same "
+                        "--data, --clouds, --points and --segmenter, and fit the geometry model alone "
+                        "(default: fit both)")
     add_device_option(p)
     return p
 
@@ -221,13 +292,27 @@ def main(argv: Sequence[str]) -> int:
     if args.clouds < COMPONENTS + 2 or args.points < 256:
         raise InputError(f"--clouds must be at least {COMPONENTS + 2} and --points at least 256")
     torch.set_num_threads(args.threads)
-    segmenter = PartSegmenter.from_pretrained(args.segmenter).to(resolve_device(args.device))
-    features = training_features(segmenter, args.data, args.clouds, args.points)
-    model = FurnitureRecogniser.fit(features, weights_digest(resolve_weights(args.segmenter)))
+    digest = weights_digest(resolve_weights(args.segmenter))
+    segmenter = None
+    if args.reuse_network is None:
+        segmenter = PartSegmenter.from_pretrained(args.segmenter).to(resolve_device(args.device))
+    features, descriptors = training_features(segmenter, args.data, args.clouds, args.points)
+    geometry = OneClassModel.fit(descriptors, std_floor=0.05)
+    if features is None:
+        earlier = FurnitureRecogniser.from_pretrained(args.reuse_network)
+        if earlier.segmenter_sha256 != digest:
+            raise InputError(f"{args.reuse_network}: fitted to other segmenter weights than {args.segmenter}")
+        model = FurnitureRecogniser(earlier.network, geometry, digest)
+    else:
+        model = FurnitureRecogniser(OneClassModel.fit(features), geometry, digest)
     model.save(args.out)
-    scores = model.score(features)
-    print(f"fitted on {len(features)} clouds: training scores median {np.median(scores):.2f}, "
-          f"max {scores.max():.2f}; threshold {model.threshold:.2f}; wrote {args.out}")
+    for name in ("network", "geometry"):
+        part = getattr(model, name)
+        if name == "geometry" or features is not None:
+            scores = part.score(descriptors if name == "geometry" else features)
+            print(f"{name}: training scores median {np.median(scores):.2f}, max {scores.max():.2f}; "
+                  f"threshold {part.threshold:.2f}")
+    print(f"fitted on {len(descriptors)} training clouds; wrote {args.out}")
     return 0
 
 
