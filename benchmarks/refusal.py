@@ -1,8 +1,9 @@
 """Refusal of what is not furniture: false refusals of furniture, refusals of everything else.
 
 The checks of ``EditPipeline.segment`` (``segmentation.recogniser``): ``degenerate_reason`` on the
-cloud, then the recogniser's score of the segmenter's global feature of the upright unit cloud
-(the yaw searched) against its threshold. Furniture (``real_inputs``): held-out synthetic test
+cloud, then, on its segmentation (the yaw searched), the recogniser's two scores (the segmenter's
+global feature, the shape descriptor) against their thresholds and ``check_structure`` (a seat
+with legs or a back). Furniture (``real_inputs``): held-out synthetic test
 shapes with scan-like noise per kind, chairs, stools and sofas built as meshes and sampled, the
 real PartNet chair (goal: no refusal). Not furniture: spheres, boxes, cylinders, cones, a torus,
 a car, a floor lamp, a mug, the real PartNet bottle, noise, a plane, a line, repeated points (goal:
@@ -35,11 +36,13 @@ def main() -> None:
     import torch
 
     from pipeline.frame import Frame
-    from segmentation.recogniser import FurnitureRecogniser, degenerate_reason
+    from pipeline.edit_pipeline import SEGMENT_PASSES
+    from segmentation.recogniser import FurnitureRecogniser, NotFurnitureError, check_structure, degenerate_reason
     from segmentation.segmenter import PartSegmenter
 
     torch.set_num_threads(1)
     segmenter = PartSegmenter.from_pretrained()
+    segmenter.passes = SEGMENT_PASSES
     recogniser = FurnitureRecogniser.from_pretrained(args.recogniser)
 
     def check(points: np.ndarray, seed: int) -> tuple[str, dict]:
@@ -48,8 +51,13 @@ def main() -> None:
         if reason:
             return "degenerate: " + reason, {"network": float("nan"), "geometry": float("nan")}
         unit = Frame.fit(points).to_unit(points).astype(np.float32)
-        scores = recogniser.scores(segmenter.features(unit, seed=seed), unit)
+        result = segmenter.segment(unit, seed=seed)
+        scores = recogniser.scores(result.features, unit)
         refused = [k for k, v in scores.items() if v > 1]
+        try:
+            check_structure(result.shape)
+        except NotFurnitureError:
+            refused.append("a seat alone")
         return (f"not recognised ({', '.join(refused)})" if refused else ""), scores
 
     furniture = {**synthetic_test_clouds(args.data, args.per_kind, args.seed), **mesh_furniture(args.meshes, args.seed),

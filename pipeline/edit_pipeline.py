@@ -33,7 +33,7 @@ from typing import Any, Callable, Sequence, Union
 import numpy as np
 
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
-from segmentation.recogniser import check_furniture
+from segmentation.recogniser import check_furniture, check_structure
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.shape import Shape
 
@@ -221,6 +221,8 @@ class EditPipeline:
             recognition = self.recogniser.scores(features, unit[index])
             if not self.force:
                 self.recogniser.check(features, unit[index], where)
+        if not self.force:
+            check_structure(result.shape, where)
         frame = Frame.fit(cloud.points, upright.up, getattr(result, "yaw", 0.0))  # faced as the training shapes
         shape = frame.shape_to_unit(upright.shape_from_unit(result.shape))
         unit = frame.to_unit(cloud.points)

@@ -53,7 +53,7 @@ def main(argv: Sequence[str]) -> int:
 
     from .orientation import rotate_shape, up_matrix
     from .point_io import check_points, read_cloud, write_cloud
-    from .recogniser import check_furniture, recogniser_for
+    from .recogniser import check_furniture, check_structure, recogniser_for
     from .segmenter import PartSegmenter
 
     if args.threads < 1 or args.points < 1:
@@ -71,6 +71,7 @@ def main(argv: Sequence[str]) -> int:
         recogniser = recogniser_for(args.segmenter)
         if recogniser is not None:
             recogniser.check(result.features, points @ turn.T, args.cloud)
+        check_structure(result.shape, args.cloud)
     shape = rotate_shape(result.shape, turn.T)
     save_shape(shape, args.out)
     if args.labels:

@@ -19,6 +19,9 @@ Two checks, both before any edit (``--force`` skips them):
      points in each (height, radius) cell and how much of the way round the shape is at each
      height (a chair's back covers one side, a box or a cylinder every side), plus its extents.
    The network model belongs to one segmenter checkpoint (its sha256 is stored and checked).
+3. ``check_structure``: the segmented shape must have a seat and legs or a back, as every training
+   shape has (the two models above still let a long box and a cylinder through: the network
+   segments them into one seat and is sure of it).
 
 Fitting (training data only, randomised clouds of a ``structedit synth`` folder's train split,
 with other random streams than the segmenter's training, calibration and validation):
@@ -220,6 +223,18 @@ def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureReco
                       "checked for degenerate shapes", stacklevel=2)
         return None
     return model
+
+
+def check_structure(shape, where: str = "the cloud") -> None:
+    """Raise ``NotFurnitureError`` when the segmented ``Shape`` is a seat alone (or has no seat):
+    every chair, sofa and stool the models were trained on has a seat and legs or a back (a sofa is
+    a chair without legs, a stool one without a back); a long box or a cylinder comes out as one
+    seat, with the two models above sure of it."""
+    labels = {p.label for p in shape.leaves()}
+    has = lambda name: any(name in label for label in labels)
+    if not has("seat") or not (has("leg") or has("back")):
+        raise NotFurnitureError(f"{where}: not recognised as furniture: its parts ({', '.join(sorted(labels))}) "
+                                "are not a seat with legs or a back; --force edits it anyway")
 
 
 def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:

@@ -163,7 +163,7 @@ def test_tiny_real_components_end_to_end():
     from pipeline_fixtures import tiny_segmenter
 
     points, _, _ = input_cloud(1000)
-    pipe = EditPipeline(tiny_segmenter(), tiny_editor())
+    pipe = EditPipeline(tiny_segmenter(), tiny_editor(), force=True)  # untrained: its parts have no seat or legs
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # untrained: the added parts may be thinned
         result = pipe.generate(points, n=2, seed=0)

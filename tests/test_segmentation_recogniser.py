@@ -81,3 +81,20 @@ def test_the_bundled_recogniser_belongs_to_the_bundled_segmenter():
     from segmentation.recogniser import recogniser_for
 
     assert recogniser_for(None) is not None
+
+
+def test_a_shape_without_seat_or_legs_is_refused():
+    from segmentation.recogniser import check_structure
+    from structedit.shape import Part, Shape
+
+    def shape(*labels):
+        return Shape(Part("chair", np.array([0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0]),
+                          [Part(label, np.array([0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0])) for label in labels]))
+
+    check_structure(shape("chair_seat", "leg", "leg"))  # a stool
+    check_structure(shape("chair_seat", "back_single_surface", "armrest"))  # a sofa
+    with pytest.raises(NotFurnitureError, match="not a seat with legs or a back") as e:
+        check_structure(shape("chair_seat"), "box.ply")
+    assert str(e.value).startswith("box.ply: ")
+    with pytest.raises(NotFurnitureError):
+        check_structure(shape("armrest", "leg"))

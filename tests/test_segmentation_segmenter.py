@@ -103,7 +103,7 @@ def test_save_load_round_trip_and_cli(tmp_path, tiny_segmenter):
     assert a.shape.num_nodes() == b.shape.num_nodes()
     np.save(tmp_path / "cloud.npy", cloud.points)
     assert main([str(tmp_path / "cloud.npy"), "--out", str(tmp_path / "parts.json"),
-                 "--labels", str(tmp_path / "labelled.ply"), "--model", str(weights)]) == 0
+                 "--labels", str(tmp_path / "labelled.ply"), "--model", str(weights), "--force"]) == 0  # untrained
     shape = load_shape(tmp_path / "parts.json")
     labelled = read_cloud(tmp_path / "labelled.ply")
     props = labelled.properties
@@ -126,7 +126,7 @@ def test_segment_cli_reads_other_up_axes_and_refuses_degenerate_clouds(tmp_path,
     np.save(tmp_path / "z.npy", points @ up_matrix("z"))  # the same cloud with z up
     for name, up in (("y", "y"), ("z", "z")):
         assert main([str(tmp_path / f"{name}.npy"), "--up", up, "--out", str(tmp_path / f"{name}.json"),
-                     "--labels", str(tmp_path / f"{name}.ply"), "--segmenter", str(weights)]) == 0
+                     "--labels", str(tmp_path / f"{name}.ply"), "--segmenter", str(weights), "--force"]) == 0
     y, z = read_cloud(tmp_path / "y.ply"), read_cloud(tmp_path / "z.ply")
     assert (y.properties["part"] == z.properties["part"]).all()
     np.testing.assert_allclose(z.points, points @ up_matrix("z"), atol=1e-5)  # written in the input's frame
