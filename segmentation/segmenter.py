@@ -8,9 +8,13 @@
    quarter turn apart); one pass of the network at ``YAW_SEARCH_SIZES`` on each (one batch) and
    the candidate with the largest mean top semantic probability wins (the segmenter's own
    confidence; on 60 validation clouds, train-split shapes at any yaw, it found the front of 19
-   of 20 chairs and 20 of 20 sofas; stools look alike from all four sides). The footprint turns
-   with the cloud, so any turn of a cloud gets the same candidates and the same labels. The
-   shape is turned back into the input's frame; ``SegmentationResult.yaw`` says by how much;
+   of 20 chairs and 20 of 20 sofas; stools look alike from all four sides), among the two
+   opposite candidates that leave the cloud mirror-symmetric left to right (``mirror_error``,
+   as every training shape is) when one pair is clearly more so: on the real PartNet chair the
+   network alone took a side for the front with 3 of 5 subsample seeds (its side and front views
+   score within 0.01). The footprint turns with the cloud, so any turn of a cloud gets the same
+   candidates and the same labels. The shape is turned back into the input's frame;
+   ``SegmentationResult.yaw`` says by how much;
 1. normalise: bounding-box centre to the origin, farthest point at radius 1 (the synthetic shapes
    are unit-sphere normalised with y up, as PartNet; the input must be upright, y up: callers
    turn other up axes first, ``orientation.up_matrix``);
@@ -91,6 +95,7 @@ PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates t
 GAP_RATIO = 1.5  # ... and wider than this many times the thickest piece it leaves
 SPLIT_SHARE = 0.05  # a mask's points of another predicted class than its label, above this share, split off
 YAW_STEPS = 4  # candidate yaws of the search: the footprint's axes turned by k quarter turns
+MIRROR_MARGIN = 0.2  # one pair of opposite candidates wins on symmetry when its mirror error is this much smaller
 YAW_SEARCH_SIZES = (2048, (512, 128), (16, 16))  # points, centres, neighbours of the search's passes: the
 # training sizes; on 60 validation clouds (train-split shapes, any yaw) they found the front of 95% of the chairs
 # at a third of the cost of the full sizes (1,024 points: 100%, but sofas 85% against 100%)
@@ -139,6 +144,14 @@ def load_weights(model: PartSegNet, checkpoint: str | os.PathLike | dict) -> Non
         model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["model"].items()})
     except RuntimeError:
         raise InputError(f"{'checkpoint' if read else checkpoint}: weights of other widths than this network's") from None
+
+
+def mirror_error(points: np.ndarray) -> float:
+    """points (n, 3) -> the mean distance of their mirror image in x (x -> -x about the middle of
+    their x extent) to them, over their extent: 0 for a cloud symmetric left to right."""
+    mid = (points[:, 0].min() + points[:, 0].max()) / 2
+    mirrored = points * [-1, 1, 1] + [2 * mid, 0, 0]
+    return float(cKDTree(points).query(mirrored)[0].mean() / max(np.ptp(points, axis=0).max(), 1e-12))
 
 
 def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, min_size: float) -> np.ndarray:
@@ -331,8 +344,14 @@ class PartSegmenter:
         quarter turns of it that the network is most certain of (``yaw_scores``) -> (yaw, scores)."""
         base = footprint_yaw(points)
         yaws = base + np.arange(YAW_STEPS) * (2 * np.pi / YAW_STEPS)
-        scores, _ = self.yaw_scores(points, yaws, seed)
-        return float(np.angle(np.exp(1j * yaws[int(scores.argmax())]))), scores
+        scores, first = self.yaw_scores(points, yaws, seed)
+        # the training shapes are mirror images of themselves left to right (x -> -x): of the two
+        # pairs of opposite candidates, the one whose mirror error is smaller, then the network's choice
+        sides = np.array([mirror_error(points[first] @ yaw_matrix(y).T) for y in yaws[:2]])  # (2,)
+        pair = [0, 2] if sides[0] <= sides[1] * (1 - MIRROR_MARGIN) else [1, 3] \
+            if sides[1] <= sides[0] * (1 - MIRROR_MARGIN) else list(range(YAW_STEPS))
+        best = pair[int(scores[pair].argmax())]
+        return float(np.angle(np.exp(1j * yaws[best]))), scores
 
     @torch.no_grad()
     def features(self, points: np.ndarray, seed: int = 0, yaw: float | None = None) -> np.ndarray:
