@@ -28,6 +28,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from structedit.errors import InputError
 from structedit.shape import Shape
 
 from .augment import TEST_VIEWS, TRAIN_VIEWS, ViewRange, render_augmented
@@ -61,7 +62,7 @@ def test_render(shape: Shape, rng: np.random.Generator, views: ViewRange, style:
         return render_augmented(shape, rng, size, render_size=size * 4 // 3, views=views)
     if style == "clean":
         return render_shape(shape, views.sample(rng), size, colors="shaded", edges=False, supersample=1)
-    raise ValueError(f"unknown style {style!r}: use one of {', '.join(STYLES)}")
+    raise InputError(f"unknown style {style!r}: use one of {', '.join(STYLES)}")
 
 
 def image_descriptor(images: np.ndarray) -> np.ndarray:
@@ -92,7 +93,7 @@ def evaluate(model, test_shapes: Sequence[Shape], gallery_shapes: Sequence[Shape
     """Errors of the three methods; ``model`` is an ``ImageToStructure``. Seeds are offset by 10^6
     so that no render shares a random stream with a training render (seeded by small integers)."""
     if views not in VIEWS:
-        raise ValueError(f"unknown views {views!r}: use one of {', '.join(VIEWS)}")
+        raise InputError(f"unknown views {views!r}: use one of {', '.join(VIEWS)}")
     base = 10 ** 6 + seed
     images = np.stack([test_render(s, np.random.default_rng([base, 0, i]), VIEWS[views], style)
                        for i, s in enumerate(progress(test_shapes, desc="test renders"))])
@@ -119,34 +120,40 @@ def markdown_table(results: dict[str, dict[str, float]]) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit evaluate --task image", description=__doc__.split("\n\n")[0])
+    from structedit.cli_util import add_alias, add_device_option, make_parser
+
+    p = make_parser("structedit evaluate --task image", __doc__.split("\n\n")[0])
     p.add_argument("--task", default="image", choices=["image"], help="accepted and ignored")
     p.add_argument("--data", required=True, help="a `structedit synth` folder")
     p.add_argument("--json", required=True, help="results file to write")
-    p.add_argument("--limit", type=int, default=None, help="test shapes per kind (default all distinct)")
-    p.add_argument("--weights", help="image encoder weights (default: bundled image_encoder)")
+    p.add_argument("--limit", type=int, default=None, help="test shapes per kind (default: all distinct)")
+    p.add_argument("--image-encoder", default="image_encoder", help="image encoder weights: bundled name or path")
+    add_alias(p, "--weights", "--image-encoder")
     p.add_argument("--structurenet", help="StructureNet weights (default: the encoder's target)")
     p.add_argument("--views", default="unseen", choices=list(VIEWS), help="test viewpoints (see above)")
     p.add_argument("--style", default="random", choices=list(STYLES), help="test and gallery appearance")
     p.add_argument("--gallery", type=int, default=1000, help="distinct training shapes per kind for `nearest`")
-    p.add_argument("--gallery-views", type=int, default=2)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    p.add_argument("--gallery-views", type=int, default=2, help="renders per gallery shape")
+    p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick and the views")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    add_device_option(p)
     return p
 
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     if args.limit is not None and args.limit < 1:
-        raise ValueError(f"--limit must be at least 1, got {args.limit}")
+        raise InputError(f"--limit must be at least 1, got {args.limit}")
     import torch
     from tqdm import tqdm
 
     from structedit.atomic import atomic_write_text
+    from structedit.cli_util import resolve_device
     from structedit.datasets import SynthDataset
 
     from .image_to_structure import ImageToStructure
 
+    device = resolve_device(args.device)
     if args.threads:
         torch.set_num_threads(args.threads)
     test = SynthDataset(args.data, "test")
@@ -154,8 +161,8 @@ def main(argv: Sequence[str]) -> int:
     test_shapes = [test.load(k, i) for k, i in distinct_entries(test, args.limit, args.seed)]
     gallery_shapes = [train.load(k, i) for k, i in distinct_entries(train, args.gallery, args.seed + 1)]
     if not test_shapes:
-        raise ValueError(f"{args.data}: the test split is empty")
-    model = ImageToStructure.from_pretrained(args.weights, args.structurenet)
+        raise InputError(f"{args.data}: the test split is empty")
+    model = ImageToStructure.from_pretrained(args.image_encoder, args.structurenet).to(device)
     results = evaluate(model, test_shapes, gallery_shapes, args.seed, args.views, args.style, args.gallery_views,
                        progress=lambda it, **kw: tqdm(it, mininterval=10, **kw))
     atomic_write_text(args.json, json.dumps(results, indent=1))

@@ -51,6 +51,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .errors import InputError
+
 TASKS = ("recon", "generate", "transfer", "segment", "image")
 DELEGATED = {"segment": "segmentation.evaluate", "image": "imaging.evaluate"}
 TRANSFER_COLUMNS = ("chair", "sofa", "stool", "chair->sofa", "chair->stool")
@@ -64,14 +66,16 @@ IDENTITY = "Identity"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit evaluate", description=__doc__.split("\n\n")[0])
-    p.add_argument("--task", required=True, choices=TASKS)
+    from .cli_util import add_device_option, make_parser
+
+    p = make_parser("structedit evaluate", __doc__.split("\n\n")[0])
+    p.add_argument("--task", required=True, choices=TASKS, help="what to evaluate (segment and image take their own options)")
     p.add_argument("--json", required=True, metavar="OUT", help="write {method: {column: {geo, st}}} here")
     p.add_argument("--data", required=True, help="a folder written by `structedit synth` (its test split)")
     p.add_argument("--model", nargs="+", metavar="NAME_OR_PATH",
                    help="StructEdit / StructureNet checkpoints or bundled names (default: the bundled "
                         "structedit_vae and structurenet_ae (recon) or structurenet_vae)")
-    p.add_argument("--limit", type=int, help="evaluate the first N sources / tuples of each column")
+    p.add_argument("--limit", type=int, help="evaluate the first N sources / tuples of each column (default: all)")
     p.add_argument("--kinds", nargs="+", help="kinds to evaluate (default: all of the data)")
     p.add_argument("--neighbors", type=int, default=20, help="neighbours per source (default 20)")
     p.add_argument("--samples", type=int, default=100, help="generated samples per source (default 100)")
@@ -83,6 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, help="torch threads (default: torch's)")
     p.add_argument("--workers", type=int, default=1, help="processes computing distances (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_device_option(p)
     return p
 
 
@@ -202,14 +207,14 @@ def neighborhood_radius(test: EvalSet, per_kind: int, progress: bool, pool: Dist
             refs += nbs
             outs += [test.data.load(kind, s)] * len(nbs)
     if not refs:
-        raise ValueError("no test sources to compute r_N from")
+        raise InputError("no test sources to compute r_N from")
     with tqdm(total=1, desc=f"r_N ({len(refs)} pairs)", disable=not progress) as bar:
         # quality normalises by the generated (here: source) nodes: unmatched / |source|
         geo, st, st_q = pool.distances(refs, outs)
         bar.update(1)
     r = Radius(float(geo.mean()), float(st.mean()), float(st_q.mean()))
     if min(r.geo, r.st, r.st_q) <= 0:
-        raise ValueError(f"degenerate neighbourhoods ({r.text()}): the test sources equal their neighbours")
+        raise InputError(f"degenerate neighbourhoods ({r.text()}): the test sources equal their neighbours")
     return r
 
 
@@ -224,8 +229,8 @@ class Methods:
     structurenet: dict[str, object]
 
 
-def load_models(names: Sequence[str]) -> Methods:
-    """Load checkpoints / bundled names; each goes to StructEdit or StructureNet by its class."""
+def load_models(names: Sequence[str], device="cpu") -> Methods:
+    """Load checkpoints / bundled names onto ``device``; each goes to StructEdit or StructureNet by its class."""
     from .pretrained import load_checkpoint
 
     modules = {"StructEdit": "structedit.model_structedit", "StructureNet": "structedit.model_structurenet"}
@@ -233,9 +238,9 @@ def load_models(names: Sequence[str]) -> Methods:
     for name in names:
         kind = load_checkpoint(name).get("model_class")
         if kind not in modules:
-            raise ValueError(f"{name}: not a StructEdit or StructureNet checkpoint")
+            raise InputError(f"{name}: not a StructEdit or StructureNet checkpoint")
         model_cls = getattr(importlib.import_module(modules[kind]), kind)
-        found[kind].append((Path(str(name)).stem, model_cls.from_pretrained(name)))
+        found[kind].append((Path(str(name)).stem, model_cls.from_pretrained(name).to(device)))
 
     def named(label: str, models: list) -> dict[str, object]:
         if len(models) == 1:
@@ -263,7 +268,7 @@ def default_models(task: str) -> list[str]:
             names.append(candidate)
             break
         else:
-            raise ValueError(f"no bundled weights {name}; pass --model")
+            raise InputError(f"no bundled weights {name}; pass --model")
     return names
 
 
@@ -380,15 +385,24 @@ def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: in
     return results, details
 
 
+def transfer_columns(test: EvalSet) -> list[str]:
+    """The transfer columns of the kinds evaluated that have tuples; InputError if there are none
+    (checked before any work)."""
+    data = test.data
+    columns = [c for c in TRANSFER_COLUMNS
+               if c in data.index["transfer"] and all(k in test.kinds for k in data.column_kinds(c))]
+    columns = [c for c in columns if data.transfer_tuples(c)]
+    if not columns:
+        raise InputError(f"{data.root}: no edit-transfer tuples for the kinds evaluated ({', '.join(test.kinds)})")
+    return columns
+
+
 def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
                       progress: bool, pool: DistancePool) -> Results:
     from tqdm import tqdm
 
     data = test.data
-    columns = [c for c in TRANSFER_COLUMNS
-               if c in data.index["transfer"] and all(k in test.kinds for k in data.column_kinds(c))]
-    if not columns:
-        raise ValueError("the data has no edit-transfer tuples for the kinds evaluated")
+    columns = transfer_columns(test)
     results: Results = {}
     for column in tqdm(columns, desc="transfer", disable=not progress):
         ab_kind, cd_kind = data.column_kinds(column)
@@ -407,7 +421,7 @@ def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: in
             geo, st, _ = pool.distances(d, shapes)
             results.setdefault(name, {})[column] = {"geo": geo.mean() / radius.geo, "st": st.mean() / radius.st}
     if not results:
-        raise ValueError("the data has no edit-transfer tuples")
+        raise InputError("the data has no edit-transfer tuples")
     return with_average(_floats(results))
 
 
@@ -473,9 +487,16 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
 
     from .datasets import SynthDataset
 
+    from .cli_util import resolve_device
+
+    device = resolve_device(args.device)
     data = SynthDataset(args.data, "test", kinds=args.kinds)
     test = EvalSet.from_data(data, data.kinds, args.neighbors, args.seed)
-    methods = load_models(args.model or default_models(args.task))
+    if not any(test.sources.values()):
+        raise InputError(f"{args.data}: the test split has no shapes of the kinds evaluated")
+    if args.task == "transfer":
+        transfer_columns(test)
+    methods = load_models(args.model or default_models(args.task), device)
     progress = not args.quiet
     pool = DistancePool(args.workers)
     try:
@@ -506,7 +527,7 @@ def main(argv: Sequence[str]) -> int:
     for name in ("limit", "neighbors", "samples", "radius_sources", "batch_size", "workers"):
         value = getattr(args, name)
         if value is not None and value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be at least 1")
+            raise InputError(f"--{name.replace('_', '-')} must be at least 1")
     if args.threads:
         import torch
 

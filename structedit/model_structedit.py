@@ -52,6 +52,7 @@ from torch import nn
 
 from .batch import DeltaBatch, TreeBatch
 from .delta import DELETE, IDENTITY_BOX_DELTA, KEEP, ShapeDelta, apply_delta, compute_delta
+from .errors import InputError
 from .model_structurenet import TreeDecoder, TreeEncoder, allowed_children, one_hot
 from .nn import (BoxDeltaDecoder, ChildSlotDecoder, Sampler, SetPool, SkipMLP, apply_box_delta_torch, box_loss,
                  kl_divergence, match_slots)
@@ -395,7 +396,7 @@ class StructEdit(PretrainedMixin, nn.Module):
     def generate_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source`` decoded from codes z ~ N(0, I) (reproducible for a seed)."""
         if n < 1:
-            raise ValueError(f"the number of edits must be at least 1, got {n}")
+            raise InputError(f"the number of edits must be at least 1, got {n}")
         g = torch.Generator().manual_seed(seed)
         z = torch.randn(n, self.config.feature_size, generator=g).to(self.device)
         return self.decode_delta([source] * n, z)

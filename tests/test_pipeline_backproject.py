@@ -7,7 +7,7 @@ import pytest
 
 from pipeline.backproject import (PartDonor, apply_delta_tracked, backproject, box_maps, match_nodes,
                                   nearest_leaf, point_spacing, surface_density)
-from pipeline.pointcloud_io import PointCloud
+from segmentation.point_io import PointCloud
 from structedit.box import box_surface_area
 from structedit.delta import DELETE, apply_delta, compute_delta
 from structedit.distances import shape_points

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from segmentation.clouds import CloudConfig, make_cloud, transform_shape
-from segmentation.point_io import read_ply
+from segmentation.point_io import read_cloud
 from segmentation.segmenter import PartSegmenter, resolve_weights
 from structedit import load_shape, struct_distance
 from structedit.quaternion import quat_to_matrix
@@ -47,10 +47,31 @@ def test_segment_any_count_and_scale(tiny_segmenter):
         assert np.all(np.abs(result.shape.root.center - (points.min(0) + points.max(0)) / 2) < 0.6 * scale)
     small = cloud.points[:40]  # fewer points than the network's input: sampled with repeats
     check_result(tiny_segmenter.segment(small), small)
-    again = tiny_segmenter.segment(cloud.points, seed=1)
-    assert np.array_equal(again.point_part, tiny_segmenter.segment(cloud.points, seed=1).point_part)
+    again = tiny_segmenter.segment(cloud.points, seed=1, yaw=0.0)
+    assert np.array_equal(again.point_part, tiny_segmenter.segment(cloud.points, seed=1, yaw=0.0).point_part)
     np.testing.assert_array_equal(tiny_segmenter.semantic_probabilities(cloud.points, seed=1), again.semantic_prob)
     assert not np.array_equal(tiny_segmenter.semantic_probabilities(cloud.points, seed=2), again.semantic_prob)
+
+
+def test_a_turned_cloud_is_segmented_as_the_original_and_mapped_back(tiny_segmenter):
+    """The network sees ``points @ yaw_matrix(yaw).T``: a copy turned by ``a`` segmented with
+    ``yaw + a`` gets the same labels, with boxes turned by ``a`` (the shape is in the input's frame)."""
+    from segmentation.orientation import yaw_matrix
+
+    cloud = make_cloud(chair(), np.random.default_rng(3), CloudConfig(n_points=700))
+    points = cloud.points.astype(np.float64)
+    turned = points @ yaw_matrix(-1.0).T
+    a = tiny_segmenter.segment(points, seed=2, yaw=0.3)
+    b = tiny_segmenter.segment(turned, seed=2, yaw=1.3)
+    assert b.yaw == pytest.approx(1.3) and a.yaw == pytest.approx(0.3)
+    np.testing.assert_array_equal(a.semantic, b.semantic)
+    assert (a.point_part == b.point_part).mean() > 0.99
+    check_result(b, turned)  # every point inside its leaf's (turned back) box
+    centres = np.stack([p.box[:3] for p in a.shape.leaves()]) @ yaw_matrix(-1.0).T
+    np.testing.assert_allclose(np.stack([p.box[:3] for p in b.shape.leaves()]), centres, atol=1e-4)
+    searched = tiny_segmenter.segment(turned, seed=2)
+    assert len(searched.yaw_scores) == 4 and searched.features.ndim == 1
+    check_result(searched, turned)
 
 
 def test_a_small_cloud_is_fed_whole_and_repeated_only_up_to_the_first_centres(tiny_segmenter):
@@ -82,12 +103,40 @@ def test_save_load_round_trip_and_cli(tmp_path, tiny_segmenter):
     assert a.shape.num_nodes() == b.shape.num_nodes()
     np.save(tmp_path / "cloud.npy", cloud.points)
     assert main([str(tmp_path / "cloud.npy"), "--out", str(tmp_path / "parts.json"),
-                 "--labels", str(tmp_path / "labelled.ply"), "--model", str(weights)]) == 0
+                 "--labels", str(tmp_path / "labelled.ply"), "--model", str(weights), "--force"]) == 0  # untrained
     shape = load_shape(tmp_path / "parts.json")
-    props = read_ply(tmp_path / "labelled.ply")
+    labelled = read_cloud(tmp_path / "labelled.ply")
+    props = labelled.properties
     assert len(props["part"]) == 500 and props["part"].max() < shape.num_nodes()
+    np.testing.assert_allclose(labelled.points, cloud.points, atol=1e-6)  # the input's points, in its order
+    assert set(props) == {"semantic", "instance", "part"}
     with pytest.raises(FileNotFoundError):
         resolve_weights(tmp_path / "nothing.pt")
+
+
+def test_segment_cli_reads_other_up_axes_and_refuses_degenerate_clouds(tmp_path, tiny_segmenter, capsys):
+    from segmentation.cli import main
+    from segmentation.orientation import up_matrix
+    from structedit.cli import main as structedit
+
+    weights = tmp_path / "seg.pt"
+    tiny_segmenter.save_pretrained(weights)
+    points = make_cloud(chair(), np.random.default_rng(2), CloudConfig(n_points=500)).points.astype(np.float64)
+    np.save(tmp_path / "y.npy", points)
+    np.save(tmp_path / "z.npy", points @ up_matrix("z"))  # the same cloud with z up
+    for name, up in (("y", "y"), ("z", "z")):
+        assert main([str(tmp_path / f"{name}.npy"), "--up", up, "--out", str(tmp_path / f"{name}.json"),
+                     "--labels", str(tmp_path / f"{name}.ply"), "--segmenter", str(weights), "--force"]) == 0
+    y, z = read_cloud(tmp_path / "y.ply"), read_cloud(tmp_path / "z.ply")
+    assert (y.properties["part"] == z.properties["part"]).all()
+    np.testing.assert_allclose(z.points, points @ up_matrix("z"), atol=1e-5)  # written in the input's frame
+    centres = lambda f: np.stack([p.box[:3] for p in load_shape(tmp_path / f).leaves()])
+    np.testing.assert_allclose(centres("z.json"), centres("y.json") @ up_matrix("z"), atol=1e-4)
+    capsys.readouterr()
+    np.savetxt(tmp_path / "same.xyz", np.ones((400, 3)))
+    assert structedit(["segment", str(tmp_path / "same.xyz"), "--out", str(tmp_path / "o.json")]) == 2
+    err = capsys.readouterr().err
+    assert "one spot" in err and "--force" in err and err.count("\n") == 1
 
 
 def test_structedit_segment_errors_are_one_line(tmp_path, capsys):
@@ -106,7 +155,7 @@ def test_train_and_evaluate_commands(tmp_path):
 
     data = write_tiny_synth(tmp_path / "synth")
     run = tmp_path / "run"
-    common = ["--data", str(data), "--out", str(run), "--batch", "2", "--points", "128", "--tiny"]
+    common = ["--data", str(data), "--out", str(run), "--batch-size", "2", "--points", "128", "--tiny"]
     assert train(common + ["--steps", "2", "--checkpoint-every", "1"]) == 0
     assert train(common + ["--steps", "3", "--resume"]) == 0
     import torch
