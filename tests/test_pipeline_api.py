@@ -200,7 +200,7 @@ def test_any_up_axis_and_yaw_edit_in_the_upright_frame_and_map_back():
     given = points @ turn  # the chair lying with z up, turned about it
     delta = identity_delta(chair())
     delta.box_deltas[LEG, :3] = [0.1, 0.0, 0.0]  # in the upright unit frame
-    pipe = EditPipeline(TurnedOracle(unit_shape, 0.7), DeltaEditor(delta), up="z")
+    pipe = EditPipeline(TurnedOracle(unit_shape, 0.7), DeltaEditor(delta), up="z", contact=False)
     result = pipe.generate(given, n=1)
     frame = result.frame
     assert frame.up == "z" and frame.yaw == pytest.approx(0.7)
