@@ -1,19 +1,31 @@
 """The paper's shape distances: geometric (Chamfer on leaf-box surfaces) and structural.
 
-``geo_distance`` samples both shapes with the same seed (common random numbers): it is then
-exactly symmetric and exactly 0 for two equal shapes, and its sampling noise largely cancels for
-similar shapes. Nearest neighbours come from exact float64 k-d trees (scipy), which on a CPU is
-several times faster than a dense 2048 x 2048 distance matrix. Samples and trees are cached per
-(leaf boxes, n_points, seed), so distances from one shape to many cost one sampling.
+``geo_distance`` samples each shape independently, as the original does (it samples every shape
+with trimesh, unseeded): the 2048 points of a shape come from a seed derived from the shape
+itself, a hash of its leaf boxes in a canonical order (the rows sorted), salted with ``seed``. So a
+shape's points depend neither on the shape it is compared with, nor on the order of its
+children, nor on where it sits in a list, and every distance is reproducible. Two different shapes
+get independent samples, so an output that keeps some of the source's parts exactly does not see
+their sampling noise cancel. A shape compared with an identical copy (the same leaf boxes) takes
+a second, independent draw for the copy: the distance of a shape to itself is the sampling noise
+floor (about 0.02 for a chair of unit radius at 2048 points), not 0, as with the original's
+independent samples. The distance is exactly symmetric.
+
+Nearest neighbours come from exact float64 k-d trees (scipy), which on a CPU is several times
+faster than a dense 2048 x 2048 distance matrix. Samples and trees are cached per (leaf boxes,
+n_points, seed, draw), so distances from one shape to many cost one sampling and one tree.
 
 ``struct_distance`` follows the original's ``struct_dist`` (reference §6): children are matched
 recursively (same label, linear assignment on the box distance), a leaf against an internal node
 leaves the internal node's descendants unmatched, and the count of unmatched nodes of both trees
-is divided by the node count of ``a``. Roots with different labels match nothing.
+is divided by the node count of ``a``. Roots with different labels match nothing. Parts whose
+children are all leaves are counted by label without the assignment (the same count).
 """
 from __future__ import annotations
 
-from collections import OrderedDict
+import hashlib
+from collections import Counter, OrderedDict
+from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -23,48 +35,89 @@ from .matching import match_children
 from .shape import Part, Shape
 
 GEO_POINTS = 2048
-_CACHE_SIZE = 512
-_cache: OrderedDict[tuple, tuple[np.ndarray, cKDTree]] = OrderedDict()
+_CACHE_SIZE = 2048
 
 
-def _sampled(shape: Shape, n_points: int, seed: int) -> tuple[np.ndarray, cKDTree]:
-    """(points (n_points, 3) read-only, k-d tree over them), cached by the leaf boxes' bytes."""
+class Sampled(NamedTuple):
+    """One draw of a shape's surface points: points (n_points, 3) read-only, their k-d tree, and
+    ``key``, the canonical leaf boxes' identity (equal keys: the same leaf boxes)."""
+
+    points: np.ndarray
+    tree: cKDTree
+    key: bytes
+
+
+_cache: OrderedDict[tuple, Sampled] = OrderedDict()
+
+
+def canonical_leaf_boxes(shape: Shape) -> np.ndarray:
+    """(L, 10) float64 leaf boxes in a canonical order (rows sorted), independent of child order."""
     boxes = np.ascontiguousarray(shape.leaf_boxes(), dtype=np.float64)
-    key = (boxes.tobytes(), n_points, seed)
-    hit = _cache.get(key)
+    return np.ascontiguousarray(boxes[np.lexsort(boxes.T[::-1])])
+
+
+def sampled(shape: Shape, n_points: int = GEO_POINTS, seed: int = 0, draw: int = 0) -> Sampled:
+    """The shape's points for (n_points, seed, draw) and their k-d tree, cached.
+
+    The sampling seed hashes the canonical leaf boxes with (n_points, seed, draw); another ``draw``
+    is another independent sample of the same shape.
+    """
+    boxes = canonical_leaf_boxes(shape)
+    key = boxes.tobytes()
+    cache_key = (key, n_points, seed, draw)
+    hit = _cache.get(cache_key)
     if hit is not None:
-        _cache.move_to_end(key)
+        _cache.move_to_end(cache_key)
         return hit
-    points = sample_box_surfaces(boxes, n_points, seed)[0]
+    digest = hashlib.blake2b(key + np.array([n_points, seed, draw], dtype=np.int64).tobytes(), digest_size=8)
+    points = sample_box_surfaces(boxes, n_points, int.from_bytes(digest.digest(), "little"))[0]
     points.flags.writeable = False
-    _cache[key] = hit = (points, cKDTree(points))
+    _cache[cache_key] = hit = Sampled(points, cKDTree(points), key)
     if len(_cache) > _CACHE_SIZE:
         _cache.popitem(last=False)
     return hit
 
 
+def sampled_pair(a: Shape, b: Shape, n_points: int = GEO_POINTS, seed: int = 0) -> tuple[Sampled, Sampled]:
+    """The draws ``geo_distance(a, b)`` compares: each shape's own; draw 1 for ``b`` if it equals ``a``."""
+    sa = sampled(a, n_points, seed)
+    sb = sampled(b, n_points, seed)
+    if sb.key == sa.key:
+        sb = sampled(b, n_points, seed, draw=1)
+    return sa, sb
+
+
+def chamfer_of(sa: Sampled, sb: Sampled) -> float:
+    """Mean of the two directed mean nearest-neighbour distances (not squared) of two draws."""
+    return 0.5 * float(sb.tree.query(sa.points)[0].mean() + sa.tree.query(sb.points)[0].mean())
+
+
 def shape_points(shape: Shape, n_points: int = GEO_POINTS, seed: int = 0) -> np.ndarray:
-    """(n_points, 3) area-weighted points on the surfaces of the leaf boxes, deterministic per seed.
+    """(n_points, 3) area-weighted points on the surfaces of the leaf boxes, deterministic per
+    (shape, seed) and independent of the order of the children.
 
     The array is shared with a cache and read-only; copy it before changing it.
     """
-    return _sampled(shape, n_points, seed)[0]
+    return sampled(shape, n_points, seed).points
 
 
 def geo_distance(a: Shape, b: Shape, n_points: int = GEO_POINTS, seed: int = 0) -> float:
     """Mean of the two directed mean nearest-neighbour distances (not squared) between
-    ``n_points`` samples on the leaf boxes of each shape (both sampled with ``seed``)."""
-    pa, ta = _sampled(a, n_points, seed)
-    pb, tb = _sampled(b, n_points, seed)
-    return 0.5 * float(tb.query(pa)[0].mean() + ta.query(pb)[0].mean())
+    ``n_points`` independent samples on the leaf boxes of each shape (see the module docstring)."""
+    return chamfer_of(*sampled_pair(a, b, n_points, seed))
 
 
 def unmatched_nodes(a: Part, b: Part) -> int:
     """Nodes of both subtrees left unmatched by the recursive label + box matching.
 
     Two leaves match fully; a leaf against an internal node leaves the internal node's
-    descendants unmatched.
+    descendants unmatched. When all children of both parts are leaves, any pairing within a label
+    matches min(n_a, n_b) of them and leaves nothing below, so the count needs no assignment.
     """
+    if all(not c.children for c in a.children) and all(not c.children for c in b.children):
+        counts = Counter(c.label for c in a.children)
+        counts.subtract(c.label for c in b.children)
+        return sum(abs(v) for v in counts.values())
     pairs = match_children(a, b)
     ma = {i for i, _ in pairs}
     mb = {j for _, j in pairs}

@@ -23,7 +23,10 @@ Identity baseline, every distance divided by the neighbourhood radius r_N:
 Choices (the paper is silent; the original's radii are precomputed constants):
 
 - Sources are the distinct shapes of each kind's test split (sofas and stools repeat variants), in
-  a seeded random order; ``--limit N`` takes the first N sources (or tuples) of each column.
+  a seeded random order that visits the synthetic sources (blocks) round-robin: the first B
+  sources of a kind with B test blocks are one variant of every test source shape, so ``--limit
+  B`` (50 for ``structedit synth`` defaults) evaluates all test sources once; ``--limit N`` takes
+  the first N sources (or tuples) of each column.
 - The neighbourhood of a source is its synthetic block (the 96 variants of its source, the
   training neighbourhood): ``--neighbors`` (20) distinct variants other than the source itself,
   drawn with a seed; a block with fewer has them all (stools: 7, sofas: 23).
@@ -33,11 +36,16 @@ Choices (the paper is silent; the original's radii are precomputed constants):
   source)`` (unmatched nodes over the neighbour's); generation quality uses the structural radius
   with the source's node count instead. So the Identity recon error is 1 by construction when the
   sources evaluated are the radius sources.
-- Distances: ``geo_distance`` (2048 points on the leaf boxes) and ``struct_distance``; model calls
-  are batched (``--batch-size``), distances can be spread over ``--workers`` processes.
+- Distances: ``geo_distance`` (2048 independent points per shape, one k-d tree per shape reused
+  for all its comparisons) and ``struct_distance``; model calls are batched (``--batch-size``),
+  distances can be spread over ``--workers`` processes.
+- Spread: every number comes with a bootstrap 95% interval (``--bootstrap`` resamples, default
+  1000, seeded): the units resampled are the sources (recon: a source with its neighbours;
+  generate: a source with its samples) or the tuples (transfer), the same resamples for every
+  method; r_N is held fixed. The "avg" column resamples each column independently.
 
-The JSON is ``{method: {column: {"geo": float, "st": float}}}`` (E_qc for ``generate``); the tables
-are printed as markdown.
+The JSON is ``{method: {column: {"geo": float, "st": float, "geo_ci": [lo, hi], "st_ci": [lo, hi],
+"n": units}}}`` (E_qc for ``generate``); the tables are printed as markdown with the intervals.
 """
 from __future__ import annotations
 
@@ -45,6 +53,7 @@ import argparse
 import importlib
 import json
 import sys
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -82,6 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="source order, neighbours and samples (default 0)")
     p.add_argument("--threads", type=int, help="torch threads (default: torch's)")
     p.add_argument("--workers", type=int, default=1, help="processes computing distances (default 1)")
+    p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples for the 95%% intervals (default 1000)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     return p
 
@@ -105,8 +115,13 @@ class EvalSet:
         sources, blocks = {}, {}
         for n, kind in enumerate(kinds):
             distinct = [i for i in data.ids(kind) if data.first_identical(kind, i) == i]
-            order = np.random.default_rng([seed, n]).permutation(len(distinct))
-            sources[kind] = [distinct[i] for i in order]
+            shuffled = [distinct[i] for i in np.random.default_rng([seed, n]).permutation(len(distinct))]
+            taken: dict[int, int] = {}  # block -> its variants already placed: round-robin over the blocks
+            rounds = []
+            for i in shuffled:
+                rounds.append(taken.get(data.source(i), 0))
+                taken[data.source(i)] = rounds[-1] + 1
+            sources[kind] = [shuffled[j] for j in sorted(range(len(shuffled)), key=lambda j: (rounds[j], j))]
             blocks[kind] = {}
             for i in distinct:
                 blocks[kind].setdefault(data.source(i), []).append(i)
@@ -302,26 +317,64 @@ def structurenet_encode(model, shapes: list, batch_size: int):
 # ------------------------------------------------------------------------------------ the tasks
 
 
-Results = dict  # {method: {column: {"geo": float, "st": float}}}
+Results = dict  # {method: {column: {"geo": float, "st": float, "geo_ci": [lo, hi], "st_ci": [lo, hi], "n": int}}}
+Units = dict  # {method: {column: {key: (n,) float64, one value per unit (source or tuple)}}}
 
 
-def with_average(results: Results) -> Results:
-    """Add an "avg" column: the mean of the method's columns (each key separately)."""
-    for columns in results.values():
-        keys = list(next(iter(columns.values())))
-        columns["avg"] = {k: float(np.mean([c[k] for c in columns.values()])) for k in keys}
+def summarize(units: Units, resamples: int, seed: int) -> Results:
+    """Means and bootstrap 95% intervals of per-unit values, plus an "avg" column.
+
+    Every method gets the same resamples of a column's units (paired); "avg" is the mean of the
+    column means and its interval comes from the mean of each resample's column means.
+    """
+    results: Results = {}
+    draws: dict[str, np.ndarray] = {}
+    for method, columns in units.items():
+        results[method] = {}
+        replicates: dict[str, list[np.ndarray]] = {}
+        for column, keys in columns.items():
+            n = len(next(iter(keys.values())))
+            if column not in draws:
+                rng = np.random.default_rng([seed, zlib.crc32(column.encode())])
+                draws[column] = rng.integers(0, n, (resamples, n))
+            cell: dict = {}
+            for key, values in keys.items():
+                means = np.asarray(values, dtype=np.float64)[draws[column]].mean(1)  # (resamples,)
+                replicates.setdefault(key, []).append(means)
+                cell[key] = float(np.mean(values))
+                cell[f"{key}_ci"] = _interval(means)
+            cell["n"] = n
+            results[method][column] = cell
+        avg: dict = {}
+        for key, means in replicates.items():
+            avg[key] = float(np.mean([results[method][c][key] for c in columns]))
+            avg[f"{key}_ci"] = _interval(np.mean(means, axis=0))
+        avg["n"] = sum(results[method][c]["n"] for c in columns)
+        results[method]["avg"] = avg
     return results
 
 
+def _interval(means: np.ndarray) -> list[float]:
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return [float(lo), float(hi)]
+
+
+def per_source_means(values: np.ndarray, owner: np.ndarray, n_sources: int) -> np.ndarray:
+    """(P,) values of pairs and (P,) their source index -> (n_sources,) mean per source."""
+    return np.bincount(owner, values, n_sources) / np.bincount(owner, minlength=n_sources)
+
+
 def evaluate_recon(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
-                   progress: bool, pool: DistancePool) -> Results:
+                   progress: bool, pool: DistancePool) -> Units:
     from tqdm import tqdm
 
-    results: Results = {}
+    units: Units = {}
     for kind in test.kinds:
-        pairs = [(s, n) for s in test.sources[kind][:limit] for n in test.neighbors(kind, s)]
-        sources = [test.data.load(kind, s) for s, _ in pairs]
-        targets = [test.data.load(kind, n) for _, n in pairs]
+        chosen = test.sources[kind][:limit]
+        pairs = [(k, s, n) for k, s in enumerate(chosen) for n in test.neighbors(kind, s)]
+        owner = np.array([k for k, _, _ in pairs])
+        sources = [test.data.load(kind, s) for _, s, _ in pairs]
+        targets = [test.data.load(kind, n) for _, _, n in pairs]
         outputs = {IDENTITY: sources}
         for name, model in methods.structurenet.items():
             z = structurenet_encode(model, targets, batch_size)
@@ -330,8 +383,9 @@ def evaluate_recon(test: EvalSet, methods: Methods, radius: Radius, limit: int |
             outputs[name] = structedit_apply(model, sources, sources, targets, batch_size)
         for name, shapes in tqdm(outputs.items(), desc=f"recon {kind}", disable=not progress):
             geo, st, _ = pool.distances(targets, shapes)
-            results.setdefault(name, {})[kind] = {"geo": geo.mean() / radius.geo, "st": st.mean() / radius.st}
-    return with_average(_floats(results))
+            units.setdefault(name, {})[kind] = {"geo": per_source_means(geo / radius.geo, owner, len(chosen)),
+                                                "st": per_source_means(st / radius.st, owner, len(chosen))}
+    return units
 
 
 def quality_coverage(neighbors: list, samples: list) -> dict[str, float]:
@@ -345,13 +399,13 @@ def quality_coverage(neighbors: list, samples: list) -> dict[str, float]:
 
 def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, samples: int,
                       sigmas: Sequence[float], batch_size: int, seed: int, progress: bool,
-                      pool: DistancePool | None = None) -> tuple[Results, Results]:
-    """(E_qc results, the separate E_q / E_c: {method: {column: {geo_q, geo_c, st_q, st_c}}})."""
+                      pool: DistancePool | None = None) -> tuple[Units, Units]:
+    """(E_qc per source, the separate E_q / E_c per source: {method: {column: {geo_q, geo_c, st_q, st_c}}})."""
     import torch
     from tqdm import tqdm
 
     pool = pool or DistancePool()
-    details: Results = {}
+    details: Units = {}
     for kind in test.kinds:
         per_method: dict[str, list] = {}
         for s in tqdm(test.sources[kind][:limit], desc=f"generate {kind}", disable=not progress):
@@ -368,20 +422,17 @@ def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: in
                 generated[name] = model.generate(source, samples, seed=seed * 1_000_003 + int(s))
             for name, shapes in generated.items():
                 per_method.setdefault(name, []).append(pool.submit(quality_coverage, nbs, shapes))
+        scale = {"geo_q": radius.geo, "geo_c": radius.geo, "st_q": radius.st_q, "st_c": radius.st}
         for name, futures in per_method.items():
             rows = [f.result() for f in futures]
-            mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
-            details.setdefault(name, {})[kind] = {
-                "geo_q": mean["geo_q"] / radius.geo, "geo_c": mean["geo_c"] / radius.geo,
-                "st_q": mean["st_q"] / radius.st_q, "st_c": mean["st_c"] / radius.st}
-    details = with_average(_floats(details))
+            details.setdefault(name, {})[kind] = {k: np.array([r[k] for r in rows]) / r_k for k, r_k in scale.items()}
     results = {name: {col: {"geo": v["geo_q"] + v["geo_c"], "st": v["st_q"] + v["st_c"]}
                       for col, v in cols.items()} for name, cols in details.items()}
     return results, details
 
 
 def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: int | None, batch_size: int,
-                      progress: bool, pool: DistancePool) -> Results:
+                      progress: bool, pool: DistancePool) -> Units:
     from tqdm import tqdm
 
     data = test.data
@@ -389,7 +440,7 @@ def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: in
                if c in data.index["transfer"] and all(k in test.kinds for k in data.column_kinds(c))]
     if not columns:
         raise ValueError("the data has no edit-transfer tuples for the kinds evaluated")
-    results: Results = {}
+    units: Units = {}
     for column in tqdm(columns, desc="transfer", disable=not progress):
         ab_kind, cd_kind = data.column_kinds(column)
         tuples = data.transfer_tuples(column)[:limit]
@@ -405,14 +456,10 @@ def evaluate_transfer(test: EvalSet, methods: Methods, radius: Radius, limit: in
             outputs[name] = structedit_apply(model, c, a, b, batch_size)
         for name, shapes in outputs.items():
             geo, st, _ = pool.distances(d, shapes)
-            results.setdefault(name, {})[column] = {"geo": geo.mean() / radius.geo, "st": st.mean() / radius.st}
-    if not results:
+            units.setdefault(name, {})[column] = {"geo": geo / radius.geo, "st": st / radius.st}
+    if not units:
         raise ValueError("the data has no edit-transfer tuples")
-    return with_average(_floats(results))
-
-
-def _floats(results: Results) -> Results:
-    return {m: {c: {k: float(v) for k, v in cell.items()} for c, cell in cols.items()} for m, cols in results.items()}
+    return units
 
 
 # ----------------------------------------------------------------------------------- the tables
@@ -436,7 +483,8 @@ def markdown_table(results: Results, rows: Sequence[tuple[str, str]], cell: Call
 def tables(task: str, results: Results, details: Results | None, radius: Radius) -> str:
     """The markdown of a task laid out like the paper's table."""
     def number(cell: dict, key: str) -> str:
-        return f"{cell[key]:.3f}"
+        lo, hi = cell[f"{key}_ci"]
+        return f"{cell[key]:.3f} ({lo:.3f}–{hi:.3f})"
 
     if task == "recon":
         body = markdown_table(results, [("E_r^geo", "geo"), ("E_r^st", "st")], number)
@@ -453,7 +501,9 @@ def tables(task: str, results: Results, details: Results | None, radius: Radius)
 
         body += "\n\nE_q / E_c / E_qc (as the supplementary):\n\n"
         body += markdown_table(details, [("geo", "geo"), ("st", "st")], qc)
-    return f"{title}; {radius.text()}\n\n{body}\n"
+    units = ", ".join(f"{c} {cell['n']}" for c, cell in next(iter(results.values())).items() if c != "avg")
+    unit = "tuples" if task == "transfer" else "sources"
+    return (f"{title}; {radius.text()}; mean (bootstrap 95% interval) over {unit}: {units}\n\n{body}\n")
 
 
 def order_methods(results: Results) -> Results:
@@ -483,16 +533,16 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
             radius = neighborhood_radius(test, args.radius_sources, progress, pool)
             details = None
             if args.task == "recon":
-                results = evaluate_recon(test, methods, radius, args.limit, args.batch_size, progress, pool)
+                units = evaluate_recon(test, methods, radius, args.limit, args.batch_size, progress, pool)
             elif args.task == "generate":
-                results, details = evaluate_generate(test, methods, radius, args.limit, args.samples, args.sigmas,
-                                                     args.batch_size, args.seed, progress, pool)
-                details = order_methods(details)
+                units, detail_units = evaluate_generate(test, methods, radius, args.limit, args.samples, args.sigmas,
+                                                        args.batch_size, args.seed, progress, pool)
+                details = order_methods(summarize(detail_units, args.bootstrap, args.seed))
             else:
-                results = evaluate_transfer(test, methods, radius, args.limit, args.batch_size, progress, pool)
+                units = evaluate_transfer(test, methods, radius, args.limit, args.batch_size, progress, pool)
     finally:
         pool.close()
-    results = order_methods(results)
+    results = order_methods(summarize(units, args.bootstrap, args.seed))
     return results, tables(args.task, results, details, radius)
 
 
@@ -503,7 +553,7 @@ def main(argv: Sequence[str]) -> int:
         rest = _without_task(argv)
         return int(importlib.import_module(DELEGATED[task]).main(rest) or 0)
     args = build_parser().parse_args(argv)
-    for name in ("limit", "neighbors", "samples", "radius_sources", "batch_size", "workers"):
+    for name in ("limit", "neighbors", "samples", "radius_sources", "batch_size", "workers", "bootstrap"):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be at least 1")

@@ -7,7 +7,8 @@ all sources); evaluation divides raw distances by it.
 
 - ``metric="geo"``: ``geo_distance`` (symmetric). Points and k-d trees are made once per shape;
   the pairs i < j are visited in blocks of ``batch_size`` x ``batch_size`` and every distance
-  serves both rows. ``backend="torch"`` computes each block as batched Chamfer distances on
+  serves both rows. Two shapes with the same leaf boxes get ``geo_distance``'s second draw for
+  the later one (their distance is the sampling noise floor, not 0). ``backend="torch"`` computes each block as batched Chamfer distances on
   ``device`` (float32; the way to go with a GPU), ``backend="kdtree"`` with exact float64 k-d
   tree queries (the faster one on a CPU).
 - ``metric="struct"``: the distance from a source s to a candidate t is ``struct_distance(t, s)``,
@@ -27,7 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from .atomic import atomic_path
-from .distances import GEO_POINTS, _sampled, struct_distance
+from .distances import GEO_POINTS, chamfer_of, sampled, struct_distance
 from .shape import Shape
 
 METRICS = ("geo", "struct")
@@ -93,15 +94,19 @@ def _geo_knn(shapes, k, batch_size, progress, n_points, seed, backend, device):
     from tqdm import tqdm
 
     n = len(shapes)
-    sampled = [_sampled(s, n_points, seed) for s in shapes]
+    draws = [sampled(s, n_points, seed) for s in shapes]
     best_idx = np.full((n, k), -1, dtype=np.int64)
     best_dist = np.full((n, k), np.inf)
     starts = list(range(0, n, batch_size))
     blocks = [(a, b) for ai, a in enumerate(starts) for b in starts[ai:]]
-    block_distances = _torch_block(sampled, device) if backend == "torch" else _kdtree_block(sampled)
+    block_distances = _torch_block(draws, device) if backend == "torch" else _kdtree_block(draws)
     for a, b in tqdm(blocks, desc="geo neighbourhoods", disable=not progress):
         rows, cols = np.arange(a, min(a + batch_size, n)), np.arange(b, min(b + batch_size, n))
         d = block_distances(rows, cols)  # (R, C)
+        for ii, jj in zip(*np.nonzero(_same_boxes(draws, rows, cols))):
+            i, j = rows[ii], cols[jj]
+            if i != j:  # identical leaf boxes: the later shape's second draw, as geo_distance
+                d[ii, jj] = chamfer_of(draws[min(i, j)], sampled(shapes[max(i, j)], n_points, seed, draw=1))
         if a == b:
             d = np.where(rows[:, None] == cols[None], np.inf, d)
         for r, c, dd in ((rows, cols, d), (cols, rows, d.T)) if a != b else ((rows, cols, d),):
@@ -110,30 +115,33 @@ def _geo_knn(shapes, k, batch_size, progress, n_points, seed, backend, device):
     return best_idx, best_dist
 
 
-def _kdtree_block(sampled):
+def _same_boxes(draws, rows, cols) -> np.ndarray:
+    """(R, C) bool: the two shapes have the same leaf boxes."""
+    return np.array([[draws[i].key == draws[j].key for j in cols] for i in rows], dtype=bool).reshape(len(rows), len(cols))
+
+
+def _kdtree_block(draws):
     """Block of exact geo distances from the per-shape points and k-d trees."""
     def block(rows, cols):
         d = np.empty((len(rows), len(cols)))
         done: dict[tuple[int, int], float] = {}  # a diagonal block holds (i, j) and (j, i)
         for ii, i in enumerate(rows):
-            pi, ti = sampled[i]
             for jj, j in enumerate(cols):
                 key = (min(i, j), max(i, j))
                 if key not in done:
-                    pj, tj = sampled[j]
-                    done[key] = 0.0 if i == j else 0.5 * (tj.query(pi)[0].mean() + ti.query(pj)[0].mean())
+                    done[key] = 0.0 if i == j else chamfer_of(draws[i], draws[j])
                 d[ii, jj] = done[key]
         return d
     return block
 
 
-def _torch_block(sampled, device, pairs_per_call: int = 4):
+def _torch_block(draws, device, pairs_per_call: int = 4):
     """Block of geo distances as batched float32 Chamfer distances on ``device``."""
     import torch
 
     from .chamfer import chamfer
 
-    points = torch.as_tensor(np.stack([p for p, _ in sampled]), dtype=torch.float32, device=device)  # (S, N, 3)
+    points = torch.as_tensor(np.stack([s.points for s in draws]), dtype=torch.float32, device=device)  # (S, N, 3)
 
     def block(rows, cols):
         ii, jj = np.meshgrid(rows, cols, indexing="ij")

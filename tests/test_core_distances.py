@@ -10,23 +10,64 @@ from structedit.chamfer import chamfer
 from structedit.distances import geo_distance, shape_points, struct_distance
 from structedit.neighborhoods import Neighborhoods, knn_neighborhoods
 from structedit.partnet_io import load_shape
-from structedit.shape import Part
+from structedit.shape import Part, Shape
 
 
 def test_geo_distance_definition():
     a, b = small_chair(4), small_chair(3)
-    pa = sample_box_surfaces(a.leaf_boxes(), 2048, 0)[0]
-    pb = sample_box_surfaces(b.leaf_boxes(), 2048, 0)[0]
+    pa, pb = shape_points(a, 2048), shape_points(b, 2048)
     d = cdist(pa, pb)
     expected = 0.5 * (d.min(1).mean() + d.min(0).mean())  # not squared, mean of the two directions
     assert geo_distance(a, b) == pytest.approx(expected, rel=1e-12)
     assert geo_distance(a, b, n_points=2048, seed=0) == geo_distance(b, a)
-    assert geo_distance(a, a.copy()) == 0.0
     assert geo_distance(a, b, seed=1) != geo_distance(a, b, seed=0)
     assert geo_distance(a, b, seed=1) == pytest.approx(geo_distance(a, b, seed=0), rel=0.2)
     # agrees with the torch Chamfer of chamfer.py
-    t = chamfer(torch.as_tensor(pa)[None], torch.as_tensor(pb)[None]).item()
+    t = chamfer(torch.as_tensor(pa.copy())[None], torch.as_tensor(pb.copy())[None]).item()
     assert t == pytest.approx(expected, rel=1e-6)
+
+
+def _floor(shape: Shape, n_points: int = 2048, draws: int = 8) -> np.ndarray:
+    """Chamfer distances between independent samples of one shape: the sampling noise floor."""
+    boxes = shape.leaf_boxes()
+    pts = [sample_box_surfaces(boxes, n_points, 100 + i)[0] for i in range(draws)]
+    return np.array([0.5 * (cdist(p, q).min(1).mean() + cdist(p, q).min(0).mean())
+                     for p, q in zip(pts[::2], pts[1::2])])
+
+
+def test_each_shape_is_sampled_independently():
+    a = small_chair(4)
+    floor = _floor(a)
+    # a shape against itself: the noise floor of two independent samples, as the paper's protocol
+    self_distance = geo_distance(a, a.copy())
+    assert floor.min() * 0.7 < self_distance < floor.max() * 1.3
+    # the samples of a shape do not depend on the other shape: one point set per shape
+    b, c = small_chair(3), small_chair(2)
+    geo_distance(a, b)
+    before = shape_points(a).copy()
+    geo_distance(a, c)
+    np.testing.assert_array_equal(shape_points(a), before)
+    # an output that keeps the source's parts but for one: its unchanged parts are sampled afresh,
+    # so the distance cannot fall below the noise floor (a shared seed would give far less)
+    moved = a.copy()
+    moved.root.children[2].children[0].box[0] += 0.001
+    assert geo_distance(a, moved) > 0.7 * floor.min()
+    shared = sample_box_surfaces(moved.leaf_boxes(), 2048, 0)[0], sample_box_surfaces(a.leaf_boxes(), 2048, 0)[0]
+    assert 0.5 * (cdist(*shared).min(1).mean() + cdist(*shared).min(0).mean()) < 0.2 * floor.min()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_geo_distance_does_not_depend_on_child_order(seed):
+    rng = np.random.default_rng(seed)
+    a = random_shape(rng, 4)
+    b = random_edit(a, rng, 3)
+    permuted = a.copy()
+    for part in permuted.parts():
+        part.children = [part.children[i] for i in rng.permutation(len(part.children))]
+    assert [p.label for p in permuted.leaves()] != [p.label for p in a.leaves()] or len(a.leaves()) < 3
+    # the same point set, so not only within the sampling noise but exactly
+    assert geo_distance(permuted, b, seed=seed) == pytest.approx(geo_distance(a, b, seed=seed), rel=1e-12)
+    assert geo_distance(a, permuted) == pytest.approx(geo_distance(a, a.copy()), rel=1e-12)
 
 
 def test_geo_distance_only_leaves_and_translation():
@@ -34,7 +75,7 @@ def test_geo_distance_only_leaves_and_translation():
     b = a.copy()
     b.root.box[3:6] *= 3  # internal boxes do not count
     b.root.children[2].box[:3] += 1
-    assert geo_distance(a, b) == 0.0
+    assert geo_distance(a, b) == geo_distance(a, a.copy())
     c = a.copy()
     for p in c.parts():
         p.box[0] += 0.5  # all leaves moved by 0.5 along x
@@ -45,7 +86,10 @@ def test_shape_points_deterministic_and_cached():
     a = small_chair()
     p = shape_points(a, 512, 3)
     assert p.shape == (512, 3) and not p.flags.writeable
-    np.testing.assert_array_equal(p, sample_box_surfaces(a.leaf_boxes(), 512, 3)[0])
+    swapped = a.copy()
+    swapped.root.children.reverse()
+    np.testing.assert_array_equal(shape_points(swapped, 512, 3), p)
+    assert not np.array_equal(shape_points(a, 512, 4), p)
     b = a.copy()
     b.root.children[1].box[0] += 0.1  # a changed shape gets new points, not stale cache entries
     assert not np.array_equal(shape_points(b, 512, 3), p)
@@ -97,7 +141,8 @@ def test_knn_geo_matches_brute_force(tiny_set, tmp_path):
         np.testing.assert_allclose(nb.distances, dist, rtol=1e-12)
         assert nb.radius == pytest.approx(dist.mean()) and nb.metric == "geo" and nb.k == k
     assert (nb.indices != np.arange(len(tiny_set))[:, None]).all()  # the source itself is excluded
-    assert nb.indices[0, 0] == len(tiny_set) - 1 and nb.distances[0, 0] == 0.0
+    # the duplicate is the nearest, at the noise floor of two independent samples (not 0)
+    assert nb.indices[0, 0] == len(tiny_set) - 1 and 0 < nb.distances[0, 0] < nb.distances[0, 1]
     torch_nb = knn_neighborhoods(tiny_set, k, "geo", batch_size=4, progress=False, n_points=256, backend="torch")
     np.testing.assert_allclose(torch_nb.distances, dist, atol=1e-4)  # float32
     nb.save(tmp_path / "n.npz")

@@ -10,7 +10,7 @@ import torch
 from structedit.cli_util import run_cli
 from structedit.datasets import SynthDataset
 from structedit.distances import geo_distance, struct_distance
-from structedit.evaluate import Methods, EvalSet, evaluate_generate, main, neighborhood_radius
+from structedit.evaluate import Methods, EvalSet, evaluate_generate, main, neighborhood_radius, summarize
 from structedit.model_structedit import StructEdit, StructEditConfig
 from structedit.model_structurenet import StructureNet, StructureNetConfig
 from train_fixtures import synth_dir  # noqa: F401
@@ -37,7 +37,10 @@ def assert_schema(results, methods, columns):
     for cols in results.values():
         assert list(cols) == columns
         for cell in cols.values():
-            assert set(cell) == {"geo", "st"} and all(np.isfinite(v) for v in cell.values())
+            assert set(cell) == {"geo", "st", "geo_ci", "st_ci", "n"} and cell["n"] >= 1
+            for key in ("geo", "st"):
+                lo, hi = cell[f"{key}_ci"]
+                assert np.isfinite(cell[key]) and lo <= cell[key] + 1e-12 and cell[key] <= hi + 1e-12
 
 
 def test_recon_table_and_identity_is_one_by_construction(synth_dir, tiny_models, tmp_path, capsys):
@@ -77,7 +80,8 @@ def test_generate_identity_covers_with_the_radius(synth_dir):
     data = SynthDataset(synth_dir, "test", kinds=["sofa"])
     test = EvalSet.from_data(data, data.kinds, 3, 0)
     radius = neighborhood_radius(test, 2, progress=False)
-    results, details = evaluate_generate(test, Methods({}, {}), radius, 2, 5, [0.5], 8, 0, progress=False)
+    units, detail_units = evaluate_generate(test, Methods({}, {}), radius, 2, 5, [0.5], 8, 0, progress=False)
+    results, details = summarize(units, 100, 0), summarize(detail_units, 100, 0)
     identity = details["Identity"]["sofa"]
     assert identity["geo_c"] == pytest.approx(1.0) and identity["st_c"] == pytest.approx(1.0)
     assert identity["geo_q"] <= identity["geo_c"] + 1e-9  # one sample: its nearest neighbour vs the mean
@@ -90,6 +94,22 @@ def test_generate_schema_with_three_structurenet_sigmas(synth_dir, tiny_models, 
     assert_schema(results, ["Identity", "StructureNet_0.2", "StructureNet_0.5", "StructureNet_1", "StructEdit"],
                   ["stool", "avg"])
     assert "E_q / E_c / E_qc" in capsys.readouterr().out
+
+
+def test_first_sources_visit_every_block_and_intervals_are_paired(synth_dir):
+    data = SynthDataset(synth_dir, "test", kinds=["chair"])
+    test = EvalSet.from_data(data, data.kinds, 3, 0)
+    blocks = len(test.blocks["chair"])
+    first = test.sources["chair"][:blocks]
+    assert len({data.source(i) for i in first}) == blocks  # --limit B: every test source once
+    assert sorted(test.sources["chair"]) == sorted(sum(test.blocks["chair"].values(), []))
+    values = np.arange(20.0)
+    units = {"a": {"chair": {"geo": values}}, "b": {"chair": {"geo": values + 1}}}
+    out = summarize(units, 200, 0)
+    lo, hi = out["a"]["chair"]["geo_ci"]
+    assert lo < values.mean() < hi and hi - lo < 6  # sd of the mean ~1.3: interval ~5 wide
+    assert out["b"]["chair"]["geo_ci"] == pytest.approx([lo + 1, hi + 1])  # the same resamples
+    assert out["a"]["avg"]["geo"] == pytest.approx(values.mean()) and out["a"]["avg"]["n"] == 20
 
 
 def test_segment_and_image_tasks_pass_their_arguments_on(monkeypatch):
