@@ -8,8 +8,9 @@ children, nor on where it sits in a list, and every distance is reproducible. Tw
 get independent samples, so an output that keeps some of the source's parts exactly does not see
 their sampling noise cancel. A shape compared with an identical copy (the same leaf boxes) takes
 a second, independent draw for the copy: the distance of a shape to itself is the sampling noise
-floor (about 0.02 for a chair of unit radius at 2048 points), not 0, as with the original's
-independent samples. The distance is exactly symmetric.
+floor (about 0.025 for the synthetic shapes at 2048 points; their nearest other variant is at
+about 0.03), not 0, as with the original's independent samples. The distance is exactly
+symmetric.
 
 Nearest neighbours come from exact float64 k-d trees (scipy), which on a CPU is several times
 faster than a dense 2048 x 2048 distance matrix. Samples and trees are cached per (leaf boxes,
