@@ -483,6 +483,8 @@ def markdown_table(results: Results, rows: Sequence[tuple[str, str]], cell: Call
 def tables(task: str, results: Results, details: Results | None, radius: Radius) -> str:
     """The markdown of a task laid out like the paper's table."""
     def number(cell: dict, key: str) -> str:
+        if cell["n"] < 2:  # one unit: no spread to show
+            return f"{cell[key]:.3f}"
         lo, hi = cell[f"{key}_ci"]
         return f"{cell[key]:.3f} ({lo:.3f}–{hi:.3f})"
 
