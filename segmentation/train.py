@@ -181,13 +181,13 @@ def main(argv: Sequence[str]) -> int:
         parent = (state.get("provenance") or {}).get("parent")
     else:
         parent = parent_record(resolve_weights(args.init)) if args.init else None
-    budget = f", or the elapsed share of {args.minutes:g} min if larger" if args.minutes else ""
+    budget = f", or the elapsed share of {args.max_minutes:g} min if larger" if args.max_minutes else ""
     provenance = run_record(
         data=args.data, split="train", seed=args.seed, steps=start,
         schedule=f"warm-up {WARMUP} steps, then cosine from lr {args.lr:g} to 1% over step/{args.steps}{budget}",
         invocations=[*previous_invocations(state),
                      invocation(command_line("python -m segmentation.train", argv), start)],
-        parent=parent, batch=args.batch, points=args.points, part_balance=args.part_balance)
+        parent=parent, batch=args.batch_size, points=args.points, part_balance=args.part_balance)
     cloud_cfg = dataclasses.replace(CloudConfig(n_points=args.points), anisotropic=0.1, part_balance=args.part_balance)
 
     def elapsed() -> float:

@@ -52,7 +52,7 @@ def stand_ins(monkeypatch, cloud_file):
     made = {}
 
     def fake(cls, **names):
-        options = {k: names[k] for k in ("up", "force", "mesh_points") if k in names}
+        options = {k: names[k] for k in ("up", "force", "mesh_points", "contact") if k in names}
         made["pipe"] = EditPipeline(segmenter, DeltaEditor(chair_delta()), encoder, **options)
         made["names"] = names
         return made["pipe"]
@@ -242,7 +242,8 @@ def test_meshes_are_sampled_and_written_as_ply_clouds(tmp_path, stand_ins):
     assert run(edit_main, [tmp_path / "mesh_chair.obj", "--points", "1500", "-n", "1", "--out", out,
                            "--no-preview", "--up", "y", "--device", "cpu"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["mesh_chair_edit_00.ply", "mesh_chair_edit_00_shape.json",
-                                                     "mesh_chair_source_shape.json", "mesh_chair_summary.json"]
+                                                     "mesh_chair_source_shape.json", "mesh_chair_summary.json",
+                                                     "mesh_chair_viewer.html"]
     summary = json.loads((out / "mesh_chair_summary.json").read_text())
     assert summary["mesh_points"] == 1500 and summary["frame"]["up"] == "y" and summary["device"] == "cpu"
     assert stand_ins["names"]["mesh_points"] == 1500
@@ -254,7 +255,7 @@ def test_up_axis_reaches_the_pipeline_and_the_summary(tmp_path, cloud_file, stan
     z_up = tmp_path / "z.npy"
     np.save(z_up, read_cloud(cloud_file).points @ up_matrix("z"))
     out = tmp_path / "out"
-    assert run(edit_main, [z_up, "--up", "z", "-n", "1", "--out", out, "--no-preview"]) == 0
+    assert run(edit_main, [z_up, "--up", "z", "-n", "1", "--out", out, "--no-preview", "--no-contact"]) == 0
     summary = json.loads((out / "z_summary.json").read_text())
     assert summary["frame"]["up"] == "z" and "yaw_degrees" in summary["frame"]
     from scipy.spatial import cKDTree

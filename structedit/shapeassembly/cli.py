@@ -6,6 +6,7 @@ import sys
 import time
 from typing import Sequence
 
+from ..errors import InputError
 from .importer import FOLDERS, SPLITS
 
 
@@ -40,5 +41,5 @@ def main(argv: Sequence[str]) -> int:
           f"{len(report.failures)} skipped (listed in {report.folder / 'import_failures.txt'}); "
           f"{time.perf_counter() - start:.1f} s", file=sys.stderr)
     if not train + test:
-        raise ValueError(f"{args.src}: no program could be imported (first failure: {report.failures[0][1]})")
+        raise InputError(f"{args.src}: no program could be imported (first failure: {report.failures[0][1]})")
     return 0

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Iterable
 
 from ..atomic import atomic_write_text
+from ..errors import InputError
 from ..partnet_io import shape_to_dict
 from ..shape import ShapeError
 from .executor import execute_file
@@ -52,14 +53,14 @@ def program_ids(source: Path) -> dict[str, Path]:
     files = sorted(source.glob("*.txt"), key=lambda p: (not p.stem.isdigit(), int(p.stem) if p.stem.isdigit() else 0,
                                                          p.stem))
     if not files:
-        raise ValueError(f"{source}: no program files (<id>.txt)")
+        raise InputError(f"{source}: no program files (<id>.txt)")
     return {p.stem: p for p in files}
 
 
 def held_out_ids(ids: Iterable[str], fraction: float, seed: int) -> set[str]:
     """The held-out ids: the ``round(fraction * n)`` with the smallest SHA-256 of ``"<seed>:<id>"``."""
     if not 0 <= fraction < 1:
-        raise ValueError(f"the test fraction must be in [0, 1), got {fraction}")
+        raise InputError(f"the test fraction must be in [0, 1), got {fraction}")
     ids = list(ids)
     ranked = sorted(ids, key=lambda i: hashlib.sha256(f"{seed}:{i}".encode()).hexdigest())
     return set(ranked[: round(fraction * len(ids))])
@@ -71,9 +72,9 @@ def import_programs(source: str | Path, category: str, out: str | Path, split: s
     from tqdm import tqdm
 
     if category not in FOLDERS:
-        raise ValueError(f"unknown category {category!r}: use one of {', '.join(FOLDERS)}")
+        raise InputError(f"unknown category {category!r}: use one of {', '.join(FOLDERS)}")
     if split not in SPLITS:
-        raise ValueError(f"unknown split {split!r}: use one of {', '.join(SPLITS)}")
+        raise InputError(f"unknown split {split!r}: use one of {', '.join(SPLITS)}")
     programs = program_ids(Path(source))
     held_out = held_out_ids(programs, test_fraction, seed)
     folder = Path(out) / FOLDERS[category]

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..box import box12_to_box10
+from ..errors import InputError
 from ..shape import Part, Shape
 from ..synthetic.bounds import fit_internal_boxes
 from ..synthetic.normalize import normalize_leaves
@@ -511,9 +512,9 @@ def leaf_labels(executed: ExecutedProgram, category: str) -> list[tuple[str, str
     chair_arm node per side; one drawer node per drawer).
     """
     if category not in _LABELLERS:
-        raise ValueError(f"unknown category {category!r}: use one of {', '.join(_LABELLERS)}")
+        raise InputError(f"unknown category {category!r}: use one of {', '.join(_LABELLERS)}")
     if not executed.leaves:
-        raise ValueError(f"{executed.source}: the program makes no cuboids")
+        raise InputError(f"{executed.source}: the program makes no cuboids")
     scene = _Scene(executed)
     labels = _LABELLERS[category](scene)
     order = {id(leaf.cuboid): k for k, leaf in enumerate(scene.leaves)}

@@ -23,6 +23,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..errors import InputError
+
 FACES = ("right", "left", "top", "bot", "front", "back")
 AXES = ("X", "Y", "Z")
 BBOX = "bbox"
@@ -32,7 +34,7 @@ _DECLARATION = re.compile(r"(\w+)\s*=\s*Cuboid\s*\((.*)\)")
 _COMMAND = re.compile(r"(attach|squeeze|reflect|translate)\s*\((.*)\)")
 
 
-class ProgramError(ValueError):
+class ProgramError(InputError):
     """A program that cannot be parsed or executed; the message is ``<file>:<line>: <reason>``."""
 
 
