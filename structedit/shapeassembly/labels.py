@@ -48,8 +48,23 @@ _CORNERS = np.array([[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5) fo
 X, Y, Z = 0, 1, 2
 
 
+class _Bounds:
+    """Extent and middle of the axis-aligned bounds ``lo``, ``hi`` (3,) of a leaf or a unit."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @property
+    def ext(self) -> np.ndarray:
+        return self.hi - self.lo
+
+    @property
+    def mid(self) -> np.ndarray:
+        return (self.lo + self.hi) / 2
+
+
 @dataclass
-class _Leaf:
+class _Leaf(_Bounds):
     """A leaf cuboid with its world axis-aligned bounds (for positions) and its form (for shape tests).
 
     form : (3,) the cuboid's own sizes along the world axes nearest its own axes, so a rotated bar
@@ -61,31 +76,15 @@ class _Leaf:
     hi: np.ndarray
     form: np.ndarray
 
-    @property
-    def ext(self) -> np.ndarray:
-        return self.hi - self.lo
-
-    @property
-    def mid(self) -> np.ndarray:
-        return (self.lo + self.hi) / 2
-
 
 @dataclass
-class _Unit:
+class _Unit(_Bounds):
     """A set of leaves (a sub-program, a leaf, or a group of them) with their joint bounds."""
 
     leaves: list[int]
     node: ExecNode | None
     lo: np.ndarray
     hi: np.ndarray
-
-    @property
-    def ext(self) -> np.ndarray:
-        return self.hi - self.lo
-
-    @property
-    def mid(self) -> np.ndarray:
-        return (self.lo + self.hi) / 2
 
 
 class _Scene:
