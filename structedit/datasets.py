@@ -193,8 +193,9 @@ class StructureNetDataset(_CachedShapes):
     lists of shapes within 10 children per node, which is what this toolkit reads) before
     ``<split>.txt``. Lines are anno_ids (a ``.json`` suffix is ignored).
     categories: the ``<cat>`` names to read (default: all found).
-    taxonomy: a name/path/``Taxonomy``; default from the category name (chair, table, storage
-    furniture), else guessed from the first shape. One taxonomy serves every category.
+    taxonomy: a name/path/``Taxonomy``; default the name in ``<cat>_hier/taxonomy.txt`` (written by
+    ``import-shapeassembly --taxonomy synthetic``), else from the category name (chair, table,
+    storage furniture), else guessed from the first shape. One taxonomy serves every category.
     """
 
     def __init__(self, root: str | Path, split: str = "train", categories: Sequence[str] | None = None,
@@ -248,7 +249,7 @@ class StructureNetDataset(_CachedShapes):
             return taxonomy
         if taxonomy is not None:
             return load_taxonomy(taxonomy)
-        names = {CATEGORY_TAXONOMIES.get(c.lower()) for c in self.kinds}
+        names = {_named_taxonomy(self._folders[c]) or CATEGORY_TAXONOMIES.get(c.lower()) for c in self.kinds}
         if len(names) == 1 and None not in names:
             return load_taxonomy(names.pop())
         first = next(((c, i) for c, i in self.entries()), None)
@@ -259,6 +260,25 @@ class StructureNetDataset(_CachedShapes):
 
     def path(self, kind: str, id: str) -> Path:
         return self._folders[self._kind(kind)] / f"{id}.json"
+
+
+def structurenet_categories(root: str | Path) -> list[str]:
+    """The ``<cat>`` names of a StructureNet folder (``root`` holding ``<cat>_hier/`` or one itself)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such folder")
+    if root.name.endswith("_hier"):
+        return [root.name[: -len("_hier")]]
+    found = [p.name[: -len("_hier")] for p in sorted(root.glob("*_hier")) if p.is_dir()]
+    if not found:
+        raise InputError(f"{root}: neither index.json (`structedit synth`) nor <category>_hier folders (StructureNet)")
+    return found
+
+
+def _named_taxonomy(folder: Path) -> str | None:
+    """The taxonomy named by ``folder/taxonomy.txt``, if there is one."""
+    path = folder / "taxonomy.txt"
+    return path.read_text().strip() if path.is_file() else None
 
 
 def _read_list(path: Path) -> list[str]:

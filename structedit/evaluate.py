@@ -46,6 +46,21 @@ Choices (the paper is silent; the original's radii are precomputed constants):
 
 The JSON is ``{method: {column: {"geo": float, "st": float, "geo_ci": [lo, hi], "st_ci": [lo, hi],
 "n": units}}}`` (E_qc for ``generate``); the tables are printed as markdown with the intervals.
+
+On a StructureNet folder (``<cat>_hier/`` with a test list, e.g. from ``structedit
+import-shapeassembly``) the paper's PartNet protocol replaces the synthetic blocks (``recon`` and
+``generate``; transfer needs the synthetic tuples):
+
+- each category is evaluated on its own, with its own r_N and by default its bundled real-structure
+  models (``real_<cat>_structedit_vae``, ``real_<cat>_structurenet_ae|vae``; a category without
+  them is skipped with a note); the columns are the categories;
+- every test shape is a source, in a seeded order; its neighbourhood is its ``--neighbors`` (20)
+  nearest other test shapes by the geometric distance (N^g). The ranking uses
+  ``--neighbor-points`` (256) surface points per shape, batched (the paper's 2048 would take hours
+  here); every reported distance uses 2048;
+- shapes whose taxonomy differs from the models' are converted where a conversion exists: PartNet
+  chairs (``partnet_chair``) for models of the synthetic vocabulary go through
+  ``structedit.vocabulary.coarsen_chair``.
 """
 from __future__ import annotations
 
@@ -80,13 +95,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = make_parser("structedit evaluate", __doc__.split("\n\n")[0])
     p.add_argument("--task", required=True, choices=TASKS, help="what to evaluate (segment and image take their own options)")
     p.add_argument("--json", required=True, metavar="OUT", help="write {method: {column: {geo, st}}} here")
-    p.add_argument("--data", required=True, help="a folder written by `structedit synth` (its test split)")
+    p.add_argument("--data", required=True, help="a folder written by `structedit synth`, or a StructureNet "
+                   "folder of real structures (<cat>_hier/ with test.txt); its test split")
     p.add_argument("--model", nargs="+", metavar="NAME_OR_PATH",
                    help="StructEdit / StructureNet checkpoints or bundled names (default: the bundled "
                         "structedit_vae and structurenet_ae (recon) or structurenet_vae)")
     p.add_argument("--limit", type=int, help="evaluate the first N sources / tuples of each column (default: all)")
     p.add_argument("--kinds", nargs="+", help="kinds to evaluate (default: all of the data)")
     p.add_argument("--neighbors", type=int, default=20, help="neighbours per source (default 20)")
+    p.add_argument("--neighbor-points", type=int, default=256,
+                   help="StructureNet folders: surface points per shape ranking the k-NN neighbours (default 256)")
     p.add_argument("--samples", type=int, default=100, help="generated samples per source (default 100)")
     p.add_argument("--sigmas", type=float, nargs="+", default=[0.2, 0.5, 1.0],
                    help="StructureNet generation: latent noise levels (default 0.2 0.5 1.0)")
@@ -114,6 +132,7 @@ class EvalSet:
     blocks: dict[str, dict[int, list[str]]]
     k: int
     seed: int
+    knn: dict[str, dict[str, list[str]]] | None = None  # StructureNet folders: kind -> source -> neighbours
 
     @classmethod
     def from_data(cls, data, kinds: Sequence[str], k: int, seed: int) -> "EvalSet":
@@ -132,8 +151,26 @@ class EvalSet:
                 blocks[kind].setdefault(data.source(i), []).append(i)
         return cls(data, tuple(kinds), sources, blocks, k, seed)
 
+    @classmethod
+    def from_knn(cls, data, kind: str, k: int, seed: int, n_points: int, progress: bool) -> "EvalSet":
+        """Every test shape of one category a source (seeded order), its k geo-nearest test shapes its
+        neighbourhood."""
+        from .neighborhoods import knn_neighborhoods
+
+        ids = data.ids(kind)
+        if len(ids) < 2:
+            raise InputError(f"{kind}: the test split needs at least 2 shapes, has {len(ids)}")
+        k = min(k, len(ids) - 1)
+        nb = knn_neighborhoods(data.shapes(kind), k, "geo", n_points=n_points, backend="torch", progress=progress)
+        knn = {kind: {ids[i]: [ids[j] for j in row] for i, row in enumerate(nb.indices)}}
+        order = np.random.default_rng([seed, 0]).permutation(len(ids))
+        return cls(data, (kind,), {kind: [ids[i] for i in order]}, {}, k, seed, knn)
+
     def neighbors(self, kind: str, source_id: str) -> list[str]:
-        """Up to k distinct variants of the source's block in the split, the source excluded."""
+        """Up to k distinct variants of the source's block in the split, the source excluded (or the
+        k-NN neighbours of a StructureNet folder's source)."""
+        if self.knn is not None:
+            return self.knn[kind][source_id]
         block = self.blocks[kind][self.data.source(source_id)]
         candidates = [i for i in block if i != source_id]
         if len(candidates) > self.k:
@@ -494,8 +531,8 @@ def markdown_table(results: Results, rows: Sequence[tuple[str, str]], cell: Call
     return "\n".join(lines)
 
 
-def tables(task: str, results: Results, details: Results | None, radius: Radius) -> str:
-    """The markdown of a task laid out like the paper's table."""
+def tables(task: str, results: Results, details: Results | None, radius: Radius | None, radius_text: str = "") -> str:
+    """The markdown of a task laid out like the paper's table (``radius_text`` replaces the radius)."""
     def number(cell: dict, key: str) -> str:
         if cell["n"] < 2:  # one unit: no spread to show
             return f"{cell[key]:.3f}"
@@ -519,7 +556,7 @@ def tables(task: str, results: Results, details: Results | None, radius: Radius)
         body += markdown_table(details, [("geo", "geo"), ("st", "st")], qc)
     units = ", ".join(f"{c} {cell['n']}" for c, cell in next(iter(results.values())).items() if c != "avg")
     unit = "tuples" if task == "transfer" else "sources"
-    return (f"{title}; {radius.text()}; mean (bootstrap 95% interval) over {unit}: {units}\n\n{body}\n")
+    return (f"{title}; {radius_text or radius.text()}; mean (bootstrap 95% interval) over {unit}: {units}\n\n{body}\n")
 
 
 def order_methods(results: Results) -> Results:
@@ -535,13 +572,13 @@ def order_methods(results: Results) -> Results:
 
 def run(args: argparse.Namespace) -> tuple[Results, str]:
     """Evaluate one task; returns the JSON results and the markdown tables."""
-    import torch
-
-    from .datasets import SynthDataset
-
     from .cli_util import resolve_device
 
     device = resolve_device(args.device)
+    if not (Path(args.data) / "index.json").is_file():
+        return run_structurenet_folder(args, device)
+    from .datasets import SynthDataset
+
     data = SynthDataset(args.data, "test", kinds=args.kinds)
     test = EvalSet.from_data(data, data.kinds, args.neighbors, args.seed)
     if not any(test.sources.values()):
@@ -549,6 +586,16 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
     if args.task == "transfer":
         transfer_columns(test)
     methods = load_models(args.model or default_models(args.task), device)
+    units, details, radius = evaluate_set(args, test, methods)
+    results = order_methods(summarize(units, args.bootstrap, args.seed))
+    details = details and order_methods(summarize(details, args.bootstrap, args.seed))
+    return results, tables(args.task, results, details, radius)
+
+
+def evaluate_set(args: argparse.Namespace, test: EvalSet, methods: Methods) -> tuple[Units, Units | None, Radius]:
+    """r_N and the task's per-unit values on one evaluation set."""
+    import torch
+
     progress = not args.quiet
     pool = DistancePool(args.workers)
     try:
@@ -558,15 +605,110 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
             if args.task == "recon":
                 units = evaluate_recon(test, methods, radius, args.limit, args.batch_size, progress, pool)
             elif args.task == "generate":
-                units, detail_units = evaluate_generate(test, methods, radius, args.limit, args.samples, args.sigmas,
-                                                        args.batch_size, args.seed, progress, pool)
-                details = order_methods(summarize(detail_units, args.bootstrap, args.seed))
+                units, details = evaluate_generate(test, methods, radius, args.limit, args.samples, args.sigmas,
+                                                   args.batch_size, args.seed, progress, pool)
             else:
                 units = evaluate_transfer(test, methods, radius, args.limit, args.batch_size, progress, pool)
     finally:
         pool.close()
+    return units, details, radius
+
+
+def run_structurenet_folder(args: argparse.Namespace, device) -> tuple[Results, str]:
+    """The PartNet protocol on each category of a StructureNet folder (see the module docstring)."""
+    from .datasets import StructureNetDataset, structurenet_categories
+
+    if args.task == "transfer":
+        raise InputError(f"{args.data}: --task transfer needs a `structedit synth` folder (its tuples)")
+    categories = structurenet_categories(args.data)
+    if args.kinds:
+        missing = [k for k in args.kinds if k not in categories]
+        if missing:
+            raise InputError(f"{args.data}: no {missing[0]}_hier folder (found: {', '.join(categories)})")
+        categories = list(args.kinds)
+    if args.model and len(categories) > 1:
+        raise InputError("--model serves one category: name it with --kinds")
+    units: Units = {}
+    details: Units = {}
+    radii = []
+    for category in categories:
+        names = args.model or real_models(args.task, category)
+        if names is None:
+            print(f"note: no bundled real-structure models for {category}; skipped", file=sys.stderr)
+            continue
+        methods = load_models(names, device)
+        data = StructureNetDataset(args.data, "test", categories=[category])
+        data = convert_for(data, methods)
+        test = EvalSet.from_knn(data, category, args.neighbors, args.seed, args.neighbor_points, not args.quiet)
+        u, d, radius = evaluate_set(args, test, methods)
+        for into, part in ((units, u), (details, d or {})):
+            for method, columns in part.items():
+                into.setdefault(method, {}).update(columns)
+        radii.append(f"{category}: {radius.text()}")
+    if not units:
+        raise InputError(f"{args.data}: no category with bundled real-structure models ({', '.join(categories)}); "
+                         "pass --model")
     results = order_methods(summarize(units, args.bootstrap, args.seed))
-    return results, tables(args.task, results, details, radius)
+    details = order_methods(summarize(details, args.bootstrap, args.seed)) if details else None
+    return results, tables(args.task, results, details, None, "; ".join(radii))
+
+
+def real_models(task: str, category: str) -> list[str] | None:
+    """The bundled real-structure models of a category for a task, or None if there are none."""
+    from .pretrained import resolve_checkpoint
+
+    names = [f"real_{category}_{name}" for name in DEFAULT_MODELS[task]]
+    try:
+        for name in names:
+            resolve_checkpoint(name)
+    except OSError:
+        return None
+    return names
+
+
+def convert_for(data, methods: Methods):
+    """``data`` itself when its taxonomy is the models', else a view converting its shapes."""
+    from .vocabulary import coarsen_chair
+
+    wanted = {m.taxonomy.name for group in (methods.structedit, methods.structurenet) for m in group.values()}
+    if len(wanted) != 1:
+        raise InputError(f"the models use different taxonomies ({', '.join(sorted(wanted))})")
+    wanted_name, have = wanted.pop(), data.taxonomy.name
+    if wanted_name == have:
+        return data
+    if (have, wanted_name) == ("partnet_chair", "synthetic"):
+        return ConvertedShapes(data, coarsen_chair)
+    raise InputError(f"the models use the {wanted_name} taxonomy, the data {have}: no conversion between them")
+
+
+class ConvertedShapes:
+    """A dataset view whose ``load`` returns ``convert(shape)`` (cached); the ids are those that convert."""
+
+    def __init__(self, data, convert: Callable):
+        from .shape import ShapeError
+
+        self.data, self.kinds = data, data.kinds
+        self._cache: dict[tuple[str, str], object] = {}
+        self._ids: dict[str, list[str]] = {}
+        for kind in data.kinds:
+            self._ids[kind] = []
+            for i in data.ids(kind):
+                try:
+                    self._cache[(kind, i)] = convert(data.load(kind, i))
+                except ShapeError as e:
+                    print(f"note: {i} left out ({e})", file=sys.stderr)
+                    continue
+                self._ids[kind].append(i)
+        self.taxonomy = next(iter(self._cache.values())).taxonomy if self._cache else data.taxonomy
+
+    def ids(self, kind: str | None = None) -> list[str]:
+        return list(self._ids[kind or self.kinds[0]])
+
+    def load(self, kind: str, id: str):
+        return self._cache[(kind, id)]
+
+    def shapes(self, kind: str | None = None) -> list:
+        return [self.load(kind or self.kinds[0], i) for i in self.ids(kind)]
 
 
 def main(argv: Sequence[str]) -> int:

@@ -60,6 +60,7 @@ class RunSettings:
     variant: str = "vae"
     neighborhood: str = "synthetic"
     k: int = 100
+    neighbor_points: int = 2048  # surface points per shape for the geo neighbourhoods (the paper's 2048)
     kinds: tuple[str, ...] | None = None  # None: every kind of the data
     batch_size: int = 32
     lr: float | None = None  # None: the model config's learning_rate
@@ -87,12 +88,16 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_util import make_parser
 
     p = make_parser("structedit train", __doc__.split("\n\n")[0])
-    p.add_argument("--data", help="a folder written by `structedit synth` (its train split is used)")
+    p.add_argument("--data", help="a folder written by `structedit synth`, or a StructureNet folder "
+                   "(<cat>_hier/, e.g. from `structedit import-shapeassembly`); its train split is used")
     p.add_argument("--model", choices=sorted(MODELS), help="default structedit")
     p.add_argument("--variant", choices=("vae", "ae"), help="default vae")
     p.add_argument("--neighborhood", choices=("geo", "struct", "synthetic"),
                    help="StructEdit pairs: k-NN by geo/struct distance, or the synthetic 96-variant blocks (default)")
     p.add_argument("--k", type=int, help="neighbours per shape for geo/struct (default 100)")
+    p.add_argument("--neighbor-points", type=int, metavar="N",
+                   help="surface points per shape for the geo neighbourhoods (default 2048, the paper's; "
+                        "256 makes them about 40x faster to compute, batched Chamfer)")
     p.add_argument("--kinds", nargs="+", choices=KINDS, help="default all three")
     p.add_argument("--out", required=True, help="run folder: checkpoint.pt and log.txt")
     length = p.add_mutually_exclusive_group()
@@ -199,14 +204,17 @@ def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo")
     k = min(settings.k, min(sizes) - 1)
     if k < 1:
         raise InputError("geo/struct neighbourhoods need at least 2 training shapes of each kind")
-    cache = run_dir / f"neighbors_{settings.neighborhood}_k{k}_{'-'.join(settings.kinds)}.npy"
+    points = "" if settings.neighborhood != "geo" or settings.neighbor_points == 2048 else f"_p{settings.neighbor_points}"
+    cache = run_dir / f"neighbors_{settings.neighborhood}_k{k}{points}_{'-'.join(settings.kinds)}.npy"
     if dist_info.rank == 0 and not cache.exists():
         from .neighborhoods import knn_neighborhoods
 
         rows, offset = [], 0
         for kind, size in zip(settings.kinds, sizes):
             shapes = [data.load(kind, i) for i in data.ids(kind)]
-            rows.append(np.asarray(knn_neighborhoods(shapes, k, metric=settings.neighborhood).indices) + offset)
+            nb = knn_neighborhoods(shapes, k, metric=settings.neighborhood, n_points=settings.neighbor_points,
+                                   backend="torch" if settings.neighbor_points <= 512 else "kdtree")
+            rows.append(np.asarray(nb.indices) + offset)
             offset += size
         with atomic_path(cache) as tmp:
             with open(tmp, "wb") as f:
@@ -444,7 +452,7 @@ def main(argv: Sequence[str]) -> int:
             raise InputError(f"{run_dir} has no {CHECKPOINT} to export")
         print(f"exported {export_bundle(read_run_checkpoint(checkpoint), args.export, not args.fp32, command)}")
         return 0
-    for name in ("steps", "batch_size", "checkpoint_every", "log_every", "k", "stop_after"):
+    for name in ("steps", "batch_size", "checkpoint_every", "log_every", "k", "neighbor_points", "stop_after"):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise InputError(f"--{name.replace('_', '-')} must be at least 1")

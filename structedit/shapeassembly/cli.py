@@ -7,7 +7,7 @@ import time
 from typing import Sequence
 
 from ..errors import InputError
-from .importer import FOLDERS, SPLITS
+from .importer import FOLDERS, SPLITS, TAXONOMIES
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,6 +22,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="import only this split of our own train/test split (default: both)")
     parser.add_argument("--test-fraction", type=float, default=0.15, help="share of the ids held out as test")
     parser.add_argument("--seed", type=int, default=0, help="seed of the train/test split")
+    parser.add_argument("--taxonomy", default="partnet", choices=TAXONOMIES,
+                        help="partnet (default): the category's PartNet labels; synthetic (chairs): the "
+                             "segmenter's coarser vocabulary, for the pipeline's models")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, no failure lines")
     return parser
 
@@ -32,7 +35,7 @@ def main(argv: Sequence[str]) -> int:
 
     start = time.perf_counter()
     report = import_programs(args.src, args.category, args.out, args.split, args.test_fraction, args.seed,
-                             progress=not args.quiet)
+                             progress=not args.quiet, taxonomy=args.taxonomy)
     if not args.quiet:
         for shape_id, why in report.failures:
             print(f"skipped {shape_id}: {why}", file=sys.stderr)

@@ -6,6 +6,10 @@ Output layout (what ``StructureNetDataset`` reads)::
     DIR/<cat>_hier/train.txt          ids of the train split (successfully imported ones)
     DIR/<cat>_hier/test.txt           ids of the held-out test split
     DIR/<cat>_hier/import_failures.txt   "<id>\\t<reason>" per program that failed (skipped)
+    DIR/<cat>_hier/taxonomy.txt       the taxonomy's name, when it is not the category's PartNet one
+
+``taxonomy="synthetic"`` (chairs only) writes the shapes in the segmenter's vocabulary
+(``structedit.vocabulary.coarsen_chair``), the form the pipeline's bundled real-chair models use.
 
 ``<cat>`` is ``chair``, ``table`` or ``storagefurniture`` (category ``storage``; root label
 ``storage_furniture``). The test split is our own, since only PartNet's train programs are public:
@@ -30,9 +34,11 @@ from ..shape import ShapeError
 from .executor import execute_file
 from .labels import label_program
 from .program import ProgramError
+from ..vocabulary import coarsen_chair
 
 FOLDERS = {"chair": "chair_hier", "table": "table_hier", "storage": "storagefurniture_hier"}
 SPLITS = ("train", "test", "all")
+TAXONOMIES = ("partnet", "synthetic")
 
 
 @dataclass
@@ -67,23 +73,32 @@ def held_out_ids(ids: Iterable[str], fraction: float, seed: int) -> set[str]:
 
 
 def import_programs(source: str | Path, category: str, out: str | Path, split: str = "all",
-                    test_fraction: float = 0.15, seed: int = 0, progress: bool = False) -> ImportReport:
-    """Execute, label, normalise and write every program of ``source`` of the chosen ``split``."""
+                    test_fraction: float = 0.15, seed: int = 0, progress: bool = False,
+                    taxonomy: str = "partnet") -> ImportReport:
+    """Execute, label, normalise and write every program of ``source`` of the chosen ``split``, in the
+    category's PartNet taxonomy or (chairs) the synthetic one."""
     from tqdm import tqdm
 
     if category not in FOLDERS:
         raise InputError(f"unknown category {category!r}: use one of {', '.join(FOLDERS)}")
     if split not in SPLITS:
         raise InputError(f"unknown split {split!r}: use one of {', '.join(SPLITS)}")
+    if taxonomy not in TAXONOMIES or (taxonomy == "synthetic" and category != "chair"):
+        raise InputError(f"taxonomy {taxonomy!r} is not available for {category}: use 'partnet'"
+                         + (" or 'synthetic'" if category == "chair" else ""))
     programs = program_ids(Path(source))
     held_out = held_out_ids(programs, test_fraction, seed)
     folder = Path(out) / FOLDERS[category]
     folder.mkdir(parents=True, exist_ok=True)
+    if taxonomy != "partnet":
+        atomic_write_text(folder / "taxonomy.txt", f"{taxonomy}\n")
     report = ImportReport(folder)
     chosen = [i for i in programs if split == "all" or (i in held_out) == (split == "test")]
     for shape_id in tqdm(chosen, unit="program", disable=not progress, desc=f"import {category}"):
         try:
             shape = label_program(execute_file(programs[shape_id]), category, normalize=True, name=shape_id)
+            if taxonomy == "synthetic":
+                shape = coarsen_chair(shape)
             text = json.dumps(shape_to_dict(shape), indent=1)
         except (ProgramError, ShapeError) as e:
             report.failures.append((shape_id, str(e)))
