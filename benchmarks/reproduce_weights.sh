@@ -4,6 +4,7 @@
 #   bash benchmarks/reproduce_weights.sh                  # DATA=data/synth RUNS=runs/reproduce OUT=runs/reproduce/weights
 #   DRY_RUN=1 bash benchmarks/reproduce_weights.sh        # print the commands only
 #   STAGES="structedit segmenter" bash benchmarks/reproduce_weights.sh   # a subset (imaging needs structurenet)
+#   SHAPEASSEMBLY=../shared/data/shapeassembly REAL=data/real STAGES=real bash benchmarks/reproduce_weights.sh
 #
 # The commands are those of benchmarks/RESULTS.md ("Bundled weights" sections, the segmenter
 # sections "fine-tuned at twice every size", "with local geometry", "covered surface left out",
@@ -25,14 +26,21 @@
 # The image encoder's second stage ended on --max-minutes at step 2902 and is replayed with
 # --stop-after 2902 (its schedule depends on the step only, so the replay follows it exactly).
 #
+# The "real" stage imports the real PartNet chairs from their ShapeAssembly programs (in the
+# segmenter's vocabulary) and trains the three real-chair models, each 2400 steps of 32 (the same
+# budget) with the default step schedule.
+#
 # Time on the 2-core CPU machine that made the bundled files: about 12 hours in all (StructEdit VAE
-# ~1.5 h, the other three ~1.5 h together, the segmenter ~7.7 h of time budgets, imaging ~0.7 h).
+# ~1.5 h, the other three ~1.5 h together, the segmenter ~7.7 h of time budgets, imaging ~0.7 h),
+# and about 2 hours for the real-chair stage.
 set -euo pipefail
 
 DATA=${DATA:-data/synth}
 RUNS=${RUNS:-runs/reproduce}
 OUT=${OUT:-$RUNS/weights}
-STAGES=${STAGES:-"synth structedit structurenet segmenter imaging"}
+SHAPEASSEMBLY=${SHAPEASSEMBLY:-../shared/data/shapeassembly}
+REAL=${REAL:-data/real}
+STAGES=${STAGES:-"synth structedit structurenet segmenter imaging real"}
 SE=$OUT/structedit/weights
 SEG=$OUT/segmentation/weights
 IMG=$OUT/imaging/weights
@@ -108,4 +116,19 @@ if wants imaging; then
     R=$RUNS/imaging
     run python -m imaging.train --data "$DATA" --out "$R" --structurenet "$SE/structurenet_ae.pt" --max-shapes 8000 --views 3 --image-size 96 --steps 2400 --batch-size 48 --lr 2e-3 --eval-every 200 --max-minutes 32 --seed 0 --threads 1 --no-progress
     run python -m imaging.train --data "$DATA" --out "$R" --structurenet "$SE/structurenet_ae.pt" --max-shapes 8000 --views 3 --image-size 96 --steps 3000 --batch-size 48 --lr 2e-3 --eval-every 100 --stop-after 2902 --structure-weight 0.05 --seed 0 --threads 1 --resume --no-progress --export "$IMG/image_encoder.pt"
+fi
+
+if wants real; then
+    # real PartNet chairs (2806 train, 494 test), then StructEdit on k-NN geo pairs and both StructureNets, 2400 steps each
+    if [ ! -f "$REAL/chair_hier/train.txt" ]; then
+        run structedit import-shapeassembly "$SHAPEASSEMBLY/chair" --category chair --taxonomy synthetic --out "$REAL" --quiet
+    fi
+    R=$RUNS/real_chair_structedit_vae
+    run structedit train --data "$REAL/chair_hier" --model structedit --variant vae --neighborhood geo --k 100 --neighbor-points 256 --out "$R" --steps 2400 --threads 1 --seed 0
+    run structedit train --out "$R" --export "$SE/real_chair_structedit_vae.pt"
+    for variant in ae vae; do
+        R=$RUNS/real_chair_structurenet_$variant
+        run structedit train --data "$REAL/chair_hier" --model structurenet --variant $variant --out "$R" --steps 2400 --threads 1 --seed 0
+        run structedit train --out "$R" --export "$SE/real_chair_structurenet_$variant.pt"
+    done
 fi

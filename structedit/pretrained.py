@@ -27,7 +27,8 @@ from .atomic import atomic_path
 from .errors import InputError
 
 FORMAT_VERSION = 1
-BUNDLED = ("structedit_vae", "structedit_ae", "structurenet_vae", "structurenet_ae")
+BUNDLED = ("structedit_vae", "structedit_ae", "structurenet_vae", "structurenet_ae",  # the synthetic world
+           "real_chair_structedit_vae", "real_chair_structurenet_ae", "real_chair_structurenet_vae")  # real chairs
 
 
 def resolve_checkpoint(name_or_path: str | os.PathLike, package: str = "structedit", what: str = "checkpoint") -> Path:

@@ -8,12 +8,16 @@ from pathlib import Path
 
 SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "reproduce_weights.sh"
 PARSERS = {("structedit", "train"): "structedit.train", ("structedit", "synth"): "structedit.synthetic.cli",
+           ("structedit", "import-shapeassembly"): "structedit.shapeassembly.cli",
            ("python", "-m", "segmentation.train"): "segmentation.train",
            ("python", "-m", "segmentation.calibrate"): "segmentation.calibrate",
            ("python", "-m", "imaging.train"): "imaging.train"}
 BUNDLED = {"structedit/weights/structedit_vae.pt": 16000, "structedit/weights/structedit_ae.pt": 4500,
            "structedit/weights/structurenet_ae.pt": 4000, "structedit/weights/structurenet_vae.pt": 6000,
-           "segmentation/weights/segmenter.pt": None, "imaging/weights/image_encoder.pt": None}
+           "segmentation/weights/segmenter.pt": None, "imaging/weights/image_encoder.pt": None,
+           "structedit/weights/real_chair_structedit_vae.pt": 2400,
+           "structedit/weights/real_chair_structurenet_ae.pt": 2400,
+           "structedit/weights/real_chair_structurenet_vae.pt": 2400}
 
 
 def dry_run(tmp_path) -> list[list[str]]:
@@ -41,8 +45,11 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
             if args.resume:
                 assert steps[args.out] < end, argv  # each resume starts where the last command stopped
             else:
-                assert args.out not in steps and args.data and args.schedule == "cosine"
+                # the synthetic-world runs used the cosine schedule, the real-chair runs the default step one
+                assert args.out not in steps and args.data and (args.schedule == "cosine") != ("real_chair" in args.out)
             steps[args.out] = end
+        elif prefix[-1] == "import-shapeassembly":
+            assert args.taxonomy == "synthetic" and args.category == "chair"
         elif prefix[-1] == "segmentation.calibrate":
             written[args.out] = None
         elif prefix[-1] == "imaging.train" and args.export:
