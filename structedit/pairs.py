@@ -2,8 +2,11 @@
 
 Sample number ``n`` of a run always draws the same item, whatever the number of DataLoader
 workers, the process count of a data-parallel run, or where a resumed run restarts: step ``s``
-of a run with ``W`` processes and ``B`` items per process is made of the samples
-``(s * W + rank) * B + j`` for ``j < B`` (``StepBatches``). So resuming needs no sampler state.
+of a run with ``W`` processes, ``B`` items per micro-batch and ``A`` micro-batches per step
+(gradient accumulation) gives process ``rank`` the micro-batches ``m < A`` of samples
+``((s * W + rank) * A + m) * B + j`` for ``j < B`` (``StepBatches``). So resuming needs no sampler
+state, and a process's ``A`` micro-batches of ``B`` are the samples of its one batch of ``A * B``:
+every step sees the same samples whatever ``A`` (and, per step, whatever ``W`` at equal ``W * A * B``).
 
 - ``ShapeSamples``: single shapes (StructureNet), every epoch a fresh permutation of all shapes.
 - ``NeighborhoodPairs``: pairs ``(S_i, S_j - S_i)`` with ``S_j`` drawn uniformly from the k-NN
@@ -138,15 +141,18 @@ class SyntheticBlockPairs(Dataset):
 
 
 class StepBatches(Sampler):
-    """Batches of sample numbers for steps ``start .. stop - 1`` of process ``rank`` of ``world``."""
+    """Micro-batches of sample numbers for steps ``start .. stop - 1`` of process ``rank`` of ``world``:
+    ``accumulate`` consecutive micro-batches of ``batch_size`` per step (see the module docstring)."""
 
-    def __init__(self, start: int, stop: int, batch_size: int, rank: int = 0, world: int = 1):
+    def __init__(self, start: int, stop: int, batch_size: int, rank: int = 0, world: int = 1, accumulate: int = 1):
         self.start, self.stop, self.batch_size, self.rank, self.world = start, stop, batch_size, rank, world
+        self.accumulate = accumulate
 
     def __len__(self) -> int:
-        return max(0, self.stop - self.start)
+        return max(0, self.stop - self.start) * self.accumulate
 
     def __iter__(self):
         for step in range(self.start, self.stop):
-            first = (step * self.world + self.rank) * self.batch_size
-            yield list(range(first, first + self.batch_size))
+            for micro in range(self.accumulate):
+                first = ((step * self.world + self.rank) * self.accumulate + micro) * self.batch_size
+                yield list(range(first, first + self.batch_size))

@@ -12,12 +12,18 @@ Choices where the paper is silent or the original is wrong:
   its settings; only its length (``--steps``/``--epochs``) and the machine options may change
   (the cosine schedule then re-targets its end: it anneals to 0 at the new last step).
 - A step whose gradient is not finite is skipped (logged); ``--clip`` clips the gradient norm.
+- ``--accumulate A`` makes a step of ``A`` micro-batches of ``--batch-size`` items, their gradients
+  summed with weight ``1/A``: the models' losses are means over the items, so the step is that of
+  one batch of ``A * --batch-size`` (the same samples, ``structedit.pairs``), up to float rounding;
+  only the VAE's noise is drawn per micro-batch (other draws, the same distribution).
 - Checkpoints (``RUN_DIR/checkpoint.pt``, written atomically every ``--checkpoint-every`` steps
   and at the end) carry the model config, the run settings, the model, optimizer and scheduler
   states, the step and every process's torch RNG state; they load with ``weights_only=True``.
 - Data-parallel: under ``torchrun --nproc_per_node N -m structedit.train ...`` every process
   trains on its own samples of each step (``--batch-size`` is per process), gradients are averaged
-  by DDP (gloo on CPU, nccl on CUDA); only rank 0 writes.
+  by DDP (gloo on CPU, nccl on CUDA; with ``--accumulate`` once per step); only rank 0 writes.
+  Several machines: the same command under ``torchrun --nnodes``; ``docs/training.md`` says what
+  the nodes must share. ``--device cuda`` gives each process the GPU of its ``LOCAL_RANK``.
 - ``--export NAME.pt`` writes the compact bundle ``from_pretrained`` loads (no optimizer state);
   without ``--data`` it exports the last checkpoint of ``--out`` and trains nothing.
 - Checkpoints and bundles carry their provenance (``structedit.provenance``): the data folder's
@@ -63,6 +69,7 @@ class RunSettings:
     neighbor_points: int = 2048  # surface points per shape for the geo neighbourhoods (the paper's 2048)
     kinds: tuple[str, ...] | None = None  # None: every kind of the data
     batch_size: int = 32
+    accumulate: int = 1  # micro-batches of batch_size per optimizer step
     lr: float | None = None  # None: the model config's learning_rate
     weight_decay: float | None = None  # None: the model config's weight_decay
     schedule: str = "step"
@@ -103,7 +110,10 @@ def build_parser() -> argparse.ArgumentParser:
     length = p.add_mutually_exclusive_group()
     length.add_argument("--steps", type=int, help="total optimizer steps (default 1000)")
     length.add_argument("--epochs", type=float, help="total epochs (one epoch = one sample per training shape)")
-    p.add_argument("--batch-size", type=int, help="items per process and step (default 32)")
+    p.add_argument("--batch-size", type=int, help="items per process and micro-batch (default 32)")
+    p.add_argument("--accumulate", type=int, metavar="A",
+                   help="micro-batches per optimizer step, gradients averaged: an effective batch of "
+                        "A x --batch-size x processes (default 1)")
     p.add_argument("--lr", type=float, help="default 1e-3")
     p.add_argument("--weight-decay", type=float, help="Adam weight decay (default 1e-5)")
     p.add_argument("--schedule", choices=("step", "cosine"), help="lr schedule (default step: x0.9 every 500 steps)")
@@ -118,7 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="end this command after step S with a checkpoint, as if stopped there (the schedule "
                         "still runs to --steps; --resume continues)")
     p.add_argument("--overwrite", action="store_true", help="start afresh in a non-empty RUN_DIR")
-    p.add_argument("--device", default="cpu", help="torch device: cpu or cuda (default cpu)")
+    p.add_argument("--device", default="cpu", help="torch device: cpu, cuda (under torchrun: each process the GPU "
+                   "of its LOCAL_RANK) or cuda:N (default cpu)")
     p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes (default 0)")
     p.add_argument("--threads", type=int, help="torch threads per process (default: torch's)")
     p.add_argument("--checkpoint-every", type=int, default=500, help="steps between checkpoints (default 500)")
@@ -238,28 +249,30 @@ class DistInfo:
             dist.barrier()
 
 
-def init_distributed(device: str) -> DistInfo:
+def init_distributed(device) -> DistInfo:
+    """Join the torchrun process group (nccl for a CUDA ``device``, else gloo), if there is one."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world == 1:
         return DistInfo()
     import torch.distributed as dist
 
-    dist.init_process_group("nccl" if device.startswith("cuda") else "gloo")
+    dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     return DistInfo(dist.get_rank(), dist.get_world_size(), int(os.environ.get("LOCAL_RANK", "0")))
 
 
-def resolve_device(name: str, dist_info: DistInfo):
+def process_device(name: str):
+    """``--device`` of this process (``cli_util.resolve_device``); under torchrun ``cuda`` means
+    the GPU of the process's ``LOCAL_RANK`` (``cuda:N`` is kept), made the current CUDA device."""
     import torch
 
-    if name.startswith("cuda"):
-        if not torch.cuda.is_available():
-            raise InputError("--device cuda: CUDA is not available on this machine")
-        if dist_info.world > 1:
-            name = f"cuda:{dist_info.local_rank}"
-        torch.cuda.set_device(torch.device(name))
-    elif name != "cpu":
-        raise InputError(f"--device must be cpu or cuda, not {name!r}")
-    return torch.device(name)
+    from .cli_util import resolve_device
+
+    device = resolve_device(name)
+    if device.type == "cuda":
+        if device.index is None:
+            device = resolve_device(f"cuda:{os.environ.get('LOCAL_RANK', '0')}")
+        torch.cuda.set_device(device)
+    return device
 
 
 def to_device(batch, device):
@@ -452,7 +465,8 @@ def main(argv: Sequence[str]) -> int:
             raise InputError(f"{run_dir} has no {CHECKPOINT} to export")
         print(f"exported {export_bundle(read_run_checkpoint(checkpoint), args.export, not args.fp32, command)}")
         return 0
-    for name in ("steps", "batch_size", "checkpoint_every", "log_every", "k", "neighbor_points", "stop_after"):
+    for name in ("steps", "batch_size", "accumulate", "checkpoint_every", "log_every", "k", "neighbor_points",
+                 "stop_after"):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise InputError(f"--{name.replace('_', '-')} must be at least 1")
@@ -463,9 +477,10 @@ def main(argv: Sequence[str]) -> int:
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    dist_info = init_distributed(args.device)
+    device = process_device(args.device)
+    dist_info = init_distributed(device)
     try:
-        code = train(args, run_dir, dist_info, command)
+        code = train(args, run_dir, dist_info, device, command)
         dist_info.barrier()  # no rank tears its connections down while another still writes (gloo aborts)
         return code
     finally:
@@ -475,14 +490,13 @@ def main(argv: Sequence[str]) -> int:
             dist.destroy_process_group()
 
 
-def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, command: str) -> int:
+def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, device, command: str) -> int:
     import torch
     from torch.utils.data import DataLoader
     from tqdm import tqdm
 
     from .pairs import StepBatches
 
-    device = resolve_device(args.device, dist_info)
     checkpoint_path = check_run_dir(run_dir, args.resume, args.overwrite)
     checkpoint = read_run_checkpoint(checkpoint_path) if checkpoint_path else None
     settings = settings_for_run(args, checkpoint)
@@ -503,7 +517,7 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, command:
         settings.weight_decay = getattr(config, "weight_decay", 1e-5)
     if device.type != "cpu":
         model.to(device)
-    per_step = settings.batch_size * dist_info.world
+    per_step = settings.batch_size * settings.accumulate * dist_info.world
     total = total_steps_for(args, checkpoint, samples.epoch_size(), per_step)
     optimizer, scheduler = make_optimizer(model, settings, total)
     step = 0
@@ -528,7 +542,7 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, command:
         loss_module = DistributedDataParallel(loss_module, find_unused_parameters=True)
     model_cls, _ = model_classes(settings.model)
     loader = DataLoader(samples, batch_sampler=StepBatches(step, stop, settings.batch_size, dist_info.rank,
-                                                           dist_info.world),
+                                                           dist_info.world, settings.accumulate),
                         collate_fn=model_cls.collate, num_workers=args.workers,
                         generator=torch.Generator().manual_seed(settings.seed))
 
@@ -541,10 +555,10 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, command:
     meter, shown, skipped = LossMeter(), LossMeter(), 0
     tick = time.perf_counter()
     model.train()
-    for batch in loader:
-        losses = loss_module(to_device(batch, device))
+    micro_batches = iter(loader)
+    for _ in range(step, stop):
         optimizer.zero_grad(set_to_none=True)
-        losses["total"].backward()
+        losses = accumulate_gradients(loss_module, micro_batches, settings.accumulate, device)
         grad_norm = torch.nn.utils.clip_grad_norm_(params, settings.clip if settings.clip > 0 else float("inf"))
         if torch.isfinite(grad_norm):
             optimizer.step()
@@ -556,9 +570,8 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, command:
                 raise RuntimeError("10 non-finite gradients in a row; stopping (lower --lr or set --clip)")
         scheduler.step()
         step += 1
-        values = {k: float(v.detach()) for k, v in losses.items()}
-        meter.add(values)
-        shown.add(values)
+        meter.add(losses)
+        shown.add(losses)
         bar.update(1)
         if rank0 and (step % 10 == 0 or step == total):
             bar.set_postfix_str(shown.text(), refresh=False)
@@ -583,6 +596,24 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, command:
             bundle = export_bundle(read_run_checkpoint(run_dir / CHECKPOINT), args.export, not args.fp32, command)
             print(f"exported {bundle}")
     return 0
+
+
+def accumulate_gradients(loss_module, micro_batches, count: int, device) -> dict[str, float]:
+    """Backpropagate the next ``count`` micro-batches of ``micro_batches``, each loss weighted
+    ``1 / count``; returns the loss terms averaged over them. Under DDP the gradients are
+    all-reduced once, in the last backward (``no_sync`` before it)."""
+    import contextlib
+
+    sums: dict[str, float] = {}
+    for micro in range(count):
+        last = micro == count - 1
+        sync = contextlib.nullcontext() if last or not hasattr(loss_module, "no_sync") else loss_module.no_sync()
+        with sync:
+            losses = loss_module(to_device(next(micro_batches), device))
+            (losses["total"] / count).backward()
+        for k, v in losses.items():
+            sums[k] = sums.get(k, 0.0) + float(v.detach()) / count
+    return sums
 
 
 def _loss_module(model):

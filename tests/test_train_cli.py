@@ -107,6 +107,27 @@ def test_a_sigkilled_process_resumes_exactly(synth_dir, tmp_path):
     assert_same_state(load(full), load(killed))
 
 
+def test_accumulated_micro_batches_step_like_one_batch_of_their_size(synth_dir, tmp_path):
+    common = ["--variant", "ae", "--steps", "2", "--seed", "3"]  # the AE: no noise drawn per micro-batch
+    runs = {"whole": ["--batch-size", "8"], "accumulated": ["--batch-size", "4", "--accumulate", "2"],
+            "half": ["--batch-size", "4"]}
+    for name, extra in runs.items():
+        assert main(train_args(synth_dir, tmp_path / name, *common, *extra)) == 0
+    whole, accumulated, half = (load(tmp_path / name) for name in runs)
+    assert accumulated["settings"]["accumulate"] == 2 and whole["settings"]["accumulate"] == 1
+    for k in whole["model"]:
+        assert torch.allclose(whole["model"][k], accumulated["model"][k], atol=1e-6, rtol=1e-5), k
+    moments = [(a["exp_avg"], b["exp_avg"], c["exp_avg"]) for a, b, c in zip(
+        *(run["optimizer"]["state"].values() for run in (whole, accumulated, half)))]
+    for a, b, _ in moments:  # the gradients themselves (Adam's first steps hide their size)
+        assert torch.allclose(a, b, atol=1e-6, rtol=1e-4)
+    assert not all(torch.allclose(a, c, atol=1e-6, rtol=1e-4) for a, _, c in moments)
+    run = tmp_path / "accumulated"
+    assert run_cli("structedit train", main, ["--out", str(run), "--resume", "--accumulate", "3"]) == 2
+    assert main(["--out", str(run), "--resume", "--steps", "3", "--threads", "1"]) == 0
+    assert load(run)["settings"]["accumulate"] == 2 and load(run)["step"] == 3
+
+
 def test_a_seed_makes_the_run_reproducible(synth_dir, tmp_path):
     for name, seed in (("a", "1"), ("b", "1"), ("c", "2")):
         assert main(train_args(synth_dir, tmp_path / name, "--steps", "2", "--seed", seed)) == 0

@@ -20,6 +20,17 @@ def test_step_batches_split_each_step_over_processes():
     assert len(StepBatches(5, 3, 4)) == 0
 
 
+def test_accumulated_micro_batches_are_the_samples_of_one_large_batch():
+    whole = [list(StepBatches(0, 3, batch_size=6, rank=r, world=2)) for r in (0, 1)]
+    for rank in (0, 1):
+        micro = list(StepBatches(0, 3, batch_size=2, rank=rank, world=2, accumulate=3))
+        assert len(micro) == 9 == len(StepBatches(0, 3, 2, rank, 2, accumulate=3))
+        for step in range(3):
+            assert sum(micro[3 * step:3 * step + 3], []) == whole[rank][step]
+    resumed = list(StepBatches(1, 3, batch_size=2, rank=1, world=2, accumulate=3))
+    assert resumed == list(StepBatches(0, 3, batch_size=2, rank=1, world=2, accumulate=3))[3:]
+
+
 def test_epoch_order_visits_every_item_once_and_changes_per_epoch():
     a, b = epoch_order(0, 0, 50), epoch_order(0, 1, 50)
     assert sorted(a) == list(range(50)) and sorted(b) == list(range(50))
