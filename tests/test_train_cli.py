@@ -1,6 +1,7 @@
 """`structedit train`: checkpoints, exact resume, reproducibility, export, data-parallel runs."""
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -185,17 +186,70 @@ def test_knn_neighbourhood_pairs_are_cached_in_the_run(synth_dir, tmp_path):
     assert load(run)["step"] == 2
 
 
+def torchrun(launch: list[str], args: list[str]) -> subprocess.Popen:
+    """``torchrun LAUNCH -m structedit.train ARGS`` in the background (one torch thread per process)."""
+    cmd = [sys.executable, "-m", "torch.distributed.run", *launch, "-m", "structedit.train", *args]
+    return subprocess.Popen(cmd, cwd=REPO, env=dict(os.environ, OMP_NUM_THREADS="1"), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def finish(*procs: subprocess.Popen) -> None:
+    for proc in procs:
+        out = proc.communicate(timeout=240)[0]
+        assert proc.returncode == 0, out[-3000:]
+
+
+STANDALONE = ["--standalone", "--nproc_per_node", "2"]
+DDP_RUN = ["--steps", "4", "--seed", "5", "--batch-size", "2", "--accumulate", "2"]  # 8 items a step
+
+
+@pytest.fixture(scope="module")
+def ddp_run(tmp_path_factory) -> tuple[Path, Path]:
+    """(data, run) of an uninterrupted 4-step run of the VAE by two processes on one machine."""
+    from train_fixtures import _synth
+
+    data = _synth(str(tmp_path_factory.getbasetemp()))
+    run = tmp_path_factory.mktemp("ddp") / "run"
+    finish(torchrun(STANDALONE, train_args(data, run, *DDP_RUN)))
+    return data, run
+
+
 @pytest.mark.slow
 def test_ddp_with_two_processes_matches_one_process_with_twice_the_batch(synth_dir, tmp_path):
-    common = ["--variant", "ae", "--steps", "3", "--seed", "5"]
+    common = ["--variant", "ae", "--steps", "3", "--seed", "5"]  # the AE: no per-process noise
     one, two = tmp_path / "one", tmp_path / "two"
-    assert main(train_args(synth_dir, one, *common, "--batch-size", "4")) == 0
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-           "-m", "structedit.train", *train_args(synth_dir, two, *common, "--batch-size", "2")]
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert main(train_args(synth_dir, one, *common, "--batch-size", "8")) == 0
+    finish(torchrun(STANDALONE, train_args(synth_dir, two, *common, "--batch-size", "2", "--accumulate", "2")))
     a, b = load(one), load(two)
     assert b["world_size"] == 2 and b["step"] == 3 and len(b["rng"]) == 2
     for k in a["model"]:
         assert torch.allclose(a["model"][k], b["model"][k], atol=1e-5, rtol=1e-4), k
+
+
+@pytest.mark.slow
+def test_a_stopped_two_process_run_resumes_exactly(ddp_run, tmp_path):
+    """Bitwise: the same processes do the same float operations in the same order (a 2-way gloo
+    all-reduce is one commutative addition), and each process resumes its own RNG state."""
+    data, full = ddp_run
+    part = tmp_path / "part"
+    finish(torchrun(STANDALONE, train_args(data, part, *DDP_RUN, "--stop-after", "2")))
+    assert load(part)["step"] == 2 and len(load(part)["rng"]) == 2
+    finish(torchrun(STANDALONE, ["--out", str(part), "--resume", "--threads", "1"]))
+    assert_same_state(load(full), load(part))
+    assert load(part)["settings"]["accumulate"] == 2
+
+
+@pytest.mark.slow
+def test_two_nodes_with_a_c10d_rendezvous_match_two_processes_on_one_node(ddp_run, tmp_path):
+    """The multi-node form of docs/training.md, both nodes on localhost, one process each."""
+    data, one_node = ddp_run
+    two_nodes = tmp_path / "two_nodes"
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        port = s.getsockname()[1]
+    nodes = [torchrun(["--nnodes", "2", "--nproc_per_node", "1", "--node_rank", str(rank), "--rdzv_backend", "c10d",
+                       "--rdzv_endpoint", f"localhost:{port}", "--rdzv_id", "test-job"],
+                      train_args(data, two_nodes, *DDP_RUN)) for rank in (0, 1)]
+    finish(*nodes)
+    assert load(two_nodes)["world_size"] == 2
+    assert_same_state(load(one_node), load(two_nodes))
