@@ -241,15 +241,16 @@ def test_a_stopped_two_process_run_resumes_exactly(ddp_run, tmp_path):
 
 @pytest.mark.slow
 def test_two_nodes_with_a_c10d_rendezvous_match_two_processes_on_one_node(ddp_run, tmp_path):
-    """The multi-node form of docs/training.md, both nodes on localhost, one process each."""
+    """The multi-node form of docs/training.md (with --resume, which starts afresh without a
+    checkpoint), both nodes on localhost, one process each."""
     data, one_node = ddp_run
     two_nodes = tmp_path / "two_nodes"
     with socket.socket() as s:
         s.bind(("localhost", 0))
         port = s.getsockname()[1]
-    nodes = [torchrun(["--nnodes", "2", "--nproc_per_node", "1", "--node_rank", str(rank), "--rdzv_backend", "c10d",
-                       "--rdzv_endpoint", f"localhost:{port}", "--rdzv_id", "test-job"],
-                      train_args(data, two_nodes, *DDP_RUN)) for rank in (0, 1)]
+    launch = ["--nnodes", "2", "--nproc_per_node", "1", "--rdzv_backend", "c10d",
+              "--rdzv_endpoint", f"localhost:{port}", "--rdzv_id", "test-job"]
+    nodes = [torchrun(launch, train_args(data, two_nodes, *DDP_RUN, "--resume")) for _ in range(2)]  # restartable
     finish(*nodes)
     assert load(two_nodes)["world_size"] == 2
     assert_same_state(load(one_node), load(two_nodes))
