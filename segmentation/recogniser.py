@@ -306,11 +306,12 @@ def main(argv: Sequence[str]) -> int:
 
     if args.clouds < COMPONENTS + 2 or args.points < 256:
         raise InputError(f"--clouds must be at least {COMPONENTS + 2} and --points at least 256")
+    device = resolve_device(args.device)  # a bad --device fails before any file is read
     torch.set_num_threads(args.threads)
     digest = weights_digest(resolve_weights(args.segmenter))
     segmenter = None
     if args.reuse_network is None:
-        segmenter = PartSegmenter.from_pretrained(args.segmenter).to(resolve_device(args.device))
+        segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
     features, descriptors = training_features(segmenter, args.data, args.clouds, args.points)
     geometry = OneClassModel.fit(descriptors, std_floor=0.05)
     if features is None:

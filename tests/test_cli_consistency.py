@@ -69,15 +69,45 @@ def test_devices():
             resolve_device("cuda")
 
 
-@pytest.mark.parametrize("command", [["segment", "c.ply", "--out", "o.json", "--device", "nonsense"],
-                                     ["evaluate", "--task", "segment", "--data", "d", "--json", "o", "--device", "x"],
-                                     ["image2shape", "i.png", "--out", "o.json", "--device", "tpu"]])
-def test_a_bad_device_is_one_line_and_exit_2(tmp_path, capsys, command):
-    from structedit.cli import main
+# every command with --device: (module, main, arguments that reach the device check, nothing read yet)
+DEVICE_MAINS = [
+    ("structedit.cli", "main", ["train", "--data", "d", "--out", "o"]),
+    ("segmentation.train", "main", ["--data", "d"]),
+    ("imaging.train", "main", ["--data", "d", "--out", "o"]),
+    ("segmentation.recogniser", "main", ["--data", "d", "--out", "r.pt"]),
+    ("pipeline.cli", "edit_main", ["c.ply", "--out", "o"]),
+    ("pipeline.cli", "analogy_main", ["a.png", "b.png", "c.ply", "--out", "o"]),
+    ("structedit.cli", "main", ["segment", "c.ply", "--out", "o.json"]),
+    ("structedit.cli", "main", ["image2shape", "i.png", "--out", "o.json"]),
+    ("structedit.cli", "main", ["evaluate", "--task", "segment", "--data", "d", "--json", "o"]),
+    ("segmentation.evaluate", "main", ["--data", "d", "--json", "o"]),
+    ("imaging.evaluate", "main", ["--data", "d", "--json", "o"]),
+]
 
-    assert main(command) == 2
+
+def unavailable_device() -> tuple[str, str]:
+    """(--device, the error's words) of a well-formed device this machine lacks."""
+    import torch
+
+    if not torch.cuda.is_available():
+        return "cuda", "no cuda device is available"
+    return f"cuda:{torch.cuda.device_count()}", "CUDA device(s)"
+
+
+@pytest.mark.parametrize("module,name,argv", DEVICE_MAINS, ids=lambda v: v if isinstance(v, str) else v[0])
+@pytest.mark.parametrize("kind", ["malformed", "unavailable"])
+def test_a_bad_or_missing_device_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, module, name, argv, kind):
+    import cv2
+    import numpy as np
+
+    monkeypatch.chdir(tmp_path)
+    for image in ("a.png", "b.png"):  # the analogy reads its images first
+        cv2.imwrite(image, np.full((8, 8, 3), 255, np.uint8))
+    device, words = ("tpu0", "is not a torch device") if kind == "malformed" else unavailable_device()
+    code = run_cli(module, getattr(importlib.import_module(module), name), [*argv, "--device", device])
     err = capsys.readouterr().err
-    assert "--device" in err and err.count("\n") == 1
+    assert code == 2 and f"--device {device!r}" in err and words in err and err.count("\n") == 1, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png"]  # nothing written
 
 
 def test_run_cli_input_errors_bugs_and_debug(capsys):

@@ -13,7 +13,8 @@ import torch
 from structedit.cli_util import run_cli
 from structedit.model_structedit import StructEdit
 from structedit.model_structurenet import StructureNet
-from structedit.train import CHECKPOINT, main
+from structedit.errors import InputError
+from structedit.train import CHECKPOINT, main, process_device
 from train_fixtures import synth_dir, train_args  # noqa: F401
 
 REPO = Path(__file__).resolve().parents[1]
@@ -127,6 +128,22 @@ def test_accumulated_micro_batches_step_like_one_batch_of_their_size(synth_dir, 
     assert run_cli("structedit train", main, ["--out", str(run), "--resume", "--accumulate", "3"]) == 2
     assert main(["--out", str(run), "--resume", "--steps", "3", "--threads", "1"]) == 0
     assert load(run)["settings"]["accumulate"] == 2 and load(run)["step"] == 3
+
+
+def test_cuda_is_the_gpu_of_the_local_rank(monkeypatch):
+    """The CUDA branch of ``--device`` on a machine without one: torch.cuda stubbed."""
+    chosen = []
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 4)
+    monkeypatch.setattr(torch.cuda, "set_device", chosen.append)
+    monkeypatch.setenv("LOCAL_RANK", "2")
+    assert process_device("cuda") == torch.device("cuda", 2)
+    assert process_device("cuda:1") == torch.device("cuda", 1)
+    assert process_device("cpu") == torch.device("cpu")
+    assert chosen == [torch.device("cuda", 2), torch.device("cuda", 1)]
+    monkeypatch.setenv("LOCAL_RANK", "4")  # more processes than GPUs on the node
+    with pytest.raises(InputError, match="4 CUDA device"):
+        process_device("cuda")
 
 
 def test_a_seed_makes_the_run_reproducible(synth_dir, tmp_path):
