@@ -404,7 +404,7 @@ def run_provenance(settings: RunSettings, total_steps: int, command: str, step: 
     return run_record(data=settings.data, split="train", seed=settings.seed, steps=step, schedule=schedule,
                       invocations=previous_invocations(checkpoint) + [invocation(command, step)],
                       model=settings.model, variant=settings.variant, neighborhood=settings.neighborhood,
-                      batch_size=settings.batch_size, total_steps=total_steps)
+                      batch_size=settings.batch_size, accumulate=settings.accumulate, total_steps=total_steps)
 
 
 def _jsonable(d: dict) -> dict:

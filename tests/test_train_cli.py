@@ -117,6 +117,7 @@ def test_accumulated_micro_batches_step_like_one_batch_of_their_size(synth_dir, 
         assert main(train_args(synth_dir, tmp_path / name, *common, *extra)) == 0
     whole, accumulated, half = (load(tmp_path / name) for name in runs)
     assert accumulated["settings"]["accumulate"] == 2 and whole["settings"]["accumulate"] == 1
+    assert accumulated["provenance"]["accumulate"] == 2
     for k in whole["model"]:
         assert torch.allclose(whole["model"][k], accumulated["model"][k], atol=1e-6, rtol=1e-5), k
     moments = [(a["exp_avg"], b["exp_avg"], c["exp_avg"]) for a, b, c in zip(
