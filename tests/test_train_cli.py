@@ -1,6 +1,7 @@
 """`structedit train`: checkpoints, exact resume, reproducibility, export, data-parallel runs."""
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -12,7 +13,8 @@ import torch
 from structedit.cli_util import run_cli
 from structedit.model_structedit import StructEdit
 from structedit.model_structurenet import StructureNet
-from structedit.train import CHECKPOINT, main
+from structedit.errors import InputError
+from structedit.train import CHECKPOINT, main, process_device
 from train_fixtures import synth_dir, train_args  # noqa: F401
 
 REPO = Path(__file__).resolve().parents[1]
@@ -107,6 +109,44 @@ def test_a_sigkilled_process_resumes_exactly(synth_dir, tmp_path):
     assert_same_state(load(full), load(killed))
 
 
+def test_accumulated_micro_batches_step_like_one_batch_of_their_size(synth_dir, tmp_path):
+    common = ["--variant", "ae", "--steps", "2", "--seed", "3"]  # the AE: no noise drawn per micro-batch
+    runs = {"whole": ["--batch-size", "8"], "accumulated": ["--batch-size", "4", "--accumulate", "2"],
+            "half": ["--batch-size", "4"]}
+    for name, extra in runs.items():
+        assert main(train_args(synth_dir, tmp_path / name, *common, *extra)) == 0
+    whole, accumulated, half = (load(tmp_path / name) for name in runs)
+    assert accumulated["settings"]["accumulate"] == 2 and whole["settings"]["accumulate"] == 1
+    assert accumulated["provenance"]["accumulate"] == 2
+    for k in whole["model"]:
+        assert torch.allclose(whole["model"][k], accumulated["model"][k], atol=1e-6, rtol=1e-5), k
+    moments = [(a["exp_avg"], b["exp_avg"], c["exp_avg"]) for a, b, c in zip(
+        *(run["optimizer"]["state"].values() for run in (whole, accumulated, half)))]
+    for a, b, _ in moments:  # the gradients themselves (Adam's first steps hide their size)
+        assert torch.allclose(a, b, atol=1e-6, rtol=1e-4)
+    assert not all(torch.allclose(a, c, atol=1e-6, rtol=1e-4) for a, _, c in moments)
+    run = tmp_path / "accumulated"
+    assert run_cli("structedit train", main, ["--out", str(run), "--resume", "--accumulate", "3"]) == 2
+    assert main(["--out", str(run), "--resume", "--steps", "3", "--threads", "1"]) == 0
+    assert load(run)["settings"]["accumulate"] == 2 and load(run)["step"] == 3
+
+
+def test_cuda_is_the_gpu_of_the_local_rank(monkeypatch):
+    """The CUDA branch of ``--device`` on a machine without one: torch.cuda stubbed."""
+    chosen = []
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 4)
+    monkeypatch.setattr(torch.cuda, "set_device", chosen.append)
+    monkeypatch.setenv("LOCAL_RANK", "2")
+    assert process_device("cuda") == torch.device("cuda", 2)
+    assert process_device("cuda:1") == torch.device("cuda", 1)
+    assert process_device("cpu") == torch.device("cpu")
+    assert chosen == [torch.device("cuda", 2), torch.device("cuda", 1)]
+    monkeypatch.setenv("LOCAL_RANK", "4")  # more processes than GPUs on the node
+    with pytest.raises(InputError, match="4 CUDA device"):
+        process_device("cuda")
+
+
 def test_a_seed_makes_the_run_reproducible(synth_dir, tmp_path):
     for name, seed in (("a", "1"), ("b", "1"), ("c", "2")):
         assert main(train_args(synth_dir, tmp_path / name, "--steps", "2", "--seed", seed)) == 0
@@ -164,17 +204,71 @@ def test_knn_neighbourhood_pairs_are_cached_in_the_run(synth_dir, tmp_path):
     assert load(run)["step"] == 2
 
 
+def torchrun(launch: list[str], args: list[str]) -> subprocess.Popen:
+    """``torchrun LAUNCH -m structedit.train ARGS`` in the background (one torch thread per process)."""
+    cmd = [sys.executable, "-m", "torch.distributed.run", *launch, "-m", "structedit.train", *args]
+    return subprocess.Popen(cmd, cwd=REPO, env=dict(os.environ, OMP_NUM_THREADS="1"), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def finish(*procs: subprocess.Popen) -> None:
+    for proc in procs:
+        out = proc.communicate(timeout=240)[0]
+        assert proc.returncode == 0, out[-3000:]
+
+
+STANDALONE = ["--standalone", "--nproc_per_node", "2"]
+DDP_RUN = ["--steps", "4", "--seed", "5", "--batch-size", "2", "--accumulate", "2"]  # 8 items a step
+
+
+@pytest.fixture(scope="module")
+def ddp_run(tmp_path_factory) -> tuple[Path, Path]:
+    """(data, run) of an uninterrupted 4-step run of the VAE by two processes on one machine."""
+    from train_fixtures import _synth
+
+    data = _synth(str(tmp_path_factory.getbasetemp()))
+    run = tmp_path_factory.mktemp("ddp") / "run"
+    finish(torchrun(STANDALONE, train_args(data, run, *DDP_RUN)))
+    return data, run
+
+
 @pytest.mark.slow
 def test_ddp_with_two_processes_matches_one_process_with_twice_the_batch(synth_dir, tmp_path):
-    common = ["--variant", "ae", "--steps", "3", "--seed", "5"]
+    common = ["--variant", "ae", "--steps", "3", "--seed", "5"]  # the AE: no per-process noise
     one, two = tmp_path / "one", tmp_path / "two"
-    assert main(train_args(synth_dir, one, *common, "--batch-size", "4")) == 0
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-           "-m", "structedit.train", *train_args(synth_dir, two, *common, "--batch-size", "2")]
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert main(train_args(synth_dir, one, *common, "--batch-size", "8")) == 0
+    finish(torchrun(STANDALONE, train_args(synth_dir, two, *common, "--batch-size", "2", "--accumulate", "2")))
     a, b = load(one), load(two)
     assert b["world_size"] == 2 and b["step"] == 3 and len(b["rng"]) == 2
     for k in a["model"]:
         assert torch.allclose(a["model"][k], b["model"][k], atol=1e-5, rtol=1e-4), k
+
+
+@pytest.mark.slow
+def test_a_stopped_two_process_run_resumes_exactly(ddp_run, tmp_path):
+    """Bitwise: the same processes do the same float operations in the same order (a 2-way gloo
+    all-reduce is one commutative addition), and each process resumes its own RNG state."""
+    data, full = ddp_run
+    part = tmp_path / "part"
+    finish(torchrun(STANDALONE, train_args(data, part, *DDP_RUN, "--stop-after", "2")))
+    assert load(part)["step"] == 2 and len(load(part)["rng"]) == 2
+    finish(torchrun(STANDALONE, ["--out", str(part), "--resume", "--threads", "1"]))
+    assert_same_state(load(full), load(part))
+    assert load(part)["settings"]["accumulate"] == 2
+
+
+@pytest.mark.slow
+def test_two_nodes_with_a_c10d_rendezvous_match_two_processes_on_one_node(ddp_run, tmp_path):
+    """The multi-node form of docs/training.md (with --resume, which starts afresh without a
+    checkpoint), both nodes on localhost, one process each."""
+    data, one_node = ddp_run
+    two_nodes = tmp_path / "two_nodes"
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        port = s.getsockname()[1]
+    launch = ["--nnodes", "2", "--nproc_per_node", "1", "--rdzv_backend", "c10d",
+              "--rdzv_endpoint", f"localhost:{port}", "--rdzv_id", "test-job"]
+    nodes = [torchrun(launch, train_args(data, two_nodes, *DDP_RUN, "--resume")) for _ in range(2)]  # restartable
+    finish(*nodes)
+    assert load(two_nodes)["world_size"] == 2
+    assert_same_state(load(one_node), load(two_nodes))
