@@ -16,6 +16,8 @@ from segmentation.cli import add_input_options
 from structedit.cli_util import add_device_option, make_parser, run_cli
 from structedit.errors import InputError
 
+from .edit_pipeline import DEFAULT_EDITOR
+
 DEFAULT_OUT = "edits"
 INPUT_HELP = ("input cloud (.ply .xyz .pts .txt .npy .npz, .pcd with open3d) or mesh (.obj .off .stl .glb "
               ".gltf, .ply with faces: sampled)")
@@ -30,7 +32,9 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-contact", action="store_true",
                         help="skip the contact step that keeps touching parts touching after an edit")
     parser.add_argument("--segmenter", default="segmenter", help="segmentation weights: bundled name or path")
-    parser.add_argument("--editor", default="structedit_vae", help="StructEdit weights: bundled name or path")
+    parser.add_argument("--editor", default=DEFAULT_EDITOR,
+                        help=f"StructEdit weights: bundled name or path (default {DEFAULT_EDITOR}, trained on real "
+                             "PartNet chairs; structedit_vae: the synthetic-world one)")
     parser.add_argument("--threads", type=int, default=1,
                         help="torch CPU threads (the models are small: one thread is fastest on most machines)")
     add_device_option(parser)

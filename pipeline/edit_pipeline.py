@@ -48,6 +48,7 @@ MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliab
 SEGMENT_PASSES = 3  # network passes of the bundled segmenter here (its default 4 is for accuracy): on 150
 # validation clouds mIoU 0.9610 against 0.9615; warm ``generate`` of 10k points on one thread 0.38 s (0.45 s and
 # 0.61 s for 3 and 4 passes when last compared, 2026-12-15)
+DEFAULT_EDITOR = "real_chair_structedit_vae"  # better than the synthetic-world editor on real chairs (RESULTS.md)
 # Larger clouds are segmented from a seeded subsample of this many points (the network sees 2048
 # points anyway; the segmenter's post-processing of all points grows faster than linearly:
 # about 0.6 s at 20k points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core).
@@ -117,10 +118,11 @@ class EditPipeline:
         self.device = "cpu"
 
     @classmethod
-    def from_pretrained(cls, segmenter: str | None = None, editor: str = "structedit_vae",
+    def from_pretrained(cls, segmenter: str | None = None, editor: str = DEFAULT_EDITOR,
                         image_encoder: str | None = None, **options) -> "EditPipeline":
         """The bundled models (names or checkpoint paths; None = each package's default), each
-        loaded when first needed."""
+        loaded when first needed. The editor defaults to the StructEdit trained on real PartNet
+        chairs (``DEFAULT_EDITOR``); ``editor="structedit_vae"`` is the synthetic-world one."""
 
         def load_segmenter():
             from segmentation import PartSegmenter

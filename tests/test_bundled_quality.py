@@ -166,6 +166,76 @@ def test_shape_reconstruction_check_fails_for_shuffled_weights(name):
     assert not ok, text
 
 
+# ------------------------------------------------------ the real-chair models, on synthetic shapes
+# They were trained on real PartNet chairs (ShapeAssembly programs, in the synthetic vocabulary), so
+# these held-out synthetic shapes are outside what they saw: the checks are looser, set between the
+# bundled weights and broken ones (measured 2026-12-18; ratios to the same baselines as above):
+#
+# | check | bundled | threshold | broken |
+# |---|---|---|---|
+# | StructureNet AE / VAE reconstruction: geo / best constant's, st | 0.69 / 0.83, 0.21 / 0.32 | 0.90, 0.50 | shuffled: 1.30 / 1.17, 0.93 |
+# | StructEdit delta reconstruction: st | 0.26 | 0.45 | shuffled: 0.65 |
+# | StructEdit transfer: st / Identity's | 0.64 | 0.85 | z = 0: 1.82 |
+#
+# On geometry the real StructEdit does not beat the unedited shape on these synthetic deltas (geo
+# 0.115 against 0.063): its numbers on real chairs are in benchmarks/RESULTS.md.
+
+REAL_STRUCTURENET = ("real_chair_structurenet_ae", "real_chair_structurenet_vae")
+REAL_STRUCTEDIT = "real_chair_structedit_vae"
+
+
+def real_shape_recon_ok(model: StructureNet) -> tuple[bool, str]:
+    shapes = recon_shapes()
+    geo, st = mean_distances(model.reconstruct(shapes), shapes)
+    const = best_constant_error()
+    return geo <= 0.9 * const and st <= 0.5, f"geo {geo:.4f} st {st:.3f}; best constant {const:.4f}"
+
+
+def real_delta_recon_ok(model: StructEdit) -> tuple[bool, str]:
+    a, b, _, _ = transfer_tuples()
+    geo, st = mean_distances(model.reconstruct(a, b), b)
+    return st <= 0.45, f"geo {geo:.4f} st {st:.3f}"
+
+
+def real_transfer_ok(model: StructEdit) -> tuple[bool, str]:
+    a, b, c, d = transfer_tuples()
+    _, st = mean_distances(model.transfer(a, b, c), d)
+    _, st_id = mean_distances(c, d)
+    return st <= 0.85 * st_id, f"st {st:.3f}; Identity {st_id:.3f}"
+
+
+@pytest.mark.parametrize("name", REAL_STRUCTURENET)
+def test_real_structurenet_reconstructs_synthetic_shapes(name):
+    ok, text = real_shape_recon_ok(StructureNet.from_pretrained(name))
+    assert ok, text
+
+
+@pytest.mark.parametrize("name", REAL_STRUCTURENET)
+def test_real_structurenet_check_fails_for_shuffled_weights(name):
+    ok, text = real_shape_recon_ok(shuffled(StructureNet.from_pretrained(name)))
+    assert not ok, text
+
+
+def test_real_structedit_reconstructs_delta_structure():
+    ok, text = real_delta_recon_ok(StructEdit.from_pretrained(REAL_STRUCTEDIT))
+    assert ok, text
+
+
+def test_real_structedit_check_fails_for_shuffled_weights():
+    ok, text = real_delta_recon_ok(shuffled(StructEdit.from_pretrained(REAL_STRUCTEDIT)))
+    assert not ok, text
+
+
+def test_real_structedit_transfers_structure(monkeypatch):
+    model = StructEdit.from_pretrained(REAL_STRUCTEDIT)
+    ok, text = real_transfer_ok(model)
+    assert ok, text
+    monkeypatch.setattr(model, "encode_delta",
+                        lambda sources, deltas: torch.zeros(len(sources), model.config.feature_size))
+    ok, text = real_transfer_ok(model)
+    assert not ok, text
+
+
 # ------------------------------------------------------------------------------ image -> structure
 
 IMAGE_SHAPES = 3  # per kind: the first RECON_SHAPES of each kind

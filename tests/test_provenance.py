@@ -106,7 +106,9 @@ def test_segmenter_training_and_calibration_chain_their_provenance(synth_dir, tm
 
 BUNDLED = ("structedit/weights/structedit_vae.pt", "structedit/weights/structedit_ae.pt",
            "structedit/weights/structurenet_ae.pt", "structedit/weights/structurenet_vae.pt",
-           "segmentation/weights/segmenter.pt", "imaging/weights/image_encoder.pt")
+           "segmentation/weights/segmenter.pt", "imaging/weights/image_encoder.pt",
+           "structedit/weights/real_chair_structedit_vae.pt", "structedit/weights/real_chair_structurenet_ae.pt",
+           "structedit/weights/real_chair_structurenet_vae.pt")
 
 
 @pytest.mark.parametrize("relative", BUNDLED)
