@@ -202,14 +202,7 @@ class StructureNetDataset(_CachedShapes):
                  taxonomy: Taxonomy | str | None = None):
         super().__init__()
         self.root = Path(root)
-        if not self.root.is_dir():
-            raise FileNotFoundError(f"{self.root}: no such folder")
-        if self.root.name.endswith("_hier"):
-            folders = {self.root.name[: -len("_hier")]: self.root}
-        else:
-            folders = {p.name[: -len("_hier")]: p for p in sorted(self.root.glob("*_hier")) if p.is_dir()}
-        if not folders:
-            raise InputError(f"{self.root}: no <category>_hier folder (StructureNet format)")
+        folders = structurenet_folders(self.root)
         if categories is not None:
             missing = [c for c in categories if c not in folders]
             if missing:
@@ -262,17 +255,18 @@ class StructureNetDataset(_CachedShapes):
         return self._folders[self._kind(kind)] / f"{id}.json"
 
 
-def structurenet_categories(root: str | Path) -> list[str]:
-    """The ``<cat>`` names of a StructureNet folder (``root`` holding ``<cat>_hier/`` or one itself)."""
+def structurenet_folders(root: str | Path) -> dict[str, Path]:
+    """{``<cat>``: its ``<cat>_hier`` folder} of a StructureNet folder (``root`` holding ``<cat>_hier/``
+    folders, or one itself)."""
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such folder")
     if root.name.endswith("_hier"):
-        return [root.name[: -len("_hier")]]
-    found = [p.name[: -len("_hier")] for p in sorted(root.glob("*_hier")) if p.is_dir()]
-    if not found:
-        raise InputError(f"{root}: neither index.json (`structedit synth`) nor <category>_hier folders (StructureNet)")
-    return found
+        return {root.name[: -len("_hier")]: root}
+    folders = {p.name[: -len("_hier")]: p for p in sorted(root.glob("*_hier")) if p.is_dir()}
+    if not folders:
+        raise InputError(f"{root}: no <category>_hier folder (StructureNet format)")
+    return folders
 
 
 def _named_taxonomy(folder: Path) -> str | None:

@@ -155,13 +155,14 @@ class EvalSet:
     def from_knn(cls, data, kind: str, k: int, seed: int, n_points: int, progress: bool) -> "EvalSet":
         """Every test shape of one category a source (seeded order), its k geo-nearest test shapes its
         neighbourhood."""
-        from .neighborhoods import knn_neighborhoods
+        from .neighborhoods import fastest_backend, knn_neighborhoods
 
         ids = data.ids(kind)
         if len(ids) < 2:
             raise InputError(f"{kind}: the test split needs at least 2 shapes, has {len(ids)}")
         k = min(k, len(ids) - 1)
-        nb = knn_neighborhoods(data.shapes(kind), k, "geo", n_points=n_points, backend="torch", progress=progress)
+        nb = knn_neighborhoods(data.shapes(kind), k, "geo", n_points=n_points, backend=fastest_backend(n_points),
+                               progress=progress)
         knn = {kind: {ids[i]: [ids[j] for j in row] for i, row in enumerate(nb.indices)}}
         order = np.random.default_rng([seed, 0]).permutation(len(ids))
         return cls(data, (kind,), {kind: [ids[i] for i in order]}, {}, k, seed, knn)
@@ -616,11 +617,11 @@ def evaluate_set(args: argparse.Namespace, test: EvalSet, methods: Methods) -> t
 
 def run_structurenet_folder(args: argparse.Namespace, device) -> tuple[Results, str]:
     """The PartNet protocol on each category of a StructureNet folder (see the module docstring)."""
-    from .datasets import StructureNetDataset, structurenet_categories
+    from .datasets import StructureNetDataset, structurenet_folders
 
     if args.task == "transfer":
         raise InputError(f"{args.data}: --task transfer needs a `structedit synth` folder (its tuples)")
-    categories = structurenet_categories(args.data)
+    categories = list(structurenet_folders(args.data))
     if args.kinds:
         missing = [k for k in args.kinds if k not in categories]
         if missing:

@@ -85,6 +85,12 @@ def knn_neighborhoods(shapes: Sequence[Shape], k: int, metric: str = "geo", batc
     return Neighborhoods(indices, distances, float(distances.mean()), metric, k)
 
 
+def fastest_backend(n_points: int) -> str:
+    """The geo backend that is faster on a CPU for ``n_points`` per shape: batched torch Chamfer up to
+    512 points (at 256, 13 s against 45 s for 300 shapes), exact k-d trees above."""
+    return "torch" if n_points <= 512 else "kdtree"
+
+
 def _top_k(cand_idx: np.ndarray, cand_dist: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Per row, the k smallest distances, ties by index. (R, C) -> (R, k), (R, k)."""
     order = np.lexsort((cand_idx, cand_dist), axis=-1)[:, :k]

@@ -218,13 +218,13 @@ def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo")
     points = "" if settings.neighborhood != "geo" or settings.neighbor_points == 2048 else f"_p{settings.neighbor_points}"
     cache = run_dir / f"neighbors_{settings.neighborhood}_k{k}{points}_{'-'.join(settings.kinds)}.npy"
     if dist_info.rank == 0 and not cache.exists():
-        from .neighborhoods import knn_neighborhoods
+        from .neighborhoods import fastest_backend, knn_neighborhoods
 
         rows, offset = [], 0
         for kind, size in zip(settings.kinds, sizes):
             shapes = [data.load(kind, i) for i in data.ids(kind)]
             nb = knn_neighborhoods(shapes, k, metric=settings.neighborhood, n_points=settings.neighbor_points,
-                                   backend="torch" if settings.neighbor_points <= 512 else "kdtree")
+                                   backend=fastest_backend(settings.neighbor_points))
             rows.append(np.asarray(nb.indices) + offset)
             offset += size
         with atomic_path(cache) as tmp:

@@ -117,55 +117,6 @@ def shape_recon_ok(model: StructureNet) -> tuple[bool, str]:
     return geo <= 0.5 * const and st <= 0.1, f"geo {geo:.4f} st {st:.3f}; best constant {const:.4f}"
 
 
-STRUCTEDIT = ("structedit_vae", "structedit_ae")
-STRUCTURENET = ("structurenet_ae", "structurenet_vae")
-
-
-@pytest.mark.parametrize("name", STRUCTEDIT)
-def test_structedit_transfer_beats_identity(name):
-    ok, text = transfer_ok(StructEdit.from_pretrained(name))
-    assert ok, text
-
-
-@pytest.mark.parametrize("name", STRUCTEDIT)
-def test_transfer_check_fails_for_shuffled_weights(name):
-    ok, text = transfer_ok(shuffled(StructEdit.from_pretrained(name)))
-    assert not ok, text
-
-
-@pytest.mark.parametrize("name", STRUCTEDIT)
-def test_transfer_check_fails_when_the_example_is_ignored(name, monkeypatch):
-    model = StructEdit.from_pretrained(name)
-    monkeypatch.setattr(model, "encode_delta",
-                        lambda sources, deltas: torch.zeros(len(sources), model.config.feature_size))
-    ok, text = transfer_ok(model)
-    assert not ok, text
-
-
-@pytest.mark.parametrize("name", STRUCTEDIT)
-def test_structedit_reconstructs_deltas(name):
-    ok, text = delta_recon_ok(StructEdit.from_pretrained(name))
-    assert ok, text
-
-
-@pytest.mark.parametrize("name", STRUCTEDIT)
-def test_delta_reconstruction_check_fails_for_shuffled_weights(name):
-    ok, text = delta_recon_ok(shuffled(StructEdit.from_pretrained(name)))
-    assert not ok, text
-
-
-@pytest.mark.parametrize("name", STRUCTURENET)
-def test_structurenet_reconstructs_shapes(name):
-    ok, text = shape_recon_ok(StructureNet.from_pretrained(name))
-    assert ok, text
-
-
-@pytest.mark.parametrize("name", STRUCTURENET)
-def test_shape_reconstruction_check_fails_for_shuffled_weights(name):
-    ok, text = shape_recon_ok(shuffled(StructureNet.from_pretrained(name)))
-    assert not ok, text
-
-
 # ------------------------------------------------------ the real-chair models, on synthetic shapes
 # They were trained on real PartNet chairs (ShapeAssembly programs, in the synthetic vocabulary), so
 # these held-out synthetic shapes are outside what they saw: the checks are looser, set between the
@@ -204,35 +155,58 @@ def real_transfer_ok(model: StructEdit) -> tuple[bool, str]:
     return st <= 0.85 * st_id, f"st {st:.3f}; Identity {st_id:.3f}"
 
 
-@pytest.mark.parametrize("name", REAL_STRUCTURENET)
-def test_real_structurenet_reconstructs_synthetic_shapes(name):
-    ok, text = real_shape_recon_ok(StructureNet.from_pretrained(name))
+# ------------------------------------------------------------------------- the checks per bundled model
+
+STRUCTEDIT = ("structedit_vae", "structedit_ae")
+STRUCTURENET = ("structurenet_ae", "structurenet_vae")
+# (bundled name, check): the synthetic-world models with their checks, the real-chair ones with theirs
+TRANSFER_CHECKS = [(name, transfer_ok) for name in STRUCTEDIT] + [(REAL_STRUCTEDIT, real_transfer_ok)]
+DELTA_CHECKS = [(name, delta_recon_ok) for name in STRUCTEDIT] + [(REAL_STRUCTEDIT, real_delta_recon_ok)]
+SHAPE_CHECKS = [(name, shape_recon_ok) for name in STRUCTURENET] + [(name, real_shape_recon_ok) for name in REAL_STRUCTURENET]
+
+
+@pytest.mark.parametrize("name, check", TRANSFER_CHECKS)
+def test_structedit_transfer_beats_identity(name, check):
+    ok, text = check(StructEdit.from_pretrained(name))
     assert ok, text
 
 
-@pytest.mark.parametrize("name", REAL_STRUCTURENET)
-def test_real_structurenet_check_fails_for_shuffled_weights(name):
-    ok, text = real_shape_recon_ok(shuffled(StructureNet.from_pretrained(name)))
+@pytest.mark.parametrize("name", STRUCTEDIT)
+def test_transfer_check_fails_for_shuffled_weights(name):
+    ok, text = transfer_ok(shuffled(StructEdit.from_pretrained(name)))
     assert not ok, text
 
 
-def test_real_structedit_reconstructs_delta_structure():
-    ok, text = real_delta_recon_ok(StructEdit.from_pretrained(REAL_STRUCTEDIT))
-    assert ok, text
-
-
-def test_real_structedit_check_fails_for_shuffled_weights():
-    ok, text = real_delta_recon_ok(shuffled(StructEdit.from_pretrained(REAL_STRUCTEDIT)))
-    assert not ok, text
-
-
-def test_real_structedit_transfers_structure(monkeypatch):
-    model = StructEdit.from_pretrained(REAL_STRUCTEDIT)
-    ok, text = real_transfer_ok(model)
-    assert ok, text
+@pytest.mark.parametrize("name, check", TRANSFER_CHECKS)
+def test_transfer_check_fails_when_the_example_is_ignored(name, check, monkeypatch):
+    model = StructEdit.from_pretrained(name)
     monkeypatch.setattr(model, "encode_delta",
                         lambda sources, deltas: torch.zeros(len(sources), model.config.feature_size))
-    ok, text = real_transfer_ok(model)
+    ok, text = check(model)
+    assert not ok, text
+
+
+@pytest.mark.parametrize("name, check", DELTA_CHECKS)
+def test_structedit_reconstructs_deltas(name, check):
+    ok, text = check(StructEdit.from_pretrained(name))
+    assert ok, text
+
+
+@pytest.mark.parametrize("name, check", DELTA_CHECKS)
+def test_delta_reconstruction_check_fails_for_shuffled_weights(name, check):
+    ok, text = check(shuffled(StructEdit.from_pretrained(name)))
+    assert not ok, text
+
+
+@pytest.mark.parametrize("name, check", SHAPE_CHECKS)
+def test_structurenet_reconstructs_shapes(name, check):
+    ok, text = check(StructureNet.from_pretrained(name))
+    assert ok, text
+
+
+@pytest.mark.parametrize("name, check", SHAPE_CHECKS)
+def test_shape_reconstruction_check_fails_for_shuffled_weights(name, check):
+    ok, text = check(shuffled(StructureNet.from_pretrained(name)))
     assert not ok, text
 
 
