@@ -4,7 +4,7 @@
 #   bash benchmarks/reproduce_weights.sh                  # DATA=data/synth RUNS=runs/reproduce OUT=runs/reproduce/weights
 #   DRY_RUN=1 bash benchmarks/reproduce_weights.sh        # print the commands only
 #   STAGES="structedit segmenter" bash benchmarks/reproduce_weights.sh   # a subset (imaging needs structurenet)
-#   SHAPEASSEMBLY=../shared/data/shapeassembly REAL=data/real STAGES=real bash benchmarks/reproduce_weights.sh
+#   SHAPEASSEMBLY=../shared/data/shapeassembly REAL=data/real REAL_PARTNET=data/real_partnet STAGES=real bash benchmarks/reproduce_weights.sh
 #
 # The commands are those of benchmarks/RESULTS.md ("Bundled weights" sections, the segmenter
 # sections "fine-tuned at twice every size", "with local geometry", "covered surface left out",
@@ -27,12 +27,13 @@
 # --stop-after 2902 (its schedule depends on the step only, so the replay follows it exactly).
 #
 # The "real" stage imports the real PartNet chairs from their ShapeAssembly programs (in the
-# segmenter's vocabulary) and trains the three real-chair models, each 2400 steps of 32 (the same
-# budget) with the default step schedule.
+# segmenter's vocabulary) and the tables and storage furniture (in PartNet's), and trains three
+# models per category (StructEdit VAE on k-NN geo pairs, StructureNet AE and VAE), each 2400 steps
+# of 32 (the same budget) with the default step schedule.
 #
 # Time on the 2-core CPU machine that made the bundled files: about 12 hours in all (StructEdit VAE
 # ~1.5 h, the other three ~1.5 h together, the segmenter ~7.7 h of time budgets, imaging ~0.7 h),
-# and about 2 hours for the real-chair stage.
+# and about 2 hours of one core per category for the real stage.
 set -euo pipefail
 
 DATA=${DATA:-data/synth}
@@ -40,6 +41,7 @@ RUNS=${RUNS:-runs/reproduce}
 OUT=${OUT:-$RUNS/weights}
 SHAPEASSEMBLY=${SHAPEASSEMBLY:-../shared/data/shapeassembly}
 REAL=${REAL:-data/real}
+REAL_PARTNET=${REAL_PARTNET:-data/real_partnet}
 STAGES=${STAGES:-"synth structedit structurenet segmenter imaging real"}
 SE=$OUT/structedit/weights
 SEG=$OUT/segmentation/weights
@@ -119,16 +121,27 @@ if wants imaging; then
 fi
 
 if wants real; then
-    # real PartNet chairs (2806 train, 494 test), then StructEdit on k-NN geo pairs and both StructureNets, 2400 steps each
+    # real PartNet chairs (2806 train, 494 test; the segmenter's vocabulary), tables (4274, 758) and
+    # storage furniture (1042, 179; PartNet's vocabulary); per category StructEdit on k-NN geo pairs
+    # and both StructureNets, 2400 steps each
     if [ ! -f "$REAL/chair_hier/train.txt" ]; then
         run structedit import-shapeassembly "$SHAPEASSEMBLY/chair" --category chair --taxonomy synthetic --out "$REAL" --quiet
     fi
-    R=$RUNS/real_chair_structedit_vae
-    run structedit train --data "$REAL/chair_hier" --model structedit --variant vae --neighborhood geo --k 100 --neighbor-points 256 --out "$R" --steps 2400 --threads 1 --seed 0
-    run structedit train --out "$R" --export "$SE/real_chair_structedit_vae.pt"
-    for variant in ae vae; do
-        R=$RUNS/real_chair_structurenet_$variant
-        run structedit train --data "$REAL/chair_hier" --model structurenet --variant $variant --out "$R" --steps 2400 --threads 1 --seed 0
-        run structedit train --out "$R" --export "$SE/real_chair_structurenet_$variant.pt"
+    for category in table storage; do
+        if [ ! -f "$REAL_PARTNET/${category/storage/storagefurniture}_hier/train.txt" ]; then
+            run structedit import-shapeassembly "$SHAPEASSEMBLY/$category" --category $category --out "$REAL_PARTNET" --quiet
+        fi
+    done
+    for category in chair table storage; do
+        folder=$REAL_PARTNET/${category/storage/storagefurniture}_hier
+        if [ $category = chair ]; then folder=$REAL/chair_hier; fi
+        R=$RUNS/real_${category}_structedit_vae
+        run structedit train --data "$folder" --model structedit --variant vae --neighborhood geo --k 100 --neighbor-points 256 --out "$R" --steps 2400 --threads 1 --seed 0
+        run structedit train --out "$R" --export "$SE/real_${category}_structedit_vae.pt"
+        for variant in ae vae; do
+            R=$RUNS/real_${category}_structurenet_$variant
+            run structedit train --data "$folder" --model structurenet --variant $variant --out "$R" --steps 2400 --threads 1 --seed 0
+            run structedit train --out "$R" --export "$SE/real_${category}_structurenet_$variant.pt"
+        done
     done
 fi

@@ -55,7 +55,8 @@ import-shapeassembly``) the paper's PartNet protocol replaces the synthetic bloc
   models (``real_<cat>_structedit_vae``, ``real_<cat>_structurenet_ae|vae``; a category without
   them is skipped with a note); the columns are the categories;
 - every test shape is a source, in a seeded order; its neighbourhood is its ``--neighbors`` (20)
-  nearest other test shapes by the geometric distance (N^g). The ranking uses
+  nearest other test shapes by the geometric distance (N^g; ``--neighborhood struct``: by the
+  structural distance, N^s). The geo ranking uses
   ``--neighbor-points`` (256) surface points per shape, batched (the paper's 2048 would take hours
   here); every reported distance uses 2048;
 - shapes whose taxonomy differs from the models' are converted where a conversion exists: PartNet
@@ -103,6 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", type=int, help="evaluate the first N sources / tuples of each column (default: all)")
     p.add_argument("--kinds", nargs="+", help="kinds to evaluate (default: all of the data)")
     p.add_argument("--neighbors", type=int, default=20, help="neighbours per source (default 20)")
+    p.add_argument("--neighborhood", choices=("geo", "struct"), default="geo",
+                   help="StructureNet folders: neighbours by geometry (N^g) or by structure (N^s) (default geo)")
     p.add_argument("--neighbor-points", type=int, default=256,
                    help="StructureNet folders: surface points per shape ranking the k-NN neighbours (default 256)")
     p.add_argument("--samples", type=int, default=100, help="generated samples per source (default 100)")
@@ -152,17 +155,18 @@ class EvalSet:
         return cls(data, tuple(kinds), sources, blocks, k, seed)
 
     @classmethod
-    def from_knn(cls, data, kind: str, k: int, seed: int, n_points: int, progress: bool) -> "EvalSet":
-        """Every test shape of one category a source (seeded order), its k geo-nearest test shapes its
-        neighbourhood."""
+    def from_knn(cls, data, kind: str, k: int, seed: int, n_points: int, progress: bool,
+                 metric: str = "geo", workers: int = 1) -> "EvalSet":
+        """Every test shape of one category a source (seeded order), its k nearest test shapes by
+        ``metric`` (geo: N^g, struct: N^s) its neighbourhood."""
         from .neighborhoods import fastest_backend, knn_neighborhoods
 
         ids = data.ids(kind)
         if len(ids) < 2:
             raise InputError(f"{kind}: the test split needs at least 2 shapes, has {len(ids)}")
         k = min(k, len(ids) - 1)
-        nb = knn_neighborhoods(data.shapes(kind), k, "geo", n_points=n_points, backend=fastest_backend(n_points),
-                               progress=progress)
+        nb = knn_neighborhoods(data.shapes(kind), k, metric, n_points=n_points, backend=fastest_backend(n_points),
+                               progress=progress, workers=workers)
         knn = {kind: {ids[i]: [ids[j] for j in row] for i, row in enumerate(nb.indices)}}
         order = np.random.default_rng([seed, 0]).permutation(len(ids))
         return cls(data, (kind,), {kind: [ids[i] for i in order]}, {}, k, seed, knn)
@@ -580,6 +584,9 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
         return run_structurenet_folder(args, device)
     from .datasets import SynthDataset
 
+    if args.neighborhood != "geo":
+        raise InputError(f"{args.data}: a `structedit synth` folder has its own neighbourhoods (the variants of a "
+                         "source); --neighborhood is for StructureNet folders")
     data = SynthDataset(args.data, "test", kinds=args.kinds)
     test = EvalSet.from_data(data, data.kinds, args.neighbors, args.seed)
     if not any(test.sources.values()):
@@ -640,7 +647,8 @@ def run_structurenet_folder(args: argparse.Namespace, device) -> tuple[Results, 
         methods = load_models(names, device)
         data = StructureNetDataset(args.data, "test", categories=[category])
         data = convert_for(data, methods)
-        test = EvalSet.from_knn(data, category, args.neighbors, args.seed, args.neighbor_points, not args.quiet)
+        test = EvalSet.from_knn(data, category, args.neighbors, args.seed, args.neighbor_points, not args.quiet,
+                                args.neighborhood, args.workers)
         u, d, radius = evaluate_set(args, test, methods)
         for into, part in ((units, u), (details, d or {})):
             for method, columns in part.items():
@@ -655,9 +663,13 @@ def run_structurenet_folder(args: argparse.Namespace, device) -> tuple[Results, 
 
 
 def real_models(task: str, category: str) -> list[str] | None:
-    """The bundled real-structure models of a category for a task, or None if there are none."""
+    """The bundled real-structure models of a category (a ``<cat>_hier`` folder's ``<cat>``) for a
+    task, or None if there are none. They are named by the importer's category (``storage`` for
+    ``storagefurniture_hier``)."""
     from .pretrained import resolve_checkpoint
+    from .shapeassembly.importer import FOLDERS
 
+    category = {folder.removesuffix("_hier"): name for name, folder in FOLDERS.items()}.get(category, category)
     names = [f"real_{category}_{name}" for name in DEFAULT_MODELS[task]]
     try:
         for name in names:

@@ -87,7 +87,7 @@ def knn_neighborhoods(shapes: Sequence[Shape], k: int, metric: str = "geo", batc
 
 def fastest_backend(n_points: int) -> str:
     """The geo backend that is faster on a CPU for ``n_points`` per shape: batched torch Chamfer up to
-    512 points (at 256, 13 s against 45 s for 300 shapes), exact k-d trees above."""
+    512 points (at 256, about 6,000 pairs/s against 1,000 on one core), exact k-d trees above."""
     return "torch" if n_points <= 512 else "kdtree"
 
 
@@ -142,7 +142,7 @@ def _kdtree_block(draws):
     return block
 
 
-def _torch_block(draws, device, pairs_per_call: int = 4):
+def _torch_block(draws, device, pairs_per_call: int = 16):
     """Block of geo distances as batched float32 Chamfer distances on ``device``."""
     import torch
 

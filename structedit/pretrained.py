@@ -28,7 +28,8 @@ from .errors import InputError
 
 FORMAT_VERSION = 1
 BUNDLED = ("structedit_vae", "structedit_ae", "structurenet_vae", "structurenet_ae",  # the synthetic world
-           "real_chair_structedit_vae", "real_chair_structurenet_ae", "real_chair_structurenet_vae")  # real chairs
+           *(f"real_{category}_{model}" for category in ("chair", "table", "storage")  # real PartNet structures
+             for model in ("structedit_vae", "structurenet_ae", "structurenet_vae")))
 
 
 def resolve_checkpoint(name_or_path: str | os.PathLike, package: str = "structedit", what: str = "checkpoint") -> Path:

@@ -155,25 +155,133 @@ def real_transfer_ok(model: StructEdit) -> tuple[bool, str]:
     return st <= 0.85 * st_id, f"st {st:.3f}; Identity {st_id:.3f}"
 
 
+# --------------------------------------- the real table and storage models, on programs of our own
+# Trained on real PartNet tables and cabinets (ShapeAssembly programs, PartNet's vocabulary); checked
+# on programs the tests write (shapeassembly_fixtures: four-legged tables, panel cabinets), executed
+# and labelled like the real ones. Thresholds between the bundled and the broken weights (measured
+# 2026-12-18; ratios to the same baselines as above):
+#
+# | model: check | bundled | threshold | broken |
+# |---|---|---|---|
+# | table SN AE / VAE reconstruction: geo / best constant's, st | 0.67 / 1.07, 0.08 / 0.21 | 0.9 / 1.5, 0.5 | shuffled: 2.78 / 2.30, 0.92 |
+# | storage SN AE / VAE reconstruction: geo / best constant's, st | 0.59 / 0.66, 0.10 / 0.30 | 0.9, 0.5 | shuffled: 2.02 / 1.65, 0.93 |
+# | table StructEdit delta reconstruction: st | 0.00 | 0.10 | shuffled: 0.83 |
+# | table StructEdit transfer: geo / Identity's, st / Identity's | 1.14, 0.00 | 1.25, 0.15 | z = 0: 1.39, 0.27; shuffled: 6.7, 5.0 |
+# | storage StructEdit delta reconstruction: st | 0.07 | 0.13 | shuffled: 0.20 |
+# | storage StructEdit transfer: geo / Identity's, st / Identity's | 1.11, 1.34 | 1.4, 2.0 | z = 0: 1.20, 6.5; shuffled: 1.65, 2.9 |
+#
+# Where these models lose, the thresholds say so: the table StructureNet VAE does not beat the best
+# constant shape on geometry (1.07), and neither real StructEdit beats Identity on transfer geometry,
+# the storage one not on structure either (1.34): they follow the example (z = 0 is far worse) but
+# disturb the rest of the shape. Their numbers on real test structures are in benchmarks/RESULTS.md.
+
+PROGRAM_CATEGORIES = ("table", "storage")
+REAL_PROGRAM_STRUCTURENET = tuple(f"real_{c}_structurenet_{v}" for c in PROGRAM_CATEGORIES for v in ("ae", "vae"))
+REAL_PROGRAM_STRUCTEDIT = tuple(f"real_{c}_structedit_vae" for c in PROGRAM_CATEGORIES)
+
+
+def program_shape(category: str, params: tuple) -> Shape:
+    from shapeassembly_fixtures import cabinet_text, table_text
+    from structedit.shapeassembly import execute_program, label_program, parse_program
+
+    text = table_text(*params) if category == "table" else cabinet_text(*params)
+    return label_program(execute_program(parse_program(text)), category)
+
+
+# (width, height, depth, leg, top thickness, stretchers) / (width, height, depth, shelves, doors, drawers)
+PROGRAM_PARAMS = {"table": [(1.6, 0.8, 1.0, 0.06, 0.05, False), (1.2, 0.75, 0.7, 0.08, 0.04, True),
+                            (2.0, 0.74, 0.9, 0.05, 0.06, False), (0.9, 0.7, 0.9, 0.07, 0.05, True),
+                            (1.4, 0.5, 0.6, 0.05, 0.04, False), (1.0, 1.0, 0.5, 0.04, 0.03, True)],
+                  "storage": [(1.0, 1.5, 0.5, 1, True, 0), (0.8, 0.8, 0.45, 0, False, 3),
+                              (1.2, 1.8, 0.4, 3, True, 0), (0.6, 1.0, 0.5, 0, False, 4),
+                              (1.5, 0.9, 0.5, 2, False, 0), (0.9, 1.2, 0.6, 1, False, 2),
+                              (0.7, 1.6, 0.35, 4, False, 0)]}
+# A -> B and C -> D: the same edit on two programs of one family (tables gain or lose stretchers;
+# cabinets with doors, with drawers or open gain or lose a shelf)
+PROGRAM_EDITS = {"table": lambda p: p[:5] + (True,), "storage": lambda p: p[:3] + (p[3] + 1,) + p[4:]}
+PROGRAM_FAMILY = {"table": lambda p: (), "storage": lambda p: (p[4], p[5] > 0)}
+
+
+@functools.lru_cache(maxsize=None)
+def program_shapes(category: str) -> list[Shape]:
+    return [program_shape(category, p) for p in PROGRAM_PARAMS[category]]
+
+
+@functools.lru_cache(maxsize=None)
+def program_tuples(category: str) -> tuple[list[Shape], list[Shape], list[Shape], list[Shape]]:
+    """(A, B, C, D): each program without the edit and with it, then the next program of its family
+    likewise; then the same tuples undone (B -> A applied to D, against C), so that no one edit is
+    right for every tuple."""
+    edit, family = PROGRAM_EDITS[category], PROGRAM_FAMILY[category]
+    plain = [p for p in PROGRAM_PARAMS[category] if edit(p) != p]
+    rows = []
+    for p in plain:
+        kin = [q for q in plain if family(q) == family(p)]
+        q = kin[(kin.index(p) + 1) % len(kin)]
+        rows.append(tuple(program_shape(category, x) for x in (p, edit(p), q, edit(q))))
+    rows += [(b, a, d, c) for a, b, c, d in rows]
+    return tuple(list(column) for column in zip(*rows))
+
+
+def program_best_constant(category: str) -> float:
+    shapes = program_shapes(category)
+    return min(np.mean([geo_distance(c, s) for s in shapes]) for c in shapes)
+
+
+# per model: StructureNet (geo / best constant's, st); StructEdit (delta st, transfer geo / Identity's, st / Identity's)
+PROGRAM_LIMITS = {"real_table_structurenet_ae": (0.9, 0.5), "real_table_structurenet_vae": (1.5, 0.5),
+                  "real_storage_structurenet_ae": (0.9, 0.5), "real_storage_structurenet_vae": (0.9, 0.5),
+                  "real_table_structedit_vae": (0.1, 1.25, 0.15), "real_storage_structedit_vae": (0.13, 1.4, 2.0)}
+
+
+def program_shape_recon_ok(name: str, model: StructureNet) -> tuple[bool, str]:
+    category, (geo_ratio, st_limit) = category_of(name), PROGRAM_LIMITS[name]
+    shapes = program_shapes(category)
+    geo, st = mean_distances(model.reconstruct(shapes), shapes)
+    const = program_best_constant(category)
+    return geo <= geo_ratio * const and st <= st_limit, f"geo {geo:.4f} st {st:.3f}; best constant {const:.4f}"
+
+
+def program_delta_recon_ok(name: str, model: StructEdit) -> tuple[bool, str]:
+    a, b, _, _ = program_tuples(category_of(name))
+    geo, st = mean_distances(model.reconstruct(a, b), b)
+    return st <= PROGRAM_LIMITS[name][0], f"geo {geo:.4f} st {st:.3f}"
+
+
+def program_transfer_ok(name: str, model: StructEdit) -> tuple[bool, str]:
+    _, geo_ratio, st_ratio = PROGRAM_LIMITS[name]
+    a, b, c, d = program_tuples(category_of(name))
+    geo, st = mean_distances(model.transfer(a, b, c), d)
+    geo_id, st_id = mean_distances(c, d)
+    return geo <= geo_ratio * geo_id and st <= st_ratio * st_id, f"geo {geo:.4f} st {st:.3f}; Identity {geo_id:.4f} {st_id:.3f}"
+
+
+def category_of(name: str) -> str:
+    return name.split("_")[1]
+
+
 # ------------------------------------------------------------------------- the checks per bundled model
 
 STRUCTEDIT = ("structedit_vae", "structedit_ae")
 STRUCTURENET = ("structurenet_ae", "structurenet_vae")
 # (bundled name, check): the synthetic-world models with their checks, the real-chair ones with theirs
-TRANSFER_CHECKS = [(name, transfer_ok) for name in STRUCTEDIT] + [(REAL_STRUCTEDIT, real_transfer_ok)]
-DELTA_CHECKS = [(name, delta_recon_ok) for name in STRUCTEDIT] + [(REAL_STRUCTEDIT, real_delta_recon_ok)]
-SHAPE_CHECKS = [(name, shape_recon_ok) for name in STRUCTURENET] + [(name, real_shape_recon_ok) for name in REAL_STRUCTURENET]
+TRANSFER_CHECKS = ([(name, transfer_ok) for name in STRUCTEDIT] + [(REAL_STRUCTEDIT, real_transfer_ok)]
+                   + [(name, functools.partial(program_transfer_ok, name)) for name in REAL_PROGRAM_STRUCTEDIT])
+DELTA_CHECKS = ([(name, delta_recon_ok) for name in STRUCTEDIT] + [(REAL_STRUCTEDIT, real_delta_recon_ok)]
+                + [(name, functools.partial(program_delta_recon_ok, name)) for name in REAL_PROGRAM_STRUCTEDIT])
+SHAPE_CHECKS = ([(name, shape_recon_ok) for name in STRUCTURENET] + [(name, real_shape_recon_ok) for name in REAL_STRUCTURENET]
+                + [(name, functools.partial(program_shape_recon_ok, name)) for name in REAL_PROGRAM_STRUCTURENET])
 
 
 @pytest.mark.parametrize("name, check", TRANSFER_CHECKS)
-def test_structedit_transfer_beats_identity(name, check):
+def test_structedit_transfers_the_example_edit(name, check):
     ok, text = check(StructEdit.from_pretrained(name))
     assert ok, text
 
 
-@pytest.mark.parametrize("name", STRUCTEDIT)
-def test_transfer_check_fails_for_shuffled_weights(name):
-    ok, text = transfer_ok(shuffled(StructEdit.from_pretrained(name)))
+@pytest.mark.parametrize("name, check", TRANSFER_CHECKS)
+def test_transfer_check_fails_for_shuffled_weights(name, check):
+    ok, text = check(shuffled(StructEdit.from_pretrained(name)))
     assert not ok, text
 
 

@@ -80,3 +80,30 @@ def test_transfer_and_unconvertible_taxonomies_are_refused(chair_folder, tmp_pat
     code = run_cli("structedit evaluate", main, ["--task", "recon", "--model", *tiny(tmp_path, "partnet_table"), *args])
     assert code == 2 and "no conversion" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+
+
+def test_struct_neighbourhoods_rank_by_structure(chair_folder):
+    from structedit.datasets import StructureNetDataset
+    from structedit.evaluate import EvalSet
+
+    data = StructureNetDataset(chair_folder, "test", categories=["chair"])
+    test = EvalSet.from_knn(data, "chair", 1, 0, 64, False, metric="struct")
+    # chairs i and i + 3 have the same number of legs: the structurally nearest (distance 0)
+    assert {i: test.neighbors("chair", i)[0] for i in data.ids("chair")} == {str(i): str((i + 3) % 6) for i in range(6)}
+
+
+def test_struct_neighbourhoods_are_refused_for_a_synth_folder(tmp_path, capsys):
+    folder = tmp_path / "synth"
+    folder.mkdir()
+    (folder / "index.json").write_text("{}")  # refused before the folder is read
+    code = run_cli("structedit evaluate", main, ["--task", "recon", "--data", str(folder), "--json",
+                                                 str(tmp_path / "x.json"), "--neighborhood", "struct", *SMALL])
+    assert code == 2 and "--neighborhood is for StructureNet folders" in capsys.readouterr().err
+
+
+def test_each_category_folder_finds_its_bundled_real_models():
+    from structedit.evaluate import real_models
+
+    assert real_models("recon", "storagefurniture") == ["real_storage_structedit_vae", "real_storage_structurenet_ae"]
+    assert real_models("generate", "table") == ["real_table_structedit_vae", "real_table_structurenet_vae"]
+    assert real_models("recon", "bed") is None

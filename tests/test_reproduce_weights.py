@@ -15,9 +15,8 @@ PARSERS = {("structedit", "train"): "structedit.train", ("structedit", "synth"):
 BUNDLED = {"structedit/weights/structedit_vae.pt": 16000, "structedit/weights/structedit_ae.pt": 4500,
            "structedit/weights/structurenet_ae.pt": 4000, "structedit/weights/structurenet_vae.pt": 6000,
            "segmentation/weights/segmenter.pt": None, "imaging/weights/image_encoder.pt": None,
-           "structedit/weights/real_chair_structedit_vae.pt": 2400,
-           "structedit/weights/real_chair_structurenet_ae.pt": 2400,
-           "structedit/weights/real_chair_structurenet_vae.pt": 2400}
+           **{f"structedit/weights/real_{category}_{model}.pt": 2400 for category in ("chair", "table", "storage")
+              for model in ("structedit_vae", "structurenet_ae", "structurenet_vae")}}
 
 
 def dry_run(tmp_path) -> list[list[str]]:
@@ -45,11 +44,13 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
             if args.resume:
                 assert steps[args.out] < end, argv  # each resume starts where the last command stopped
             else:
-                # the synthetic-world runs used the cosine schedule, the real-chair runs the default step one
-                assert args.out not in steps and args.data and (args.schedule == "cosine") != ("real_chair" in args.out)
+                # the synthetic-world runs used the cosine schedule, the real-structure runs the default step one
+                real = Path(args.out).name.startswith("real_")
+                assert args.out not in steps and args.data and (args.schedule == "cosine") != real
             steps[args.out] = end
         elif prefix[-1] == "import-shapeassembly":
-            assert args.taxonomy == "synthetic" and args.category == "chair"
+            # chairs in the segmenter's vocabulary (the pipeline's editor), tables and storage in PartNet's
+            assert (args.category, args.taxonomy) in {("chair", "synthetic"), ("table", "partnet"), ("storage", "partnet")}
         elif prefix[-1] == "segmentation.calibrate":
             written[args.out] = None
         elif prefix[-1] == "imaging.train" and args.export:
