@@ -36,10 +36,10 @@ def scan_like_clouds(data_dir: str, per_kind: int, points: int, seed: int = 0) -
 
 def real_chair(shared: str) -> list[tuple[str, np.ndarray]]:
     """[("real/partnet_chair", (18000, 3))] or [] when the shared file is not there."""
-    from segmentation.point_io import read_points
+    from segmentation.point_io import read_cloud
 
     path = Path(shared) / "data" / "real" / "structurenet_example" / "example_pc.pts"
-    return [("real/partnet_chair", np.asarray(read_points(path), dtype=np.float64))] if path.exists() else []
+    return [("real/partnet_chair", read_cloud(path).points.astype(np.float64))] if path.exists() else []
 
 
 def floating_parts(points: np.ndarray, part: np.ndarray, spacing: float) -> tuple[int, int]:

@@ -138,11 +138,12 @@ def box_maps(source_boxes: np.ndarray, edited_boxes: np.ndarray) -> tuple[np.nda
     return a, b, n
 
 
-def surface_density(points: np.ndarray) -> float:
+def surface_density(points: np.ndarray, spacing: float | None = None) -> float:
     """Points per unit area of a uniform random surface sample whose ``point_spacing`` is that of
-    ``points``: for a Poisson process of density rho the median nearest-neighbour distance is
-    ``sqrt(ln 2 / (pi rho))``. points (N, 3), N >= 2."""
-    return float(np.log(2) / (np.pi * max(point_spacing(points), MIN_SIZE) ** 2))
+    ``points`` (``spacing``, when known): for a Poisson process of density rho the median
+    nearest-neighbour distance is ``sqrt(ln 2 / (pi rho))``. points (N, 3), N >= 2."""
+    spacing = point_spacing(points) if spacing is None else spacing
+    return float(np.log(2) / (np.pi * max(spacing, MIN_SIZE) ** 2))
 
 
 def point_spacing(points: np.ndarray) -> float:
@@ -315,6 +316,28 @@ def _resampled(part: PointCloud, count: int, rng: np.random.Generator) -> PointC
     new = part.subset(first).with_points(candidates[pick, best], normals)
     new.properties["is_new"] = np.ones(extra, dtype=np.uint8)
     return concatenate([part, new])
+
+
+def leaf_samples(library: Sequence[PartDonor], samples: Sequence[dict[int, np.ndarray]], edited: Shape,
+                 node_map: dict[int, int]) -> dict[int, np.ndarray]:
+    """{edited leaf: (k, 3) box-local samples of the points ``backproject`` gives it}, for the
+    contact step (``structedit.contact.hold_contacts``): a kept leaf's are its source leaf's, an
+    added leaf's its model's (``_find_model``). library : the input as a ``PartDonor`` first, then
+    the other donors; samples : per donor, ``structedit.contact.part_samples`` of its cloud. A leaf
+    that will be sampled on its box has none."""
+    origin = {e: s for s, e in node_map.items()}
+    out = {}
+    for j, part in enumerate(edited.parts()):
+        if not part.is_leaf:
+            continue
+        if origin.get(j) in samples[0]:  # a kept leaf that owns points
+            out[j] = samples[0][origin[j]]
+            continue
+        model = _find_model(library, edited, j)
+        if model is not None:
+            donor, node = model
+            out[j] = samples[next(k for k, d in enumerate(library) if d is donor)][node]
+    return out
 
 
 def _find_model(library: Sequence[PartDonor], edited: Shape, leaf: int) -> tuple[PartDonor, int] | None:

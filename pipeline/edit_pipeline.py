@@ -40,7 +40,8 @@ from segmentation.recogniser import check_furniture, check_structure
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.shape import Shape
 
-from .backproject import EditSummary, PartDonor, apply_delta_tracked, backproject, nearest_leaf, surface_density
+from .backproject import (EditSummary, PartDonor, apply_delta_tracked, backproject, leaf_samples, nearest_leaf,
+                          point_spacing, surface_density)
 from .frame import Frame
 
 CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
@@ -257,7 +258,7 @@ class EditPipeline:
               progress: bool = False, donors: Sequence[SegmentedCloud] = ()) -> EditResult:
         """Apply each delta to the source shape, hold its contacts (``self.contact``) and
         back-project it onto the cloud (input frame); added parts may copy the parts of ``donors``."""
-        from structedit.contact import contact_anchors, hold_contacts, touching_pairs
+        from structedit.contact import contact_anchors, contact_tolerance, hold_contacts, part_samples, touching_pairs
 
         frame = source.frame
         unit_cloud = source.cloud.with_points(frame.to_unit(source.cloud.points),
@@ -265,15 +266,21 @@ class EditPipeline:
         donors = [PartDonor(d.cloud.with_points(d.frame.to_unit(d.cloud.points),
                                                 d.frame.directions_to_unit(d.cloud.normals)), d.point_part, d.shape)
                   for d in donors]
-        density = surface_density(unit_cloud.points)
+        spacing = point_spacing(unit_cloud.points)
+        density = surface_density(unit_cloud.points, spacing)
         clouds, shapes, summaries, contacts = [], [], [], []
-        if self.contact:  # once per source: its touching parts and where their points meet
-            touching = touching_pairs(source.shape)[0]
+        if self.contact:  # once per source: its touching parts, where their points meet, every part's samples
+            tolerance = contact_tolerance(spacing)
+            touching = touching_pairs(source.shape, tolerance)[0]
             anchors = contact_anchors(source.shape, unit_cloud.points, source.point_part, touching)
+            library = [PartDonor(unit_cloud, source.point_part, source.shape, density), *donors]
+            samples = [part_samples(d.shape, d.cloud.points, d.point_part, seed=seed) for d in library]
         for i, delta in enumerate(_progress(deltas, "back-projecting", progress)):
             edited, node_map = apply_delta_tracked(source.shape, delta)
             if self.contact:
-                edited, report = hold_contacts(source.shape, edited, node_map, source_pairs=touching, anchors=anchors)
+                edited, report = hold_contacts(source.shape, edited, node_map, tolerance, source_pairs=touching,
+                                               anchors=anchors, samples=leaf_samples(library, samples, edited, node_map))
+                node_map = report.node_map
                 contacts.append(report)
             out, summary = backproject(unit_cloud, source.point_part, source.shape, edited, node_map,
                                        density=density, seed=seed + i, donors=donors)

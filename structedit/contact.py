@@ -40,12 +40,12 @@ Choices the issue leaves open:
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from .quaternion import quat_to_matrix
-from .shape import Shape
+from .shape import Part, Shape
 
 TOLERANCE = 0.04  # boxes closer than this touch (unit-sphere units: ~2.5 point spacings of a 10k-point chair)
 PROJECTIONS = 16  # alternating-projection steps of a gap measurement
@@ -57,8 +57,15 @@ EDITED_COST = 25.0  # cost of changing a kept leaf that the edit moved or resize
 EDITED_CHANGE = 0.01  # a kept leaf whose centre or sizes changed by more than this was edited
 MIN_SIZE = 1e-3  # sizes are kept at least this large
 SIZE_MATCH = 0.1  # relative size difference under which two same-label leaves can be mirror twins
-REACH = 0.15  # contacts farther apart than this are left open (and an added subtree is attached only from this near)
+REACH = 0.15  # contacts of kept parts farther apart than this are left open
+ADDED_REACH = 0.3  # ... of added parts (guesses, cheap to move): a new leg 0.2 below the seat still reaches it
+CONTACT_SPACINGS = 2.5  # with points: parts touch when their points come within this many point spacings
+SAMPLES = 48  # random points per part a contact is measured between (besides its extreme points)
 AXIS_ALIGN = 0.95  # |cos| between a twin pair's offset and a root axis for the pair to be tied
+
+_CUBE = np.stack(np.meshgrid(*[np.linspace(-0.5, 0.5, 5)] * 3, indexing="ij"), -1).reshape(-1, 3)
+_FACE_GRID = _CUBE[np.abs(_CUBE).max(axis=1) == 0.5]  # (98, 3) box-local points on a box's faces (5 x 5 each)
+_DIRECTIONS = np.array([d for d in np.ndindex(3, 3, 3) if d != (1, 1, 1)], dtype=np.float64) - 1  # (26, 3)
 
 
 @dataclass
@@ -67,7 +74,9 @@ class ContactReport:
     because their gap exceeded ``REACH``; open_before / open_after: pairs whose gap exceeded half
     the tolerance before / after (the out-of-reach ones stay open); max_gap_before / after: the largest gap of an enforced
     pair; max_shift / mean_shift: centre displacement of the leaves (over all leaves);
-    max_resize: the largest size change of a leaf along one axis (unit-sphere units)."""
+    max_resize: the largest size change of a leaf along one axis (unit-sphere units); dropped: the
+    label paths of the added parts dropped because they touched nothing kept after the step;
+    node_map: {source pre-order index: pre-order index in the returned shape} (not in ``to_dict``)."""
 
     contacts: int = 0
     out_of_reach: int = 0
@@ -78,9 +87,13 @@ class ContactReport:
     max_shift: float = 0.0
     mean_shift: float = 0.0
     max_resize: float = 0.0
+    dropped: list[str] = field(default_factory=list)
+    node_map: dict[int, int] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        out = asdict(self)
+        out.pop("node_map")
+        return out
 
 
 def box_gaps(boxes_a: np.ndarray, boxes_b: np.ndarray, steps: int = PROJECTIONS, rot_a: np.ndarray | None = None,
@@ -147,21 +160,17 @@ def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int], tol
         touched.setdefault(b, set()).add(src_paths[a])
     kept = set(node_map.values())
     added = [j for j in edit_leaves if j not in kept or not src_parts[_inverse(node_map, j)].is_leaf]
-    if not added:
+    if len(edit_leaves) < 2:
         return sorted(wanted)
-    boxes = np.stack([p.box for p in edit_parts])
+    slot = {j: s for s, j in enumerate(edit_leaves)}
+    gap = _gap_matrix(np.stack([edit_parts[j].box for j in edit_leaves]))  # (L, L), inf on the diagonal
     descendants = _descendants(edited)
     parent = _parents(edited)
-    k_all, j_all = np.array([(k, j) for k in added for j in edit_leaves if j != k]).reshape(-1, 2).T
-    gaps = box_gaps(boxes[k_all], boxes[j_all])[0] if len(k_all) else np.zeros(0)
-    gap_of = dict(zip(zip(k_all.tolist(), j_all.tolist()), gaps))
     for k in added:
         models = [i for i, p in enumerate(src_parts) if p.is_leaf and src_paths[i] == edit_paths[k]]
         others = [j for j in edit_leaves if j != k]
-        if not others:
-            continue
         strangers = [j for j in others if edit_paths[j] != edit_paths[k]]
-        gap = dict(zip(j_all[k_all == k].tolist(), gaps[k_all == k]))
+        near = lambda j: gap[slot[k], slot[j]]  # noqa: E731
         targets = []
         if models:
             size = edit_parts[k].size
@@ -169,21 +178,69 @@ def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int], tol
             for label in touched.get(model, ()):
                 same = [j for j in others if edit_paths[j] == label]
                 if same:
-                    targets.append(min(same, key=gap.get))
+                    targets.append(min(same, key=near))
         if not targets:  # no model, or nothing its model touched is left
             inside = [j for j in strangers if j in descendants.get(parent.get(k, 0), set())]
-            targets = [min(inside, key=gap.get)] if inside else []
+            targets = [min(inside, key=near)] if inside else []
         wanted.update((min(k, j), max(k, j)) for j in targets)
-    for root in {_added_root(k, parent, kept) for k in added}:  # every added subtree holds on to the rest
-        members = ({root} | descendants[root]) & set(added)
-        if any((a in members) != (b in members) for a, b in wanted):
-            continue
-        between = [(gap_of[k, j], k, j) for k in members for j in edit_leaves
-                   if j not in members and edit_paths[j] != edit_paths[k]]
-        if between and min(between)[0] < REACH:
-            _, k, j = min(between)
-            wanted.add((min(k, j), max(k, j)))
+    connected = {node_map[a] for a in touched if a in node_map} | set(added)
+    wanted |= _bridges(edit_leaves, edit_paths, gap, wanted, set(added), connected)
     return sorted(wanted)
+
+
+def _bridges(leaves: list[int], paths: list[str], gap: np.ndarray, pairs: set[tuple[int, int]], added: set[int],
+             connected: set[int]) -> set[tuple[int, int]]:
+    """The pairs that join the groups ``pairs`` leave apart to the rest: the group with the most
+    kept leaves is the body; every other group that holds an added leaf, or a kept leaf that
+    touched something in the source (``connected``), gets its nearest pair (box gaps ``gap`` (L,
+    L) over ``leaves``; a leaf outside the group, of another label) when it is within
+    ``ADDED_REACH`` (a group with an added leaf) or ``REACH``; nearest first, until none is left.
+    A new arm whose bars only touch each other reaches the seat; a stretcher whose legs were
+    deleted holds on to the next leg."""
+    slot = {j: s for s, j in enumerate(leaves)}
+    group = list(range(len(leaves)))
+
+    def find(s):
+        while group[s] != s:
+            group[s] = group[group[s]]
+            s = group[s]
+        return s
+
+    for a, b in pairs:
+        group[find(slot[a])] = find(slot[b])
+    label = np.array([paths[j] for j in leaves])
+    strangers = label[:, None] != label[None, :]
+    is_added = np.array([j in added for j in leaves])
+    wants = np.array([j in connected for j in leaves])
+    out = set()
+    for _ in range(len(leaves)):
+        root = np.array([find(s) for s in range(len(leaves))])
+        body = max(set(root.tolist()), key=lambda r: ((root == r) & ~is_added).sum())
+        best = None
+        for r in set(root.tolist()) - {body}:
+            inside = root == r
+            if not wants[inside].any():  # kept parts that floated in the source too
+                continue
+            reach = ADDED_REACH if is_added[inside].any() else REACH
+            between = np.where(inside[:, None] & ~inside[None, :] & strangers, gap, np.inf)
+            a, b = np.unravel_index(between.argmin(), between.shape)
+            if between[a, b] < reach and (best is None or between[a, b] < best[0]):
+                best = (between[a, b], a, b)
+        if best is None:
+            break
+        _, a, b = best
+        out.add((min(leaves[a], leaves[b]), max(leaves[a], leaves[b])))
+        group[find(a)] = find(b)
+    return out
+
+
+def _gap_matrix(boxes: np.ndarray) -> np.ndarray:
+    """(L, L) box gaps between every two of ``boxes`` (L, 10); inf on the diagonal."""
+    i, j = np.triu_indices(len(boxes), 1)
+    out = np.full((len(boxes), len(boxes)), np.inf)
+    if len(i):
+        out[i, j] = out[j, i] = box_gaps(boxes[i], boxes[j])[0]
+    return out
 
 
 def mirror_twins(shape: Shape) -> list[tuple[int, int, np.ndarray]]:
@@ -213,12 +270,18 @@ def mirror_twins(shape: Shape) -> list[tuple[int, int, np.ndarray]]:
     return twins
 
 
-def contact_anchors(shape: Shape, points: np.ndarray, point_part: np.ndarray, pairs: list[tuple[int, int]],
-                    tolerance: float = TOLERANCE) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]]:
+def contact_tolerance(spacing: float) -> float:
+    """The gap under which two parts of a cloud with this point spacing touch: ``TOLERANCE``, or
+    ``CONTACT_SPACINGS`` spacings where the cloud is sparser."""
+    return max(TOLERANCE, CONTACT_SPACINGS * spacing)
+
+
+def contact_anchors(shape: Shape, points: np.ndarray, point_part: np.ndarray,
+                    pairs: list[tuple[int, int]]) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]]:
     """Where the points of touching parts meet: for each pair (i, j) of ``pairs`` (pre-order leaf
-    indices of ``shape``) whose points come within ``tolerance``, the closest pair of points, each
-    as box-local coordinates of its own box (in units of its sizes, [-0.5, 0.5]^3), and their
-    distance. points (N, 3) in the frame of ``shape``; point_part (N,) pre-order node of each."""
+    indices of ``shape``) whose parts own points, the closest pair of points, each as box-local
+    coordinates of its own box (in units of its sizes, [-0.5, 0.5]^3), and their distance.
+    points (N, 3) in the frame of ``shape``; point_part (N,) pre-order node of each."""
     from scipy.spatial import cKDTree
 
     parts = shape.parts()
@@ -231,49 +294,104 @@ def contact_anchors(shape: Shape, points: np.ndarray, point_part: np.ndarray, pa
             trees[i] = cKDTree(pi)
         distance, nearest = trees[i].query(pj)
         k = int(distance.argmin())
-        if distance[k] <= tolerance:
-            boxes = np.stack([parts[i].box, parts[j].box])
-            local = _box_local(boxes, quat_to_matrix(boxes[:, 6:10]), np.stack([pi[nearest[k]], pj[k]]))
-            anchors[(i, j)] = (local[0], local[1], float(distance[k]))
+        boxes = np.stack([parts[i].box, parts[j].box])
+        local = _box_local(boxes, quat_to_matrix(boxes[:, 6:10]), np.stack([pi[nearest[k]], pj[k]]))
+        anchors[(i, j)] = (local[0], local[1], float(distance[k]))
     return anchors
+
+
+def part_samples(shape: Shape, points: np.ndarray, point_part: np.ndarray, count: int = SAMPLES,
+                 seed: int = 0) -> dict[int, np.ndarray]:
+    """The points a part's contacts are measured between: per leaf of ``shape`` that owns points,
+    its extreme points along the 26 directions of its box's faces, edges and corners and
+    ``count`` seeded random ones, as box-local coordinates ({pre-order index: (k, 3)}, in units
+    of its sizes). points (N, 3) in the frame of ``shape``; point_part (N,) pre-order node of each."""
+    parts = shape.parts()
+    rng = np.random.default_rng(seed)
+    out = {}
+    order = np.argsort(point_part, kind="stable")
+    starts = np.searchsorted(point_part[order], np.arange(len(parts) + 1))
+    for i, part in enumerate(parts):
+        mine = order[starts[i]:starts[i + 1]]
+        if not part.is_leaf or not len(mine):
+            continue
+        box = part.box[None]
+        local = _box_local(np.repeat(box, len(mine), 0), np.repeat(quat_to_matrix(box[:, 6:10]), len(mine), 0),
+                           points[mine])
+        extreme = (local @ _DIRECTIONS.T).argmax(axis=0)
+        pick = np.unique(np.concatenate([extreme, rng.choice(len(mine), min(count, len(mine)), replace=False)]))
+        out[i] = local[pick]
+    return out
 
 
 def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolerance: float = TOLERANCE,
                   rounds: int = ROUNDS, source_pairs: list[tuple[int, int]] | None = None,
-                  anchors: dict | None = None) -> tuple[Shape, ContactReport]:
+                  anchors: dict | None = None, samples: dict[int, np.ndarray] | None = None) -> tuple[Shape, ContactReport]:
     """A copy of ``edited`` whose leaf boxes are nudged so that the attachment pairs touch (module
-    docstring), and a report. node_map : {source pre-order index: edited pre-order index} of the
-    surviving source nodes (``pipeline.backproject.apply_delta_tracked`` gives it); source_pairs :
-    ``touching_pairs(source, tolerance)[0]``, to compute it once for many edits of one source;
-    anchors : ``contact_anchors`` of the source's points: a kept pair with an anchor keeps its
-    two anchor points (which move with their boxes) as close as they were, instead of its boxes."""
+    docstring), less the added parts that touch nothing kept after that, and a report (its
+    ``node_map``: the node map of the returned shape). node_map : {source pre-order index: edited
+    pre-order index} of the surviving source nodes (``pipeline.backproject.apply_delta_tracked``
+    gives it); tolerance : the gap under which parts touch (``contact_tolerance`` of a cloud);
+    source_pairs : ``touching_pairs(source, tolerance)[0]``, to compute it once for many edits of
+    one source; anchors : ``contact_anchors`` of the source's points: a kept pair with an anchor
+    keeps its two anchor points (which move with their boxes) as close as they were, instead of
+    its boxes; samples : {edited leaf: (k, 3) box-local points} (``part_samples`` of the points
+    each leaf will get): a pair without an anchor closes its nearest two samples to a quarter of
+    the tolerance (a leaf without samples: points on its box's faces), instead of its boxes."""
     out = edited.copy()
     parts = out.parts()
     pairs = attachment_pairs(source, edited, node_map, tolerance, source_pairs)
-    report = ContactReport(contacts=len(pairs))
-    if not pairs:
-        return out, report
+    report = ContactReport(contacts=len(pairs), node_map=dict(node_map))
     leaves = [j for j, p in enumerate(parts) if p.is_leaf]
     slot = {j: s for s, j in enumerate(leaves)}
     start = np.stack([parts[j].box for j in leaves])  # (L, 10)
     boxes = start.copy()
-    i, j = np.array([(slot[a], slot[b]) for a, b in pairs]).T
-    witness, target = _witnesses(pairs, node_map, anchors or {})
-    anchored = ~np.isnan(witness[:, 0, 0])
+    rot = quat_to_matrix(start[:, 6:10])  # (L, 3, 3), fixed: orientations are kept
     cost = _change_costs(source, edited, node_map, leaves)
+    local = None if samples is None else _sample_array(leaves, samples)  # (L, K, 3)
+    if pairs:
+        i, j = np.array([(slot[a], slot[b]) for a, b in pairs]).T
+        witness, target = _witnesses(pairs, node_map, anchors or {})
+        free = np.isnan(witness[:, 0, 0])
+        if local is not None and free.any():  # pairs without an anchor: their nearest samples, held from the start
+            _, ua, ub = _sample_gaps(boxes, rot, i[free], j[free], local)
+            witness[free, 0], witness[free, 1], target[free] = ua, ub, tolerance / 4
+        boxes = _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target,
+                                tolerance, rounds, report)
+    shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
+    report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
+    report.max_resize = float(np.abs(boxes[:, 3:6] - start[:, 3:6]).max())
+    for s, jj in enumerate(leaves):
+        parts[jj].box = boxes[s]
+    loose = [] if local is None else _loose_added(leaves, boxes, rot, local, cost == ADDED_COST, tolerance)
+    if loose:
+        paths = [path for path, _ in out.walk()]
+        out, report.node_map, dropped = drop_parts(out, node_map, loose)
+        report.dropped = [paths[k] for k in dropped]
+    return out, report
+
+
+def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target, tolerance, rounds,
+                    report) -> np.ndarray:
+    """The hinge problem (module docstring): (L, 10) boxes whose pairs ``i``, ``j`` (slots) touch;
+    its held points: ``witness`` (P, 2, 3) box-local (anchors and samples; NaN: a box pair);
+    fills the pair counts and gaps of ``report``."""
+    start = boxes.copy()
+    anchored = ~np.isnan(witness[:, 0, 0])
+    slot = {jj: s for s, jj in enumerate(leaves)}
     floor = _floor_rows(source, edited, node_map, leaves, tolerance)
     twins = [(slot[a], slot[b], n) for a, b, n in mirror_twins(edited)]
-    rot = quat_to_matrix(start[:, 6:10])  # (L, 3, 3), fixed: orientations are kept
-
     gap = _pair_points(boxes, rot, i, j, witness)[0]
     report.open_before = int((gap - target > tolerance / 2).sum())
     report.max_gap_before = float((gap - target).max())
-    reach = gap - target <= REACH  # farther apart: parted on purpose, or beyond small moves
+    limit = np.where((cost[i] == ADDED_COST) | (cost[j] == ADDED_COST), ADDED_REACH, REACH)
+    reach = gap - target <= limit  # farther apart: parted on purpose, or beyond small moves
     report.out_of_reach = int((~reach).sum())
     i, j, witness, target, anchored = i[reach], j[reach], witness[reach], target[reach], anchored[reach]
     # A pair enters the problem when it is open and stays (no hinge flip-flop), with its two points
-    # fixed in their boxes from then on (anchors from the start; a box pair's closest points and
-    # gap direction when it opens), so every round solves a linear problem.
+    # fixed in their boxes from then on (anchors and samples from the start: their whole offset is
+    # held; a box pair's closest points and gap direction when it opens, along which it may
+    # slide), so every round solves a linear problem.
     held = anchored.copy()
     points = witness.copy()  # (P, 2, 3) box-local coordinates of the held points
     normal = np.full((len(i), 3), np.nan)  # the fixed gap direction of held box pairs
@@ -299,12 +417,78 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     gap = _pair_points(boxes, rot, i, j, witness)[0]
     report.open_after = int((gap - target > tolerance / 2).sum()) + report.out_of_reach
     report.max_gap_after = float(max((gap - target).max(initial=0.0), report.max_gap_before if report.out_of_reach else 0.0))
-    shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
-    report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
-    report.max_resize = float(np.abs(boxes[:, 3:6] - start[:, 3:6]).max())
-    for s, jj in enumerate(leaves):
-        parts[jj].box = boxes[s]
-    return out, report
+    return boxes
+
+
+def _loose_added(leaves: list[int], boxes: np.ndarray, rot: np.ndarray, local: np.ndarray | None,
+                 added: np.ndarray, tolerance: float) -> list[int]:
+    """The added leaves (edited pre-order indices) that touch no kept leaf, not even through other
+    added leaves: the groups of leaves within ``tolerance`` of each other (boxes, then their
+    samples ``local`` (L, K, 3) where given) without a kept leaf. added (L,) bool."""
+    if not added.any() or added.all():
+        return []
+    i, j = np.triu_indices(len(leaves), 1)
+    near = box_gaps(boxes[i], boxes[j], rot_a=rot[i], rot_b=rot[j])[0] <= tolerance
+    i, j = i[near], j[near]
+    if local is not None and len(i):
+        touch = _sample_gaps(boxes, rot, i, j, local)[0] <= tolerance
+        i, j = i[touch], j[touch]
+    reached = ~added
+    for _ in range(len(leaves)):  # spread from the kept leaves
+        grown = reached.copy()
+        grown[j[reached[i]]] = True
+        grown[i[reached[j]]] = True
+        if (grown == reached).all():
+            break
+        reached = grown
+    return [leaves[s] for s in np.flatnonzero(~reached)]
+
+
+def drop_parts(shape: Shape, node_map: dict[int, int], leaves: list[int]) -> tuple[Shape, dict[int, int], list[int]]:
+    """``shape`` without the added ``leaves`` (pre-order indices; nodes no source node became) and
+    the added inner nodes they leave empty; a kept node keeps its last child (it would become an
+    empty leaf). -> the new shape, its node map (``node_map`` re-indexed) and the leaves dropped."""
+    out = shape.copy()
+    parts = out.parts()
+    index = {id(p): k for k, p in enumerate(parts)}
+    kept = set(node_map.values())
+    gone = set(leaves) - kept
+    inner = {k for k, p in enumerate(parts) if p.children}
+
+    def prune(part: Part) -> None:
+        for child in part.children:
+            prune(child)
+        k = index[id(part)]
+        left = [c for c in part.children if index[id(c)] not in gone
+                and (c.children or index[id(c)] in kept or index[id(c)] not in inner)]
+        if left or k not in kept:
+            part.children = left
+
+    prune(out.root)
+    new_index = {id(p): k for k, p in enumerate(out.parts())}
+    dropped = [k for k in sorted(gone) if id(parts[k]) not in new_index]
+    return out, {s: new_index[id(parts[e])] for s, e in node_map.items()}, dropped
+
+
+def _sample_array(leaves: list[int], samples: dict[int, np.ndarray]) -> np.ndarray:
+    """(L, K, 3) box-local samples of ``leaves`` (``_FACE_GRID`` where ``samples`` has none), each
+    padded to K by repeating its first."""
+    rows = [samples.get(j, _FACE_GRID) for j in leaves]
+    k = max(len(r) for r in rows)
+    return np.stack([np.concatenate([r, np.repeat(r[:1], k - len(r), 0)]) for r in rows])
+
+
+def _sample_gaps(boxes: np.ndarray, rot: np.ndarray, i: np.ndarray, j: np.ndarray,
+                 local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The nearest two samples of each pair of leaves (slots ``i``, ``j``) at ``boxes`` (L, 10):
+    distance (P,) and the two box-local coordinates (P, 3), (P, 3). local (L, K, 3)."""
+    world = np.einsum("lij,lkj->lki", rot, local * boxes[:, None, 3:6]) + boxes[:, None, :3]  # (L, K, 3)
+    square = (world ** 2).sum(axis=2)  # (L, K)
+    d2 = square[i][:, :, None] + square[j][:, None, :] - 2 * np.einsum("pki,pmi->pkm", world[i], world[j])
+    best = d2.reshape(len(i), -1).argmin(axis=1)
+    a, b = np.divmod(best, local.shape[1])
+    gap = np.linalg.norm(world[i, a] - world[j, b], axis=1)
+    return gap, local[i, a], local[j, b]
 
 
 def _witnesses(pairs: list[tuple[int, int]], node_map: dict[int, int], anchors: dict) -> tuple[np.ndarray, np.ndarray]:
