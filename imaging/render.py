@@ -283,7 +283,8 @@ def render_points(points: np.ndarray, colors: Color | np.ndarray | None = None, 
     uv, depth = camera.project(points, big)
     rgb = _point_colors(colors, len(points), depth)
     ok = np.isfinite(uv).all(1)
-    uv, depth, rgb = uv[ok], depth[ok], rgb[ok]
+    nearest_first = np.argsort(depth[ok], kind="stable")
+    uv, rgb = uv[ok][nearest_first], rgb[ok][nearest_first]
     reach = int(np.ceil(r))
     dy, dx = np.mgrid[-reach:reach + 1, -reach:reach + 1]
     disk = (dx ** 2 + dy ** 2) <= max(r, 0.5) ** 2
@@ -292,14 +293,12 @@ def render_points(points: np.ndarray, colors: Color | np.ndarray | None = None, 
     row = np.floor(uv[:, 1])[:, None].astype(np.int64) + dy
     inside = (col >= 0) & (col < big) & (row >= 0) & (row < big)
     pixel = (row * big + col)[inside]
-    z = np.broadcast_to(depth[:, None], col.shape)[inside]
-    owner = np.broadcast_to(np.arange(len(depth))[:, None], col.shape)[inside]
-    order = np.lexsort((z, pixel))  # by pixel, nearest first
-    pixel, owner = pixel[order], owner[order]
-    first = np.ones(len(pixel), dtype=bool)
-    first[1:] = pixel[1:] != pixel[:-1]
+    owner = np.broadcast_to(np.arange(len(uv))[:, None], col.shape)[inside]
+    nearest = np.full(big * big, len(uv))  # per pixel, the nearest point splatted on it (len(uv): none)
+    np.minimum.at(nearest, pixel, owner)
+    drawn = nearest < len(uv)
     image = background_image(background, big).reshape(-1, 3).copy()
-    image[pixel[first]] = rgb[owner[first]]
+    image[drawn] = rgb[nearest[drawn]]
     image = np.clip(np.round(image), 0, 255).astype(np.uint8).reshape(big, big, 3)
     if supersample > 1:
         image = cv2.resize(image, (size, size), interpolation=cv2.INTER_AREA)

@@ -125,7 +125,7 @@ def _write(args, result, info: dict) -> int:
     source = Path(args.cloud)
     segmented = result.source
     info = {"input": str(source), "seed": args.seed, **info,
-            "yaw_scores": segmented.yaw_scores.tolist(),
+            "yaw_scores": [None if v != v else v for v in segmented.yaw_scores.tolist()],  # None: not scored
             "recognition": segmented.recognition, "forced": args.force,
             "mesh_points": segmented.cloud.format.mesh_points, "device": str(args.device)}
     with staged_dir(args.out, args.overwrite) as folder:

@@ -285,3 +285,38 @@ def test_class_offsets_fit_raise_miou_and_steer_the_semantic_output(tmp_path, ti
     np.testing.assert_array_equal(loaded.instance, plain.instance)  # the instances ignore the offsets
     with pytest.raises(ValueError, match="class_offsets"):
         PartSegmenter(tiny_segmenter.model, class_offsets=np.zeros(3))
+
+
+def test_interpolate_keeps_known_values_and_mixes_between_them():
+    from segmentation.segmenter import interpolate
+
+    known = np.array([[0.0, 0, 0], [1, 0, 0], [5, 0, 0], [9, 0, 0]])
+    values = np.eye(4, dtype=np.float32)
+    points = np.array([[1.0, 0, 0], [0.5, 0, 0], [0.1, 0, 0]])
+    out = interpolate(known, values, points)
+    assert out.dtype == np.float32 and out.shape == (3, 4)
+    np.testing.assert_allclose(out[0], values[1], atol=1e-6)  # a known point keeps its own value
+    np.testing.assert_allclose(out.sum(1), 1, atol=1e-6)  # probabilities stay probabilities
+    assert out[1, 0] == pytest.approx(out[1, 1]) and out[1, 0] > out[1, 2]  # halfway: an even mix of the two
+    assert out[2, 0] > 0.9  # next to the first: mostly its value
+
+
+def test_yaw_search_scores_only_the_mirror_symmetric_pair(tiny_segmenter):
+    """A chair is mirror-symmetric left to right, not front to back: of the footprint's four turns the
+    network scores only the two that put its symmetry plane across x (NaN for the others), and the
+    winner is the better scored of them; a cloud symmetric both ways gets all four scored."""
+    from segmentation.orientation import yaw_matrix
+
+    points = make_cloud(chair(), np.random.default_rng(4), CloudConfig(n_points=700)).points.astype(np.float64)
+    turned = points @ yaw_matrix(0.7).T
+    yaw, scores = tiny_segmenter.find_yaw(turned, seed=0)
+    scored = np.flatnonzero(~np.isnan(scores))
+    assert len(scored) == 2 and scored[1] - scored[0] == 2
+    assert scores[scored].max() == pytest.approx(np.nanmax(scores))
+    facing = turned @ yaw_matrix(yaw).T  # the chair in the network's frame: left and right along x
+    from segmentation.segmenter import mirror_error
+
+    assert mirror_error(facing) < mirror_error(facing @ yaw_matrix(np.pi / 2).T)
+    rng = np.random.default_rng(5)
+    box = rng.uniform(-1, 1, (700, 3)) * [1, 0.5, 1]
+    assert not np.isnan(tiny_segmenter.find_yaw(box, seed=0)[1]).any()
