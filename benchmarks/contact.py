@@ -4,15 +4,17 @@ E_t with and without it on the synthetic transfer benchmark.
 1. Floating parts (``edit_clouds.floating_parts``: no point within 2.5x the input's spacing, the
    median nearest-neighbour distance, of a point of another part) over every edit of
    ``EditPipeline.generate(cloud, n=8)`` on real-like clouds (``edit_clouds``: scan-like clouds of
-   synthetic test sources, the real PartNet chair), the same deltas applied with and without the
-   step; the unedited segmented source for reference. Per data source.
+   synthetic test sources, the real PartNet chair; ``real_inputs.mesh_furniture``: chairs, stools
+   and sofas built as meshes and sampled, unlike the training data), the same deltas applied with
+   and without the step; the unedited segmented source for reference; with the step also over the
+   parts that do not float in the source, and the added parts the step dropped. Per data source.
 2. Box moves of the step (unit-sphere units): per edit the largest and the mean centre shift of a
    leaf and the largest size change; contacts enforced and left open.
 3. E_t (``structedit evaluate --task transfer``'s protocol, its code): StructEdit's transfer of
    A -> B onto C, the edited shape with and without ``hold_contacts``, geo and structural distance
    to D over r_N (here from ``--radius-sources`` sources per kind), per column; Identity for scale.
 
-``python benchmarks/contact.py [--clouds 6] [--points 10000] [--tuples 60] [--radius-sources 20]``
+``python benchmarks/contact.py [--clouds 6] [--points 10000] [--meshes 9] [--tuples 60] [--radius-sources 20]``
 """
 from __future__ import annotations
 
@@ -25,19 +27,22 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from edit_clouds import floating_parts, real_chair, scan_like_clouds  # noqa: E402
+from edit_clouds import floating_labels, floating_parts, real_chair, scan_like_clouds  # noqa: E402
+from real_inputs import mesh_furniture  # noqa: E402
 from results import append_result  # noqa: E402
 
 
 def floating_table(clouds, n_edits: int, seed: int) -> tuple[str, list]:
-    """Markdown rows of floating parts per data source, and every contact report."""
+    """Markdown rows of floating parts per data source, and every contact report. Clouds are
+    edited with ``force`` (a cloud the recogniser refuses is edited all the same, so the set of
+    clouds does not depend on it)."""
     import warnings
 
     from pipeline import EditPipeline
     from pipeline.backproject import point_spacing
 
-    on = EditPipeline.from_pretrained()
-    off = EditPipeline(on.segmenter, on.editor, contact=False)
+    on = EditPipeline.from_pretrained(force=True)
+    off = EditPipeline(on.segmenter, on.editor, contact=False, force=True)
     counts: dict[str, np.ndarray] = {}
     reports = []
     for name, points in clouds:
@@ -49,19 +54,28 @@ def floating_table(clouds, n_edits: int, seed: int) -> tuple[str, list]:
             deltas = on.propose_deltas(source.shape, n_edits, seed)
             with_step = on.apply(source, deltas, seed)
             without = off.apply(source, deltas, seed)
-        c = counts.setdefault(group, np.zeros(6, dtype=np.int64))
+        c = counts.setdefault(group, np.zeros(9, dtype=np.int64))
         c[0:2] += floating_parts(points, source.point_part, spacing)
-        for a, b in zip(without.clouds, with_step.clouds):
+        floating_in_source = floating_labels(points, source.point_part, spacing)
+        for a, b, report in zip(without.clouds, with_step.clouds, with_step.contacts):
             c[2:4] += floating_parts(a.points, a.properties["part"], spacing)
             c[4:6] += floating_parts(b.points, b.properties["part"], spacing)
+            # the same, less the parts that stand for a part floating in the source
+            came_from = {edited: kept for kept, edited in report.node_map.items()}
+            labels = np.unique(b.properties["part"])
+            sound = [k for k in labels if came_from.get(int(k)) not in floating_in_source]
+            floating = floating_labels(b.points, b.properties["part"], spacing)
+            c[6:8] += (len(set(sound) & floating), len(sound))
+            c[8] += len(report.dropped)
         reports += with_step.contacts
         print(f"{name}: floating source {c[0]}/{c[1]}, edits without {c[2]}/{c[3]}, with {c[4]}/{c[5]}", flush=True)
-    rows = ["| data | clouds | source | edits, no contact step | edits, contact step |", "|---|---|---|---|---|"]
+    rows = ["| data | clouds | source | edits, no contact step | edits, contact step | edits, contact step, "
+            "parts not floating in the source | added parts dropped |", "|---|---|---|---|---|---|---|"]
     total = sum(counts.values())
     for group, c in [*counts.items(), ("all", total)]:
         n = sum(1 for name, _ in clouds if group == "all" or name.startswith(group + "/"))
         rows.append(f"| {group} | {n} | " + " | ".join(f"{100 * c[k] / max(c[k + 1], 1):.1f}% ({c[k]}/{c[k + 1]})"
-                                                      for k in (0, 2, 4)) + " |")
+                                                      for k in (0, 2, 4, 6)) + f" | {c[8]} |")
     return "\n".join(rows), reports
 
 
@@ -125,6 +139,7 @@ def main(argv=None) -> None:
     p.add_argument("--shared", default="/work/shared", help="the shared folder holding data/real (default /work/shared)")
     p.add_argument("--clouds", type=int, default=6, help="scan-like clouds per kind (default 6)")
     p.add_argument("--points", type=int, default=10_000, help="points per scan-like cloud (default 10000)")
+    p.add_argument("--meshes", type=int, default=9, help="mesh chairs (a third as many stools and sofas; default 9)")
     p.add_argument("--edits", type=int, default=8, help="edits per cloud (default 8)")
     p.add_argument("--tuples", type=int, default=60, help="transfer tuples per column (default 60)")
     p.add_argument("--radius-sources", type=int, default=20, help="sources per kind for r_N (default 20)")
@@ -135,12 +150,15 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     start = time.perf_counter()
     clouds = scan_like_clouds(args.data, args.clouds, args.points, args.seed) + real_chair(args.shared)
+    for kind, meshes in mesh_furniture(args.meshes, args.seed).items():  # built meshes, sampled: unlike training
+        clouds += [(f"{kind.replace(' ', '_')}/{i}", m.astype(np.float64)) for i, m in enumerate(meshes)]
     floating, reports = floating_table(clouds, args.edits, args.seed)
     moves = moves_table(reports)
     transfer = transfer_table(args.data, args.tuples, args.radius_sources, args.seed)
     table = (f"Floating parts (no point within 2.5x the input's spacing of another part), {args.edits} edits per cloud, "
-             f"scan-like clouds of {args.points} points (synthetic test sources) and the real PartNet chair "
-             f"(18,000 points):\n\n{floating}\n\nWhat the contact step moves ({len(reports)} edits):\n\n{moves}\n\n"
+             f"scan-like clouds of {args.points} points (synthetic test sources), the real PartNet chair "
+             f"(18,000 points) and mesh furniture built with trimesh, sampled with 10,000 points "
+             f"(``real_inputs.mesh_furniture``); every cloud edited with ``force``:\n\n{floating}\n\nWhat the contact step moves ({len(reports)} edits):\n\n{moves}\n\n"
              f"E_t (synthetic transfer benchmark, distances to D over r_N):\n\n{transfer}\n\n"
              f"({time.perf_counter() - start:.0f} s)")
     append_result("Contact step: floating parts, box moves, E_t", None, table)

@@ -42,15 +42,19 @@ def real_chair(shared: str) -> list[tuple[str, np.ndarray]]:
     return [("real/partnet_chair", read_cloud(path).points.astype(np.float64))] if path.exists() else []
 
 
-def floating_parts(points: np.ndarray, part: np.ndarray, spacing: float) -> tuple[int, int]:
-    """(floating, parts): parts of a labelled cloud with no point within ``FLOAT_FACTOR x spacing``
-    of a point of another part, and the number of parts (a cloud of one part has none floating)."""
+def floating_labels(points: np.ndarray, part: np.ndarray, spacing: float) -> set[int]:
+    """The parts (``part`` values) of a labelled cloud with no point within ``FLOAT_FACTOR x
+    spacing`` of a point of another part (none when the cloud has one part)."""
     from scipy.spatial import cKDTree
 
     labels = np.unique(part)
     if len(labels) < 2:
-        return 0, len(labels)
+        return set()
     pairs = cKDTree(points).query_pairs(FLOAT_FACTOR * spacing, output_type="ndarray")
     across = part[pairs[:, 0]] != part[pairs[:, 1]]
-    touching = np.unique(part[pairs[across].ravel()])
-    return len(labels) - len(touching), len(labels)
+    return set(labels.tolist()) - set(np.unique(part[pairs[across].ravel()]).tolist())
+
+
+def floating_parts(points: np.ndarray, part: np.ndarray, spacing: float) -> tuple[int, int]:
+    """(floating, parts): the number of ``floating_labels`` and of parts of a labelled cloud."""
+    return len(floating_labels(points, part, spacing)), len(np.unique(part))

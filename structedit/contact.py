@@ -49,8 +49,10 @@ from .shape import Part, Shape
 
 TOLERANCE = 0.04  # boxes closer than this touch (unit-sphere units: ~2.5 point spacings of a 10k-point chair)
 PROJECTIONS = 16  # alternating-projection steps of a gap measurement
-ROUNDS = 8  # Gauss-Newton rounds of the hinge problem
+ROUNDS = 8  # Gauss-Newton rounds of the hinge problem, at most
+SETTLED = 1e-3  # ... it is solved when no box parameter changes by more than this in a round
 CONTACT_WEIGHT = 1e3  # weight of a contact row against a unit change of one box parameter
+LATERAL_WEIGHT = 0.1  # ... relative weight of the rows that keep two held points from sliding apart sideways
 TIE_WEIGHT = 1e2  # weight of a symmetry row
 ADDED_COST = 0.25  # cost of changing an added leaf, relative to a kept leaf the edit left as it was
 EDITED_COST = 25.0  # cost of changing a kept leaf that the edit moved or resized (it carries the edit)
@@ -154,10 +156,10 @@ def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int], tol
         if ea is not None and eb is not None and edit_parts[ea].is_leaf and edit_parts[eb].is_leaf:
             wanted.add((min(ea, eb), max(ea, eb)))
 
-    touched: dict[int, set[str]] = {}  # source leaf -> label paths of the leaves it touches
+    touched: dict[int, set[int]] = {}  # source leaf -> the source leaves it touches
     for a, b in src_pairs:
-        touched.setdefault(a, set()).add(src_paths[b])
-        touched.setdefault(b, set()).add(src_paths[a])
+        touched.setdefault(a, set()).add(b)
+        touched.setdefault(b, set()).add(a)
     kept = set(node_map.values())
     added = [j for j in edit_leaves if j not in kept or not src_parts[_inverse(node_map, j)].is_leaf]
     if len(edit_leaves) < 2:
@@ -175,28 +177,35 @@ def attachment_pairs(source: Shape, edited: Shape, node_map: dict[int, int], tol
         if models:
             size = edit_parts[k].size
             model = min(models, key=lambda i: np.abs(np.sort(src_parts[i].size) - np.sort(size)).sum())
-            for label in touched.get(model, ()):
-                same = [j for j in others if edit_paths[j] == label]
-                if same:
+            for x in touched.get(model, ()):
+                if node_map.get(x) in others:  # what its model touched, where it is still there
+                    targets.append(node_map[x])
+                    continue
+                same = [j for j in others if edit_paths[j] == src_paths[x]]
+                if same:  # else the nearest leaf of its label
                     targets.append(min(same, key=near))
         if not targets:  # no model, or nothing its model touched is left
             inside = [j for j in strangers if j in descendants.get(parent.get(k, 0), set())]
             targets = [min(inside, key=near)] if inside else []
         wanted.update((min(k, j), max(k, j)) for j in targets)
     connected = {node_map[a] for a in touched if a in node_map} | set(added)
-    wanted |= _bridges(edit_leaves, edit_paths, gap, wanted, set(added), connected)
+    i, j = np.triu_indices(len(edit_leaves), 1)
+    support = np.zeros_like(gap, dtype=bool)
+    support[i, j] = support[j, i] = _supports(source, node_map, edit_leaves, i, j, tolerance)
+    wanted |= _bridges(edit_leaves, edit_paths, gap, wanted, set(added), connected, support)
     return sorted(wanted)
 
 
 def _bridges(leaves: list[int], paths: list[str], gap: np.ndarray, pairs: set[tuple[int, int]], added: set[int],
-             connected: set[int]) -> set[tuple[int, int]]:
+             connected: set[int], support: np.ndarray) -> set[tuple[int, int]]:
     """The pairs that join the groups ``pairs`` leave apart to the rest: the group with the most
     kept leaves is the body; every other group that holds an added leaf, or a kept leaf that
     touched something in the source (``connected``), gets its nearest pair (box gaps ``gap`` (L,
     L) over ``leaves``; a leaf outside the group, of another label) when it is within
-    ``ADDED_REACH`` (a group with an added leaf) or ``REACH``; nearest first, until none is left.
-    A new arm whose bars only touch each other reaches the seat; a stretcher whose legs were
-    deleted holds on to the next leg."""
+    ``ADDED_REACH`` (a group with an added leaf, or a support pair: ``support`` (L, L),
+    ``_supports``) or ``REACH``; nearest first, until none is left. A new arm whose bars only
+    touch each other reaches the seat; a stretcher whose legs were deleted holds on to the next
+    leg; legs whose stretchers were deleted reach up to the seat."""
     slot = {j: s for s, j in enumerate(leaves)}
     group = list(range(len(leaves)))
 
@@ -221,10 +230,10 @@ def _bridges(leaves: list[int], paths: list[str], gap: np.ndarray, pairs: set[tu
             inside = root == r
             if not wants[inside].any():  # kept parts that floated in the source too
                 continue
-            reach = ADDED_REACH if is_added[inside].any() else REACH
-            between = np.where(inside[:, None] & ~inside[None, :] & strangers, gap, np.inf)
+            reach = np.where(is_added[inside].any() | support, ADDED_REACH, REACH)
+            between = np.where(inside[:, None] & ~inside[None, :] & strangers & (gap < reach), gap, np.inf)
             a, b = np.unravel_index(between.argmin(), between.shape)
-            if between[a, b] < reach and (best is None or between[a, b] < best[0]):
+            if between[a, b] < np.inf and (best is None or between[a, b] < best[0]):
                 best = (between[a, b], a, b)
         if best is None:
             break
@@ -384,7 +393,8 @@ def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, wi
     gap = _pair_points(boxes, rot, i, j, witness)[0]
     report.open_before = int((gap - target > tolerance / 2).sum())
     report.max_gap_before = float((gap - target).max())
-    limit = np.where((cost[i] == ADDED_COST) | (cost[j] == ADDED_COST), ADDED_REACH, REACH)
+    limit = np.where((cost[i] == ADDED_COST) | (cost[j] == ADDED_COST) | _supports(source, node_map, leaves, i, j, tolerance),
+                     ADDED_REACH, REACH)
     reach = gap - target <= limit  # farther apart: parted on purpose, or beyond small moves
     report.out_of_reach = int((~reach).sum())
     i, j, witness, target, anchored = i[reach], j[reach], witness[reach], target[reach], anchored[reach]
@@ -412,7 +422,7 @@ def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, wi
                       anchored[h], twins, floor)
         boxes[:, :3] += step[:, :3]
         boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
-        if not fresh.any() and np.abs(step).max() < 1e-4:  # settled
+        if not fresh.any() and np.abs(step).max() < SETTLED:
             break
     gap = _pair_points(boxes, rot, i, j, witness)[0]
     report.open_after = int((gap - target > tolerance / 2).sum()) + report.out_of_reach
@@ -525,6 +535,14 @@ def _pair_points(boxes: np.ndarray, rot: np.ndarray, i: np.ndarray, j: np.ndarra
     return gap, pa, pb
 
 
+def _frames(direction: np.ndarray) -> np.ndarray:
+    """(P, 3, 3) orthonormal frames whose first row is ``direction`` (P, 3), unit vectors."""
+    helper = np.where(np.abs(direction[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    first = np.cross(direction, helper)
+    first /= np.linalg.norm(first, axis=1, keepdims=True)
+    return np.stack([direction, first, np.cross(direction, first)], axis=1)
+
+
 def _box_local(boxes: np.ndarray, rot: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(M, 3) coordinates of points in their boxes' frames, in units of the sizes. boxes (M, 10),
     rot (M, 3, 3) their rotation matrices, points (M, 3)."""
@@ -535,25 +553,25 @@ def _solve(boxes, start, rot, cost, i, j, distance, direction, pa, pb, target, a
     """One Gauss-Newton step (L, 6): translation and size change of every leaf, minimising the
     squared total change (from ``start``, weighted by ``cost``) plus the held contacts' residuals
     (box pairs: ``distance' - target`` along their fixed direction, so they may slide; anchored
-    pairs: the whole offset of the two anchors, ``pb' - pa' = target x direction``), the
-    symmetry ties and the floor rows (``_floor_rows``). Points move with their boxes:
+    and sample pairs: ``distance' - target`` along the direction between their two points, and,
+    weighted ``LATERAL_WEIGHT``, the two points' offset across it, so they slide only reluctantly),
+    the symmetry ties and the floor rows (``_floor_rows``). Points move with their boxes:
     ``d p = t + R (u * d size)``, u the point's box-local coordinates."""
     n_leaves, width = len(boxes), 6 * len(boxes)
     eye = np.eye(3)
     counts = np.where(anchored, 3, 1)
     pair = np.repeat(np.arange(len(i)), counts)  # (R,) the contact of each row
     within = np.arange(len(pair)) - np.repeat(np.cumsum(counts) - counts, counts)  # row index within its contact
-    row_dir = np.where(anchored[pair][:, None], eye[within.clip(max=2)], direction[pair] if len(pair) else eye[:0])
+    row_dir = _frames(direction)[pair, within.clip(max=2)] if len(pair) else eye[:0]  # (R, 3)
+    row_weight = CONTACT_WEIGHT * np.where(within > 0, LATERAL_WEIGHT, 1.0)
     contact = np.zeros((len(pair), width))
     rows_index = np.arange(len(pair))
     for box, point, sign in ((i[pair], pa[pair], 1.0), (j[pair], pb[pair], -1.0)):
         u = np.einsum("rji,rj->ri", rot[box], point - boxes[box, :3]) / np.maximum(boxes[box, 3:6], MIN_SIZE)
         ds = np.einsum("rk,rkj->rj", row_dir, rot[box]) * u  # d point along the row = dir . R (u * d size)
-        for k in range(3):
-            np.add.at(contact, (rows_index, 6 * box + k), sign * row_dir[:, k])
-            np.add.at(contact, (rows_index, 6 * box + 3 + k), sign * ds[:, k])
-    rows = [CONTACT_WEIGHT * contact]
-    rhs = [CONTACT_WEIGHT * (distance - target)[pair] * (row_dir * direction[pair]).sum(axis=1)]
+        contact[rows_index[:, None], 6 * box[:, None] + np.arange(6)] = sign * np.concatenate([row_dir, ds], axis=1)
+    rows = [row_weight[:, None] * contact]
+    rhs = [row_weight * (distance - target)[pair] * (within == 0)]
     if twins:  # t_a = H t_b (their centres stay mirror images), ds_a = ds_b
         tie = np.zeros((6 * len(twins), width))
         for t, (a, b, n) in enumerate(twins):
@@ -598,20 +616,41 @@ def _floor_rows(source: Shape, edited: Shape, node_map: dict[int, int], leaves: 
     their lowest point: (leaf slot, (6,) gradient
     of that point's height with respect to the leaf's translation and size change)."""
     src_parts, edit_parts = source.parts(), edited.parts()
-
-    def bottom(box):
-        reach = np.abs(quat_to_matrix(box[None, 6:10])[0][1]) @ box[3:6] / 2  # half height along y
-        return box[1] - reach
-
-    floor = min(bottom(p.box) for p in source.leaves())
+    floor = min(_heights(p.box)[0] for p in source.leaves())
     origin = {j: i for i, j in node_map.items()}
     rows = []
     for s, j in enumerate(leaves):
         kept = j in origin and src_parts[origin[j]].is_leaf
-        if bottom(src_parts[origin[j]].box if kept else edit_parts[j].box) < floor + tolerance:
+        if _heights(src_parts[origin[j]].box if kept else edit_parts[j].box)[0] < floor + tolerance:
             r = quat_to_matrix(edit_parts[j].box[None, 6:10])[0]
             rows.append((s, np.concatenate([[0.0, 1.0, 0.0], -np.abs(r[1]) / 2])))
     return rows
+
+
+def _supports(source: Shape, node_map: dict[int, int], leaves: list[int], i: np.ndarray, j: np.ndarray,
+              tolerance: float) -> np.ndarray:
+    """(P,) whether each pair of leaf slots is a support in the source: a leaf that stood on the
+    floor and a leaf off the floor that rose above its top (by more than ``tolerance``): legs and
+    the seat they hold up, not a stretcher or a rail between them."""
+    src_parts = source.parts()
+    origin = {e: s for s, e in node_map.items()}
+    floor = min(_heights(p.box)[0] for p in source.leaves())
+    span = np.full((len(leaves), 2), np.nan)  # source (lowest, highest) of the kept leaves
+    for s, e in enumerate(leaves):
+        if e in origin and src_parts[origin[e]].is_leaf:
+            span[s] = _heights(src_parts[origin[e]].box)
+    on_floor = span[:, 0] < floor + tolerance
+
+    def rests(a, b):  # b rests on a, a stands on the floor
+        return on_floor[a] & ~on_floor[b] & (span[b, 1] > span[a, 1] + tolerance)
+
+    return rests(i, j) | rests(j, i)
+
+
+def _heights(box: np.ndarray) -> tuple[float, float]:
+    """The lowest and highest point of a box (10,) along y, the models' up."""
+    half = np.abs(quat_to_matrix(box[None, 6:10])[0][1]) @ box[3:6] / 2  # half height along y
+    return box[1] - half, box[1] + half
 
 
 def _inverse(node_map: dict[int, int], edited_index: int) -> int:
