@@ -294,9 +294,12 @@ def contact_anchors(shape: Shape, points: np.ndarray, point_part: np.ndarray,
     from scipy.spatial import cKDTree
 
     parts = shape.parts()
+    order = np.argsort(point_part, kind="stable")
+    starts = np.searchsorted(point_part[order], np.arange(len(parts) + 1))
+    own = lambda k: points[order[starts[k]:starts[k + 1]]]  # noqa: E731
     trees, anchors = {}, {}
     for i, j in pairs:
-        pi, pj = points[point_part == i], points[point_part == j]
+        pi, pj = own(i), own(j)
         if not len(pi) or not len(pj):
             continue
         if i not in trees:
@@ -404,7 +407,8 @@ def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, wi
     # slide), so every round solves a linear problem.
     held = anchored.copy()
     points = witness.copy()  # (P, 2, 3) box-local coordinates of the held points
-    normal = np.full((len(i), 3), np.nan)  # the fixed gap direction of held box pairs
+    _, pa, pb = _pair_points(boxes, rot, i, j, points)
+    normal = _unit(pb - pa)  # the fixed direction of each held pair (box pairs: set when they open)
     for _ in range(rounds if report.open_before else 0):
         gap, pa, pb = _pair_points(boxes, rot, i, j, points)
         fresh = ~held & (gap > target + 1e-4)
@@ -413,13 +417,9 @@ def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, wi
             points[fresh, 1] = _box_local(boxes[j[fresh]], rot[j[fresh]], pb[fresh])
             normal[fresh] = (pb[fresh] - pa[fresh]) / gap[fresh, None]
             held |= fresh
-        _, pa, pb = _pair_points(boxes, rot, i, j, points)
-        direction = np.where(anchored[:, None], (pb - pa) / np.maximum(np.linalg.norm(pb - pa, axis=1), 1e-12)[:, None],
-                             normal)
-        distance = ((pb - pa) * direction).sum(axis=1)  # along the direction (a box pair may overlap: < 0)
+            _, pa, pb = _pair_points(boxes, rot, i, j, points)
         h = held
-        step = _solve(boxes, start, rot, cost, i[h], j[h], distance[h], direction[h], pa[h], pb[h], target[h],
-                      anchored[h], twins, floor)
+        step = _solve(boxes, start, rot, cost, i[h], j[h], normal[h], pa[h], pb[h], target[h], anchored[h], twins, floor)
         boxes[:, :3] += step[:, :3]
         boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
         if not fresh.any() and np.abs(step).max() < SETTLED:
@@ -535,6 +535,12 @@ def _pair_points(boxes: np.ndarray, rot: np.ndarray, i: np.ndarray, j: np.ndarra
     return gap, pa, pb
 
 
+def _unit(v: np.ndarray) -> np.ndarray:
+    """(P, 3) the rows of ``v`` (P, 3) scaled to length 1 (zero rows: along x)."""
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(length > 1e-12, v / np.maximum(length, 1e-12), np.array([[1.0, 0, 0]]))
+
+
 def _frames(direction: np.ndarray) -> np.ndarray:
     """(P, 3, 3) orthonormal frames whose first row is ``direction`` (P, 3), unit vectors."""
     helper = np.where(np.abs(direction[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
@@ -549,12 +555,12 @@ def _box_local(boxes: np.ndarray, rot: np.ndarray, points: np.ndarray) -> np.nda
     return np.einsum("mji,mj->mi", rot, points - boxes[:, :3]) / np.maximum(boxes[:, 3:6], MIN_SIZE)
 
 
-def _solve(boxes, start, rot, cost, i, j, distance, direction, pa, pb, target, anchored, twins, floor) -> np.ndarray:
+def _solve(boxes, start, rot, cost, i, j, direction, pa, pb, target, anchored, twins, floor) -> np.ndarray:
     """One Gauss-Newton step (L, 6): translation and size change of every leaf, minimising the
     squared total change (from ``start``, weighted by ``cost``) plus the held contacts' residuals
-    (box pairs: ``distance' - target`` along their fixed direction, so they may slide; anchored
-    and sample pairs: ``distance' - target`` along the direction between their two points, and,
-    weighted ``LATERAL_WEIGHT``, the two points' offset across it, so they slide only reluctantly),
+    (the offset ``pb' - pa' - target x direction`` of the two held points, ``direction`` fixed:
+    along it for every pair; box pairs may slide across it, anchored and sample pairs only
+    reluctantly: those rows weigh ``LATERAL_WEIGHT``),
     the symmetry ties and the floor rows (``_floor_rows``). Points move with their boxes:
     ``d p = t + R (u * d size)``, u the point's box-local coordinates."""
     n_leaves, width = len(boxes), 6 * len(boxes)
@@ -571,7 +577,7 @@ def _solve(boxes, start, rot, cost, i, j, distance, direction, pa, pb, target, a
         ds = np.einsum("rk,rkj->rj", row_dir, rot[box]) * u  # d point along the row = dir . R (u * d size)
         contact[rows_index[:, None], 6 * box[:, None] + np.arange(6)] = sign * np.concatenate([row_dir, ds], axis=1)
     rows = [row_weight[:, None] * contact]
-    rhs = [row_weight * (distance - target)[pair] * (within == 0)]
+    rhs = [row_weight * (((pb - pa)[pair] * row_dir).sum(axis=1) - target[pair] * (within == 0))]
     if twins:  # t_a = H t_b (their centres stay mirror images), ds_a = ds_b
         tie = np.zeros((6 * len(twins), width))
         for t, (a, b, n) in enumerate(twins):
@@ -579,9 +585,10 @@ def _solve(boxes, start, rot, cost, i, j, distance, direction, pa, pb, target, a
             tie[6 * t:6 * t + 3, 6 * b:6 * b + 3] = -(eye - 2 * np.outer(n, n))
             tie[6 * t + 3:6 * t + 6, 6 * a + 3:6 * a + 6] = eye
             tie[6 * t + 3:6 * t + 6, 6 * b + 3:6 * b + 6] = -eye
-        rows.append(TIE_WEIGHT * tie)
-        rhs.append(np.zeros(len(tie)))
     done = np.concatenate([boxes[:, :3] - start[:, :3], boxes[:, 3:6] - start[:, 3:6]], axis=1)  # (L, 6)
+    if twins:  # on the total change, as the floor rows: a step must not undo what an earlier one tied
+        rows.append(TIE_WEIGHT * tie)
+        rhs.append(-TIE_WEIGHT * (tie @ done.ravel()))
     if floor:
         ground = np.zeros((len(floor), width))
         for r, (slot_, coefficients) in enumerate(floor):
@@ -616,15 +623,12 @@ def _floor_rows(source: Shape, edited: Shape, node_map: dict[int, int], leaves: 
     their lowest point: (leaf slot, (6,) gradient
     of that point's height with respect to the leaf's translation and size change)."""
     src_parts, edit_parts = source.parts(), edited.parts()
-    floor = min(_heights(p.box)[0] for p in source.leaves())
     origin = {j: i for i, j in node_map.items()}
-    rows = []
-    for s, j in enumerate(leaves):
-        kept = j in origin and src_parts[origin[j]].is_leaf
-        if _heights(src_parts[origin[j]].box if kept else edit_parts[j].box)[0] < floor + tolerance:
-            r = quat_to_matrix(edit_parts[j].box[None, 6:10])[0]
-            rows.append((s, np.concatenate([[0.0, 1.0, 0.0], -np.abs(r[1]) / 2])))
-    return rows
+    kept = [j in origin and src_parts[origin[j]].is_leaf for j in leaves]
+    boxes = np.stack([src_parts[origin[j]].box if k else edit_parts[j].box for j, k in zip(leaves, kept)])
+    up = np.abs(quat_to_matrix(np.stack([edit_parts[j].box for j in leaves])[:, 6:10])[:, 1])  # (L, 3)
+    on_floor = _heights(boxes)[:, 0] < _heights(source.leaf_boxes())[:, 0].min() + tolerance
+    return [(s, np.concatenate([[0.0, 1.0, 0.0], -up[s] / 2])) for s in np.flatnonzero(on_floor)]
 
 
 def _supports(source: Shape, node_map: dict[int, int], leaves: list[int], i: np.ndarray, j: np.ndarray,
@@ -634,12 +638,11 @@ def _supports(source: Shape, node_map: dict[int, int], leaves: list[int], i: np.
     the seat they hold up, not a stretcher or a rail between them."""
     src_parts = source.parts()
     origin = {e: s for s, e in node_map.items()}
-    floor = min(_heights(p.box)[0] for p in source.leaves())
     span = np.full((len(leaves), 2), np.nan)  # source (lowest, highest) of the kept leaves
-    for s, e in enumerate(leaves):
-        if e in origin and src_parts[origin[e]].is_leaf:
-            span[s] = _heights(src_parts[origin[e]].box)
-    on_floor = span[:, 0] < floor + tolerance
+    kept = [s for s, e in enumerate(leaves) if e in origin and src_parts[origin[e]].is_leaf]
+    if kept:
+        span[kept] = _heights(np.stack([src_parts[origin[leaves[s]]].box for s in kept]))
+    on_floor = span[:, 0] < _heights(source.leaf_boxes())[:, 0].min() + tolerance
 
     def rests(a, b):  # b rests on a, a stands on the floor
         return on_floor[a] & ~on_floor[b] & (span[b, 1] > span[a, 1] + tolerance)
@@ -647,10 +650,10 @@ def _supports(source: Shape, node_map: dict[int, int], leaves: list[int], i: np.
     return rests(i, j) | rests(j, i)
 
 
-def _heights(box: np.ndarray) -> tuple[float, float]:
-    """The lowest and highest point of a box (10,) along y, the models' up."""
-    half = np.abs(quat_to_matrix(box[None, 6:10])[0][1]) @ box[3:6] / 2  # half height along y
-    return box[1] - half, box[1] + half
+def _heights(boxes: np.ndarray) -> np.ndarray:
+    """(M, 2) the lowest and highest point of boxes (M, 10) along y, the models' up."""
+    half = np.einsum("mi,mi->m", np.abs(quat_to_matrix(boxes[:, 6:10])[:, 1]), boxes[:, 3:6]) / 2
+    return np.stack([boxes[:, 1] - half, boxes[:, 1] + half], axis=1)
 
 
 def _inverse(node_map: dict[int, int], edited_index: int) -> int:
