@@ -45,9 +45,10 @@ from .frame import Frame
 
 CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
 MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliably
-SEGMENT_PASSES = 3  # network passes of the bundled segmenter here (its default 4 is for accuracy): on 150
-# validation clouds mIoU 0.9610 against 0.9615; warm ``generate`` of 10k points on one thread 0.38 s (0.45 s and
-# 0.61 s for 3 and 4 passes when last compared, 2026-12-15)
+SEGMENT_PASSES = 1  # network passes of the segmenter here: the parts (instances, labels, boxes) come from the
+# first pass alone and the others only refine the per-point semantic labels, which no edit uses, so on the
+# README's 10k-point chair 1 and 3 passes give the same edits to the point, in 0.38 against 0.74 CPU s
+# of segmentation (``structedit segment``, which writes those labels, keeps the segmenter's default)
 DEFAULT_EDITOR = "real_chair_structedit_vae"  # better than the synthetic-world editor on real chairs (RESULTS.md)
 # Larger clouds are segmented from a seeded subsample of this many points (the network sees 2048
 # points anyway; the segmenter's post-processing of all points grows faster than linearly:

@@ -320,3 +320,15 @@ def test_yaw_search_scores_only_the_mirror_symmetric_pair(tiny_segmenter):
     rng = np.random.default_rng(5)
     box = rng.uniform(-1, 1, (700, 3)) * [1, 0.5, 1]
     assert not np.isnan(tiny_segmenter.find_yaw(box, seed=0)[1]).any()
+
+
+def test_the_parts_come_from_the_first_pass_alone(tiny_segmenter):
+    """More passes refine the per-point semantic labels only: the parts, their boxes and every
+    point's part are those of one pass (why ``EditPipeline`` runs ``SEGMENT_PASSES`` = 1)."""
+    points = make_cloud(chair(), np.random.default_rng(6), CloudConfig(n_points=700)).points.astype(np.float64)
+    one, three = (PartSegmenter(tiny_segmenter.model, passes=p).segment(points, seed=3) for p in (1, 3))
+    np.testing.assert_array_equal(one.point_part, three.point_part)
+    np.testing.assert_array_equal(one.instance, three.instance)
+    np.testing.assert_allclose(np.stack([p.box for p in one.shape.parts()]),
+                               np.stack([p.box for p in three.shape.parts()]))
+    assert not np.array_equal(one.semantic_prob, three.semantic_prob)
