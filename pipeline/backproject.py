@@ -303,9 +303,10 @@ def _resampled(part: PointCloud, count: int, rng: np.random.Generator) -> PointC
 
     extra, k = count - len(part), min(NEIGHBOURS, len(part) - 1)
     tree = cKDTree(part.points)
-    near = tree.query(part.points, k + 1)[1]  # (n, k + 1), the first is the point itself
     first = rng.integers(len(part), size=(extra, CANDIDATES))
-    second = near[first, rng.integers(1, k + 1, size=(extra, CANDIDATES))]
+    starts, where = np.unique(first, return_inverse=True)
+    near = tree.query(part.points[starts], k + 1)[1]  # (S, k + 1) of the start points; the first is the point itself
+    second = near[where.reshape(first.shape), rng.integers(1, k + 1, size=(extra, CANDIDATES))]
     t = rng.random((extra, CANDIDATES, 1))
     candidates = (1 - t) * part.points[first] + t * part.points[second]  # (extra, C, 3)
     best = tree.query(candidates.reshape(-1, 3))[0].reshape(extra, CANDIDATES).argmax(axis=1)

@@ -11,9 +11,9 @@
    batch), and the candidate with the largest mean top semantic probability wins (the segmenter's
    own confidence; on 60 validation clouds, train-split shapes at any yaw, it found the front of 19
    of 20 chairs and 20 of 20 sofas; stools look alike from all four sides). The symmetry first:
-   on the real PartNet chair the network alone took a side for the front with 3 of 5 subsample seeds (its side and front views
-   score within 0.01). The footprint turns with the cloud, so any turn of a cloud gets the same
-   candidates and the same labels. The shape is turned back into the input's frame;
+   on the real PartNet chair the network alone took a side for the front with 3 of 5 subsample
+   seeds (its side and front views score within 0.01). The footprint turns with the cloud, so any
+   turn of a cloud gets the same candidates and the same labels. The shape is turned back into the input's frame;
    ``SegmentationResult.yaw`` says by how much;
 1. normalise: bounding-box centre to the origin, farthest point at radius 1 (the synthetic shapes
    are unit-sphere normalised with y up, as PartNet; the input must be upright, y up: callers
@@ -22,16 +22,13 @@
    ``passes`` times; a smaller cloud is used whole (padded with repeats only up to the first
    layer's centre count, ``_subsample``);
 3. run the network on each subsample: per-point semantics, K + 1 masks, per-mask confidence; every
-   pass is queried at the first subsample's points (all the points of a cloud no larger than it)
-   and averaged there; the other points of a larger cloud take the inverse-distance mean of their
-   ``INTERPOLATE_K`` nearest queried points (``interpolate``). Querying every pass at every input
-   point was 2.4x the query work at 10,000 points for mIoU 0.964 against 0.957 on 90 held-out
-   10,000-point clouds, with the same instances, mAP and tree distances (the instances come from
-   the first subsample alone; RESULTS.md, "Segmentation: held-out synthetic test clouds" at 10,000
-   points, this tree and the one before; with the 2,048-point
-   network copying the nearest subsampled point's had given mIoU 0.916 against 0.921). The passes
-   are averaged (test-time augmentation; with nearest copies mIoU 0.910 for 4 passes, 0.913 for 8
-   with the 15,000-step weights; 8 would take warm ``EditPipeline.generate`` to its 0.5 s budget on one
+   input point gets semantic probabilities of its own from each pass (the last feature propagation
+   queried at all the input points; copying those of the nearest subsampled point instead gave
+   mIoU 0.916 against 0.921 on 150 train-split clouds with the 27,090-step weights; querying every
+   pass at the first subsample alone and interpolating the rest, mIoU 0.958 against 0.966 on 90
+   held-out 10,000-point clouds, same instances, no faster at one pass), averaged over
+   the passes (test-time augmentation; with nearest copies mIoU 0.910 for 4 passes, 0.913 for 8 with the
+   15,000-step weights; 8 would take warm ``EditPipeline.generate`` to its 0.5 s budget on one
    thread; with the first, narrower network 0.862 / 0.883 / 0.895 / 0.901 for 1 / 2 / 4 / 8;
    mirrored or yawed passes gave the same as plain ones, within 0.001; the bundled network with
    its local geometry, on the clouds without covered surface: 0.961 / 0.962 for 3 / 4 passes,
@@ -99,7 +96,6 @@ PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates t
 }
 GAP_RATIO = 1.5  # ... and wider than this many times the thickest piece it leaves
 SPLIT_SHARE = 0.05  # a mask's points of another predicted class than its label, above this share, split off
-INTERPOLATE_K = 3  # queried points whose semantics an unqueried point takes (``interpolate``)
 YAW_STEPS = 4  # candidate yaws of the search: the footprint's axes turned by k quarter turns
 MIRROR_MARGIN = 0.2  # one pair of opposite candidates wins on symmetry when its mirror error is this much smaller
 YAW_SEARCH_SIZES = (2048, (512, 128), (16, 16))  # points, centres, neighbours of the search's passes: the
@@ -150,16 +146,6 @@ def load_weights(model: PartSegNet, checkpoint: str | os.PathLike | dict) -> Non
         model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in data["model"].items()})
     except RuntimeError:
         raise InputError(f"{'checkpoint' if read else checkpoint}: weights of other widths than this network's") from None
-
-
-def interpolate(known: np.ndarray, values: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """known: (Q, 3) points with values (Q, D); points: (N, 3) -> (N, D) the values of the
-    ``INTERPOLATE_K`` nearest known points weighted by inverse squared distance (a known point's own
-    value, where it is one of ``points``)."""
-    dist, idx = cKDTree(known).query(points, INTERPOLATE_K)  # (N, k)
-    weight = 1.0 / (dist ** 2 + 1e-10)
-    weight /= weight.sum(axis=1, keepdims=True)
-    return np.einsum("nk,nkd->nd", weight, values[idx]).astype(values.dtype)
 
 
 def mirror_error(points: np.ndarray) -> float:
@@ -295,34 +281,26 @@ class PartSegmenter:
     @torch.no_grad()
     def predict(self, points: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, ...]:
         """points: (N, 3) one normalised cloud; first: (P, n) indices of P subsamples of it, run as one
-        batch -> for every point its semantic probabilities averaged over the passes (N, C+1); for
-        the first subsample's points its semantic probabilities (n, C+1), mask probabilities
-        (n, K+1), the mask confidences (K,) and the first pass's global feature (G,). Each head runs
-        only where its output is used. Every pass is queried at the first subsample's points (all
-        the points of a cloud no larger than it); the other points of a larger cloud take the
-        passes' mean at their nearest queried points (``interpolate``)."""
+        batch -> for every point the semantic probabilities of each pass (P, N, C+1); for the first
+        subsample's points its semantic probabilities (n, C+1), mask probabilities (n, K+1), the mask
+        confidences (K,) and the first pass's global feature (G,). Each head runs only where its
+        output is used."""
         cloud = torch.as_tensor(points, dtype=torch.float32, device=self.device)
         seen = cloud[torch.as_tensor(first, device=self.device)]  # (P, n, 3)
-        queried = len(points) > first.shape[1]
-        query = seen[0] if queried else cloud  # (Q, 3)
         xyz1, h1, g = self.model.encode(seen)
-        feats = self.model.point_features(seen, xyz1, h1, query.expand(len(first), -1, -1))  # (P, Q, F)
-        sems = self.model.sem_head(feats).softmax(-1)  # (P, Q, C+1)
-        sub = slice(None) if queried else torch.as_tensor(first[0], device=self.device)
+        feats = self.model.point_features(seen, xyz1, h1, cloud.expand(len(first), -1, -1))  # (P, N, F)
+        point_sems = self.model.sem_head(feats).softmax(-1)  # (P, N, C+1)
+        sub = torch.as_tensor(first[0], device=self.device)
         mask_prob = self.model.mask_head(feats[0, sub]).softmax(-1)  # (n, K+1)
         conf = torch.sigmoid(self.model.conf_head(g[:1]))[0]  # (K,)
-        point_sem, sem_prob, mask_prob, conf, g0 = (t.cpu().numpy() for t in (sems.mean(0), sems[0, sub], mask_prob,
-                                                                                conf, g[0]))
-        if queried:
-            point_sem = interpolate(points[first[0]], point_sem, points)
-        return point_sem, sem_prob, mask_prob, conf, g0
+        return tuple(t.cpu().numpy() for t in (point_sems, point_sems[0, sub], mask_prob, conf, g[0]))
 
     def semantic_probabilities(self, points: np.ndarray, seed: int = 0) -> np.ndarray:
         """points: (N, 3) -> (N, C) ``SegmentationResult.semantic_prob``, without the instances
         and the hierarchy (steps 1-3 alone: what ``segmentation.calibrate`` fits to)."""
         net_points, _, _ = self._normalised(points)
-        point_sem, *_ = self.predict(net_points, self._subsamples(len(net_points), seed))  # (N, C+1), ...
-        return point_sem[:, 1:]
+        point_sems, *_ = self.predict(net_points, self._subsamples(len(net_points), seed))  # (P, N, C+1), ...
+        return point_sems.mean(axis=0)[:, 1:]
 
     @staticmethod
     def _checked(points: np.ndarray) -> np.ndarray:
@@ -422,7 +400,8 @@ class PartSegmenter:
         net_points, centre, scale = normalize_points(points)  # float32 for the network
         norm = (points - centre) / scale  # float64 for the boxes
         subs = self._subsamples(len(points), seed)
-        point_sem, sem_prob, mask_prob, conf, features = self.predict(net_points, subs)  # (N, C+1), ...
+        point_sems, sem_prob, mask_prob, conf, features = self.predict(net_points, subs)
+        point_sem = point_sems.mean(axis=0)  # (N, C+1) the semantics of every point averaged over the passes
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
         sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])
         nearest = first[sub_tree.query(norm)[1]]  # (N,) positions in subs[0]

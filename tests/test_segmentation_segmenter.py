@@ -287,20 +287,6 @@ def test_class_offsets_fit_raise_miou_and_steer_the_semantic_output(tmp_path, ti
         PartSegmenter(tiny_segmenter.model, class_offsets=np.zeros(3))
 
 
-def test_interpolate_keeps_known_values_and_mixes_between_them():
-    from segmentation.segmenter import interpolate
-
-    known = np.array([[0.0, 0, 0], [1, 0, 0], [5, 0, 0], [9, 0, 0]])
-    values = np.eye(4, dtype=np.float32)
-    points = np.array([[1.0, 0, 0], [0.5, 0, 0], [0.1, 0, 0]])
-    out = interpolate(known, values, points)
-    assert out.dtype == np.float32 and out.shape == (3, 4)
-    np.testing.assert_allclose(out[0], values[1], atol=1e-6)  # a known point keeps its own value
-    np.testing.assert_allclose(out.sum(1), 1, atol=1e-6)  # probabilities stay probabilities
-    assert out[1, 0] == pytest.approx(out[1, 1]) and out[1, 0] > out[1, 2]  # halfway: an even mix of the two
-    assert out[2, 0] > 0.9  # next to the first: mostly its value
-
-
 def test_yaw_search_scores_only_the_mirror_symmetric_pair(tiny_segmenter):
     """A chair is mirror-symmetric left to right, not front to back: of the footprint's four turns the
     network scores only the two that put its symmetry plane across x (NaN for the others), and the
