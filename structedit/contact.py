@@ -6,36 +6,58 @@ An edit moves, scales, deletes and adds boxes one by one, so parts that touched 
 leaf, box orientations kept) by the smallest least-squares amounts that close the gaps
 
 - between every pair of leaves that touched in the source (gap below ``tolerance``), and
-- between every added leaf and the leaves it should attach to: the edited leaves with the labels
-  that its model touched (its model: the source leaf with the same label path, nearest in size;
-  a new leg touches what the old legs touched, the seat), or, for a part with no model, the
-  nearest leaf of another label among its parent's other descendants (a new slat attaches to the
-  frame, never to its sibling slats; a stretcher to a leg); and every added subtree that touches
-  nothing outside itself that way gets its one nearest pair (leaf inside, leaf of another label
-  outside) when that gap is under ``REACH``, so a new arm reaches the seat or the back (a part
-  placed farther away is left where the edit put it).
+- between every added leaf and the leaves it should attach to: the kept leaves its model touched
+  (its model: the source leaf with the same label path, nearest in size; a new seat touches the
+  legs the old seat stood on), or, where those are gone, the nearest edited leaf of their label;
+  for a part with no model, the nearest leaf of another label among its parent's other
+  descendants (a new slat attaches to the frame, never to its sibling slats; a stretcher to a
+  leg); and
+- bridges: every group of leaves those pairs leave apart from the body (the group with the most
+  kept leaves) that holds an added leaf, or a kept leaf that touched something in the source
+  (its neighbours were deleted), gets its one nearest pair to a leaf of another label outside
+  it, nearest first, when that gap is under its reach (below), so a new arm reaches the seat or
+  the back and legs whose stretchers were deleted still hold up the seat.
+
+Afterwards, with ``samples``, the added leaves that touch no kept leaf, not even through other
+added leaves, are dropped from the edit (``drop_parts``) as failed guesses and named in the
+report (``dropped``): a part hanging in the air is what users see first in an edited cloud.
+Kept parts are never dropped.
 
 Choices the issue leaves open:
 
-- Where a pair touches: with ``anchors`` (``contact_anchors``: the closest pair of points of the
-  two source parts, fixed in their boxes, so they move with them) the pair keeps its anchors as
-  close as they were; without, its boxes are closed to touching (gap 0). Box gaps are measured by
-  alternating projections between the two solid boxes (exact for convex sets, to the iteration
-  count); overlaps count as gap 0.
-- A pair whose gap exceeds ``REACH`` is left open: parts that far apart were parted on purpose,
-  or by a wrong edit that small moves cannot mend (moving the user's unchanged legs 0.3 to meet a
-  misplaced stretcher is worse than leaving it).
-- The problem is a hinge, solved by ``ROUNDS`` Gauss-Newton rounds: a pair joins when it is open
-  and stays, with its two points fixed in their boxes from then on (a box pair: its closest
-  points and gap direction when it joined, along which it may slide), so each round is linear.
+- Where a pair touches, in points where there are points: with ``anchors`` (``contact_anchors``:
+  the closest pair of points of two touching source parts, fixed in their boxes, so they move
+  with them) a kept pair keeps its anchors as close as they were; with ``samples`` (the part's
+  extreme points along 26 directions and 48 random ones, ``part_samples``, of the points each
+  edited leaf will get: its own, its model's, or a grid on its box faces) any other pair closes
+  its nearest two samples to a quarter of the tolerance (two kept parts: to as close as their
+  samples were in the source), so a part whose points fill only part of
+  its box (scans) still ends up touching in points, not only in boxes. Without either (bare
+  hierarchies: the synthetic E_t benchmark), boxes are closed to touching (gap 0), measured by
+  alternating projections between the two solid boxes (exact for convex sets); overlaps are 0.
+  ``contact_tolerance``: ``TOLERANCE``, or 2.5 point spacings for sparser clouds, the floating
+  test of the benchmarks.
+- Reach: a kept pair whose gap exceeds ``REACH`` is left open (parts that far apart were parted
+  on purpose, or by a wrong edit that small moves cannot mend: moving the user's unchanged legs
+  0.3 to meet a misplaced stretcher is worse than leaving it); pairs with an added leaf (guesses,
+  cheap to move) and supports (``_supports``: a leaf on the floor and one off the floor that rose
+  above it in the source, legs and the seat, not a stretcher: a seat hovering over its legs is
+  not a chair) reach ``ADDED_REACH``.
+- The problem is a hinge, solved by at most ``ROUNDS`` Gauss-Newton rounds: a pair joins when it
+  is open and stays (anchors from the start), with its two points fixed in their boxes and its
+  direction fixed from then on (samples: the nearest two at the start; a box pair: its closest
+  points when it joins), so each round is linear and one settles it. Along the direction every
+  pair closes to its target; across
+  it box pairs may slide and point pairs only reluctantly (``LATERAL_WEIGHT``), so that a
+  sideways edit moves the contact point rather than fighting the symmetry ties.
 - Changes are penalised by their squared size: ``EDITED_COST`` for kept leaves the edit moved or
   resized (they carry the edit, which must not be undone), 1 for kept leaves it left as they were,
   ``ADDED_COST`` for added leaves (guesses). Leaves that stood on the floor (the lowest point of
   the source, along -y) keep their lowest point, so a raised seat stretches its legs instead of
   lifting them off the ground.
 - Pairs of same-label leaves of equal size that mirror each other across a vertical plane normal
-  to a horizontal axis of the root box are tied: their translations are mirror images and their
-  size changes equal, so symmetric parts stay symmetric.
+  to a horizontal axis of the root box are tied: their total translations are mirror images and
+  their size changes equal, so symmetric parts stay symmetric.
 - Orientations and inner boxes are left as the edit made them.
 """
 from __future__ import annotations
@@ -368,7 +390,11 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
         if local is not None and free.any():  # pairs without an anchor: their nearest samples, held from the start
             _, ua, ub = _sample_gaps(boxes, rot, i[free], j[free], local)
             witness[free, 0], witness[free, 1], target[free] = ua, ub, tolerance / 4
-        boxes = _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target,
+            kept = free & (cost[i] != ADDED_COST) & (cost[j] != ADDED_COST)
+            if kept.any():  # two kept leaves: as close as they were
+                src = _source_boxes(source, node_map, leaves, boxes)
+                target[kept] = _sample_gaps(src, quat_to_matrix(src[:, 6:10]), i[kept], j[kept], local)[0]
+        boxes = _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target, ~free,
                                 tolerance, rounds, report)
     shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
     report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
@@ -383,13 +409,14 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     return out, report
 
 
-def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target, tolerance, rounds,
-                    report) -> np.ndarray:
+def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target, anchors, tolerance,
+                    rounds, report) -> np.ndarray:
     """The hinge problem (module docstring): (L, 10) boxes whose pairs ``i``, ``j`` (slots) touch;
-    its held points: ``witness`` (P, 2, 3) box-local (anchors and samples; NaN: a box pair);
-    fills the pair counts and gaps of ``report``."""
+    its held points: ``witness`` (P, 2, 3) box-local (anchors and samples; NaN: a box pair),
+    ``anchors`` (P,) those of the source's anchors (held from the start, the others when they
+    open); fills the pair counts and gaps of ``report``."""
     start = boxes.copy()
-    anchored = ~np.isnan(witness[:, 0, 0])
+    anchored = ~np.isnan(witness[:, 0, 0])  # held points from the start: anchors and samples
     slot = {jj: s for s, jj in enumerate(leaves)}
     floor = _floor_rows(source, edited, node_map, leaves, tolerance)
     twins = [(slot[a], slot[b], n) for a, b, n in mirror_twins(edited)]
@@ -400,12 +427,12 @@ def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, wi
                      ADDED_REACH, REACH)
     reach = gap - target <= limit  # farther apart: parted on purpose, or beyond small moves
     report.out_of_reach = int((~reach).sum())
-    i, j, witness, target, anchored = i[reach], j[reach], witness[reach], target[reach], anchored[reach]
+    i, j, witness, target, anchored, anchors = (x[reach] for x in (i, j, witness, target, anchored, anchors))
     # A pair enters the problem when it is open and stays (no hinge flip-flop), with its two points
     # fixed in their boxes from then on (anchors and samples from the start: their whole offset is
     # held; a box pair's closest points and gap direction when it opens, along which it may
     # slide), so every round solves a linear problem.
-    held = anchored.copy()
+    held = anchors.copy()
     points = witness.copy()  # (P, 2, 3) box-local coordinates of the held points
     _, pa, pb = _pair_points(boxes, rot, i, j, points)
     normal = _unit(pb - pa)  # the fixed direction of each held pair (box pairs: set when they open)
@@ -413,8 +440,9 @@ def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, wi
         gap, pa, pb = _pair_points(boxes, rot, i, j, points)
         fresh = ~held & (gap > target + 1e-4)
         if fresh.any():
-            points[fresh, 0] = _box_local(boxes[i[fresh]], rot[i[fresh]], pa[fresh])
-            points[fresh, 1] = _box_local(boxes[j[fresh]], rot[j[fresh]], pb[fresh])
+            boxy = fresh & ~anchored  # box pairs: their closest points now
+            points[boxy, 0] = _box_local(boxes[i[boxy]], rot[i[boxy]], pa[boxy])
+            points[boxy, 1] = _box_local(boxes[j[boxy]], rot[j[boxy]], pb[boxy])
             normal[fresh] = (pb[fresh] - pa[fresh]) / gap[fresh, None]
             held |= fresh
             _, pa, pb = _pair_points(boxes, rot, i, j, points)
@@ -601,6 +629,16 @@ def _solve(boxes, start, rot, cost, i, j, direction, pa, pb, target, anchored, t
     a, b = np.vstack(rows), np.concatenate(rhs)
     normal_matrix = a.T @ a + np.diag(weight ** 2)  # the normal equations of [a; diag(w)] x = [b; -w done]
     return np.linalg.solve(normal_matrix, a.T @ b - weight ** 2 * done).reshape(n_leaves, 6)
+
+
+def _source_boxes(source: Shape, node_map: dict[int, int], leaves: list[int], boxes: np.ndarray) -> np.ndarray:
+    """(L, 10) ``boxes`` of the edited ``leaves`` with each kept leaf's source box instead."""
+    src_parts = source.parts()
+    out = boxes.copy()
+    for e, s in {e: s for s, e in node_map.items()}.items():
+        if e in leaves and src_parts[s].is_leaf:
+            out[leaves.index(e)] = src_parts[s].box
+    return out
 
 
 def _change_costs(source: Shape, edited: Shape, node_map: dict[int, int], leaves: list[int]) -> np.ndarray:

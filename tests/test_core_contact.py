@@ -1,14 +1,17 @@
 """The contact step: edited boxes are nudged so that parts that touched still touch, added parts
-attach, symmetric parts stay symmetric, and an edit that breaks nothing is left alone."""
+attach, symmetric parts stay symmetric, and an edit that breaks nothing is left alone; with the
+parts' points, contacts are closed between points, and added parts that touch nothing are dropped."""
 import numpy as np
 import pytest
 
 from pipeline.backproject import apply_delta_tracked
-from structedit.contact import TOLERANCE, box_gaps, hold_contacts, mirror_twins, touching_pairs
+from structedit.contact import (ADDED_REACH, REACH, TOLERANCE, box_gaps, hold_contacts, mirror_twins, part_samples,
+                               touching_pairs)
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Part
 
-from pipeline_fixtures import chair, identity_delta, leaf
+from pipeline_fixtures import chair, identity_delta, labelled_cloud, leaf
+from structedit.shape import Shape
 
 SEAT, LEGS, BACK_LEAF = 1, (3, 4, 5, 6), 9
 
@@ -119,3 +122,77 @@ def test_parts_parted_beyond_reach_are_left_where_the_edit_put_them():
     out, report = hold_contacts(shape, edited, node_map)
     assert report.out_of_reach == 1 and report.open_after == 1
     np.testing.assert_array_equal(out.parts()[3].box, edited.parts()[3].box)
+
+
+def sample_gap(shape, samples, i, j):
+    """The distance between the nearest samples (box-local, ``hold_contacts``'s) of leaves i and j."""
+    world = []
+    for k in (i, j):
+        box = shape.parts()[k].box
+        world.append(samples[k] * box[3:6] @ quat_to_matrix(box[None, 6:10])[0].T + box[:3])
+    return float(np.linalg.norm(world[0][:, None] - world[1][None], axis=2).min())
+
+
+def test_a_new_leg_whose_points_fill_half_its_box_is_closed_in_points_not_boxes():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.added.append((2, leaf("leg", (0, -0.35, 0), (0.06, 0.5, 0.06))))  # its box touches the seat
+    edited, node_map = apply_delta_tracked(shape, delta)
+    new_leg = next(j for j, p in enumerate(edited.parts()) if p.label == "leg" and j not in node_map.values())
+    lower_half = np.stack(np.meshgrid([-0.5, 0.5], [-0.5, -0.3, -0.1], [-0.5, 0.5]), -1).reshape(-1, 3)
+    grid = lambda: np.stack(np.meshgrid(*[np.linspace(-0.5, 0.5, 5)] * 3), -1).reshape(-1, 3)  # noqa: E731
+    samples = {j: grid() for j, p in enumerate(edited.parts()) if p.is_leaf}
+    samples[new_leg] = lower_half  # its model's points reach only 0.4 of the way up
+    seat = 1
+    assert gap(edited, new_leg, seat) == pytest.approx(0, abs=1e-6)
+    assert sample_gap(edited, samples, new_leg, seat) > 0.15
+    out, report = hold_contacts(shape, edited, node_map, samples=samples)
+    assert sample_gap(out, samples, new_leg, seat) <= TOLERANCE
+    assert report.dropped == [] and report.open_after == 0
+
+
+def test_an_added_part_that_touches_nothing_is_dropped_and_named_kept_parts_stay():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.added.append((0, leaf("chair_arm", (1.5, 0.5, 0), (0.06, 0.3, 0.5))))  # beyond ADDED_REACH of all
+    edited, node_map = apply_delta_tracked(shape, delta)
+    kept_alone, _ = hold_contacts(shape, edited, node_map)  # bare boxes: nothing is dropped
+    assert len(kept_alone.leaves()) == len(shape.leaves()) + 1
+    out, report = hold_contacts(shape, edited, node_map, samples={})
+    assert report.dropped == ["chair/chair_arm"]
+    assert [p.label for p in out.leaves()] == [p.label for p in shape.leaves()]
+    for s, e in report.node_map.items():  # the node map points into the returned shape
+        np.testing.assert_allclose(out.parts()[e].box, shape.parts()[s].box, atol=1e-9)
+    assert "node_map" not in report.to_dict() and report.to_dict()["dropped"] == ["chair/chair_arm"]
+
+
+def test_a_seat_raised_beyond_reach_still_stretches_its_legs_a_moved_stretcher_is_left():
+    legs = [leaf("leg", (x, -0.35, z), (0.06, 0.5, 0.06)) for x in (-0.25, 0.25) for z in (-0.25, 0.25)]
+    stretcher = leaf("bar_stretcher", (0, -0.45, -0.25), (0.5, 0.04, 0.04))  # between the two back legs
+    root = Part("chair", [0, 0, 0, 0.6, 1.2, 0.6, 1, 0, 0, 0], [
+        leaf("chair_seat", (0, -0.05, 0), (0.6, 0.1, 0.6)),
+        Part("chair_base", [0, -0.35, 0, 0.56, 0.5, 0.56, 1, 0, 0, 0], legs + [stretcher])])
+    shape = Shape(root)
+    seat, moved = 1, 7
+    assert shape.parts()[moved].label == "bar_stretcher"
+    delta = identity_delta(shape)
+    delta.box_deltas[seat, 1] = 0.25  # between REACH and ADDED_REACH
+    delta.box_deltas[moved, 2] = 0.25  # the stretcher now hangs between the legs, 0.2 from each
+    assert REACH < 0.2 < ADDED_REACH
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, report = hold_contacts(shape, edited, node_map)
+    for leg in (3, 4, 5, 6):
+        assert gap(out, seat, leg) <= TOLERANCE  # a support: the legs reach up to the seat
+        assert bottom(out.parts()[leg].box) == pytest.approx(bottom(edited.parts()[leg].box), abs=2e-3)
+    np.testing.assert_array_equal(out.parts()[moved].box, edited.parts()[moved].box)  # not a support: left
+    assert report.out_of_reach >= 1
+
+
+def test_part_samples_hold_the_extreme_points_of_each_part():
+    shape = chair()
+    points, part = labelled_cloud(shape, 4000)
+    samples = part_samples(shape, points, part, count=8)
+    assert set(samples) == {i for i, p in enumerate(shape.parts()) if p.is_leaf}
+    for local in samples.values():
+        assert 8 <= len(local) <= 8 + 26
+        np.testing.assert_allclose(np.abs(local).max(axis=0), 0.5, atol=0.05)  # every face is reached
