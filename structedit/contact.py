@@ -47,9 +47,9 @@ Choices the issue leaves open:
   is open and stays (anchors from the start), with its two points fixed in their boxes and its
   direction fixed from then on (samples: the nearest two at the start; a box pair: its closest
   points when it joins), so each round is linear and one settles it. Along the direction every
-  pair closes to its target; across
-  it box pairs may slide and point pairs only reluctantly (``LATERAL_WEIGHT``), so that a
-  sideways edit moves the contact point rather than fighting the symmetry ties.
+  pair closes to its target; across it box pairs may slide and point pairs only reluctantly
+  (``LATERAL_WEIGHT``), so that a sideways edit moves the contact point rather than fighting the
+  symmetry ties.
 - Changes are penalised by their squared size: ``EDITED_COST`` for kept leaves the edit moved or
   resized (they carry the edit, which must not be undone), 1 for kept leaves it left as they were,
   ``ADDED_COST`` for added leaves (guesses). Leaves that stood on the floor (the lowest point of
