@@ -30,8 +30,8 @@ Choices the issue leaves open:
   with them) a kept pair keeps its anchors as close as they were; with ``samples`` (the part's
   extreme points along 26 directions and 48 random ones, ``part_samples``, of the points each
   edited leaf will get: its own, its model's, or a grid on its box faces) any other pair closes
-  its nearest two samples to a quarter of the tolerance (two kept parts: to as close as their
-  samples were in the source), so a part whose points fill only part of
+  its nearest two samples to a quarter of the tolerance (two parts that touched in the source: to
+  as close as their samples were there), so a part whose points fill only part of
   its box (scans) still ends up touching in points, not only in boxes. Without either (bare
   hierarchies: the synthetic E_t benchmark), boxes are closed to touching (gap 0), measured by
   alternating projections between the two solid boxes (exact for convex sets); overlaps are 0.
@@ -390,8 +390,10 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
         if local is not None and free.any():  # pairs without an anchor: their nearest samples, held from the start
             _, ua, ub = _sample_gaps(boxes, rot, i[free], j[free], local)
             witness[free, 0], witness[free, 1], target[free] = ua, ub, tolerance / 4
-            kept = free & (cost[i] != ADDED_COST) & (cost[j] != ADDED_COST)
-            if kept.any():  # two kept leaves: as close as they were
+            origin = {e: s for s, e in node_map.items()}
+            touched = set(touching_pairs(source, tolerance)[0] if source_pairs is None else source_pairs)
+            kept = free & np.array([tuple(sorted((origin.get(a, -1), origin.get(b, -1)))) in touched for a, b in pairs])
+            if kept.any():  # two parts that touched in the source: as close as they were
                 src = _source_boxes(source, node_map, leaves, boxes)
                 target[kept] = _sample_gaps(src, quat_to_matrix(src[:, 6:10]), i[kept], j[kept], local)[0]
         boxes = _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target, ~free,
