@@ -131,9 +131,11 @@ def _write(args, result, info: dict) -> int:
     with staged_dir(args.out, args.overwrite) as folder:
         names = write_result(result, folder, source.stem, output_suffix(source), preview=not args.no_preview,
                              info=info)
-    for name, s in zip(names, result.summaries):
+    for name, s, contact in zip(names, result.summaries, result.contacts or [None] * len(names)):
+        dropped = f"; dropped as touching nothing: {', '.join(contact.dropped)}" if contact and contact.dropped else ""
         print(f"{Path(args.out) / name.name}: {s.points_in} -> {s.points_out} points; parts kept {s.parts_kept} "
-              f"(moved {s.parts_moved}, scaled {s.parts_scaled}), deleted {s.parts_deleted}, added {s.parts_added}")
+              f"(moved {s.parts_moved}, scaled {s.parts_scaled}), deleted {s.parts_deleted}, added {s.parts_added}"
+              + dropped)
     return 0
 
 

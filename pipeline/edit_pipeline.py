@@ -13,7 +13,9 @@ or passed in explicitly (tests pass tiny models):
 The pipeline works on deltas, not edited shapes, so that every surviving source part knows the
 edited part it became (``apply_delta_tracked``) and back-projection moves its points exactly.
 After each delta a contact step (``structedit.contact.hold_contacts``; ``contact=False`` turns it
-off) nudges the edited leaf boxes so that parts that touched still touch and added parts attach.
+off) nudges the edited leaf boxes so that parts that touched still touch and added parts attach,
+measured between the points each part has or will get (``leaf_samples``); an added part that
+still touches nothing is dropped from the edit (``EditResult.contacts[i].dropped`` names it).
 In a transfer, added parts may copy the parts of the example cloud B (``PartDonor``).
 
 Choices the paper leaves open: clouds are turned upright (``up``: the input's up axis), normalised

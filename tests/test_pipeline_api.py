@@ -27,11 +27,13 @@ def input_cloud(n=2000, seed=0, scale=3.0, shift=(5.0, -1.0, 2.0)):
 def test_generate_matches_structedit_generate_and_is_seeded():
     points, shape, _ = input_cloud()
     editor = tiny_editor()
+    bare = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False)  # the contact step nudges boxes
+    plain = bare.generate(points, n=2, seed=4)
+    for mine, theirs in zip(plain.shapes, editor.generate(plain.source_shape, 2, seed=4)):
+        assert shapes_equal(mine.root, theirs.root, atol=1e-9)
     pipe = EditPipeline(OracleSegmenter((shape, points)), editor)
     result = pipe.generate(points, n=2, seed=4)
-    assert len(result.clouds) == len(result.shapes) == len(result.summaries) == 2
-    for mine, theirs in zip(result.shapes, editor.generate(result.source_shape, 2, seed=4)):
-        assert shapes_equal(mine.root, theirs.root, atol=1e-9)
+    assert len(result.clouds) == len(result.shapes) == len(result.summaries) == len(result.contacts) == 2
     again = pipe(points, n=2, seed=4)
     for a, b in zip(result.clouds, again.clouds):
         np.testing.assert_array_equal(a.points, b.points)
