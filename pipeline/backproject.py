@@ -11,7 +11,8 @@ that comes without its delta. Then
   ``R_e diag(1/k) R_s^T`` and are re-normalised (a pure rotation for uniform scaling);
 - points of deleted nodes (and of nodes under a deleted ancestor) are dropped;
 - a kept leaf whose box area changed by more than ``SCALE_TOLERANCE`` is resampled to the density
-  it had (count x area ratio): a seeded subset where it shrank, and where it grew new points
+  it had (count x area ratio): a seeded, evenly spread subset where it shrank (``_thinned``: one
+  point per grid cell first, so thin ends where parts touch keep points), and where it grew new points
   between some of its points and near neighbours (``_resampled``: the fields of the first point,
   normals interpolated), so that the spacing stays the input's;
 - every edited leaf that receives no points (the added parts) copies a real part: the part of
@@ -52,6 +53,7 @@ ROTATE_TOLERANCE = np.radians(2.0)  # rotation angle
 SCALE_TOLERANCE = 0.02  # relative size change along any box axis
 NEIGHBOURS = 10  # new points of a grown part lie between a point and one of this many nearest
 CANDIDATES = 4  # ... the best of this many candidates (4 and 10: spacing 0.93-1.03x the input's on the tests' chair)
+THIN_STEPS = 8  # bisection steps of the grid that thins a shrunk part
 MIN_SIZE = 1e-9  # box extents below this are treated as flat: no scaling along that axis
 _TAG = -(10 ** 12)  # temporary node ids that mark source nodes while a delta is applied
 
@@ -291,13 +293,13 @@ def _resample_scaled(kept: PointCloud, owner: np.ndarray, src_boxes: np.ndarray,
 
 
 def _resampled(part: PointCloud, count: int, rng: np.random.Generator) -> PointCloud:
-    """``count`` points of one part: a subset if it has more, else all of them plus new points
+    """``count`` points of one part: an even subset if it has more (``_thinned``), else all of them plus new points
     (module docstring), with ``is_new = 1``. Each new point is the best of ``CANDIDATES`` random
     points on segments from a random point to one of its ``NEIGHBOURS`` nearest: the one farthest
     from the part's points (Mitchell's best candidate), so that new points fill the gaps of a
     stretched part and the spacing stays the input's."""
     if count <= len(part):
-        return part.subset(np.sort(rng.choice(len(part), count, replace=False)))
+        return part.subset(_thinned(part.points, count, rng))
     if len(part) < 2:
         return part
     from scipy.spatial import cKDTree
@@ -339,6 +341,25 @@ def leaf_samples(library: Sequence[PartDonor], samples: Sequence[dict[int, np.nd
             donor, node = model
             out[j] = samples[next(k for k, d in enumerate(library) if d is donor)][node]
     return out
+
+
+def _thinned(points: np.ndarray, count: int, rng: np.random.Generator, steps: int = THIN_STEPS) -> np.ndarray:
+    """Sorted indices of ``count`` of ``points`` (n, 3) spread over the part as evenly as it allows:
+    one random point per cell of the coarsest grid with at least ``count`` occupied cells (found
+    by bisection over the cell size), then a random subset of those. A random subset of all
+    points would leave holes and lose the few points of a thin end, where parts touch."""
+    order = rng.permutation(len(points))
+    low, high = 0.0, float(np.ptp(points, axis=0).max()) + MIN_SIZE
+    best = order[:count]
+    for _ in range(steps):
+        size = (low + high) / 2
+        cells = np.floor(points[order] / max(size, MIN_SIZE)).astype(np.int64)
+        first = np.unique(cells, axis=0, return_index=True)[1]
+        if len(first) >= count:
+            low, best = size, order[first]
+        else:
+            high = size
+    return np.sort(rng.choice(best, count, replace=False))
 
 
 def _find_model(library: Sequence[PartDonor], edited: Shape, leaf: int) -> tuple[PartDonor, int] | None:

@@ -75,7 +75,8 @@ ROUNDS = 8  # Gauss-Newton rounds of the hinge problem, at most
 SETTLED = 1e-3  # ... it is solved when no box parameter changes by more than this in a round
 CONTACT_WEIGHT = 1e3  # weight of a contact row against a unit change of one box parameter
 LATERAL_WEIGHT = 0.1  # ... relative weight of the rows that keep two held points from sliding apart sideways
-TIE_WEIGHT = 1e2  # weight of a symmetry row
+TIE_WEIGHT = 1e2  # weight of a floor row
+SYMMETRY_WEIGHT = 10.0  # weight of a symmetry row: symmetric parts stay so unless a contact needs otherwise
 ADDED_COST = 0.25  # cost of changing an added leaf, relative to a kept leaf the edit left as it was
 EDITED_COST = 25.0  # cost of changing a kept leaf that the edit moved or resized (it carries the edit)
 EDITED_CHANGE = 0.01  # a kept leaf whose centre or sizes changed by more than this was edited
@@ -617,8 +618,8 @@ def _solve(boxes, start, rot, cost, i, j, direction, pa, pb, target, anchored, t
             tie[6 * t + 3:6 * t + 6, 6 * b + 3:6 * b + 6] = -eye
     done = np.concatenate([boxes[:, :3] - start[:, :3], boxes[:, 3:6] - start[:, 3:6]], axis=1)  # (L, 6)
     if twins:  # on the total change, as the floor rows: a step must not undo what an earlier one tied
-        rows.append(TIE_WEIGHT * tie)
-        rhs.append(-TIE_WEIGHT * (tie @ done.ravel()))
+        rows.append(SYMMETRY_WEIGHT * tie)
+        rhs.append(-SYMMETRY_WEIGHT * (tie @ done.ravel()))
     if floor:
         ground = np.zeros((len(floor), width))
         for r, (slot_, coefficients) in enumerate(floor):

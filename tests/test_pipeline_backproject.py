@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.backproject import (PartDonor, apply_delta_tracked, backproject, box_maps, match_nodes,
+from pipeline.backproject import (PartDonor, _thinned, apply_delta_tracked, backproject, box_maps, match_nodes,
                                   nearest_leaf, point_spacing, surface_density)
 from segmentation.point_io import PointCloud
 from structedit.box import box_surface_area
@@ -281,3 +281,18 @@ def test_an_input_part_property_is_replaced_by_the_edited_part():
     edited, node_map = apply_delta_tracked(shape, delta)
     out, _ = backproject(cloud, part, shape, edited, node_map)
     np.testing.assert_array_equal(out.properties["part"], [node_map[i] for i in part[part < BACK]])
+
+
+def test_a_shrunk_part_is_thinned_evenly_and_keeps_its_thin_end():
+    rng = np.random.default_rng(0)
+    bar = np.c_[rng.uniform(0, 1, 995), rng.normal(0, 0.01, (995, 2))]
+    tip = np.c_[1.2 + 1e-3 * np.arange(5), np.zeros((5, 2))]  # five points at the far end, where it touches
+    points = np.concatenate([bar, tip])
+    kept_tip = 0
+    for seed in range(10):
+        index = _thinned(points, 50, np.random.default_rng(seed))
+        assert len(index) == len(np.unique(index)) == 50 and (np.diff(index) > 0).all()
+        kept_tip += int((index >= 995).any())
+        gaps = np.diff(np.sort(points[index, 0]))
+        assert gaps.max() < 0.25  # no holes (the tip is 0.2 away): a random subset leaves up to 0.3 here
+    assert kept_tip >= 8  # a random subset keeps one of the five in about a quarter of the draws
