@@ -53,7 +53,7 @@ ROTATE_TOLERANCE = np.radians(2.0)  # rotation angle
 SCALE_TOLERANCE = 0.02  # relative size change along any box axis
 NEIGHBOURS = 10  # new points of a grown part lie between a point and one of this many nearest
 CANDIDATES = 4  # ... the best of this many candidates (4 and 10: spacing 0.93-1.03x the input's on the tests' chair)
-THIN_STEPS = 8  # bisection steps of the grid that thins a shrunk part
+THIN_STEPS = 3  # bisections of the cell size of the grid that thins a shrunk part (to a factor of 1.19)
 MIN_SIZE = 1e-9  # box extents below this are treated as flat: no scaling along that axis
 _TAG = -(10 ** 12)  # temporary node ids that mark source nodes while a delta is applied
 
@@ -343,23 +343,29 @@ def leaf_samples(library: Sequence[PartDonor], samples: Sequence[dict[int, np.nd
     return out
 
 
-def _thinned(points: np.ndarray, count: int, rng: np.random.Generator, steps: int = THIN_STEPS) -> np.ndarray:
+def _thinned(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
     """Sorted indices of ``count`` of ``points`` (n, 3) spread over the part as evenly as it allows:
-    one random point per cell of the coarsest grid with at least ``count`` occupied cells (found
-    by bisection over the cell size), then a random subset of those. A random subset of all
-    points would leave holes and lose the few points of a thin end, where parts touch."""
+    one random point per cell of the coarsest grid with at least ``count`` occupied cells, then a
+    random subset of those. The cell size is found by ``THIN_STEPS`` bisections of its log between
+    a quarter of and the size that would split the surface of the points' bounding box into
+    ``count`` cells. A random subset of all points would leave holes and lose the few points of a
+    thin end, where parts touch."""
     order = rng.permutation(len(points))
-    low, high = 0.0, float(np.ptp(points, axis=0).max()) + MIN_SIZE
-    best = order[:count]
-    for _ in range(steps):
-        size = (low + high) / 2
-        cells = np.floor(points[order] / max(size, MIN_SIZE)).astype(np.int64)
-        first = np.unique(cells, axis=0, return_index=True)[1]
-        if len(first) >= count:
-            low, best = size, order[first]
+    shuffled = points[order] - points.min(axis=0)
+    a, b, c = shuffled.max(axis=0) + MIN_SIZE
+    high = 0.5 * np.log(2 * (a * b + b * c + c * a) / max(count, 1))
+    low = high - np.log(4.0)
+    first = np.arange(len(points))
+    for _ in range(THIN_STEPS):
+        size = np.exp((low + high) / 2)
+        cells = np.floor(shuffled / size).astype(np.int64)  # (n, 3), >= 0
+        side = cells.max() + 1
+        occupied = np.unique((cells[:, 0] * side + cells[:, 1]) * side + cells[:, 2], return_index=True)[1]
+        if len(occupied) >= count:
+            low, first = np.log(size), occupied
         else:
-            high = size
-    return np.sort(rng.choice(best, count, replace=False))
+            high = np.log(size)
+    return np.sort(rng.choice(order[first], count, replace=False))
 
 
 def _find_model(library: Sequence[PartDonor], edited: Shape, leaf: int) -> tuple[PartDonor, int] | None:
