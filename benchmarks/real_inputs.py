@@ -5,6 +5,8 @@
 - ``mesh_furniture``: chairs, stools and sofas built here from trimesh primitives (legs as
   cylinders or boxes, pedestal bases, slatted or solid backs, arms, stretchers), written as OBJ and
   read back through ``segmentation.point_io`` (area-weighted samples, as a user's mesh);
+- ``scan_variants``: furniture clouds made harder: a quarter cut off one side (a scan that missed
+  it), heavier noise, fewer points;
 - ``real_chair``: the PartNet chair cloud of ``../shared/data/real/structurenet_example`` (y up);
 - ``non_furniture``: spheres, boxes, cylinders, cones, tori, a car, a lamp, a mug, the real PartNet
   bottle, noise, degenerate clouds.
@@ -128,6 +130,24 @@ def mesh_furniture(count: int = 10, seed: int = 0):
                 path = Path(folder) / f"{name.replace(' ', '_')}_{i}.obj"
                 build_chair(rng, **options).export(path)
                 out.setdefault(name, []).append(read_cloud(path, points=MESH_POINTS, seed=i).points)
+    return out
+
+
+def scan_variants(clouds: list[np.ndarray], seed: int = 0) -> dict[str, list[np.ndarray]]:
+    """{variant: [(M, 3) clouds]} of y-up furniture clouds: "partial" (the quarter of the points
+    farthest along a random horizontal direction removed, as a scan that missed that side), "noisy"
+    (Gaussian noise of 1.5% of the cloud's radius about its centre added: about twice the training
+    clouds' largest, 0.8% of the unit sphere) and "2,000 points" (a random subset)."""
+    rng = np.random.default_rng(seed)
+    out: dict[str, list[np.ndarray]] = {"partial": [], "noisy": [], "2,000 points": []}
+    for points in clouds:
+        centred = points - points.mean(axis=0)
+        angle = rng.uniform(0, 2 * np.pi)
+        along = centred @ np.array([np.cos(angle), 0.0, np.sin(angle)])
+        out["partial"].append(points[along <= np.quantile(along, 0.75)])
+        radius = float(np.linalg.norm(centred, axis=1).max())
+        out["noisy"].append(points + rng.normal(scale=0.015 * radius, size=points.shape))
+        out["2,000 points"].append(points[rng.choice(len(points), min(2000, len(points)), replace=False)])
     return out
 
 

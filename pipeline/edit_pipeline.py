@@ -228,11 +228,11 @@ class EditPipeline:
         recognition = None
         features = getattr(result, "features", np.zeros(0))
         if self.recogniser is not None and len(features):
-            recognition = self.recogniser.scores(features, unit[index])
+            recognition = self.recogniser.scores(features)
             if not self.force:
-                self.recogniser.check(features, unit[index], where)
+                self.recogniser.check(features, where)
         if not self.force:
-            check_structure(result.shape, where)
+            check_structure(result.shape, unit[index], result.point_part, where)
         frame = Frame.fit(cloud.points, upright.up, getattr(result, "yaw", 0.0))  # faced as the training shapes
         shape = frame.shape_to_unit(upright.shape_from_unit(result.shape))
         unit = frame.to_unit(cloud.points)

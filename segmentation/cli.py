@@ -66,12 +66,13 @@ def main(argv: Sequence[str]) -> int:
         check_furniture(points, args.cloud)
     turn = up_matrix(args.up)
     segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
-    result = segmenter.segment(points @ turn.T, seed=args.seed)
+    upright = points @ turn.T
+    result = segmenter.segment(upright, seed=args.seed)
     if not args.force:
         recogniser = recogniser_for(args.segmenter)
         if recogniser is not None:
-            recogniser.check(result.features, points @ turn.T, args.cloud)
-        check_structure(result.shape, args.cloud)
+            recogniser.check(result.features, args.cloud)
+        check_structure(result.shape, upright, result.point_part, args.cloud)
     shape = rotate_shape(result.shape, turn.T)
     save_shape(shape, args.out)
     if args.labels:

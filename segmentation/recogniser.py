@@ -1,32 +1,38 @@
-"""Refusing what is not furniture: degenerate clouds, and clouds unlike every training cloud.
+"""Refusing what is not furniture: degenerate clouds, clouds unlike every training cloud, and
+clouds whose parts are not a seat carried by legs or under a back.
 
-Two checks, both before any edit (``--force`` skips them):
+Three checks, all before any edit (``--force`` skips them):
 
 1. ``degenerate_reason(points)``: too few distinct points (fewer than ``MIN_DISTINCT``), all points
    in one spot, on a line or in a plane (the principal extents: the second or third below
-   ``FLAT_RATIO`` of the first). Pure geometry, no model.
-2. ``FurnitureRecogniser``: two one-class models fitted on furniture alone (so nothing is tuned to
-   the kinds of non-furniture it is shown), each a distance to the training clouds' features
-   (``OneClassModel``: the features standardised, projected on their ``COMPONENTS`` principal
+   ``FLAT_RATIO`` of the first), or points that fill a volume instead of lying on surfaces
+   (``local_dimension`` above ``MAX_DIMENSION``: a scan or a sampled mesh is a surface, dimension 2,
+   raised toward 3 by noise, edges and the two faces of thin parts; uniform noise or a blob is 3).
+   Pure geometry, no model.
+2. ``FurnitureRecogniser``: a one-class model fitted on furniture alone (so nothing is tuned to the
+   kinds of non-furniture it is shown) on the segmenter's global feature of the cloud (the
+   max-pooled 512-d feature of its first pass after the yaw search, ``SegmentationResult.features``):
+   ``OneClassModel``, the features standardised, projected on their ``COMPONENTS`` principal
    axes, the Mahalanobis distance there (whitened PCA) plus the standardised residual off those
-   axes, each divided by its mean on the training clouds); a cloud is refused when either score
-   is above the ``QUANTILE`` of the training clouds' scores times ``MARGIN``:
-   - ``network``: the segmenter's global feature of the cloud (the max-pooled 512-d feature of
-     its first pass after the yaw search, ``SegmentationResult.features``). Alone it let boxes,
-     cylinders, a torus and a car through (they are made of the same flat and round pieces as
-     the training shapes; ``benchmarks/refusal.py``, first run), hence
-   - ``geometry``: ``shape_descriptor``, where the points are about the up axis: the share of
-     points in each (height, radius) cell and how much of the way round the shape is at each
-     height (a chair's back covers one side, a box or a cylinder every side), plus its extents.
-   The network model belongs to one segmenter checkpoint (its sha256 is stored and checked).
+   axes, each divided by its mean on the training clouds; a cloud is refused when the score is
+   above the ``QUANTILE`` of the training clouds' scores times ``MARGIN``. It belongs to one
+   segmenter checkpoint (its sha256 is stored and checked).
 3. ``check_structure``: the segmented shape must have a seat and legs or a back, as every training
-   shape has (the two models above still let a long box and a cylinder through: the network
-   segments them into one seat and is sure of it).
+   shape has (a sofa is a chair without legs, a stool one without a back), and the seat must be a
+   slab: its points span at most ``SEAT_SPAN`` of the shape's height, legs under it or a back above
+   it taking the rest. A box, a cylinder, a car body or a cone comes out of the segmenter as one
+   tall "seat" (with the network sure of it: they are made of the same flat and round pieces as
+   the training shapes).
+
+Until 2026-12-18 a second one-class model on a hand-made descriptor of where the points lie about
+the up axis (cells of height and radius) stood beside the network's; it refused tall swivel chairs
+(a centre column and five feet, proportions beyond the synthetic set's), put the real PartNet chair
+at 0.95 of its threshold, and let a cube, a car and uniform noise through (``benchmarks/refusal.py``):
+the seat-span rule and the local dimension now do its work, each with a reason a user can read.
 
 Fitting (training data only, randomised clouds of a ``structedit synth`` folder's train split,
 with other random streams than the segmenter's training, calibration and validation):
-``python -m segmentation.recogniser --data /work/data/synth --out segmentation/weights/recogniser.pt``
-(``--reuse-network`` keeps the network model of an earlier file and fits the geometry alone).
+``python -m segmentation.recogniser --data /work/data/synth --out segmentation/weights/recogniser.pt``.
 The file is a plain dict of tensors and numbers (``torch.load(weights_only=True)``).
 """
 from __future__ import annotations
@@ -43,6 +49,11 @@ from structedit.errors import InputError
 
 MIN_DISTINCT = 32  # fewer distinct points than this are not a shape
 FLAT_RATIO = 0.01  # a principal extent below this share of the largest: a line or a plane
+MAX_DIMENSION = 2.75  # a local dimension above this (3/4 of the way from a surface, 2, to a volume, 3) fills a volume
+DIMENSION_POINTS = 4096  # the local dimension is measured among at most this many of the cloud's points ...
+DIMENSION_NEIGHBOURS = 32  # ... at the scale of this many nearest neighbours ...
+DIMENSION_QUERIES = 256  # ... of this many of them
+SEAT_SPAN = 2 / 3  # the seat's points span at most this share of the shape's height
 COMPONENTS = 32  # principal axes of the training features kept
 QUANTILE = 0.99  # of the training clouds' scores ...
 MARGIN = 1.5  # ... times this is the largest score accepted
@@ -57,18 +68,46 @@ class NotFurnitureError(InputError):
 def degenerate_reason(points: np.ndarray) -> str | None:
     """points (N, 3) -> why they cannot be a piece of furniture, or None."""
     points = np.asarray(points, dtype=np.float64)
-    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
-    if extent == 0:
+    if len(points) == 0 or np.ptp(points, axis=0).max() == 0:
         return "all points lie in one spot (zero extent)"
-    distinct = len(np.unique(np.round((points - points.min(axis=0)) / extent, 9), axis=0))
-    if distinct < MIN_DISTINCT:
-        return f"only {distinct} distinct points (at least {MIN_DISTINCT} are needed)"
+    distinct = distinct_points(points)
+    if len(distinct) < MIN_DISTINCT:
+        return f"only {len(distinct)} distinct points (at least {MIN_DISTINCT} are needed)"
     spread = np.sqrt(np.maximum(np.linalg.eigvalsh(np.cov(points.T))[::-1], 0))  # (3,) largest first
     if spread[1] < FLAT_RATIO * spread[0]:
         return "the points lie on a line"
     if spread[2] < FLAT_RATIO * spread[0]:
         return "the points lie in a plane"
+    dimension = local_dimension(distinct)
+    if dimension > MAX_DIMENSION:
+        return (f"the points fill a volume instead of lying on surfaces (local dimension {dimension:.2f}: "
+                f"a surface has 2, a volume 3; at most {MAX_DIMENSION} is accepted)")
     return None
+
+
+def distinct_points(points: np.ndarray) -> np.ndarray:
+    """points (N, 3), not all in one spot -> (M, 3) the distinct ones (to 1e-9 of the largest extent),
+    moved and scaled to a largest extent of 1."""
+    points = np.asarray(points, dtype=np.float64)
+    return np.unique(np.round((points - points.min(axis=0)) / np.ptp(points, axis=0).max(), 9), axis=0)
+
+
+def local_dimension(points: np.ndarray, seed: int = 0) -> float:
+    """points (M, 3), distinct -> the cloud's intrinsic dimension at the scale of ``DIMENSION_NEIGHBOURS``
+    nearest neighbours among a seeded subset of ``DIMENSION_POINTS`` points (so the scale is a share of
+    the shape, not of the scanner's density): Levina and Bickel's maximum-likelihood estimate at
+    ``DIMENSION_QUERIES`` seeded points, pooled as MacKay and Ghahramani do (the mean of the inverse
+    estimates, inverted). About 1 on a line, 2 on surfaces, 3 filling a volume."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(seed)
+    if len(points) > DIMENSION_POINTS:
+        points = points[rng.choice(len(points), DIMENSION_POINTS, replace=False)]
+    k = min(DIMENSION_NEIGHBOURS, len(points) - 1)
+    queries = points[rng.choice(len(points), min(DIMENSION_QUERIES, len(points)), replace=False)]
+    distance = cKDTree(points).query(queries, k + 1)[0][:, 1:]  # (Q, k) ascending, the query itself dropped
+    inverse = np.log(distance[:, -1:] / distance[:, :-1]).mean(axis=1)  # (Q,) 1 / (each point's estimate)
+    return float(1 / max(inverse.mean(), 1e-12))
 
 
 @dataclass
@@ -123,75 +162,42 @@ class OneClassModel:
         return cls(**arrays, **{k: float(numbers[k]) for k in ("scale_in", "scale_out", "threshold")})
 
 
-HEIGHT_BINS, RADIUS_BINS, SECTORS = 8, 4, 8
-
-
-def shape_descriptor(points: np.ndarray) -> np.ndarray:
-    """points (N, 3), y up, any yaw -> (HEIGHT_BINS * (RADIUS_BINS + 1) + 3,) features that do not
-    change with the yaw: about the centre of the footprint rectangle (``footprint_yaw``), scaled into
-    the unit sphere, the log share of points in each (height, radius) cell, the share of the
-    ``SECTORS`` directions covered at each height (a chair's back covers one side, a box or a
-    cylinder all of them) and the footprint's two sides (sorted) and the height."""
-    from .orientation import footprint_yaw, yaw_matrix
-
-    p = np.asarray(points, dtype=np.float64) @ yaw_matrix(footprint_yaw(points)).T
-    p = p - (p.min(axis=0) + p.max(axis=0)) / 2
-    p /= max(float(np.linalg.norm(p, axis=1).max()), 1e-12)
-    y, r, angle = p[:, 1], np.hypot(p[:, 0], p[:, 2]), np.arctan2(p[:, 2], p[:, 0])
-    h = np.clip(((y + 1) / 2 * HEIGHT_BINS).astype(int), 0, HEIGHT_BINS - 1)
-    cells = np.bincount(h * RADIUS_BINS + np.clip((r * RADIUS_BINS).astype(int), 0, RADIUS_BINS - 1),
-                        minlength=HEIGHT_BINS * RADIUS_BINS) / len(p)
-    sector = np.clip(((angle + np.pi) / (2 * np.pi) * SECTORS).astype(int), 0, SECTORS - 1)
-    outer = r > 0.3
-    hits = np.zeros((HEIGHT_BINS, SECTORS))
-    np.add.at(hits, (h[outer], sector[outer]), 1)
-    coverage = (hits > 0.002 * len(p)).mean(axis=1)  # (HEIGHT_BINS,)
-    extent = np.ptp(p, axis=0)
-    return np.concatenate([np.log(cells + 1e-3), coverage, np.sort(extent[[0, 2]]), extent[1:2]])
-
-
 @dataclass
 class FurnitureRecogniser:
-    """Two one-class models (module docstring): ``network`` on the segmenter's global feature,
-    ``geometry`` on ``shape_descriptor``; segmenter_sha256: the checkpoint the features came from."""
+    """The one-class model of the segmenter's global feature (module docstring);
+    segmenter_sha256: the checkpoint the features came from."""
 
     network: OneClassModel
-    geometry: OneClassModel
     segmenter_sha256: str = ""
 
     @classmethod
-    def fit(cls, features: np.ndarray, descriptors: np.ndarray, segmenter_sha256: str = "") -> "FurnitureRecogniser":
-        """features: (M, G) global features and descriptors: (M, D) of the same training clouds."""
-        return cls(OneClassModel.fit(features), OneClassModel.fit(descriptors, std_floor=0.05), segmenter_sha256)
+    def fit(cls, features: np.ndarray, segmenter_sha256: str = "") -> "FurnitureRecogniser":
+        """features: (M, G) global features of training clouds."""
+        return cls(OneClassModel.fit(features), segmenter_sha256)
 
-    def scores(self, features: np.ndarray, points: np.ndarray) -> dict[str, float]:
-        """features: (G,) of a cloud, points: (N, 3) its upright cloud -> each model's score over its threshold
-        (above 1: refused)."""
-        return {"network": float(self.network.score(features)[0] / self.network.threshold),
-                "geometry": float(self.geometry.score(shape_descriptor(points))[0] / self.geometry.threshold)}
+    def scores(self, features: np.ndarray) -> dict[str, float]:
+        """features: (G,) of a cloud -> the model's score over its threshold (above 1: refused)."""
+        return {"network": float(self.network.score(features)[0] / self.network.threshold)}
 
-    def recognises(self, features: np.ndarray, points: np.ndarray) -> bool:
-        return max(self.scores(features, points).values()) <= 1
+    def recognises(self, features: np.ndarray) -> bool:
+        return max(self.scores(features).values()) <= 1
 
-    def check(self, features: np.ndarray, points: np.ndarray, where: str = "the cloud") -> None:
-        """Raise ``NotFurnitureError`` when either model finds the cloud unlike the training clouds."""
-        scores = self.scores(features, points)
+    def check(self, features: np.ndarray, where: str = "the cloud") -> None:
+        """Raise ``NotFurnitureError`` when the model finds the cloud unlike the training clouds."""
+        scores = self.scores(features)
         if max(scores.values()) > 1:
             text = ", ".join(f"{k} {v:.2f}" for k, v in scores.items())
-            raise NotFurnitureError(f"{where}: not recognised as furniture (a chair, sofa or stool): its distances "
-                                    f"to the training clouds over the largest accepted are {text}; "
+            raise NotFurnitureError(f"{where}: not recognised as furniture (a chair, sofa or stool): its distance "
+                                    f"to the training clouds over the largest accepted is {text}; "
                                     "--force edits it anyway")
 
     def save(self, path: str | os.PathLike) -> None:
         from structedit.pretrained import save_checkpoint
 
-        tensors, config = {}, {"segmenter_sha256": self.segmenter_sha256, "quantile": QUANTILE, "margin": MARGIN}
-        for name in ("network", "geometry"):
-            t, numbers = getattr(self, name).to_dict()
-            tensors.update({f"{name}.{k}": v for k, v in t.items()})
-            config[name] = numbers
-        save_checkpoint(path, {"format_version": 2, "model_class": "FurnitureRecogniser", "config": config,
-                               "model": tensors})
+        tensors, numbers = self.network.to_dict()
+        config = {"segmenter_sha256": self.segmenter_sha256, "quantile": QUANTILE, "margin": MARGIN, "network": numbers}
+        save_checkpoint(path, {"format_version": 3, "model_class": "FurnitureRecogniser", "config": config,
+                               "model": {f"network.{k}": v for k, v in tensors.items()}})
 
     @classmethod
     def from_pretrained(cls, name_or_path: str | os.PathLike | None = None) -> "FurnitureRecogniser":
@@ -200,10 +206,9 @@ class FurnitureRecogniser:
 
         path = resolve_checkpoint(name_or_path or DEFAULT_WEIGHTS, "segmentation", "recogniser")
         data = load_checkpoint(path, "FurnitureRecogniser")
-        models = {name: OneClassModel.from_dict({k.split(".", 1)[1]: v for k, v in data["model"].items()
-                                                 if k.startswith(name + ".")}, data["config"][name])
-                  for name in ("network", "geometry")}
-        return cls(**models, segmenter_sha256=str(data["config"].get("segmenter_sha256", "")))
+        network = OneClassModel.from_dict({k.split(".", 1)[1]: v for k, v in data["model"].items()
+                                           if k.startswith("network.")}, data["config"]["network"])
+        return cls(network, segmenter_sha256=str(data["config"].get("segmenter_sha256", "")))
 
 
 def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureRecogniser | None:
@@ -225,16 +230,32 @@ def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureReco
     return model
 
 
-def check_structure(shape, where: str = "the cloud") -> None:
-    """Raise ``NotFurnitureError`` when the segmented ``Shape`` is a seat alone (or has no seat):
-    every chair, sofa and stool the models were trained on has a seat and legs or a back (a sofa is
-    a chair without legs, a stool one without a back); a long box or a cylinder comes out as one
-    seat, with the two models above sure of it."""
+def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: str = "the cloud") -> None:
+    """Raise ``NotFurnitureError`` unless the segmented ``Shape`` is a seat with legs or a back (every
+    chair, sofa and stool the models were trained on is: a sofa is a chair without legs, a stool one
+    without a back) whose points span at most ``SEAT_SPAN`` of the height of the cloud (points (N, 3),
+    y up, in the shape's frame; point_part (N,): each point's pre-order node of ``shape``), the 1st to
+    99th percentile of each, so that stray points do not count: a seat is a slab, with legs under it
+    or a back above it. A box, a cylinder or a car segments as one tall seat."""
     labels = {p.label for p in shape.leaves()}
     has = lambda name: any(name in label for label in labels)
     if not has("seat") or not (has("leg") or has("back")):
         raise NotFurnitureError(f"{where}: not recognised as furniture: its parts ({', '.join(sorted(labels))}) "
                                 "are not a seat with legs or a back; --force edits it anyway")
+    share = seat_span(shape, points, point_part)
+    if share > SEAT_SPAN:
+        raise NotFurnitureError(f"{where}: not recognised as furniture: its seat spans {100 * share:.0f}% of its height "
+                                f"(at most {100 * SEAT_SPAN:.0f}%: a seat is a slab with legs under it or a back "
+                                "above it); --force edits it anyway")
+
+
+def seat_span(shape, points: np.ndarray, point_part: np.ndarray) -> float:
+    """The height the points of the seat leaves span over the height all points span (each from the 1st
+    to the 99th percentile; ``check_structure``'s arguments); 0 without seat points."""
+    is_seat = np.array([p.is_leaf and "seat" in p.label for p in shape.parts()])[np.asarray(point_part)]  # (N,)
+    height = np.asarray(points, dtype=np.float64)[:, 1]
+    span = lambda y: float(np.diff(np.quantile(y, [0.01, 0.99]))[0]) if len(y) else 0.0
+    return span(height[is_seat]) / max(span(height), 1e-12)
 
 
 def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:
@@ -248,10 +269,9 @@ def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:
 
 
 def training_features(segmenter, data: str, clouds: int, points: int = 4096, seed: int = CLOUD_SEED,
-                      progress: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
-    """(clouds, G) global features (as ``segment`` computes them, the yaw searched first; None without
-    a segmenter) and (clouds, D) ``shape_descriptor``s of randomised clouds of the train split's
-    shapes; cloud i uses the random stream ``(seed, i)``."""
+                      progress: bool = True) -> np.ndarray:
+    """(clouds, G) global features (as ``segment`` computes them, the yaw searched first) of randomised
+    clouds of the train split's shapes; cloud i uses the random stream ``(seed, i)``."""
     from tqdm import tqdm
 
     from structedit.datasets import SynthDataset
@@ -263,13 +283,11 @@ def training_features(segmenter, data: str, clouds: int, points: int = 4096, see
     entries = pick_entries(dataset, clouds, seed)
     if not entries:
         raise InputError(f"{data}: the train split is empty")
-    rows, descriptors = [], []
+    rows = []
     for i, (kind, shape_id) in enumerate(tqdm(entries, desc="features", disable=not progress, mininterval=10)):
         cloud = make_cloud(dataset.load(kind, shape_id), np.random.default_rng([seed, i]), CloudConfig(n_points=points))
-        descriptors.append(shape_descriptor(cloud.points))
-        if segmenter is not None:
-            rows.append(segmenter.features(cloud.points, seed=i))
-    return (np.stack(rows) if rows else None), np.stack(descriptors)
+        rows.append(segmenter.features(cloud.points, seed=i))
+    return np.stack(rows)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -282,10 +300,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clouds", type=int, default=900, help="training clouds to fit on")
     p.add_argument("--points", type=int, default=4096, help="points per cloud")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    p.add_argument("--reuse-network", default=None, metavar="RECOGNISER.pt",
-                   help="take the network model from this earlier recogniser fitted by this command with the same "
-                        "--data, --clouds, --points and --segmenter, and fit the geometry model alone "
-                        "(default: fit both)")
     add_device_option(p)
     return p
 
@@ -309,26 +323,14 @@ def main(argv: Sequence[str]) -> int:
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     torch.set_num_threads(args.threads)
     digest = weights_digest(resolve_weights(args.segmenter))
-    segmenter = None
-    if args.reuse_network is None:
-        segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
-    features, descriptors = training_features(segmenter, args.data, args.clouds, args.points)
-    geometry = OneClassModel.fit(descriptors, std_floor=0.05)
-    if features is None:
-        earlier = FurnitureRecogniser.from_pretrained(args.reuse_network)
-        if earlier.segmenter_sha256 != digest:
-            raise InputError(f"{args.reuse_network}: fitted to other segmenter weights than {args.segmenter}")
-        model = FurnitureRecogniser(earlier.network, geometry, digest)
-    else:
-        model = FurnitureRecogniser(OneClassModel.fit(features), geometry, digest)
+    segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
+    features = training_features(segmenter, args.data, args.clouds, args.points)
+    model = FurnitureRecogniser.fit(features, digest)
     model.save(args.out)
-    for name in ("network", "geometry"):
-        part = getattr(model, name)
-        if name == "geometry" or features is not None:
-            scores = part.score(descriptors if name == "geometry" else features)
-            print(f"{name}: training scores median {np.median(scores):.2f}, max {scores.max():.2f}; "
-                  f"threshold {part.threshold:.2f}")
-    print(f"fitted on {len(descriptors)} training clouds; wrote {args.out}")
+    scores = model.network.score(features)
+    print(f"network: training scores median {np.median(scores):.2f}, max {scores.max():.2f}; "
+          f"threshold {model.network.threshold:.2f}")
+    print(f"fitted on {len(features)} training clouds; wrote {args.out}")
     return 0
 
 

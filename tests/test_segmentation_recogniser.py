@@ -1,12 +1,14 @@
-"""The furniture recogniser: degenerate clouds, a one-class distance fitted on features, its file."""
+"""The furniture recogniser: degenerate clouds (a filled volume among them), a one-class distance
+fitted on features, its file, and the structure a segmented cloud must have."""
 import numpy as np
 import pytest
 import torch
 
-from segmentation.orientation import yaw_matrix
-from segmentation.recogniser import (COMPONENTS, FurnitureRecogniser, NotFurnitureError, OneClassModel,
-                                     check_furniture, degenerate_reason, shape_descriptor)
+from segmentation.recogniser import (COMPONENTS, MAX_DIMENSION, FurnitureRecogniser, NotFurnitureError,
+                                     OneClassModel, check_furniture, check_structure, degenerate_reason,
+                                     distinct_points, local_dimension, seat_span)
 from structedit.errors import InputError
+from structedit.shape import Part, Shape
 
 
 def training_features(n=200, dim=48, seed=0):
@@ -17,7 +19,7 @@ def training_features(n=200, dim=48, seed=0):
 
 def test_degenerate_clouds():
     rng = np.random.default_rng(0)
-    assert degenerate_reason(rng.normal(size=(500, 3))) is None
+    assert degenerate_reason(box_surface(500, (1, 2, 3), rng)) is None
     assert "one spot" in degenerate_reason(np.full((300, 3), 2.5))
     assert "distinct" in degenerate_reason(np.repeat(rng.normal(size=(5, 3)), 60, axis=0))
     assert "line" in degenerate_reason(np.outer(rng.normal(size=500), [1, 2, 0.5]) + 1e-6 * rng.normal(size=(500, 3)))
@@ -46,34 +48,52 @@ def box_surface(n, size, rng):
     return points * size
 
 
-def chair_like(rng, n=3000):
-    seat = box_surface(n // 3, (1, 0.1, 1), rng) + [0, 0.5, 0]
-    back = box_surface(n // 3, (1, 1, 0.1), rng) + [0, 1.0, -0.45]
-    legs = np.concatenate([box_surface(n // 12, (0.08, 0.5, 0.08), rng) + [x, 0.25, z]
-                           for x in (-0.45, 0.45) for z in (-0.45, 0.45)])
-    return np.concatenate([seat, back, legs])
+CHAIR_PARTS = {"chair_seat": ((1, 0.1, 1), (0, 0.5, 0)), "back_single_surface": ((1, 1, 0.1), (0, 1.0, -0.45)),
+               **{f"leg {i}": ((0.08, 0.45, 0.08), (x, 0.225, z))
+                  for i, (x, z) in enumerate([(-0.45, -0.45), (-0.45, 0.45), (0.45, -0.45), (0.45, 0.45)])}}
 
 
-def test_the_shape_descriptor_ignores_yaw_and_tells_a_chair_from_a_box(tmp_path):
+def chair_like(rng, n=3000, parts=CHAIR_PARTS):
+    """(N, 3) points on the box surfaces of ``parts`` ({label: (size, centre)}), about n in all, y up,
+    and (N,) each point's part (pre-order node of ``labelled_shape(parts)``: 0 is the root)."""
+    clouds = [box_surface(n // 3 if "leg" not in label else n // 12, size, rng) + centre
+              for label, (size, centre) in parts.items()]
+    return np.concatenate(clouds), np.repeat(np.arange(1, len(clouds) + 1), [len(c) for c in clouds])
+
+
+def labelled_shape(parts=CHAIR_PARTS):
+    box = lambda size, centre: np.r_[centre, size, 1, 0, 0, 0].astype(float)
+    return Shape(Part("chair", box((1, 1.5, 1), (0, 0.75, 0)),
+                      [Part(label.split()[0], box(size, centre)) for label, (size, centre) in parts.items()]))
+
+
+def test_points_that_fill_a_volume_are_refused_and_surfaces_pass():
     rng = np.random.default_rng(0)
-    chair = chair_like(rng)
-    a = shape_descriptor(chair)
-    b = shape_descriptor(chair @ yaw_matrix(1.1).T * 3 + [5, 1, -2])
-    np.testing.assert_allclose(a, b, atol=0.05)  # up to the cells points fall into at their borders
-    chairs = np.stack([shape_descriptor(chair_like(np.random.default_rng(s)) * rng.uniform(0.8, 1.2, 3))
-                       for s in range(60)])
+    chair, _ = chair_like(rng, 6000)
+    noisy = chair + rng.normal(scale=0.01, size=chair.shape)  # 1% of the chair's size: a scanner's noise
+    for surfaces in (chair, noisy, box_surface(4000, (1, 2, 3), rng), chair[::3]):
+        assert degenerate_reason(surfaces) is None
+    for volume in (rng.uniform(-1, 1, (10000, 3)), rng.normal(size=(3000, 3))):
+        assert "fill a volume" in degenerate_reason(volume)
+    assert local_dimension(distinct_points(chair)) < 2.5 < MAX_DIMENSION < local_dimension(rng.uniform(size=(5000, 3)))
+    assert local_dimension(distinct_points(np.outer(rng.random(2000), [1, 2, 3]))) == pytest.approx(1, abs=0.2)
+    twice = np.concatenate([chair, chair])  # duplicated points are counted once
+    assert local_dimension(distinct_points(twice)) == pytest.approx(local_dimension(distinct_points(chair)), abs=0.1)
+
+
+def test_a_bundle_of_one_class_models_is_a_plain_file(tmp_path):
     features = training_features(60)
-    model = FurnitureRecogniser(OneClassModel.fit(features), OneClassModel.fit(chairs, std_floor=0.05), "abc")
-    cube = box_surface(3000, (1, 1, 1), rng)
-    assert model.recognises(features[0], chair)
-    assert model.scores(features[0], cube)["geometry"] > 1
-    with pytest.raises(NotFurnitureError, match="not recognised as furniture"):
-        model.check(features[0], cube, "x.ply")
+    model = FurnitureRecogniser.fit(features, "abc")
+    far = np.random.default_rng(1).normal(size=48) * 5
+    assert model.recognises(features[0]) and not model.recognises(far)
+    with pytest.raises(NotFurnitureError, match="not recognised as furniture") as e:
+        model.check(far, "x.ply")
+    assert str(e.value).startswith("x.ply: ") and "--force" in str(e.value)
     model.save(tmp_path / "r.pt")
     data = torch.load(tmp_path / "r.pt", weights_only=True)  # plain tensors and numbers, no code
     assert data["model_class"] == "FurnitureRecogniser" and data["config"]["segmenter_sha256"] == "abc"
     back = FurnitureRecogniser.from_pretrained(tmp_path / "r.pt")
-    assert back.scores(features[0], cube) == pytest.approx(model.scores(features[0], cube), rel=1e-4)
+    assert back.scores(far) == pytest.approx(model.scores(far), rel=1e-4)
 
 
 @pytest.mark.slow
@@ -83,18 +103,47 @@ def test_the_bundled_recogniser_belongs_to_the_bundled_segmenter():
     assert recogniser_for(None) is not None
 
 
+@pytest.mark.slow
+def test_the_bundled_models_edit_a_chair_and_refuse_a_cube():
+    from pipeline import EditPipeline
+
+    rng = np.random.default_rng(0)
+    pipe = EditPipeline.from_pretrained()
+    chair, _ = chair_like(rng, 4000)
+    for cloud in (chair, chair + rng.normal(scale=0.01, size=chair.shape)):
+        labels = {p.label for p in pipe.segment(cloud).shape.leaves()}
+        assert {"chair_seat", "leg"} <= labels
+    with pytest.raises(NotFurnitureError, match="seat spans"):
+        pipe.segment(box_surface(4000, (1, 1, 1), rng))  # a seat as tall as the shape, with a sliver of back
+    with pytest.raises(NotFurnitureError, match="not recognised as furniture"):
+        pipe.segment(box_surface(4000, (3, 0.5, 0.7), rng))
+
+
 def test_a_shape_without_seat_or_legs_is_refused():
-    from segmentation.recogniser import check_structure
-    from structedit.shape import Part, Shape
+    rng = np.random.default_rng(0)
 
-    def shape(*labels):
-        return Shape(Part("chair", np.array([0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0]),
-                          [Part(label, np.array([0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0])) for label in labels]))
+    def check(labels, where="the cloud"):
+        parts = {label: CHAIR_PARTS[label] for label in labels}
+        check_structure(labelled_shape(parts), *chair_like(rng, parts=parts), where)
 
-    check_structure(shape("chair_seat", "leg", "leg"))  # a stool
-    check_structure(shape("chair_seat", "back_single_surface", "armrest"))  # a sofa
+    check(["chair_seat", "leg 0", "leg 1", "leg 2", "leg 3"])  # a stool
+    check(["chair_seat", "back_single_surface"])  # a sofa
     with pytest.raises(NotFurnitureError, match="not a seat with legs or a back") as e:
-        check_structure(shape("chair_seat"), "box.ply")
+        check(["chair_seat"], "box.ply")
     assert str(e.value).startswith("box.ply: ")
     with pytest.raises(NotFurnitureError):
-        check_structure(shape("armrest", "leg"))
+        check(["back_single_surface", "leg 0"])
+
+
+def test_a_seat_as_tall_as_the_shape_is_refused():
+    """A solid box segments as one seat with a sliver of back: the seat spans all the height."""
+    rng = np.random.default_rng(0)
+    parts = {"chair_seat": ((1, 1, 1), (0, 0.5, 0)), "back_single_surface": ((0.1, 0.1, 0.02), (0.4, 0.9, 0.5))}
+    points, part = chair_like(rng, parts=parts)
+    assert seat_span(labelled_shape(parts), points, part) > 0.95
+    with pytest.raises(NotFurnitureError, match=r"seat spans (9[0-9]|100)% of its height") as e:
+        check_structure(labelled_shape(parts), points, part, "cube.ply")
+    assert str(e.value).startswith("cube.ply: ") and "--force" in str(e.value)
+    chair, part = chair_like(rng)
+    assert seat_span(labelled_shape(), chair, part) < 0.1  # a slab
+    check_structure(labelled_shape(), chair, part)
