@@ -48,12 +48,14 @@ import torch
 from structedit.errors import InputError
 
 MIN_DISTINCT = 32  # fewer distinct points than this are not a shape
+DISTINCT_STEP = 2.0 ** -20  # points nearer than this share of the largest extent are one point
 FLAT_RATIO = 0.01  # a principal extent below this share of the largest: a line or a plane
 MAX_DIMENSION = 2.75  # a local dimension above this (3/4 of the way from a surface, 2, to a volume, 3) fills a volume
 DIMENSION_POINTS = 4096  # the local dimension is measured among at most this many of the cloud's points ...
 DIMENSION_NEIGHBOURS = 32  # ... at the scale of this many nearest neighbours ...
 DIMENSION_QUERIES = 256  # ... of this many of them
-SEAT_SPAN = 2 / 3  # the seat's points span at most this share of the shape's height
+SEAT_SPAN = 2 / 3  # the seat's points span at most this share of the shape's height ...
+SPAN_QUANTILE = 0.05  # ... each span from this quantile of the points' heights to 1 minus it
 COMPONENTS = 32  # principal axes of the training features kept
 QUANTILE = 0.99  # of the training clouds' scores ...
 MARGIN = 1.5  # ... times this is the largest score accepted
@@ -86,10 +88,12 @@ def degenerate_reason(points: np.ndarray) -> str | None:
 
 
 def distinct_points(points: np.ndarray) -> np.ndarray:
-    """points (N, 3), not all in one spot -> (M, 3) the distinct ones (to 1e-9 of the largest extent),
-    moved and scaled to a largest extent of 1."""
+    """points (N, 3), not all in one spot -> (M, 3) the distinct ones, moved and scaled to a largest
+    extent of 1 and rounded to ``DISTINCT_STEP`` of it (so each row packs into one int64 key)."""
     points = np.asarray(points, dtype=np.float64)
-    return np.unique(np.round((points - points.min(axis=0)) / np.ptp(points, axis=0).max(), 9), axis=0)
+    grid = np.round((points - points.min(axis=0)) / np.ptp(points, axis=0).max() / DISTINCT_STEP).astype(np.int64)
+    _, first = np.unique((grid[:, 0] << 42) | (grid[:, 1] << 21) | grid[:, 2], return_index=True)  # 21 bits each
+    return grid[first] * DISTINCT_STEP
 
 
 def local_dimension(points: np.ndarray, seed: int = 0) -> float:
@@ -234,9 +238,9 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
     """Raise ``NotFurnitureError`` unless the segmented ``Shape`` is a seat with legs or a back (every
     chair, sofa and stool the models were trained on is: a sofa is a chair without legs, a stool one
     without a back) whose points span at most ``SEAT_SPAN`` of the height of the cloud (points (N, 3),
-    y up, in the shape's frame; point_part (N,): each point's pre-order node of ``shape``), the 1st to
-    99th percentile of each, so that stray points do not count: a seat is a slab, with legs under it
-    or a back above it. A box, a cylinder or a car segments as one tall seat."""
+    y up, in the shape's frame; point_part (N,): each point's pre-order node of ``shape``; ``seat_span``):
+    a seat is a slab, with legs under it or a back above it. A box, a cylinder or a car segments as
+    one tall seat."""
     labels = {p.label for p in shape.leaves()}
     has = lambda name: any(name in label for label in labels)
     if not has("seat") or not (has("leg") or has("back")):
@@ -250,11 +254,13 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
 
 
 def seat_span(shape, points: np.ndarray, point_part: np.ndarray) -> float:
-    """The height the points of the seat leaves span over the height all points span (each from the 1st
-    to the 99th percentile; ``check_structure``'s arguments); 0 without seat points."""
+    """The height the points of the seat leaves span over the height all points span (``check_structure``'s
+    arguments), each from the ``SPAN_QUANTILE`` to the 1 - ``SPAN_QUANTILE`` quantile of the heights, so that
+    stray points and the few points of a neighbouring part that the segmenter gives the seat (a sofa's
+    armrests) do not count; 0 without seat points."""
     is_seat = np.array([p.is_leaf and "seat" in p.label for p in shape.parts()])[np.asarray(point_part)]  # (N,)
     height = np.asarray(points, dtype=np.float64)[:, 1]
-    span = lambda y: float(np.diff(np.quantile(y, [0.01, 0.99]))[0]) if len(y) else 0.0
+    span = lambda y: float(np.diff(np.quantile(y, [SPAN_QUANTILE, 1 - SPAN_QUANTILE]))[0]) if len(y) else 0.0
     return span(height[is_seat]) / max(span(height), 1e-12)
 
 
