@@ -62,7 +62,13 @@ def main() -> None:
         start = time.perf_counter()
         reason = degenerate_reason(points)
         elapsed = {"degenerate_reason": time.perf_counter() - start}
-        dimension = local_dimension(distinct_points(points)) if np.ptp(points, axis=0).max() > 0 else nan
+        dimension = nan
+        if np.ptp(points, axis=0).max() > 0:
+            start = time.perf_counter()
+            distinct = distinct_points(points)
+            elapsed["of which distinct_points"] = time.perf_counter() - start
+            dimension = local_dimension(distinct)
+            elapsed["of which local_dimension"] = time.perf_counter() - start - elapsed["of which distinct_points"]
         if reason:
             return "degenerate: " + reason.split(" (")[0], {"network": nan, "seat": nan, "dimension": dimension}
         unit = Frame.fit(points).to_unit(points).astype(np.float32)
