@@ -29,6 +29,12 @@ the up axis (cells of height and radius) stood beside the network's; it refused 
 (a centre column and five feet, proportions beyond the synthetic set's), put the real PartNet chair
 at 0.95 of its threshold, and let a cube, a car and uniform noise through (``benchmarks/refusal.py``):
 the seat-span rule and the local dimension now do its work, each with a reason a user can read.
+Their limits are set a priori, not fitted: ``MAX_DIMENSION`` three quarters of the way from a
+surface to a volume, ``SEAT_SPAN`` so that legs or a back take at least a third of the height. On
+the benchmark's furniture the largest local dimension is 2.68 (copies with twice the training's
+noise) and the largest seat span 0.62; its non-furniture have 2.89 and more (noise) and 0.79 and
+more (tall seats). Scans with a quarter of the cloud cut off one side are refused 6 times in 80, by
+the network model (its fitting clouds miss at most 8% per missing region; ``RESULTS.md``).
 
 Fitting (training data only, randomised clouds of a ``structedit synth`` folder's train split,
 with other random streams than the segmenter's training, calibration and validation):
