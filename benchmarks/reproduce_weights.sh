@@ -111,6 +111,8 @@ if wants segmenter; then
     # 5. fine-tuned on clouds without covered surface (95 minutes; ended at step 3,902), calibrated: the bundled file
     run python -m segmentation.train --data "$DATA" --out "$RUNS/seg_cov" --init "$RUNS/seg_local_cal.pt" --points 4096 --centres 1024 256 --k 32 32 --local-k 16 --part-balance 0.4 --batch 6 --steps 9000 --minutes 95 --lr 3e-4 --seed 6 --threads 2
     run python -m segmentation.calibrate --data "$DATA" --model "$RUNS/seg_cov/segmenter.pt" --out "$SEG/segmenter.pt" --clouds 300 --threads 2
+    # 6. the furniture recogniser: a one-class model of that segmenter's global features on 900 training clouds
+    run python -m segmentation.recogniser --data "$DATA" --segmenter "$SEG/segmenter.pt" --out "$SEG/recogniser.pt" --clouds 900
 fi
 
 if wants imaging; then

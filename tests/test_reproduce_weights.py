@@ -11,10 +11,12 @@ PARSERS = {("structedit", "train"): "structedit.train", ("structedit", "synth"):
            ("structedit", "import-shapeassembly"): "structedit.shapeassembly.cli",
            ("python", "-m", "segmentation.train"): "segmentation.train",
            ("python", "-m", "segmentation.calibrate"): "segmentation.calibrate",
+           ("python", "-m", "segmentation.recogniser"): "segmentation.recogniser",
            ("python", "-m", "imaging.train"): "imaging.train"}
 BUNDLED = {"structedit/weights/structedit_vae.pt": 16000, "structedit/weights/structedit_ae.pt": 4500,
            "structedit/weights/structurenet_ae.pt": 4000, "structedit/weights/structurenet_vae.pt": 6000,
-           "segmentation/weights/segmenter.pt": None, "imaging/weights/image_encoder.pt": None,
+           "segmentation/weights/segmenter.pt": None, "segmentation/weights/recogniser.pt": None,
+           "imaging/weights/image_encoder.pt": None,
            **{f"structedit/weights/real_{category}_{model}.pt": 2400 for category in ("chair", "table", "storage")
               for model in ("structedit_vae", "structurenet_ae", "structurenet_vae")}}
 
@@ -51,7 +53,7 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
         elif prefix[-1] == "import-shapeassembly":
             # chairs in the segmenter's vocabulary (the pipeline's editor), tables and storage in PartNet's
             assert (args.category, args.taxonomy) in {("chair", "synthetic"), ("table", "partnet"), ("storage", "partnet")}
-        elif prefix[-1] == "segmentation.calibrate":
+        elif prefix[-1] in ("segmentation.calibrate", "segmentation.recogniser"):
             written[args.out] = None
         elif prefix[-1] == "imaging.train" and args.export:
             written[args.export] = None
