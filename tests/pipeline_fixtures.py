@@ -2,7 +2,7 @@
 tiny stand-in components (segmenter, editor, image encoder) with the real components' interfaces."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -57,6 +57,7 @@ class SegmentationResult:
     point_part: np.ndarray
     semantic: np.ndarray
     instance: np.ndarray
+    yaw_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 class OracleSegmenter:
@@ -81,7 +82,8 @@ class OracleSegmenter:
         shape = self.shapes.get(len(points)) or next(iter(self.shapes.values()))
         part = nearest_leaf(shape, points)
         part[:self.unlabelled] = -1
-        return SegmentationResult(shape.copy(), part, part.copy(), part.copy())
+        return SegmentationResult(shape.copy(), part, part.copy(), part.copy(),
+                                  yaw_scores=np.array([0.5, np.nan, 0.25, np.nan]))  # two turns not scored
 
 
 def tiny_editor(seed: int = 0):

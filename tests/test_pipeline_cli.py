@@ -75,8 +75,10 @@ def test_edit_pointcloud_writes_clouds_preview_and_summary(tmp_path, cloud_file,
     edited = read_cloud(out / "chair_edit_00.ply")
     assert edited.format.encoding == "ascii" and edited.colors is not None
     assert {"label", "part", "is_new"} <= set(edited.properties)
-    summary = json.loads((out / "chair_summary.json").read_text())
+    text = (out / "chair_summary.json").read_text()
+    summary = json.loads(text)
     assert summary["mode"] == "generate" and len(summary["edits"]) == 2
+    assert summary["yaw_scores"] == [0.5, None, 0.25, None] and "NaN" not in text  # strict JSON
     assert summary["edits"][0]["parts_added"] == 1 and summary["edits"][0]["cloud"] == "chair_edit_00.ply"
     assert "chair_edit_00.ply: 1200 ->" in capsys.readouterr().out
     assert hashlib.sha256(cloud_file.read_bytes()).hexdigest() == before
