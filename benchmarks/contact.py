@@ -7,14 +7,17 @@ E_t with and without it on the synthetic transfer benchmark.
    synthetic test sources, the real PartNet chair; ``real_inputs.mesh_furniture``: chairs, stools
    and sofas built as meshes and sampled, unlike the training data), the same deltas applied with
    and without the step; the unedited segmented source for reference; with the step also over the
-   parts that do not float in the source, and the added parts the step dropped. Per data source.
+   parts that do not float in the source, and the added parts the step dropped. Per data source;
+   the parts that still float, by kind (``KINDS``: added, kept and moved by the edit, kept as it
+   was, floating in the source already, a segmentation crumb of under 30 points).
 2. Box moves of the step (unit-sphere units): per edit the largest and the mean centre shift of a
    leaf and the largest size change; contacts enforced and left open.
 3. E_t (``structedit evaluate --task transfer``'s protocol, its code): StructEdit's transfer of
    A -> B onto C, the edited shape with and without ``hold_contacts``, geo and structural distance
    to D over r_N (here from ``--radius-sources`` sources per kind), per column; Identity for scale.
 
-``python benchmarks/contact.py [--clouds 6] [--points 10000] [--meshes 9] [--tuples 60] [--radius-sources 20]``
+``python benchmarks/contact.py [--clouds 6] [--points 10000] [--meshes 9] [--tuples 60] [--radius-sources 20]
+[--floating-only]``
 """
 from __future__ import annotations
 
@@ -32,18 +35,23 @@ from real_inputs import mesh_furniture  # noqa: E402
 from results import append_result  # noqa: E402
 
 
-def floating_table(clouds, n_edits: int, seed: int) -> tuple[str, list]:
-    """Markdown rows of floating parts per data source, and every contact report. Clouds are
-    edited with ``force`` (a cloud the recogniser refuses is edited all the same, so the set of
-    clouds does not depend on it)."""
+KINDS = ("added", "kept, moved or resized by the edit", "kept, left as it was by the edit",
+         "kept, floating in the source", "kept, under 30 points in the source")
+
+
+def floating_table(clouds, n_edits: int, seed: int) -> tuple[str, str, list]:
+    """Markdown rows of floating parts per data source, the floating parts of the edits with the
+    step by kind (``KINDS``), and every contact report. Clouds are edited with ``force`` (a cloud
+    the recogniser refuses is edited all the same, so the set of clouds does not depend on it)."""
     import warnings
 
     from pipeline import EditPipeline
-    from pipeline.backproject import point_spacing
+    from pipeline.backproject import apply_delta_tracked, point_spacing
 
     on = EditPipeline.from_pretrained(force=True)
     off = EditPipeline(on.segmenter, on.editor, contact=False, force=True)
     counts: dict[str, np.ndarray] = {}
+    kinds: dict[str, dict[str, int]] = {}
     reports = []
     for name, points in clouds:
         group = name.split("/")[0]
@@ -57,16 +65,22 @@ def floating_table(clouds, n_edits: int, seed: int) -> tuple[str, list]:
         c = counts.setdefault(group, np.zeros(9, dtype=np.int64))
         c[0:2] += floating_parts(points, source.point_part, spacing)
         floating_in_source = floating_labels(points, source.point_part, spacing)
-        for a, b, report in zip(without.clouds, with_step.clouds, with_step.contacts):
+        size = np.bincount(source.point_part, minlength=source.shape.num_nodes())
+        for a, b, report, delta in zip(without.clouds, with_step.clouds, with_step.contacts, deltas):
             c[2:4] += floating_parts(a.points, a.properties["part"], spacing)
             c[4:6] += floating_parts(b.points, b.properties["part"], spacing)
-            # the same, less the parts that stand for a part floating in the source
-            came_from = {edited: kept for kept, edited in report.node_map.items()}
+            edited, node_map = apply_delta_tracked(source.shape, delta)  # before the step
+            # (an older tree's report has no node map: it drops nothing, so the delta's is the same)
+            came_from = {e: k for k, e in getattr(report, "node_map", node_map).items()}
             labels = np.unique(b.properties["part"])
             sound = [k for k in labels if came_from.get(int(k)) not in floating_in_source]
             floating = floating_labels(b.points, b.properties["part"], spacing)
             c[6:8] += (len(set(sound) & floating), len(sound))
-            c[8] += len(report.dropped)
+            c[8] += len(getattr(report, "dropped", ()))
+            for k in floating:
+                kind = _kind(source.shape, edited, node_map, came_from.get(int(k)), floating_in_source, size)
+                tally = kinds.setdefault(group, dict.fromkeys(KINDS, 0))
+                tally[kind] += 1
         reports += with_step.contacts
         print(f"{name}: floating source {c[0]}/{c[1]}, edits without {c[2]}/{c[3]}, with {c[4]}/{c[5]}", flush=True)
     rows = ["| data | clouds | source | edits, no contact step | edits, contact step | edits, contact step, "
@@ -76,7 +90,24 @@ def floating_table(clouds, n_edits: int, seed: int) -> tuple[str, list]:
         n = sum(1 for name, _ in clouds if group == "all" or name.startswith(group + "/"))
         rows.append(f"| {group} | {n} | " + " | ".join(f"{100 * c[k] / max(c[k + 1], 1):.1f}% ({c[k]}/{c[k + 1]})"
                                                       for k in (0, 2, 4, 6)) + f" | {c[8]} |")
-    return "\n".join(rows), reports
+    by_kind = ["| data | " + " | ".join(KINDS) + " |", "|---" * (len(KINDS) + 1) + "|"]
+    for group in counts:
+        tally = kinds.get(group, dict.fromkeys(KINDS, 0))
+        by_kind.append(f"| {group} | " + " | ".join(str(tally[k]) for k in KINDS) + " |")
+    by_kind.append("| all | " + " | ".join(str(sum(t[k] for t in kinds.values())) for k in KINDS) + " |")
+    return "\n".join(rows), "\n".join(by_kind), reports
+
+
+def _kind(source, edited, node_map, origin, floating_in_source, size) -> str:
+    """Which of ``KINDS`` a floating part of an edit is: ``origin`` its source node (None: added)."""
+    if origin is None or not source.parts()[origin].is_leaf:
+        return KINDS[0]
+    if origin in floating_in_source:
+        return KINDS[3]
+    if size[origin] < 30:
+        return KINDS[4]
+    change = np.abs(edited.parts()[node_map[origin]].box[:6] - source.parts()[origin].box[:6]).max()
+    return KINDS[1] if change > 0.01 else KINDS[2]
 
 
 def moves_table(reports) -> str:
@@ -144,6 +175,8 @@ def main(argv=None) -> None:
     p.add_argument("--tuples", type=int, default=60, help="transfer tuples per column (default 60)")
     p.add_argument("--radius-sources", type=int, default=20, help="sources per kind for r_N (default 20)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--floating-only", action="store_true",
+                   help="print the floating-part tables only (also for an older tree: PYTHONPATH=that tree)")
     args = p.parse_args(argv)
     import torch
 
@@ -152,13 +185,18 @@ def main(argv=None) -> None:
     clouds = scan_like_clouds(args.data, args.clouds, args.points, args.seed) + real_chair(args.shared)
     for kind, meshes in mesh_furniture(args.meshes, args.seed).items():  # built meshes, sampled: unlike training
         clouds += [(f"{kind.replace(' ', '_')}/{i}", m.astype(np.float64)) for i, m in enumerate(meshes)]
-    floating, reports = floating_table(clouds, args.edits, args.seed)
+    floating, by_kind, reports = floating_table(clouds, args.edits, args.seed)
     moves = moves_table(reports)
+    if args.floating_only:
+        print(f"{floating}\n\nFloating parts of the edits with the step, by kind:\n\n{by_kind}\n\n{moves}")
+        return
     transfer = transfer_table(args.data, args.tuples, args.radius_sources, args.seed)
     table = (f"Floating parts (no point within 2.5x the input's spacing of another part), {args.edits} edits per cloud, "
              f"scan-like clouds of {args.points} points (synthetic test sources), the real PartNet chair "
              f"(18,000 points) and mesh furniture built with trimesh, sampled with 10,000 points "
-             f"(``real_inputs.mesh_furniture``); every cloud edited with ``force``:\n\n{floating}\n\nWhat the contact step moves ({len(reports)} edits):\n\n{moves}\n\n"
+             f"(``real_inputs.mesh_furniture``); every cloud edited with ``force``:\n\n{floating}\n\n"
+             f"The floating parts of the edits with the step, by kind (the source part it came from):\n\n{by_kind}\n\n"
+             f"What the contact step moves ({len(reports)} edits):\n\n{moves}\n\n"
              f"E_t (synthetic transfer benchmark, distances to D over r_N):\n\n{transfer}\n\n"
              f"({time.perf_counter() - start:.0f} s)")
     append_result("Contact step: floating parts, box moves, E_t", None, table)
