@@ -53,6 +53,7 @@ ROTATE_TOLERANCE = np.radians(2.0)  # rotation angle
 SCALE_TOLERANCE = 0.02  # relative size change along any box axis
 NEIGHBOURS = 10  # new points of a grown part lie between a point and one of this many nearest
 CANDIDATES = 4  # ... the best of this many candidates (4 and 10: spacing 0.93-1.03x the input's on the tests' chair)
+THIN_GRID = 0.8  # a shrunk part that keeps less than this share of its points is thinned on a grid
 THIN_STEPS = 3  # bisections of the cell size of the grid that thins a shrunk part (to a factor of 1.19)
 MIN_SIZE = 1e-9  # box extents below this are treated as flat: no scaling along that axis
 _TAG = -(10 ** 12)  # temporary node ids that mark source nodes while a delta is applied
@@ -349,7 +350,10 @@ def _thinned(points: np.ndarray, count: int, rng: np.random.Generator) -> np.nda
     random subset of those. The cell size is found by ``THIN_STEPS`` bisections of its log between
     a quarter of and the size that would split the surface of the points' bounding box into
     ``count`` cells. A random subset of all points would leave holes and lose the few points of a
-    thin end, where parts touch."""
+    thin end, where parts touch. A part that keeps more than ``THIN_GRID`` of its points loses a
+    random subset (the grid would cost more than it helps)."""
+    if count > THIN_GRID * len(points):
+        return np.sort(rng.choice(len(points), count, replace=False))
     order = rng.permutation(len(points))
     shuffled = points[order] - points.min(axis=0)
     a, b, c = shuffled.max(axis=0) + MIN_SIZE
