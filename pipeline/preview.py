@@ -75,6 +75,8 @@ def result_panels(result: EditResult) -> list[Panel]:
         if c is not None:
             info += f"; contact step: {c.contacts} contacts, {c.open_before} -> {c.open_after} open, " \
                     f"largest shift {c.max_shift:.3f}"
+            if c.dropped:
+                info += f"; dropped as touching nothing: {', '.join(c.dropped)}"
         panels.append(Panel(frame.to_unit(cloud.points), cloud.properties["part"], shape, "edit", title, info))
     return panels
 

@@ -78,3 +78,10 @@ def test_chromium_draws_the_clouds(tmp_path):
     assert saturated.sum() > 5000
     columns = np.flatnonzero(saturated.sum(axis=0) > 5)
     assert np.ptp(columns) > 900  # points across the row of panels, not in one spot
+
+
+def test_an_added_part_the_contact_step_dropped_is_named_in_the_edit_summary():
+    result = transfer_result()
+    assert "dropped" not in result_panels(result)[-1].info
+    result.contacts[-1].dropped = ["chair/chair_base/leg"]
+    assert "dropped as touching nothing: chair/chair_base/leg" in result_panels(result)[-1].info
