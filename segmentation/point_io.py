@@ -61,6 +61,7 @@ class CloudFormat:
     count_line : a PTS file whose first line is the point count.
     other_arrays : NPZ entries that are not per-point, written back verbatim.
     mesh_points : the number of points sampled when the file was a mesh (0: a cloud).
+    source : the path it was read from ("" for a cloud made in memory), for messages.
     """
 
     kind: str = "ply"
@@ -73,6 +74,7 @@ class CloudFormat:
     count_line: bool = False
     other_arrays: dict = field(default_factory=dict)
     mesh_points: int = 0
+    source: str = ""
 
 
 @dataclass(eq=False)
@@ -196,6 +198,13 @@ def read_cloud(path: str | Path, points: int = MESH_POINTS, seed: int = 0) -> Po
         raise PointCloudError(f"{path}: the file is empty")
     if points < 1:
         raise PointCloudError(f"the number of points to sample on a mesh must be at least 1, got {points}")
+    cloud = _read_kind(path, kind, points, seed)
+    cloud.format = replace(cloud.format, source=str(path))
+    return cloud
+
+
+def _read_kind(path: Path, kind: str, points: int, seed: int) -> PointCloud:
+    """``read_cloud`` of an existing, non-empty file of format ``kind``."""
     if kind == "mesh":
         return _read_mesh(path, points, seed)
     if kind == "pcd":

@@ -273,5 +273,5 @@ def test_bad_device_and_degenerate_input_are_one_line(tmp_path, cloud_file, stan
     np.savetxt(tmp_path / "same.xyz", np.ones((400, 3)))
     assert run(edit_main, [tmp_path / "same.xyz", "--out", tmp_path / "o"]) == 2
     err = capsys.readouterr().err
-    assert "one spot" in err and "--force" in err and err.count("\n") == 1
+    assert "one spot" in err and "--force" in err and err.count("\n") == 1 and "same.xyz" in err  # names the file
     assert not (tmp_path / "o").exists()
