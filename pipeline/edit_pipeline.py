@@ -216,9 +216,8 @@ class EditPipeline:
         """Turn upright (``up``, default ``self.up``), normalise, refuse what is not furniture
         (unless ``force``), segment (a seeded subsample of large clouds; the segmenter finds the
         yaw) and label every point."""
-        where = str(cloud) if isinstance(cloud, (str, os.PathLike)) else \
-            (isinstance(cloud, PointCloud) and cloud.format.source) or "the cloud"
         cloud = self.read(cloud, seed=seed)
+        where = cloud.format.source or "the cloud"  # the file it was read from, if any
         if not self.force:
             check_furniture(cloud.points, where)
         upright = Frame.fit(cloud.points, up or self.up)
