@@ -47,7 +47,7 @@ def main() -> None:
     torch.set_num_threads(1)
     segmenter = PartSegmenter.from_pretrained()
     segmenter.passes = SEGMENT_PASSES
-    class_id = np.array([0] + [segmenter.taxonomy.id(c) for c in segmenter.classes])  # class index -> taxonomy id
+    class_id = np.array([0] + [segmenter.label_space.taxonomies[0].id(c) for c in segmenter.classes])  # class index -> taxonomy id
     synthetic = synthetic_test_clouds(args.data, args.per_kind, args.seed, labelled=True)
     sources = {**{k: [c.points.astype(np.float64) for c in v] for k, v in synthetic.items()},
                **mesh_furniture(args.meshes, args.seed), **real_chair()}

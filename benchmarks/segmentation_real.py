@@ -37,7 +37,7 @@ def main() -> None:
     partnet = np.loadtxt(folder / "example_pc-sem.label", dtype=np.int64)
     segmenter = PartSegmenter.from_pretrained(args.model)
     gt = partnet_to_classes(partnet, read_partnet_semantics(folder / "semantics.txt"), segmenter.classes)
-    class_of_sem = {segmenter.taxonomy.id(c): k + 1 for k, c in enumerate(segmenter.classes)}
+    class_of_sem = {segmenter.label_space.taxonomies[0].id(c): k + 1 for k, c in enumerate(segmenter.classes)}
     per_seed, gt_only, total, trees = [], [], SemanticIoU(len(segmenter.classes)), []
     present = np.unique(gt[gt > 0]) - 1
     for seed in range(args.seeds):

@@ -16,7 +16,7 @@ from segmentation.cli import add_input_options
 from structedit.cli_util import add_device_option, make_parser, run_cli
 from structedit.errors import InputError
 
-from .edit_pipeline import DEFAULT_EDITOR
+from .edit_pipeline import DEFAULT_EDITOR, FURNITURE_SEGMENTER
 
 DEFAULT_OUT = "edits"
 INPUT_HELP = ("input cloud (.ply .xyz .pts .txt .npy .npz, .pcd with open3d) or mesh (.obj .off .stl .glb "
@@ -32,9 +32,12 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-contact", action="store_true",
                         help="skip the contact step that keeps touching parts touching after an edit")
     parser.add_argument("--segmenter", default="segmenter", help="segmentation weights: bundled name or path")
+    parser.add_argument("--furniture-segmenter", default=FURNITURE_SEGMENTER,
+                        help="segmentation weights that tell a chair from a table or a cabinet and segment the "
+                             "latter two ('none': take every cloud for a chair)")
     parser.add_argument("--editor", default=DEFAULT_EDITOR,
-                        help=f"StructEdit weights: bundled name or path (default {DEFAULT_EDITOR}, trained on real "
-                             "PartNet chairs; structedit_vae: the synthetic-world one)")
+                        help=f"StructEdit weights of chairs: bundled name or path (default {DEFAULT_EDITOR}, trained "
+                             "on real PartNet chairs; structedit_vae: the synthetic-world one)")
     parser.add_argument("--threads", type=int, default=1,
                         help="torch CPU threads (the models are small: one thread is fastest on most machines)")
     add_device_option(parser)
@@ -111,8 +114,9 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
         raise InputError(f"--points must be at least 1, got {args.points}")
     device = resolve_device(args.device)
     torch.set_num_threads(args.threads)
+    furniture = None if args.furniture_segmenter == "none" else args.furniture_segmenter
     pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder,
-                                        up=args.up, force=args.force, mesh_points=args.points,
+                                        furniture_segmenter=furniture, up=args.up, force=args.force, mesh_points=args.points,
                                         contact=not args.no_contact).to(device)
     return pipe, [pipe.read(path, seed=args.seed) for path in inputs]
 
@@ -124,7 +128,7 @@ def _write(args, result, info: dict) -> int:
 
     source = Path(args.cloud)
     segmented = result.source
-    info = {"input": str(source), "seed": args.seed, **info,
+    info = {"input": str(source), "seed": args.seed, "category": segmented.shape.root.label, **info,
             "yaw_scores": [None if v != v else v for v in segmented.yaw_scores.tolist()],  # None: not scored
             "recognition": segmented.recognition, "forced": args.force,
             "mesh_points": segmented.cloud.format.mesh_points, "device": str(args.device)}

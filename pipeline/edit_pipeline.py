@@ -40,6 +40,7 @@ import numpy as np
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
 from segmentation.recogniser import check_furniture, check_structure
 from structedit.delta import ShapeDelta, compute_delta
+from structedit.errors import InputError
 from structedit.shape import Shape
 
 from .backproject import (EditSummary, PartDonor, apply_delta_tracked, backproject, leaf_samples, nearest_leaf,
@@ -53,6 +54,8 @@ SEGMENT_PASSES = 1  # network passes of the segmenter here: the parts (instances
 # README's 10k-point chair 1 and 3 passes give the same edits to the point, in 0.38 against 0.74 CPU s
 # of segmentation (``structedit segment``, which writes those labels, keeps the segmenter's default)
 DEFAULT_EDITOR = "real_chair_structedit_vae"  # better than the synthetic-world editor on real chairs (RESULTS.md)
+FURNITURE_SEGMENTER = "furniture_segmenter"  # chairs, tables and storage furniture in PartNet's vocabulary
+CATEGORY_EDITORS = {"table": "real_table_structedit_vae", "storage_furniture": "real_storage_structedit_vae"}
 # Larger clouds are segmented from a seeded subsample of this many points (the network sees 2048
 # points anyway; the segmenter's post-processing of all points grows faster than linearly:
 # about 0.6 s at 20k points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core).
@@ -107,11 +110,15 @@ class EditPipeline:
     """Structure-aware edits of point clouds (see the module docstring)."""
 
     def __init__(self, segmenter: Any = None, editor: Any = None, image_encoder: Any = None, *,
-                 recogniser: Any = None, up: str = "y", force: bool = False, mesh_points: int = MESH_POINTS,
-                 max_segment_points: int = MAX_SEGMENT_POINTS, min_points: int = MIN_POINTS,
-                 loaders: dict[str, Callable[[], Any]] | None = None, contact: bool = True):
+                 recogniser: Any = None, furniture_segmenter: Any = None, furniture_recogniser: Any = None,
+                 editors: dict[str, Any] | None = None, up: str = "y", force: bool = False,
+                 mesh_points: int = MESH_POINTS, max_segment_points: int = MAX_SEGMENT_POINTS,
+                 min_points: int = MIN_POINTS, loaders: dict[str, Callable[[], Any]] | None = None,
+                 contact: bool = True):
         self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder,
-                            "recogniser": recogniser}
+                            "recogniser": recogniser, "furniture_segmenter": furniture_segmenter,
+                            "furniture_recogniser": furniture_recogniser,
+                            **{f"editor:{c}": e for c, e in (editors or {}).items()}}
         self._loaders = dict(loaders or {})
         self.up = up
         self.force = force
@@ -123,35 +130,48 @@ class EditPipeline:
 
     @classmethod
     def from_pretrained(cls, segmenter: str | None = None, editor: str = DEFAULT_EDITOR,
-                        image_encoder: str | None = None, **options) -> "EditPipeline":
+                        image_encoder: str | None = None, furniture_segmenter: str | None = FURNITURE_SEGMENTER,
+                        **options) -> "EditPipeline":
         """The bundled models (names or checkpoint paths; None = each package's default), each
-        loaded when first needed. The editor defaults to the StructEdit trained on real PartNet
-        chairs (``DEFAULT_EDITOR``); ``editor="structedit_vae"`` is the synthetic-world one."""
+        loaded when first needed. The editor of chairs defaults to the StructEdit trained on real
+        PartNet chairs (``DEFAULT_EDITOR``; ``editor="structedit_vae"`` is the synthetic-world one);
+        tables and storage furniture get theirs (``CATEGORY_EDITORS``). ``furniture_segmenter``
+        None: every cloud is taken for a chair, as before it existed."""
 
-        def load_segmenter():
-            from segmentation import PartSegmenter
+        def segmenter_loader(weights: str | None):
+            def load():
+                from segmentation import PartSegmenter
 
-            model = PartSegmenter.from_pretrained(segmenter)
-            model.passes = SEGMENT_PASSES
-            return model
+                model = PartSegmenter.from_pretrained(weights)
+                model.passes = SEGMENT_PASSES
+                return model
+            return load
 
-        def load_editor():
-            from structedit.model_structedit import StructEdit
+        def recogniser_loader(weights: str | None):
+            def load():
+                from segmentation.recogniser import recogniser_for
 
-            return StructEdit.from_pretrained(editor)
+                return recogniser_for(weights)
+            return load
+
+        def editor_loader(weights: str):
+            def load():
+                from structedit.model_structedit import StructEdit
+
+                return StructEdit.from_pretrained(weights)
+            return load
 
         def load_image_encoder():
             from imaging.image_to_structure import ImageToStructure
 
             return ImageToStructure.from_pretrained(image_encoder)
 
-        def load_recogniser():
-            from segmentation.recogniser import recogniser_for
-
-            return recogniser_for(segmenter)
-
-        loaders = {"segmenter": load_segmenter, "editor": load_editor, "image_encoder": load_image_encoder,
-                   "recogniser": load_recogniser}
+        loaders = {"segmenter": segmenter_loader(segmenter), "editor": editor_loader(editor),
+                   "image_encoder": load_image_encoder, "recogniser": recogniser_loader(segmenter)}
+        if furniture_segmenter is not None:
+            loaders.update({"furniture_segmenter": segmenter_loader(furniture_segmenter),
+                            "furniture_recogniser": recogniser_loader(furniture_segmenter),
+                            **{f"editor:{c}": editor_loader(w) for c, w in CATEGORY_EDITORS.items()}})
         return cls(loaders=loaders, **options)
 
     def to(self, device) -> "EditPipeline":
@@ -173,9 +193,18 @@ class EditPipeline:
             self._components[name] = component.to(self.device) if hasattr(component, "to") else component
         return self._components[name]
 
+    def has(self, name: str) -> bool:
+        """Whether this pipeline has the component ``name`` (given, or with a loader)."""
+        return self._components.get(name) is not None or name in self._loaders
+
+    def optional(self, name: str) -> Any:
+        """The component ``name`` when this pipeline has one, else None."""
+        return self.component(name) if self.has(name) else None
+
     def load(self, *names: str, progress: bool = False) -> None:
-        """Load the named components now (default: segmenter and editor), with an optional bar."""
-        names = names or ("segmenter", "editor")
+        """Load the named components now (default: segmenter and editor, and the furniture segmenter
+        when there is one), with an optional bar."""
+        names = names or ("segmenter", "editor", *(["furniture_segmenter"] if self.has("furniture_segmenter") else []))
         for name in _progress(names, "loading models", progress):
             self.component(name)
 
@@ -193,10 +222,35 @@ class EditPipeline:
 
     @property
     def recogniser(self):
-        """The furniture recogniser, or None (then only degenerate clouds are refused)."""
-        if self._components["recogniser"] is None and "recogniser" not in self._loaders:
-            return None
-        return self.component("recogniser")
+        """The chair segmenter's recogniser, or None (then only degenerate clouds are refused)."""
+        return self.optional("recogniser")
+
+    def editor_for(self, shape: Shape) -> Any:
+        """The editor of the shape's category (its root label): the chair editor for a chair,
+        ``editors[category]`` otherwise; InputError for a category without one."""
+        category = shape.root.label
+        if category == "chair":
+            return self.editor
+        if category not in self.categories():
+            raise InputError(f"no editor for a {category.replace('_', ' ')}: this pipeline edits "
+                             f"{', '.join(c.replace('_', ' ') for c in self.categories())}")
+        return self.component(f"editor:{category}")
+
+    def categories(self) -> list[str]:
+        """The root labels this pipeline has an editor for."""
+        others = {k.split(":", 1)[1] for k in (*self._components, *self._loaders) if k.startswith("editor:")}
+        return ["chair", *sorted(c for c in others if self.has(f"editor:{c}"))]
+
+    def _segment_points(self, points: np.ndarray):
+        """Segment upright unit-frame points (N, 3) -> (result, its recogniser or None): the furniture
+        segmenter (when there is one) tells the category; a chair is segmented again by the chair
+        segmenter, which the chair editor's vocabulary and the refusal rules were made for."""
+        furniture = self.optional("furniture_segmenter")
+        if furniture is not None:
+            result = furniture.segment(points)
+            if result.shape.root.label != "chair":
+                return result, self.optional("furniture_recogniser")
+        return self.segmenter.segment(points), self.recogniser
 
     # ---------------------------------------------------------------------------------- steps
 
@@ -228,13 +282,13 @@ class EditPipeline:
             warnings.warn(f"{len(unit)} points: segmenting a random subset of {self.max_segment_points}; "
                           "the edits still move every point", stacklevel=2)
             index = np.sort(np.random.default_rng(seed).choice(len(unit), self.max_segment_points, replace=False))
-        result = self.segmenter.segment(unit[index].astype(np.float32))
+        result, recogniser = self._segment_points(unit[index].astype(np.float32))
         recognition = None
         features = getattr(result, "features", np.zeros(0))
-        if self.recogniser is not None and len(features):
-            recognition = self.recogniser.scores(features)
+        if recogniser is not None and len(features):
+            recognition = recogniser.scores(features)
             if not self.force:
-                self.recogniser.check(features, where)
+                recogniser.check(features, where)
         if not self.force:
             check_structure(result.shape, unit[index], result.point_part, where)
         frame = Frame.fit(cloud.points, upright.up, getattr(result, "yaw", 0.0))  # faced as the training shapes
@@ -249,13 +303,20 @@ class EditPipeline:
                               np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition)
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
-        """``n`` deltas of ``source`` decoded from z ~ N(0, I): ``StructEdit.generate_deltas``."""
-        return self.editor.generate_deltas(source, n, seed)
+        """``n`` deltas of ``source`` decoded from z ~ N(0, I) by its category's editor:
+        ``StructEdit.generate_deltas``."""
+        return self.editor_for(source).generate_deltas(source, n, seed)
 
     def transfer_delta(self, shape_a: Shape, shape_b: Shape, shape_c: Shape) -> ShapeDelta:
-        """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``."""
-        z = self.editor.encode_delta([shape_a], [compute_delta(shape_a, shape_b)])
-        return self.editor.decode_delta([shape_c], z)[0]
+        """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``; InputError
+        unless all three are of one category."""
+        kinds = [s.root.label for s in (shape_a, shape_b, shape_c)]
+        if len(set(kinds)) > 1:
+            raise InputError(f"an edit transfers within one category: A, B and the shape to edit are "
+                             f"{', '.join(k.replace('_', ' ') for k in kinds)}")
+        editor = self.editor_for(shape_c)
+        z = editor.encode_delta([shape_a], [compute_delta(shape_a, shape_b)])
+        return editor.decode_delta([shape_c], z)[0]
 
     def apply(self, source: SegmentedCloud, deltas: Sequence[ShapeDelta], seed: int = 0,
               progress: bool = False, donors: Sequence[SegmentedCloud] = ()) -> EditResult:

@@ -20,7 +20,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .clouds import CloudConfig, leaf_classes, make_cloud, transform_shape
+from .clouds import CloudConfig, transform_shape
+from .geo_clouds import SOURCES, dataset_cloud
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,7 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = make_parser("structedit evaluate --task segment", __doc__.splitlines()[0])
     p.add_argument("--task", default="segment", help="accepted and ignored (the dispatcher's argument)")
-    p.add_argument("--data", required=True, help="a `structedit synth` folder")
+    p.add_argument("--data", required=True,
+                   help="a `structedit synth` folder or a StructureNet folder (<cat>_hier; test split)")
     p.add_argument("--json", required=True, help="output JSON file")
     p.add_argument("--limit", type=int, default=300, help="number of test shapes")
     p.add_argument("--segmenter", default="segmenter", help="segmenter weights: bundled name or path")
@@ -36,6 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, default=4096, help="points per test cloud")
     p.add_argument("--yaw", choices=("search", "given"), default="search",
                    help="search the clouds' yaw (as `segment` does) or segment them as given (within the training yaws)")
+    p.add_argument("--points-from", choices=SOURCES, default="boxes",
+                   help="sample test clouds on the part boxes or from a StructureNet folder's <cat>_geo point sets")
     p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick and of the clouds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     add_device_option(p)
@@ -53,57 +57,77 @@ def pick_entries(dataset, limit: int, seed: int) -> list[tuple[str, str]]:
 
 
 def randomised_clouds(dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0,
-                      keep_covered: bool = False):
+                      keep_covered: bool = False, source: str = "boxes"):
     """Randomised clouds of a split's entries (the evaluation's, and ``segmentation.calibrate``'s on the
     train split): yields (kind, cloud, true shape moved into the cloud's frame) per entry; entry i
-    samples its cloud from the random stream ``(seed, i)`` (``keep_covered``: see ``CloudConfig``)."""
+    samples its cloud from the random stream ``(seed, i)`` (``keep_covered``: see ``CloudConfig``;
+    ``source``: on the part boxes or from the ``<cat>_geo`` point sets, ``geo_clouds.dataset_cloud``)."""
     cfg = CloudConfig(n_points=points, keep_covered=keep_covered)
     for i, (kind, shape_id) in enumerate(entries):
-        shape = dataset.load(kind, shape_id)
-        cloud = make_cloud(shape, np.random.default_rng([seed, i]), cfg)
+        shape, cloud = dataset_cloud(dataset, kind, shape_id, np.random.default_rng([seed, i]), cfg, source)
         yield kind, cloud, transform_shape(shape, cloud.transform)
 
 
 def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0,
-                       progress: bool = True, search_yaw: bool = True) -> dict:
+                       progress: bool = True, search_yaw: bool = True, source: str = "boxes") -> dict:
     """Metrics of ``segmenter`` over the clouds of ``entries`` (see the module docstring); with
-    ``search_yaw`` False the clouds are segmented as given (``segment(yaw=0)``)."""
+    ``search_yaw`` False the clouds are segmented as given (``segment(yaw=0)``); ``source``: see
+    ``randomised_clouds``."""
     from tqdm import tqdm
 
     from structedit.distances import geo_distance, struct_distance
 
     from .metrics import InstanceAP, SemanticIoU
 
-    classes = leaf_classes(dataset.taxonomy)
-    class_of_sem = {dataset.taxonomy.id(p): c + 1 for c, p in enumerate(classes)}
+    space = segmenter.label_space
+    classes, index = space.classes, {p: c + 1 for c, p in enumerate(space.classes)}
     sem_iou, raw_iou, inst_ap = SemanticIoU(len(classes)), SemanticIoU(len(classes)), InstanceAP(len(classes))
     geo, st, per_kind = [], [], {}
-    clouds = randomised_clouds(dataset, entries, points, seed)
+    clouds = randomised_clouds(dataset, entries, points, seed, source=source)
     for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=len(entries), desc="segment", disable=not progress,
                                                   mininterval=10)):
+        if truth.taxonomy not in space.taxonomies:
+            raise InputError(f"the segmenter knows {', '.join(space.categories)} in its taxonomies, not the "
+                             f"{truth.taxonomy.root} shapes of {kind} (taxonomy {truth.taxonomy.name})")
         result = segmenter.segment(cloud.points, seed=i, yaw=None if search_yaw else 0.0)
-        pred_class = np.array([class_of_sem[s] for s in result.semantic])
-        sem_iou.update(pred_class, cloud.semantic)
-        raw_iou.update(result.semantic_prob.argmax(axis=1) + 1, cloud.semantic)  # without the class offsets
-        leaf_cls = np.array([class_of_sem[truth.taxonomy.id(p)] for p, q in result.shape.walk() if q.is_leaf])
+        semantic = np.where(cloud.leaf >= 0, space.shape_classes(truth)[cloud.leaf.clip(0)], 0)
+        pred_class = segmenter.calibrated_classes(result.semantic_prob) + 1
+        raw_class = result.semantic_prob.argmax(axis=1) + 1  # without the class offsets
+        leaf_cls = np.array([index[p] for p, q in result.shape.walk() if q.is_leaf])
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
-        true_cls = np.array([class_of_sem[truth.taxonomy.id(p)] for p, q in truth.walk() if q.is_leaf])
-        inst_ap.update(result.instance[None] == np.arange(len(leaf_cls))[:, None], leaf_cls, result.confidence,
-                       cloud.leaf[None] == gt_ids[:, None], true_cls[gt_ids], cloud.semantic == 0)
-        geo.append(geo_distance(truth, result.shape))
-        st.append(struct_distance(truth, result.shape))
-        per_kind.setdefault(kind, []).append((geo[-1], st[-1]))
+        true_cls = space.shape_classes(truth)
+        mine = per_kind.setdefault(kind, {"iou": SemanticIoU(len(classes)), "ap": InstanceAP(len(classes)),
+                                          "geo": [], "st": [], "category": []})
+        for iou, ap in ((sem_iou, inst_ap), (mine["iou"], mine["ap"])):
+            iou.update(pred_class, semantic)
+            ap.update(result.instance[None] == np.arange(len(leaf_cls))[:, None], leaf_cls, result.confidence,
+                      cloud.leaf[None] == gt_ids[:, None], true_cls[gt_ids], semantic == 0)
+        raw_iou.update(raw_class, semantic)
+        geo.append(geo_distance(truth, result.shape) if result.shape.taxonomy == truth.taxonomy else math.nan)
+        st.append(struct_distance(truth, result.shape) if result.shape.taxonomy == truth.taxonomy else math.nan)
+        mine["geo"].append(geo[-1])
+        mine["st"].append(st[-1])
+        mine["category"].append(result.shape.root.label == truth.root.label)
 
     def clean(values):
-        return {c.rsplit("/", 1)[-1]: (None if math.isnan(v) else float(v)) for c, v in zip(classes, values)}
+        return {c: (None if math.isnan(v) else float(v)) for c, v in zip(classes, values)}
 
+    def summary(v: dict) -> dict:
+        """A kind's numbers; geo and st over the clouds whose category was right."""
+        right = [k for k, ok in enumerate(v["category"]) if ok]
+        mean = lambda xs: float(np.mean([xs[k] for k in right])) if right else None
+        return {"n": len(v["category"]), "category_accuracy": float(np.mean(v["category"])),
+                "miou": v["iou"].miou(), "map": v["ap"].map(), "geo": mean(v["geo"]), "st": mean(v["st"])}
+
+    right = ~np.isnan(st)
     return {
         "miou": sem_iou.miou(), "miou_uncalibrated": raw_iou.miou(), "map": inst_ap.map(),
-        "geo": float(np.mean(geo)), "st": float(np.mean(st)),
+        "geo": float(np.mean(np.asarray(geo)[right])), "st": float(np.mean(np.asarray(st)[right])),
+        "category_accuracy": float(right.mean()),
         "n": len(entries), "points": points, "seed": seed,
         "per_class_iou": clean(sem_iou.per_class()), "per_class_ap": clean(inst_ap.per_class()),
-        "per_kind": {k: {"n": len(v), "geo": float(np.mean([g for g, _ in v])), "st": float(np.mean([s for _, s in v]))}
-                     for k, v in per_kind.items()},
+        "per_kind": {k: summary(v) for k, v in per_kind.items()},
+        **({k: summary(v) for k, v in per_kind.items()} if len(space.categories) > 1 else {}),
     }
 
 
@@ -113,22 +137,21 @@ def main(argv: Sequence[str]) -> int:
 
     from structedit.atomic import atomic_write_text
     from structedit.cli_util import resolve_device
-    from structedit.datasets import SynthDataset
-
+    from .label_space import load_split
     from .segmenter import PartSegmenter
 
     if args.limit < 1 or args.points < 16:
         raise InputError("--limit must be positive and --points at least 16")
     device = resolve_device(args.device)
     torch.set_num_threads(args.threads)
-    dataset = SynthDataset(args.data, "test")
+    dataset = load_split(args.data, "test")
     entries = pick_entries(dataset, args.limit, args.seed)
-    if not entries:
-        raise InputError(f"{args.data}: the test split is empty")
     segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
-    result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed, search_yaw=args.yaw == "search")
+    result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed, search_yaw=args.yaw == "search",
+                                source=args.points_from)
     result["model"] = args.segmenter
     result["yaw"] = args.yaw
+    result["points_from"] = args.points_from
     atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
     print(json.dumps({k: result[k] for k in ("miou", "map", "geo", "st", "n")}))
     return 0

@@ -4,8 +4,9 @@ Input: points (N, 3), an instance id per point (-1 = none) and the full leaf lab
 instance. Steps:
 
 1. Each instance is a leaf; its box is ``boxes.fit_obb`` of its points (upright by default).
-   Leaf labels listed in ``unique`` occur at most once per shape (synthetic family: the seat, the
-   single back surface and the back's top bar), so all their instances merge into one leaf.
+   Leaf labels listed in ``unique`` occur at most once under a parent (synthetic family: the seat, the
+   single back surface and the back's top bar; other label spaces count them on their training
+   data, ``label_space.rules_from_shapes``), so all their instances under one parent merge into one leaf.
 2. The label paths give the chain of ancestors (``chair/chair_arm/armrest`` -> ``chair`` ->
    ``chair/chair_arm``). Intermediate labels listed in ``repeated`` may occur several times in one
    shape (synthetic family: ``chair/chair_arm``, one per side); their members are split spatially:
@@ -34,11 +35,7 @@ from structedit.synthetic.bounds import box_corners
 from structedit.taxonomy import Taxonomy
 
 from .boxes import fit_obb
-
-REPEATED = frozenset({"chair/chair_arm"})  # intermediate labels that occur once per side
-UNIQUE = frozenset({"chair/chair_seat", "chair/chair_back/back_surface/back_single_surface",
-                    "chair/chair_back/back_frame/back_frame_horizontal_bar"})  # leaf labels, once per shape
-
+from .label_space import SYNTHETIC
 
 @dataclass
 class _Node:
@@ -52,7 +49,8 @@ class _Node:
 
 
 def shape_from_instances(points: np.ndarray, instance: np.ndarray, labels: list[str], taxonomy: Taxonomy,
-                         repeated: frozenset[str] = REPEATED, unique: frozenset[str] = UNIQUE, upright: bool = True,
+                         repeated: frozenset[str] = SYNTHETIC.repeated,
+                         unique: frozenset[str] = SYNTHETIC.unique, upright: bool = True,
                          name: str = "") -> tuple[Shape, np.ndarray]:
     """points: (N, 3); instance: (N,) ids into ``labels`` (-1 = none); labels: full leaf paths of the
     instances. Instances without points are dropped. Returns (shape, point_part (N,))."""

@@ -46,6 +46,7 @@ from __future__ import annotations
 import argparse
 import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -222,49 +223,64 @@ class FurnitureRecogniser:
 
 
 def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureRecogniser | None:
-    """The bundled recogniser when it was fitted to these segmenter weights (a name or path;
-    None: the bundled ones); otherwise a warning and None (then only degenerate clouds are refused)."""
+    """The bundled recogniser fitted to these segmenter weights (a name or path; None: the bundled
+    chair segmenter): of the ``*recogniser*.pt`` files under ``segmentation/weights``, the one that
+    stored their sha256; otherwise a warning and None (then only degenerate clouds are refused)."""
     import warnings
+    from importlib import resources
 
     from .segmenter import resolve_weights
 
-    try:
-        model = FurnitureRecogniser.from_pretrained()
-    except FileNotFoundError:
-        warnings.warn("no bundled recogniser: clouds are only checked for degenerate shapes", stacklevel=2)
-        return None
-    if model.segmenter_sha256 != weights_digest(resolve_weights(segmenter_weights)):
-        warnings.warn("the bundled recogniser was fitted to other segmenter weights: clouds are only "
-                      "checked for degenerate shapes", stacklevel=2)
-        return None
-    return model
+    digest = weights_digest(resolve_weights(segmenter_weights))
+    for path in sorted(Path(str(resources.files("segmentation") / "weights")).glob("*recogniser*.pt")):
+        model = FurnitureRecogniser.from_pretrained(path)
+        if model.segmenter_sha256 == digest:
+            return model
+    warnings.warn("no bundled recogniser was fitted to these segmenter weights: clouds are only "
+                  "checked for degenerate shapes", stacklevel=2)
+    return None
+
+
+SLABS = {"chair": ("seat", ("leg", "back"), "a seat with legs or a back", "legs under it or a back above it"),
+         "table": ("tabletop", ("leg", "support", "pedestal", "panel", "foot", "base", "runner", "caster"),
+                   "a top with a base", "a base under it")}  # root label -> what a shape of it must hold
 
 
 def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: str = "the cloud") -> None:
-    """Raise ``NotFurnitureError`` unless the segmented ``Shape`` is a seat with legs or a back (every
-    chair, sofa and stool the models were trained on is: a sofa is a chair without legs, a stool one
-    without a back) whose points span at most ``SEAT_SPAN`` of the height of the cloud (points (N, 3),
-    y up, in the shape's frame; point_part (N,): each point's pre-order node of ``shape``; ``seat_span``):
-    a seat is a slab, with legs under it or a back above it. A box, a cylinder or a car segments as
-    one tall seat."""
+    """Raise ``NotFurnitureError`` unless the segmented ``Shape`` has the slab of its category (``SLABS``:
+    a chair's seat, a table's top) and a part that carries it (legs, a back, a base): every chair, sofa,
+    stool and table the models were trained on has (a sofa is a chair without legs, a stool one without
+    a back), and the slab's points span at most ``SEAT_SPAN`` of the height of the cloud (points (N, 3), y
+    up, in the shape's frame; point_part (N,): each point's pre-order node of ``shape``; ``seat_span``).
+    A box, a cylinder or a car segments as one tall seat. A cabinet (or any other category) needs two
+    distinct leaf labels: a closed box is close to a cabinet, which the recogniser is left to tell."""
     labels = {p.label for p in shape.leaves()}
-    has = lambda name: any(name in label for label in labels)
-    if not has("seat") or not (has("leg") or has("back")):
+    paths = {path for path, p in shape.walk() if p.is_leaf}
+    category = shape.root.label
+    if category not in SLABS:
+        if len(labels) < 2:
+            raise NotFurnitureError(f"{where}: not recognised as furniture: it segments as one kind of part "
+                                    f"({', '.join(labels)}) of a {category.replace('_', ' ')}; --force edits it anyway")
+        return
+    slab, carriers, whole, rest = SLABS[category]
+    if not any(slab in p for p in paths) or not any(c in label for c in carriers for label in labels):
         raise NotFurnitureError(f"{where}: not recognised as furniture: its parts ({', '.join(sorted(labels))}) "
-                                "are not a seat with legs or a back; --force edits it anyway")
+                                f"are not {whole}; --force edits it anyway")
     share = seat_span(shape, points, point_part)
     if share > SEAT_SPAN:
-        raise NotFurnitureError(f"{where}: not recognised as furniture: its seat spans {100 * share:.0f}% of its height "
-                                f"(at most {100 * SEAT_SPAN:.0f}%: a seat is a slab with legs under it or a back "
-                                "above it); --force edits it anyway")
+        raise NotFurnitureError(f"{where}: not recognised as furniture: its {slab} spans {100 * share:.0f}% of its "
+                                f"height (at most {100 * SEAT_SPAN:.0f}%: a {slab} is a slab with {rest}); "
+                                "--force edits it anyway")
 
 
 def seat_span(shape, points: np.ndarray, point_part: np.ndarray) -> float:
-    """The height the points of the seat leaves span over the height all points span (``check_structure``'s
-    arguments), each from the ``SPAN_QUANTILE`` to the 1 - ``SPAN_QUANTILE`` quantile of the heights, so that
-    stray points and the few points of a neighbouring part that the segmenter gives the seat (a sofa's
-    armrests) do not count; 0 without seat points."""
-    is_seat = np.array([p.is_leaf and "seat" in p.label for p in shape.parts()])[np.asarray(point_part)]  # (N,)
+    """The height the points of the slab leaves (``SLABS``: a chair's seat, a table's top) span over the
+    height all points span (``check_structure``'s arguments), each from the ``SPAN_QUANTILE`` to the
+    1 - ``SPAN_QUANTILE`` quantile of the heights, so that stray points and the few points of a
+    neighbouring part that the segmenter gives the seat (a sofa's armrests) do not count; 0 without
+    slab points."""
+    slab = SLABS.get(shape.root.label, SLABS["chair"])[0]
+    is_seat = np.array([p.is_leaf and slab in path for path, p in shape.walk()])[np.asarray(point_part)]  # (N,)
     height = np.asarray(points, dtype=np.float64)[:, 1]
     span = lambda y: float(np.diff(np.quantile(y, [SPAN_QUANTILE, 1 - SPAN_QUANTILE]))[0]) if len(y) else 0.0
     return span(height[is_seat]) / max(span(height), 1e-12)
@@ -286,15 +302,12 @@ def training_features(segmenter, data: str, clouds: int, points: int = 4096, see
     clouds of the train split's shapes; cloud i uses the random stream ``(seed, i)``."""
     from tqdm import tqdm
 
-    from structedit.datasets import SynthDataset
-
     from .clouds import CloudConfig, make_cloud
     from .evaluate import pick_entries
+    from .label_space import load_split
 
-    dataset = SynthDataset(data, "train")
+    dataset = load_split(data, "train")
     entries = pick_entries(dataset, clouds, seed)
-    if not entries:
-        raise InputError(f"{data}: the train split is empty")
     rows = []
     for i, (kind, shape_id) in enumerate(tqdm(entries, desc="features", disable=not progress, mininterval=10)):
         cloud = make_cloud(dataset.load(kind, shape_id), np.random.default_rng([seed, i]), CloudConfig(n_points=points))
@@ -306,7 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     from structedit.cli_util import add_device_option, make_parser
 
     p = make_parser("python -m segmentation.recogniser", description="Fit the furniture recogniser on training clouds.")
-    p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
+    p.add_argument("--data", required=True,
+                   help="the segmenter's training data: a `structedit synth` or StructureNet folder (train split)")
     p.add_argument("--out", required=True, help="the recogniser file to write (.pt)")
     p.add_argument("--segmenter", default=None, help="segmenter weights (default: the bundled ones)")
     p.add_argument("--clouds", type=int, default=900, help="training clouds to fit on")
@@ -319,7 +333,6 @@ def build_parser() -> argparse.ArgumentParser:
 def weights_digest(path: str | os.PathLike) -> str:
     """Hex SHA-256 of a weights file (to tell which segmenter a recogniser belongs to)."""
     import hashlib
-    from pathlib import Path
 
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 

@@ -74,10 +74,9 @@ from structedit.errors import InputError
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
-from structedit.taxonomy import Taxonomy, load_taxonomy
-
-from .clouds import leaf_classes, normalize_points
+from .clouds import normalize_points
 from .hierarchy import shape_from_instances
+from .label_space import SYNTHETIC, LabelSpace
 from .network import PartSegNet, SegmenterConfig
 from .orientation import footprint_yaw, rotate_shape, yaw_matrix
 
@@ -225,15 +224,15 @@ def split_parallel(points: np.ndarray, instance: np.ndarray, labels: list[int], 
 class PartSegmenter:
     """The trained network plus the post-processing that turns its masks into a ``Shape``."""
 
-    def __init__(self, model: PartSegNet, taxonomy: Taxonomy | None = None, min_points: int | None = None,
+    def __init__(self, model: PartSegNet, label_space: LabelSpace = SYNTHETIC, min_points: int | None = None,
                  passes: int = PASSES, class_offsets: np.ndarray | None = None):
         self.model = model.eval()
         self.config: SegmenterConfig = model.config
-        self.taxonomy = taxonomy or load_taxonomy("synthetic")
-        self.classes = leaf_classes(self.taxonomy)
+        self.label_space = label_space
+        self.classes = label_space.classes
         if len(self.classes) != self.config.num_classes:
-            raise ValueError(f"the network has {self.config.num_classes} classes, taxonomy "
-                             f"{self.taxonomy.name} {len(self.classes)} leaf labels")
+            raise ValueError(f"the network has {self.config.num_classes} classes, its label space "
+                             f"({', '.join(label_space.categories)}) {len(self.classes)} leaf labels")
         self.min_points = min_points or max(MIN_POINTS, round(MIN_POINTS * self.config.n_points / 2048))
         if passes < 1:
             raise ValueError(f"passes must be at least 1, got {passes}")
@@ -251,7 +250,8 @@ class PartSegmenter:
         model = PartSegNet(SegmenterConfig.from_dict(data["config"]))
         load_weights(model, data)
         offsets = data.get("class_offsets")
-        return cls(model, class_offsets=None if offsets is None else torch.as_tensor(offsets).numpy())
+        space = LabelSpace.from_dict(data["label_space"]) if "label_space" in data else SYNTHETIC
+        return cls(model, space, class_offsets=None if offsets is None else torch.as_tensor(offsets).numpy())
 
     def resized(self, n_points: int | None = None, centres: tuple[int, int] | None = None,
                 k: tuple[int, int] | None = None) -> "PartSegmenter":
@@ -260,13 +260,13 @@ class PartSegmenter:
         depends on them); its ``min_points`` is the default for its subsample."""
         model = PartSegNet(self.config.resized(n_points, centres, k))
         model.load_state_dict(self.model.state_dict())
-        return PartSegmenter(model, self.taxonomy, passes=self.passes, class_offsets=self.class_offsets)
+        return PartSegmenter(model, self.label_space, passes=self.passes, class_offsets=self.class_offsets)
 
     def save_pretrained(self, path: str | os.PathLike, half: bool = True, **extra) -> None:
         """Write config, weights and class offsets (``extra``: more entries, e.g. ``provenance``)."""
         save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half,
                                               class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32),
-                                              **extra))
+                                              label_space=self.label_space.to_dict(), **extra))
 
     @property
     def device(self) -> torch.device:
@@ -402,6 +402,9 @@ class PartSegmenter:
         subs = self._subsamples(len(points), seed)
         point_sems, sem_prob, mask_prob, conf, features = self.predict(net_points, subs)
         point_sem = point_sems.mean(axis=0)  # (N, C+1) the semantics of every point averaged over the passes
+        category = self.label_space.category_of(point_sem[:, 1:])
+        taxonomy = self.label_space.taxonomy(category)
+        point_sem, sem_prob = (self._within(p, category) for p in (point_sem, sem_prob))
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)
         sub_points, sub_tree = norm[distinct], cKDTree(norm[distinct])
         nearest = first[sub_tree.query(norm)[1]]  # (N,) positions in subs[0]
@@ -417,7 +420,8 @@ class PartSegmenter:
         instance, source = split_parallel(norm, instance, labels, gaps, min_size)
         labels, inst_conf = [labels[i] for i in source], inst_conf[source]
         # 6-7. semantics of every point, hierarchy mapped back to the input frame
-        shape, point_part = shape_from_instances(norm, instance, [self.classes[c - 1] for c in labels], self.taxonomy)
+        shape, point_part = shape_from_instances(norm, instance, [self.classes[c - 1] for c in labels], taxonomy,
+                                                 self.label_space.repeated, self.label_space.unique)
         for _, part in shape.walk():
             box = part.box.copy()
             box[:3] = box[:3] * scale + centre
@@ -437,12 +441,24 @@ class PartSegmenter:
             if len(hit):
                 leaf = leaf_of_part[hit[0]]
                 confidence[leaf] = max(confidence[leaf], inst_conf[i])
-        class_ids = np.array([self.taxonomy.id(c) for c in self.classes])
+        class_ids = np.array([taxonomy.id(c) if c in taxonomy else -1 for c in self.classes])
         semantic_prob = point_sem[:, 1:]
         semantic = class_ids[self.calibrated_classes(semantic_prob)]
         return SegmentationResult(shape, point_part, semantic, semantic_prob,
                                   np.where(instance >= 0, leaf_of_part[point_part], -1), confidence,
                                   features=features)
+
+    def _within(self, probs: np.ndarray, category: str) -> np.ndarray:
+        """probs: (N, C+1) -> the same with the classes of other categories set to zero, rows
+        renormalised (a no-op for a one-category label space)."""
+        if len(self.label_space.categories) == 1:
+            return probs
+        keep = np.zeros(probs.shape[1], dtype=bool)
+        keep[0] = True
+        span = self.label_space.class_range(category)
+        keep[span.start + 1:span.stop + 1] = True
+        probs = np.where(keep, probs, 0.0)
+        return probs / probs.sum(axis=1, keepdims=True).clip(1e-12)
 
     def calibrated_classes(self, semantic_prob: np.ndarray) -> np.ndarray:
         """semantic_prob: (N, C) -> (N,) index into ``classes`` of the largest log-probability plus

@@ -43,7 +43,9 @@ import numpy as np
 
 from structedit.errors import InputError
 
-from .clouds import CloudConfig, leaf_classes, make_cloud, normalize_points
+from .clouds import CloudConfig, normalize_points
+from .geo_clouds import SOURCES, dataset_cloud
+from .label_space import LabelSpace, label_space_of, load_split
 
 WARMUP = 100
 
@@ -52,7 +54,10 @@ def build_parser() -> argparse.ArgumentParser:
     from structedit.cli_util import add_alias, add_device_option, make_parser
 
     p = make_parser("python -m segmentation.train", __doc__.splitlines()[0])
-    p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
+    p.add_argument("--data", required=True,
+                   help="a `structedit synth` folder or a StructureNet folder of <cat>_hier folders (train split)")
+    p.add_argument("--points-from", choices=SOURCES, default="boxes",
+                   help="sample training clouds on the part boxes or from a StructureNet folder's <cat>_geo point sets")
     p.add_argument("--out", default="runs/seg", help="run folder for checkpoints and the exported weights")
     p.add_argument("--steps", type=int, default=2500, help="the most optimisation steps")
     p.add_argument("--max-minutes", type=float, default=None,
@@ -94,8 +99,9 @@ def tiny_config(**overrides):
 def initial_weights(model, checkpoint: str) -> None:
     """Load ``checkpoint`` into ``model``. A checkpoint without the local geometry also starts a
     network with one: the branch keeps its fresh weights and FP1's first layer gets zero weights on
-    its inputs, so the network starts out computing what the checkpoint's does. ValueError for
-    other widths."""
+    its inputs, so the network starts out computing what the checkpoint's does. A checkpoint of
+    another vocabulary (class count) gives everything but the semantic head's last layer, which
+    stays fresh. ValueError for other widths."""
     from structedit.pretrained import load_checkpoint
 
     from .segmenter import load_weights, resolve_weights
@@ -103,6 +109,9 @@ def initial_weights(model, checkpoint: str) -> None:
     data = load_checkpoint(resolve_weights(checkpoint), "PartSegNet")
     state = data["model"]
     own, key = model.state_dict(), "fp1.mlp.layers.0.weight"  # (out, interpolated + xyz [+ local]) columns
+    classes = "sem_head.1.weight"
+    if classes in state and state[classes].shape[0] != own[classes].shape[0]:  # another vocabulary: a fresh last layer
+        state = {**state, **{k: v for k, v in own.items() if k.startswith("sem_head.1.")}}
     fits = key in state and state[key].shape[0] == own[key].shape[0] and state[key].shape[1] < own[key].shape[1]
     if model.local is not None and fits and not any(k.startswith("local.") for k in state):
         grown = own[key].new_zeros(own[key].shape)
@@ -119,14 +128,30 @@ def learning_rate(step: int, progress: float, base: float) -> float:
     return base * (0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * min(max(progress, 0.0), 1.0))))
 
 
-def training_batch(dataset, entries: list, rng: np.random.Generator, batch: int, cfg: CloudConfig):
-    """(points (B, N, 3) float32, semantic (B, N), instance (B, N)) numpy arrays."""
+def training_pools(dataset, space: LabelSpace, max_leaves: int) -> list[list[tuple[str, str]]]:
+    """The entries training draws from: one pool for a ``structedit synth`` folder (shapes drawn
+    uniformly), one per category of a StructureNet folder (a category drawn uniformly first, so every
+    category gets the same share of the steps). Shapes with more leaves than the network has masks
+    (``max_leaves``; 0.3% of the real PartNet chairs have more than 24) are left out."""
+    pools = [dataset.entries()] if len(space.taxonomies) == 1 else [[(k, i) for i in dataset.ids(k)]
+                                                                    for k in dataset.kinds]
+    pools = [[e for e in pool if len(dataset.load(*e).leaves()) <= max_leaves] for pool in pools]
+    if not all(pools):
+        raise InputError(f"{dataset.root}: a category has no training shape of at most {max_leaves} leaves")
+    return pools
+
+
+def training_batch(dataset, pools: list, space: LabelSpace, rng: np.random.Generator, batch: int,
+                   cfg: CloudConfig, source: str = "boxes"):
+    """(points (B, N, 3) float32, semantic (B, N), instance (B, N)) numpy arrays of ``batch`` shapes of
+    ``pools`` (``training_pools``), each drawn from a pool drawn uniformly; ``source``: clouds sampled
+    on the part boxes or from the ``<cat>_geo`` point sets (``geo_clouds.dataset_cloud``)."""
     pts, sem, ins = [], [], []
     for _ in range(batch):
-        kind, shape_id = entries[int(rng.integers(len(entries)))]
-        cloud = make_cloud(dataset.load(kind, shape_id), rng, cfg)
+        pool = pools[int(rng.integers(len(pools)))] if len(pools) > 1 else pools[0]
+        shape, cloud = dataset_cloud(dataset, *pool[int(rng.integers(len(pool)))], rng, cfg, source)
         pts.append(normalize_points(cloud.points)[0])
-        sem.append(cloud.semantic)
+        sem.append(np.where(cloud.leaf >= 0, space.shape_classes(shape)[cloud.leaf.clip(0)], 0))
         ins.append(cloud.leaf)
     return np.stack(pts), np.stack(sem), np.stack(ins)
 
@@ -136,7 +161,6 @@ def main(argv: Sequence[str]) -> int:
     import torch
     from tqdm import tqdm
 
-    from structedit.datasets import SynthDataset
     from structedit.pretrained import checkpoint_dict, save_checkpoint
     from structedit.provenance import command_line, invocation, parent_record, previous_invocations, run_record
 
@@ -153,14 +177,13 @@ def main(argv: Sequence[str]) -> int:
         raise InputError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
-    dataset = SynthDataset(args.data, "train")
-    entries = dataset.entries()
-    if not entries:
-        raise InputError(f"{args.data}: the train split is empty")
-    n_classes = len(leaf_classes(dataset.taxonomy))
+    dataset = load_split(args.data, "train")
+    space = label_space_of(dataset)
+    n_classes = len(space.classes)
     config = (tiny_config if args.tiny else SegmenterConfig)(num_classes=n_classes, local_k=args.local_k)
     config = config.resized(args.points, args.centres, args.k)
     model = PartSegNet(config)
+    pools = training_pools(dataset, space, config.num_masks)
     if args.init:
         initial_weights(model, args.init)
     state = None
@@ -201,9 +224,9 @@ def main(argv: Sequence[str]) -> int:
         provenance["steps"] = provenance["invocations"][-1]["end_step"] = step
         save_checkpoint(out / "last.pt", checkpoint_dict(model, config.to_dict(), optimizer=optimizer.state_dict(),
                                                          step=step, seconds=elapsed(), args=vars(args),
-                                                         provenance=provenance))
+                                                         label_space=space.to_dict(), provenance=provenance))
         save_checkpoint(out / "segmenter.pt", checkpoint_dict(model, config.to_dict(), half=True, step=step,
-                                                              provenance=provenance))
+                                                              label_space=space.to_dict(), provenance=provenance))
 
     model.train()
     running: dict[str, float] = {}
@@ -216,7 +239,7 @@ def main(argv: Sequence[str]) -> int:
             save(step)
             break
         rng = np.random.default_rng([args.seed, step])
-        pts, sem, ins = training_batch(dataset, entries, rng, args.batch_size, cloud_cfg)
+        pts, sem, ins = training_batch(dataset, pools, space, rng, args.batch_size, cloud_cfg, args.points_from)
         for group in optimizer.param_groups:
             group["lr"] = lr = learning_rate(step, progress(step), args.lr)
         pts, sem, ins = (torch.from_numpy(a).to(device) for a in (pts, sem, ins))

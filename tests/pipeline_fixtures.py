@@ -38,6 +38,24 @@ def chair() -> Shape:
     return Shape(root, name="hand_chair")
 
 
+def table() -> Shape:
+    """A small table in PartNet's table taxonomy: a top board on four legs.
+
+    Pre-order: 0 table, 1 regular_table, 2 tabletop, 3 tabletop_surface, 4 board, 5 table_base,
+    6 regular_leg_base, 7-10 legs.
+    """
+    from structedit.taxonomy import load_taxonomy
+
+    legs = [leaf("leg", (x, -0.25, z), (0.06, 0.6, 0.06)) for x in (-0.4, 0.4) for z in (-0.25, 0.25)]
+    top = box((0, 0.1, 0), (1.0, 0.08, 0.6))
+    base = box((0, -0.25, 0), (0.86, 0.6, 0.56))
+    root = Part("table", box((0, -0.15, 0), (1.0, 0.6, 0.6)), [
+        Part("regular_table", box((0, -0.15, 0), (1.0, 0.6, 0.6)), [
+            Part("tabletop", top, [Part("tabletop_surface", top, [Part("board", top)])]),
+            Part("table_base", base, [Part("regular_leg_base", base, legs)])])])
+    return Shape(root, load_taxonomy("partnet_table"), name="hand_table")
+
+
 def labelled_cloud(shape: Shape, n: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Points on the leaf boxes of ``shape`` and the pre-order part index of each: (n, 3), (n,)."""
     parts = shape.parts()

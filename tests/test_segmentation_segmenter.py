@@ -280,7 +280,7 @@ def test_class_offsets_fit_raise_miou_and_steer_the_semantic_output(tmp_path, ti
     weights = tmp_path / "steered.pt"
     steered.save_pretrained(weights)
     loaded = PartSegmenter.from_pretrained(weights).segment(cloud.points)
-    target = tiny_segmenter.taxonomy.id(tiny_segmenter.classes[4])
+    target = tiny_segmenter.label_space.taxonomies[0].id(tiny_segmenter.classes[4])
     assert (loaded.semantic == target).all() and not (plain.semantic == target).all()
     np.testing.assert_array_equal(loaded.instance, plain.instance)  # the instances ignore the offsets
     with pytest.raises(ValueError, match="class_offsets"):

@@ -1,0 +1,160 @@
+"""The segmenter's classes: the leaf labels of one taxonomy per category, and the hierarchy rules.
+
+One network can serve several categories (chair, table, storage furniture): its classes are the
+leaf label paths of each category's taxonomy, one after the other (class c + 1 is ``classes[c]``,
+0 = other). A path's first component names its category (``table/regular_table/...``), so the
+classes of the taxonomies never clash. A cloud's category is the one whose classes hold most of its
+semantic probability (``category_of``); its hierarchy is then built in that category's taxonomy.
+
+The hierarchy rules of ``hierarchy.shape_from_instances`` come from training data
+(``rules_from_shapes``), not from a grammar: an intermediate label is *repeated* when at least
+``REPEATED_SHARE`` of the parents that have it have it more than once (chair arms, drawers, cabinet
+doors), and a leaf label is *unique* when at most ``UNIQUE_SHARE`` of its parents have it more than once
+(the seat surface, a table's top board): the instances of a unique label under one parent merge into
+one leaf. The synthetic chair/sofa/stool family keeps its own rules (``SYNTHETIC``), which these
+thresholds also recover from its data.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from structedit.errors import InputError
+from structedit.shape import Shape
+from structedit.taxonomy import Taxonomy, load_taxonomy
+
+from .clouds import leaf_classes
+
+REPEATED_SHARE = 0.2
+UNIQUE_SHARE = 0.05
+
+
+@dataclass(frozen=True)
+class LabelSpace:
+    """taxonomies: one per category, in class order; repeated: intermediate label paths that occur
+    several times under one parent; unique: leaf label paths that occur once under a parent."""
+
+    taxonomies: tuple[Taxonomy, ...]
+    repeated: frozenset[str]
+    unique: frozenset[str]
+
+    def __post_init__(self):
+        roots = [t.root for t in self.taxonomies]
+        if not roots or len(set(roots)) != len(roots):
+            raise ValueError(f"a label space needs taxonomies with distinct roots, got {roots}")
+
+    @cached_property
+    def classes(self) -> tuple[str, ...]:
+        """(C,) leaf label paths of every taxonomy, in order."""
+        return tuple(p for t in self.taxonomies for p in leaf_classes(t))
+
+    @cached_property
+    def offsets(self) -> tuple[int, ...]:
+        """(T + 1,) the first class of each taxonomy, then C."""
+        return tuple(np.cumsum([0] + [len(leaf_classes(t)) for t in self.taxonomies]).tolist())
+
+    @property
+    def categories(self) -> tuple[str, ...]:
+        return tuple(t.root for t in self.taxonomies)
+
+    def taxonomy(self, category: str) -> Taxonomy:
+        return self.taxonomies[self.categories.index(category)]
+
+    def class_range(self, category: str) -> slice:
+        """The classes of ``category`` (indices into ``classes``)."""
+        k = self.categories.index(category)
+        return slice(self.offsets[k], self.offsets[k + 1])
+
+    def category_of(self, semantic_prob: np.ndarray) -> str:
+        """semantic_prob: (N, C) -> the category whose classes hold the most probability."""
+        mass = [semantic_prob[:, self.offsets[k]:self.offsets[k + 1]].sum() for k in range(len(self.taxonomies))]
+        return self.categories[int(np.argmax(mass))]
+
+    def shape_classes(self, shape: Shape) -> np.ndarray:
+        """(L,) class + 1 of each of ``shape.leaves()`` (its taxonomy must be one of this space's)."""
+        index = {p: c + 1 for c, p in enumerate(self.classes)}
+        return np.array([index[path] for path, part in shape.walk() if part.is_leaf], dtype=np.int64)
+
+    def to_dict(self) -> dict:
+        return {"taxonomies": [t.name for t in self.taxonomies], "repeated": sorted(self.repeated),
+                "unique": sorted(self.unique)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "LabelSpace":
+        return cls(tuple(load_taxonomy(n) for n in data["taxonomies"]), frozenset(data["repeated"]),
+                   frozenset(data["unique"]))
+
+
+SYNTHETIC = LabelSpace(
+    (load_taxonomy("synthetic"),),
+    repeated=frozenset({"chair/chair_arm"}),  # one per side
+    unique=frozenset({"chair/chair_seat", "chair/chair_back/back_surface/back_single_surface",
+                      "chair/chair_back/back_frame/back_frame_horizontal_bar"}))
+
+
+class CategoryDatasets:
+    """One StructureNet dataset per category (each in its own taxonomy) seen as one: ``kinds`` are
+    the category folder names (``chair``, ``table``, ``storagefurniture``), entries (kind, id)."""
+
+    def __init__(self, root: str | Path, split: str):
+        from structedit.datasets import StructureNetDataset, structurenet_folders
+
+        self.root = Path(root)
+        self.parts = {c: StructureNetDataset(root, split, categories=[c]) for c in structurenet_folders(root)}
+        self.kinds = tuple(self.parts)
+
+    def ids(self, kind: str) -> list[str]:
+        return self.parts[kind].ids(kind)
+
+    def entries(self) -> list[tuple[str, str]]:
+        return [(k, i) for k in self.kinds for i in self.ids(k)]
+
+    def load(self, kind: str, id: str) -> Shape:
+        return self.parts[kind].load(kind, id)
+
+    def path(self, kind: str, id: str) -> Path:
+        return self.parts[kind].path(kind, id)
+
+    def shapes(self) -> list[Shape]:
+        return [s for d in self.parts.values() for s in d.shapes()]
+
+    def label_space(self) -> LabelSpace:
+        """The taxonomies of the categories (ordered by root label) and the rules counted on the shapes."""
+        taxonomies = sorted({d.taxonomy.root: d.taxonomy for d in self.parts.values()}.items())
+        return LabelSpace(tuple(t for _, t in taxonomies), *rules_from_shapes(self.shapes()))
+
+
+def load_split(root: str | Path, split: str):
+    """A ``structedit synth`` folder's split (``SynthDataset``) or a StructureNet folder's
+    (``CategoryDatasets``); InputError when a category's split is empty."""
+    from structedit.datasets import SynthDataset
+
+    dataset = SynthDataset(root, split) if (Path(root) / "index.json").is_file() else CategoryDatasets(root, split)
+    for kind in dataset.kinds:
+        if not dataset.ids(kind):
+            raise InputError(f"{root}: the {split} split of {kind} is empty")
+    return dataset
+
+
+def label_space_of(dataset) -> LabelSpace:
+    """The label space of a ``load_split`` dataset: the synthetic family's, or its categories'."""
+    return dataset.label_space() if isinstance(dataset, CategoryDatasets) else SYNTHETIC
+
+
+def rules_from_shapes(shapes: Iterable[Shape]) -> tuple[frozenset[str], frozenset[str]]:
+    """(repeated, unique) label paths, counted over the parents of every node of ``shapes``."""
+    having, several, leaf = Counter(), Counter(), set()
+    for shape in shapes:
+        for path, part in shape.walk():
+            counts = Counter(f"{path}/{c.label}" for c in part.children)
+            having.update(counts.keys())
+            several.update(p for p, n in counts.items() if n > 1)
+            leaf.update(f"{path}/{c.label}" for c in part.children if c.is_leaf)
+    repeated = frozenset(p for p in having if p not in leaf and several[p] >= REPEATED_SHARE * having[p])
+    unique = frozenset(p for p in leaf if several[p] <= UNIQUE_SHARE * having[p])
+    return repeated, unique

@@ -1,0 +1,75 @@
+"""EditPipeline across categories: the furniture segmenter tells a chair from a table; a chair is
+segmented again by the chair segmenter; each category gets its own editor."""
+import numpy as np
+import pytest
+
+from pipeline import EditPipeline
+from structedit.delta import DELETE
+from structedit.errors import InputError
+
+from pipeline_fixtures import DeltaEditor, OracleSegmenter, chair, identity_delta, labelled_cloud, table
+
+
+def table_without_a_leg():
+    delta = identity_delta(table())
+    delta.types[10] = DELETE
+    return delta
+
+
+def pipeline(**options):
+    chair_points, _ = labelled_cloud(chair(), 1500, seed=1)
+    table_points, _ = labelled_cloud(table(), 1600, seed=2)
+    chair_segmenter = OracleSegmenter((chair(), chair_points))
+    furniture = OracleSegmenter((chair(), chair_points), (table(), table_points))
+    editors = {"table": DeltaEditor(table_without_a_leg())}
+    pipe = EditPipeline(chair_segmenter, DeltaEditor(identity_delta(chair())), furniture_segmenter=furniture,
+                        editors=editors, contact=False, **options)
+    return pipe, chair_points, table_points
+
+
+def test_a_table_is_segmented_and_edited_as_a_table():
+    pipe, _, table_points = pipeline()
+    result = pipe.generate(table_points, n=2)
+    assert result.source.shape.root.label == "table"
+    assert pipe.segmenter.calls == []  # the chair segmenter never saw it
+    assert all(s.parts_deleted == 1 for s in result.summaries)  # the table editor's edit: one leg less
+    assert len(result.clouds[0].points) < len(table_points)
+
+
+def test_a_chair_goes_on_to_the_chair_segmenter_and_editor():
+    pipe, chair_points, _ = pipeline()
+    result = pipe.generate(chair_points, n=1)
+    assert pipe.segmenter.calls == [len(chair_points)]
+    assert result.source.shape.root.label == "chair"
+    assert result.summaries[0].parts_deleted == 0  # the chair editor's identity edit
+
+
+def test_a_transfer_across_categories_is_refused():
+    pipe, chair_points, table_points = pipeline()
+    with pytest.raises(InputError, match="within one category"):
+        pipe.transfer(table_points, table_points, chair_points)
+
+
+def test_a_category_without_an_editor_is_refused_with_its_name():
+    pipe, _, table_points = pipeline()
+    del pipe._components["editor:table"]
+    assert pipe.categories() == ["chair"]
+    with pytest.raises(InputError, match="no editor for a table: this pipeline edits chair"):
+        pipe.generate(table_points, n=1)
+
+
+def test_without_a_furniture_segmenter_every_cloud_is_a_chair():
+    chair_points, _ = labelled_cloud(chair(), 1500, seed=1)
+    pipe = EditPipeline(OracleSegmenter((chair(), chair_points)), DeltaEditor(identity_delta(chair())), contact=False)
+    assert not pipe.has("furniture_segmenter")
+    assert pipe.generate(chair_points, n=1).source.shape.root.label == "chair"
+    assert pipe.segmenter.calls == [len(chair_points)]
+
+
+def test_the_bundled_pipeline_routes_tables_to_the_bundled_table_editor():
+    pipe = EditPipeline.from_pretrained()
+    assert pipe.categories() == ["chair", "storage_furniture", "table"]
+    assert EditPipeline.from_pretrained(furniture_segmenter=None).has("furniture_segmenter") is False
+    editor = pipe.editor_for(table())
+    assert editor.taxonomy.name == "partnet_table"
+    assert np.isfinite(editor.generate_deltas(table(), 1)[0].box_deltas).all()
