@@ -31,6 +31,9 @@
 # models per category (StructEdit VAE on k-NN geo pairs, StructureNet AE and VAE), each 2400 steps
 # of 32 (the same budget) with the default step schedule.
 #
+# The "furniture" stage imports all three categories in PartNet's vocabulary and trains the furniture
+# segmenter on them (95 minutes of time budget), then fits its recogniser.
+#
 # Time on the 2-core CPU machine that made the bundled files: about 12 hours in all (StructEdit VAE
 # ~1.5 h, the other three ~1.5 h together, the segmenter ~7.7 h of time budgets, imaging ~0.7 h),
 # and about 2 hours of one core per category for the real stage.
@@ -42,7 +45,7 @@ OUT=${OUT:-$RUNS/weights}
 SHAPEASSEMBLY=${SHAPEASSEMBLY:-../shared/data/shapeassembly}
 REAL=${REAL:-data/real}
 REAL_PARTNET=${REAL_PARTNET:-data/real_partnet}
-STAGES=${STAGES:-"synth structedit structurenet segmenter imaging real"}
+STAGES=${STAGES:-"synth structedit structurenet segmenter imaging real furniture"}
 SE=$OUT/structedit/weights
 SEG=$OUT/segmentation/weights
 IMG=$OUT/imaging/weights
@@ -53,6 +56,13 @@ run() {
 }
 
 wants() { [[ " $STAGES " == *" $1 "* ]]; }
+
+# a category of PartNet's ShapeAssembly programs imported in PartNet's vocabulary into $REAL_PARTNET
+import_partnet() {
+    if [ ! -f "$REAL_PARTNET/${1/storage/storagefurniture}_hier/train.txt" ]; then
+        run structedit import-shapeassembly "$SHAPEASSEMBLY/$1" --category "$1" --out "$REAL_PARTNET" --quiet
+    fi
+}
 
 run mkdir -p "$RUNS" "$SE" "$SEG" "$IMG"
 
@@ -129,11 +139,7 @@ if wants real; then
     if [ ! -f "$REAL/chair_hier/train.txt" ]; then
         run structedit import-shapeassembly "$SHAPEASSEMBLY/chair" --category chair --taxonomy synthetic --out "$REAL" --quiet
     fi
-    for category in table storage; do
-        if [ ! -f "$REAL_PARTNET/${category/storage/storagefurniture}_hier/train.txt" ]; then
-            run structedit import-shapeassembly "$SHAPEASSEMBLY/$category" --category $category --out "$REAL_PARTNET" --quiet
-        fi
-    done
+    for category in table storage; do import_partnet $category; done
     for category in chair table storage; do
         folder=$REAL_PARTNET/${category/storage/storagefurniture}_hier
         if [ $category = chair ]; then folder=$REAL/chair_hier; fi
@@ -146,4 +152,14 @@ if wants real; then
             run structedit train --out "$R" --export "$SE/real_${category}_structurenet_$variant.pt"
         done
     done
+fi
+
+if wants furniture; then
+    # the furniture segmenter (chairs, tables, storage in PartNet's vocabulary) on the real structures of all
+    # three categories, from the chair segmenter's weights (a fresh last semantic layer), and its recogniser;
+    # the bundled run was resumed at steps 400 and 600 (a chair of 28 leaves stopped it once; --threads 2 -> 1)
+    for category in chair table storage; do import_partnet $category; done
+    run python -m segmentation.train --data "$REAL_PARTNET" --out "$RUNS/furniture_seg" --init "$SEG/segmenter.pt" --steps 8000 --minutes 95 --batch 6 --lr 1e-3 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 0 --threads 1
+    run cp "$RUNS/furniture_seg/segmenter.pt" "$SEG/furniture_segmenter.pt"
+    run python -m segmentation.recogniser --data "$REAL_PARTNET" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/furniture_recogniser.pt" --clouds 900
 fi

@@ -1,6 +1,7 @@
 """Segmentation of the real labelled PartNet chair cloud (../shared/data/real/structurenet_example).
 
-PartNet's fine labels are mapped to the synthetic leaf labels (``segmentation.partnet_labels``);
+PartNet's fine labels are mapped to the segmenter's classes (``segmentation.partnet_labels``: the same
+paths for the furniture segmenter, the synthetic leaf labels for the chair segmenter);
 reports the semantic mIoU (PartNet's: classes in the truth or the prediction; and over the true
 classes only), per-class IoU and the recovered tree, for
 several subsample seeds. The files are read from the shared folder at run time, never copied.
@@ -37,12 +38,11 @@ def main() -> None:
     partnet = np.loadtxt(folder / "example_pc-sem.label", dtype=np.int64)
     segmenter = PartSegmenter.from_pretrained(args.model)
     gt = partnet_to_classes(partnet, read_partnet_semantics(folder / "semantics.txt"), segmenter.classes)
-    class_of_sem = {segmenter.label_space.taxonomies[0].id(c): k + 1 for k, c in enumerate(segmenter.classes)}
     per_seed, gt_only, total, trees = [], [], SemanticIoU(len(segmenter.classes)), []
     present = np.unique(gt[gt > 0]) - 1
     for seed in range(args.seeds):
         result = segmenter.segment(points, seed=seed)
-        pred = np.array([class_of_sem[s] for s in result.semantic])
+        pred = segmenter.calibrated_classes(result.semantic_prob) + 1
         one = SemanticIoU(len(segmenter.classes))
         one.update(pred, gt)
         total.update(pred, gt)

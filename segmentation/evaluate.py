@@ -97,7 +97,7 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
         true_cls = space.shape_classes(truth)
         mine = per_kind.setdefault(kind, {"iou": SemanticIoU(len(classes)), "ap": InstanceAP(len(classes)),
-                                          "geo": [], "st": [], "category": []})
+                                          "geo": [], "st": [], "category": [], "root": truth.root.label})
         for iou, ap in ((sem_iou, inst_ap), (mine["iou"], mine["ap"])):
             iou.update(pred_class, semantic)
             ap.update(result.instance[None] == np.arange(len(leaf_cls))[:, None], leaf_cls, result.confidence,
@@ -126,8 +126,8 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
         "category_accuracy": float(right.mean()),
         "n": len(entries), "points": points, "seed": seed,
         "per_class_iou": clean(sem_iou.per_class()), "per_class_ap": clean(inst_ap.per_class()),
-        "per_kind": {k: summary(v) for k, v in per_kind.items()},
-        **({k: summary(v) for k, v in per_kind.items()} if len(space.categories) > 1 else {}),
+        "per_kind": {k: summary(v) for k, v in per_kind.items()},  # by folder (synthetic: chair, sofa, stool)
+        **({v["root"]: summary(v) for v in per_kind.values()} if len(space.categories) > 1 else {}),
     }
 
 

@@ -32,11 +32,14 @@ def read_partnet_semantics(path: str | os.PathLike) -> dict[int, str]:
 
 
 def partnet_to_classes(labels: np.ndarray, semantics: dict[int, str], classes: tuple[str, ...]) -> np.ndarray:
-    """PartNet label ids (N,) -> class ids (N,) into ``classes`` plus one (0 = no synthetic counterpart)."""
+    """PartNet label ids (N,) -> class ids (N,) into ``classes`` plus one: the class of the same path
+    when ``classes`` has it (PartNet's own vocabulary), else of the synthetic counterpart (0 = none)."""
     index = {p: c + 1 for c, p in enumerate(classes)}
     table = {}
     for pid, path in semantics.items():
-        if path in PARTNET_CHAIR_TO_SYNTHETIC:
+        if path in index:  # the classes are PartNet's own (the furniture segmenter's)
+            table[pid] = index[path]
+        elif path in PARTNET_CHAIR_TO_SYNTHETIC:
             target = PARTNET_CHAIR_TO_SYNTHETIC[path]
             table[pid] = 0 if target is None else index[target]
     unknown = sorted(set(np.unique(labels).tolist()) - set(table))

@@ -1,4 +1,14 @@
-"""Train the part segmenter on randomised clouds of a ``structedit synth`` folder's TRAIN split.
+"""Train the part segmenter on randomised clouds of a ``structedit synth`` or StructureNet folder's TRAIN split.
+
+The furniture segmenter (``segmentation/weights/furniture_segmenter.pt``: chairs, tables and storage
+furniture in PartNet's vocabulary, ``label_space``) was trained on the ShapeAssembly import of real
+PartNet structures (``structedit import-shapeassembly`` of the three categories into one folder),
+from the chair segmenter's weights with a fresh last semantic layer:
+``python -m segmentation.train --data /work/data/sa --out /work/runs/furniture_seg --steps 8000
+--minutes 95 --batch 6 --lr 1e-3 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --init segmenter
+--part-balance 0.3 --seed 0 --threads 1`` (resumed twice with ``--resume``; the record is in the file).
+
+The chair segmenter (``segmenter.pt``, the synthetic family's vocabulary):
 
 ``python -m segmentation.train --data /work/data/synth --out /work/runs/seg_mid --steps 15000 --minutes 115
 --batch 6 --lr 2e-3 --seed 0 --threads 2`` (103 min on 2 threads; the step share set the schedule),

@@ -16,6 +16,7 @@ PARSERS = {("structedit", "train"): "structedit.train", ("structedit", "synth"):
 BUNDLED = {"structedit/weights/structedit_vae.pt": 16000, "structedit/weights/structedit_ae.pt": 4500,
            "structedit/weights/structurenet_ae.pt": 4000, "structedit/weights/structurenet_vae.pt": 6000,
            "segmentation/weights/segmenter.pt": None, "segmentation/weights/recogniser.pt": None,
+           "segmentation/weights/furniture_segmenter.pt": None, "segmentation/weights/furniture_recogniser.pt": None,
            "imaging/weights/image_encoder.pt": None,
            **{f"structedit/weights/real_{category}_{model}.pt": 2400 for category in ("chair", "table", "storage")
               for model in ("structedit_vae", "structurenet_ae", "structurenet_vae")}}
@@ -34,6 +35,8 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
     steps: dict[str, int] = {}
     written = {}
     for argv in commands:
+        if argv[0] == "cp":
+            written[argv[2]] = None
         if argv[0] in ("mkdir", "cp"):
             continue
         prefix = next(p for p in PARSERS if tuple(argv[:len(p)]) == p)
@@ -52,7 +55,9 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
             steps[args.out] = end
         elif prefix[-1] == "import-shapeassembly":
             # chairs in the segmenter's vocabulary (the pipeline's editor), tables and storage in PartNet's
-            assert (args.category, args.taxonomy) in {("chair", "synthetic"), ("table", "partnet"), ("storage", "partnet")}
+            # and all three in PartNet's for the furniture segmenter
+            assert (args.category, args.taxonomy) in {("chair", "synthetic"), ("chair", "partnet"), ("table", "partnet"),
+                                                      ("storage", "partnet")}
         elif prefix[-1] in ("segmentation.calibrate", "segmentation.recogniser"):
             written[args.out] = None
         elif prefix[-1] == "imaging.train" and args.export:

@@ -147,3 +147,27 @@ def test_a_seat_as_tall_as_the_shape_is_refused():
     chair, part = chair_like(rng)
     assert seat_span(labelled_shape(), chair, part) < 0.1  # a slab
     check_structure(labelled_shape(), chair, part)
+
+
+def test_a_table_needs_a_top_on_a_base_and_a_cabinet_two_kinds_of_part():
+    from pipeline_fixtures import labelled_cloud, table
+
+    from structedit.taxonomy import load_taxonomy
+
+    shape = table()
+    points, part = labelled_cloud(shape, 3000)
+    check_structure(shape, points, part)  # a top board on four legs
+    legless = Shape(shape.root.copy(), load_taxonomy("partnet_table"))
+    legless.root.children[0].children = legless.root.children[0].children[:1]  # the top alone
+    with pytest.raises(NotFurnitureError, match="not a top with a base"):
+        check_structure(legless, points[part <= 4], part[part <= 4], "slab.ply")  # nodes 0-4: the top's
+    tall_points = points.copy()
+    tall_points[part == 4, 1] = np.linspace(points[:, 1].min(), points[:, 1].max(), (part == 4).sum())
+    with pytest.raises(NotFurnitureError, match="tabletop spans"):
+        check_structure(shape, tall_points, part, "pillar.ply")  # the top's points span the height
+    panels = Shape(Part("storage_furniture", np.r_[0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0], [
+        Part("cabinet", np.r_[0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0], [
+            Part("shelf", np.r_[0, y, 0, 1, 0.02, 1, 1, 0, 0, 0.0]) for y in (-0.4, 0.0, 0.4)])]),
+        load_taxonomy("partnet_storage"))
+    with pytest.raises(NotFurnitureError, match="one kind of part"):
+        check_structure(panels, np.zeros((3, 3)), np.array([2, 3, 4]), "crate.ply")
