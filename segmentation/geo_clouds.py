@@ -46,14 +46,24 @@ def read_part_points(path: Path, shape: Shape) -> np.ndarray:
 
 def geo_cloud(shape: Shape, parts: np.ndarray, rng: np.random.Generator, cfg: CloudConfig) -> LabelledCloud:
     """A randomised labelled cloud of ``cfg.n_points`` from the leaves' point sets ``parts`` (P, M, 3)."""
-    leaves, cls, part_idx = leaf_labels(shape)
+    leaves = shape.leaves()
     sizes = np.stack([p.box[3:6] for p in leaves])
     area = 2 * (sizes[:, 0] * sizes[:, 1] + sizes[:, 1] * sizes[:, 2] + sizes[:, 0] * sizes[:, 2]) + 1e-9
     weight = np.ones(len(leaves)) if cfg.part_balance > 0 and rng.random() < cfg.part_balance else area
-    n_out = int(round(cfg.n_points * rng.uniform(0, cfg.outlier_max_fraction)))
-    leaf = rng.choice(len(leaves), size=cfg.n_points - n_out, p=weight / weight.sum())
+    leaf = rng.choice(len(leaves), size=cfg.n_points, p=weight / weight.sum())
     sets = parts[[p.id for p in leaves]]  # (L, M, 3)
-    points = sets[leaf, rng.integers(sets.shape[1], size=len(leaf))]
+    return randomised_cloud(shape, sets[leaf, rng.integers(sets.shape[1], size=len(leaf))], leaf, rng, cfg)
+
+
+def randomised_cloud(shape: Shape, points: np.ndarray, leaf: np.ndarray, rng: np.random.Generator,
+                     cfg: CloudConfig) -> LabelledCloud:
+    """Labelled points (N, 3) on the surface of ``shape``'s leaves (leaf (N,): index into
+    ``shape.leaves()``, -1 none) -> the randomised cloud: noise, outliers (``cfg.outlier_max_fraction``
+    of the points replaced), yaw, scale and shift as ``make_cloud``'s."""
+    _, cls, part_idx = leaf_labels(shape)
+    n_out = int(round(len(points) * rng.uniform(0, cfg.outlier_max_fraction)))
+    keep = rng.permutation(len(points))[:len(points) - n_out]
+    points, leaf = points[keep], leaf[keep]
     points = points + rng.normal(size=points.shape) * rng.uniform(0, cfg.noise_max)
     lo, hi = points.min(axis=0), points.max(axis=0)
     pad = 0.05 * (hi - lo)
@@ -67,10 +77,10 @@ def geo_cloud(shape: Shape, parts: np.ndarray, rng: np.random.Generator, cfg: Cl
     order = rng.permutation(len(points))
     points, leaf = transform.apply(points)[order], leaf[order]
     has = leaf >= 0
+    n_leaves = len(cls)
     return LabelledCloud(points.astype(np.float32), np.where(has, cls[leaf.clip(0)], 0).astype(np.int64),
                          leaf.astype(np.int64), np.where(has, part_idx[leaf.clip(0)], -1).astype(np.int64),
-                         transform, np.zeros(len(leaves), dtype=np.int64), np.zeros(len(leaves)),
-                         np.zeros(len(points), dtype=bool))
+                         transform, np.zeros(n_leaves, dtype=np.int64), np.zeros(n_leaves), np.zeros(len(points), dtype=bool))
 
 
 SOURCES = ("boxes", "geo")  # where a dataset's training and test clouds are sampled: part boxes, or <cat>_geo
@@ -79,10 +89,15 @@ SOURCES = ("boxes", "geo")  # where a dataset's training and test clouds are sam
 def dataset_cloud(dataset, kind: str, shape_id: str, rng: np.random.Generator, cfg: CloudConfig,
                   source: str = "boxes") -> tuple[Shape, LabelledCloud]:
     """(the shape, its randomised labelled cloud) of a dataset entry: ``make_cloud`` on its part boxes,
-    or ``geo_cloud`` on its ``<cat>_geo`` point sets (``source``; a StructureNet folder only)."""
+    or ``geo_cloud`` on its ``<cat>_geo`` point sets (``source``; a StructureNet folder only); a
+    PartNet ``ins_seg_h5`` dataset (``partnet_h5``) always gives its own points, ``cfg.n_points`` of them."""
     from .clouds import make_cloud
 
     shape = dataset.load(kind, shape_id)
+    if hasattr(dataset, "labelled_points"):  # PartNet's ins_seg_h5: the scan's own points
+        points, leaf = dataset.labelled_points(kind, shape_id)
+        take = rng.choice(len(points), size=cfg.n_points, replace=len(points) < cfg.n_points)
+        return shape, randomised_cloud(shape, points[take], leaf[take], rng, cfg)
     if source == "boxes":
         return shape, make_cloud(shape, rng, cfg)
     if not hasattr(dataset, "path") or not hasattr(dataset, "parts"):

@@ -130,11 +130,18 @@ class CategoryDatasets:
 
 
 def load_split(root: str | Path, split: str):
-    """A ``structedit synth`` folder's split (``SynthDataset``) or a StructureNet folder's
-    (``CategoryDatasets``); InputError when a category's split is empty."""
+    """A ``structedit synth`` folder's split (``SynthDataset``), PartNet's ``ins_seg_h5`` (``partnet_h5``)
+    or a StructureNet folder's (``CategoryDatasets``); InputError when a category's split is empty."""
     from structedit.datasets import SynthDataset
 
-    dataset = SynthDataset(root, split) if (Path(root) / "index.json").is_file() else CategoryDatasets(root, split)
+    from .partnet_h5 import PartNetH5Dataset, is_partnet_h5
+
+    if (Path(root) / "index.json").is_file():
+        dataset = SynthDataset(root, split)
+    elif is_partnet_h5(root):
+        dataset = PartNetH5Dataset(root, split)
+    else:
+        dataset = CategoryDatasets(root, split)
     for kind in dataset.kinds:
         if not dataset.ids(kind):
             raise InputError(f"{root}: the {split} split of {kind} is empty")
@@ -143,18 +150,26 @@ def load_split(root: str | Path, split: str):
 
 def label_space_of(dataset) -> LabelSpace:
     """The label space of a ``load_split`` dataset: the synthetic family's, or its categories'."""
-    return dataset.label_space() if isinstance(dataset, CategoryDatasets) else SYNTHETIC
+    return dataset.label_space() if hasattr(dataset, "label_space") else SYNTHETIC
 
 
 def rules_from_shapes(shapes: Iterable[Shape]) -> tuple[frozenset[str], frozenset[str]]:
     """(repeated, unique) label paths, counted over the parents of every node of ``shapes``."""
+    groups = ((path, [f"{path}/{c.label}" for c in part.children], [f"{path}/{c.label}" for c in part.children
+                                                                    if c.is_leaf])
+              for shape in shapes for path, part in shape.walk())
+    return rules_from_groups(groups)
+
+
+def rules_from_groups(groups: Iterable[tuple[str, list[str], list[str]]]) -> tuple[frozenset[str], frozenset[str]]:
+    """(repeated, unique) from (parent path, its children's full paths, those of them that are leaves)
+    per parent node (see the module docstring)."""
     having, several, leaf = Counter(), Counter(), set()
-    for shape in shapes:
-        for path, part in shape.walk():
-            counts = Counter(f"{path}/{c.label}" for c in part.children)
-            having.update(counts.keys())
-            several.update(p for p, n in counts.items() if n > 1)
-            leaf.update(f"{path}/{c.label}" for c in part.children if c.is_leaf)
+    for _, children, leaves in groups:
+        counts = Counter(children)
+        having.update(counts.keys())
+        several.update(p for p, n in counts.items() if n > 1)
+        leaf.update(leaves)
     repeated = frozenset(p for p in having if p not in leaf and several[p] >= REPEATED_SHARE * having[p])
     unique = frozenset(p for p in leaf if several[p] <= UNIQUE_SHARE * having[p])
     return repeated, unique
