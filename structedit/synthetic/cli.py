@@ -1,4 +1,10 @@
-"""``structedit synth``: write the synthetic chair/sofa/stool dataset (see ``writer``)."""
+"""``structedit synth``: write a synthetic dataset.
+
+``--family synshapes`` (default): the paper's chair/sofa/stool set with its edit-transfer tuples
+(``writer``); ``--family furniture``: chairs, tables and storage furniture with part meshes, as a
+StructureNet folder (``furniture.writer``). ``--kinds`` and ``--tuples`` are synshapes options,
+``--categories`` a furniture one.
+"""
 from __future__ import annotations
 
 import argparse
@@ -12,13 +18,23 @@ from ..errors import InputError
 from .transfer import TUPLES_PER_COLUMN
 from .variants import KINDS, NUM_VARIANTS
 
+FAMILIES = ("synshapes", "furniture")
+FURNITURE_CATEGORIES = ("chair", "table", "storage")  # the keys of furniture.writer.CATEGORIES
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = make_parser("structedit synth", "Write the synthetic chair/sofa/stool dataset.")
+    parser = make_parser("structedit synth", "Write a synthetic dataset: the chair/sofa/stool set (synshapes) or "
+                                             "chairs, tables and storage with part meshes (furniture).")
+    parser.add_argument("--family", choices=FAMILIES, default="synshapes",
+                        help="synshapes: the paper's chair/sofa/stool set; furniture: a StructureNet folder of "
+                             "chairs, tables and storage furniture with per-part points")
     parser.add_argument("--out", required=True, help="output folder (new or empty, unless --overwrite)")
-    parser.add_argument("--sources", type=int, default=200, help="source shapes per kind (96 variants each)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the parameters and the transfer tuples")
-    parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS), help="kinds to generate")
+    parser.add_argument("--sources", type=int, default=200,
+                        help="synshapes: source shapes per kind (96 variants each); furniture: shapes per category")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the shapes, the split and the transfer tuples")
+    parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS), help="synshapes kinds to generate")
+    parser.add_argument("--categories", nargs="+", choices=FURNITURE_CATEGORIES, default=list(FURNITURE_CATEGORIES),
+                        help="furniture categories to generate")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: the CPU count)")
     parser.add_argument("--tuples", type=int, default=TUPLES_PER_COLUMN,
                         help="edit-transfer tuples per column (from the test sources)")
@@ -29,6 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
+    if args.family == "furniture":
+        return _furniture(args)
     if args.tuples < 0:
         raise InputError(f"--tuples must be at least 0, got {args.tuples}")
     from .writer import write_dataset
@@ -39,5 +57,17 @@ def main(argv: Sequence[str]) -> int:
     shapes = len(index["kinds"]) * args.sources * NUM_VARIANTS
     print(f"wrote {shapes} shapes ({', '.join(index['kinds'])}; {index['train_sources']} train / "
           f"{args.sources - index['train_sources']} test sources) to {args.out} "
+          f"in {time.perf_counter() - start:.1f} s", file=sys.stderr)
+    return 0
+
+
+def _furniture(args: argparse.Namespace) -> int:
+    from .furniture import write_furniture
+
+    start = time.perf_counter()
+    splits = write_furniture(args.out, args.sources, args.seed, args.categories, args.workers, args.overwrite,
+                             progress=not args.quiet)
+    counts = ", ".join(f"{c} {len(s['train'])} train / {len(s['test'])} test" for c, s in splits.items())
+    print(f"wrote {args.sources * len(splits)} furniture shapes ({counts}) to {args.out} "
           f"in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
