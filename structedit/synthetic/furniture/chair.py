@@ -1,12 +1,11 @@
 """Chairs in PartNet's chair hierarchy (``structedit/taxonomies/partnet_chair.txt``).
 
 chair -> chair_seat (seat_surface: one surface (board, cushion, dished shell) or 3-9 slats;
-optional seat_frame bars and seat_support plate), chair_back (back_surface: one surface (board,
+optional seat_frame bars or one holistic tube frame, and a seat_support plate), chair_back (back_surface: one surface (board,
 curved shell, cushion), 2-7 vertical or 2-6 horizontal slats; back_frame: side posts and rails or one
-bent-tube holistic frame; back_connector bars on office backs), optional chair_head (headrest +
-head_connector), 0 or 2 chair_arm (bars: horizontal + 1-2 near-vertical; sofa-style blocks; bent-tube
-holistic frames), chair_base of one subtype, optional footrest (chair_seat/seat_surface +
-chair_base). Bases: regular_leg_base (4 legs of any ``parts.LEG_STYLES``, splayed or not, with
+bent-tube holistic frame; back_connector bars or a back_support spine on office backs), optional chair_head (headrest +
+head_connector), 0 or 2 chair_arm (bars: horizontal + 1-2 near-vertical, sometimes an arm_connector to the
+back and a writing tablet on the right; sofa-style blocks; bent-tube holistic frames), chair_base of one subtype, optional footrest (chair_seat/seat_surface [+ seat_support] + chair_base). Bases: regular_leg_base (4 legs of any ``parts.LEG_STYLES``, splayed or not, with
 0-4 bar_stretchers or feet, runners (sled) or rockers), star_leg_base (4-6 spokes with or
 without casters, a central_support, sometimes a mechanical_control lever and knob), pedestal_base
 (a column on a disc or dome) and foot_base (4 short feet under a low seat). The back tilts back by
@@ -84,8 +83,15 @@ def build_seat(c: dict, rng: np.random.Generator) -> Node:
         y = H - ts - h / 2
         sides = [((-W / 2 + t / 2, y, 0), (t, h, D)), ((W / 2 - t / 2, y, 0), (t, h, D)),
                  ((0, y, D / 2 - t / 2), (W - 2 * t, h, t)), ((0, y, -D / 2 + t / 2), (W - 2 * t, h, t))]
-        keep = sides if rng.random() < 0.7 else sides[2:]
-        children.append(group("seat_frame", [leaf("seat_frame_bar", m.box(s, p)) for p, s in keep]))
+        if rng.random() < 0.25:  # one bent tube round the seat
+            r = t / 2
+            x, z = W / 2 - r, D / 2 - r
+            loop = np.array([(-x, y, -z), (-x, y, z), (x, y, z), (x, y, -z), (-x, y, -z)])
+            path = np.concatenate([np.linspace(loop[i], loop[i + 1], 4)[:-1] for i in range(4)] + [loop[:1]])
+            children.append(group("seat_frame", [leaf("seat_holistic_frame", m.sweep(path, m.circle(r, 8), hint=(0, 1, 0)))]))
+        else:
+            keep = sides if rng.random() < 0.7 else sides[2:]
+            children.append(group("seat_frame", [leaf("seat_frame_bar", m.box(s, p)) for p, s in keep]))
     if c["base"] in ("star", "pedestal") and rng.random() < 0.6:
         h = rng.uniform(0.02, 0.05)
         c["support_h"] = h
@@ -169,8 +175,14 @@ def build_back(c: dict, rng: np.random.Generator) -> Node:
     if gap > 0:  # the back floats above the seat on connector bars
         n = 1 if rng.random() < 0.5 else 2
         xs = [0.0] if n == 1 else [-wb / 3, wb / 3]
-        children += [leaf("back_connector", m.box((0.04, gap + 0.04, 0.015), (x, H + gap / 2 - 0.02, zc - tb / 2 - 0.01)))
-                     for x in xs]
+        if rng.random() < 0.3:  # a spine from under the seat up the back
+            z0 = zc - tb / 2 - 0.015
+            spine = m.sweep([(0, H - c["ts"] - 0.01, -D / 4), (0, H - c["ts"] - 0.01, z0 + 0.01), (0, H + gap, z0),
+                             (0, H + gap + hb * 0.4, z0)], m.rect(0.05, 0.02), hint=(1, 0, 0))
+            children.append(leaf("back_support", spine))
+        else:
+            children += [leaf("back_connector", m.box((0.04, gap + 0.04, 0.015), (x, H + gap / 2 - 0.02, zc - tb / 2 - 0.01)))
+                         for x in xs]
     c["back_tilt"] = m.rot_x(-rng.uniform(0, 0.3))
     return group("chair_back", children).rotated_about(c["back_tilt"], (0, H, -D / 2))
 
@@ -211,6 +223,7 @@ def build_arms(c: dict, rng: np.random.Generator) -> list[Node]:
     front = D / 2 - rng.uniform(0.0, 0.08)
     rear = -D / 2 + c["back_t"]
     x = W / 2 - t / 2 + rng.uniform(0, 0.03)
+    connect, writing = rng.random() < 0.25, rng.random() < 0.08
     for s in (-1, 1):
         if style == "holistic":  # a tube from the seat's rear side up, forward and down to the seat front
             r = t / 2
@@ -226,7 +239,13 @@ def build_arms(c: dict, rng: np.random.Generator) -> list[Node]:
         lean = rng.uniform(-0.05, 0.05)
         supports = [leaf("arm_near_vertical_bar", m.bar((s * x, H - ts, z + lean), (s * x, top - t, z), t * 0.9,
                                                         round_=rng.random() < 0.5)) for z in zs]
-        arms.append(group("chair_arm", [leaf("arm_horizontal_bar", rest)] + supports))
+        parts = [leaf("arm_horizontal_bar", rest)] + supports
+        if connect:  # a block joining the armrest to the back
+            parts.append(leaf("arm_connector", m.box((t, t * 1.5, 0.04), (s * x, top - t * 0.75, rear - 0.02))))
+        if s > 0 and writing:  # a tablet on the right arm
+            parts.append(leaf("arm_writing_table", m.rounded_box((0.3, 0.015, 0.35), 0.006,
+                                                                 (x - 0.1, top + 0.008, front - 0.2))))
+        arms.append(group("chair_arm", parts))
     return arms
 
 
@@ -375,4 +394,8 @@ def build_footrest(c: dict, rng: np.random.Generator) -> Node:
     z = D / 2 + rng.uniform(0.1, 0.3) + d / 2
     pad = m.rounded_box((W * rng.uniform(0.6, 1.0), pad_t, d), pad_t * 0.4, (0, h + pad_t / 2, z))
     stand = m.box((W * 0.3, h, d * 0.3), (0, h / 2, z))
-    return group("footrest", [group("chair_seat", [leaf("seat_surface", pad)]), leaf("chair_base", stand)])
+    seat = [leaf("seat_surface", pad)]
+    if rng.random() < 0.5:
+        seat.append(leaf("seat_support", m.box((W * 0.4, 0.02, d * 0.6), (0, h - 0.01, z))))
+        stand = m.box((W * 0.3, h - 0.02, d * 0.3), (0, (h - 0.02) / 2, z))
+    return group("footrest", [group("chair_seat", seat), leaf("chair_base", stand)])

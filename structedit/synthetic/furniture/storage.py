@@ -2,9 +2,10 @@
 ``cabinet`` as the ShapeAssembly import makes them.
 
 storage_furniture -> cabinet -> cabinet_frame (2 vertical_side_panel, top_panel, bottom_panel,
-back_panel, a vertical_divider_panel between columns, sometimes face-frame bars), and the front
+back_panel, a vertical_divider_panel between columns, sometimes face-frame bars or a kick-plate
+vertical_front_panel), and the front
 split into 1-3 columns, each a stack of 1-5 drawers (drawer -> drawer_box -> drawer_front [+ sides,
-bottom, back] + 0-2 handles), a cabinet_door (surface + handle; two columns of doors make a pair)
+bottom, back] + 0-2 handles), a cabinet_door (surface + handle, sometimes 2 hinges; two columns of doors make a pair)
 with 0-3 shelves behind it, or 1-4 open shelves; at most 10 children per node as StructureNet's
 lists. Optional countertop, mirror (surface + frame) on dressers, and cabinet_base: foot_base
 (4-6 feet of any ``parts.FOOT_STYLES`` or short legs, or casters) or panel_base (plinth:
@@ -45,6 +46,9 @@ def build_storage(rng: np.random.Generator) -> Node:
     cols = [(inner_lo + i * (col_w + t), inner_lo + i * (col_w + t) + col_w) for i in range(n_cols)]
     for lo, _ in cols[1:]:
         frame.append(leaf("vertical_divider_panel", panel([lo - t, y0 + t, zb + t], [lo, y1 - t, zf])))
+    if rng.random() < 0.1 and len(frame) < 10:  # a fixed front board over the bottom panel (a kick plate)
+        frame.append(leaf("vertical_front_panel", panel([-x + t, y0, zf - t], [x - t, y0 + t + 0.05, zf])))
+        y0 += 0.05  # the front's openings start above it
     if rng.random() < 0.15:  # a face frame: bars along the front edges
         b = rng.uniform(0.015, 0.03)
         frame.append(leaf("frame_horizontal_bar", panel([-x + t, y1 - t - b, zf], [x - t, y1 - t, zf + b])))
@@ -109,6 +113,10 @@ def _front(cols: list[tuple[float, float]], lo: float, hi: float, back: float, f
             hx = x0 + 0.04 if hinge_right else x1 - 0.04
             hy = (lo + hi) / 2 + (hi - lo) * rng.uniform(-0.1, 0.3)
             door = [leaf("cabinet_door_surface", surface)]
+            if rng.random() < 0.2:  # two hinge barrels on the hinge side
+                hinge_x = x1 - 0.004 if hinge_right else x0 + 0.004
+                door += [leaf("hinge", m.cylinder(0.006, 0.05, 8, centre=(hinge_x, y, front + 0.003)))
+                         for y in (lo + 0.1 * (hi - lo), hi - 0.1 * (hi - lo))]
             if rng.random() < 0.9:
                 door.append(leaf("handle", handle(handle_style, (hx, hy, front), min(0.2, (hi - lo) * 0.3), rng,
                                                   vertical=rng.random() < 0.7)))

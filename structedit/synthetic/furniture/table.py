@@ -5,9 +5,10 @@ table -> regular_table -> tabletop (tabletop_surface: one board, 3-7 boards, or 
 surface bars; rectangular, rounded, round or oval; optional tabletop_frame: 4 apron bars, or one ring
 under a round top; optional 2 tabletop_dropleaf) and table_base of one subtype:
 regular_leg_base (3-6 legs of any ``parts.LEG_STYLES``, bar_stretchers, runners of trestle legs, a
-circular_stretcher, feet or casters), star_leg_base (3-5 spokes and a central_support), pedestal_base
-(1 column, a pedestal disc or dome, sometimes a tabletop_connector plate), drawer_base (a desk: legs
-or side panels, a back panel, 1-4 drawers, a shelf, a bottom panel, a door, a keyboard tray). The
+circular_stretcher, feet or casters), star_leg_base (3-6 spokes and a central_support), pedestal_base
+(1 column, or 2 under a long top, on pedestal discs or domes, sometimes tabletop_connector plates), drawer_base (a desk: legs
+(on feet or casters, a front modesty panel) or side panels (a back panel, a bottom panel), 1-4
+drawers in a row or a side stack, or a door, a shelf, a keyboard tray, mounting rails). The
 front faces +z.
 """
 from __future__ import annotations
@@ -49,7 +50,7 @@ def build_top(c: dict, rng: np.random.Generator) -> Node:
     W, D, H, tt = c["W"], c["D"], c["H"], c["tt"]
     y = H - tt / 2
     c["corner"] = rng.uniform(0.003, 0.03) if rng.random() < 0.3 else 0.0
-    style = str(rng.choice(("board", "boards", "glass"), p=(0.7, 0.12, 0.18)))
+    style = str(rng.choice(("board", "boards", "glass"), p=(0.62, 0.2, 0.18)))
     if style == "boards" and c["round"]:
         style = "board"
     if style == "board":
@@ -73,7 +74,7 @@ def build_top(c: dict, rng: np.random.Generator) -> Node:
     children = [group("tabletop_surface", surface)]
     top_bottom = H - c["tt"]
     c["inset"] = rng.uniform(0.02, 0.12) * min(W, D)
-    if c["base"] in ("regular", "drawer") and rng.random() < 0.5:
+    if rng.random() < (0.5 if c["base"] in ("regular", "drawer") else 0.25):
         h = rng.uniform(0.04, 0.12)
         t = rng.uniform(0.015, 0.03)
         yb = top_bottom - h / 2
@@ -88,7 +89,7 @@ def build_top(c: dict, rng: np.random.Generator) -> Node:
             bars += [leaf("bar", m.box((t, h, 2 * z - 2 * t), (s * (x - t / 2), yb, 0))) for s in (-1, 1)]
         children.append(group("tabletop_frame", bars))
         c["apron"] = h
-    if not c["round"] and c["base"] == "regular" and rng.random() < 0.07:  # hanging leaves at the sides
+    if not c["round"] and c["base"] != "drawer" and rng.random() < 0.07:  # hanging leaves at the sides
         drop = rng.uniform(0.15, 0.3)
         children += [leaf("tabletop_dropleaf", m.box((tt, drop, D * 0.9), (s * (W / 2 + tt / 2), H - drop / 2, 0)))
                      for s in (-1, 1)]
@@ -158,7 +159,7 @@ def _leg_base(c: dict, rng: np.random.Generator) -> Node:
         a = np.linspace(0, 2 * np.pi, 33)
         path = np.stack([r * np.sin(a), np.full_like(a, level), r * np.cos(a)], 1)
         children.append(leaf("circular_stretcher", m.sweep(path, m.circle(bw / 2, 8), hint=(0, 1, 0))))
-    elif rng.random() < 0.5 and room:
+    elif rng.random() < 0.6 and room:
         if c["round"] or n == 3:
             pairs = [(i, (i + 1) % n) for i in range(n)] if rng.random() < 0.5 else []
             bars = [m.bar(at(i), at(j), bw, round_=True) for i, j in pairs]
@@ -180,7 +181,7 @@ def _leg_base(c: dict, rng: np.random.Generator) -> Node:
 
 def _star_base(c: dict, rng: np.random.Generator) -> Node:
     top_y = c["H"] - c["tt"]
-    n = int(rng.integers(3, 6))
+    n = int(rng.integers(3, 7))
     reach = min(c["W"], c["D"]) / 2 * rng.uniform(0.5, 0.9)
     hub_y = rng.uniform(0.03, 0.15)
     t = rng.uniform(0.03, 0.06)
@@ -199,31 +200,35 @@ def _star_base(c: dict, rng: np.random.Generator) -> Node:
 
 
 def _pedestal_base(c: dict, rng: np.random.Generator) -> Node:
+    """One column on a disc or dome foot, or two under a long rectangular top; optional plates
+    (tabletop_connector) under the top."""
     top_y = c["H"] - c["tt"]
-    r_foot = min(c["W"], c["D"]) / 2 * rng.uniform(0.4, 0.8)
+    two = not c["round"] and c["W"] > 1.1 and rng.random() < 0.5
+    r_foot = (c["D"] if two else min(c["W"], c["D"])) / 2 * rng.uniform(0.4, 0.8)
     h_foot = rng.uniform(0.02, 0.08)
-    scale = (1.0, 1.0) if c["round"] else (1.0, c["D"] / c["W"])
-    if rng.random() < 0.6:
-        pedestal = m.disc(r_foot, h_foot, centre=(0, h_foot / 2, 0), scale_xz=scale)
-    else:
-        pedestal = m.revolved([(0, 0), (r_foot, 0), (r_foot * 0.9, h_foot), (0.25 * r_foot, 2 * h_foot), (0, 2 * h_foot)], 32)
-        h_foot *= 2
-    children = [leaf("pedestal", pedestal)]
-    connector = 0.0
-    if rng.random() < 0.4:
-        connector = rng.uniform(0.015, 0.04)
-        children.append(leaf("tabletop_connector", m.disc(r_foot * rng.uniform(0.4, 0.8), connector,
-                                                         centre=(0, top_y - connector / 2, 0))))
+    dome = rng.random() < 0.4
+    scale = (1.0, 1.0) if c["round"] or two else (1.0, c["D"] / c["W"])
+    connector = rng.uniform(0.015, 0.04) if rng.random() < 0.4 else 0.0
     r_col = rng.uniform(0.04, 0.12)
-    col_h = top_y - connector - h_foot
     profile = str(rng.choice(("cylinder", "taper", "vase")))
-    y0 = h_foot
-    if profile == "vase":
-        column = m.revolved([(0, y0), (r_col * 1.4, y0), (r_col * 0.7, y0 + col_h * 0.3), (r_col * 1.1, y0 + col_h * 0.7),
-                             (r_col * 0.8, y0 + col_h), (0, y0 + col_h)], 24)
-    else:
-        column = m.frustum(r_col * (1.6 if profile == "taper" else 1.0), r_col, col_h, 24, centre=(0, y0 + col_h / 2, 0))
-    return group("pedestal_base", [leaf("central_support", column)] + children)
+    columns, feet, plates = [], [], []
+    for x in ((-c["W"] / 2 + r_foot * 1.1, c["W"] / 2 - r_foot * 1.1) if two else (0.0,)):
+        if dome:
+            feet.append(leaf("pedestal", m.revolved([(0, 0), (r_foot, 0), (r_foot * 0.9, h_foot), (0.25 * r_foot, 2 * h_foot),
+                                                     (0, 2 * h_foot)], 32, centre=(x, 0, 0))))
+        else:
+            feet.append(leaf("pedestal", m.disc(r_foot, h_foot, centre=(x, h_foot / 2, 0), scale_xz=scale)))
+        y0 = 2 * h_foot if dome else h_foot
+        if connector:
+            plates.append(leaf("tabletop_connector", m.disc(r_foot * 0.6, connector, centre=(x, top_y - connector / 2, 0))))
+        col_h = top_y - connector - y0
+        if profile == "vase":
+            column = m.revolved([(0, 0), (r_col * 1.4, 0), (r_col * 0.7, col_h * 0.3), (r_col * 1.1, col_h * 0.7),
+                                 (r_col * 0.8, col_h), (0, col_h)], 24, centre=(x, y0, 0))
+        else:
+            column = m.frustum(r_col * (1.6 if profile == "taper" else 1.0), r_col, col_h, 24, centre=(x, y0 + col_h / 2, 0))
+        columns.append(leaf("central_support", column))
+    return group("pedestal_base", columns + feet + plates)
 
 
 def _drawer_base(c: dict, rng: np.random.Generator) -> Node:
@@ -244,11 +249,27 @@ def _drawer_base(c: dict, rng: np.random.Generator) -> Node:
     else:
         lt = rng.uniform(0.03, 0.07)
         style = str(rng.choice(LEG_STYLES[:4]))
+        ends = str(rng.choice(("none", "none", "foot", "caster")))
+        wheel_r = rng.uniform(0.02, 0.03)
+        ground = {"none": 0.0, "foot": rng.uniform(0.01, 0.03), "caster": 2.2 * wheel_r}[ends]
         for px, pz in ((-x + lt / 2, zf - lt / 2), (x - lt / 2, zf - lt / 2), (-x + lt / 2, zb + lt / 2), (x - lt / 2, zb + lt / 2)):
-            children.append(leaf("leg", leg(style, (px, top_y, pz), (px, 0, pz), lt, rng=rng)))
+            children.append(leaf("leg", leg(style, (px, top_y, pz), (px, ground, pz), lt, rng=rng)))
+            if ends == "foot":
+                children.append(leaf("foot", foot("cylinder", (px, 0, pz), lt * 1.2, ground)))
+            elif ends == "caster":
+                children.append(caster((px, ground, pz), wheel_r, rng))
+        if rng.random() < 0.15:  # a modesty panel between the front legs
+            children.append(leaf("vertical_front_panel", panel([-x + lt, top_y * 0.45, zf - lt / 2 - 0.01],
+                                                               [x - lt, top_y * 0.8, zf - lt / 2])))
+    if sides and rng.random() < 0.3:
+        children.append(leaf("bottom_panel", panel([-x + t / 2, 0, zb], [x - t / 2, 0.03, zf])))
+    if rng.random() < 0.1 and len(children) < 8:  # mounting rails under the top
+        children.append(leaf("tabletop_connector", panel([-x, top_y - 0.02, zb + 0.05], [x, top_y, zb + 0.1])))
     inner = x - t / 2 if sides else x - 0.07
     layout = str(rng.choice(("row", "stack", "none")))
     room = 10 - len(children) - 2  # keep room for a shelf and one more part
+    if room < 2:
+        layout = "none"
     if layout == "row":
         n = int(min(rng.integers(1, 4), room))
         h = rng.uniform(0.08, 0.16)
