@@ -26,7 +26,7 @@ def _bezier(p0, p1, p2, n: int = 9) -> np.ndarray:
 def leg(style: str, top, bottom, thickness: float, outward=(0.0, 0.0), rng: np.random.Generator | None = None) -> m.Solid:
     """A leg from ``top`` to ``bottom`` (3,); ``outward`` (x, z) is the direction a curved leg bows to.
 
-    tapered legs thin towards the floor to 45-80 % of their top; curved legs bow by 8-25 % of their
+    tapered legs thin towards the floor to 45-80 % of their top; curved legs bow by 5-15 % of their
     length, built in their own bending plane (own y up, own z the bow) for a tight box.
     """
     rng = rng or np.random.default_rng(0)
@@ -40,7 +40,7 @@ def leg(style: str, top, bottom, thickness: float, outward=(0.0, 0.0), rng: np.r
     rotation = m.rot_y(yaw)
     local_top, local_bottom = rotation.T @ (top - top), rotation.T @ (bottom - top)
     length = float(np.linalg.norm(bottom - top))
-    mid = (local_top + local_bottom) / 2 + np.array([0, 0, rng.uniform(0.08, 0.25) * length])
+    mid = (local_top + local_bottom) / 2 + np.array([0, 0, rng.uniform(0.05, 0.15) * length])
     path = _bezier(local_top, mid, local_bottom)
     section = m.circle(thickness / 2) if style == "curved_round" else m.rect(thickness, thickness)
     scales = np.linspace(1.0, rng.uniform(0.55, 0.9), len(path))
