@@ -1,8 +1,8 @@
 """Tables in PartNet's table hierarchy (``structedit/taxonomies/partnet_table.txt``), all
 ``regular_table`` as the ShapeAssembly import makes them.
 
-table -> regular_table -> tabletop (tabletop_surface: one board, 3-7 boards, or glass in a frame of
-surface bars; rectangular, rounded, round or oval; optional tabletop_frame: 4 apron bars, or one ring
+table -> regular_table -> tabletop (tabletop_surface: one board, a board inside 2 or 4 edge bars,
+3-7 boards, or glass, alone or in a frame of surface bars; rectangular, rounded, round or oval; optional tabletop_frame: 4 apron bars, or one ring
 under a round top; optional 2 tabletop_dropleaf) and table_base of one subtype:
 regular_leg_base (3-6 legs of any ``parts.LEG_STYLES``, bar_stretchers, runners of trestle legs, a
 circular_stretcher, feet or casters), star_leg_base (3-6 spokes and a central_support), pedestal_base
@@ -37,8 +37,9 @@ def build_table(rng: np.random.Generator) -> Node:
     return group("table", [group("regular_table", [top, group("table_base", [builders[base](c, rng)])])])
 
 
-def _top_solid(c: dict, thickness: float, y: float, shrink: float = 0.0) -> m.Solid:
-    W, D = c["W"] - shrink, c["D"] - shrink
+def _top_solid(c: dict, thickness: float, y: float) -> m.Solid:
+    """The top's outline (round/oval disc, rounded or sharp rectangle) as a slab centred at height ``y``."""
+    W, D = c["W"], c["D"]
     if c["round"]:
         return m.disc(W / 2, thickness, centre=(0, y, 0), scale_xz=(1.0, D / W))
     if c.get("corner", 0) > 0:
@@ -53,7 +54,15 @@ def build_top(c: dict, rng: np.random.Generator) -> Node:
     style = str(rng.choice(("board", "boards", "glass"), p=(0.62, 0.2, 0.18)))
     if style == "boards" and c["round"]:
         style = "board"
-    if style == "board":
+    if style == "board" and not c["round"] and rng.random() < 0.2:  # a board inside edge bars (2 or 4)
+        b = rng.uniform(0.02, 0.06)
+        ends = rng.random() < 0.6
+        inner_w = W - 2 * b if ends else W
+        surface = [leaf("board", m.box((inner_w, tt, D - 2 * b), (0, y, 0)))]
+        surface += [leaf("bar", m.box((W, tt, b), (0, y, s * (D / 2 - b / 2)))) for s in (-1, 1)]
+        if ends:
+            surface += [leaf("bar", m.box((b, tt, D - 2 * b), (s * (W / 2 - b / 2), y, 0))) for s in (-1, 1)]
+    elif style == "board":
         surface = [leaf("board", _top_solid(c, tt, y))]
     elif style == "boards":
         n = int(rng.integers(3, 8))
