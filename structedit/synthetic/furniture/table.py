@@ -2,10 +2,10 @@
 ``regular_table`` as the ShapeAssembly import makes them.
 
 table -> regular_table -> tabletop (tabletop_surface: one board, a board inside 2 or 4 edge bars,
-3-7 boards, or glass, alone or in a frame of surface bars; rectangular, rounded, round or oval; optional tabletop_frame: 4 apron bars, or one ring
+3-7 boards, or glass, alone, on a board or in a frame of surface bars; rectangular, rounded, round or oval; optional tabletop_frame: 4 apron bars, or one ring
 under a round top; optional 2 tabletop_dropleaf) and table_base of one subtype:
-regular_leg_base (3-6 legs of any ``parts.LEG_STYLES``, bar_stretchers, runners of trestle legs, a
-circular_stretcher, feet or casters), star_leg_base (3-6 spokes and a central_support), pedestal_base
+regular_leg_base (3-6 legs of any ``parts.LEG_STYLES``, bar_stretchers at one or two levels, runners
+of trestle legs, a circular_stretcher, feet or casters), star_leg_base (3-6 spokes and a central_support), pedestal_base
 (1 column, or 2 under a long top, on pedestal discs or domes, sometimes tabletop_connector plates), drawer_base (a desk: legs
 (on feet or casters, a front modesty panel) or side panels (a back panel, a bottom panel), 1-4
 drawers in a row or a side stack, or a door, a shelf, a keyboard tray, mounting rails). The
@@ -72,7 +72,10 @@ def build_top(c: dict, rng: np.random.Generator) -> Node:
     else:
         gt = rng.uniform(0.006, 0.015)
         surface = [leaf("glass", _top_solid(c, gt, H - gt / 2))]
-        if not c["round"] and rng.random() < 0.6:  # a frame of surface bars round the glass
+        if rng.random() < 0.2:  # a glass sheet laid on a board
+            surface.append(leaf("board", _top_solid(c, tt, H - gt - tt / 2)))
+            c["tt"] = tt + gt
+        elif not c["round"] and rng.random() < 0.6:  # a frame of surface bars round the glass
             b = rng.uniform(0.02, 0.05)
             yb = H - gt - tt / 2
             surface += [leaf("bar", m.box((W, tt, b), (0, yb, s * (D / 2 - b / 2)))) for s in (-1, 1)]
@@ -158,9 +161,10 @@ def _leg_base(c: dict, rng: np.random.Generator) -> Node:
     level = rng.uniform(0.08, 0.4) * top_y
     bw = t * rng.uniform(0.4, 0.8)
 
-    def at(i: int) -> np.ndarray:
+    def at(i: int, height: float | None = None) -> np.ndarray:
+        """The point of leg ``i``'s axis at ``height`` (default: the stretcher level)."""
         top, bottom = tops[i] + [0, top_y, 0], bottoms[i]
-        return bottom + (level - bottom[1]) / (top[1] - bottom[1]) * (top - bottom)
+        return bottom + ((level if height is None else height) - bottom[1]) / (top[1] - bottom[1]) * (top - bottom)
 
     room = 10 - len(children)  # at least 2: 6 legs have no feet
     if c["round"] and n >= 3 and rng.random() < 0.3 and room:
@@ -181,6 +185,9 @@ def _leg_base(c: dict, rng: np.random.Generator) -> Node:
             bars = [m.bar(at(pairs[k][0]), at(pairs[k][1]), bw) for k in chosen]
             if "left" in chosen and "right" in chosen and "front" not in chosen and "back" not in chosen:
                 bars.append(m.bar((at(0) + at(2)) / 2, (at(1) + at(3)) / 2, bw))
+            if rng.random() < 0.25:  # a second, upper ring of rails
+                high = top_y * rng.uniform(0.6, 0.85)
+                bars += [m.bar(at(pairs[k][0], high), at(pairs[k][1], high), bw) for k in pairs if rng.random() < 0.6]
         children += [leaf("bar_stretcher", b) for b in bars[:room]]
     if rng.random() < 0.1 and len(children) + n <= 10:  # mounting blocks under the top
         children += [leaf("tabletop_connector", m.box((t * 1.6, 0.02, t * 1.6), p + [0, top_y - 0.01, 0]))
