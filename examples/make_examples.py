@@ -9,7 +9,9 @@ are renders of the shapes by ``imaging.render_shape``.
 - chair.ply, sofa.ply, stool.ply: clouds to edit;
 - like_a.ply -> like_b.ply: an edit shown on another chair (arms and a stretcher added) for
   ``edit_pointcloud chair.ply --like like_a.ply like_b.ply``;
-- edit_a.png -> edit_b.png: the same edit as images, for ``pointcloud_analogy``.
+- edit_a.png -> edit_b.png: the same edit as images, for ``pointcloud_analogy``;
+- table.ply, cabinet.ply: a table and a cabinet of the furniture world (``structedit synth --family
+  furniture``, seed 1, test shapes 69 and 5), sampled area-weighted on their part meshes.
 """
 from __future__ import annotations
 
@@ -31,6 +33,8 @@ CLOUDS = {  # file -> (kind, source, variant sub-indices)
     "like_b.ply": ("chair", 193, EDITED),
 }
 IMAGES = {"edit_a.png": ("chair", 193, PLAIN), "edit_b.png": ("chair", 193, EDITED)}
+FURNITURE_SEED = 1
+FURNITURE = {"table.ply": ("table", 69), "cabinet.ply": ("storage", 5)}  # file -> (category, test shape index)
 
 
 def example_shape(kind: str, source: int, sub: dict):
@@ -50,6 +54,28 @@ def example_cloud(shape, seed: int):
     return PointCloud(c.points, properties={"semantic": c.semantic.astype(np.int32), "part": c.part.astype(np.int32)})
 
 
+def furniture_cloud(category: str, index: int, seed: int):
+    """A labelled ``PointCloud`` of ``N_POINTS`` points on the part meshes of a furniture-world shape."""
+    from segmentation.point_io import PointCloud
+    from structedit.synthetic.furniture.assembly import assemble, sample_points
+    from structedit.synthetic.furniture.writer import CATEGORIES
+
+    build, taxonomy = CATEGORIES[category]
+    stream = list(CATEGORIES).index(category)
+    shape, solids = assemble(build(np.random.default_rng([FURNITURE_SEED, stream, index])), taxonomy, str(index))
+    walk = list(shape.walk())
+    leaves = [k for k, (_, p) in enumerate(walk) if p.is_leaf]
+    area = np.array([sum(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
+                         for t in (s.triangles() for s in solids[walk[k][1].id])) for k in leaves])
+    rng = np.random.default_rng(seed)
+    counts = rng.multinomial(N_POINTS, area / area.sum())
+    points = np.concatenate([sample_points(solids[walk[k][1].id], c, rng) for k, c in zip(leaves, counts)])
+    part = np.repeat(leaves, counts)
+    semantic = np.array([shape.taxonomy.id(walk[k][0]) for k in part])
+    points = points + rng.normal(scale=0.003, size=points.shape)
+    return PointCloud(points, properties={"semantic": semantic.astype(np.int32), "part": part.astype(np.int32)})
+
+
 def main() -> None:
     import cv2
 
@@ -59,6 +85,9 @@ def main() -> None:
 
     for seed, (name, spec) in enumerate(CLOUDS.items()):
         write_cloud(example_cloud(example_shape(*spec), seed), HERE / name)
+        print("wrote", HERE / name)
+    for seed, (name, spec) in enumerate(FURNITURE.items(), len(CLOUDS)):
+        write_cloud(furniture_cloud(*spec, seed), HERE / name)
         print("wrote", HERE / name)
     for name, spec in IMAGES.items():
         with atomic_path(HERE / name) as tmp:
