@@ -16,7 +16,9 @@ from segmentation.cli import add_input_options
 from structedit.cli_util import add_device_option, make_parser, run_cli
 from structedit.errors import InputError
 
-from .edit_pipeline import DEFAULT_EDITOR, FURNITURE_SEGMENTER
+from .edit_pipeline import CATEGORY_EDITORS, DEFAULT_EDITOR, FURNITURE_SEGMENTER
+
+CATEGORIES = ("chair", *CATEGORY_EDITORS)
 
 DEFAULT_OUT = "edits"
 INPUT_HELP = ("input cloud (.ply .xyz .pts .txt .npy .npz, .pcd with open3d) or mesh (.obj .off .stl .glb "
@@ -35,6 +37,9 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--furniture-segmenter", default=FURNITURE_SEGMENTER,
                         help="segmentation weights that tell a chair from a table or a cabinet and segment the "
                              "latter two ('none': take every cloud for a chair)")
+    parser.add_argument("--category", choices=("auto", *CATEGORIES), default="auto",
+                        help="what the cloud is: found by the furniture segmenter (auto), or named (a stool is "
+                             "often taken for a table)")
     parser.add_argument("--editor", default=DEFAULT_EDITOR,
                         help=f"StructEdit weights of chairs: bundled name or path (default {DEFAULT_EDITOR}, trained "
                              "on real PartNet chairs; structedit_vae: the synthetic-world one)")
@@ -116,8 +121,9 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     torch.set_num_threads(args.threads)
     furniture = None if args.furniture_segmenter == "none" else args.furniture_segmenter
     pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder,
-                                        furniture_segmenter=furniture, up=args.up, force=args.force, mesh_points=args.points,
-                                        contact=not args.no_contact).to(device)
+                                        furniture_segmenter=furniture, up=args.up,
+                                        category=None if args.category == "auto" else args.category,
+                                        force=args.force, mesh_points=args.points, contact=not args.no_contact).to(device)
     return pipe, [pipe.read(path, seed=args.seed) for path in inputs]
 
 

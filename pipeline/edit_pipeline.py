@@ -6,6 +6,9 @@ or passed in explicitly (tests pass tiny models):
 - a segmenter: ``segment(points (N, 3)) -> result`` with ``result.shape`` (a ``Shape`` in the frame
   of the points it was given) and ``result.point_part`` (N,) (pre-order node of each point; -1 for
   points it leaves out);
+- optionally a furniture segmenter, ``segment(points, category=None)`` likewise, whose shape's root
+  label says the category (``chair``, ``table``, ``storage_furniture``), and an editor per category
+  (``editors``); a chair goes on to the chair segmenter and editor;
 - an editor (``StructEdit``): ``encode_delta(sources, deltas) -> z (B, D)``,
   ``decode_delta(sources, z) -> list[ShapeDelta]`` and ``config.feature_size``;
 - an image encoder (``ImageToStructure``, only for ``analogy``): ``predict(image) -> Shape``.
@@ -114,7 +117,7 @@ class EditPipeline:
                  editors: dict[str, Any] | None = None, up: str = "y", force: bool = False,
                  mesh_points: int = MESH_POINTS, max_segment_points: int = MAX_SEGMENT_POINTS,
                  min_points: int = MIN_POINTS, loaders: dict[str, Callable[[], Any]] | None = None,
-                 contact: bool = True):
+                 contact: bool = True, category: str | None = None):
         self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder,
                             "recogniser": recogniser, "furniture_segmenter": furniture_segmenter,
                             "furniture_recogniser": furniture_recogniser,
@@ -126,6 +129,7 @@ class EditPipeline:
         self.max_segment_points = max_segment_points
         self.min_points = min_points
         self.contact = contact
+        self.category = category  # None: found by the furniture segmenter; else a root label it must take
         self.device = "cpu"
 
     @classmethod
@@ -243,13 +247,17 @@ class EditPipeline:
 
     def _segment_points(self, points: np.ndarray):
         """Segment upright unit-frame points (N, 3) -> (result, its recogniser or None): the furniture
-        segmenter (when there is one) tells the category; a chair is segmented again by the chair
-        segmenter, which the chair editor's vocabulary and the refusal rules were made for."""
+        segmenter (when there is one) tells the category, unless ``self.category`` names it; a chair
+        is segmented again by the chair segmenter, which the chair editor's vocabulary and the
+        refusal rules were made for."""
         furniture = self.optional("furniture_segmenter")
-        if furniture is not None:
-            result = furniture.segment(points)
+        if furniture is not None and self.category != "chair":
+            result = furniture.segment(points, category=self.category)
             if result.shape.root.label != "chair":
                 return result, self.optional("furniture_recogniser")
+        elif self.category not in (None, "chair"):
+            raise InputError(f"a {self.category.replace('_', ' ')} needs the furniture segmenter, which this "
+                             "pipeline has not")
         return self.segmenter.segment(points), self.recogniser
 
     # ---------------------------------------------------------------------------------- steps

@@ -380,21 +380,25 @@ class PartSegmenter:
         seen = torch.as_tensor(net_points, device=self.device)[torch.as_tensor(first, device=self.device)]
         return self.model.encode(seen)[2][0].cpu().numpy()
 
-    def segment(self, points: np.ndarray, seed: int = 0, yaw: float | None = None) -> SegmentationResult:
+    def segment(self, points: np.ndarray, seed: int = 0, yaw: float | None = None,
+                category: str | None = None) -> SegmentationResult:
         """points: (N, 3), any count, scale and turn about y, y up -> ``SegmentationResult`` in
         the input's frame. ``yaw`` None searches the turn (``find_yaw``); a number uses that one
-        (0: the cloud as given, facing as the training shapes)."""
+        (0: the cloud as given, facing as the training shapes). ``category`` (a root label of the
+        label space) None: the one the network finds (``LabelSpace.category_of``); else that one."""
         points = self._checked(points)
+        if category is not None and category not in self.label_space.categories:
+            raise InputError(f"the segmenter knows {', '.join(self.label_space.categories)}, not {category}")
         scores = np.zeros(0)
         if yaw is None:
             yaw, scores = self.find_yaw(points, seed)
         if yaw == 0:
-            return replace(self._segment_upright(points, seed), yaw_scores=scores)
+            return replace(self._segment_upright(points, seed, category), yaw_scores=scores)
         turn = yaw_matrix(yaw)
-        result = self._segment_upright(points @ turn.T, seed)
+        result = self._segment_upright(points @ turn.T, seed, category)
         return replace(result, shape=rotate_shape(result.shape, turn.T), yaw=float(yaw), yaw_scores=scores)
 
-    def _segment_upright(self, points: np.ndarray, seed: int) -> SegmentationResult:
+    def _segment_upright(self, points: np.ndarray, seed: int, category: str | None = None) -> SegmentationResult:
         """Steps 1-7 of the module docstring on checked points (N, 3) in the network's frame."""
         # 1-3. normalise, subsample, network on all passes in one batch
         net_points, centre, scale = normalize_points(points)  # float32 for the network
@@ -402,7 +406,7 @@ class PartSegmenter:
         subs = self._subsamples(len(points), seed)
         point_sems, sem_prob, mask_prob, conf, features = self.predict(net_points, subs)
         point_sem = point_sems.mean(axis=0)  # (N, C+1) the semantics of every point averaged over the passes
-        category = self.label_space.category_of(point_sem[:, 1:])
+        category = category or self.label_space.category_of(point_sem[:, 1:])
         taxonomy = self.label_space.taxonomy(category)
         point_sem, sem_prob = (self._within(p, category) for p in (point_sem, sem_prob))
         distinct, first, inverse = np.unique(subs[0], return_index=True, return_inverse=True)

@@ -93,10 +93,11 @@ class OracleSegmenter:
         self.unlabelled = unlabelled
         self.calls: list[int] = []
 
-    def segment(self, points: np.ndarray) -> SegmentationResult:
+    def segment(self, points: np.ndarray, category: str | None = None) -> SegmentationResult:
         from pipeline.backproject import nearest_leaf
 
         self.calls.append(len(points))
+        self.asked = category
         shape = self.shapes.get(len(points)) or next(iter(self.shapes.values()))
         part = nearest_leaf(shape, points)
         part[:self.unlabelled] = -1

@@ -73,3 +73,19 @@ def test_the_bundled_pipeline_routes_tables_to_the_bundled_table_editor():
     editor = pipe.editor_for(table())
     assert editor.taxonomy.name == "partnet_table"
     assert np.isfinite(editor.generate_deltas(table(), 1)[0].box_deltas).all()
+
+
+def test_a_named_category_skips_the_search_or_the_furniture_segmenter():
+    chair_points, _ = labelled_cloud(chair(), 1500, seed=1)
+    table_points, _ = labelled_cloud(table(), 1600, seed=2)
+    furniture = OracleSegmenter((table(), table_points))
+    pipe = EditPipeline(OracleSegmenter((chair(), chair_points)), DeltaEditor(identity_delta(chair())),
+                        furniture_segmenter=furniture, editors={"table": DeltaEditor(table_without_a_leg())},
+                        contact=False, category="table")
+    assert pipe.segment(table_points).shape.root.label == "table" and furniture.asked == "table"
+    pipe.category = "chair"
+    assert pipe.segment(chair_points).shape.root.label == "chair"
+    assert pipe.segmenter.calls == [len(chair_points)] and pipe.component("furniture_segmenter") is furniture
+    bare = EditPipeline(OracleSegmenter((chair(), chair_points)), DeltaEditor(identity_delta(chair())), category="table")
+    with pytest.raises(InputError, match="needs the furniture segmenter"):
+        bare.segment(chair_points)
