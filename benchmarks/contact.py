@@ -16,8 +16,11 @@ E_t with and without it on the synthetic transfer benchmark.
    A -> B onto C, the edited shape with and without ``hold_contacts``, geo and structural distance
    to D over r_N (here from ``--radius-sources`` sources per kind), per column; Identity for scale.
 
+With ``--furniture DIR``, also tables and cabinets of the furniture world's test split (clouds from
+their part meshes' points, any yaw), routed by the pipeline to their own segmenter and editors.
+
 ``python benchmarks/contact.py [--clouds 6] [--points 10000] [--meshes 9] [--tuples 60] [--radius-sources 20]
-[--floating-only]``
+[--furniture /work/data/furniture --per-category 6] [--floating-only]``
 """
 from __future__ import annotations
 
@@ -174,7 +177,11 @@ def main(argv=None) -> None:
     p.add_argument("--edits", type=int, default=8, help="edits per cloud (default 8)")
     p.add_argument("--tuples", type=int, default=60, help="transfer tuples per column (default 60)")
     p.add_argument("--radius-sources", type=int, default=20, help="sources per kind for r_N (default 20)")
+    p.add_argument("--furniture", default=None,
+                   help="also tables and cabinets: a `structedit synth --family furniture` folder (its test split)")
+    p.add_argument("--per-category", type=int, default=6, help="furniture-world tables and cabinets (default 6 each)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--skip-transfer", action="store_true", help="write the section without the E_t table")
     p.add_argument("--floating-only", action="store_true",
                    help="print the floating-part tables only (also for an older tree: PYTHONPATH=that tree)")
     args = p.parse_args(argv)
@@ -185,16 +192,25 @@ def main(argv=None) -> None:
     clouds = scan_like_clouds(args.data, args.clouds, args.points, args.seed) + real_chair(args.shared)
     for kind, meshes in mesh_furniture(args.meshes, args.seed).items():  # built meshes, sampled: unlike training
         clouds += [(f"{kind.replace(' ', '_')}/{i}", m.astype(np.float64)) for i, m in enumerate(meshes)]
+    if args.furniture:  # tables and cabinets with part meshes, from their <cat>_geo points, at any yaw
+        from furniture_routing import structurenet_clouds
+
+        world = structurenet_clouds(args.furniture, args.per_category, args.seed, "geo", args.points)
+        clouds += [(f"furniture-world_{kind}/{i}", c) for kind in ("table", "storagefurniture")
+                   for i, (_, c) in enumerate(world[kind])]
     floating, by_kind, reports = floating_table(clouds, args.edits, args.seed)
     moves = moves_table(reports)
     if args.floating_only:
         print(f"{floating}\n\nFloating parts of the edits with the step, by kind:\n\n{by_kind}\n\n{moves}")
         return
-    transfer = transfer_table(args.data, args.tuples, args.radius_sources, args.seed)
+    transfer = ("not measured (--skip-transfer)" if args.skip_transfer
+                else transfer_table(args.data, args.tuples, args.radius_sources, args.seed))
     table = (f"Floating parts (no point within 2.5x the input's spacing of another part), {args.edits} edits per cloud, "
              f"scan-like clouds of {args.points} points (synthetic test sources), the real PartNet chair "
              f"(18,000 points) and mesh furniture built with trimesh, sampled with 10,000 points "
-             f"(``real_inputs.mesh_furniture``); every cloud edited with ``force``:\n\n{floating}\n\n"
+             f"(``real_inputs.mesh_furniture``)"
+             + (f", tables and cabinets of {args.furniture} (test split, {args.points} points from their part meshes)"
+                if args.furniture else "") + f"; every cloud edited with ``force``:\n\n{floating}\n\n"
              f"The floating parts of the edits with the step, by kind (the source part it came from):\n\n{by_kind}\n\n"
              f"What the contact step moves ({len(reports)} edits):\n\n{moves}\n\n"
              f"E_t (synthetic transfer benchmark, distances to D over r_N):\n\n{transfer}\n\n"
