@@ -113,8 +113,8 @@ def test_the_bundled_models_edit_a_chair_and_refuse_a_cube():
     for cloud in (chair, chair + rng.normal(scale=0.01, size=chair.shape)):
         labels = {p.label for p in pipe.segment(cloud).shape.leaves()}
         assert {"chair_seat", "leg"} <= labels
-    with pytest.raises(NotFurnitureError, match="seat spans"):
-        pipe.segment(box_surface(4000, (1, 1, 1), rng))  # a seat as tall as the shape, with a sliver of back
+    with pytest.raises(NotFurnitureError, match="not recognised as furniture"):
+        pipe.segment(box_surface(4000, (1, 1, 1), rng))  # a tall seat, one panel or a top alone, as it is routed
     with pytest.raises(NotFurnitureError, match="not recognised as furniture"):
         pipe.segment(box_surface(4000, (3, 0.5, 0.7), rng))
 

@@ -1,0 +1,65 @@
+"""Segmentation of chairs, tables and cabinets at PartNet's fine level, per category and data source.
+
+The furniture segmenter (``furniture_segmenter``) on held-out clouds of two sources it never saw:
+- real PartNet structures: the test split of the ShapeAssembly import (``--sa``), clouds sampled on
+  the part boxes with the evaluation's randomisation (what it was trained on, other shapes);
+- the furniture world (``--furniture``, ``structedit synth --family furniture``): its test split,
+  clouds from the part meshes' points (``--points-from geo``): other part shapes, and labels the
+  import never has (casters, headrests, glass tops, ...: 16% / 13% / 7% of the chair / table /
+  storage nodes), which count as errors.
+Per category: the share of clouds taken for the right category, PartNet's semantic mIoU and
+mAP@0.5 on its points, geo / struct distance of the recovered tree (clouds taken for the right
+category). ``--yaw search`` (default) finds each cloud's front as ``segment`` does.
+
+``python benchmarks/segmentation_furniture.py [--sa /work/data/sa --furniture /work/data/furniture --limit 90]``
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from results import append_result  # noqa: E402
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sa", default="/work/data/sa")
+    p.add_argument("--furniture", default="/work/data/furniture")
+    p.add_argument("--model", default="furniture_segmenter")
+    p.add_argument("--limit", type=int, default=90, help="test clouds per source (round-robin over the categories)")
+    p.add_argument("--points", type=int, default=4096)
+    p.add_argument("--yaw", choices=("search", "given"), default="search")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    import torch
+
+    from segmentation.evaluate import evaluate_segmenter, pick_entries
+    from segmentation.label_space import load_split
+    from segmentation.segmenter import PartSegmenter
+
+    torch.set_num_threads(1)
+    segmenter = PartSegmenter.from_pretrained(args.model)
+    rows = ["| source | category | clouds | right category | mIoU | mAP@0.5 | geo | st |", "|---|---|---|---|---|---|---|---|"]
+    for name, root, source in (("real PartNet structures (box parts)", args.sa, "boxes"),
+                               ("furniture world (part meshes)", args.furniture, "geo")):
+        dataset = load_split(root, "test")
+        r = evaluate_segmenter(segmenter, dataset, pick_entries(dataset, args.limit, args.seed), args.points,
+                               args.seed, progress=False, search_yaw=args.yaw == "search", source=source)
+        for category in segmenter.label_space.categories:
+            v = r[category]
+            cells = [f"{v['category_accuracy']:.2f}", f"{v['miou']:.3f}", f"{v['map']:.3f}",
+                     *("-" if v[k] is None else f"{v[k]:.3f}" for k in ("geo", "st"))]
+            rows.append(f"| {name} | {category} | {v['n']} | " + " | ".join(cells) + " |")
+            print(rows[-1], flush=True)
+        rows.append(f"| {name} | all | {r['n']} | {r['category_accuracy']:.2f} | {r['miou']:.3f} | {r['map']:.3f} | "
+                    f"{r['geo']:.3f} | {r['st']:.3f} |")
+    note = (f"\n{args.points}-point clouds, the evaluation's randomisation (noise, outliers; box-part clouds also "
+            f"density gradients and missing regions), yaw {args.yaw} (clouds turned within +-45 degrees); "
+            f"model: {args.model}. Goals (issue 20, on furniture-world clouds): mIoU >= 0.90, mAP >= 0.85, st <= 0.15.")
+    append_result("Segmentation: furniture (chairs, tables, storage) at PartNet's fine level", None, "\n".join(rows) + note)
+
+
+if __name__ == "__main__":
+    main()
