@@ -6,9 +6,10 @@ or passed in explicitly (tests pass tiny models):
 - a segmenter: ``segment(points (N, 3)) -> result`` with ``result.shape`` (a ``Shape`` in the frame
   of the points it was given) and ``result.point_part`` (N,) (pre-order node of each point; -1 for
   points it leaves out);
-- optionally a furniture segmenter, ``segment(points, category=None)`` likewise, whose shape's root
-  label says the category (``chair``, ``table``, ``storage_furniture``), and an editor per category
-  (``editors``); a chair goes on to the chair segmenter and editor;
+- optionally a furniture segmenter: ``classify(points) -> (category, yaw)`` (a root label:
+  ``chair``, ``table``, ``storage_furniture``) and ``segment(points, yaw=None, category=None)``
+  likewise, and an editor per category (``editors``); a chair goes on to the chair segmenter and
+  editor;
 - an editor (``StructEdit``): ``encode_delta(sources, deltas) -> z (B, D)``,
   ``decode_delta(sources, z) -> list[ShapeDelta]`` and ``config.feature_size``;
 - an image encoder (``ImageToStructure``, only for ``analogy``): ``predict(image) -> Shape``.
@@ -252,9 +253,9 @@ class EditPipeline:
         refusal rules were made for."""
         furniture = self.optional("furniture_segmenter")
         if furniture is not None and self.category != "chair":
-            result = furniture.segment(points, category=self.category)
-            if result.shape.root.label != "chair":
-                return result, self.optional("furniture_recogniser")
+            category, yaw = (self.category, None) if self.category else furniture.classify(points)
+            if category != "chair":
+                return furniture.segment(points, yaw=yaw, category=category), self.optional("furniture_recogniser")
         elif self.category not in (None, "chair"):
             raise InputError(f"a {self.category.replace('_', ' ')} needs the furniture segmenter, which this "
                              "pipeline has not")

@@ -369,6 +369,22 @@ class PartSegmenter:
         return float(np.angle(np.exp(1j * yaws[best]))), scores
 
     @torch.no_grad()
+    def classify(self, points: np.ndarray, seed: int = 0) -> tuple[str, float]:
+        """(category, yaw) of an upright cloud (N, 3) without segmenting it: the yaw search
+        (``find_yaw``), then one pass of the search network over its subsample so turned; the
+        category whose classes hold the most probability (``LabelSpace.category_of``). About a
+        third of ``segment``'s time on 10,000 points; ``segment(points, yaw=yaw, category=category)``
+        goes on from it."""
+        points = self._checked(points)
+        yaw, _ = self.find_yaw(points, seed)
+        net = self._search_network()
+        seen = torch.as_tensor(self._normalised(points[self._search_subsample(len(points), seed)] @ yaw_matrix(yaw).T)[0],
+                               device=self.device)[None]
+        xyz1, h1, _ = net.encode(seen)
+        sems = net.sem_head(net.point_features(seen, xyz1, h1, seen)).softmax(-1)[0, :, 1:]  # (n, C)
+        return self.label_space.category_of(sems.cpu().numpy()), yaw
+
+    @torch.no_grad()
     def features(self, points: np.ndarray, seed: int = 0, yaw: float | None = None) -> np.ndarray:
         """points (N, 3) -> (G,) ``SegmentationResult.features`` without the segmentation: the global
         feature of the first pass, after the yaw search when ``yaw`` is None."""

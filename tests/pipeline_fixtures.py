@@ -93,12 +93,19 @@ class OracleSegmenter:
         self.unlabelled = unlabelled
         self.calls: list[int] = []
 
-    def segment(self, points: np.ndarray, category: str | None = None) -> SegmentationResult:
+    def classify(self, points: np.ndarray) -> tuple[str, float | None]:
+        """(the root label of the shape matched to ``points``, no yaw)."""
+        return self._shape(points).root.label, None
+
+    def _shape(self, points: np.ndarray) -> Shape:
+        return self.shapes.get(len(points)) or next(iter(self.shapes.values()))
+
+    def segment(self, points: np.ndarray, yaw: float | None = None, category: str | None = None) -> SegmentationResult:
         from pipeline.backproject import nearest_leaf
 
         self.calls.append(len(points))
         self.asked = category
-        shape = self.shapes.get(len(points)) or next(iter(self.shapes.values()))
+        shape = self._shape(points)
         part = nearest_leaf(shape, points)
         part[:self.unlabelled] = -1
         return SegmentationResult(shape.copy(), part, part.copy(), part.copy(),

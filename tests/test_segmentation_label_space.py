@@ -107,3 +107,19 @@ def test_training_and_evaluation_on_a_structurenet_folder_of_two_categories(tmp_
     result = json.loads(out.read_text())
     assert {"chair", "table"} <= set(result) and result["n"] == 2
     assert {"miou", "map", "category_accuracy", "geo", "st"} <= set(result["table"])
+
+
+def test_classify_tells_the_category_that_segment_then_keeps():
+    from segmentation import PartSegmenter
+    from segmentation.network import PartSegNet
+    from segmentation.train import tiny_config
+
+    space = two_categories()
+    segmenter = PartSegmenter(PartSegNet(tiny_config(num_classes=len(space.classes), n_points=256)), space)
+    points = np.random.default_rng(1).normal(size=(500, 3))
+    category, yaw = segmenter.classify(points)
+    assert category in space.categories and np.isfinite(yaw)
+    other = next(c for c in space.categories if c != category)
+    assert segmenter.segment(points, yaw=yaw, category=other).shape.root.label == other
+    with pytest.raises(Exception, match="knows chair, table, not storage_furniture"):
+        segmenter.segment(points, category="storage_furniture")
