@@ -3,8 +3,8 @@
 ``python -m segmentation.calibrate --data DIR --model IN --out OUT [--clouds 150] [--net-points N]
 [--centres SA1 SA2] [--k SA1 SA2]`` takes ``PartSegmenter.segment``'s semantic probabilities
 (``semantic_probabilities``: the network passes without the instances) on randomised clouds of a
-``structedit synth`` folder's TRAIN split (never its test split; the evaluation's randomisation,
-``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their points and writes a copy of
+``structedit synth``, StructureNet or PartNet ins_seg_h5 folder's TRAIN split (never its test split;
+the evaluation's randomisation, ``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their points and writes a copy of
 the IN checkpoint that carries the offsets (``class_offsets``) and its provenance (the
 calibration's command, data fingerprint and seed, with IN's own record as its parent); IN is never
 overwritten.
@@ -70,7 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     from structedit.cli_util import add_alias, make_parser
 
     p = make_parser("python -m segmentation.calibrate", __doc__.splitlines()[0])
-    p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
+    p.add_argument("--data", required=True,
+                   help="the training data (a `structedit synth`, StructureNet or ins_seg_h5 folder; train split)")
     p.add_argument("--segmenter", default="segmenter", help="segmenter weights to calibrate: bundled name or path")
     add_alias(p, "--model", "--segmenter")
     p.add_argument("--out", required=True, help="the calibrated copy (never the input file)")
@@ -92,10 +93,10 @@ def main(argv: Sequence[str]) -> int:
     import torch
     from tqdm import tqdm
 
-    from structedit.datasets import SynthDataset
     from structedit.provenance import command_line, invocation, parent_record, run_record
 
     from .evaluate import pick_entries, randomised_clouds
+    from .label_space import load_split
     from .segmenter import PartSegmenter, resolve_weights
 
     if args.clouds < 1 or args.points < 16 or (args.net_points is not None and args.net_points < 16):
@@ -104,19 +105,18 @@ def main(argv: Sequence[str]) -> int:
     if out.exists() and out.resolve() == source:
         raise InputError(f"--out {out} is the input checkpoint; write the calibrated copy elsewhere")
     torch.set_num_threads(args.threads)
-    dataset = SynthDataset(args.data, "train")
+    dataset = load_split(args.data, "train")
     entries = pick_entries(dataset, args.clouds, args.seed)
-    if not entries:
-        raise InputError(f"{args.data}: the train split is empty")
     segmenter = PartSegmenter.from_pretrained(source)
     if args.net_points or args.centres or args.k:
         segmenter = segmenter.resized(args.net_points, args.centres, args.k)
     log_probs, truths = [], []
     clouds = randomised_clouds(dataset, entries, args.points, args.seed)
-    for i, (_, cloud, _) in enumerate(tqdm(clouds, total=len(entries), desc="calibrate", mininterval=10)):
+    for i, (_, cloud, truth) in enumerate(tqdm(clouds, total=len(entries), desc="calibrate", mininterval=10)):
         with np.errstate(divide="ignore"):
             log_probs.append(np.log(segmenter.semantic_probabilities(cloud.points, seed=i)))
-        truths.append(cloud.semantic)  # (N,) classes 0..C
+        classes = segmenter.label_space.shape_classes(truth)
+        truths.append(np.where(cloud.leaf >= 0, classes[cloud.leaf.clip(0)], 0))  # (N,) classes 0..C
     offsets, before, after = fit_class_offsets(np.concatenate(log_probs), np.concatenate(truths))
     segmenter.class_offsets = offsets
     provenance = run_record(data=args.data, split="train", seed=args.seed, steps=0,
