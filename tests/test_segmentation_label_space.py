@@ -107,6 +107,12 @@ def test_training_and_evaluation_on_a_structurenet_folder_of_two_categories(tmp_
     result = json.loads(out.read_text())
     assert {"chair", "table"} <= set(result) and result["n"] == 2
     assert {"miou", "map", "category_accuracy", "geo", "st"} <= set(result["table"])
+    from segmentation.calibrate import main as calibrate
+
+    assert calibrate(["--data", str(data), "--model", str(run / "segmenter.pt"), "--out", str(tmp_path / "cal.pt"),
+                      "--clouds", "2", "--points", "256"]) == 0
+    calibrated = PartSegmenter.from_pretrained(tmp_path / "cal.pt")
+    assert calibrated.label_space == segmenter.label_space and calibrated.class_offsets.shape == (len(segmenter.classes),)
 
 
 def test_classify_tells_the_category_that_segment_then_keeps():
