@@ -69,8 +69,8 @@ class EditSummary:
     part (the others are sampled on their box). Points: in = input, kept = carried over, moved =
     carried over by a non-identity map, deleted = dropped (with their part, or thinned out of a
     shrunk part), added = new (``is_new``), sampled = the new points on box surfaces, out = total.
-    Added parts are the edited leaves that receive no input points: the new parts, and also a kept
-    inner node whose children were all deleted (it is a leaf of the edited shape).
+    Added parts are the edited leaves that receive no input points: the new parts (a source inner node
+    whose children were all deleted goes with them, ``apply_delta_tracked``).
     """
 
     parts_kept: int
@@ -93,11 +93,15 @@ class EditSummary:
 
 def apply_delta_tracked(source: Shape, delta: ShapeDelta) -> tuple[Shape, dict[int, int]]:
     """``apply_delta`` plus the node map {source pre-order index: edited pre-order index} of every
-    source node that is still in the edited tree. Neither input is modified."""
+    source node that is still in the edited tree. An inner node of the source that the delta emptied
+    (a leg base whose legs were all deleted) is removed with them: it has no geometry of its own.
+    Neither input is modified."""
     tagged = source.copy()
     for i, part in enumerate(tagged.parts()):
         part.id = _TAG - i
     edited = apply_delta(tagged, delta)
+    inner = {_TAG - i for i, p in enumerate(source.parts()) if p.children}  # tags of the source's inner nodes
+    _prune_emptied(edited.root, inner)
     source_ids = [p.id for p in source.parts()]
     node_map = {}
     for j, part in enumerate(edited.parts()):
@@ -106,6 +110,13 @@ def apply_delta_tracked(source: Shape, delta: ShapeDelta) -> tuple[Shape, dict[i
             node_map[i] = j
             part.id = source_ids[i]
     return edited, node_map
+
+
+def _prune_emptied(part, inner: set[int]) -> bool:
+    """Remove, bottom-up, the children of ``part`` that were inner nodes of the source (tags ``inner``)
+    and have no children left; True when ``part`` itself stays."""
+    part.children = [c for c in part.children if _prune_emptied(c, inner)]
+    return bool(part.children) or part.id not in inner
 
 
 def match_nodes(source: Shape, edited: Shape) -> dict[int, int]:

@@ -296,3 +296,19 @@ def test_a_shrunk_part_is_thinned_evenly_and_keeps_its_thin_end():
         gaps = np.diff(np.sort(points[index, 0]))
         assert gaps.max() < 0.25  # no holes (the tip is 0.2 away): a random subset leaves up to 0.3 here
     assert kept_tip >= 8  # a random subset keeps one of the five in about a quarter of the draws
+
+
+def test_an_inner_node_the_delta_emptied_goes_with_its_children():
+    from pipeline_fixtures import table
+
+    from structedit.delta import DELETE
+
+    source = table()
+    delta = identity_delta(source)
+    delta.types[7:11] = DELETE  # every leg: regular_leg_base and table_base are left empty
+    edited, node_map = apply_delta_tracked(source, delta)
+    assert [p.label for p in edited.parts()] == ["table", "regular_table", "tabletop", "tabletop_surface", "board"]
+    assert node_map == {0: 0, 1: 1, 2: 2, 3: 3, 4: 4}
+    kept = identity_delta(source)
+    kept.types[8:11] = DELETE  # one leg stays, and so do its parents
+    assert len(apply_delta_tracked(source, kept)[0].parts()) == 8
