@@ -6,8 +6,9 @@
 ``structedit synth``, StructureNet or PartNet ins_seg_h5 folder's TRAIN split (never its test split;
 the evaluation's randomisation, ``evaluate.randomised_clouds``), fits ``fit_class_offsets`` to their points and writes a copy of
 the IN checkpoint that carries the offsets (``class_offsets``) and its provenance (the
-calibration's command, data fingerprint and seed, with IN's own record as its parent); IN is never
-overwritten.
+calibration's command, data fingerprint and seed, with IN's own record as its parent) and the
+label space counted on the data (hierarchy rules and wide categories, ``label_space``: the same
+data as the training's, so only what a newer counting adds can change); IN is never overwritten.
 ``--net-points``, ``--centres`` and ``--k`` first set the points per network pass and the sizes of
 the set abstractions (they do not change the weights; the copy's config carries them).
 ``PartSegmenter`` adds the offsets to the log of its averaged semantic probabilities before the
@@ -96,7 +97,7 @@ def main(argv: Sequence[str]) -> int:
     from structedit.provenance import command_line, invocation, parent_record, run_record
 
     from .evaluate import pick_entries, randomised_clouds
-    from .label_space import load_split
+    from .label_space import label_space_of, load_split
     from .segmenter import PartSegmenter, resolve_weights
 
     if args.clouds < 1 or args.points < 16 or (args.net_points is not None and args.net_points < 16):
@@ -108,6 +109,10 @@ def main(argv: Sequence[str]) -> int:
     dataset = load_split(args.data, "train")
     entries = pick_entries(dataset, args.clouds, args.seed)
     segmenter = PartSegmenter.from_pretrained(source)
+    counted = label_space_of(dataset)  # the data-driven parts of the label space, counted again on the same data
+    if counted.classes != segmenter.label_space.classes:
+        raise InputError(f"{args.data}: its classes are not the segmenter's (another label space)")
+    segmenter.label_space = counted
     if args.net_points or args.centres or args.k:
         segmenter = segmenter.resized(args.net_points, args.centres, args.k)
     log_probs, truths = [], []

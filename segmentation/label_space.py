@@ -12,7 +12,9 @@ The hierarchy rules of ``hierarchy.shape_from_instances`` come from training dat
 doors), and a leaf label is *unique* when at most ``UNIQUE_SHARE`` of its parents have it more than once
 (the seat surface, a table's top board): the instances of a unique label under one parent merge into
 one leaf. The synthetic chair/sofa/stool family keeps its own rules (``SYNTHETIC``), which these
-thresholds also recover from its data.
+thresholds also recover from its data. A category is *wide* when at least ``WIDE_SHARE`` of its
+training shapes are wider than deep: the yaw search then turns an oblong cloud of it long side to
+the front (``PartSegmenter.find_yaw``).
 """
 from __future__ import annotations
 
@@ -32,16 +34,19 @@ from .clouds import leaf_classes
 
 REPEATED_SHARE = 0.2
 UNIQUE_SHARE = 0.05
+WIDE_SHARE = 0.8
 
 
 @dataclass(frozen=True)
 class LabelSpace:
     """taxonomies: one per category, in class order; repeated: intermediate label paths that occur
-    several times under one parent; unique: leaf label paths that occur once under a parent."""
+    several times under one parent; unique: leaf label paths that occur once under a parent; wide:
+    the categories whose front is their long side (``wide_categories``; the yaw search uses it)."""
 
     taxonomies: tuple[Taxonomy, ...]
     repeated: frozenset[str]
     unique: frozenset[str]
+    wide: frozenset[str] = frozenset()  # categories whose shapes are mostly wider (x) than deep (z)
 
     def __post_init__(self):
         roots = [t.root for t in self.taxonomies]
@@ -82,12 +87,12 @@ class LabelSpace:
 
     def to_dict(self) -> dict:
         return {"taxonomies": [t.name for t in self.taxonomies], "repeated": sorted(self.repeated),
-                "unique": sorted(self.unique)}
+                "unique": sorted(self.unique), "wide": sorted(self.wide)}
 
     @classmethod
     def from_dict(cls, data: dict) -> "LabelSpace":
         return cls(tuple(load_taxonomy(n) for n in data["taxonomies"]), frozenset(data["repeated"]),
-                   frozenset(data["unique"]))
+                   frozenset(data["unique"]), frozenset(data.get("wide", ())))
 
 
 SYNTHETIC = LabelSpace(
@@ -126,7 +131,8 @@ class CategoryDatasets:
     def label_space(self) -> LabelSpace:
         """The taxonomies of the categories (ordered by root label) and the rules counted on the shapes."""
         taxonomies = sorted({d.taxonomy.root: d.taxonomy for d in self.parts.values()}.items())
-        return LabelSpace(tuple(t for _, t in taxonomies), *rules_from_shapes(self.shapes()))
+        shapes = self.shapes()
+        return LabelSpace(tuple(t for _, t in taxonomies), *rules_from_shapes(shapes), wide_categories(shapes))
 
 
 def load_split(root: str | Path, split: str):
@@ -151,6 +157,20 @@ def load_split(root: str | Path, split: str):
 def label_space_of(dataset) -> LabelSpace:
     """The label space of a ``load_split`` dataset: the synthetic family's, or its categories'."""
     return dataset.label_space() if hasattr(dataset, "label_space") else SYNTHETIC
+
+
+def wide_categories(shapes: Iterable[Shape]) -> frozenset[str]:
+    """The root labels of which at least ``WIDE_SHARE`` of ``shapes`` are wider (x) than deep (z),
+    over their leaf boxes' corners: their front is their long side (PartNet's train structures:
+    86% of storage furniture, 90% of tables, 40% of chairs)."""
+    from structedit.synthetic.bounds import box_corners
+
+    wide, count = Counter(), Counter()
+    for shape in shapes:
+        extent = np.ptp(box_corners(shape.leaf_boxes()).reshape(-1, 3), axis=0)
+        count[shape.root.label] += 1
+        wide[shape.root.label] += bool(extent[0] >= extent[2])
+    return frozenset(c for c in count if wide[c] >= WIDE_SHARE * count[c])
 
 
 def rules_from_shapes(shapes: Iterable[Shape]) -> tuple[frozenset[str], frozenset[str]]:

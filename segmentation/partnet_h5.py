@@ -24,7 +24,7 @@ from structedit.errors import InputError
 from structedit.shape import Shape
 from structedit.taxonomy import Taxonomy, load_taxonomy
 
-from .label_space import LabelSpace, rules_from_groups
+from .label_space import LabelSpace, rules_from_groups, wide_categories
 
 CATEGORY_FOLDERS = {"Chair": "partnet_chair", "Table": "partnet_table", "StorageFurniture": "partnet_storage"}
 
@@ -140,6 +140,7 @@ class PartNetH5Dataset:
         return self._data[kind][id][0], self._built(kind, id)[1]
 
     def label_space(self) -> LabelSpace:
-        """The categories' taxonomies, ordered by root label, with the rules counted on the entries."""
+        """The categories' taxonomies, ordered by root label, with the rules counted on the entries
+        and the wide categories on the shapes."""
         taxonomies = sorted(self.taxonomies.values(), key=lambda t: t.root)
-        return LabelSpace(tuple(taxonomies), *self.rules)
+        return LabelSpace(tuple(taxonomies), *self.rules, wide_categories(self.load(*e) for e in self.entries()))

@@ -97,6 +97,7 @@ GAP_RATIO = 1.5  # ... and wider than this many times the thickest piece it leav
 SPLIT_SHARE = 0.05  # a mask's points of another predicted class than its label, above this share, split off
 YAW_STEPS = 4  # candidate yaws of the search: the footprint's axes turned by k quarter turns
 MIRROR_MARGIN = 0.2  # one pair of opposite candidates wins on symmetry when its mirror error is this much smaller
+OBLONG = 1.1  # a footprint this many times longer than wide has a long side (``LabelSpace.wide``)
 YAW_SEARCH_SIZES = (2048, (512, 128), (16, 16))  # points, centres, neighbours of the search's passes: the
 # training sizes; on 60 validation clouds (train-split shapes, any yaw) they found the front of 95% of the chairs
 # at a third of the cost of the full sizes (1,024 points: 100%, but sofas 85% against 100%)
@@ -349,20 +350,26 @@ class PartSegmenter:
         first = np.random.default_rng(seed).permutation(count)[:n]
         return first if len(first) == n else self._subsample(count, np.random.default_rng(seed))
 
-    def find_yaw(self, points: np.ndarray, seed: int = 0) -> tuple[float, np.ndarray]:
+    def find_yaw(self, points: np.ndarray, seed: int = 0, category: str | None = None) -> tuple[float, np.ndarray]:
         """The turn about y that takes an upright cloud (N, 3) into the network's frame: the
         footprint's axes lined up with x and z (``footprint_yaw``), then of its ``YAW_STEPS``
         quarter turns the two opposite ones that leave the cloud more mirror-symmetric left to right
-        (all four when neither pair clearly does), and of those the one the network is most certain
-        of (``yaw_scores``) -> (yaw, scores (YAW_STEPS,), NaN for a turn not scored)."""
+        (all four when neither pair clearly does) or, for a ``category`` whose front is its long side
+        (``LabelSpace.wide``: cabinets, tables), the two that put an oblong footprint (``OBLONG``)
+        long side to the front, and of those the one the network is most certain of
+        (``yaw_scores``) -> (yaw, scores (YAW_STEPS,), NaN for a turn not scored)."""
         base = footprint_yaw(points)
         yaws = base + np.arange(YAW_STEPS) * (2 * np.pi / YAW_STEPS)
         seen = points[self._search_subsample(len(points), seed)]
-        # the training shapes are mirror images of themselves left to right (x -> -x); a half turn
-        # leaves a cloud's mirror error as it is, so two candidates tell both pairs apart
-        sides = np.array([mirror_error(seen @ yaw_matrix(y).T) for y in yaws[:2]])  # (2,)
-        pair = [0, 2] if sides[0] <= sides[1] * (1 - MIRROR_MARGIN) else [1, 3] \
-            if sides[1] <= sides[0] * (1 - MIRROR_MARGIN) else list(range(YAW_STEPS))
+        extent = np.ptp(seen @ yaw_matrix(yaws[0]).T, axis=0)  # (3,) after the first candidate
+        if category in self.label_space.wide and max(extent[0], extent[2]) >= OBLONG * min(extent[0], extent[2]):
+            pair = [0, 2] if extent[0] > extent[2] else [1, 3]
+        else:
+            # the training shapes are mirror images of themselves left to right (x -> -x); a half turn
+            # leaves a cloud's mirror error as it is, so two candidates tell both pairs apart
+            sides = np.array([mirror_error(seen @ yaw_matrix(y).T) for y in yaws[:2]])  # (2,)
+            pair = [0, 2] if sides[0] <= sides[1] * (1 - MIRROR_MARGIN) else [1, 3] \
+                if sides[1] <= sides[0] * (1 - MIRROR_MARGIN) else list(range(YAW_STEPS))
         scores = np.full(YAW_STEPS, np.nan)
         scores[pair] = self.yaw_scores(seen, yaws[pair])
         best = pair[int(scores[pair].argmax())]
@@ -372,9 +379,10 @@ class PartSegmenter:
     def classify(self, points: np.ndarray, seed: int = 0) -> tuple[str, float]:
         """(category, yaw) of an upright cloud (N, 3) without segmenting it: the yaw search
         (``find_yaw``), then one pass of the search network over its subsample so turned; the
-        category whose classes hold the most probability (``LabelSpace.category_of``). About a
-        third of ``segment``'s time on 10,000 points; ``segment(points, yaw=yaw, category=category)``
-        goes on from it."""
+        category whose classes hold the most probability (``LabelSpace.category_of``); a wide
+        category's yaw is searched again with its prior (``find_yaw``). About a third of
+        ``segment``'s time on 10,000 points; ``segment(points, yaw=yaw, category=category)`` goes on
+        from it."""
         points = self._checked(points)
         yaw, _ = self.find_yaw(points, seed)
         net = self._search_network()
@@ -382,7 +390,10 @@ class PartSegmenter:
                                device=self.device)[None]
         xyz1, h1, _ = net.encode(seen)
         sems = net.sem_head(net.point_features(seen, xyz1, h1, seen)).softmax(-1)[0, :, 1:]  # (n, C)
-        return self.label_space.category_of(sems.cpu().numpy()), yaw
+        category = self.label_space.category_of(sems.cpu().numpy())
+        if category in self.label_space.wide:
+            yaw, _ = self.find_yaw(points, seed, category)
+        return category, yaw
 
     @torch.no_grad()
     def features(self, points: np.ndarray, seed: int = 0, yaw: float | None = None) -> np.ndarray:
@@ -407,7 +418,7 @@ class PartSegmenter:
             raise InputError(f"the segmenter knows {', '.join(self.label_space.categories)}, not {category}")
         scores = np.zeros(0)
         if yaw is None:
-            yaw, scores = self.find_yaw(points, seed)
+            yaw, scores = self.find_yaw(points, seed, category)
         if yaw == 0:
             return replace(self._segment_upright(points, seed, category), yaw_scores=scores)
         turn = yaw_matrix(yaw)

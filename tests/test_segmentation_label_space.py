@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from segmentation.label_space import SYNTHETIC, LabelSpace, load_split, rules_from_shapes
+from structedit.box import sample_box_surfaces
 from structedit.partnet_io import save_shape
 from structedit.shape import Part, Shape
 from structedit.taxonomy import load_taxonomy
@@ -129,3 +130,23 @@ def test_classify_tells_the_category_that_segment_then_keeps():
     assert segmenter.segment(points, yaw=yaw, category=other).shape.root.label == other
     with pytest.raises(Exception, match="knows chair, table, not storage_furniture"):
         segmenter.segment(points, category="storage_furniture")
+
+
+def test_a_wide_category_is_turned_long_side_to_the_front():
+    from dataclasses import replace
+
+    from segmentation import PartSegmenter
+    from segmentation.label_space import wide_categories
+    from segmentation.network import PartSegNet
+    from segmentation.orientation import yaw_matrix
+    from segmentation.train import tiny_config
+
+    deep = Shape(Part("chair", box((0, 0, 0), (0.4, 1, 0.9)), [leaf("chair_seat", (0, 0, 0), (0.4, 0.1, 0.9))]))
+    assert wide_categories([table(), table(), deep]) == {"table"}
+    space = replace(two_categories(), wide=frozenset({"table"}))
+    segmenter = PartSegmenter(PartSegNet(tiny_config(num_classes=len(space.classes), n_points=256)), space)
+    points, _ = sample_box_surfaces(np.array([[0, 0, 0, 0.5, 0.4, 1.2, 1, 0, 0, 0]]), 800, 0)  # long along z
+    yaw, scores = segmenter.find_yaw(points, category="table")
+    extent = np.ptp(points @ yaw_matrix(yaw).T, axis=0)
+    assert extent[0] > extent[2] and np.isnan(scores).sum() == 2  # one pair scored
+    assert LabelSpace.from_dict(space.to_dict()).wide == {"table"}
