@@ -106,7 +106,8 @@ def test_segmenter_training_and_calibration_chain_their_provenance(synth_dir, tm
 
 BUNDLED = ("structedit/weights/structedit_vae.pt", "structedit/weights/structedit_ae.pt",
            "structedit/weights/structurenet_ae.pt", "structedit/weights/structurenet_vae.pt",
-           "segmentation/weights/segmenter.pt", "imaging/weights/image_encoder.pt",
+           "segmentation/weights/segmenter.pt", "segmentation/weights/furniture_segmenter.pt",
+           "imaging/weights/image_encoder.pt",
            *(f"structedit/weights/real_{category}_{model}.pt" for category in ("chair", "table", "storage")
              for model in ("structedit_vae", "structurenet_ae", "structurenet_vae")))
 
