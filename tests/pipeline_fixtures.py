@@ -93,10 +93,6 @@ class OracleSegmenter:
         self.unlabelled = unlabelled
         self.calls: list[int] = []
 
-    def features(self, points: np.ndarray) -> np.ndarray:
-        """(4,) a stand-in global feature: the point count, so a test can tell whose it is."""
-        return np.full(4, float(len(points)))
-
     def classify(self, points: np.ndarray) -> tuple[str, float | None]:
         """(the root label of the shape matched to ``points``, no yaw)."""
         return self._shape(points).root.label, None

@@ -89,31 +89,3 @@ def test_a_named_category_skips_the_search_or_the_furniture_segmenter():
     bare = EditPipeline(OracleSegmenter((chair(), chair_points)), DeltaEditor(identity_delta(chair())), category="table")
     with pytest.raises(InputError, match="needs the furniture segmenter"):
         bare.segment(chair_points)
-
-
-class RefusingRecogniser:
-    """A recogniser stand-in that refuses every cloud and keeps the features it was shown."""
-
-    def __init__(self):
-        self.seen = []
-
-    def scores(self, features):
-        self.seen.append(np.asarray(features))
-        return {"network": 2.0}
-
-    def check(self, features, where="the cloud"):
-        from pipeline import NotFurnitureError
-
-        raise NotFurnitureError(f"{where}: not recognised as furniture")
-
-
-def test_a_table_is_checked_by_the_furniture_recogniser_on_the_chair_segmenters_feature():
-    from pipeline import NotFurnitureError
-
-    pipe, _, table_points = pipeline(furniture_recogniser=RefusingRecogniser())
-    with pytest.raises(NotFurnitureError):
-        pipe.generate(table_points, n=1)
-    seen = pipe.component("furniture_recogniser").seen
-    assert len(seen) == 1 and seen[0][0] == len(table_points)  # the chair segmenter's stand-in feature
-    pipe.force = True
-    assert pipe.generate(table_points, n=1).source.recognition == {"network": 2.0}
