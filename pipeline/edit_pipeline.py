@@ -59,7 +59,6 @@ SEGMENT_PASSES = 1  # network passes of the segmenter here: the parts (instances
 # of segmentation (``structedit segment``, which writes those labels, keeps the segmenter's default)
 DEFAULT_EDITOR = "real_chair_structedit_vae"  # better than the synthetic-world editor on real chairs (RESULTS.md)
 FURNITURE_SEGMENTER = "furniture_segmenter"  # chairs, tables and storage furniture in PartNet's vocabulary
-FURNITURE_RECOGNISER = "furniture_recogniser"  # a one-class model of the chair segmenter's features of furniture
 CATEGORY_EDITORS = {"table": "real_table_structedit_vae", "storage_furniture": "real_storage_structedit_vae"}
 # Larger clouds are segmented from a seeded subsample of this many points (the network sees 2048
 # points anyway; the segmenter's post-processing of all points grows faster than linearly:
@@ -160,17 +159,6 @@ class EditPipeline:
                 return recogniser_for(weights)
             return load
 
-        def load_furniture_recogniser():
-            from segmentation.recogniser import FurnitureRecogniser, weights_digest
-            from segmentation.segmenter import resolve_weights
-
-            model = FurnitureRecogniser.from_pretrained(FURNITURE_RECOGNISER)
-            if model.segmenter_sha256 != weights_digest(resolve_weights(segmenter)):
-                warnings.warn("the bundled furniture recogniser was fitted to another chair segmenter's features: "
-                              "tables and cabinets are only checked for degenerate shapes", stacklevel=2)
-                return None
-            return model
-
         def editor_loader(weights: str):
             def load():
                 from structedit.model_structedit import StructEdit
@@ -187,7 +175,7 @@ class EditPipeline:
                    "image_encoder": load_image_encoder, "recogniser": recogniser_loader(segmenter)}
         if furniture_segmenter is not None:
             loaders.update({"furniture_segmenter": segmenter_loader(furniture_segmenter),
-                            "furniture_recogniser": load_furniture_recogniser,
+                            "furniture_recogniser": recogniser_loader(furniture_segmenter),
                             **{f"editor:{c}": editor_loader(w) for c, w in CATEGORY_EDITORS.items()}})
         return cls(loaders=loaders, **options)
 
@@ -259,25 +247,19 @@ class EditPipeline:
         return ["chair", *sorted(c for c in others if self.has(f"editor:{c}"))]
 
     def _segment_points(self, points: np.ndarray):
-        """Segment upright unit-frame points (N, 3) -> (result, the recogniser to ask or None, the
-        global feature it takes (G,)): the furniture segmenter (when there is one) tells the
-        category, unless ``self.category`` names it; a chair is segmented by the chair segmenter,
-        which the chair editor's vocabulary and the refusal rules were made for, and checked by its
-        recogniser; a table or a cabinet by the furniture segmenter, and checked by the furniture
-        recogniser on the chair segmenter's feature of the cloud (the longer-trained network's
-        feature tells furniture from lamps and mugs; the furniture segmenter's does not)."""
+        """Segment upright unit-frame points (N, 3) -> (result, its recogniser or None): the furniture
+        segmenter (when there is one) tells the category, unless ``self.category`` names it; a chair
+        is segmented again by the chair segmenter, which the chair editor's vocabulary and the
+        refusal rules were made for."""
         furniture = self.optional("furniture_segmenter")
         if furniture is not None and self.category != "chair":
             category, yaw = (self.category, None) if self.category else furniture.classify(points)
             if category != "chair":
-                recogniser = self.optional("furniture_recogniser")
-                features = self.segmenter.features(points) if recogniser is not None else np.zeros(0)
-                return furniture.segment(points, yaw=yaw, category=category), recogniser, features
+                return furniture.segment(points, yaw=yaw, category=category), self.optional("furniture_recogniser")
         elif self.category not in (None, "chair"):
             raise InputError(f"a {self.category.replace('_', ' ')} needs the furniture segmenter, which this "
                              "pipeline has not")
-        result = self.segmenter.segment(points)
-        return result, self.recogniser, getattr(result, "features", np.zeros(0))
+        return self.segmenter.segment(points), self.recogniser
 
     # ---------------------------------------------------------------------------------- steps
 
@@ -309,8 +291,9 @@ class EditPipeline:
             warnings.warn(f"{len(unit)} points: segmenting a random subset of {self.max_segment_points}; "
                           "the edits still move every point", stacklevel=2)
             index = np.sort(np.random.default_rng(seed).choice(len(unit), self.max_segment_points, replace=False))
-        result, recogniser, features = self._segment_points(unit[index].astype(np.float32))
+        result, recogniser = self._segment_points(unit[index].astype(np.float32))
         recognition = None
+        features = getattr(result, "features", np.zeros(0))
         if recogniser is not None and len(features):
             recognition = recogniser.scores(features)
             if not self.force:

@@ -224,18 +224,15 @@ class FurnitureRecogniser:
 
 def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureRecogniser | None:
     """The bundled recogniser fitted to these segmenter weights (a name or path; None: the bundled
-    chair segmenter): of the ``*recogniser*.pt`` files under ``segmentation/weights``, ``recogniser``
-    first, the first that stored their sha256; otherwise a warning and None (then only degenerate
-    clouds are refused). (``furniture_recogniser`` is fitted to the chair segmenter's features of
-    the furniture training clouds: ``EditPipeline`` loads it by name.)"""
+    chair segmenter): of the ``*recogniser*.pt`` files under ``segmentation/weights``, the one that
+    stored their sha256; otherwise a warning and None (then only degenerate clouds are refused)."""
     import warnings
     from importlib import resources
 
     from .segmenter import resolve_weights
 
     digest = weights_digest(resolve_weights(segmenter_weights))
-    folder = Path(str(resources.files("segmentation") / "weights"))
-    for path in sorted(folder.glob("*recogniser*.pt"), key=lambda p: p.stem != DEFAULT_WEIGHTS):  # the default first
+    for path in sorted(Path(str(resources.files("segmentation") / "weights")).glob("*recogniser*.pt")):
         model = FurnitureRecogniser.from_pretrained(path)
         if model.segmenter_sha256 == digest:
             return model
