@@ -157,7 +157,8 @@ fi
 if wants furniture; then
     # the furniture segmenter (chairs, tables, storage in PartNet's vocabulary) on the real structures of all
     # three categories, from the chair segmenter's weights (a fresh last semantic layer), calibrated, and its recogniser;
-    # the bundled run was resumed at steps 400 and 600 (a chair of 28 leaves stopped it once; --threads 2 -> 1)
+    # the bundled run was resumed at steps 400 and 600 (a chair of 28 leaves stopped it once; --threads 2 -> 1;
+    # --minutes 85 -> 115 -> 95)
     for category in chair table storage; do import_partnet $category; done
     run python -m segmentation.train --data "$REAL_PARTNET" --out "$RUNS/furniture_seg" --init "$SEG/segmenter.pt" --steps 8000 --minutes 95 --batch 6 --lr 1e-3 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 0 --threads 1
     run python -m segmentation.calibrate --data "$REAL_PARTNET" --model "$RUNS/furniture_seg/segmenter.pt" --out "$SEG/furniture_segmenter.pt" --clouds 30 --points 2048
