@@ -85,6 +85,14 @@ def build_index(seed: int, sources: int, kinds: Sequence[str], columns: Sequence
     }
 
 
+def worker_count(workers: int | None) -> int:
+    """The worker processes of a writer: ``workers``, or the CPU count for None; InputError below 1."""
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    return workers
+
+
 def prepare_output(out: Path, overwrite: bool) -> None:
     """Create ``out``; refuse a non-empty existing folder unless ``overwrite`` (files are replaced,
     nothing is deleted: index.json and the split lists say which files belong to the set)."""
@@ -106,9 +114,7 @@ def write_dataset(out: str | os.PathLike, sources: int, seed: int = 0, kinds: Se
     kinds = list(dict.fromkeys(check_kind(k) for k in kinds))
     if not kinds:
         raise InputError("no kinds to generate")
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    if workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
+    workers = worker_count(workers)
     out = Path(out)
     prepare_output(out, overwrite)
     for kind in kinds:

@@ -31,7 +31,7 @@ from ...errors import InputError
 from ...partnet_io import save_shape
 from ...shape import Shape
 from ...shapeassembly.importer import FOLDERS, held_out_ids
-from ..writer import prepare_output
+from ..writer import prepare_output, worker_count
 from .assembly import Node, assemble, sample_points
 from .chair import build_chair
 from .storage import build_storage
@@ -94,9 +94,7 @@ def write_furniture(out: str | os.PathLike, sources: int, seed: int = 0, categor
     if unknown or not categories:
         raise InputError(f"unknown category {unknown[0] if unknown else None!r}: use {', '.join(CATEGORIES)}")
     categories = list(dict.fromkeys(categories))
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    if workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
+    workers = worker_count(workers)
     out = Path(out)
     prepare_output(out, overwrite)
     for category in categories:
