@@ -90,12 +90,12 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
             raise InputError(f"the segmenter knows {', '.join(space.categories)} in its taxonomies, not the "
                              f"{truth.taxonomy.root} shapes of {kind} (taxonomy {truth.taxonomy.name})")
         result = segmenter.segment(cloud.points, seed=i, yaw=None if search_yaw else 0.0)
-        semantic = np.where(cloud.leaf >= 0, space.shape_classes(truth)[cloud.leaf.clip(0)], 0)
+        true_cls = space.shape_classes(truth)  # (L,) class of each true leaf
+        semantic = np.where(cloud.leaf >= 0, true_cls[cloud.leaf.clip(0)], 0)
         pred_class = segmenter.calibrated_classes(result.semantic_prob) + 1
         raw_class = result.semantic_prob.argmax(axis=1) + 1  # without the class offsets
         leaf_cls = np.array([index[p] for p, q in result.shape.walk() if q.is_leaf])
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
-        true_cls = space.shape_classes(truth)
         mine = per_kind.setdefault(kind, {"iou": SemanticIoU(len(classes)), "ap": InstanceAP(len(classes)),
                                           "geo": [], "st": [], "category": [], "root": truth.root.label})
         for iou, ap in ((sem_iou, inst_ap), (mine["iou"], mine["ap"])):
