@@ -57,6 +57,22 @@ run() {
 
 wants() { [[ " $STAGES " == *" $1 "* ]]; }
 
+# a StructureNet folder $3 of links to the shapes of folders $1 and $2, those of $2 with their ids prefixed by "f"
+# (with their <cat>_geo point sets), and both folders' split lists joined
+mix_folders() {
+    for hier in "$2"/*_hier; do
+        cat=$(basename "$hier" _hier)
+        run mkdir -p "$3/${cat}_hier" "$3/${cat}_geo"
+        [ -z "${DRY_RUN:-}" ] || continue
+        for f in "$1/${cat}_hier"/*.json; do ln -sf "$(realpath "$f")" "$3/${cat}_hier/"; done
+        for f in "$hier"/*.json; do ln -sf "$(realpath "$f")" "$3/${cat}_hier/f$(basename "$f")"; done
+        for f in "$2/${cat}_geo"/*.npz; do ln -sf "$(realpath "$f")" "$3/${cat}_geo/f$(basename "$f")"; done
+        for split in train test; do
+            { cat "$1/${cat}_hier/$split.txt"; sed 's/^/f/' "$hier/$split.txt"; } > "$3/${cat}_hier/$split.txt"
+        done
+    done
+}
+
 # a category of PartNet's ShapeAssembly programs imported in PartNet's vocabulary into $REAL_PARTNET
 import_partnet() {
     if [ ! -f "$REAL_PARTNET/${1/storage/storagefurniture}_hier/train.txt" ]; then

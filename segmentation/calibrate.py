@@ -41,29 +41,51 @@ def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[floa
 
     log_prob: (N, C) log-probabilities of classes 1..C; gt: (N,) true classes 0..C (0 = other,
     ignored). Each round tries every step on every class's offset in turn and keeps a move that
-    raises mIoU. Returns (offsets (C,), mIoU before, mIoU after).
+    raises mIoU. Returns (offsets (C,), mIoU before, mIoU after). A trial moves one class's offset,
+    so each point's prediction is that class or the best of the others: the best and second-best
+    class per point (recomputed after each kept move) give every trial's argmax in O(N), not O(NC).
     """
     from .metrics import SemanticIoU
 
     keep = gt > 0
     log_prob, gt = log_prob[keep], gt[keep]
     num_classes = log_prob.shape[1]
+    rows = np.arange(len(gt))
     offsets = np.zeros(num_classes)
 
-    def score(o: np.ndarray) -> float:
+    def score(pred: np.ndarray) -> float:
         metric = SemanticIoU(num_classes)
-        metric.update((log_prob + o).argmax(axis=1) + 1, gt)
+        metric.update(pred + 1, gt)
         return metric.miou()
 
-    start = best = score(offsets)
+    def leaders(o: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(N,) each point's best class and value under offsets o, and its second-best class and value."""
+        shifted = log_prob + o
+        first = shifted.argmax(axis=1)
+        first_value = shifted[rows, first]
+        shifted[rows, first] = -np.inf
+        second = shifted.argmax(axis=1)
+        return first, first_value, second, shifted[rows, second]
+
+    first, first_value, second, second_value = leaders(offsets)
+    start = best = score(first)
     for _ in range(rounds):
         for c in range(num_classes):
+            is_first = first == c
+            other = np.where(is_first, second, first)  # the best class but c, and its value
+            other_value = np.where(is_first, second_value, first_value)
             for step in steps:
-                trial = offsets.copy()
-                trial[c] += step
-                value = score(trial)
+                value_c = log_prob[:, c] + offsets[c] + step
+                wins = (value_c > other_value) | ((value_c == other_value) & (c < other))  # argmax: lowest index on ties
+                value = score(np.where(wins, c, other))
                 if value > best + 1e-6:
-                    best, offsets = value, trial
+                    best = value
+                    offsets = offsets.copy()
+                    offsets[c] += step
+                    first, first_value, second, second_value = leaders(offsets)
+                    is_first = first == c
+                    other = np.where(is_first, second, first)
+                    other_value = np.where(is_first, second_value, first_value)
     return offsets, start, best
 
 

@@ -39,7 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--yaw", choices=("search", "given"), default="search",
                    help="search the clouds' yaw (as `segment` does) or segment them as given (within the training yaws)")
     p.add_argument("--points-from", choices=SOURCES, default="boxes",
-                   help="sample test clouds on the part boxes or from a StructureNet folder's <cat>_geo point sets")
+                   help="sample test clouds on the part boxes, on a StructureNet folder's <cat>_geo point sets, "
+                        "or (auto) on the point sets where a shape has them, its boxes elsewhere")
     p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick and of the clouds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     add_device_option(p)

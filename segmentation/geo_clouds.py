@@ -83,13 +83,15 @@ def randomised_cloud(shape: Shape, points: np.ndarray, leaf: np.ndarray, rng: np
                          transform, np.zeros(n_leaves, dtype=np.int64), np.zeros(n_leaves), np.zeros(len(points), dtype=bool))
 
 
-SOURCES = ("boxes", "geo")  # where a dataset's training and test clouds are sampled: part boxes, or <cat>_geo
+SOURCES = ("boxes", "geo", "auto")  # where clouds are sampled: part boxes, <cat>_geo, or <cat>_geo where a shape has one
 
 
 def dataset_cloud(dataset, kind: str, shape_id: str, rng: np.random.Generator, cfg: CloudConfig,
                   source: str = "boxes") -> tuple[Shape, LabelledCloud]:
     """(the shape, its randomised labelled cloud) of a dataset entry: ``make_cloud`` on its part boxes,
-    or ``geo_cloud`` on its ``<cat>_geo`` point sets (``source``; a StructureNet folder only); a
+    or ``geo_cloud`` on its ``<cat>_geo`` point sets (``source``; a StructureNet folder only), or
+    ``"auto"``: the point sets where the shape has a file, its boxes otherwise (a folder that mixes
+    box-only structures with shapes that have part points); a
     PartNet ``ins_seg_h5`` dataset (``partnet_h5``) always gives its own points, ``cfg.n_points`` of them."""
     from .clouds import make_cloud
 
@@ -103,6 +105,8 @@ def dataset_cloud(dataset, kind: str, shape_id: str, rng: np.random.Generator, c
     if not hasattr(dataset, "path") or not hasattr(dataset, "parts"):
         raise InputError("points from <cat>_geo need a StructureNet folder")
     path = geo_path(dataset.path(kind, shape_id))
+    if source == "auto" and not path.is_file():
+        return shape, make_cloud(shape, rng, cfg)
     if not path.is_file():
         raise InputError(f"{path}: no point file for {dataset.path(kind, shape_id).name} (StructureNet's <cat>_geo)")
     return shape, geo_cloud(shape, read_part_points(path, shape), rng, cfg)

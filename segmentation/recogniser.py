@@ -198,8 +198,8 @@ class FurnitureRecogniser:
         scores = self.scores(features)
         if max(scores.values()) > 1:
             text = ", ".join(f"{k} {v:.2f}" for k, v in scores.items())
-            raise NotFurnitureError(f"{where}: not recognised as furniture (a chair, sofa or stool): its distance "
-                                    f"to the training clouds over the largest accepted is {text}; "
+            raise NotFurnitureError(f"{where}: not recognised as furniture (a chair, sofa, stool, table or cabinet): "
+                                    f"its distance to the training clouds over the largest accepted is {text}; "
                                     "--force edits it anyway")
 
     def save(self, path: str | os.PathLike) -> None:

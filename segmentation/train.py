@@ -67,7 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", required=True,
                    help="a `structedit synth` folder or a StructureNet folder of <cat>_hier folders (train split)")
     p.add_argument("--points-from", choices=SOURCES, default="boxes",
-                   help="sample training clouds on the part boxes or from a StructureNet folder's <cat>_geo point sets")
+                   help="sample training clouds on the part boxes, on a StructureNet folder's <cat>_geo "
+                        "point sets, or (auto) on the point sets where a shape has them, its boxes elsewhere")
     p.add_argument("--out", default="runs/seg", help="run folder for checkpoints and the exported weights")
     p.add_argument("--steps", type=int, default=2500, help="the most optimisation steps")
     p.add_argument("--max-minutes", type=float, default=None,

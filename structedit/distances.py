@@ -15,6 +15,9 @@ symmetric.
 Nearest neighbours come from exact float64 k-d trees (scipy), which on a CPU is several times
 faster than a dense 2048 x 2048 distance matrix. Samples and trees are cached per (leaf boxes,
 n_points, seed, draw), so distances from one shape to many cost one sampling and one tree.
+``geo_distance_matrix`` gives every pair of two lists the same distances with one k-d tree query
+per shape instead of two per pair, the query points in their own tree's order (neighbouring
+queries walk the same branches): about a quarter faster.
 
 ``struct_distance`` follows the original's ``struct_dist`` (reference §6): children are matched
 recursively (same label, linear assignment on the box distance), a leaf against an internal node
@@ -26,7 +29,7 @@ from __future__ import annotations
 
 import hashlib
 from collections import Counter, OrderedDict
-from typing import NamedTuple
+from typing import NamedTuple, Sequence
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -40,12 +43,14 @@ _CACHE_SIZE = 2048
 
 
 class Sampled(NamedTuple):
-    """One draw of a shape's surface points: points (n_points, 3) read-only, their k-d tree, and
-    ``key``, the canonical leaf boxes' identity (equal keys: the same leaf boxes)."""
+    """One draw of a shape's surface points: points (n_points, 3) read-only, their k-d tree,
+    ``key``, the canonical leaf boxes' identity (equal keys: the same leaf boxes), and ``ordered``,
+    the points in the tree's order (nearby points next to each other: the faster order to query)."""
 
     points: np.ndarray
     tree: cKDTree
     key: bytes
+    ordered: np.ndarray
 
 
 _cache: OrderedDict[tuple, Sampled] = OrderedDict()
@@ -73,7 +78,8 @@ def sampled(shape: Shape, n_points: int = GEO_POINTS, seed: int = 0, draw: int =
     digest = hashlib.blake2b(key + np.array([n_points, seed, draw], dtype=np.int64).tobytes(), digest_size=8)
     points = sample_box_surfaces(boxes, n_points, int.from_bytes(digest.digest(), "little"))[0]
     points.flags.writeable = False
-    _cache[cache_key] = hit = Sampled(points, cKDTree(points), key)
+    tree = cKDTree(points)
+    _cache[cache_key] = hit = Sampled(points, tree, key, points[tree.indices])
     if len(_cache) > _CACHE_SIZE:
         _cache.popitem(last=False)
     return hit
@@ -90,7 +96,24 @@ def sampled_pair(a: Shape, b: Shape, n_points: int = GEO_POINTS, seed: int = 0) 
 
 def chamfer_of(sa: Sampled, sb: Sampled) -> float:
     """Mean of the two directed mean nearest-neighbour distances (not squared) of two draws."""
-    return 0.5 * float(sb.tree.query(sa.points)[0].mean() + sa.tree.query(sb.points)[0].mean())
+    return 0.5 * float(sb.tree.query(sa.ordered)[0].mean() + sa.tree.query(sb.ordered)[0].mean())
+
+
+def geo_distance_matrix(refs: Sequence[Shape], outs: Sequence[Shape], n_points: int = GEO_POINTS,
+                        seed: int = 0) -> np.ndarray:
+    """(R, O) ``geo_distance(ref, out)`` of every ref against every out, from one query of each
+    ref's tree with all outs' points and one of each out's tree with all refs' points."""
+    ra = [sampled(r, n_points, seed) for r in refs]
+    ob = [sampled(o, n_points, seed) for o in outs]
+    if not ra or not ob:
+        return np.zeros((len(ra), len(ob)))
+    all_out, all_ref = np.concatenate([d.ordered for d in ob]), np.concatenate([d.ordered for d in ra])
+    to_ref = np.stack([d.tree.query(all_out)[0].reshape(len(ob), -1).mean(1) for d in ra])  # (R, O)
+    to_out = np.stack([d.tree.query(all_ref)[0].reshape(len(ra), -1).mean(1) for d in ob], axis=1)  # (R, O)
+    matrix = 0.5 * (to_ref + to_out)
+    for i, j in zip(*np.nonzero([[a.key == b.key for b in ob] for a in ra])):  # the same boxes: a second draw
+        matrix[i, j] = geo_distance(refs[i], outs[j], n_points, seed)
+    return matrix
 
 
 def shape_points(shape: Shape, n_points: int = GEO_POINTS, seed: int = 0) -> np.ndarray:

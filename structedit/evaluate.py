@@ -201,12 +201,19 @@ class Radius:
 
 def distances(refs: Sequence, outs: Sequence) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per pair: geo_distance(ref, out), unmatched/|ref| and unmatched/|out|; each (P,)."""
-    from .distances import geo_distance, struct_distance
+    from .distances import geo_distance
 
     geo = np.array([geo_distance(r, o) for r, o in zip(refs, outs)], dtype=np.float64)
+    return (geo, *struct_distances(refs, outs))
+
+
+def struct_distances(refs: Sequence, outs: Sequence) -> tuple[np.ndarray, np.ndarray]:
+    """Per pair: unmatched nodes over |ref| (``struct_distance``) and over |out|; each (P,)."""
+    from .distances import struct_distance
+
     st = np.array([struct_distance(r, o) for r, o in zip(refs, outs)], dtype=np.float64)
     unmatched = st * np.array([r.num_nodes() for r in refs])
-    return geo, st, unmatched / np.array([o.num_nodes() for o in outs])
+    return st, unmatched / np.array([o.num_nodes() for o in outs])
 
 
 class DistancePool:
@@ -437,9 +444,12 @@ def evaluate_recon(test: EvalSet, methods: Methods, radius: Radius, limit: int |
 
 def quality_coverage(neighbors: list, samples: list) -> dict[str, float]:
     """Raw E_q and E_c (geo and st) of one source's samples against its neighbours."""
+    from .distances import geo_distance_matrix
+
     refs = [n for n in neighbors for _ in samples]
     outs = [s for _ in neighbors for s in samples]
-    geo, st_c, st_q = (m.reshape(len(neighbors), len(samples)) for m in distances(refs, outs))
+    geo = geo_distance_matrix(neighbors, samples)  # (N, S)
+    st_c, st_q = (m.reshape(len(neighbors), len(samples)) for m in struct_distances(refs, outs))
     return {"geo_q": geo.min(0).mean(), "geo_c": geo.min(1).mean(),
             "st_q": st_q.min(0).mean(), "st_c": st_c.min(1).mean()}
 
@@ -452,9 +462,9 @@ def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: in
     from tqdm import tqdm
 
     pool = pool or DistancePool()
-    details: Units = {}
+    futures: dict[str, dict[str, list]] = {}  # every kind's distances are submitted before any is awaited
     for kind in test.kinds:
-        per_method: dict[str, list] = {}
+        per_method = futures[kind] = {}
         for s in tqdm(test.sources[kind][:limit], desc=f"generate {kind}", disable=not progress):
             source = test.data.load(kind, s)
             nbs = test.load(kind, test.neighbors(kind, s))
@@ -469,9 +479,11 @@ def evaluate_generate(test: EvalSet, methods: Methods, radius: Radius, limit: in
                 generated[name] = model.generate(source, samples, seed=seed * 1_000_003 + int(s))
             for name, shapes in generated.items():
                 per_method.setdefault(name, []).append(pool.submit(quality_coverage, nbs, shapes))
-        scale = {"geo_q": radius.geo, "geo_c": radius.geo, "st_q": radius.st_q, "st_c": radius.st}
-        for name, futures in per_method.items():
-            rows = [f.result() for f in futures]
+    scale = {"geo_q": radius.geo, "geo_c": radius.geo, "st_q": radius.st_q, "st_c": radius.st}
+    details: Units = {}
+    for kind, per_method in futures.items():
+        for name, pending in per_method.items():
+            rows = [f.result() for f in pending]
             details.setdefault(name, {})[kind] = {k: np.array([r[k] for r in rows]) / r_k for k, r_k in scale.items()}
     results = {name: {col: {"geo": v["geo_q"] + v["geo_c"], "st": v["st_q"] + v["st_c"]}
                       for col, v in cols.items()} for name, cols in details.items()}

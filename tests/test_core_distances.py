@@ -7,7 +7,7 @@ from scipy.spatial.distance import cdist
 
 from structedit.box import sample_box_surfaces
 from structedit.chamfer import chamfer
-from structedit.distances import geo_distance, shape_points, struct_distance
+from structedit.distances import geo_distance, geo_distance_matrix, shape_points, struct_distance
 from structedit.neighborhoods import Neighborhoods, knn_neighborhoods
 from structedit.partnet_io import load_shape
 from structedit.shape import Part, Shape
@@ -25,6 +25,15 @@ def test_geo_distance_definition():
     # agrees with the torch Chamfer of chamfer.py
     t = chamfer(torch.as_tensor(pa.copy())[None], torch.as_tensor(pb.copy())[None]).item()
     assert t == pytest.approx(expected, rel=1e-6)
+
+
+def test_the_distance_matrix_holds_every_pairs_geo_distance():
+    refs = [small_chair(4), small_chair(3)]
+    outs = [small_chair(2), refs[0].copy(), small_chair(3), small_chair(1)]  # a copy: its second draw
+    matrix = geo_distance_matrix(refs, outs)
+    expected = [[geo_distance(r, o) for o in outs] for r in refs]
+    np.testing.assert_allclose(matrix, expected, rtol=1e-12)
+    assert matrix[0, 1] > 0 and geo_distance_matrix(refs, []).shape == (2, 0)
 
 
 def _floor(shape: Shape, n_points: int = 2048, draws: int = 8) -> np.ndarray:

@@ -61,3 +61,27 @@ def test_training_and_evaluation_read_the_geo_files(tmp_path):
     with pytest.raises(InputError, match="not a StructureNet point file"):
         evaluate(["--data", str(data), "--json", str(out), "--segmenter", str(run / "segmenter.pt"),
                   "--points", "256", "--limit", "2", "--points-from", "geo"])
+
+
+def test_auto_takes_the_geo_points_where_a_shape_has_them_and_its_boxes_elsewhere(tmp_path):
+    from segmentation.geo_clouds import dataset_cloud
+    from segmentation.label_space import load_split
+    from structedit.partnet_io import load_shape
+
+    data = write_folder(tmp_path / "data")
+    hier = sorted(data.glob("table_hier/*.json"))[0]
+    shape = load_shape(hier)
+    sets = part_points(shape)
+    sets[:, :, 1] += 5.0  # far from the boxes: a cloud of these points is told from a box-sampled one
+    geo_path(hier).parent.mkdir(exist_ok=True)
+    np.savez(geo_path(hier), parts=sets.astype(np.float32))
+    dataset = load_split(data, "train")
+    cfg = CloudConfig(n_points=500, outlier_max_fraction=0.0, noise_max=0.0, yaw_max=0.0, scale_range=(1, 1),
+                      shift_max=0.0)
+    with_file, without = hier.stem, next(i for i in dataset.ids("table") if i != hier.stem)
+    _, cloud = dataset_cloud(dataset, "table", with_file, np.random.default_rng(0), cfg, "auto")
+    assert cloud.points[:, 1].min() > 4.0
+    _, cloud = dataset_cloud(dataset, "table", without, np.random.default_rng(0), cfg, "auto")
+    assert cloud.points[:, 1].max() < 4.0
+    with pytest.raises(InputError, match="no point file"):
+        dataset_cloud(dataset, "table", without, np.random.default_rng(0), cfg, "geo")

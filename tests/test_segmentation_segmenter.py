@@ -271,6 +271,19 @@ def test_class_offsets_fit_raise_miou_and_steer_the_semantic_output(tmp_path, ti
     offsets, before, after = fit_class_offsets(log_prob, gt)
     assert before == pytest.approx(reference.miou()) and after > before + 0.05
     assert offsets[2] - offsets[:2].mean() > 1.0
+    naive = np.zeros(3)  # the same ascent with a full argmax per trial finds the same offsets
+    best = before
+    for _ in range(4):
+        for c in range(3):
+            for step in (-0.6, -0.3, -0.15, 0.15, 0.3, 0.6):
+                trial = naive.copy()
+                trial[c] += step
+                metric = SemanticIoU(3)
+                metric.update((log_prob + trial).argmax(1) + 1, gt)
+                if metric.miou() > best + 1e-6:
+                    best, naive = metric.miou(), trial
+    np.testing.assert_allclose(offsets, naive)
+    assert after == pytest.approx(best)
 
     cloud = make_cloud(chair(), np.random.default_rng(3), CloudConfig(n_points=400))
     plain = tiny_segmenter.segment(cloud.points)
