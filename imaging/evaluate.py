@@ -1,6 +1,6 @@
 """``structedit evaluate --task image --data DIR --json OUT [--limit N]``: images -> structure errors.
 
-Each test shape of a synthetic folder's test split is rendered once (seeded) from a viewpoint never
+Each test shape of a synthetic or StructureNet folder's test split is rendered once (seeded) from a viewpoint never
 used in training and three methods predict a ``Shape`` from the image:
 
 - ``encoder``: ``ImageToStructure.predict`` (crop by the border colour, encode, decode);
@@ -46,7 +46,9 @@ def distinct_entries(dataset, limit: int | None, seed: int) -> list[tuple[str, s
     rng = np.random.default_rng(seed)
     chosen = []
     for kind in dataset.kinds:
-        ids = [i for i in dataset.ids(kind) if dataset.first_identical(kind, i) == i]
+        ids = dataset.ids(kind)
+        if hasattr(dataset, "first_identical"):  # a synthetic folder's sofas and stools repeat variants
+            ids = [i for i in ids if dataset.first_identical(kind, i) == i]
         ids = [ids[j] for j in rng.permutation(len(ids))]
         chosen += [(kind, i) for i in ids[:limit]]
     return chosen
@@ -149,15 +151,14 @@ def main(argv: Sequence[str]) -> int:
 
     from structedit.atomic import atomic_write_text
     from structedit.cli_util import resolve_device
-    from structedit.datasets import SynthDataset
+    from structedit.datasets import open_split
 
     from .image_to_structure import ImageToStructure
 
     device = resolve_device(args.device)
     if args.threads:
         torch.set_num_threads(args.threads)
-    test = SynthDataset(args.data, "test")
-    train = SynthDataset(args.data, "train")
+    test, train = open_split(args.data, "test"), open_split(args.data, "train")
     test_shapes = [test.load(k, i) for k, i in distinct_entries(test, args.limit, args.seed)]
     gallery_shapes = [train.load(k, i) for k, i in distinct_entries(train, args.gallery, args.seed + 1)]
     if not test_shapes:

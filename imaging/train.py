@@ -32,6 +32,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from structedit.errors import InputError
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
 from structedit.shape import Shape
 
@@ -223,7 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     from structedit.cli_util import add_alias, add_device_option, make_parser
 
     p = make_parser("python -m imaging.train", __doc__.split("\n\n")[0])
-    p.add_argument("--data", required=True, help="a `structedit synth` folder (its train split is used)")
+    p.add_argument("--data", required=True,
+                   help="a `structedit synth` folder or a StructureNet folder (<cat>_hier/*.json; its train split "
+                        "is used, in the vocabulary of --structurenet)")
     p.add_argument("--out", required=True, help="run folder: renders, checkpoint, log")
     p.add_argument("--structurenet", default="structurenet_ae", help="frozen StructureNet: bundled name or file")
     p.add_argument("--renders", help="render cache (default RUN/renders.npz)")
@@ -253,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
-    from structedit.datasets import SynthDataset
+    from structedit.datasets import open_split
     from structedit.model_structurenet import StructureNet
     from structedit.pretrained import resolve_checkpoint
     from structedit.provenance import command_line, invocation, parent_record, previous_invocations, run_record
@@ -277,14 +280,19 @@ def main(argv: Sequence[str]) -> int:
         log_file.flush()
 
     log(f"imaging.train {' '.join(argv)}")
-    keys, shapes = pick_shapes(SynthDataset(args.data, "train"), args.max_shapes, args.seed)
+    keys, shapes = pick_shapes(open_split(args.data, "train"), args.max_shapes, args.seed)
+    weights = resolve_checkpoint(args.structurenet)
+    target = {"structurenet": args.structurenet, "sha256": file_digest(weights)}  # before training: the file may change
+    structurenet = StructureNet.from_pretrained(weights)
+    vocabularies = {s.taxonomy.name for s in shapes} - {structurenet.taxonomy.name}
+    if vocabularies:
+        raise InputError(f"{args.data}: its shapes are in the {', '.join(sorted(vocabularies))} vocabulary and "
+                         f"--structurenet {args.structurenet} in {structurenet.taxonomy.name}: pass a StructureNet "
+                         "of the data's (e.g. real_table_structurenet_ae for PartNet's tables)")
     bar = None if args.quiet else (lambda it: tqdm(it, desc="render", unit="shape", mininterval=10))
     images, shape_index = load_or_render(args.renders or run / "renders.npz", keys, shapes, args.views,
                                          args.image_size, args.seed, bar)
     log(f"{len(shapes)} shapes, {len(images)} renders of {args.image_size}px")
-    weights = resolve_checkpoint(args.structurenet)
-    target = {"structurenet": args.structurenet, "sha256": file_digest(weights)}  # before training: the file may change
-    structurenet = StructureNet.from_pretrained(weights)
     codes = shape_codes(structurenet, shapes)
     log(f"target codes {tuple(codes.shape)} from {weights} (sha256 {target['sha256'][:12]})")
     config = EncoderConfig(image_size=args.image_size, channels=tuple(int(c) for c in args.channels.split(",")),

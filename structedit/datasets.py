@@ -255,6 +255,14 @@ class StructureNetDataset(_CachedShapes):
         return self._folders[self._kind(kind)] / f"{id}.json"
 
 
+def open_split(root: str | Path, split: str) -> "SynthDataset | StructureNetDataset":
+    """A split of a ``structedit synth`` folder (it holds index.json) or, otherwise, of a
+    StructureNet folder (``<cat>_hier/*.json`` with split lists)."""
+    if (Path(root) / "index.json").is_file():
+        return SynthDataset(root, split)
+    return StructureNetDataset(root, split)
+
+
 def structurenet_folders(root: str | Path) -> dict[str, Path]:
     """{``<cat>``: its ``<cat>_hier`` folder} of a StructureNet folder (``root`` holding ``<cat>_hier/``
     folders, or one itself)."""

@@ -1,9 +1,11 @@
 """``python -m imaging.train`` end to end on a tiny synthetic folder with a tiny StructureNet."""
 import numpy as np
+import pytest
 
 from imaging.image_to_structure import ImageToStructure
 from imaging.render import render_shape
 from imaging.train import main
+from structedit.errors import InputError
 from imaging_fixtures import tiny_chair, tiny_structurenet
 from test_imaging_evaluate import stool_data  # noqa: F401 (fixture)
 
@@ -30,3 +32,45 @@ def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path):
     model = ImageToStructure.from_pretrained(export)
     assert model.image_size == 32
     model.predict(render_shape(tiny_chair(), size=40)).validate()
+
+
+def test_training_and_evaluation_read_a_structurenet_folder(tmp_path):
+    """A StructureNet folder of tables (PartNet's vocabulary) with a StructureNet of that vocabulary."""
+    import json
+
+    import torch
+
+    from imaging.evaluate import main as evaluate
+    from pipeline_fixtures import table
+    from structedit.model_structurenet import StructureNet, StructureNetConfig
+    from structedit.partnet_io import save_shape
+
+    folder = tmp_path / "data" / "table_hier"
+    folder.mkdir(parents=True)
+    for i in range(6):
+        shape = table()
+        for part in shape.parts():
+            part.box[[3, 4, 5]] *= 1 + 0.1 * i  # tables of six sizes
+        save_shape(shape, folder / f"{i}.json")
+    (folder / "train.txt").write_text("0\n1\n2\n3\n")
+    (folder / "test.txt").write_text("4\n5\n")
+    torch.manual_seed(0)
+    StructureNet(StructureNetConfig(feature_size=16, hidden_size=16, variational=False,
+                                    taxonomy="partnet_table")).eval().save_pretrained(tmp_path / "sn.pt")
+    export = tmp_path / "enc.pt"
+    assert main(["--data", str(tmp_path / "data"), "--out", str(tmp_path / "run"), "--structurenet",
+                 str(tmp_path / "sn.pt"), "--views", "1", "--image-size", "32", "--channels", "8,8,16",
+                 "--batch-size", "2", "--steps", "2", "--eval-every", "2", "--quiet", "--export", str(export)]) == 0
+    with np.load(tmp_path / "run" / "renders.npz") as data:
+        assert data["images"].shape == (4, 32, 32, 3)  # the four train tables, one view each
+    out = tmp_path / "r.json"
+    assert evaluate(["--task", "image", "--data", str(tmp_path / "data"), "--json", str(out), "--weights",
+                     str(export), "--gallery", "3", "--gallery-views", "1"]) == 0
+    results = json.loads(out.read_text())
+    assert set(results) == {"encoder", "nearest", "ceiling"} and all(r["geo"] >= 0 for r in results.values())
+    assert ImageToStructure.from_pretrained(export).predict(render_shape(table(), size=40)).root.label == "table"
+    tiny_structurenet(16).save_pretrained(tmp_path / "synthetic_sn.pt")  # the synthetic vocabulary: refused
+    with pytest.raises(InputError, match="partnet_table vocabulary"):
+        main(["--data", str(tmp_path / "data"), "--out", str(tmp_path / "run2"), "--structurenet",
+              str(tmp_path / "synthetic_sn.pt"), "--steps", "1", "--quiet"])
+    assert not (tmp_path / "run2" / "renders.npz").exists()  # refused before rendering
