@@ -126,7 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = make_parser("structedit evaluate --task image", __doc__.split("\n\n")[0])
     p.add_argument("--task", default="image", choices=["image"], help="accepted and ignored")
-    p.add_argument("--data", required=True, help="a `structedit synth` folder")
+    p.add_argument("--data", required=True,
+                   help="a `structedit synth` folder or a StructureNet folder (<cat>_hier/*.json, train/test lists)")
     p.add_argument("--json", required=True, help="results file to write")
     p.add_argument("--limit", type=int, default=None, help="test shapes per kind (default: all distinct)")
     p.add_argument("--image-encoder", default="image_encoder", help="image encoder weights: bundled name or path")
