@@ -29,7 +29,7 @@
 # The "real" stage imports the real PartNet chairs from their ShapeAssembly programs (in the
 # segmenter's vocabulary) and the tables and storage furniture (in PartNet's), and trains three
 # models per category (StructEdit VAE on k-NN geo pairs, StructureNet AE and VAE), each 2400 steps
-# of 32 (the same budget) with the default step schedule.
+# of 32 (the same budget) with the default step schedule, and an image encoder for the tables.
 #
 # The "furniture" stage imports all three categories in PartNet's vocabulary and trains the furniture
 # segmenter on them (95 minutes of time budget), then fits its recogniser.
@@ -168,6 +168,8 @@ if wants real; then
             run structedit train --out "$R" --export "$SE/real_${category}_structurenet_$variant.pt"
         done
     done
+    # the table image encoder: renders of 3000 real train tables into real_table_structurenet_ae's latent space
+    run python -m imaging.train --data "$REAL_PARTNET/table_hier" --out "$RUNS/img_table" --structurenet "$SE/real_table_structurenet_ae.pt" --max-shapes 3000 --views 3 --image-size 96 --steps 5000 --batch-size 48 --lr 2e-3 --eval-every 250 --max-minutes 40 --seed 0 --threads 1 --quiet --export "$IMG/table_image_encoder.pt"
 fi
 
 if wants furniture; then
