@@ -32,7 +32,8 @@
 # of 32 (the same budget) with the default step schedule, and an image encoder for the tables.
 #
 # The "furniture" stage imports all three categories in PartNet's vocabulary and trains the furniture
-# segmenter on them (95 minutes of time budget), then fits its recogniser.
+# segmenter on them (95 minutes of time budget), then 95 minutes more on them mixed with furniture-world
+# meshes (`structedit synth --family furniture --sources 1000 --seed 2`), then fits its recogniser.
 #
 # Time on the 2-core CPU machine that made the bundled files: about 12 hours in all (StructEdit VAE
 # ~1.5 h, the other three ~1.5 h together, the segmenter ~7.7 h of time budgets, imaging ~0.7 h),
@@ -179,6 +180,15 @@ if wants furniture; then
     # --minutes 85 -> 115 -> 95)
     for category in chair table storage; do import_partnet $category; done
     run python -m segmentation.train --data "$REAL_PARTNET" --out "$RUNS/furniture_seg" --init "$SEG/segmenter.pt" --steps 8000 --minutes 95 --batch 6 --lr 1e-3 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 0 --threads 1
-    run python -m segmentation.calibrate --data "$REAL_PARTNET" --model "$RUNS/furniture_seg/segmenter.pt" --out "$SEG/furniture_segmenter.pt" --clouds 30 --points 2048
-    run python -m segmentation.recogniser --data "$REAL_PARTNET" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/furniture_recogniser.pt" --clouds 900
+    run python -m segmentation.calibrate --data "$REAL_PARTNET" --model "$RUNS/furniture_seg/segmenter.pt" --out "$RUNS/furniture_seg/calibrated.pt" --clouds 30 --points 2048
+    # then 95 more minutes on those structures mixed with 850 furniture-world meshes per category (clouds from their
+    # part points where a shape has them: --points-from auto), calibrated, and the recogniser fitted to it
+    FURNITURE=${FURNITURE:-data/furniture_train}
+    if [ ! -f "$FURNITURE/chair_hier/train.txt" ]; then
+        run structedit synth --family furniture --out "$FURNITURE" --sources 1000 --seed 2
+    fi
+    mix_folders "$REAL_PARTNET" "$FURNITURE" "$RUNS/furniture_mixed"
+    run python -m segmentation.train --data "$RUNS/furniture_mixed" --points-from auto --out "$RUNS/furniture_seg2" --init "$RUNS/furniture_seg/calibrated.pt" --steps 8000 --minutes 95 --batch 6 --lr 5e-4 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 1 --threads 1
+    run python -m segmentation.calibrate --data "$RUNS/furniture_mixed" --model "$RUNS/furniture_seg2/segmenter.pt" --out "$SEG/furniture_segmenter.pt" --clouds 60 --points 2048
+    run python -m segmentation.recogniser --data "$RUNS/furniture_mixed" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/furniture_recogniser.pt" --clouds 900
 fi

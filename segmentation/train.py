@@ -6,7 +6,10 @@ PartNet structures (``structedit import-shapeassembly`` of the three categories 
 from the chair segmenter's weights with a fresh last semantic layer:
 ``python -m segmentation.train --data /work/data/sa --out /work/runs/furniture_seg --steps 8000
 --minutes 95 --batch 6 --lr 1e-3 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --init segmenter
---part-balance 0.3 --seed 0 --threads 1`` (resumed twice with ``--resume``; the record is in the file).
+--part-balance 0.3 --seed 0 --threads 1`` (resumed twice with ``--resume``; the record is in the file),
+calibrated, then trained 95 minutes more on those structures mixed with furniture-world meshes
+(``--data MIXED --points-from auto --init <the calibrated file> --lr 5e-4 --seed 1``, the other
+options the same; ``benchmarks/reproduce_weights.sh``) and calibrated again.
 
 The chair segmenter (``segmenter.pt``, the synthetic family's vocabulary):
 
