@@ -43,7 +43,7 @@ def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[floa
     ignored). Each round tries every step on every class's offset in turn and keeps a move that
     raises mIoU. Returns (offsets (C,), mIoU before, mIoU after). A trial moves one class's offset,
     so each point's prediction is that class or the best of the others: the best and second-best
-    class per point (recomputed after each kept move) give every trial's argmax in O(N), not O(NC).
+    class per point (recomputed for each class and after each kept move) give every trial's argmax in O(N), not O(NC).
     """
     from .metrics import SemanticIoU
 
@@ -67,13 +67,16 @@ def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[floa
         second = shifted.argmax(axis=1)
         return first, first_value, second, shifted[rows, second]
 
-    first, first_value, second, second_value = leaders(offsets)
-    start = best = score(first)
+    def rivals(c: int, o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) each point's best class but c under offsets o, and its value."""
+        first, first_value, second, second_value = leaders(o)
+        is_first = first == c
+        return np.where(is_first, second, first), np.where(is_first, second_value, first_value)
+
+    start = best = score(leaders(offsets)[0])
     for _ in range(rounds):
         for c in range(num_classes):
-            is_first = first == c
-            other = np.where(is_first, second, first)  # the best class but c, and its value
-            other_value = np.where(is_first, second_value, first_value)
+            other, other_value = rivals(c, offsets)
             for step in steps:
                 value_c = log_prob[:, c] + offsets[c] + step
                 wins = (value_c > other_value) | ((value_c == other_value) & (c < other))  # argmax: lowest index on ties
@@ -82,10 +85,7 @@ def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[floa
                     best = value
                     offsets = offsets.copy()
                     offsets[c] += step
-                    first, first_value, second, second_value = leaders(offsets)
-                    is_first = first == c
-                    other = np.where(is_first, second, first)
-                    other_value = np.where(is_first, second_value, first_value)
+                    other, other_value = rivals(c, offsets)
     return offsets, start, best
 
 

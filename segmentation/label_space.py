@@ -138,11 +138,11 @@ class CategoryDatasets:
 def load_split(root: str | Path, split: str):
     """A ``structedit synth`` folder's split (``SynthDataset``), PartNet's ``ins_seg_h5`` (``partnet_h5``)
     or a StructureNet folder's (``CategoryDatasets``); InputError when a category's split is empty."""
-    from structedit.datasets import SynthDataset
+    from structedit.datasets import SynthDataset, is_synth_folder
 
     from .partnet_h5 import PartNetH5Dataset, is_partnet_h5
 
-    if (Path(root) / "index.json").is_file():
+    if is_synth_folder(root):
         dataset = SynthDataset(root, split)
     elif is_partnet_h5(root):
         dataset = PartNetH5Dataset(root, split)

@@ -255,11 +255,16 @@ class StructureNetDataset(_CachedShapes):
         return self._folders[self._kind(kind)] / f"{id}.json"
 
 
-def open_split(root: str | Path, split: str) -> "SynthDataset | StructureNetDataset":
-    """A split of a ``structedit synth`` folder (it holds index.json) or, otherwise, of a
+def is_synth_folder(root: str | Path) -> bool:
+    """Whether ``root`` was written by ``structedit synth`` (it holds index.json)."""
+    return (Path(root) / "index.json").is_file()
+
+
+def open_split(root: str | Path, split: str, kinds: Sequence[str] | None = None) -> "SynthDataset | StructureNetDataset":
+    """A split of a ``structedit synth`` folder (only ``kinds``, default all) or, otherwise, of a
     StructureNet folder (``<cat>_hier/*.json`` with split lists)."""
-    if (Path(root) / "index.json").is_file():
-        return SynthDataset(root, split)
+    if is_synth_folder(root):
+        return SynthDataset(root, split, kinds=kinds)
     return StructureNetDataset(root, split)
 
 

@@ -591,10 +591,11 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
     """Evaluate one task; returns the JSON results and the markdown tables."""
     from .cli_util import resolve_device
 
+    from .datasets import SynthDataset, is_synth_folder
+
     device = resolve_device(args.device)
-    if not (Path(args.data) / "index.json").is_file():
+    if not is_synth_folder(args.data):
         return run_structurenet_folder(args, device)
-    from .datasets import SynthDataset
 
     if args.neighborhood != "geo":
         raise InputError(f"{args.data}: a `structedit synth` folder has its own neighbourhoods (the variants of a "

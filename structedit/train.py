@@ -191,15 +191,13 @@ def training_samples(settings: RunSettings, run_dir: Path, dist_info: "DistInfo"
 def open_train_split(settings: RunSettings):
     """The train split of a ``structedit synth`` folder (it holds index.json) or, otherwise, of a
     StructureNet/PartNet folder (``<cat>_hier/*.json`` with split lists), read the same way."""
-    from .datasets import StructureNetDataset, SynthDataset
+    from .datasets import is_synth_folder, open_split
 
     root = Path(settings.data)
-    if (root / "index.json").is_file():
-        return SynthDataset(root, "train", kinds=settings.kinds)
-    if settings.model == "structedit" and settings.neighborhood == "synthetic":
+    if not is_synth_folder(root) and settings.model == "structedit" and settings.neighborhood == "synthetic":
         raise InputError(f"{root}: --neighborhood synthetic needs a `structedit synth` folder; "
                          "use --neighborhood geo or struct for a StructureNet folder")
-    return StructureNetDataset(root, "train")
+    return open_split(root, "train", kinds=settings.kinds)
 
 
 def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo"):
