@@ -16,11 +16,16 @@ E_t with and without it on the synthetic transfer benchmark.
    A -> B onto C, the edited shape with and without ``hold_contacts``, geo and structural distance
    to D over r_N (here from ``--radius-sources`` sources per kind), per column; Identity for scale.
 
-With ``--furniture DIR``, also tables and cabinets of the furniture world's test split (clouds from
-their part meshes' points, any yaw), routed by the pipeline to their own segmenter and editors.
+With ``--furniture DIR``, also tables and cabinets of the furniture world's test split (clouds drawn
+from their ``<cat>_geo`` sets, any yaw), routed by the pipeline to their own segmenter and editors.
+Those sets hold 1,000 points per part, so a 10,000-point cloud repeats a large part's points up to
+nine times, separated only by the noise: its median spacing, the test's unit, shrinks to the noise
+and parts float in the unedited source. With ``--furniture-meshes K`` the first K held-out chairs,
+tables and cabinets of that set are rebuilt from the generator as meshes and sampled as a user's mesh
+file is (``real_inputs.furniture_world_meshes``): no repeats, the spacing a real mesh gives.
 
 ``python benchmarks/contact.py [--clouds 6] [--points 10000] [--meshes 9] [--tuples 60] [--radius-sources 20]
-[--furniture /work/data/furniture --per-category 6] [--floating-only]``
+[--furniture /work/data/furniture --per-category 6] [--furniture-meshes 8] [--floating-only]``
 """
 from __future__ import annotations
 
@@ -34,7 +39,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from edit_clouds import floating_labels, floating_parts, real_chair, scan_like_clouds  # noqa: E402
-from real_inputs import mesh_furniture  # noqa: E402
+from real_inputs import furniture_world_meshes, mesh_furniture  # noqa: E402
 from results import append_result  # noqa: E402
 
 
@@ -180,6 +185,8 @@ def main(argv=None) -> None:
     p.add_argument("--furniture", default=None,
                    help="also tables and cabinets: a `structedit synth --family furniture` folder (its test split)")
     p.add_argument("--per-category", type=int, default=6, help="furniture-world tables and cabinets (default 6 each)")
+    p.add_argument("--furniture-meshes", type=int, default=0,
+                   help="also K held-out chairs, tables and cabinets of the furniture world as sampled meshes (default 0)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--skip-transfer", action="store_true", help="write the section without the E_t table")
     p.add_argument("--floating-only", action="store_true",
@@ -198,6 +205,8 @@ def main(argv=None) -> None:
         world = structurenet_clouds(args.furniture, args.per_category, args.seed, "geo", args.points)
         clouds += [(f"furniture-world_{kind}/{i}", c) for kind in ("table", "storagefurniture")
                    for i, (_, c) in enumerate(world[kind])]
+    for kind, meshes in furniture_world_meshes(args.furniture_meshes).items():  # none when 0
+        clouds += [(f"furniture-world-mesh_{kind}/{i}", m.astype(np.float64)) for i, m in enumerate(meshes)]
     floating, by_kind, reports = floating_table(clouds, args.edits, args.seed)
     moves = moves_table(reports)
     if args.floating_only:
@@ -209,8 +218,13 @@ def main(argv=None) -> None:
              f"scan-like clouds of {args.points} points (synthetic test sources), the real PartNet chair "
              f"(18,000 points) and mesh furniture built with trimesh, sampled with 10,000 points "
              f"(``real_inputs.mesh_furniture``)"
-             + (f", tables and cabinets of {args.furniture} (test split, {args.points} points from their part meshes)"
-                if args.furniture else "") + f"; every cloud edited with ``force``:\n\n{floating}\n\n"
+             + (f", tables and cabinets of {args.furniture} (test split, {args.points} points drawn from their "
+                f"``<cat>_geo`` sets of 1,000 points per part, so repeated)"
+                if args.furniture else "")
+             + (f", {args.furniture_meshes} held-out chairs, tables and cabinets of the furniture world per category "
+                f"(``structedit synth --family furniture --sources 300 --seed 1``) rebuilt as meshes, at any yaw, "
+                f"sampled with 10,000 points (``real_inputs.furniture_world_meshes``)" if args.furniture_meshes else "")
+             + f"; every cloud edited with ``force``:\n\n{floating}\n\n"
              f"The floating parts of the edits with the step, by kind (the source part it came from):\n\n{by_kind}\n\n"
              f"What the contact step moves ({len(reports)} edits):\n\n{moves}\n\n"
              f"E_t (synthetic transfer benchmark, distances to D over r_N):\n\n{transfer}\n\n"

@@ -5,6 +5,10 @@
 - ``mesh_furniture``: chairs, stools and sofas built here from trimesh primitives (legs as
   cylinders or boxes, pedestal bases, slatted or solid backs, arms, stretchers), written as OBJ and
   read back through ``segmentation.point_io`` (area-weighted samples, as a user's mesh);
+- ``furniture_world_meshes``: held-out chairs, tables and cabinets of the furniture world rebuilt
+  from their part meshes, written as OBJ and read the same way (the ``<cat>_geo`` sets hold 1,000
+  points per part whatever its size, so a cloud drawn from them repeats points, and its median
+  spacing, the floating test's unit, is that of the repeats);
 - ``scan_variants``: furniture clouds made harder: a quarter cut off one side (a scan that missed
   it), heavier noise, fewer points;
 - ``real_chair``: the PartNet chair cloud of ``../shared/data/real/structurenet_example`` (y up);
@@ -131,6 +135,42 @@ def mesh_furniture(count: int = 10, seed: int = 0):
                 build_chair(rng, **options).export(path)
                 out.setdefault(name, []).append(read_cloud(path, points=MESH_POINTS, seed=i).points)
     return out
+
+
+def furniture_world_meshes(per_category: int, seed: int = 1, sources: int = 300,
+                           yaw: bool = True) -> dict[str, list[np.ndarray]]:
+    """{"table" | "storage" | "chair": [(N, 3) clouds]}: the first ``per_category`` test shapes of
+    ``structedit synth --family furniture --sources {sources} --seed {seed}`` (the benchmark set),
+    rebuilt from the generator, their meshes turned by a random yaw about y (seeded), exported as OBJ
+    and read by ``segmentation.point_io.read_cloud`` (``MESH_POINTS`` area-weighted samples)."""
+    import trimesh
+
+    from segmentation.point_io import read_cloud
+    from structedit.shapeassembly.importer import held_out_ids
+    from structedit.synthetic.furniture.writer import CATEGORIES, TEST_FRACTION, shape_id
+
+    out: dict[str, list[np.ndarray]] = {}
+    with tempfile.TemporaryDirectory() as folder:
+        for category in CATEGORIES:
+            test = sorted(held_out_ids([shape_id(i) for i in range(sources)], TEST_FRACTION, seed))
+            for k, name in enumerate(test[:per_category]):
+                mesh = furniture_mesh(category, seed, int(name))
+                turn = np.random.default_rng([seed, k]).uniform(-np.pi, np.pi) if yaw else 0.0
+                mesh.apply_transform(trimesh.transformations.rotation_matrix(turn, (0, 1, 0)))
+                path = Path(folder) / f"{category}_{name}.obj"
+                mesh.export(path)
+                out.setdefault(category, []).append(read_cloud(path, points=MESH_POINTS, seed=k).points)
+    return out
+
+
+def furniture_mesh(category: str, seed: int, index: int):
+    """One furniture-world shape's leaves' meshes as one trimesh (the shape's unit frame)."""
+    import trimesh
+
+    from structedit.synthetic.furniture.writer import build_solids
+
+    _, solids = build_solids(category, seed, index)
+    return trimesh.util.concatenate([trimesh.Trimesh(s.vertices(), s.mesh.faces, process=False) for s in solids[0]])
 
 
 def scan_variants(clouds: list[np.ndarray], seed: int = 0) -> dict[str, list[np.ndarray]]:

@@ -161,10 +161,12 @@ def surface_density(points: np.ndarray, spacing: float | None = None) -> float:
 
 
 def point_spacing(points: np.ndarray) -> float:
-    """The median distance of a point to its nearest other point. points (N, 3), N >= 2."""
+    """The median distance of a point to its nearest other point, over the distinct points (a cloud
+    written twice has the spacing of the cloud; 0 with fewer than two). points (N, 3)."""
     from scipy.spatial import cKDTree
 
-    return float(np.median(cKDTree(points).query(points, 2)[0][:, 1]))
+    distinct = np.unique(points, axis=0)
+    return float(np.median(cKDTree(distinct).query(distinct, 2)[0][:, 1])) if len(distinct) > 1 else 0.0
 
 
 @dataclass

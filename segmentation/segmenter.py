@@ -332,17 +332,17 @@ class PartSegmenter:
         return self._search_net or self.model
 
     @torch.no_grad()
-    def yaw_scores(self, points: np.ndarray, yaws: np.ndarray) -> np.ndarray:
+    def yaw_scores(self, points: np.ndarray, yaws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """points: (n, 3) the search's subsample of an upright cloud (``_search_subsample``); yaws:
         (Y,) candidate turns about y -> (Y,) the network's certainty of each turned copy (the mean
         over the points of the largest semantic probability; one pass each at ``YAW_SEARCH_SIZES``,
-        all in one batch)."""
+        all in one batch) and the semantic probabilities behind it (Y, n, C+1)."""
         net = self._search_network()
         turned = np.stack([self._normalised(points @ yaw_matrix(y).T)[0] for y in yaws])  # (Y, n, 3)
         seen = torch.as_tensor(turned, device=self.device)
         xyz1, h1, _ = net.encode(seen)
         sems = net.sem_head(net.point_features(seen, xyz1, h1, seen)).softmax(-1)  # (Y, n, C+1)
-        return sems.max(-1).values.mean(-1).cpu().numpy()
+        return sems.max(-1).values.mean(-1).cpu().numpy(), sems.cpu().numpy()
 
     def _search_subsample(self, count: int, seed: int) -> np.ndarray:
         """(n,) indices of the points of a cloud of ``count`` that the yaw search sees, seeded."""
@@ -358,6 +358,11 @@ class PartSegmenter:
         (``LabelSpace.wide``: cabinets, tables), the two that put an oblong footprint (``OBLONG``)
         long side to the front, and of those the one the network is most certain of
         (``yaw_scores``) -> (yaw, scores (YAW_STEPS,), NaN for a turn not scored)."""
+        return self._search_yaw(points, seed, category)[:2]
+
+    def _search_yaw(self, points: np.ndarray, seed: int, category: str | None) -> tuple[float, np.ndarray, np.ndarray]:
+        """``find_yaw``'s (yaw, scores) and the search network's semantic probabilities of the
+        chosen turn's subsample (n, C+1)."""
         base = footprint_yaw(points)
         yaws = base + np.arange(YAW_STEPS) * (2 * np.pi / YAW_STEPS)
         seen = points[self._search_subsample(len(points), seed)]
@@ -371,26 +376,20 @@ class PartSegmenter:
             pair = [0, 2] if sides[0] <= sides[1] * (1 - MIRROR_MARGIN) else [1, 3] \
                 if sides[1] <= sides[0] * (1 - MIRROR_MARGIN) else list(range(YAW_STEPS))
         scores = np.full(YAW_STEPS, np.nan)
-        scores[pair] = self.yaw_scores(seen, yaws[pair])
-        best = pair[int(scores[pair].argmax())]
-        return float(np.angle(np.exp(1j * yaws[best]))), scores
+        scores[pair], sems = self.yaw_scores(seen, yaws[pair])
+        best = int(scores[pair].argmax())
+        return float(np.angle(np.exp(1j * yaws[pair[best]]))), scores, sems[best]
 
     @torch.no_grad()
     def classify(self, points: np.ndarray, seed: int = 0) -> tuple[str, float]:
         """(category, yaw) of an upright cloud (N, 3) without segmenting it: the yaw search
-        (``find_yaw``), then one pass of the search network over its subsample so turned; the
-        category whose classes hold the most probability (``LabelSpace.category_of``); a wide
-        category's yaw is searched again with its prior (``find_yaw``). About a third of
-        ``segment``'s time on 10,000 points; ``segment(points, yaw=yaw, category=category)`` goes on
-        from it."""
+        (``find_yaw``); the category whose classes hold the most probability in the search's pass
+        over the chosen turn (``LabelSpace.category_of``); a wide category's yaw is searched again
+        with its prior (``find_yaw``). About a quarter of ``segment``'s time on 10,000 points;
+        ``segment(points, yaw=yaw, category=category)`` goes on from it."""
         points = self._checked(points)
-        yaw, _ = self.find_yaw(points, seed)
-        net = self._search_network()
-        seen = torch.as_tensor(self._normalised(points[self._search_subsample(len(points), seed)] @ yaw_matrix(yaw).T)[0],
-                               device=self.device)[None]
-        xyz1, h1, _ = net.encode(seen)
-        sems = net.sem_head(net.point_features(seen, xyz1, h1, seen)).softmax(-1)[0, :, 1:]  # (n, C)
-        category = self.label_space.category_of(sems.cpu().numpy())
+        yaw, _, sems = self._search_yaw(points, seed, None)
+        category = self.label_space.category_of(sems[:, 1:])
         if category in self.label_space.wide:
             yaw, _ = self.find_yaw(points, seed, category)
         return category, yaw

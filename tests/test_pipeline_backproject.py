@@ -83,6 +83,18 @@ def test_deleted_part_points_are_gone():
     assert (summary.parts_deleted, summary.parts_added, summary.points_added) == (1, 0, 0)
 
 
+def test_a_cloud_written_twice_keeps_its_spacing_and_its_added_points():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.added.append((2, leaf("bar_stretcher", (0, -0.4, 0), (0.5, 0.04, 0.04))))
+    points, part = labelled_cloud(shape, 3000)
+    assert point_spacing(np.concatenate([points, points])) == point_spacing(points) > 0
+    edited, node_map = apply_delta_tracked(shape, delta)
+    counts = [backproject(PointCloud(p), q, shape, edited, node_map)[1].points_added
+              for p, q in ((points, part), (np.concatenate([points, points]), np.concatenate([part, part])))]
+    assert counts[0] == counts[1] > 0
+
+
 def test_added_part_gets_area_times_density_points_on_its_box():
     shape = chair()
     delta = identity_delta(shape)

@@ -34,6 +34,7 @@ from ...shapeassembly.importer import FOLDERS, held_out_ids
 from ..writer import prepare_output, worker_count
 from .assembly import Node, assemble, sample_points
 from .chair import build_chair
+from .meshes import Solid
 from .storage import build_storage
 from .table import build_table
 
@@ -55,12 +56,17 @@ def geo_folder(category: str) -> str:
     return FOLDERS[category][: -len("_hier")] + "_geo"
 
 
-def build_furniture(category: str, seed: int, index: int) -> tuple[Shape, np.ndarray]:
-    """Shape ``index`` of ``category`` in the set made with ``seed`` and its points (P, 1000, 3) float32."""
+def build_solids(category: str, seed: int, index: int) -> tuple[Shape, list[list[Solid]]]:
+    """Shape ``index`` of ``category`` in the set made with ``seed`` and, per node id, its leaves' solids."""
     build, taxonomy = CATEGORIES[category]
     stream = list(CATEGORIES).index(category)
-    shape, solids = assemble(build(np.random.default_rng([seed, stream, index])), taxonomy, shape_id(index))
-    rng = np.random.default_rng([seed, stream, index, 1])
+    return assemble(build(np.random.default_rng([seed, stream, index])), taxonomy, shape_id(index))
+
+
+def build_furniture(category: str, seed: int, index: int) -> tuple[Shape, np.ndarray]:
+    """Shape ``index`` of ``category`` in the set made with ``seed`` and its points (P, 1000, 3) float32."""
+    shape, solids = build_solids(category, seed, index)
+    rng = np.random.default_rng([seed, list(CATEGORIES).index(category), index, 1])
     points = np.stack([sample_points(s, POINTS_PER_NODE, rng) for s in solids]).astype(np.float32)
     return shape, points
 
