@@ -165,8 +165,11 @@ def point_spacing(points: np.ndarray) -> float:
     written twice has the spacing of the cloud; 0 with fewer than two). points (N, 3)."""
     from scipy.spatial import cKDTree
 
+    nearest = cKDTree(points).query(points, 2)[0][:, 1]
+    if nearest.all():
+        return float(np.median(nearest))
     distinct = np.unique(points, axis=0)
-    return float(np.median(cKDTree(distinct).query(distinct, 2)[0][:, 1])) if len(distinct) > 1 else 0.0
+    return point_spacing(distinct) if len(distinct) > 1 else 0.0
 
 
 @dataclass

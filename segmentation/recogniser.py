@@ -22,7 +22,13 @@ Three checks, all before any edit (``--force`` skips them):
    slab: its points span at most ``SEAT_SPAN`` of the shape's height, legs under it or a back above
    it taking the rest. A box, a cylinder, a car body or a cone comes out of the segmenter as one
    tall "seat" (with the network sure of it: they are made of the same flat and round pieces as
-   the training shapes).
+   the training shapes). A table needs a top on a base the same way; a cabinet two kinds of part
+   and a rectangular footprint: at most ``MAX_EMPTY_CORNERS`` of its four corners empty
+   (``empty_corners``). A mug and a bottle segment as cabinets of curved panels, with the network's
+   features within the furniture recogniser's reach; round, they leave three or four corners
+   empty, where held-out cabinets leave none and scans cut on one side at most two
+   (``RESULTS.md``). The limits are set a priori: a corner square of 0.12 of each side lies outside
+   the circle in the square, which misses the square's corners up to 0.146.
 
 Until 2026-12-18 a second one-class model on a hand-made descriptor of where the points lie about
 the up axis (cells of height and radius) stood beside the network's; it refused tall swivel chairs
@@ -241,6 +247,11 @@ def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureReco
     return None
 
 
+CORNER_SIZE = 0.12  # a corner of a footprint rectangle: this share of each of its sides ...
+CORNER_FLOOR = 0.001  # ... is empty with fewer than this share of the points (outliers aside)
+MAX_EMPTY_CORNERS = 2  # a cabinet leaves at most this many of its four footprint corners empty
+FOOTPRINT_QUANTILE = 0.01  # the footprint rectangle spans this to 1 minus this quantile along each side
+
 SLABS = {"chair": ("seat", ("leg", "back"), "a seat with legs or a back", "legs under it or a back above it"),
          "table": ("tabletop", ("leg", "support", "pedestal", "panel", "foot", "base", "runner", "caster"),
                    "a top with a base", "a base under it")}  # root label -> what a shape of it must hold
@@ -253,7 +264,9 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
     a back), and the slab's points span at most ``SEAT_SPAN`` of the height of the cloud (points (N, 3), y
     up, in the shape's frame; point_part (N,): each point's pre-order node of ``shape``; ``seat_span``).
     A box, a cylinder or a car segments as one tall seat. A cabinet (or any other category) needs two
-    distinct leaf labels: a closed box is close to a cabinet, which the recogniser is left to tell."""
+    distinct leaf labels: a closed box is close to a cabinet, which the recogniser is left to tell; a
+    cabinet's footprint at most ``MAX_EMPTY_CORNERS`` empty corners (``empty_corners``: a bottle or a
+    mug segments as a cabinet of curved panels)."""
     labels = {p.label for p in shape.leaves()}
     paths = {path for path, p in shape.walk() if p.is_leaf}
     category = shape.root.label
@@ -261,6 +274,11 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
         if len(labels) < 2:
             raise NotFurnitureError(f"{where}: not recognised as furniture: it segments as one kind of part "
                                     f"({', '.join(labels)}) of a {category.replace('_', ' ')}; --force edits it anyway")
+        empty = empty_corners(points)
+        if category == "storage_furniture" and empty > MAX_EMPTY_CORNERS:
+            raise NotFurnitureError(f"{where}: not recognised as furniture: {empty} of the 4 corners of its footprint "
+                                    f"are empty (a cabinet's panels reach every corner; a scan may miss "
+                                    f"{MAX_EMPTY_CORNERS}); --force edits it anyway")
         return
     slab, carriers, whole, rest = SLABS[category]
     if not any(slab in p for p in paths) or not any(c in label for c in carriers for label in labels):
@@ -284,6 +302,24 @@ def seat_span(shape, points: np.ndarray, point_part: np.ndarray) -> float:
     height = np.asarray(points, dtype=np.float64)[:, 1]
     span = lambda y: float(np.diff(np.quantile(y, [SPAN_QUANTILE, 1 - SPAN_QUANTILE]))[0]) if len(y) else 0.0
     return span(height[is_seat]) / max(span(height), 1e-12)
+
+
+def empty_corners(points: np.ndarray) -> int:
+    """How many of the 4 corners of an upright cloud's footprint rectangle (points (N, 3), y up; the
+    x-z rectangle of ``orientation.footprint_yaw``, from the ``FOOTPRINT_QUANTILE`` to the 1 minus it
+    quantile along each side) hold fewer than ``CORNER_FLOOR`` of the points in the square of
+    ``CORNER_SIZE`` of each side at the corner. A box, a cabinet or a bookcase has none; a cylinder,
+    a bottle or a mug (round, a handle on one side) 3 or 4: the circle in a square misses the square's
+    corners up to 0.146 of its side."""
+    from .orientation import footprint_yaw, yaw_matrix
+
+    points = np.asarray(points, dtype=np.float64)
+    flat = (points @ yaw_matrix(footprint_yaw(points)).T)[:, [0, 2]]  # (N, 2) along the rectangle's sides
+    lo, hi = np.quantile(flat, [FOOTPRINT_QUANTILE, 1 - FOOTPRINT_QUANTILE], axis=0)
+    u = (flat - lo) / np.maximum(hi - lo, 1e-12)  # (N, 2), the rectangle in [0, 1]^2
+    near = np.stack([u < CORNER_SIZE, u > 1 - CORNER_SIZE])  # (2, N, 2): near the low / high side, per axis
+    shares = [(near[a, :, 0] & near[b, :, 1]).mean() for a in (0, 1) for b in (0, 1)]
+    return sum(share < CORNER_FLOOR for share in shares)
 
 
 def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:

@@ -171,3 +171,30 @@ def test_a_table_needs_a_top_on_a_base_and_a_cabinet_two_kinds_of_part():
         load_taxonomy("partnet_storage"))
     with pytest.raises(NotFurnitureError, match="one kind of part"):
         check_structure(panels, np.zeros((3, 3)), np.array([2, 3, 4]), "crate.ply")
+
+
+def test_a_cabinet_needs_a_rectangular_footprint():
+    from segmentation.recogniser import empty_corners
+
+    from structedit.taxonomy import load_taxonomy
+
+    rng = np.random.default_rng(0)
+    box = rng.uniform(-0.5, 0.5, (4000, 3))
+    box[np.arange(4000), rng.integers(3, size=4000)] = rng.choice([-0.5, 0.5], 4000)  # on the faces of a cube
+    angle, height = rng.uniform(0, 2 * np.pi, 4000), rng.uniform(-0.5, 0.5, 4000)
+    bottle = np.c_[0.4 * np.cos(angle), height, 0.4 * np.sin(angle)]  # a cylinder's side, y up
+    turn = np.array([[np.cos(0.5), 0, np.sin(0.5)], [0, 1, 0], [-np.sin(0.5), 0, np.cos(0.5)]])  # about y
+    assert empty_corners(box) == empty_corners(box @ turn.T) == 0
+    assert empty_corners(bottle) == 4
+    cut = box[box[:, 0] + box[:, 2] < 0.6]  # one corner cut off, as a scan that missed it
+    assert empty_corners(cut) <= 2
+    cabinet = Shape(Part("storage_furniture", np.r_[0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0], [
+        Part("cabinet", np.r_[0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0], [
+            Part("cabinet_frame", np.r_[0, 0, 0, 1, 1, 1, 1, 0, 0, 0.0], [
+                Part("top_panel", np.r_[0, 0.5, 0, 1, 0.02, 1, 1, 0, 0, 0.0]),
+                Part("vertical_side_panel", np.r_[0.5, 0, 0, 0.02, 1, 1, 1, 0, 0, 0.0])])])]),
+        load_taxonomy("partnet_storage"))
+    part = np.where(np.arange(4000) % 2 == 0, 3, 4)
+    check_structure(cabinet, box, part)
+    with pytest.raises(NotFurnitureError, match="4 of the 4 corners of its footprint are empty"):
+        check_structure(cabinet, bottle, part, "bottle.ply")
