@@ -8,7 +8,8 @@
 - ``furniture_world_meshes``: held-out chairs, tables and cabinets of the furniture world rebuilt
   from their part meshes, written as OBJ and read the same way (the ``<cat>_geo`` sets hold 1,000
   points per part whatever its size, so a cloud drawn from them repeats points, and its median
-  spacing, the floating test's unit, is that of the repeats);
+  spacing, the floating test's unit, is that of the repeats); ``furniture_world_labelled``: the same
+  shapes as labelled clouds sampled on their leaves' meshes, for the segmentation benchmark;
 - ``scan_variants``: furniture clouds made harder: a quarter cut off one side (a scan that missed
   it), heavier noise, fewer points;
 - ``real_chair``: the PartNet chair cloud of ``../shared/data/real/structurenet_example`` (y up);
@@ -160,6 +161,41 @@ def furniture_world_meshes(per_category: int, seed: int = 1, sources: int = 300,
                 path = Path(folder) / f"{category}_{name}.obj"
                 mesh.export(path)
                 out.setdefault(category, []).append(read_cloud(path, points=MESH_POINTS, seed=k).points)
+    return out
+
+
+def furniture_world_labelled(per_category: int, points: int = 4096, seed: int = 1, sources: int = 300,
+                             yaw_max: float = np.pi / 4):
+    """Labelled clouds of the first ``per_category`` test shapes per category of the furniture
+    world set (as ``furniture_world_meshes``): ``points`` samples uniform by area on the union of the
+    leaves' meshes, no noise (a mesh file), turned about y by U(-yaw_max, yaw_max) (seeded) ->
+    [(category folder, cloud with ``points`` (N, 3) and ``leaf`` (N,) into ``shape.leaves()``, the
+    true shape turned the same way)], as ``segmentation.evaluate.evaluate_clouds`` takes them."""
+    from types import SimpleNamespace
+
+    from segmentation.clouds import CloudTransform
+    from segmentation.evaluate import transform_shape
+    from structedit.shapeassembly.importer import FOLDERS, held_out_ids
+    from structedit.synthetic.furniture.writer import CATEGORIES, TEST_FRACTION, build_solids, shape_id
+
+    out = []
+    for category in CATEGORIES:
+        test = sorted(held_out_ids([shape_id(i) for i in range(sources)], TEST_FRACTION, seed))
+        for k, name in enumerate(test[:per_category]):
+            shape, solids = build_solids(category, seed, int(name))
+            triangles = [np.concatenate([s.triangles() for s in solids[leaf.id]]) for leaf in shape.leaves()]
+            owner = np.concatenate([np.full(len(t), i) for i, t in enumerate(triangles)])
+            tri = np.concatenate(triangles)  # (F, 3, 3)
+            area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+            rng = np.random.default_rng([seed, list(CATEGORIES).index(category), k])
+            face = rng.choice(len(tri), size=points, p=area / area.sum())
+            u, v = rng.random((2, points, 1))
+            flip = (u + v > 1)[:, 0]
+            u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+            a, b, c = tri[face, 0], tri[face, 1], tri[face, 2]
+            transform = CloudTransform(yaw=float(rng.uniform(-yaw_max, yaw_max)))
+            cloud = SimpleNamespace(points=transform.apply(a + u * (b - a) + v * (c - a)), leaf=owner[face])
+            out.append((FOLDERS[category], cloud, transform_shape(shape, transform)))
     return out
 
 

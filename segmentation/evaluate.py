@@ -74,6 +74,14 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
     """Metrics of ``segmenter`` over the clouds of ``entries`` (see the module docstring); with
     ``search_yaw`` False the clouds are segmented as given (``segment(yaw=0)``); ``source``: see
     ``randomised_clouds``."""
+    clouds = randomised_clouds(dataset, entries, points, seed, source=source)
+    return {**evaluate_clouds(segmenter, clouds, len(entries), progress, search_yaw), "points": points, "seed": seed}
+
+
+def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search_yaw: bool = True) -> dict:
+    """``evaluate_segmenter``'s metrics over ``total`` labelled clouds: an iterable of (kind, cloud,
+    true shape in the cloud's frame), the cloud with ``points`` (N, 3) and ``leaf`` (N,) (index into
+    the true shape's leaves, -1 none), as ``randomised_clouds`` yields them."""
     from tqdm import tqdm
 
     from structedit.distances import geo_distance, struct_distance
@@ -84,8 +92,7 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
     classes, index = space.classes, {p: c + 1 for c, p in enumerate(space.classes)}
     sem_iou, raw_iou, inst_ap = SemanticIoU(len(classes)), SemanticIoU(len(classes)), InstanceAP(len(classes))
     geo, st, per_kind = [], [], {}
-    clouds = randomised_clouds(dataset, entries, points, seed, source=source)
-    for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=len(entries), desc="segment", disable=not progress,
+    for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=total, desc="segment", disable=not progress,
                                                   mininterval=10)):
         if truth.taxonomy not in space.taxonomies:
             raise InputError(f"the segmenter knows {', '.join(space.categories)} in its taxonomies, not the "
@@ -124,8 +131,7 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
     return {
         "miou": sem_iou.miou(), "miou_uncalibrated": raw_iou.miou(), "map": inst_ap.map(),
         "geo": float(np.mean(np.asarray(geo)[right])), "st": float(np.mean(np.asarray(st)[right])),
-        "category_accuracy": float(right.mean()),
-        "n": len(entries), "points": points, "seed": seed,
+        "category_accuracy": float(right.mean()), "n": len(geo),
         "per_class_iou": clean(sem_iou.per_class()), "per_class_ap": clean(inst_ap.per_class()),
         "per_kind": {k: summary(v) for k, v in per_kind.items()},  # by folder (synthetic: chair, sofa, stool)
         **({v["root"]: summary(v) for v in per_kind.values()} if len(space.categories) > 1 else {}),
