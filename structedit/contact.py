@@ -27,7 +27,9 @@ Choices the issue leaves open:
 
 - Where a pair touches, in points where there are points: with ``anchors`` (``contact_anchors``:
   the closest pair of points of two touching source parts, fixed in their boxes, so they move
-  with them) a kept pair keeps its anchors as close as they were; with ``samples`` (the part's
+  with them) a kept pair keeps its anchors as close as they were, and two parts whose boxes touch
+  while their closest points are farther apart than the tolerance are not a touching pair (in
+  points they did not touch: the bridges below join them if an edit leaves one alone); with ``samples`` (the part's
   extreme points along 26 directions and 48 random ones, ``part_samples``, of the points each
   edited leaf will get: its own, its model's, or a grid on its box faces) any other pair closes
   its nearest two samples to a quarter of the tolerance (two parts that touched in the source: to
@@ -370,11 +372,16 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     source_pairs : ``touching_pairs(source, tolerance)[0]``, to compute it once for many edits of
     one source; anchors : ``contact_anchors`` of the source's points: a kept pair with an anchor
     keeps its two anchor points (which move with their boxes) as close as they were, instead of
-    its boxes; samples : {edited leaf: (k, 3) box-local points} (``part_samples`` of the points
+    its boxes, and a pair whose anchors are farther apart than ``tolerance`` does not touch (an
+    armrest whose box meets the back's while its points meet only its support's); samples : {edited leaf: (k, 3) box-local points} (``part_samples`` of the points
     each leaf will get): a pair without an anchor closes its nearest two samples to a quarter of
     the tolerance (a leaf without samples: points on its box's faces), instead of its boxes."""
     out = edited.copy()
     parts = out.parts()
+    source_pairs = touching_pairs(source, tolerance)[0] if source_pairs is None else source_pairs
+    if anchors:  # boxes that touch while their points stay apart do not touch
+        source_pairs = [p for p in source_pairs if p not in anchors or anchors[p][2] <= tolerance]
+        anchors = {p: a for p, a in anchors.items() if a[2] <= tolerance}
     pairs = attachment_pairs(source, edited, node_map, tolerance, source_pairs)
     report = ContactReport(contacts=len(pairs), node_map=dict(node_map))
     leaves = [j for j, p in enumerate(parts) if p.is_leaf]
@@ -392,7 +399,7 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
             _, ua, ub = _sample_gaps(boxes, rot, i[free], j[free], local)
             witness[free, 0], witness[free, 1], target[free] = ua, ub, tolerance / 4
             origin = {e: s for s, e in node_map.items()}
-            touched = set(touching_pairs(source, tolerance)[0] if source_pairs is None else source_pairs)
+            touched = set(source_pairs)
             kept = free & np.array([tuple(sorted((origin.get(a, -1), origin.get(b, -1)))) in touched for a, b in pairs])
             if kept.any():  # two parts that touched in the source: as close as they were
                 src = _source_boxes(source, node_map, leaves, boxes)

@@ -196,3 +196,37 @@ def test_part_samples_hold_the_extreme_points_of_each_part():
     for local in samples.values():
         assert 8 <= len(local) <= 8 + 26
         np.testing.assert_allclose(np.abs(local).max(axis=0), 0.5, atol=0.05)  # every face is reached
+
+
+def test_boxes_that_touch_while_their_points_do_not_are_joined_when_the_real_contact_goes():
+    from structedit.contact import contact_anchors
+    from structedit.delta import DELETE
+
+    from pipeline_fixtures import box
+
+    shape = chair()  # back leaf: front face at z = -0.24
+    shape.root.children.append(Part("chair_arm", box((0.3, 0.15, 0.0), (0.06, 0.3, 0.5)), [
+        leaf("armrest", (0.3, 0.26, 0.0), (0.05, 0.04, 0.5)),  # its box meets the back's ...
+        leaf("armsupport", (0.3, 0.12, 0.12), (0.04, 0.2, 0.04))]))  # ... its points only the support's
+    parts = shape.parts()
+    armrest, support = (next(i for i, p in enumerate(parts) if p.label == name) for name in ("armrest", "armsupport"))
+    grid = np.stack(np.meshgrid(*[np.linspace(-0.5, 0.5, 5)] * 3), -1).reshape(-1, 3)
+    samples = {i: grid for i, p in enumerate(parts) if p.is_leaf}
+    samples[armrest] = grid[grid[:, 2] >= -0.25]  # the front three quarters of its box
+    points, part = [], []
+    for i, local in samples.items():  # each leaf's points are its samples
+        b = parts[i].box
+        points.append(local * b[3:6] + b[:3])
+        part += [i] * len(local)
+    points, part = np.concatenate(points), np.array(part)
+    pairs = touching_pairs(shape)[0]
+    assert (BACK_LEAF, armrest) in pairs and (armrest, support) in pairs
+    anchors = contact_anchors(shape, points, part, pairs)
+    assert anchors[(BACK_LEAF, armrest)][2] > 0.1 > TOLERANCE > anchors[(armrest, support)][2]
+    delta = identity_delta(shape)
+    delta.types[support] = DELETE
+    edited, node_map = apply_delta_tracked(shape, delta)
+    edited_samples = {node_map[i]: s for i, s in samples.items() if i in node_map}
+    assert sample_gap(edited, edited_samples, node_map[BACK_LEAF], node_map[armrest]) > 0.1
+    out, report = hold_contacts(shape, edited, node_map, source_pairs=pairs, anchors=anchors, samples=edited_samples)
+    assert sample_gap(out, edited_samples, node_map[BACK_LEAF], node_map[armrest]) <= TOLERANCE
