@@ -61,6 +61,10 @@ Choices the issue leaves open:
   to a horizontal axis of the root box are tied: their total translations are mirror images and
   their size changes equal, so symmetric parts stay symmetric.
 - Orientations and inner boxes are left as the edit made them.
+- A solution that would move or resize a leaf by more than ``MAX_CHANGE`` (twice the farthest
+  reach of one contact) is declined, and the boxes stay as the edit made them: contacts that no
+  small moves can all close (a badly segmented table, whose legs overlap its top) once stretched a
+  leg to 5.6 and shrank its top to a sliver.
 """
 from __future__ import annotations
 
@@ -86,6 +90,7 @@ MIN_SIZE = 1e-3  # sizes are kept at least this large
 SIZE_MATCH = 0.1  # relative size difference under which two same-label leaves can be mirror twins
 REACH = 0.15  # contacts of kept parts farther apart than this are left open
 ADDED_REACH = 0.3  # ... of added parts (guesses, cheap to move): a new leg 0.2 below the seat still reaches it
+MAX_CHANGE = 2 * ADDED_REACH  # a solution that moves or resizes a leaf by more than this is declined
 CONTACT_SPACINGS = 2.5  # with points: parts touch when their points come within this many point spacings
 SAMPLES = 48  # random points per part a contact is measured between (besides its extreme points)
 AXIS_ALIGN = 0.95  # |cos| between a twin pair's offset and a root axis for the pair to be tied
@@ -103,7 +108,8 @@ class ContactReport:
     pair; max_shift / mean_shift: centre displacement of the leaves (over all leaves);
     max_resize: the largest size change of a leaf along one axis (unit-sphere units); dropped: the
     label paths of the added parts dropped because they touched nothing kept after the step;
-    node_map: {source pre-order index: pre-order index in the returned shape} (not in ``to_dict``)."""
+    declined: the solution would have moved or resized a leaf by more than ``MAX_CHANGE`` (pairs
+    that no small moves can all close), so the boxes were left as the edit made them; node_map: {source pre-order index: pre-order index in the returned shape} (not in ``to_dict``)."""
 
     contacts: int = 0
     out_of_reach: int = 0
@@ -115,6 +121,7 @@ class ContactReport:
     mean_shift: float = 0.0
     max_resize: float = 0.0
     dropped: list[str] = field(default_factory=list)
+    declined: bool = False
     node_map: dict[int, int] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict:
@@ -407,6 +414,8 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
         boxes = _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target, ~free,
                                 tolerance, rounds, report)
     shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
+    if max(shift.max(), np.abs(boxes[:, 3:6] - start[:, 3:6]).max()) > MAX_CHANGE:  # not a repair: declined
+        boxes, shift, report.declined, report.open_after = start.copy(), np.zeros(len(leaves)), True, report.open_before
     report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
     report.max_resize = float(np.abs(boxes[:, 3:6] - start[:, 3:6]).max())
     for s, jj in enumerate(leaves):

@@ -71,6 +71,21 @@ def test_lifted_seat_pulls_the_legs_up_not_the_seat_down():
     assert min(grown) > 0.05 and np.ptp(grown) < 1e-6  # mirror twins grow alike
 
 
+def test_a_repair_that_needs_more_than_small_moves_is_declined(monkeypatch):
+    import structedit.contact as contact
+
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.box_deltas[SEAT, 1] = 0.1  # the legs must grow by about 0.1 to reach the raised seat
+    edited, node_map = apply_delta_tracked(shape, delta)
+    assert not hold_contacts(shape, edited, node_map)[1].declined
+    monkeypatch.setattr(contact, "MAX_CHANGE", 0.05)
+    out, report = hold_contacts(shape, edited, node_map)
+    assert report.declined and report.open_after == report.open_before == 4 and report.max_shift == 0
+    for p, q in zip(edited.parts(), out.parts()):
+        np.testing.assert_array_equal(p.box, q.box)
+
+
 def test_new_leg_attaches_like_the_old_ones_and_a_new_arm_reaches_the_seat():
     shape = chair()
     delta = identity_delta(shape)
