@@ -129,7 +129,11 @@ def moves_table(reports) -> str:
             f"| largest size change | {stats([r.max_resize for r in reports])} |",
             f"| contacts enforced | {stats([r.contacts for r in reports])} |",
             f"| contacts open before | {stats([r.open_before for r in reports])} |",
-            f"| contacts open after | {stats([r.open_after for r in reports])} |"]
+            f"| contacts open after | {stats([r.open_after for r in reports])} |",
+            f"| pairs released (closing them moved a leaf by more than MAX_CHANGE) | "
+            f"{stats([getattr(r, 'released', 0) for r in reports])} |",
+            f"| step declined (still beyond MAX_CHANGE after releasing) | "
+            f"{sum(getattr(r, 'declined', False) for r in reports)} of {len(reports)} edits | | | |"]
     return "\n".join(rows)
 
 

@@ -61,10 +61,13 @@ Choices the issue leaves open:
   to a horizontal axis of the root box are tied: their total translations are mirror images and
   their size changes equal, so symmetric parts stay symmetric.
 - Orientations and inner boxes are left as the edit made them.
-- A solution that would move or resize a leaf by more than ``MAX_CHANGE`` (twice the farthest
-  reach of one contact) is declined, and the boxes stay as the edit made them: contacts that no
-  small moves can all close (a badly segmented table, whose legs overlap its top) once stretched a
-  leg to 5.6 and shrank its top to a sliver.
+- A solution that would move or resize a leaf by more than ``MAX_CHANGE`` (half the diameter of
+  the unit sphere the shapes fill) is not a repair: contacts that no small moves can all close (a
+  badly segmented table, whose legs overlap its top) once stretched a leg to 5.6 and shrank its top
+  to a sliver. The pairs of the leaves it moved that far are released (left open) and the problem
+  solved again, up to ``RELEASES`` times; if that still fails, the step is declined and the boxes
+  stay as the edit made them. (Declining at once, without releasing: at 0.6, 9.2% of the parts of
+  the furniture-world tables' edits floated; at 1.0, 6.5%; with no limit, 1.5%.)
 """
 from __future__ import annotations
 
@@ -90,7 +93,8 @@ MIN_SIZE = 1e-3  # sizes are kept at least this large
 SIZE_MATCH = 0.1  # relative size difference under which two same-label leaves can be mirror twins
 REACH = 0.15  # contacts of kept parts farther apart than this are left open
 ADDED_REACH = 0.3  # ... of added parts (guesses, cheap to move): a new leg 0.2 below the seat still reaches it
-MAX_CHANGE = 2 * ADDED_REACH  # a solution that moves or resizes a leaf by more than this is declined
+MAX_CHANGE = 1.0  # a solution that moves or resizes a leaf by more than this (half the unit sphere's diameter) ...
+RELEASES = 2  # ... lets go of that leaf's pairs and is solved again, at most this many times, then is declined
 CONTACT_SPACINGS = 2.5  # with points: parts touch when their points come within this many point spacings
 SAMPLES = 48  # random points per part a contact is measured between (besides its extreme points)
 AXIS_ALIGN = 0.95  # |cos| between a twin pair's offset and a root axis for the pair to be tied
@@ -108,8 +112,9 @@ class ContactReport:
     pair; max_shift / mean_shift: centre displacement of the leaves (over all leaves);
     max_resize: the largest size change of a leaf along one axis (unit-sphere units); dropped: the
     label paths of the added parts dropped because they touched nothing kept after the step;
-    declined: the solution would have moved or resized a leaf by more than ``MAX_CHANGE`` (pairs
-    that no small moves can all close), so the boxes were left as the edit made them; node_map: {source pre-order index: pre-order index in the returned shape} (not in ``to_dict``)."""
+    released: pairs let go because closing them moved a leaf by more than ``MAX_CHANGE``;
+    declined: even then the solution moved or resized a leaf that far (pairs that no small moves
+    can all close), so the boxes were left as the edit made them; node_map: {source pre-order index: pre-order index in the returned shape} (not in ``to_dict``)."""
 
     contacts: int = 0
     out_of_reach: int = 0
@@ -121,6 +126,7 @@ class ContactReport:
     mean_shift: float = 0.0
     max_resize: float = 0.0
     dropped: list[str] = field(default_factory=list)
+    released: int = 0
     declined: bool = False
     node_map: dict[int, int] = field(default_factory=dict, repr=False)
 
@@ -411,8 +417,24 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
             if kept.any():  # two parts that touched in the source: as close as they were
                 src = _source_boxes(source, node_map, leaves, boxes)
                 target[kept] = _sample_gaps(src, quat_to_matrix(src[:, 6:10]), i[kept], j[kept], local)[0]
-        boxes = _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target, ~free,
-                                tolerance, rounds, report)
+        use = np.ones(len(pairs), dtype=bool)
+        for attempt in range(RELEASES + 1):
+            trial = ContactReport()
+            boxes = _solve_contacts(source, edited, node_map, leaves, start.copy(), rot, cost, i[use], j[use],
+                                    witness[use], target[use], ~free[use], tolerance, rounds, trial)
+            if attempt == 0:
+                report.open_before, report.max_gap_before = trial.open_before, trial.max_gap_before
+            report.out_of_reach, report.open_after, report.max_gap_after = trial.out_of_reach, trial.open_after, trial.max_gap_after
+            change = np.maximum(np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1), np.abs(boxes[:, 3:6] - start[:, 3:6]).max(1))
+            wild = change > MAX_CHANGE  # (L,) leaves moved or resized beyond a repair
+            if not wild.any():
+                break
+            use &= ~(wild[i] | wild[j])  # release their pairs and solve again
+            if not use.any():
+                boxes = start.copy()
+                break
+        report.released = int((~use).sum())
+        report.open_after += report.released
     shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
     if max(shift.max(), np.abs(boxes[:, 3:6] - start[:, 3:6]).max()) > MAX_CHANGE:  # not a repair: declined
         boxes, shift, report.declined, report.open_after = start.copy(), np.zeros(len(leaves)), True, report.open_before

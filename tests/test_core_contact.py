@@ -71,7 +71,7 @@ def test_lifted_seat_pulls_the_legs_up_not_the_seat_down():
     assert min(grown) > 0.05 and np.ptp(grown) < 1e-6  # mirror twins grow alike
 
 
-def test_a_repair_that_needs_more_than_small_moves_is_declined(monkeypatch):
+def test_contacts_that_need_more_than_small_moves_are_released(monkeypatch):
     import structedit.contact as contact
 
     shape = chair()
@@ -81,9 +81,15 @@ def test_a_repair_that_needs_more_than_small_moves_is_declined(monkeypatch):
     assert not hold_contacts(shape, edited, node_map)[1].declined
     monkeypatch.setattr(contact, "MAX_CHANGE", 0.05)
     out, report = hold_contacts(shape, edited, node_map)
-    assert report.declined and report.open_after == report.open_before == 4 and report.max_shift == 0
+    assert report.released == 4 and not report.declined  # the four seat-leg pairs are let go
+    assert report.open_after == report.open_before == 4 and report.max_shift == 0
     for p, q in zip(edited.parts(), out.parts()):
         np.testing.assert_array_equal(p.box, q.box)
+    delta.box_deltas[BACK_LEAF, 1] = 0.06  # and the back rises with the seat, within its own reach ...
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, report = hold_contacts(shape, edited, node_map)
+    assert report.released == 4 and report.open_after == 4  # ... so only the legs' pairs are let go
+    assert gap(out, SEAT, BACK_LEAF) <= TOLERANCE
 
 
 def test_new_leg_attaches_like_the_old_ones_and_a_new_arm_reaches_the_seat():
