@@ -72,7 +72,6 @@ from scipy.spatial import cKDTree
 
 from structedit.errors import InputError
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
-from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 from .clouds import normalize_points
 from .hierarchy import shape_from_instances

@@ -3,7 +3,6 @@ are sampled at the input's density."""
 import math
 
 import numpy as np
-import pytest
 
 from pipeline.backproject import (PartDonor, _thinned, apply_delta_tracked, backproject, box_maps, match_nodes,
                                   nearest_leaf, point_spacing, surface_density)
