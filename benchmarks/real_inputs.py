@@ -147,21 +147,27 @@ def furniture_world_meshes(per_category: int, seed: int = 1, sources: int = 300,
     import trimesh
 
     from segmentation.point_io import read_cloud
-    from structedit.shapeassembly.importer import held_out_ids
-    from structedit.synthetic.furniture.writer import CATEGORIES, TEST_FRACTION, shape_id
 
     out: dict[str, list[np.ndarray]] = {}
     with tempfile.TemporaryDirectory() as folder:
-        for category in CATEGORIES:
-            test = sorted(held_out_ids([shape_id(i) for i in range(sources)], TEST_FRACTION, seed))
-            for k, name in enumerate(test[:per_category]):
-                mesh = furniture_mesh(category, seed, int(name))
-                turn = np.random.default_rng([seed, k]).uniform(-np.pi, np.pi) if yaw else 0.0
-                mesh.apply_transform(trimesh.transformations.rotation_matrix(turn, (0, 1, 0)))
-                path = Path(folder) / f"{category}_{name}.obj"
-                mesh.export(path)
-                out.setdefault(category, []).append(read_cloud(path, points=MESH_POINTS, seed=k).points)
+        for category, k, index in furniture_world_test_shapes(per_category, seed, sources):
+            mesh = furniture_mesh(category, seed, index)
+            turn = np.random.default_rng([seed, k]).uniform(-np.pi, np.pi) if yaw else 0.0
+            mesh.apply_transform(trimesh.transformations.rotation_matrix(turn, (0, 1, 0)))
+            path = Path(folder) / f"{category}_{index:05d}.obj"
+            mesh.export(path)
+            out.setdefault(category, []).append(read_cloud(path, points=MESH_POINTS, seed=k).points)
     return out
+
+
+def furniture_world_test_shapes(per_category: int, seed: int, sources: int) -> list[tuple[str, int, int]]:
+    """(category, k, shape index) of the first ``per_category`` test shapes of each category of
+    ``structedit synth --family furniture --sources {sources} --seed {seed}``, k counting within a category."""
+    from structedit.shapeassembly.importer import held_out_ids
+    from structedit.synthetic.furniture.writer import CATEGORIES, TEST_FRACTION, shape_id
+
+    test = sorted(held_out_ids([shape_id(i) for i in range(sources)], TEST_FRACTION, seed))
+    return [(category, k, int(name)) for category in CATEGORIES for k, name in enumerate(test[:per_category])]
 
 
 def furniture_world_labelled(per_category: int, points: int = 4096, seed: int = 1, sources: int = 300,
@@ -175,27 +181,25 @@ def furniture_world_labelled(per_category: int, points: int = 4096, seed: int = 
 
     from segmentation.clouds import CloudTransform
     from segmentation.evaluate import transform_shape
-    from structedit.shapeassembly.importer import FOLDERS, held_out_ids
-    from structedit.synthetic.furniture.writer import CATEGORIES, TEST_FRACTION, build_solids, shape_id
+    from structedit.shapeassembly.importer import FOLDERS
+    from structedit.synthetic.furniture.writer import CATEGORIES, build_solids
 
     out = []
-    for category in CATEGORIES:
-        test = sorted(held_out_ids([shape_id(i) for i in range(sources)], TEST_FRACTION, seed))
-        for k, name in enumerate(test[:per_category]):
-            shape, solids = build_solids(category, seed, int(name))
-            triangles = [np.concatenate([s.triangles() for s in solids[leaf.id]]) for leaf in shape.leaves()]
-            owner = np.concatenate([np.full(len(t), i) for i, t in enumerate(triangles)])
-            tri = np.concatenate(triangles)  # (F, 3, 3)
-            area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-            rng = np.random.default_rng([seed, list(CATEGORIES).index(category), k])
-            face = rng.choice(len(tri), size=points, p=area / area.sum())
-            u, v = rng.random((2, points, 1))
-            flip = (u + v > 1)[:, 0]
-            u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-            a, b, c = tri[face, 0], tri[face, 1], tri[face, 2]
-            transform = CloudTransform(yaw=float(rng.uniform(-yaw_max, yaw_max)))
-            cloud = SimpleNamespace(points=transform.apply(a + u * (b - a) + v * (c - a)), leaf=owner[face])
-            out.append((FOLDERS[category], cloud, transform_shape(shape, transform)))
+    for category, k, index in furniture_world_test_shapes(per_category, seed, sources):
+        shape, solids = build_solids(category, seed, index)
+        triangles = [np.concatenate([s.triangles() for s in solids[leaf.id]]) for leaf in shape.leaves()]
+        owner = np.concatenate([np.full(len(t), i) for i, t in enumerate(triangles)])
+        tri = np.concatenate(triangles)  # (F, 3, 3)
+        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+        rng = np.random.default_rng([seed, list(CATEGORIES).index(category), k])
+        face = rng.choice(len(tri), size=points, p=area / area.sum())
+        u, v = rng.random((2, points, 1))
+        flip = (u + v > 1)[:, 0]
+        u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+        a, b, c = tri[face, 0], tri[face, 1], tri[face, 2]
+        transform = CloudTransform(yaw=float(rng.uniform(-yaw_max, yaw_max)))
+        cloud = SimpleNamespace(points=transform.apply(a + u * (b - a) + v * (c - a)), leaf=owner[face])
+        out.append((FOLDERS[category], cloud, transform_shape(shape, transform)))
     return out
 
 

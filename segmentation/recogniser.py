@@ -274,8 +274,7 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
         if len(labels) < 2:
             raise NotFurnitureError(f"{where}: not recognised as furniture: it segments as one kind of part "
                                     f"({', '.join(labels)}) of a {category.replace('_', ' ')}; --force edits it anyway")
-        empty = empty_corners(points)
-        if category == "storage_furniture" and empty > MAX_EMPTY_CORNERS:
+        if category == "storage_furniture" and (empty := empty_corners(points)) > MAX_EMPTY_CORNERS:
             raise NotFurnitureError(f"{where}: not recognised as furniture: {empty} of the 4 corners of its footprint "
                                     f"are empty (a cabinet's panels reach every corner; a scan may miss "
                                     f"{MAX_EMPTY_CORNERS}); --force edits it anyway")

@@ -431,13 +431,13 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
                 break
             use &= ~(wild[i] | wild[j])  # release their pairs and solve again
             if not use.any():
-                boxes = start.copy()
+                boxes, wild = start.copy(), np.zeros_like(wild)
                 break
         report.released = int((~use).sum())
         report.open_after += report.released
+        if wild.any():  # still not a repair: declined
+            boxes, report.declined, report.open_after = start.copy(), True, report.open_before
     shift = np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1)
-    if max(shift.max(), np.abs(boxes[:, 3:6] - start[:, 3:6]).max()) > MAX_CHANGE:  # not a repair: declined
-        boxes, shift, report.declined, report.open_after = start.copy(), np.zeros(len(leaves)), True, report.open_before
     report.max_shift, report.mean_shift = float(shift.max()), float(shift.mean())
     report.max_resize = float(np.abs(boxes[:, 3:6] - start[:, 3:6]).max())
     for s, jj in enumerate(leaves):
