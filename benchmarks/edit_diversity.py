@@ -1,18 +1,25 @@
-"""How varied the proposals of ``generate`` are: kinds of change among n = 8 edits of a source,
-against the variety of the source's own neighbourhood.
+"""How varied and how plausible the proposals of ``generate`` are: kinds of change among n = 8
+edits of a source, against the variety of the source's own neighbourhood.
 
-A *kind of change* is what a delta does, read by label: the set of (added | deleted | moved,
-label path) over its nodes (a deleted subtree counts at its top node; moved: a kept leaf whose centre
-shifts by more than ``MOVE_TOLERANCE`` or whose size changes by more than ``SCALE_TOLERANCE``, as the
-edit summaries count them). Two deltas that both add a leg and move the seat are one kind; the
-identity is a kind of its own. Per source of a category's held-out test split (real PartNet structures,
-the ShapeAssembly import; chairs in the chair editor's vocabulary): the distinct kinds among the 8
-deltas the category's bundled StructEdit proposes (z ~ N(0, I), seeded), and among the 8 deltas from
-the source to its 8 nearest test shapes (``geo_distance``, the paper's N^g at k = 8): the variety of
-the changes the neighbourhood shows. ``covered``: the share of the neighbourhood's kinds that some
-proposal shows. Means over sources with 95% bootstrap intervals.
+A *kind of change* is what a delta does, read by label (``pipeline.proposals.kinds_of_change``: the
+set of (added | deleted | moved, label path) over its nodes). Two deltas that both add a leg and
+move the seat are one kind; the identity is a kind of its own. Per source of a category's held-out
+test split (real PartNet structures, the ShapeAssembly import; chairs in the chair editor's
+vocabulary), two ways of proposing 8 edits with the category's bundled StructEdit:
+- ``raw``: the first 8 deltas decoded from z ~ N(0, I) (seeded), as the paper samples;
+- ``chosen``: what ``EditPipeline.generate`` shows, 8 of ``POOL`` x 8 such deltas
+  (``pipeline.proposals.choose``: plausible ones, one per kind of change first);
+and the 8 deltas from the source to its 8 nearest test shapes (``geo_distance``, the paper's N^g at
+k = 8): the variety of the changes the neighbourhood shows. Per way: distinct kinds, the share of
+the neighbourhood's kinds that some proposal shows (``covered``), the share of proposals that change
+nothing, and the share that ``pipeline.proposals.implausibility`` sets aside (a fragment of the
+shape, or no longer a shape of its category), and the paper's quality and coverage of the 8
+(``structedit.evaluate.quality_coverage`` against the source's ``NEIGHBOURS`` nearest test shapes:
+E_q, the mean over proposals of the distance to the nearest neighbour, and E_c, the mean over
+neighbours of the distance to the nearest proposal; geo and st, not divided by r_N). Means over
+sources with 95% bootstrap intervals.
 
-``python benchmarks/edit_diversity.py [--sa /work/data/sa --chairs /work/data/chairs_syn --sources 40]``
+``python benchmarks/edit_diversity.py [--sa /work/data/sa --chairs /work/data/real --sources 40]``
 """
 from __future__ import annotations
 
@@ -26,54 +33,36 @@ sys.path.insert(0, str(Path(__file__).parent))
 from results import append_result  # noqa: E402
 
 K = 8
+NEIGHBOURS = 20  # the paper's test neighbourhood for E_qc
 
 
-def kinds_of_change(source, delta) -> frozenset:
-    """The (op, label path) pairs of a delta of ``source`` (see the module docstring)."""
-    from pipeline.backproject import MOVE_TOLERANCE, SCALE_TOLERANCE
-    from structedit.delta import DELETE, apply_box_delta
-
-    walk = list(source.walk())
-    index = {id(part): i for i, (_, part) in enumerate(walk)}
-    parent = {index[id(c)]: i for i, (_, p) in enumerate(walk) for c in p.children}
-    kinds = set()
-    for i, (path, part) in enumerate(walk):
-        if delta.types[i] == DELETE:
-            if i not in parent or delta.types[parent[i]] != DELETE:
-                kinds.add(("deleted", path))
-        elif part.is_leaf:
-            moved = apply_box_delta(part.box, delta.box_deltas[i])
-            if (np.linalg.norm(moved[:3] - part.box[:3]) > MOVE_TOLERANCE
-                    or np.any(np.abs(moved[3:6] / np.maximum(part.box[3:6], 1e-9) - 1) > SCALE_TOLERANCE)):
-                kinds.add(("moved", path))
-    kinds |= {("added", f"{walk[i][0]}/{sub.label}") for i, sub in delta.added}
-    return frozenset(kinds)
-
-
-def interval(values: np.ndarray, seed: int = 0) -> str:
+def interval(values: np.ndarray, seed: int = 0, digits: int = 2) -> str:
     rng = np.random.default_rng(seed)
     means = values[rng.integers(len(values), size=(1000, len(values)))].mean(axis=1)
     lo, hi = np.quantile(means, [0.025, 0.975])
-    return f"{values.mean():.2f} [{lo:.2f}, {hi:.2f}]"
+    return f"{values.mean():.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sa", default="/work/data/sa", help="ShapeAssembly import (tables and storage)")
-    p.add_argument("--chairs", default="/work/data/chairs_syn", help="real chairs in the chair editor's vocabulary")
+    p.add_argument("--chairs", default="/work/data/real", help="real chairs in the chair editor's vocabulary")
     p.add_argument("--sources", type=int, default=40, help="test sources per category")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     import torch
 
+    from pipeline.proposals import POOL, choose, implausibility, kinds_of_change
     from structedit.datasets import StructureNetDataset
-    from structedit.delta import compute_delta
+    from structedit.delta import apply_delta, compute_delta
+    from structedit.evaluate import quality_coverage
     from structedit.model_structedit import StructEdit
     from structedit.neighborhoods import knn_neighborhoods
 
     torch.set_num_threads(1)
-    rows = ["| category | sources | kinds among 8 proposals | kinds among 8 neighbours | neighbours' kinds covered | "
-            "proposals that change nothing |", "|---|---|---|---|---|---|"]
+    rows = ["| category | sources | proposals | kinds among 8 proposals | kinds among 8 neighbours | "
+            "neighbours' kinds covered | proposals that change nothing | implausible proposals | E_q geo | E_c geo | "
+            "E_q st | E_c st |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for category, root, folder, editor in (("chair", args.chairs, "chair", "real_chair_structedit_vae"),
                                            ("table", args.sa, "table", "real_table_structedit_vae"),
                                            ("storage furniture", args.sa, "storagefurniture",
@@ -81,22 +70,37 @@ def main() -> None:
         shapes = StructureNetDataset(root, "test", categories=[folder]).shapes()
         model = StructEdit.from_pretrained(editor)
         sources = np.random.default_rng(args.seed).permutation(len(shapes))[:args.sources]
-        near = knn_neighborhoods(shapes, K, "geo", progress=False, n_points=256, seed=args.seed, backend="torch").indices
-        ours, theirs, covered, still = [], [], [], []
+        near = knn_neighborhoods(shapes, NEIGHBOURS, "geo", progress=False, n_points=256, seed=args.seed,
+                                 backend="torch").indices
+        columns = ("kinds", "covered", "still", "implausible", "geo_q", "geo_c", "st_q", "st_c")
+        stats = {way: {c: [] for c in columns} for way in ("raw", "chosen")}
+        theirs = []
         for s in sources:
-            proposals = [kinds_of_change(shapes[s], d) for d in model.generate_deltas(shapes[s], K, args.seed + int(s))]
-            neighbours = [kinds_of_change(shapes[s], compute_delta(shapes[s], shapes[t])) for t in near[s]]
-            ours.append(len(set(proposals)))
-            theirs.append(len(set(neighbours)))
-            covered.append(len(set(neighbours) & set(proposals)) / len(set(neighbours)))
-            still.append(sum(not k for k in proposals) / K)
-        cells = [interval(np.asarray(v, dtype=float), args.seed) for v in (ours, theirs, covered, still)]
-        rows.append(f"| {category} | {len(sources)} | " + " | ".join(cells) + " |")
-        print(rows[-1], flush=True)
-    rows.append(f"\nMeans over the sources with 95% bootstrap intervals; {K} proposals per source (z ~ N(0, I)); the "
-                f"neighbours are the {K} nearest held-out shapes of the category by geo_distance (256 points). A kind of "
-                "change is the set of (added / deleted / moved, label path) of a delta.")
-    append_result("Edit diversity: kinds of change among 8 proposals against the neighbourhood's", None, "\n".join(rows))
+            pool = model.generate_deltas(shapes[s], POOL * K, args.seed + int(s))
+            neighbours = {kinds_of_change(shapes[s], compute_delta(shapes[s], shapes[t])) for t in near[s][:K]}
+            theirs.append(len(neighbours))
+            for way, picked in (("raw", range(K)), ("chosen", choose(shapes[s], pool, K))):
+                proposals = [kinds_of_change(shapes[s], pool[i]) for i in picked]
+                v = stats[way]
+                v["kinds"].append(len(set(proposals)))
+                v["covered"].append(len(neighbours & set(proposals)) / len(neighbours))
+                v["still"].append(sum(not k for k in proposals) / K)
+                edited = [apply_delta(shapes[s], pool[i]) for i in picked]
+                v["implausible"].append(np.mean([implausibility(shapes[s], e) is not None for e in edited]))
+                for key, value in quality_coverage([shapes[t] for t in near[s]], edited).items():
+                    v[key].append(value)
+        for way, v in stats.items():
+            cells = [interval(np.asarray(x, dtype=float), args.seed, 2 if i < 5 else 3)
+                     for i, x in enumerate((v["kinds"], theirs, *(v[c] for c in columns[1:])))]
+            rows.append(f"| {category} | {len(sources)} | {way} | " + " | ".join(cells) + " |")
+            print(rows[-1], flush=True)
+    rows.append(f"\nMeans over the sources with 95% bootstrap intervals; {K} proposals per source (z ~ N(0, I); raw: the "
+                f"first {K} samples, chosen: {K} of {POOL * K} by pipeline.proposals.choose); the "
+                f"neighbours are the {K} nearest held-out shapes of the category by geo_distance (256 points; E_q / E_c: "
+                f"the {NEIGHBOURS} nearest, distances not divided by r_N). A kind of change is the set of (added / deleted / "
+                "moved, label path) of a delta; `chosen` picks one proposal per kind first, so its kinds count is what it "
+                "is selected for: the coverage columns are the fairer comparison.")
+    append_result("Edit diversity and plausibility: kinds of change among 8 proposals against the neighbourhood's", None, "\n".join(rows))
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from structedit.cli_util import add_device_option, make_parser, run_cli
 from structedit.errors import InputError
 
 from .edit_pipeline import CATEGORY_EDITORS, DEFAULT_EDITOR, FURNITURE_SEGMENTER
+from .proposals import POOL
 
 CATEGORIES = ("chair", *CATEGORY_EDITORS)
 
@@ -55,6 +56,8 @@ def edit_parser() -> argparse.ArgumentParser:
     parser.add_argument("-n", type=int, default=None, help="number of edits (default: 8; one with --like)")
     parser.add_argument("--like", nargs=2, metavar=("A", "B"), default=None,
                         help="apply the edit shown by cloud A -> cloud B (default: none, propose edits)")
+    parser.add_argument("--pool", type=int, default=POOL,
+                        help="codes sampled per edit shown; the plausible, varied ones are shown (1: the raw samples)")
     _common_options(parser)
     return parser
 
@@ -74,6 +77,8 @@ def edit_main(argv: Sequence[str]) -> int:
     n = 8 if args.n is None else args.n
     if n < 1:
         raise InputError(f"-n must be at least 1, got {n}")
+    if args.pool < 1:
+        raise InputError(f"--pool must be at least 1, got {args.pool}")
     with _warnings_as_messages("edit_pointcloud"):
         if args.like and args.n is not None:
             warnings.warn("-n is ignored with --like: a transfer gives one edit")
@@ -84,8 +89,9 @@ def edit_main(argv: Sequence[str]) -> int:
             result = pipe.transfer(clouds[1], clouds[2], clouds[0], seed=args.seed, progress=True)
             info = {"mode": "transfer", "like": list(args.like)}
         else:
+            pipe.pool = args.pool
             result = pipe.generate(clouds[0], n=n, seed=args.seed, progress=True)
-            info = {"mode": "generate", "n": n}
+            info = {"mode": "generate", "n": n, "pool": args.pool}
         return _write(args, result, info)
 
 

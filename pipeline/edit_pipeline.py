@@ -21,6 +21,8 @@ off) nudges the edited leaf boxes so that parts that touched still touch and add
 measured between the points each part has or will get (``leaf_samples``); an added part that
 still touches nothing is dropped from the edit (``EditResult.contacts[i].dropped`` names it).
 In a transfer, added parts may copy the parts of the example cloud B (``PartDonor``).
+``generate`` decodes ``pool`` codes per edit and shows the plausible, varied ones
+(``pipeline.proposals``).
 
 Choices the paper leaves open: clouds are turned upright (``up``: the input's up axis), normalised
 to the unit sphere and turned about the up axis to face as the training shapes (the yaw the
@@ -50,6 +52,7 @@ from structedit.shape import Shape
 from .backproject import (EditSummary, PartDonor, apply_delta_tracked, backproject, leaf_samples, nearest_leaf,
                           point_spacing, surface_density)
 from .frame import Frame
+from .proposals import POOL, choose
 
 CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
 MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliably
@@ -118,7 +121,7 @@ class EditPipeline:
                  editors: dict[str, Any] | None = None, up: str = "y", force: bool = False,
                  mesh_points: int = MESH_POINTS, max_segment_points: int = MAX_SEGMENT_POINTS,
                  min_points: int = MIN_POINTS, loaders: dict[str, Callable[[], Any]] | None = None,
-                 contact: bool = True, category: str | None = None):
+                 contact: bool = True, category: str | None = None, pool: int = POOL):
         self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder,
                             "recogniser": recogniser, "furniture_segmenter": furniture_segmenter,
                             "furniture_recogniser": furniture_recogniser,
@@ -130,6 +133,9 @@ class EditPipeline:
         self.max_segment_points = max_segment_points
         self.min_points = min_points
         self.contact = contact
+        if pool < 1:
+            raise InputError(f"the proposal pool must be at least 1 code per edit, got {pool}")
+        self.pool = pool  # codes decoded per edit that generate shows (pipeline.proposals)
         self.category = category  # None: found by the furniture segmenter; else a root label it must take
         self.device = "cpu"
 
@@ -312,9 +318,11 @@ class EditPipeline:
                               np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition)
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
-        """``n`` deltas of ``source`` decoded from z ~ N(0, I) by its category's editor:
-        ``StructEdit.generate_deltas``."""
-        return self.editor_for(source).generate_deltas(source, n, seed)
+        """``n`` deltas of ``source``: ``pool`` x n decoded from z ~ N(0, I) by its category's editor
+        (``StructEdit.generate_deltas``), n of them chosen plausible and varied
+        (``pipeline.proposals.choose``; ``pool`` 1: the first n samples as they come)."""
+        deltas = self.editor_for(source).generate_deltas(source, self.pool * n, seed)
+        return [deltas[i] for i in choose(source, deltas, n)] if self.pool > 1 else deltas
 
     def transfer_delta(self, shape_a: Shape, shape_b: Shape, shape_c: Shape) -> ShapeDelta:
         """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``; InputError

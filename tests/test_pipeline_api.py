@@ -27,7 +27,7 @@ def input_cloud(n=2000, seed=0, scale=3.0, shift=(5.0, -1.0, 2.0)):
 def test_generate_matches_structedit_generate_and_is_seeded():
     points, shape, _ = input_cloud()
     editor = tiny_editor()
-    bare = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False)  # the contact step nudges boxes
+    bare = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False, pool=1)  # raw samples, no contact step
     plain = bare.generate(points, n=2, seed=4)
     for mine, theirs in zip(plain.shapes, editor.generate(plain.source_shape, 2, seed=4)):
         assert shapes_equal(mine.root, theirs.root, atol=1e-9)

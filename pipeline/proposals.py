@@ -1,0 +1,98 @@
+"""Choosing the edits ``generate`` shows: a pool of sampled deltas, the implausible ones set aside,
+the rest picked for variety.
+
+StructEdit samples z ~ N(0, I) and decodes a delta per code (the paper's generation, and what
+``structedit evaluate --task generate`` measures). Shown to a user as they come, those samples
+repeat one another (three of eight edits of a table deleting the same stretchers) and, for the
+real-structure editors, often throw most of a shape away: the k-NN training pairs of real cabinets
+delete half of a source's leaves and add new ones, and the editor learned the deletions better than
+the additions (``benchmarks/RESULTS.md``, "Generated edits: plausibility and variety"). So
+``EditPipeline.generate`` decodes ``pool`` times as many codes (``propose_deltas``) and keeps n:
+
+1. **plausible** (``implausibility``): the edited shape still is a shape of its category, as the
+   refusal checks read an input (``segmentation.recogniser.SLABS``: a chair keeps a seat and legs or
+   a back, a table a top and a base; a cabinet two kinds of part), and it keeps at least
+   ``MIN_AREA_KEPT`` of the source's part surface (the leaf boxes' area): an edit may replace
+   parts, not leave a fragment of the shape;
+2. **varied** (``choose``): in sampling order, one proposal per *kind of change*
+   (``kinds_of_change``: the set of added / deleted / moved label paths; the identity, which changes
+   nothing, not among them) first; then the remaining plausible ones in sampling order; then, if fewer than n are plausible, the implausible ones that
+   keep the most surface.
+
+Every choice is deterministic for a seed; ``pool=1`` shows the raw samples.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from segmentation.recogniser import SLABS
+from structedit.delta import DELETE, ShapeDelta, apply_box_delta, apply_delta
+from structedit.shape import Shape
+
+from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE
+
+POOL = 4  # codes decoded per edit shown
+MIN_AREA_KEPT = 0.5  # an edited shape keeps at least this share of the source's leaf-box surface
+
+
+def kinds_of_change(source: Shape, delta: ShapeDelta) -> frozenset:
+    """The (op, label path) pairs of a delta of ``source``: ("deleted", path) at the top node of each
+    deleted subtree, ("moved", path) for a kept leaf whose centre shifts by more than
+    ``MOVE_TOLERANCE`` or whose size changes by more than ``SCALE_TOLERANCE`` (as the edit summaries
+    count them), ("added", parent path/label) per added subtree. The identity is the empty set."""
+    walk = list(source.walk())
+    index = {id(part): i for i, (_, part) in enumerate(walk)}
+    parent = {index[id(c)]: i for i, (_, p) in enumerate(walk) for c in p.children}
+    kinds = set()
+    for i, (path, part) in enumerate(walk):
+        if delta.types[i] == DELETE:
+            if i not in parent or delta.types[parent[i]] != DELETE:
+                kinds.add(("deleted", path))
+        elif part.is_leaf:
+            moved = apply_box_delta(part.box, delta.box_deltas[i])
+            if (np.linalg.norm(moved[:3] - part.box[:3]) > MOVE_TOLERANCE
+                    or np.any(np.abs(moved[3:6] / np.maximum(part.box[3:6], 1e-9) - 1) > SCALE_TOLERANCE)):
+                kinds.add(("moved", path))
+    kinds |= {("added", f"{walk[i][0]}/{sub.label}") for i, sub in delta.added}
+    return frozenset(kinds)
+
+
+def leaf_area(shape: Shape) -> float:
+    """Total surface area of the shape's leaf boxes."""
+    sizes = np.abs(shape.leaf_boxes()[:, 3:6]) if shape.leaves() else np.zeros((0, 3))
+    return float((2 * (sizes[:, 0] * sizes[:, 1] + sizes[:, 1] * sizes[:, 2] + sizes[:, 2] * sizes[:, 0])).sum())
+
+
+def implausibility(source: Shape, edited: Shape) -> str | None:
+    """Why ``edited`` (an edit of ``source``) is not a plausible shape of its category, or None."""
+    labels = {p.label for p in edited.leaves()}
+    category = source.root.label
+    if category in SLABS:
+        slab, carriers, whole, _ = SLABS[category]
+        paths = [path for path, p in edited.walk() if p.is_leaf]
+        if not any(slab in path for path in paths) or not any(c in label for c in carriers for label in labels):
+            return f"not {whole}"
+    elif len(labels) < 2:
+        return "one kind of part"
+    kept = leaf_area(edited) / max(leaf_area(source), 1e-12)
+    if kept < MIN_AREA_KEPT:
+        return f"{100 * kept:.0f}% of the part surface kept"
+    return None
+
+
+def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
+    """Indices (ascending) of the ``n`` deltas to show (``len(deltas)`` >= n), picked as the module
+    docstring's step 2 says."""
+    edited = [apply_delta(source, d) for d in deltas]
+    plausible = [i for i, e in enumerate(edited) if implausibility(source, e) is None]
+    chosen, kinds = [], set()
+    for i in plausible:
+        kind = kinds_of_change(source, deltas[i])
+        if kind and kind not in kinds:
+            kinds.add(kind)
+            chosen.append(i)
+    chosen += [i for i in plausible if i not in chosen]
+    rest = sorted(set(range(len(deltas))) - set(plausible), key=lambda i: -leaf_area(edited[i]))
+    return sorted((chosen + rest)[:n])

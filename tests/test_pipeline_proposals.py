@@ -1,0 +1,76 @@
+"""Choosing the edits generate shows: kinds of change, plausibility, variety (pipeline.proposals)."""
+import numpy as np
+
+from pipeline import EditPipeline
+from pipeline.proposals import choose, implausibility, kinds_of_change, leaf_area
+from structedit.delta import DELETE, apply_delta
+from structedit.shape import shapes_equal
+
+from pipeline_fixtures import OracleSegmenter, chair, identity_delta, labelled_cloud, tiny_editor
+
+SEAT, BASE, LEG, BACK = 1, 2, 3, 7
+
+
+def moved_leg(shape, dx=0.1):
+    delta = identity_delta(shape)
+    delta.box_deltas[LEG, 0] = dx
+    return delta
+
+
+def deleted(shape, *nodes):
+    delta = identity_delta(shape)
+    for i in nodes:
+        delta.types[i] = DELETE
+    return delta
+
+
+def test_kinds_of_change_reads_each_op_by_label_path():
+    shape = chair()
+    assert kinds_of_change(shape, identity_delta(shape)) == frozenset()
+    assert kinds_of_change(shape, moved_leg(shape)) == {("moved", "chair/chair_base/leg")}
+    # a deleted subtree counts once, at its top node
+    assert kinds_of_change(shape, deleted(shape, BACK, 8, 9)) == {("deleted", "chair/chair_back")}
+    # a move below the tolerance is no change
+    assert kinds_of_change(shape, moved_leg(shape, 0.001)) == frozenset()
+
+
+def test_implausibility_refuses_what_is_no_longer_a_chair_or_a_fragment_of_it():
+    shape = chair()
+    assert implausibility(shape, shape) is None
+    assert implausibility(shape, apply_delta(shape, deleted(shape, BACK, 8, 9))) is None  # a stool is a chair
+    assert "seat" in implausibility(shape, apply_delta(shape, deleted(shape, SEAT)))
+    no_carrier = apply_delta(shape, deleted(shape, BASE, 3, 4, 5, 6, BACK, 8, 9))
+    assert "legs or a back" in implausibility(shape, no_carrier)
+    shrunk = identity_delta(shape)
+    shrunk.box_deltas[1:, 3:6] = -0.5  # every part's sizes halved: a quarter of the surface
+    edited = apply_delta(shape, shrunk)
+    assert leaf_area(edited) < 0.3 * leaf_area(shape)
+    assert "surface kept" in implausibility(shape, edited)
+
+
+def test_choose_prefers_plausible_then_new_kinds_in_sampling_order():
+    shape = chair()
+    same, gone, leg = identity_delta(shape), deleted(shape, SEAT), moved_leg(shape)
+    deltas = [same, identity_delta(shape), gone, leg, moved_leg(shape, 0.2)]
+    # one per kind of change first (3 a moved leg), then the other plausible ones in order (0, 1)
+    assert choose(shape, deltas, 3) == [0, 1, 3]
+    assert choose(shape, deltas, 2) == [0, 3]
+    assert choose(shape, deltas, 1) == [3]  # a change before the identity
+    # the implausible one only when the plausible run out
+    assert choose(shape, deltas, 5) == [0, 1, 2, 3, 4]
+
+
+def test_generate_shows_plausible_varied_deltas_of_its_pool():
+    shape = chair()
+    points, _ = labelled_cloud(shape, 2000, 0)
+    editor = tiny_editor()
+    pipe = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False, pool=3)
+    result = pipe.generate(points, n=2, seed=4)
+    pool = editor.generate_deltas(result.source_shape, 6, seed=4)
+    picked = choose(result.source_shape, pool, 2)
+    for mine, i in zip(result.shapes, picked):
+        assert shapes_equal(mine.root, apply_delta(result.source_shape, pool[i]).root, atol=1e-9)
+    raw = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False, pool=1).generate(points, n=2, seed=4)
+    for mine, theirs in zip(raw.shapes, editor.generate(raw.source_shape, 2, seed=4)):
+        assert shapes_equal(mine.root, theirs.root, atol=1e-9)
+    assert np.all([np.isfinite(s.leaf_boxes()).all() for s in result.shapes])
