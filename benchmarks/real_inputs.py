@@ -218,14 +218,13 @@ def scan_variants(clouds: list[np.ndarray], seed: int = 0) -> dict[str, list[np.
     farthest along a random horizontal direction removed, as a scan that missed that side), "noisy"
     (Gaussian noise of 1.5% of the cloud's radius about its centre added: about twice the training
     clouds' largest, 0.8% of the unit sphere) and "2,000 points" (a random subset)."""
+    from segmentation.clouds import side_cut
+
     rng = np.random.default_rng(seed)
     out: dict[str, list[np.ndarray]] = {"partial": [], "noisy": [], "2,000 points": []}
     for points in clouds:
-        centred = points - points.mean(axis=0)
-        angle = rng.uniform(0, 2 * np.pi)
-        along = centred @ np.array([np.cos(angle), 0.0, np.sin(angle)])
-        out["partial"].append(points[along <= np.quantile(along, 0.75)])
-        radius = float(np.linalg.norm(centred, axis=1).max())
+        out["partial"].append(points[side_cut(points, 0.25, rng)])
+        radius = float(np.linalg.norm(points - points.mean(axis=0), axis=1).max())
         out["noisy"].append(points + rng.normal(scale=0.015 * radius, size=points.shape))
         out["2,000 points"].append(points[rng.choice(len(points), min(2000, len(points)), replace=False)])
     return out

@@ -238,6 +238,15 @@ def _missing_mask(points: np.ndarray, rng: np.random.Generator, cfg: CloudConfig
     return keep
 
 
+def side_cut(points: np.ndarray, share: float, rng: np.random.Generator) -> np.ndarray:
+    """(N,) bool, True for the points of an upright cloud (N, 3), y up, kept when the ``share`` of
+    them farthest along a random horizontal direction is cut off: a scan that missed that side."""
+    centred = points - points.mean(axis=0)
+    angle = rng.uniform(0, 2 * np.pi)
+    along = centred @ np.array([np.cos(angle), 0.0, np.sin(angle)])
+    return along <= np.quantile(along, 1 - share)
+
+
 def make_cloud(shape: Shape, rng: np.random.Generator, cfg: CloudConfig = CloudConfig()) -> LabelledCloud:
     """A randomised labelled cloud of ``cfg.n_points`` points sampled from ``shape``'s leaves."""
     leaves, cls, part_idx = leaf_labels(shape)

@@ -39,8 +39,10 @@ Their limits are set a priori, not fitted: ``MAX_DIMENSION`` three quarters of t
 surface to a volume, ``SEAT_SPAN`` so that legs or a back take at least a third of the height. On
 the benchmark's furniture the largest local dimension is 2.68 (copies with twice the training's
 noise) and the largest seat span 0.62; its non-furniture have 2.89 and more (noise) and 0.79 and
-more (tall seats). Scans with a quarter of the cloud cut off one side are refused 6 times in 80, by
-the network model (its fitting clouds miss at most 8% per missing region; ``RESULTS.md``).
+more (tall seats). Scans with a quarter of the cloud cut off one side were refused 6 times in 80 by
+the network model while its fitting clouds missed at most 8% per missing region; since 2026-12-22 a
+quarter of them (``SIDE_CUT_SHARE``) lose up to ``SIDE_CUT_MAX`` of their points on one side
+(``clouds.side_cut``), and 2 of the 80 are refused, 1 by the network model (``RESULTS.md``).
 
 Fitting (training data only, randomised clouds of a ``structedit synth`` folder's train split,
 with other random streams than the segmenter's training, calibration and validation):
@@ -73,6 +75,8 @@ COMPONENTS = 32  # principal axes of the training features kept
 QUANTILE = 0.99  # of the training clouds' scores ...
 MARGIN = 1.5  # ... times this is the largest score accepted
 DEFAULT_WEIGHTS = "recogniser"
+SIDE_CUT_SHARE = 0.25  # of the fitting clouds lose a side ...
+SIDE_CUT_MAX = 0.3  # ... at most this share of their points (U(0, this))
 CLOUD_SEED = 31337  # random streams of the fitting clouds (not the segmenter's training, calibration or validation)
 
 
@@ -334,10 +338,12 @@ def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:
 def training_features(segmenter, data: str, clouds: int, points: int = 4096, seed: int = CLOUD_SEED,
                       progress: bool = True) -> np.ndarray:
     """(clouds, G) global features (as ``segment`` computes them, the yaw searched first) of randomised
-    clouds of the train split's shapes; cloud i uses the random stream ``(seed, i)``."""
+    clouds of the train split's shapes; cloud i uses the random stream ``(seed, i)``, and ``(seed, i,
+    1)`` for its side cut: ``SIDE_CUT_SHARE`` of the clouds lose up to ``SIDE_CUT_MAX`` of their points
+    on one side (``clouds.side_cut``), as a scan that missed it."""
     from tqdm import tqdm
 
-    from .clouds import CloudConfig, make_cloud
+    from .clouds import CloudConfig, make_cloud, side_cut
     from .evaluate import pick_entries
     from .label_space import load_split
 
@@ -346,7 +352,9 @@ def training_features(segmenter, data: str, clouds: int, points: int = 4096, see
     rows = []
     for i, (kind, shape_id) in enumerate(tqdm(entries, desc="features", disable=not progress, mininterval=10)):
         cloud = make_cloud(dataset.load(kind, shape_id), np.random.default_rng([seed, i]), CloudConfig(n_points=points))
-        rows.append(segmenter.features(cloud.points, seed=i))
+        cut = np.random.default_rng([seed, i, 1])
+        kept = side_cut(cloud.points, cut.uniform(0, SIDE_CUT_MAX), cut) if cut.random() < SIDE_CUT_SHARE else slice(None)
+        rows.append(segmenter.features(cloud.points[kept], seed=i))
     return np.stack(rows)
 
 

@@ -137,3 +137,21 @@ def test_normalize_points_unit_sphere():
     norm, centre, scale = normalize_points(pts)
     assert np.isclose(np.linalg.norm(norm, axis=1).max(), 1, atol=1e-6)
     assert np.allclose(norm * scale + centre, pts, atol=1e-4)
+
+
+def test_side_cut_removes_one_side_only():
+    from segmentation.clouds import side_cut
+
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-1, 1, (4000, 3))
+    kept = side_cut(points, 0.25, np.random.default_rng(1))
+    assert abs(kept.mean() - 0.75) < 0.01
+    # what is cut lies beyond a vertical plane: a horizontal direction separates it from what is kept
+    gone, stay = points[~kept], points[kept]
+    centre = points.mean(axis=0)
+    angles = np.linspace(0, 2 * np.pi, 3600, endpoint=False)
+    directions = np.stack([np.cos(angles), np.zeros_like(angles), np.sin(angles)], 1)
+    gap = ((gone - centre) @ directions.T).min(0) - ((stay - centre) @ directions.T).max(0)  # (3600,)
+    assert gap.max() > -1e-2
+    assert np.ptp(gone[:, 1]) > 1.9  # the whole height of that side goes
+    np.testing.assert_array_equal(kept, side_cut(points, 0.25, np.random.default_rng(1)))
