@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from segmentation.recogniser import SLABS
-from structedit.delta import DELETE, ShapeDelta, apply_box_delta, apply_delta
+from structedit.delta import DELETE, ShapeDelta, apply_delta
 from structedit.shape import Shape
 
 from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE
@@ -45,16 +45,17 @@ def kinds_of_change(source: Shape, delta: ShapeDelta) -> frozenset:
     walk = list(source.walk())
     index = {id(part): i for i, (_, part) in enumerate(walk)}
     parent = {index[id(c)]: i for i, (_, p) in enumerate(walk) for c in p.children}
+    boxes = np.stack([part.box for _, part in walk])  # (P, 10)
+    size = np.maximum(boxes[:, 3:6] + delta.box_deltas[:, 3:6], 0.0)  # as apply_box_delta
+    changed = ((np.linalg.norm(delta.box_deltas[:, :3], axis=1) > MOVE_TOLERANCE)
+               | np.any(np.abs(size / np.maximum(boxes[:, 3:6], 1e-9) - 1) > SCALE_TOLERANCE, axis=1))  # (P,)
     kinds = set()
     for i, (path, part) in enumerate(walk):
         if delta.types[i] == DELETE:
             if i not in parent or delta.types[parent[i]] != DELETE:
                 kinds.add(("deleted", path))
-        elif part.is_leaf:
-            moved = apply_box_delta(part.box, delta.box_deltas[i])
-            if (np.linalg.norm(moved[:3] - part.box[:3]) > MOVE_TOLERANCE
-                    or np.any(np.abs(moved[3:6] / np.maximum(part.box[3:6], 1e-9) - 1) > SCALE_TOLERANCE)):
-                kinds.add(("moved", path))
+        elif part.is_leaf and changed[i]:
+            kinds.add(("moved", path))
     kinds |= {("added", f"{walk[i][0]}/{sub.label}") for i, sub in delta.added}
     return frozenset(kinds)
 
@@ -84,15 +85,19 @@ def implausibility(source: Shape, edited: Shape) -> str | None:
 
 def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
     """Indices (ascending) of the ``n`` deltas to show (``len(deltas)`` >= n), picked as the module
-    docstring's step 2 says."""
-    edited = [apply_delta(source, d) for d in deltas]
-    plausible = [i for i, e in enumerate(edited) if implausibility(source, e) is None]
-    chosen, kinds = [], set()
-    for i in plausible:
-        kind = kinds_of_change(source, deltas[i])
+    docstring's step 2 says; the deltas are read in order only until n new kinds are found."""
+    chosen, kinds, plausible, area = [], set(), [], {}
+    for i, delta in enumerate(deltas):
+        edited = apply_delta(source, delta)
+        if implausibility(source, edited) is not None:
+            area[i] = leaf_area(edited)
+            continue
+        plausible.append(i)
+        kind = kinds_of_change(source, delta)
         if kind and kind not in kinds:
             kinds.add(kind)
             chosen.append(i)
+            if len(chosen) == n:
+                return chosen
     chosen += [i for i in plausible if i not in chosen]
-    rest = sorted(set(range(len(deltas))) - set(plausible), key=lambda i: -leaf_area(edited[i]))
-    return sorted((chosen + rest)[:n])
+    return sorted((chosen + sorted(area, key=lambda i: -area[i]))[:n])
