@@ -12,6 +12,8 @@ Choices where the paper is silent or the original is wrong:
   its settings; only its length (``--steps``/``--epochs``) and the machine options may change
   (the cosine schedule then re-targets its end: it anneals to 0 at the new last step).
 - A step whose gradient is not finite is skipped (logged); ``--clip`` clips the gradient norm.
+- ``--loss-weights TERM=W ...`` sets loss term weights over the model config's (``diff_box=100``
+  sets ``diff_box_weight``); they are part of the run's settings and of the exported config.
 - ``--accumulate A`` makes a step of ``A`` micro-batches of ``--batch-size`` items, their gradients
   summed with weight ``1/A``: the models' losses are means over the items, so the step is that of
   one batch of ``A * --batch-size`` (the same samples, ``structedit.pairs``), up to float rounding;
@@ -79,11 +81,14 @@ class RunSettings:
     seed: int = 0
     hidden: int | None = None
     latent: int | None = None
+    loss_weights: tuple[tuple[str, float], ...] | None = None  # (term, weight) over the model config's
 
     @classmethod
     def from_dict(cls, d: dict) -> "RunSettings":
         d = dict(d)
         d["kinds"] = None if d["kinds"] is None else tuple(d["kinds"])
+        weights = d.get("loss_weights")
+        d["loss_weights"] = None if weights is None else tuple((str(t), float(w)) for t, w in weights)
         return cls(**d)
 
 
@@ -123,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="default 0")
     p.add_argument("--hidden", type=int, help="feature/hidden size override for tiny runs (default: the model's)")
     p.add_argument("--latent", type=int, help="latent size override for tiny runs (default: the model's)")
+    p.add_argument("--loss-weights", nargs="+", type=loss_weight, metavar="TERM=W",
+                   help="loss term weights over the model's defaults, e.g. diff_box=100 kl=0.01 (default: none)")
     p.add_argument("--resume", action="store_true", help="continue from RUN_DIR's last checkpoint")
     p.add_argument("--stop-after", type=int, metavar="S",
                    help="end this command after step S with a checkpoint, as if stopped there (the schedule "
@@ -147,6 +154,20 @@ def model_classes(name: str):
     return getattr(module, model_name), getattr(module, config_name)
 
 
+def loss_weight(text: str) -> tuple[str, float]:
+    """``TERM=W`` (``--loss-weights``) -> (term, weight)."""
+    term, sep, value = text.partition("=")
+    try:
+        if not sep or not term:
+            raise ValueError
+        weight = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected TERM=WEIGHT (e.g. diff_box=100), got {text!r}") from None
+    if not math.isfinite(weight) or weight < 0:
+        raise argparse.ArgumentTypeError(f"a loss weight must be finite and >= 0, got {text!r}")
+    return term, weight
+
+
 def make_config(config_cls, settings: RunSettings, taxonomy: str):
     """The model config of a run: the class defaults plus the variant, taxonomy and size overrides
     (``--latent`` sets the latent size, which is the feature size where the model ties them)."""
@@ -159,6 +180,12 @@ def make_config(config_cls, settings: RunSettings, taxonomy: str):
     missing = [n for n in overrides if n not in names]
     if missing:
         raise InputError(f"{config_cls.__name__} has no setting {missing[0]}")
+    for term, weight in settings.loss_weights or ():
+        if f"{term}_weight" not in names:
+            terms = sorted(n.removesuffix("_weight") for n in names if n.endswith("_weight") and n != "weight_decay")
+            raise InputError(f"--loss-weights: {config_cls.__name__} has no loss term {term!r} "
+                             f"(its terms: {', '.join(terms)})")
+        overrides[f"{term}_weight"] = weight
     return config_cls(**overrides)
 
 
@@ -313,6 +340,8 @@ def settings_for_run(args: argparse.Namespace, checkpoint: dict | None) -> RunSe
     given = {name: getattr(args, name) for name in RUN_OPTIONS if getattr(args, name) is not None}
     if "kinds" in given:
         given["kinds"] = tuple(given["kinds"])
+    if "loss_weights" in given:
+        given["loss_weights"] = tuple(given["loss_weights"])
     if checkpoint is None:
         if "data" not in given:
             raise InputError("--data is required to start a run")

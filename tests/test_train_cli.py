@@ -169,6 +169,25 @@ def test_refuses_a_non_empty_run_dir_and_changed_settings(synth_dir, tmp_path, c
     assert run_cli("structedit train", main, ["--out", str(tmp_path / "none"), "--export", "x.pt"]) == 2
 
 
+def test_loss_weights_override_the_model_config_and_are_kept_on_resume(synth_dir, tmp_path, capsys):
+    run = tmp_path / "weighted"
+    assert main(train_args(synth_dir, run, "--steps", "1", "--loss-weights", "diff_box=50", "kl=0")) == 0
+    config = load(run)["config"]
+    assert config["diff_box_weight"] == 50 and config["kl_weight"] == 0 and config["box_weight"] == 20
+    assert StructEdit.from_pretrained(run / CHECKPOINT).config.diff_box_weight == 50
+    assert main(["--out", str(run), "--resume", "--steps", "2"]) == 0
+    assert load(run)["step"] == 2 and load(run)["config"]["diff_box_weight"] == 50
+    assert run_cli("structedit train", main, ["--out", str(run), "--resume", "--steps", "3",
+                                              "--loss-weights", "diff_box=5"]) == 2
+    assert "differs" in capsys.readouterr().err
+    assert run_cli("structedit train", main, train_args(synth_dir, tmp_path / "bad", "--steps", "1",
+                                                        "--loss-weights", "nosuch=1")) == 2
+    err = capsys.readouterr().err
+    assert "no loss term 'nosuch'" in err and "diff_box" in err
+    with pytest.raises(SystemExit):
+        main(train_args(synth_dir, tmp_path / "bad2", "--steps", "1", "--loss-weights", "diff_box"))
+
+
 def test_checkpoint_and_export_load_without_code(synth_dir, tmp_path):
     run, bundle = tmp_path / "run", tmp_path / "weights" / "tiny.pt"
     assert main(train_args(synth_dir, run, "--steps", "2", "--variant", "ae")) == 0
