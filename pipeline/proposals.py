@@ -27,7 +27,7 @@ from typing import Sequence
 
 import numpy as np
 
-from segmentation.recogniser import SLABS
+from segmentation.recogniser import SLABS, holds_slab
 from structedit.delta import DELETE, ShapeDelta, apply_delta
 from structedit.shape import Shape
 
@@ -71,10 +71,8 @@ def implausibility(source: Shape, edited: Shape) -> str | None:
     labels = {p.label for p in edited.leaves()}
     category = source.root.label
     if category in SLABS:
-        slab, carriers, whole, _ = SLABS[category]
-        paths = [path for path, p in edited.walk() if p.is_leaf]
-        if not any(slab in path for path in paths) or not any(c in label for c in carriers for label in labels):
-            return f"not {whole}"
+        if not holds_slab(edited):
+            return f"not {SLABS[category][2]}"
     elif len(labels) < 2:
         return "one kind of part"
     kept = leaf_area(edited) / max(leaf_area(source), 1e-12)

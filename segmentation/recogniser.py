@@ -272,7 +272,6 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
     cabinet's footprint at most ``MAX_EMPTY_CORNERS`` empty corners (``empty_corners``: a bottle or a
     mug segments as a cabinet of curved panels)."""
     labels = {p.label for p in shape.leaves()}
-    paths = {path for path, p in shape.walk() if p.is_leaf}
     category = shape.root.label
     if category not in SLABS:
         if len(labels) < 2:
@@ -283,8 +282,8 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
                                     f"are empty (a cabinet's panels reach every corner; a scan may miss "
                                     f"{MAX_EMPTY_CORNERS}); --force edits it anyway")
         return
-    slab, carriers, whole, rest = SLABS[category]
-    if not any(slab in p for p in paths) or not any(c in label for c in carriers for label in labels):
+    slab, _, whole, rest = SLABS[category]
+    if not holds_slab(shape):
         raise NotFurnitureError(f"{where}: not recognised as furniture: its parts ({', '.join(sorted(labels))}) "
                                 f"are not {whole}; --force edits it anyway")
     share = seat_span(shape, points, point_part)
@@ -292,6 +291,15 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
         raise NotFurnitureError(f"{where}: not recognised as furniture: its {slab} spans {100 * share:.0f}% of its "
                                 f"height (at most {100 * SEAT_SPAN:.0f}%: a {slab} is a slab with {rest}); "
                                 "--force edits it anyway")
+
+
+def holds_slab(shape) -> bool:
+    """Whether a ``Shape`` of a ``SLABS`` category has its slab (a leaf under a node named like it)
+    and a leaf that carries it (a label naming one of the carriers)."""
+    slab, carriers, _, _ = SLABS[shape.root.label]
+    leaves = [(path, p.label) for path, p in shape.walk() if p.is_leaf]
+    return (any(slab in path for path, _ in leaves)
+            and any(c in label for c in carriers for _, label in leaves))
 
 
 def seat_span(shape, points: np.ndarray, point_part: np.ndarray) -> float:
