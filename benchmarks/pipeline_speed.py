@@ -3,8 +3,8 @@
 - ``edit_pointcloud cloud.ply -n 8`` as a fresh process (start-up, imports, model loading, writing
   8 clouds, shapes, preview and summary), with and without the preview; peak RSS of the child;
 - a warm ``EditPipeline.generate(cloud, n=8)`` in this process (models loaded, one warm-up run),
-  split into its steps (segment, propose deltas, apply + back-project), with one torch thread (the
-  CLI's default) and with torch's own default; peak RSS of this process.
+  split into its steps (segment, propose deltas, apply + back-project), with one CPU thread (the
+  CLI's default, torch and numpy's BLAS) and with torch's own default count; peak RSS of this process.
 
 The machine is shared, so its load average and the time of a bare ``import torch`` are reported too.
 
@@ -75,9 +75,8 @@ def main(argv=None) -> None:
     cli_full, rss_full = time_command(base + ["--out", str(work / "a")], args.runs)
     cli_bare, rss_bare = time_command(base + ["--out", str(work / "b"), "--no-preview"], args.runs)
 
-    import torch
-
     from pipeline import EditPipeline
+    from structedit.cli_util import set_cpu_threads
 
     start = time.perf_counter()
     pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor)
@@ -87,7 +86,7 @@ def main(argv=None) -> None:
     med = statistics.median
     warm = {}
     for threads in (1, torch_default_threads()):
-        torch.set_num_threads(threads)
+        set_cpu_threads(threads)
         pipe.generate(source_cloud, n=8, seed=0)  # warm-up
         warm[threads] = {"generate": [], "segment": [], "propose deltas": [], "apply + back-project": []}
         for i in range(max(args.runs, 5)):
@@ -101,7 +100,7 @@ def main(argv=None) -> None:
             for k, v in zip(warm[threads], (t3 - t0, t1 - t0, t2 - t1, t3 - t2)):
                 warm[threads][k].append(v)
     rss_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    warm_rows = [f"| warm `EditPipeline.generate(cloud, n=8)`, {t} torch thread{'s' if t > 1 else ''} (median of "
+    warm_rows = [f"| warm `EditPipeline.generate(cloud, n=8)`, {t} CPU thread{'s' if t > 1 else ''} (median of "
                  f"{len(v['generate'])}): total / segment / propose deltas / apply + back-project | "
                  + " / ".join(f"{med(x):.3f}" for x in v.values()) + " s |" for t, v in warm.items()]
     table = "| measurement | value |\n|---|---|\n" + "\n".join([

@@ -45,7 +45,7 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
                         help=f"StructEdit weights of chairs: bundled name or path (default {DEFAULT_EDITOR}, trained "
                              "on real PartNet chairs; structedit_vae: the synthetic-world one)")
     parser.add_argument("--threads", type=int, default=1,
-                        help="torch CPU threads (the models are small: one thread is fastest on most machines)")
+                        help="CPU threads of torch and numpy's BLAS (the models are small: one thread is fastest on most machines)")
     add_device_option(parser)
 
 
@@ -111,12 +111,10 @@ def analogy_main(argv: Sequence[str]) -> int:
 def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: Sequence[str] = ()):
     """Check the output folder (it may not hold any input, ``others`` included) and read the
     clouds (fast failures), then build the pipeline."""
-    import torch
-
     from .edit_pipeline import EditPipeline
     from .outputs import check_output_dir
 
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import resolve_device, set_cpu_threads
 
     check_output_dir(args.out, args.overwrite, [*inputs, *others])
     if args.threads < 1:
@@ -124,7 +122,7 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     if args.points < 1:
         raise InputError(f"--points must be at least 1, got {args.points}")
     device = resolve_device(args.device)
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
     furniture = None if args.furniture_segmenter == "none" else args.furniture_segmenter
     pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder,
                                         furniture_segmenter=furniture, up=args.up,

@@ -37,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_alias(p, "--model", "--segmenter")
     p.add_argument("--seed", type=int, default=0, help="seed of the network's point subsample and of mesh sampling")
     add_input_options(p)
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--threads", type=int, default=1, help="CPU threads of torch and numpy's BLAS")
     add_device_option(p)
     return p
 
@@ -45,9 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     import numpy as np
-    import torch
 
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import resolve_device, set_cpu_threads
     from structedit.errors import InputError
     from structedit.partnet_io import save_shape
 
@@ -59,7 +58,7 @@ def main(argv: Sequence[str]) -> int:
     if args.threads < 1 or args.points < 1:
         raise InputError("--threads and --points must be at least 1")
     device = resolve_device(args.device)
-    torch.set_num_threads(args.threads)
+    set_cpu_threads(args.threads)
     cloud = read_cloud(args.cloud, points=args.points, seed=args.seed)
     points = check_points(cloud.points, 1, args.cloud)
     if not args.force:

@@ -103,6 +103,18 @@ def resolve_device(name: str):
     return device
 
 
+def set_cpu_threads(count: int) -> None:
+    """Use ``count`` CPU threads in torch and in numpy's BLAS (OpenBLAS / MKL, through threadpoolctl).
+
+    The contact step's small least-squares solves run several times slower with a multi-threaded
+    BLAS on a busy machine, so the commands limit it with torch's ``--threads``."""
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(count)
+    threadpool_limits(limits=count, user_api="blas")
+
+
 def add_alias(parser: argparse.ArgumentParser, old: str, new: str) -> None:
     """Accept the old spelling ``old`` of the option ``new`` too, hidden from the help."""
     action = next(a for a in parser._actions if new in a.option_strings)

@@ -134,3 +134,18 @@ def test_structedit_version(capsys):
 
     assert main(["--version"]) == 0
     assert capsys.readouterr().out.startswith("structedit ")
+
+
+def test_the_thread_count_limits_torch_and_numpys_blas():
+    import torch
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from structedit.cli_util import set_cpu_threads
+
+    before = torch.get_num_threads()
+    with threadpool_limits(limits=None):  # the BLAS limits are put back on leaving
+        set_cpu_threads(1)
+        blas = [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+        assert torch.get_num_threads() == 1
+        assert blas and all(n == 1 for n in blas)
+    torch.set_num_threads(before)
