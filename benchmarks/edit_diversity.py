@@ -12,8 +12,10 @@ vocabulary), two ways of proposing 8 edits with the category's bundled StructEdi
 and the 8 deltas from the source to its 8 nearest test shapes (``geo_distance``, the paper's N^g at
 k = 8): the variety of the changes the neighbourhood shows. Per way: distinct kinds, the share of
 the neighbourhood's kinds that some proposal shows (``covered``), the share of proposals that change
-nothing, and the share that ``pipeline.proposals.implausibility`` sets aside (a fragment of the
-shape, or no longer a shape of its category), and the paper's quality and coverage of the 8
+nothing, the share that ``choose`` sets aside (``pipeline.proposals.implausibility``: a fragment of
+the shape, or no longer a shape of its category; or ``lopsided``: one of a mirror pair deleted) and
+the lopsided share alone, which is given for the neighbourhood's deltas too (how often a real
+neighbour differs from the source by one of a pair: the rule's false alarms), and the paper's quality and coverage of the 8
 (``structedit.evaluate.quality_coverage`` against the source's ``NEIGHBOURS`` nearest test shapes:
 E_q, the mean over proposals of the distance to the nearest neighbour, and E_c, the mean over
 neighbours of the distance to the nearest proposal; geo and st, not divided by r_N). Means over
@@ -52,7 +54,7 @@ def main() -> None:
     args = p.parse_args()
     import torch
 
-    from pipeline.proposals import POOL, choose, implausibility, kinds_of_change
+    from pipeline.proposals import POOL, choose, deleted_nodes, implausibility, kinds_of_change, lopsided, mirror_pairs
     from structedit.datasets import StructureNetDataset
     from structedit.delta import apply_delta, compute_delta
     from structedit.evaluate import quality_coverage
@@ -61,8 +63,9 @@ def main() -> None:
 
     torch.set_num_threads(1)
     rows = ["| category | sources | proposals | kinds among 8 proposals | kinds among 8 neighbours | "
-            "neighbours' kinds covered | proposals that change nothing | implausible proposals | E_q geo | E_c geo | "
-            "E_q st | E_c st |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "neighbours' kinds covered | proposals that change nothing | implausible or lopsided proposals | lopsided "
+            "proposals | lopsided neighbours | E_q geo | E_c geo | E_q st | E_c st |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for category, root, folder, editor in (("chair", args.chairs, "chair", "real_chair_structedit_vae"),
                                            ("table", args.sa, "table", "real_table_structedit_vae"),
                                            ("storage furniture", args.sa, "storagefurniture",
@@ -72,13 +75,16 @@ def main() -> None:
         sources = np.random.default_rng(args.seed).permutation(len(shapes))[:args.sources]
         near = knn_neighborhoods(shapes, NEIGHBOURS, "geo", progress=False, n_points=256, seed=args.seed,
                                  backend="torch").indices
-        columns = ("kinds", "covered", "still", "implausible", "geo_q", "geo_c", "st_q", "st_c")
+        columns = ("kinds", "covered", "still", "implausible", "lopsided", "geo_q", "geo_c", "st_q", "st_c")
         stats = {way: {c: [] for c in columns} for way in ("raw", "chosen")}
-        theirs = []
+        theirs, their_lopsided = [], []
         for s in sources:
             pool = model.generate_deltas(shapes[s], POOL * K, args.seed + int(s))
-            neighbours = {kinds_of_change(shapes[s], compute_delta(shapes[s], shapes[t])) for t in near[s][:K]}
+            pairs = mirror_pairs(shapes[s])
+            true_deltas = [compute_delta(shapes[s], shapes[t]) for t in near[s][:K]]
+            neighbours = {kinds_of_change(shapes[s], d) for d in true_deltas}
             theirs.append(len(neighbours))
+            their_lopsided.append(np.mean([lopsided(pairs, deleted_nodes(shapes[s], d)) is not None for d in true_deltas]))
             for way, picked in (("raw", range(K)), ("chosen", choose(shapes[s], pool, K))):
                 proposals = [kinds_of_change(shapes[s], pool[i]) for i in picked]
                 v = stats[way]
@@ -86,12 +92,15 @@ def main() -> None:
                 v["covered"].append(len(neighbours & set(proposals)) / len(neighbours))
                 v["still"].append(sum(not k for k in proposals) / K)
                 edited = [apply_delta(shapes[s], pool[i]) for i in picked]
-                v["implausible"].append(np.mean([implausibility(shapes[s], e) is not None for e in edited]))
+                tilted = [lopsided(pairs, deleted_nodes(shapes[s], pool[i])) is not None for i in picked]
+                v["lopsided"].append(np.mean(tilted))
+                v["implausible"].append(np.mean([implausibility(shapes[s], e) is not None or t
+                                                 for e, t in zip(edited, tilted)]))
                 for key, value in quality_coverage([shapes[t] for t in near[s]], edited).items():
                     v[key].append(value)
         for way, v in stats.items():
-            cells = [interval(np.asarray(x, dtype=float), args.seed, 2 if i < 5 else 3)
-                     for i, x in enumerate((v["kinds"], theirs, *(v[c] for c in columns[1:])))]
+            values = (v["kinds"], theirs, *(v[c] for c in columns[1:5]), their_lopsided, *(v[c] for c in columns[5:]))
+            cells = [interval(np.asarray(x, dtype=float), args.seed, 2 if i < 7 else 3) for i, x in enumerate(values)]
             rows.append(f"| {category} | {len(sources)} | {way} | " + " | ".join(cells) + " |")
             print(rows[-1], flush=True)
     rows.append(f"\nMeans over the sources with 95% bootstrap intervals; {K} proposals per source (z ~ N(0, I); raw: the "

@@ -13,7 +13,9 @@ the additions (``benchmarks/RESULTS.md``, "Generated edits: plausibility and var
    refusal checks read an input (``segmentation.recogniser.SLABS``: a chair keeps a seat and legs or
    a back, a table a top and a base; a cabinet two kinds of part), and it keeps at least
    ``MIN_AREA_KEPT`` of the source's part surface (the leaf boxes' area): an edit may replace
-   parts, not leave a fragment of the shape;
+   parts, not leave a fragment of the shape; and it is not **lopsided** (``lopsided``): it does not
+   delete one part of a mirror pair of the source (``mirror_pairs``: the left of two legs, one
+   upright of a back) and keep the other;
 2. **varied** (``choose``): in sampling order, one proposal per *kind of change*
    (``kinds_of_change``: the set of added / deleted / moved label paths; the identity, which changes
    nothing, not among them) first; then the remaining plausible ones in sampling order; then, if fewer than n are plausible, the implausible ones that
@@ -28,13 +30,16 @@ from typing import Sequence
 import numpy as np
 
 from segmentation.recogniser import SLABS, holds_slab
+from structedit.contact import mirror_twins
 from structedit.delta import DELETE, ShapeDelta, apply_delta
+from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 
 from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE
 
 POOL = 4  # codes decoded per edit shown
 MIN_AREA_KEPT = 0.5  # an edited shape keeps at least this share of the source's leaf-box surface
+MIRROR_CENTRE = 0.1  # two twins mirror each other when their midpoint is this near the root's middle (share of its size)
 
 
 def kinds_of_change(source: Shape, delta: ShapeDelta) -> frozenset:
@@ -81,13 +86,49 @@ def implausibility(source: Shape, edited: Shape) -> str | None:
     return None
 
 
+def mirror_pairs(shape: Shape) -> list[tuple[int, int]]:
+    """Node indices (pre-order, as a delta's) of the leaf pairs that mirror each other across the
+    shape's own middle plane: ``structedit.contact.mirror_twins`` (same label, same size, side by
+    side along a horizontal root axis) whose midpoint lies within ``MIRROR_CENTRE`` of the root box's
+    size of its centre along that axis. Two of five slats side by side are twins; only the outer two,
+    or the second and fourth, mirror each other."""
+    root = shape.root
+    axes = quat_to_matrix(root.quat[None])[0].T  # (3, 3) rows = root axes
+    parts = shape.parts()
+    pairs = []
+    for a, b, normal in mirror_twins(shape):
+        axis = int(np.abs(axes @ normal).argmax())
+        off_centre = abs(((parts[a].center + parts[b].center) / 2 - root.center) @ axes[axis])
+        if off_centre <= MIRROR_CENTRE * max(root.size[axis], 1e-9):
+            pairs.append((a, b))
+    return pairs
+
+
+def deleted_nodes(source: Shape, delta: ShapeDelta) -> np.ndarray:
+    """(P,) bool: the delta deletes the node, itself or with an ancestor (pre-order of ``source``)."""
+    deleted = np.asarray(delta.types) == DELETE
+    gone = deleted.copy()
+    for i, (_, part) in enumerate(source.walk()):
+        if deleted[i]:
+            gone[i:i + part.num_nodes()] = True  # a pre-order subtree is contiguous
+    return gone
+
+
+def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray) -> str | None:
+    """Why an edit that deletes the nodes ``gone`` (``deleted_nodes``) is lopsided, or None: it
+    deletes one of a mirror pair (``mirror_pairs`` of the source) and keeps the other."""
+    broken = sum(gone[a] != gone[b] for a, b in pairs)
+    return f"one of {broken} mirror pair{'s' if broken > 1 else ''} deleted" if broken else None
+
+
 def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
     """Indices (ascending) of the ``n`` deltas to show (``len(deltas)`` >= n), picked as the module
     docstring's step 2 says; the deltas are read in order only until n new kinds are found."""
     chosen, kinds, plausible, area = [], set(), [], {}
+    pairs = mirror_pairs(source)
     for i, delta in enumerate(deltas):
         edited = apply_delta(source, delta)
-        if implausibility(source, edited) is not None:
+        if (implausibility(source, edited) or lopsided(pairs, deleted_nodes(source, delta))) is not None:
             area[i] = leaf_area(edited)
             continue
         plausible.append(i)

@@ -2,7 +2,7 @@
 import numpy as np
 
 from pipeline import EditPipeline
-from pipeline.proposals import choose, implausibility, kinds_of_change, leaf_area
+from pipeline.proposals import choose, deleted_nodes, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs
 from structedit.delta import DELETE, apply_delta
 from structedit.shape import shapes_equal
 
@@ -46,6 +46,25 @@ def test_implausibility_refuses_what_is_no_longer_a_chair_or_a_fragment_of_it():
     edited = apply_delta(shape, shrunk)
     assert leaf_area(edited) < 0.3 * leaf_area(shape)
     assert "surface kept" in implausibility(shape, edited)
+
+
+def test_an_edit_that_deletes_one_of_a_mirror_pair_is_lopsided():
+    shape = chair()  # legs 3, 4 on the left (x < 0), 5, 6 on the right; 3, 5 at the back (z < 0)
+    pairs = mirror_pairs(shape)
+    assert sorted(pairs) == [(3, 4), (3, 5), (4, 6), (5, 6)]  # not the diagonals
+    assert lopsided(pairs, deleted_nodes(shape, identity_delta(shape))) is None
+    assert lopsided(pairs, deleted_nodes(shape, deleted(shape, BASE))) is None  # the whole base, legs with it
+    assert lopsided(pairs, deleted_nodes(shape, deleted(shape, BACK))) is None
+    assert lopsided(pairs, deleted_nodes(shape, deleted(shape, 3))) == "one of 2 mirror pairs deleted"
+    assert lopsided(pairs, deleted_nodes(shape, deleted(shape, 3, 4))) == "one of 2 mirror pairs deleted"  # a side
+    assert deleted_nodes(shape, deleted(shape, BASE))[[2, 3, 4, 5, 6]].all()
+    # twins side by side that do not straddle the middle mirror nothing
+    shifted = chair()
+    for leg in shifted.parts()[5:7]:
+        leg.box[0] = 0.1
+    assert sorted(mirror_pairs(shifted)) == [(3, 4), (5, 6)]
+    # choose sets a lopsided edit aside as it does an implausible one
+    assert choose(shape, [deleted(shape, 3), moved_leg(shape)], 1) == [1]
 
 
 def test_choose_prefers_plausible_then_new_kinds_in_sampling_order():
