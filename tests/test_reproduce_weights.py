@@ -33,7 +33,7 @@ def dry_run(tmp_path) -> list[list[str]]:
 def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
     commands = dry_run(tmp_path)
     steps: dict[str, int] = {}
-    written = {}
+    written, losses, exported_losses = {}, {}, {}
     for argv in commands:
         if argv[0] == "cp":
             written[argv[2]] = None
@@ -44,6 +44,7 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
         if prefix == ("structedit", "train"):
             if args.export:
                 written[args.export] = steps[args.out]
+                exported_losses[args.export] = losses[args.out]
                 continue
             end = args.steps if args.stop_after is None else args.stop_after
             if args.resume:
@@ -53,6 +54,7 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
                 real = Path(args.out).name.startswith("real_")
                 assert args.out not in steps and args.data and (args.schedule == "cosine") != real
             steps[args.out] = end
+            losses.setdefault(args.out, dict(args.loss_weights or ()))
         elif prefix[-1] == "import-shapeassembly":
             # chairs in the segmenter's vocabulary (the pipeline's editor), tables and storage in PartNet's
             # and all three in PartNet's for the furniture segmenter
@@ -65,3 +67,18 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
     out = tmp_path / "out"
     assert {str(Path(p).relative_to(out)): s for p, s in written.items() if Path(p).is_relative_to(out)} == BUNDLED
     assert commands[1][:2] == ["structedit", "synth"] and "--sources" in commands[1]
+    # the loss weights a bundled model was trained with are the ones the script passes
+    from structedit.pretrained import load_checkpoint
+
+    from structedit.model_structedit import StructEditConfig
+    from structedit.model_structurenet import StructureNetConfig
+
+    repo = SCRIPT.parent.parent
+    for path, weights in exported_losses.items():
+        data = load_checkpoint(repo / Path(path).relative_to(out))
+        defaults = (StructEditConfig if data.get("model_class") == "StructEdit" else StructureNetConfig)().to_dict()
+        terms = [k for k in defaults if k.endswith("_weight") and k != "weight_decay"]
+        expected = {k: weights.get(k.removesuffix("_weight"), defaults[k]) for k in terms}
+        assert {k: data["config"][k] for k in terms} == expected, Path(path).name
+    assert sum(Path(p).name.endswith("_structedit_vae.pt") and Path(p).name.startswith("real_")
+               for p in exported_losses) == 3
