@@ -44,7 +44,7 @@ from typing import Any, Callable, Sequence, Union
 import numpy as np
 
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
-from segmentation.recogniser import check_furniture, check_structure
+from segmentation.recogniser import TALLEST_TABLE, check_furniture, check_structure, height_over_width
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.errors import InputError
 from structedit.shape import Shape
@@ -256,10 +256,13 @@ class EditPipeline:
         """Segment upright unit-frame points (N, 3) -> (result, its recogniser or None): the furniture
         segmenter (when there is one) tells the category, unless ``self.category`` names it; a chair
         is segmented again by the chair segmenter, which the chair editor's vocabulary and the
-        refusal rules were made for."""
+        refusal rules were made for; so is a cloud taken for a table that stands taller than any
+        table (``TALLEST_TABLE`` times its footprint's longer side: a floor lamp)."""
         furniture = self.optional("furniture_segmenter")
         if furniture is not None and self.category != "chair":
             category, yaw = (self.category, None) if self.category else furniture.classify(points)
+            if category == "table" and not self.category and height_over_width(points) > TALLEST_TABLE:
+                category = "chair"  # taller than any table: the chair path's recogniser judges it
             if category != "chair":
                 return furniture.segment(points, yaw=yaw, category=category), self.optional("furniture_recogniser")
         elif self.category not in (None, "chair"):

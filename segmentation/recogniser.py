@@ -256,6 +256,9 @@ CORNER_FLOOR = 0.001  # ... is empty with fewer than this share of the points (o
 MAX_EMPTY_CORNERS = 2  # a cabinet leaves at most this many of its four footprint corners empty
 FOOTPRINT_QUANTILE = 0.01  # the footprint rectangle spans this to 1 minus this quantile along each side
 
+TALLEST_TABLE = 2.2  # a table stands at most this many times as tall as its footprint's longer side (real
+# PartNet tables of the ShapeAssembly import: 99.9% below 2.1, 3 of 5,032 above 2.2; benchmarks/table_height.py)
+
 SLABS = {"chair": ("seat", ("leg", "back"), "a seat with legs or a back", "legs under it or a back above it"),
          "table": ("tabletop", ("leg", "support", "pedestal", "panel", "foot", "base", "runner", "caster"),
                    "a top with a base", "a base under it")}  # root label -> what a shape of it must hold
@@ -315,6 +318,24 @@ def seat_span(shape, points: np.ndarray, point_part: np.ndarray) -> float:
     return span(height[is_seat]) / max(span(height), 1e-12)
 
 
+def footprint_frame(points: np.ndarray) -> np.ndarray:
+    """An upright cloud (N, 3), y up, turned about y so that its footprint rectangle's sides
+    (``orientation.footprint_yaw``) lie along x and z -> (N, 3) float64."""
+    from .orientation import footprint_yaw, yaw_matrix
+
+    points = np.asarray(points, dtype=np.float64)
+    return points @ yaw_matrix(footprint_yaw(points)).T
+
+
+def height_over_width(points: np.ndarray) -> float:
+    """An upright cloud's (N, 3), y up, height over the longer side of its footprint rectangle, each
+    from the ``FOOTPRINT_QUANTILE`` to the 1 minus it quantile (a floor lamp about 2.4, a table at most
+    ``TALLEST_TABLE``)."""
+    lo, hi = np.quantile(footprint_frame(points), [FOOTPRINT_QUANTILE, 1 - FOOTPRINT_QUANTILE], axis=0)
+    extent = hi - lo  # (3,)
+    return float(extent[1] / max(extent[0], extent[2], 1e-12))
+
+
 def empty_corners(points: np.ndarray) -> int:
     """How many of the 4 corners of an upright cloud's footprint rectangle (points (N, 3), y up; the
     x-z rectangle of ``orientation.footprint_yaw``, from the ``FOOTPRINT_QUANTILE`` to the 1 minus it
@@ -322,10 +343,8 @@ def empty_corners(points: np.ndarray) -> int:
     ``CORNER_SIZE`` of each side at the corner. A box, a cabinet or a bookcase has none; a cylinder,
     a bottle or a mug (round, a handle on one side) 3 or 4: the circle in a square misses the square's
     corners up to 0.146 of its side."""
-    from .orientation import footprint_yaw, yaw_matrix
-
-    points = np.asarray(points, dtype=np.float64)
-    flat = (points @ yaw_matrix(footprint_yaw(points)).T)[:, [0, 2]]  # (N, 2) along the rectangle's sides
+    turned = footprint_frame(points)
+    flat = turned[:, [0, 2]]  # (N, 2) along the rectangle's sides
     lo, hi = np.quantile(flat, [FOOTPRINT_QUANTILE, 1 - FOOTPRINT_QUANTILE], axis=0)
     u = (flat - lo) / np.maximum(hi - lo, 1e-12)  # (N, 2), the rectangle in [0, 1]^2
     near = np.stack([u < CORNER_SIZE, u > 1 - CORNER_SIZE])  # (2, N, 2): near the low / high side, per axis

@@ -89,3 +89,18 @@ def test_a_named_category_skips_the_search_or_the_furniture_segmenter():
     bare = EditPipeline(OracleSegmenter((chair(), chair_points)), DeltaEditor(identity_delta(chair())), category="table")
     with pytest.raises(InputError, match="needs the furniture segmenter"):
         bare.segment(chair_points)
+
+
+def test_a_cloud_taken_for_a_table_but_taller_than_any_table_goes_to_the_chair_path():
+    from segmentation.recogniser import TALLEST_TABLE, height_over_width
+
+    pipe, _, table_points = pipeline()
+    tall = table_points * [1.0, 6.0, 1.0]  # a table stretched up to a floor lamp's proportions
+    assert height_over_width(table_points) < TALLEST_TABLE < height_over_width(tall)
+    pipe.optional("furniture_segmenter").shapes = {len(tall): table()}  # still taken for a table
+    assert pipe.segment(tall).shape.root.label == "chair"
+    assert pipe.segmenter.calls == [len(tall)]
+    named, _, _ = pipeline(category="table")  # a category the user names is kept
+    named.optional("furniture_segmenter").shapes = {len(tall): table()}
+    assert named.segment(tall).shape.root.label == "table"
+    assert named.segmenter.calls == []
