@@ -13,7 +13,7 @@ and the 8 deltas from the source to its 8 nearest test shapes (``geo_distance``,
 k = 8): the variety of the changes the neighbourhood shows. Per way: distinct kinds, the share of
 the neighbourhood's kinds that some proposal shows (``covered``), the share of proposals that change
 nothing, the share that ``choose`` sets aside (``pipeline.proposals.implausibility``: a fragment of
-the shape, or no longer a shape of its category; or ``lopsided``: one of a mirror pair deleted) and
+the shape, or no longer a shape of its category; or ``lopsided``: one of a mirror pair deleted, or a part added off the middle without a mirror twin) and
 the lopsided share alone, which is given for the neighbourhood's deltas too (how often a real
 neighbour differs from the source by one of a pair: the rule's false alarms), and the paper's quality and coverage of the 8
 (``structedit.evaluate.quality_coverage`` against the source's ``NEIGHBOURS`` nearest test shapes:
@@ -21,7 +21,8 @@ E_q, the mean over proposals of the distance to the nearest neighbour, and E_c, 
 neighbours of the distance to the nearest proposal; geo and st, not divided by r_N). Means over
 sources with 95% bootstrap intervals.
 
-``python benchmarks/edit_diversity.py [--sa /work/data/sa --chairs /work/data/real --sources 40]``
+``python benchmarks/edit_diversity.py [--sa /work/data/sa --chairs /work/data/real --sources 40 --categories chair
+table "storage furniture" --chair-editor real_chair_structedit_vae]``
 """
 from __future__ import annotations
 
@@ -51,10 +52,13 @@ def main() -> None:
     p.add_argument("--chairs", default="/work/data/real", help="real chairs in the chair editor's vocabulary")
     p.add_argument("--sources", type=int, default=40, help="test sources per category")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--categories", nargs="+", default=["chair", "table", "storage furniture"],
+                   choices=["chair", "table", "storage furniture"])
+    p.add_argument("--chair-editor", default="real_chair_structedit_vae", help="a bundled name or a checkpoint")
     args = p.parse_args()
     import torch
 
-    from pipeline.proposals import POOL, choose, deleted_nodes, implausibility, kinds_of_change, lopsided, mirror_pairs
+    from pipeline.proposals import POOL, choose, implausibility, kinds_of_change, lopsided_edit, mirror_pairs
     from structedit.datasets import StructureNetDataset
     from structedit.delta import apply_delta, compute_delta
     from structedit.evaluate import quality_coverage
@@ -66,10 +70,12 @@ def main() -> None:
             "neighbours' kinds covered | proposals that change nothing | implausible or lopsided proposals | lopsided "
             "proposals | lopsided neighbours | E_q geo | E_c geo | E_q st | E_c st |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for category, root, folder, editor in (("chair", args.chairs, "chair", "real_chair_structedit_vae"),
+    for category, root, folder, editor in (("chair", args.chairs, "chair", args.chair_editor),
                                            ("table", args.sa, "table", "real_table_structedit_vae"),
                                            ("storage furniture", args.sa, "storagefurniture",
                                             "real_storage_structedit_vae")):
+        if category not in args.categories:
+            continue
         shapes = StructureNetDataset(root, "test", categories=[folder]).shapes()
         model = StructEdit.from_pretrained(editor)
         sources = np.random.default_rng(args.seed).permutation(len(shapes))[:args.sources]
@@ -84,7 +90,7 @@ def main() -> None:
             true_deltas = [compute_delta(shapes[s], shapes[t]) for t in near[s][:K]]
             neighbours = {kinds_of_change(shapes[s], d) for d in true_deltas}
             theirs.append(len(neighbours))
-            their_lopsided.append(np.mean([lopsided(pairs, deleted_nodes(shapes[s], d)) is not None for d in true_deltas]))
+            their_lopsided.append(np.mean([lopsided_edit(shapes[s], d, pairs) is not None for d in true_deltas]))
             for way, picked in (("raw", range(K)), ("chosen", choose(shapes[s], pool, K))):
                 proposals = [kinds_of_change(shapes[s], pool[i]) for i in picked]
                 v = stats[way]
@@ -92,7 +98,7 @@ def main() -> None:
                 v["covered"].append(len(neighbours & set(proposals)) / len(neighbours))
                 v["still"].append(sum(not k for k in proposals) / K)
                 edited = [apply_delta(shapes[s], pool[i]) for i in picked]
-                tilted = [lopsided(pairs, deleted_nodes(shapes[s], pool[i])) is not None for i in picked]
+                tilted = [lopsided_edit(shapes[s], pool[i], pairs) is not None for i in picked]
                 v["lopsided"].append(np.mean(tilted))
                 v["implausible"].append(np.mean([implausibility(shapes[s], e) is not None or t
                                                  for e, t in zip(edited, tilted)]))

@@ -161,8 +161,9 @@ if wants real; then
         folder=$REAL_PARTNET/${category/storage/storagefurniture}_hier
         if [ $category = chair ]; then folder=$REAL/chair_hier; fi
         R=$RUNS/real_${category}_structedit_vae
-        # chairs: the box-delta loss weighted 100 (chosen on a validation split, RESULTS.md); tables and storage: the paper's 10
-        weights=(); if [ $category = chair ]; then weights=(--loss-weights diff_box=100); fi
+        # chairs: the box-delta loss weighted 100 and the structure terms 3x (chosen on a validation split, RESULTS.md);
+        # tables and storage: the paper's weights
+        weights=(); if [ $category = chair ]; then weights=(--loss-weights diff_box=100 type=3 exists=3 leaf=3 semantic=0.3); fi
         run structedit train --data "$folder" --model structedit --variant vae --neighborhood geo --k 100 --neighbor-points 256 --out "$R" --steps 2400 --threads 1 --seed 0 "${weights[@]}"
         run structedit train --out "$R" --export "$SE/real_${category}_structedit_vae.pt"
         for variant in ae vae; do

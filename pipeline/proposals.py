@@ -15,7 +15,8 @@ the additions (``benchmarks/RESULTS.md``, "Generated edits: plausibility and var
    ``MIN_AREA_KEPT`` of the source's part surface (the leaf boxes' area): an edit may replace
    parts, not leave a fragment of the shape; and it is not **lopsided** (``lopsided``): it does not
    delete one part of a mirror pair of the source (``mirror_pairs``: the left of two legs, one
-   upright of a back) and keep the other;
+   upright of a back) and keep the other, nor add a part off the middle without a twin mirrored
+   across it (``unpaired_additions``: an arm on one side only);
 2. **varied** (``choose``): in sampling order, one proposal per *kind of change*
    (``kinds_of_change``: the set of added / deleted / moved label paths; the identity, which changes
    nothing, not among them) first; then the remaining plausible ones in sampling order; then, if fewer than n are plausible, the implausible ones that
@@ -30,16 +31,20 @@ from typing import Sequence
 import numpy as np
 
 from segmentation.recogniser import SLABS, holds_slab
+from structedit.box import box_points
 from structedit.contact import mirror_twins
 from structedit.delta import DELETE, ShapeDelta, apply_delta
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 
-from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE
+from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE, apply_delta_tracked
 
 POOL = 4  # codes decoded per edit shown
 MIN_AREA_KEPT = 0.5  # an edited shape keeps at least this share of the source's leaf-box surface
 MIRROR_CENTRE = 0.1  # two twins mirror each other when their midpoint is this near the root's middle (share of its size)
+TWIN_DISTANCE = 0.15  # an added leaf's twin lies this near its mirror image across x (share of the shape's width)
+MIRRORED = ("chair", "table")  # root labels whose additions must keep a mirror-symmetric source so (not cabinets,
+# which often hold a door or drawers on one side)
 
 
 def kinds_of_change(source: Shape, delta: ShapeDelta) -> frozenset:
@@ -114,11 +119,58 @@ def deleted_nodes(source: Shape, delta: ShapeDelta) -> np.ndarray:
     return gone
 
 
-def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray) -> str | None:
-    """Why an edit that deletes the nodes ``gone`` (``deleted_nodes``) is lopsided, or None: it
-    deletes one of a mirror pair (``mirror_pairs`` of the source) and keeps the other."""
+def unpaired_additions(source: Shape, delta: ShapeDelta) -> int:
+    """How many leaves the delta adds off the shape's left-right middle with no leaf of the same label
+    near their mirror image, when every leaf of the source has one (a mirror-symmetric source: the
+    shapes face as the training shapes, which mirror themselves across x = the root's centre): an arm
+    added on one side only. "Off the middle": farther than ``MIRROR_CENTRE`` of the width (the leaf
+    boxes' extent along x) from it; "near": ``TWIN_DISTANCE`` of the width. Only for the ``MIRRORED``
+    categories."""
+    if not delta.added or source.root.label not in MIRRORED:
+        return 0
+    middle, width = source.root.center[0], _width(source)
+    if _unpaired(source, range(len(source.parts())), middle, width):
+        return 0
+    edited, node_map = apply_delta_tracked(source, delta)
+    added = set(range(len(edited.parts()))) - set(node_map.values())
+    return _unpaired(edited, added, middle, width)
+
+
+def _width(shape: Shape) -> float:
+    """The extent of a shape's leaf boxes along x."""
+    corners = np.concatenate([box_points(p.box[None])[0][0] for p in shape.leaves()])  # (L * 150, 3)
+    return max(float(np.ptp(corners[:, 0])), 1e-9)
+
+
+def _unpaired(shape: Shape, nodes, middle: float, width: float) -> int:
+    """How many of the leaves among ``nodes`` (pre-order indices of ``shape``) lie off the plane
+    x = ``middle`` with no other leaf of their label near their mirror image across it."""
+    walked = list(shape.walk())
+    leaves = [(path, p) for path, p in walked if p.is_leaf]
+    count = 0
+    for i in nodes:
+        path, part = walked[i]
+        if not part.is_leaf or abs(part.center[0] - middle) <= MIRROR_CENTRE * width:
+            continue
+        image = part.center * [-1, 1, 1] + [2 * middle, 0, 0]
+        count += not any(other == path and q is not part and np.linalg.norm(q.center - image) <= TWIN_DISTANCE * width
+                         for other, q in leaves)
+    return count
+
+
+def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray, unpaired: int = 0) -> str | None:
+    """Why an edit that deletes the nodes ``gone`` (``deleted_nodes``) and adds ``unpaired`` leaves
+    without a mirror twin (``unpaired_additions``) is lopsided, or None: it deletes one of a mirror
+    pair (``mirror_pairs`` of the source) and keeps the other, or it adds such a leaf."""
     broken = sum(gone[a] != gone[b] for a, b in pairs)
-    return f"one of {broken} mirror pair{'s' if broken > 1 else ''} deleted" if broken else None
+    if broken:
+        return f"one of {broken} mirror pair{'s' if broken > 1 else ''} deleted"
+    return f"{unpaired} added part{'s' if unpaired > 1 else ''} without a mirror twin" if unpaired else None
+
+
+def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]]) -> str | None:
+    """``lopsided`` of a delta of ``source``, whose ``mirror_pairs`` are ``pairs``."""
+    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta))
 
 
 def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
@@ -128,7 +180,7 @@ def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
     pairs = mirror_pairs(source)
     for i, delta in enumerate(deltas):
         edited = apply_delta(source, delta)
-        if (implausibility(source, edited) or lopsided(pairs, deleted_nodes(source, delta))) is not None:
+        if (implausibility(source, edited) or lopsided_edit(source, delta, pairs)) is not None:
             area[i] = leaf_area(edited)
             continue
         plausible.append(i)

@@ -2,11 +2,12 @@
 import numpy as np
 
 from pipeline import EditPipeline
-from pipeline.proposals import choose, deleted_nodes, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs
+from pipeline.proposals import (choose, deleted_nodes, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs,
+                                unpaired_additions)
 from structedit.delta import DELETE, apply_delta
-from structedit.shape import shapes_equal
+from structedit.shape import Part, shapes_equal
 
-from pipeline_fixtures import OracleSegmenter, chair, identity_delta, labelled_cloud, tiny_editor
+from pipeline_fixtures import OracleSegmenter, box, chair, identity_delta, labelled_cloud, leaf, tiny_editor
 
 SEAT, BASE, LEG, BACK = 1, 2, 3, 7
 
@@ -65,6 +66,30 @@ def test_an_edit_that_deletes_one_of_a_mirror_pair_is_lopsided():
     assert sorted(mirror_pairs(shifted)) == [(3, 4), (5, 6)]
     # choose sets a lopsided edit aside as it does an implausible one
     assert choose(shape, [deleted(shape, 3), moved_leg(shape)], 1) == [1]
+
+
+def with_arms(shape, *xs):
+    """An identity delta of ``shape`` that adds an arm (a chair_arm with an armrest) at each x."""
+    delta = identity_delta(shape)
+    delta.added = [(0, Part("chair_arm", box((x, 0.15, 0), (0.06, 0.2, 0.5)), [leaf("armrest", (x, 0.15, 0), (0.06, 0.2, 0.5))]))
+                   for x in xs]
+    return delta
+
+
+def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
+    shape = chair()  # mirror-symmetric across x = 0
+    assert unpaired_additions(shape, with_arms(shape, 0.28)) == 1
+    assert unpaired_additions(shape, with_arms(shape, 0.28, -0.28)) == 0
+    assert unpaired_additions(shape, with_arms(shape, 0.0)) == 0  # on the middle: its own mirror image
+    assert unpaired_additions(shape, with_arms(shape, 0.28, -0.1)) == 2  # the other arm is not at its image
+    assert lopsided([], np.zeros(10, dtype=bool), 1) == "1 added part without a mirror twin"
+    assert choose(shape, [with_arms(shape, 0.28), with_arms(shape, 0.28, -0.28)], 1) == [1]
+    lopsided_source = chair()
+    lopsided_source.parts()[3].box[0] = -0.1  # one leg off its corner: the source mirrors itself no more
+    assert unpaired_additions(lopsided_source, with_arms(lopsided_source, 0.28)) == 0
+    cabinet = chair()
+    cabinet.root.label = "storage_furniture"  # cabinets often hold a door or drawers on one side
+    assert unpaired_additions(cabinet, with_arms(cabinet, 0.28)) == 0
 
 
 def test_choose_prefers_plausible_then_new_kinds_in_sampling_order():
