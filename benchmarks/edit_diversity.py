@@ -58,7 +58,7 @@ def main() -> None:
     args = p.parse_args()
     import torch
 
-    from pipeline.proposals import POOL, choose, implausibility, kinds_of_change, lopsided_edit, mirror_pairs
+    from pipeline.proposals import POOL, choose, implausibility, kinds_of_change, lopsided_edit, mirror_pairs, mirror_plane
     from structedit.datasets import StructureNetDataset
     from structedit.delta import apply_delta, compute_delta
     from structedit.evaluate import quality_coverage
@@ -86,11 +86,11 @@ def main() -> None:
         theirs, their_lopsided = [], []
         for s in sources:
             pool = model.generate_deltas(shapes[s], POOL * K, args.seed + int(s))
-            pairs = mirror_pairs(shapes[s])
+            pairs, plane = mirror_pairs(shapes[s]), mirror_plane(shapes[s])
             true_deltas = [compute_delta(shapes[s], shapes[t]) for t in near[s][:K]]
             neighbours = {kinds_of_change(shapes[s], d) for d in true_deltas}
             theirs.append(len(neighbours))
-            their_lopsided.append(np.mean([lopsided_edit(shapes[s], d, pairs) is not None for d in true_deltas]))
+            their_lopsided.append(np.mean([lopsided_edit(shapes[s], d, pairs, plane) is not None for d in true_deltas]))
             for way, picked in (("raw", range(K)), ("chosen", choose(shapes[s], pool, K))):
                 proposals = [kinds_of_change(shapes[s], pool[i]) for i in picked]
                 v = stats[way]
@@ -98,7 +98,7 @@ def main() -> None:
                 v["covered"].append(len(neighbours & set(proposals)) / len(neighbours))
                 v["still"].append(sum(not k for k in proposals) / K)
                 edited = [apply_delta(shapes[s], pool[i]) for i in picked]
-                tilted = [lopsided_edit(shapes[s], pool[i], pairs) is not None for i in picked]
+                tilted = [lopsided_edit(shapes[s], pool[i], pairs, plane) is not None for i in picked]
                 v["lopsided"].append(np.mean(tilted))
                 v["implausible"].append(np.mean([implausibility(shapes[s], e) is not None or t
                                                  for e, t in zip(edited, tilted)]))

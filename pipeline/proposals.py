@@ -119,21 +119,26 @@ def deleted_nodes(source: Shape, delta: ShapeDelta) -> np.ndarray:
     return gone
 
 
-def unpaired_additions(source: Shape, delta: ShapeDelta) -> int:
-    """How many leaves the delta adds off the shape's left-right middle with no leaf of the same label
-    near their mirror image, when every leaf of the source has one (a mirror-symmetric source: the
-    shapes face as the training shapes, which mirror themselves across x = the root's centre): an arm
-    added on one side only. "Off the middle": farther than ``MIRROR_CENTRE`` of the width (the leaf
-    boxes' extent along x) from it; "near": ``TWIN_DISTANCE`` of the width. Only for the ``MIRRORED``
-    categories."""
-    if not delta.added or source.root.label not in MIRRORED:
-        return 0
+def mirror_plane(source: Shape) -> tuple[float, float] | None:
+    """(x of the middle plane, width) of a ``MIRRORED`` source that mirrors itself across it, every
+    leaf off the middle having a leaf of its label near its mirror image (the shapes face as the
+    training shapes, which mirror themselves across x = the root's centre), else None. The width is
+    the leaf boxes' extent along x; "off the middle": farther than ``MIRROR_CENTRE`` of it from the
+    plane; "near": ``TWIN_DISTANCE`` of it."""
+    if source.root.label not in MIRRORED:
+        return None
     middle, width = source.root.center[0], _width(source)
-    if _unpaired(source, range(len(source.parts())), middle, width):
+    return None if _unpaired(source, range(len(source.parts())), middle, width) else (middle, width)
+
+
+def unpaired_additions(source: Shape, delta: ShapeDelta, plane: tuple[float, float] | None) -> int:
+    """How many leaves the delta adds off the middle of a source that mirrors itself across
+    ``plane`` (``mirror_plane``; None: 0) with no leaf of the same label near their mirror image: an
+    arm added on one side only."""
+    if not delta.added or plane is None:
         return 0
     edited, node_map = apply_delta_tracked(source, delta)
-    added = set(range(len(edited.parts()))) - set(node_map.values())
-    return _unpaired(edited, added, middle, width)
+    return _unpaired(edited, set(range(len(edited.parts()))) - set(node_map.values()), *plane)
 
 
 def _width(shape: Shape) -> float:
@@ -168,19 +173,21 @@ def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray, unpaired: int = 0) 
     return f"{unpaired} added part{'s' if unpaired > 1 else ''} without a mirror twin" if unpaired else None
 
 
-def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]]) -> str | None:
-    """``lopsided`` of a delta of ``source``, whose ``mirror_pairs`` are ``pairs``."""
-    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta))
+def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]],
+                  plane: tuple[float, float] | None) -> str | None:
+    """``lopsided`` of a delta of ``source``, whose ``mirror_pairs`` are ``pairs`` and whose
+    ``mirror_plane`` is ``plane``."""
+    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta, plane))
 
 
 def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
     """Indices (ascending) of the ``n`` deltas to show (``len(deltas)`` >= n), picked as the module
     docstring's step 2 says; the deltas are read in order only until n new kinds are found."""
     chosen, kinds, plausible, area = [], set(), [], {}
-    pairs = mirror_pairs(source)
+    pairs, plane = mirror_pairs(source), mirror_plane(source)
     for i, delta in enumerate(deltas):
         edited = apply_delta(source, delta)
-        if (implausibility(source, edited) or lopsided_edit(source, delta, pairs)) is not None:
+        if (implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane)) is not None:
             area[i] = leaf_area(edited)
             continue
         plausible.append(i)

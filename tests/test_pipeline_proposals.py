@@ -3,7 +3,7 @@ import numpy as np
 
 from pipeline import EditPipeline
 from pipeline.proposals import (choose, deleted_nodes, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs,
-                                unpaired_additions)
+                                mirror_plane, unpaired_additions)
 from structedit.delta import DELETE, apply_delta
 from structedit.shape import Part, shapes_equal
 
@@ -78,18 +78,21 @@ def with_arms(shape, *xs):
 
 def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
     shape = chair()  # mirror-symmetric across x = 0
-    assert unpaired_additions(shape, with_arms(shape, 0.28)) == 1
-    assert unpaired_additions(shape, with_arms(shape, 0.28, -0.28)) == 0
-    assert unpaired_additions(shape, with_arms(shape, 0.0)) == 0  # on the middle: its own mirror image
-    assert unpaired_additions(shape, with_arms(shape, 0.28, -0.1)) == 2  # the other arm is not at its image
+    plane = mirror_plane(shape)
+    assert plane == (0.0, 0.6)
+    assert unpaired_additions(shape, with_arms(shape, 0.28), plane) == 1
+    assert unpaired_additions(shape, with_arms(shape, 0.28, -0.28), plane) == 0
+    assert unpaired_additions(shape, with_arms(shape, 0.0), plane) == 0  # on the middle: its own mirror image
+    assert unpaired_additions(shape, with_arms(shape, 0.28, -0.1), plane) == 2  # the other arm is not at its image
     assert lopsided([], np.zeros(10, dtype=bool), 1) == "1 added part without a mirror twin"
     assert choose(shape, [with_arms(shape, 0.28), with_arms(shape, 0.28, -0.28)], 1) == [1]
     lopsided_source = chair()
     lopsided_source.parts()[3].box[0] = -0.1  # one leg off its corner: the source mirrors itself no more
-    assert unpaired_additions(lopsided_source, with_arms(lopsided_source, 0.28)) == 0
+    assert mirror_plane(lopsided_source) is None
+    assert unpaired_additions(lopsided_source, with_arms(lopsided_source, 0.28), None) == 0
     cabinet = chair()
     cabinet.root.label = "storage_furniture"  # cabinets often hold a door or drawers on one side
-    assert unpaired_additions(cabinet, with_arms(cabinet, 0.28)) == 0
+    assert mirror_plane(cabinet) is None
 
 
 def test_choose_prefers_plausible_then_new_kinds_in_sampling_order():
