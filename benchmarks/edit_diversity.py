@@ -37,6 +37,7 @@ from results import append_result  # noqa: E402
 
 K = 8
 NEIGHBOURS = 20  # the paper's test neighbourhood for E_qc
+CATEGORIES = ("chair", "table", "storage furniture")
 
 
 def interval(values: np.ndarray, seed: int = 0, digits: int = 2) -> str:
@@ -52,8 +53,7 @@ def main() -> None:
     p.add_argument("--chairs", default="/work/data/real", help="real chairs in the chair editor's vocabulary")
     p.add_argument("--sources", type=int, default=40, help="test sources per category")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--categories", nargs="+", default=["chair", "table", "storage furniture"],
-                   choices=["chair", "table", "storage furniture"])
+    p.add_argument("--categories", nargs="+", default=list(CATEGORIES), choices=CATEGORIES)
     p.add_argument("--chair-editor", default="real_chair_structedit_vae", help="a bundled name or a checkpoint")
     args = p.parse_args()
     import torch
@@ -70,12 +70,10 @@ def main() -> None:
             "neighbours' kinds covered | proposals that change nothing | implausible or lopsided proposals | lopsided "
             "proposals | lopsided neighbours | E_q geo | E_c geo | E_q st | E_c st |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for category, root, folder, editor in (("chair", args.chairs, "chair", args.chair_editor),
-                                           ("table", args.sa, "table", "real_table_structedit_vae"),
-                                           ("storage furniture", args.sa, "storagefurniture",
-                                            "real_storage_structedit_vae")):
-        if category not in args.categories:
-            continue
+    data = {"chair": (args.chairs, "chair", args.chair_editor), "table": (args.sa, "table", "real_table_structedit_vae"),
+            "storage furniture": (args.sa, "storagefurniture", "real_storage_structedit_vae")}
+    for category in args.categories:
+        root, folder, editor = data[category]
         shapes = StructureNetDataset(root, "test", categories=[folder]).shapes()
         model = StructEdit.from_pretrained(editor)
         sources = np.random.default_rng(args.seed).permutation(len(shapes))[:args.sources]

@@ -30,11 +30,8 @@ def folder_ratios(folder: str) -> np.ndarray:
     from structedit.box import box_points
     from structedit.partnet_io import load_shape
 
-    ratios = []
-    for path in sorted(Path(folder).glob("*.json")):
-        boxes = np.stack([p.box for p in load_shape(path).leaves()])
-        ratios.append(height_over_width(box_points(boxes)[0].reshape(-1, 3)))
-    return np.array(ratios)
+    return np.array([height_over_width(box_points(load_shape(path).leaf_boxes())[0].reshape(-1, 3))
+                     for path in sorted(Path(folder).glob("*.json"))])
 
 
 def main() -> None:

@@ -37,7 +37,7 @@ from structedit.delta import DELETE, ShapeDelta, apply_delta
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 
-from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE, apply_delta_tracked
+from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE
 
 POOL = 4  # codes decoded per edit shown
 MIN_AREA_KEPT = 0.5  # an edited shape keeps at least this share of the source's leaf-box surface
@@ -127,39 +127,39 @@ def mirror_plane(source: Shape) -> tuple[float, float] | None:
     plane; "near": ``TWIN_DISTANCE`` of it."""
     if source.root.label not in MIRRORED:
         return None
-    middle, width = source.root.center[0], _width(source)
-    return None if _unpaired(source, range(len(source.parts())), middle, width) else (middle, width)
+    middle = source.root.center[0]
+    width = max(float(np.ptp(box_points(source.leaf_boxes())[0][..., 0])), 1e-9)
+    leaves = _leaves(source.root)
+    return None if _unpaired(leaves, leaves, middle, width) else (middle, width)
 
 
-def unpaired_additions(source: Shape, delta: ShapeDelta, plane: tuple[float, float] | None) -> int:
+def unpaired_additions(source: Shape, delta: ShapeDelta, plane: tuple[float, float] | None,
+                       edited: Shape | None = None) -> int:
     """How many leaves the delta adds off the middle of a source that mirrors itself across
     ``plane`` (``mirror_plane``; None: 0) with no leaf of the same label near their mirror image: an
-    arm added on one side only."""
+    arm added on one side only. ``edited``: ``apply_delta(source, delta)``, when the caller has it."""
     if not delta.added or plane is None:
         return 0
-    edited, node_map = apply_delta_tracked(source, delta)
-    return _unpaired(edited, set(range(len(edited.parts()))) - set(node_map.values()), *plane)
+    gone, paths = deleted_nodes(source, delta), [path for path, _ in source.walk()]
+    added = [leaf for parent, subtree in delta.added if not gone[parent] for leaf in _leaves(subtree, paths[parent])]
+    return _unpaired(added, _leaves((edited or apply_delta(source, delta)).root), *plane)
 
 
-def _width(shape: Shape) -> float:
-    """The extent of a shape's leaf boxes along x."""
-    corners = np.concatenate([box_points(p.box[None])[0][0] for p in shape.leaves()])  # (L * 150, 3)
-    return max(float(np.ptp(corners[:, 0])), 1e-9)
+def _leaves(part, prefix: str = "") -> list[tuple[str, np.ndarray]]:
+    """(label path, box centre (3,)) of each leaf of the subtree ``part`` under the path ``prefix``."""
+    return [(path, p.center) for path, p in part.walk(prefix) if p.is_leaf]
 
 
-def _unpaired(shape: Shape, nodes, middle: float, width: float) -> int:
-    """How many of the leaves among ``nodes`` (pre-order indices of ``shape``) lie off the plane
-    x = ``middle`` with no other leaf of their label near their mirror image across it."""
-    walked = list(shape.walk())
-    leaves = [(path, p) for path, p in walked if p.is_leaf]
+def _unpaired(candidates, leaves, middle: float, width: float) -> int:
+    """How many of the ``candidates`` ((path, centre) of leaves) lie off the plane x = ``middle``
+    with none of the ``leaves`` of their path near their mirror image across it (a leaf off the
+    middle is never near its own image: they are more than ``2 MIRROR_CENTRE`` of the width apart)."""
     count = 0
-    for i in nodes:
-        path, part = walked[i]
-        if not part.is_leaf or abs(part.center[0] - middle) <= MIRROR_CENTRE * width:
+    for path, centre in candidates:
+        if abs(centre[0] - middle) <= MIRROR_CENTRE * width:
             continue
-        image = part.center * [-1, 1, 1] + [2 * middle, 0, 0]
-        count += not any(other == path and q is not part and np.linalg.norm(q.center - image) <= TWIN_DISTANCE * width
-                         for other, q in leaves)
+        image = centre * [-1, 1, 1] + [2 * middle, 0, 0]
+        count += not any(other == path and np.linalg.norm(c - image) <= TWIN_DISTANCE * width for other, c in leaves)
     return count
 
 
@@ -174,10 +174,10 @@ def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray, unpaired: int = 0) 
 
 
 def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]],
-                  plane: tuple[float, float] | None) -> str | None:
+                  plane: tuple[float, float] | None, edited: Shape | None = None) -> str | None:
     """``lopsided`` of a delta of ``source``, whose ``mirror_pairs`` are ``pairs`` and whose
-    ``mirror_plane`` is ``plane``."""
-    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta, plane))
+    ``mirror_plane`` is ``plane`` (``edited``: ``apply_delta(source, delta)``, when the caller has it)."""
+    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta, plane, edited))
 
 
 def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
@@ -187,7 +187,7 @@ def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
     pairs, plane = mirror_pairs(source), mirror_plane(source)
     for i, delta in enumerate(deltas):
         edited = apply_delta(source, delta)
-        if (implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane)) is not None:
+        if (implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, edited)) is not None:
             area[i] = leaf_area(edited)
             continue
         plausible.append(i)

@@ -343,8 +343,7 @@ def empty_corners(points: np.ndarray) -> int:
     ``CORNER_SIZE`` of each side at the corner. A box, a cabinet or a bookcase has none; a cylinder,
     a bottle or a mug (round, a handle on one side) 3 or 4: the circle in a square misses the square's
     corners up to 0.146 of its side."""
-    turned = footprint_frame(points)
-    flat = turned[:, [0, 2]]  # (N, 2) along the rectangle's sides
+    flat = footprint_frame(points)[:, [0, 2]]  # (N, 2) along the rectangle's sides
     lo, hi = np.quantile(flat, [FOOTPRINT_QUANTILE, 1 - FOOTPRINT_QUANTILE], axis=0)
     u = (flat - lo) / np.maximum(hi - lo, 1e-12)  # (N, 2), the rectangle in [0, 1]^2
     near = np.stack([u < CORNER_SIZE, u > 1 - CORNER_SIZE])  # (2, N, 2): near the low / high side, per axis
