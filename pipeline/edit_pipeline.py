@@ -3,9 +3,9 @@
 Three components, each loaded on first use by ``from_pretrained`` (bundled weights, CPU, offline)
 or passed in explicitly (tests pass tiny models):
 
-- a segmenter: ``segment(points (N, 3)) -> result`` with ``result.shape`` (a ``Shape`` in the frame
-  of the points it was given) and ``result.point_part`` (N,) (pre-order node of each point; -1 for
-  points it leaves out);
+- a segmenter: ``segment(points (N, 3), yaw=None) -> result`` with ``result.shape`` (a ``Shape`` in
+  the frame of the points it was given) and ``result.point_part`` (N,) (pre-order node of each
+  point; -1 for points it leaves out); ``yaw``: the turn to segment at, None to search it;
 - optionally a furniture segmenter: ``classify(points) -> (category, yaw)`` (a root label:
   ``chair``, ``table``, ``storage_furniture``) and ``segment(points, yaw=None, category=None)``
   likewise, and an editor per category (``editors``); a chair goes on to the chair segmenter and
@@ -26,7 +26,8 @@ In a transfer, added parts may copy the parts of the example cloud B (``PartDono
 
 Choices the paper leaves open: clouds are turned upright (``up``: the input's up axis), normalised
 to the unit sphere and turned about the up axis to face as the training shapes (the yaw the
-segmenter finds, ``PartSegmenter.find_yaw``) before segmentation and editing (``Frame``); every
+furniture segmenter found when it told the category, else the one the chair segmenter finds,
+``PartSegmenter.find_yaw``) before segmentation and editing (``Frame``); every
 output is mapped back to the input frame. Degenerate clouds and clouds the recogniser does not
 take for furniture (``segmentation.recogniser``) raise ``NotFurnitureError`` unless ``force``.
 Meshes are sampled to ``mesh_points`` points (``segmentation.point_io``). Clouds larger than
@@ -256,19 +257,21 @@ class EditPipeline:
         """Segment upright unit-frame points (N, 3) -> (result, its recogniser or None): the furniture
         segmenter (when there is one) tells the category, unless ``self.category`` names it; a chair
         is segmented again by the chair segmenter, which the chair editor's vocabulary and the
-        refusal rules were made for; so is a cloud taken for a table that stands taller than any
-        table (``TALLEST_TABLE`` times its footprint's longer side: a floor lamp)."""
-        furniture = self.optional("furniture_segmenter")
+        refusal rules were made for, at the turn the furniture segmenter found (it finds the front
+        of more real chairs than the chair segmenter's own search: ``benchmarks/chair_yaw.py``); so is
+        a cloud taken for a table that stands taller than any table (``TALLEST_TABLE`` times its
+        footprint's longer side: a floor lamp), with a search of its own."""
+        furniture, yaw = self.optional("furniture_segmenter"), None
         if furniture is not None and self.category != "chair":
             category, yaw = (self.category, None) if self.category else furniture.classify(points)
             if category == "table" and not self.category and height_over_width(points) > TALLEST_TABLE:
-                category = "chair"  # taller than any table: the chair path's recogniser judges it
+                category, yaw = "chair", None  # taller than any table: the chair path's recogniser judges it
             if category != "chair":
                 return furniture.segment(points, yaw=yaw, category=category), self.optional("furniture_recogniser")
         elif self.category not in (None, "chair"):
             raise InputError(f"a {self.category.replace('_', ' ')} needs the furniture segmenter, which this "
                              "pipeline has not")
-        return self.segmenter.segment(points), self.recogniser
+        return self.segmenter.segment(points, yaw=yaw), self.recogniser
 
     # ---------------------------------------------------------------------------------- steps
 

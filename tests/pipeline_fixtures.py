@@ -92,10 +92,12 @@ class OracleSegmenter:
         self.shapes = {len(points): Frame.fit(points).shape_to_unit(shape) for shape, points in pairs}
         self.unlabelled = unlabelled
         self.calls: list[int] = []
+        self.yaws: list[float | None] = []  # the yaw each ``segment`` call was given
+        self.found_yaw: float | None = None  # what ``classify`` says it found
 
     def classify(self, points: np.ndarray) -> tuple[str, float | None]:
-        """(the root label of the shape matched to ``points``, no yaw)."""
-        return self._shape(points).root.label, None
+        """(the root label of the shape matched to ``points``, ``found_yaw``)."""
+        return self._shape(points).root.label, self.found_yaw
 
     def _shape(self, points: np.ndarray) -> Shape:
         return self.shapes.get(len(points)) or next(iter(self.shapes.values()))
@@ -104,6 +106,7 @@ class OracleSegmenter:
         from pipeline.backproject import nearest_leaf
 
         self.calls.append(len(points))
+        self.yaws.append(yaw)
         self.asked = category
         shape = self._shape(points)
         part = nearest_leaf(shape, points)

@@ -44,6 +44,20 @@ def test_a_chair_goes_on_to_the_chair_segmenter_and_editor():
     assert result.summaries[0].parts_deleted == 0  # the chair editor's identity edit
 
 
+def test_a_chair_is_segmented_at_the_turn_the_furniture_segmenter_found():
+    pipe, chair_points, table_points = pipeline()
+    furniture = pipe.component("furniture_segmenter")
+    furniture.found_yaw = 0.7
+    pipe.segment(chair_points)
+    assert pipe.segmenter.yaws == [0.7]  # no second search
+    tall = table_points * [1.0, 6.0, 1.0]  # taken for a table, too tall for one: the chair path searches itself
+    furniture.shapes = {len(tall): table()}
+    pipe.segment(tall)
+    pipe.category = "chair"  # named by the user: the furniture segmenter is not asked
+    pipe.segment(chair_points)
+    assert pipe.segmenter.yaws == [0.7, None, None]
+
+
 def test_a_transfer_across_categories_is_refused():
     pipe, chair_points, table_points = pipeline()
     with pytest.raises(InputError, match="within one category"):
