@@ -2,16 +2,27 @@
 
 Both paths run the same model (default config: 256-d, VAE) on the same synthetic pairs (a source
 and another variant of the same source, as in training), forward + backward + Adam step, on 2
-threads; warm-up steps are not timed. Prints a markdown table, appends it to benchmarks/RESULTS.md
-and ends with ``speedup: <x>``.
+threads; warm-up steps are not timed. Beside them:
+- the compute ceiling of this CPU: the matrix-product FLOPs of one training sample
+  (``torch.utils.flop_counter``) against a large fp32 matrix product's rate here, per thread;
+- with ``--data`` (a ``structedit synth`` folder), the whole ``structedit train`` loop on it in a
+  subprocess (data loading, pairing, collation, logging and checkpoints included): one process on
+  ``--threads`` threads, one process with a DataLoader worker, and two processes of one thread each
+  (``torchrun --standalone --nproc_per_node 2``, gloo; each its own batch of ``--batch``). Its rate is
+  the median of the log's samples/s lines after the first.
+Prints markdown tables, appends them to benchmarks/RESULTS.md and ends with ``speedup: <x>``.
 
-    python benchmarks/train_throughput.py [--batch 32] [--steps 10] [--reference-steps 2] [--no-save]
+    python benchmarks/train_throughput.py [--batch 32] [--steps 10] [--reference-steps 2] [--data DIR] [--no-save]
 """
 from __future__ import annotations
 
 import argparse
 import os
+import re
+import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -58,6 +69,42 @@ def samples_per_second(model: StructEdit, optimizer: torch.optim.Optimizer, batc
     return samples / wall, samples / cpu
 
 
+def matmul_gflops(threads: int, size: int = 1024, repeats: int = 10) -> float:
+    """fp32 GFLOP/s of a (size x size) @ (size x size) product on ``threads`` threads (best of ``repeats``)."""
+    torch.set_num_threads(threads)
+    a, b = torch.randn(size, size), torch.randn(size, size)
+    a @ b
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        a @ b
+        best = min(best, time.perf_counter() - start)
+    return 2 * size ** 3 / best / 1e9
+
+
+def training_gflop_per_sample(model: StructEdit, batch) -> float:
+    """Matrix-product GFLOP of forward + backward per sample of one collated batch (size, PairBatch)."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    size, packed = batch
+    with FlopCounterMode(display=False) as counter:
+        model.loss(packed)["total"].backward()
+    model.zero_grad(set_to_none=True)
+    return counter.get_total_flops() / size / 1e9
+
+
+def train_command_rate(launch: list[str], data: str, batch: int, steps: int, threads: int, workers: int) -> float:
+    """Median samples/s of the log lines after the first of a fresh ``structedit train`` run."""
+    with tempfile.TemporaryDirectory() as run:
+        log_every = max(1, steps // 6)
+        subprocess.run([*launch, "--data", data, "--out", run, "--steps", str(steps), "--batch-size", str(batch),
+                        "--threads", str(threads), "--workers", str(workers), "--log-every", str(log_every),
+                        "--checkpoint-every", str(steps), "--seed", "0"],
+                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        rates = [float(r) for r in re.findall(r"samples/s ([0-9.]+)", (Path(run) / "log.txt").read_text())]
+    return statistics.median(rates[1:])
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=32)
@@ -66,6 +113,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--data", help="a `structedit synth` folder: also time the whole `structedit train` loop on it")
+    parser.add_argument("--train-steps", type=int, default=60, help="steps of each `structedit train` run")
     parser.add_argument("--no-save", action="store_true", help="print the table only, do not append it")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -87,6 +136,9 @@ def main(argv: list[str]) -> int:
     reference = [(len(b), b) for b in pair_batches[:args.warmup + args.reference_steps]]
     slow, slow_cpu = samples_per_second(model, optimizer, reference, model.loss_reference, args.warmup)
     load_after = os.getloadavg()[0]
+    gflop = training_gflop_per_sample(model, batched[-1])
+    peak = {t: matmul_gflops(t) for t in (1, args.threads)}
+    torch.set_num_threads(args.threads)
 
     params = sum(p.numel() for p in model.parameters()) / 1e6
     table = "\n".join([
@@ -102,7 +154,29 @@ def main(argv: list[str]) -> int:
         f"| per pair, node by node (reference) | {args.reference_steps} | {slow:.2f} | {slow_cpu:.2f} |",
         "",
         f"speedup: {fast / slow:.1f}x wall clock, {fast_cpu / slow_cpu:.1f}x CPU time",
+        "",
+        f"Compute ceiling: one training sample costs {gflop:.3f} GFLOP of matrix products (forward + backward, "
+        f"this batch); a 1024^3 fp32 product runs at {peak[1]:.1f} GFLOP/s on 1 thread and {peak[args.threads]:.1f} "
+        f"on {args.threads} here, so matrix products alone cap the batched path at "
+        f"{peak[args.threads] / gflop:.0f} samples/s ({peak[args.threads] / gflop / slow:.0f}x the per-pair path); "
+        f"it reaches {fast / (peak[args.threads] / gflop):.0%} of that.",
     ])
+    if args.data:
+        train = [str(Path(sys.executable).with_name("structedit")), "train"]
+        torchrun = [str(Path(sys.executable).with_name("torchrun")), "--standalone", "--nproc_per_node", "2",
+                    "-m", "structedit.train"]
+        runs = [("1 process", train, args.threads, 0, 1), ("1 process, 1 DataLoader worker", train, args.threads, 1, 1),
+                ("2 processes x 1 thread (torchrun, gloo)", torchrun, 1, 0, 2)]
+        rows = []
+        for name, launch, threads, workers, procs in runs:
+            rate = train_command_rate(launch, args.data, args.batch, args.train_steps, threads, workers)
+            rows.append(f"| {name} | {threads} | {procs * args.batch} | {rate:.1f} | {rate / slow:.1f}x |")
+        table += "\n".join([
+            "", "",
+            f"The whole `structedit train` loop on `{args.data}` ({args.train_steps} steps, default StructEdit VAE, "
+            "synthetic-block pairs, rate: the median of the log's samples/s lines after the first):", "",
+            "| run | threads per process | samples per step | samples/s | against the per-pair path |",
+            "|---|---|---|---|---|", *rows])
     if args.no_save:
         print(table)
     else:
