@@ -3,8 +3,8 @@
 PartNet's fine labels are mapped to the segmenter's classes (``segmentation.partnet_labels``: the same
 paths for the furniture segmenter, the synthetic leaf labels for the chair segmenter);
 reports the semantic mIoU (PartNet's: classes in the truth or the prediction; and over the true
-classes only), per-class IoU and the recovered tree, for
-several subsample seeds. The files are read from the shared folder at run time, never copied.
+classes only), per-class IoU, the share of points whose recovered part (``point_part``, what the
+edits move) carries their true label, and the recovered tree, for several subsample seeds. The files are read from the shared folder at run time, never copied.
 python benchmarks/segmentation_real.py [--shared /work/shared] [--model PATH]
 """
 from __future__ import annotations
@@ -38,7 +38,8 @@ def main() -> None:
     partnet = np.loadtxt(folder / "example_pc-sem.label", dtype=np.int64)
     segmenter = PartSegmenter.from_pretrained(args.model)
     gt = partnet_to_classes(partnet, read_partnet_semantics(folder / "semantics.txt"), segmenter.classes)
-    per_seed, gt_only, total, trees = [], [], SemanticIoU(len(segmenter.classes)), []
+    per_seed, gt_only, total, trees, part_right = [], [], SemanticIoU(len(segmenter.classes)), [], []
+    class_of = {c: k + 1 for k, c in enumerate(segmenter.classes)}
     present = np.unique(gt[gt > 0]) - 1
     for seed in range(args.seeds):
         result = segmenter.segment(points, seed=seed)
@@ -48,6 +49,8 @@ def main() -> None:
         total.update(pred, gt)
         per_seed.append(one.miou())
         gt_only.append(float(np.mean(one.per_class()[present])))
+        part_class = np.array([class_of.get(path, 0) for path, _ in result.shape.walk()])  # pre-order node -> class
+        part_right.append(float((part_class[result.point_part] == gt)[gt > 0].mean()))
         counts = {}
         for _, part in result.shape.walk():
             if part.is_leaf:
@@ -57,7 +60,8 @@ def main() -> None:
     rows = ["| metric | value |", "|---|---|",
             f"| mIoU (classes present, mean over {args.seeds} subsample seeds) | {np.mean(per_seed):.4f} |",
             f"| mIoU per seed | {', '.join(f'{v:.3f}' for v in per_seed)} |",
-            f"| mIoU over the {len(present)} true classes only (mean over seeds) | {np.mean(gt_only):.4f} |"]
+            f"| mIoU over the {len(present)} true classes only (mean over seeds) | {np.mean(gt_only):.4f} |",
+            f"| points whose part has their true label (mean over seeds) | {np.mean(part_right):.4f} |"]
     rows += [f"| IoU {c.rsplit('/', 1)[-1]} | {v:.4f} |" for c, v in zip(segmenter.classes, iou) if np.isfinite(v)]
     rows += [f"| recovered leaves (seed 0) | {trees[0]} |"]
     truth = "3 back_surface_horizontal_bar, 2 back_frame_vertical_bar, 4 bar_stretcher, 4 leg, 5 seat parts (-> chair_seat)"

@@ -46,7 +46,9 @@
    stretcher becomes both); smaller such fragments become "other";
 5. the subsampled points of each instance in small connected components (points within ``LINK``
    times the subsample's median point spacing linked; fewer than ``min_points``) become "other":
-   outliers the network put into a part would otherwise blow up its box. This runs on the distinct
+   outliers the network put into a part would otherwise blow up its box; so do the pieces of an
+   instance, linked at ``FAR_LINK`` spacings, that hold less than ``FAR_SHARE`` of it (a piece of
+   a stretcher in the seat's mask, far below the seat). This runs on the distinct
    subsampled points, so its cost does not grow with the input (on every input point it took 73 s
    for 200k points). (Splitting large components into parts of their own was tried: it raised the
    struct distance.) Then every input point takes the instance of its nearest subsampled point.
@@ -86,6 +88,9 @@ MIN_POINTS = 2  # per 2,048 subsampled points (4 of 4,096), for a mask to count 
 # 0.059 / 0.062 / 0.070 / 0.079: a thin bar often has only a few subsampled points, and a missed part costs AP more
 # than a fragment; of 4,096 points, 2 / 3 / 4 gave mAP 0.969 / 0.966 / 0.962 and struct_distance 0.086 / 0.075 / 0.070
 LINK = 4.0  # points closer than this many subsample spacings are connected
+FAR_LINK, FAR_SHARE = 12.0, 0.2  # linked at this many spacings, a piece under this share of its instance is
+# far from the part: on the real PartNet chair scan the seat's mask also took 583 points of two stretchers 0.3
+# below it (the seat's box then reached down to them); the scan's holes split the seat itself at ``LINK``
 PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
     "chair/chair_back/back_surface/back_surface_horizontal_bar": 0.015,
     "chair/chair_back/back_surface/back_surface_vertical_bar": 0.03,
@@ -155,11 +160,13 @@ def mirror_error(points: np.ndarray) -> float:
     return float(cKDTree(points).query(mirrored)[0].mean() / max(np.ptp(points, axis=0).max(), 1e-12))
 
 
-def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, min_size: float) -> np.ndarray:
+def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, min_size: float,
+                      share: float = 0.0) -> np.ndarray:
     """Set to -1 the points of each instance that lie in one of its small connected components.
 
     points: (N, 3); instance: (N,) ids (-1 = none). Points closer than ``radius`` are linked;
-    components with fewer than ``min_size`` points (but never an instance's largest) are dropped.
+    components with fewer than ``min_size`` points, or than ``share`` of their instance's points,
+    are dropped (never an instance's largest).
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -171,7 +178,7 @@ def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, m
         graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(idx), len(idx)))
         comp = connected_components(graph, directed=False)[1]
         sizes = np.bincount(comp)
-        small = (sizes < min_size) & (np.arange(len(sizes)) != sizes.argmax())
+        small = (sizes < max(min_size, share * len(idx))) & (np.arange(len(sizes)) != sizes.argmax())
         out[idx[small[comp]]] = -1
     return out
 
@@ -441,7 +448,8 @@ class PartSegmenter:
         # subsampled points, so that the cost does not grow with the input's size)
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
         spacing = float(np.median(sub_tree.query(sub_points, 2)[0][:, 1]))
-        inst_sub = drop_stray_points(sub_points, inst_sub[first], LINK * spacing, self.min_points)[inverse]
+        inst_sub = drop_stray_points(sub_points, inst_sub[first], LINK * spacing, self.min_points)
+        inst_sub = drop_stray_points(sub_points, inst_sub, FAR_LINK * spacing, self.min_points, FAR_SHARE)[inverse]
         # 5. every input point takes its nearest subsampled point's instance
         instance = inst_sub[nearest]
         min_size = self.min_points * max(1.0, len(points) / self.config.n_points)  # at the subsample's density

@@ -245,6 +245,22 @@ def test_split_parallel_bars_and_drop_stray_points():
     assert kept[-1] == -1 and (kept[:-1] == 0).all()
 
 
+def test_a_far_piece_under_a_share_of_its_instance_is_dropped_a_large_one_kept():
+    """A seat's mask that also took a piece of a stretcher far below: the piece (10 of 70 points)
+    goes, whatever its size in points; a second leg of a mask over two legs (half of it) stays."""
+    from segmentation.segmenter import drop_stray_points
+
+    rng = np.random.default_rng(1)
+    seat = np.c_[rng.uniform(-0.3, 0.3, 60), rng.uniform(-0.01, 0.01, 60), rng.uniform(-0.3, 0.3, 60)]
+    piece = np.c_[rng.uniform(-0.05, 0.05, 10), rng.uniform(-0.41, -0.39, 10), rng.uniform(0.28, 0.3, 10)]
+    points, instance = np.concatenate([seat, piece]), np.zeros(70, dtype=np.int64)
+    assert (drop_stray_points(points, instance, 0.2, 5) == 0).all()  # 10 points: no stray speck
+    kept = drop_stray_points(points, instance, 0.2, 5, share=0.2)
+    assert (kept[:60] == 0).all() and (kept[60:] == -1).all()
+    legs = np.concatenate([seat[:30] * [0.1, 1, 0.1], seat[30:] * [0.1, 1, 0.1] + [0.6, 0, 0]])
+    assert (drop_stray_points(legs, np.zeros(60, dtype=np.int64), 0.2, 5, share=0.2) == 0).all()
+
+
 def test_instance_confidence_falls_with_uncertain_masks_and_labels(tiny_segmenter):
     """Two masks with the same network confidence: the one whose points are unsure ranks lower."""
     n, c, k = 40, tiny_segmenter.config.num_classes, tiny_segmenter.config.num_masks
