@@ -13,7 +13,9 @@ the additions (``benchmarks/RESULTS.md``, "Generated edits: plausibility and var
    refusal checks read an input (``segmentation.recogniser.SLABS``: a chair keeps a seat and legs or
    a back, a table a top and a base; a cabinet two kinds of part), and it keeps at least
    ``MIN_AREA_KEPT`` of the source's part surface (the leaf boxes' area): an edit may replace
-   parts, not leave a fragment of the shape; and it is not **lopsided** (``lopsided``): it does not
+   parts, not leave a fragment of the shape; it names one subtype under each OR node of the
+   taxonomy (``mixed_subtypes``: legs added under a table base that is a drawer base make two
+   bases); and it is not **lopsided** (``lopsided``): it does not
    delete one part of a mirror pair of the source (``mirror_pairs``: the left of two legs, one
    upright of a back) and keep the other, nor add a part off the middle without a twin mirrored
    across it (``unpaired_additions``: an arm on one side only);
@@ -76,6 +78,17 @@ def leaf_area(shape: Shape) -> float:
     return float((2 * (sizes[:, 0] * sizes[:, 1] + sizes[:, 1] * sizes[:, 2] + sizes[:, 2] * sizes[:, 0])).sum())
 
 
+def mixed_subtypes(shape: Shape) -> str | None:
+    """The first node of ``shape`` that its taxonomy makes an OR node (PartNet's ``subtypes``: a
+    table base is a leg base or a drawer base or a pedestal) but whose children name two of them, or None."""
+    taxonomy = shape.taxonomy
+    for path, part in shape.walk():
+        if path in taxonomy and taxonomy.kinds[taxonomy.id(path)] == "subtypes" \
+                and len({c.label for c in part.children}) > 1:
+            return path
+    return None
+
+
 def implausibility(source: Shape, edited: Shape) -> str | None:
     """Why ``edited`` (an edit of ``source``) is not a plausible shape of its category, or None."""
     labels = {p.label for p in edited.leaves()}
@@ -85,6 +98,9 @@ def implausibility(source: Shape, edited: Shape) -> str | None:
             return f"not {SLABS[category][2]}"
     elif len(labels) < 2:
         return "one kind of part"
+    mixed = mixed_subtypes(edited)
+    if mixed is not None:
+        return f"two kinds of {mixed.rsplit('/', 1)[-1]}"
     kept = leaf_area(edited) / max(leaf_area(source), 1e-12)
     if kept < MIN_AREA_KEPT:
         return f"{100 * kept:.0f}% of the part surface kept"

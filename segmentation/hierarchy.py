@@ -21,6 +21,9 @@ instance. Steps:
 
 Output: the ``Shape`` and ``point_part`` (N,), the index into ``shape.parts()`` (pre-order) of
 each point's leaf, -1 for points of no instance.
+
+Before this, a segmenter's labels may name two subtypes of one OR node (a leg base and a pedestal
+under one table base); ``one_subtype`` keeps one, by the network's semantic probabilities.
 """
 from __future__ import annotations
 
@@ -36,6 +39,34 @@ from structedit.taxonomy import Taxonomy
 
 from .boxes import fit_obb
 from .label_space import SYNTHETIC
+
+def one_subtype(labels: list[int], instance: np.ndarray, point_sem: np.ndarray, classes: tuple[str, ...],
+                taxonomy: Taxonomy) -> list[int]:
+    """One child subtype under every OR node (PartNet's ``subtypes``: a table base is a leg base
+    or a drawer base or a pedestal, never two), top-down: where the instances' labels name several,
+    the one holding the most semantic probability over all points wins, and each instance under
+    another takes the winner's leaf class of the largest probability over its own points.
+
+    labels: class + 1 of each instance (into ``classes``, leaf paths); instance: (N,) ids (-1 = none);
+    point_sem: (N, C+1) semantic probabilities ("other" first) -> the new labels.
+    """
+    labels = list(labels)
+    for node, kind in zip(taxonomy.paths, taxonomy.kinds):  # parents come before their children
+        if kind != "subtypes":
+            continue
+        prefix = node + "/"
+        subtype = {i: classes[c - 1][len(prefix):].split("/")[0]
+                   for i, c in enumerate(labels) if classes[c - 1].startswith(prefix)}
+        present = sorted(set(subtype.values()))
+        if len(present) < 2:
+            continue
+        under = {t: np.array([k + 1 for k, c in enumerate(classes) if c.startswith(f"{prefix}{t}/")]) for t in present}
+        winner = max(present, key=lambda t: point_sem[:, under[t]].sum())
+        for i, t in subtype.items():
+            if t != winner:
+                labels[i] = int(under[winner][point_sem[instance == i][:, under[winner]].sum(0).argmax()])
+    return labels
+
 
 @dataclass
 class _Node:

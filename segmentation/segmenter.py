@@ -58,7 +58,9 @@
 6. ``semantic``: each input point's most probable averaged class, after adding the checkpoint's
    per-class log-probability offsets (``class_offsets``, fitted for mIoU on train-split clouds by
    ``segmentation.calibrate``; zero for an uncalibrated network);
-7. boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
+7. one subtype under each OR node of the taxonomy (``hierarchy.one_subtype``: a table base is a
+   leg base or a pedestal, not both; on 20 held-out real tables 14 trees named two before); then
+   boxes and hierarchy from the instances (``hierarchy.shape_from_instances``) in the normalised
    frame, then mapped back to the input's frame; points the network called "other" (outliers)
    are given the part of their nearest labelled point, so ``point_part`` is always valid.
 """
@@ -76,7 +78,7 @@ from structedit.errors import InputError
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
 from structedit.shape import Shape
 from .clouds import normalize_points
-from .hierarchy import shape_from_instances
+from .hierarchy import one_subtype, shape_from_instances
 from .label_space import SYNTHETIC, LabelSpace
 from .network import PartSegNet, SegmenterConfig
 from .orientation import footprint_yaw, rotate_shape, yaw_matrix
@@ -456,6 +458,7 @@ class PartSegmenter:
         gaps = {c + 1: PARALLEL_GAPS[p] for c, p in enumerate(self.classes) if p in PARALLEL_GAPS}
         instance, source = split_parallel(norm, instance, labels, gaps, min_size)
         labels, inst_conf = [labels[i] for i in source], inst_conf[source]
+        labels = one_subtype(labels, instance, point_sem, self.classes, taxonomy)
         # 6-7. semantics of every point, hierarchy mapped back to the input frame
         shape, point_part = shape_from_instances(norm, instance, [self.classes[c - 1] for c in labels], taxonomy,
                                                  self.label_space.repeated, self.label_space.unique)

@@ -49,6 +49,17 @@ def test_implausibility_refuses_what_is_no_longer_a_chair_or_a_fragment_of_it():
     assert "surface kept" in implausibility(shape, edited)
 
 
+def test_an_edit_with_two_kinds_of_table_base_is_implausible():
+    from pipeline_fixtures import table
+
+    shape = table()
+    assert implausibility(shape, shape) is None
+    edited = shape.copy()
+    base = edited.root.children[0].children[1]  # table_base, an OR node of PartNet's table taxonomy
+    base.children.append(Part("pedestal_base", base.box.copy(), [leaf("central_support", (0, -0.25, 0), (0.1, 0.6, 0.1))]))
+    assert implausibility(shape, edited) == "two kinds of table_base"
+
+
 def test_an_edit_that_deletes_one_of_a_mirror_pair_is_lopsided():
     shape = chair()  # legs 3, 4 on the left (x < 0), 5, 6 on the right; 3, 5 at the back (z < 0)
     pairs = mirror_pairs(shape)

@@ -100,3 +100,26 @@ def test_too_many_repeated_groups_are_merged():
     shape.validate()
     assert len(shape.root.children) == MAX_CHILDREN and len(shape.leaves()) == 12
     assert (point_part >= 0).all()
+
+
+def test_one_subtype_keeps_the_likelier_base_and_moves_the_other_parts_into_it():
+    """Instances labelled under two subtypes of PartNet's table base (an OR node): the subtype with
+    the most semantic probability over the cloud wins; the other's instance takes the winner's leaf
+    class it is likeliest to be."""
+    from segmentation.hierarchy import one_subtype
+    from structedit.taxonomy import load_taxonomy
+
+    taxonomy = load_taxonomy("partnet_table")
+    base = "table/regular_table/table_base"
+    classes = (f"{base}/regular_leg_base/leg", f"{base}/regular_leg_base/bar_stretcher",
+               f"{base}/pedestal_base/central_support", f"{base}/pedestal_base/pedestal",
+               "table/regular_table/tabletop/tabletop_surface/board")
+    instance = np.repeat([0, 1, 2], [50, 30, 20])  # a leg base's leg, a pedestal's column, a top
+    sem = np.zeros((100, 6))
+    sem[:50, 1] = 1.0  # the leg: certain
+    sem[50:80, 3], sem[50:80, 1] = 0.6, 0.4  # the column: a central support, else a leg
+    sem[80:, 5] = 1.0
+    assert one_subtype([1, 3, 5], instance, sem, classes, taxonomy) == [1, 1, 5]  # the leg base wins (62 to 18)
+    sem[:50, 1], sem[:50, 3] = 0.3, 0.7  # now the pedestal holds more: the leg becomes its column
+    assert one_subtype([1, 3, 5], instance, sem, classes, taxonomy) == [3, 3, 5]
+    assert one_subtype([1, 2, 5], instance, sem, classes, taxonomy) == [1, 2, 5]  # one subtype: as it was
