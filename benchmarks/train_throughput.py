@@ -5,6 +5,7 @@ and another variant of the same source, as in training), forward + backward + Ad
 threads; warm-up steps are not timed. Beside them:
 - the compute ceiling of this CPU: the matrix-product FLOPs of one training sample
   (``torch.utils.flop_counter``) against a large fp32 matrix product's rate here, per thread;
+  and where the batched step's time goes (the torch profiler's top operators);
 - with ``--data`` (a ``structedit synth`` folder), the whole ``structedit train`` loop on it in a
   subprocess (data loading, pairing, collation, logging and checkpoints included): one process on
   ``--threads`` threads, one process with a DataLoader worker, and two processes of one thread each
@@ -93,6 +94,20 @@ def training_gflop_per_sample(model: StructEdit, batch) -> float:
     return counter.get_total_flops() / size / 1e9
 
 
+def operator_profile(model: StructEdit, optimizer: torch.optim.Optimizer, batches: list, top: int = 8) -> list[str]:
+    """Markdown rows: the ``top`` operators by self CPU time over training steps on ``batches``."""
+    from torch.profiler import profile
+
+    with profile() as prof:
+        for _, batch in batches:
+            optimizer.zero_grad(set_to_none=True)
+            model.loss(batch)["total"].backward()
+            optimizer.step()
+    events = sorted(prof.key_averages(), key=lambda e: -e.self_cpu_time_total)
+    total = sum(e.self_cpu_time_total for e in events)
+    return [f"| {e.key} | {100 * e.self_cpu_time_total / total:.1f}% | {e.count} |" for e in events[:top]]
+
+
 def train_command_rate(launch: list[str], data: str, batch: int, steps: int, threads: int, workers: int) -> float:
     """Median samples/s of the log lines after the first of a fresh ``structedit train`` run."""
     with tempfile.TemporaryDirectory() as run:
@@ -137,6 +152,7 @@ def main(argv: list[str]) -> int:
     slow, slow_cpu = samples_per_second(model, optimizer, reference, model.loss_reference, args.warmup)
     load_after = os.getloadavg()[0]
     gflop = training_gflop_per_sample(model, batched[-1])
+    profile_rows = operator_profile(model, optimizer, batched[args.warmup:args.warmup + 3])
     peak = {t: matmul_gflops(t) for t in (1, args.threads)}
     torch.set_num_threads(args.threads)
 
@@ -160,6 +176,12 @@ def main(argv: list[str]) -> int:
         f"on {args.threads} here, so matrix products alone cap the batched path at "
         f"{peak[args.threads] / gflop:.0f} samples/s ({peak[args.threads] / gflop / slow:.0f}x the per-pair path); "
         f"it reaches {fast / (peak[args.threads] / gflop):.0%} of that.",
+        "",
+        f"Where the batched step's time goes (torch profiler, 3 steps, {args.threads} threads, self CPU time):",
+        "",
+        "| operator | share | calls |",
+        "|---|---|---|",
+        *profile_rows,
     ])
     if args.data:
         train = [str(Path(sys.executable).with_name("structedit")), "train"]
