@@ -12,10 +12,10 @@ vocabulary), two ways of proposing 8 edits with the category's bundled StructEdi
 and the 8 deltas from the source to its 8 nearest test shapes (``geo_distance``, the paper's N^g at
 k = 8): the variety of the changes the neighbourhood shows. Per way: distinct kinds, the share of
 the neighbourhood's kinds that some proposal shows (``covered``), the share of proposals that change
-nothing, the share that ``choose`` sets aside (``pipeline.proposals.implausibility``: a fragment of
-the shape, or no longer a shape of its category; or ``lopsided``: one of a mirror pair deleted, or a part added off the middle without a mirror twin) and
-the lopsided share alone, which is given for the neighbourhood's deltas too (how often a real
-neighbour differs from the source by one of a pair: the rule's false alarms), and the paper's quality and coverage of the 8
+nothing, the share that ``choose`` sets aside (``pipeline.proposals.set_aside_reason``: a fragment of
+the shape, or no longer a shape of its category, or two subtypes under an OR node; or ``lopsided``: one of a mirror pair deleted, or a part added off the middle without a mirror
+twin) and the lopsided share alone; both are given for the neighbourhood's deltas too (how often a
+real neighbour would be set aside: the rules' false alarms), and the paper's quality and coverage of the 8
 (``structedit.evaluate.quality_coverage`` against the source's ``NEIGHBOURS`` nearest test shapes:
 E_q, the mean over proposals of the distance to the nearest neighbour, and E_c, the mean over
 neighbours of the distance to the nearest proposal; geo and st, not divided by r_N). Means over
@@ -58,17 +58,17 @@ def main() -> None:
     args = p.parse_args()
     import torch
 
-    from pipeline.proposals import POOL, choose, implausibility, kinds_of_change, lopsided_edit, mirror_pairs, mirror_plane
+    from pipeline.proposals import POOL, choose, kinds_of_change, lopsided_edit, mirror_pairs, mirror_plane, set_aside_reason
     from structedit.datasets import StructureNetDataset
-    from structedit.delta import apply_delta, compute_delta
+    from structedit.delta import compute_delta
     from structedit.evaluate import quality_coverage
     from structedit.model_structedit import StructEdit
     from structedit.neighborhoods import knn_neighborhoods
 
     torch.set_num_threads(1)
     rows = ["| category | sources | proposals | kinds among 8 proposals | kinds among 8 neighbours | "
-            "neighbours' kinds covered | proposals that change nothing | implausible or lopsided proposals | lopsided "
-            "proposals | lopsided neighbours | E_q geo | E_c geo | E_q st | E_c st |",
+            "neighbours' kinds covered | proposals that change nothing | proposals set aside | lopsided "
+            "proposals | lopsided neighbours | neighbours set aside | E_q geo | E_c geo | E_q st | E_c st |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     data = {"chair": (args.chairs, "chair", args.chair_editor), "table": (args.sa, "table", "real_table_structedit_vae"),
             "storage furniture": (args.sa, "storagefurniture", "real_storage_structedit_vae")}
@@ -81,30 +81,31 @@ def main() -> None:
                                  backend="torch").indices
         columns = ("kinds", "covered", "still", "implausible", "lopsided", "geo_q", "geo_c", "st_q", "st_c")
         stats = {way: {c: [] for c in columns} for way in ("raw", "chosen")}
-        theirs, their_lopsided = [], []
+        theirs, their_lopsided, their_set_aside = [], [], []
         for s in sources:
             pool = model.generate_deltas(shapes[s], POOL * K, args.seed + int(s))
-            pairs, plane = mirror_pairs(shapes[s]), mirror_plane(shapes[s])
+            pairs, plane, judge = mirror_pairs(shapes[s]), mirror_plane(shapes[s]), set_aside_reason(shapes[s])
             true_deltas = [compute_delta(shapes[s], shapes[t]) for t in near[s][:K]]
             neighbours = {kinds_of_change(shapes[s], d) for d in true_deltas}
             theirs.append(len(neighbours))
             their_lopsided.append(np.mean([lopsided_edit(shapes[s], d, pairs, plane) is not None for d in true_deltas]))
+            their_set_aside.append(np.mean([judge(d)[0] is not None for d in true_deltas]))
             for way, picked in (("raw", range(K)), ("chosen", choose(shapes[s], pool, K))):
                 proposals = [kinds_of_change(shapes[s], pool[i]) for i in picked]
                 v = stats[way]
                 v["kinds"].append(len(set(proposals)))
                 v["covered"].append(len(neighbours & set(proposals)) / len(neighbours))
                 v["still"].append(sum(not k for k in proposals) / K)
-                edited = [apply_delta(shapes[s], pool[i]) for i in picked]
-                tilted = [lopsided_edit(shapes[s], pool[i], pairs, plane) is not None for i in picked]
-                v["lopsided"].append(np.mean(tilted))
-                v["implausible"].append(np.mean([implausibility(shapes[s], e) is not None or t
-                                                 for e, t in zip(edited, tilted)]))
+                judged = [judge(pool[i]) for i in picked]
+                edited = [e for _, e in judged]
+                v["lopsided"].append(np.mean([lopsided_edit(shapes[s], pool[i], pairs, plane) is not None for i in picked]))
+                v["implausible"].append(np.mean([reason is not None for reason, _ in judged]))
                 for key, value in quality_coverage([shapes[t] for t in near[s]], edited).items():
                     v[key].append(value)
         for way, v in stats.items():
-            values = (v["kinds"], theirs, *(v[c] for c in columns[1:5]), their_lopsided, *(v[c] for c in columns[5:]))
-            cells = [interval(np.asarray(x, dtype=float), args.seed, 2 if i < 7 else 3) for i, x in enumerate(values)]
+            values = (v["kinds"], theirs, *(v[c] for c in columns[1:5]), their_lopsided, their_set_aside,
+                      *(v[c] for c in columns[5:]))
+            cells = [interval(np.asarray(x, dtype=float), args.seed, 2 if i < 8 else 3) for i, x in enumerate(values)]
             rows.append(f"| {category} | {len(sources)} | {way} | " + " | ".join(cells) + " |")
             print(rows[-1], flush=True)
     rows.append(f"\nMeans over the sources with 95% bootstrap intervals; {K} proposals per source (z ~ N(0, I); raw: the "

@@ -28,7 +28,7 @@ Every choice is deterministic for a seed; ``pool=1`` shows the raw samples.
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -83,9 +83,11 @@ def mixed_subtypes(shape: Shape) -> str | None:
     table base is a leg base or a drawer base or a pedestal) but whose children name two of them, or None."""
     taxonomy = shape.taxonomy
     for path, part in shape.walk():
-        if path in taxonomy and taxonomy.kinds[taxonomy.id(path)] == "subtypes" \
-                and len({c.label for c in part.children}) > 1:
-            return path
+        if path in taxonomy and taxonomy.kinds[taxonomy.id(path)] == "subtypes":
+            # a subtype an edit emptied (its parts all deleted, ``apply_delta`` keeps the node) does not count
+            present = {c.label for c in part.children if c.children or taxonomy.is_leaf(f"{path}/{c.label}")}
+            if len(present) > 1:
+                return path
     return None
 
 
@@ -196,14 +198,25 @@ def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]]
     return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta, plane, edited))
 
 
+def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, Shape]]:
+    """The judge ``choose`` applies to the deltas of ``source``: delta -> (why it is set aside, or
+    None; the edited shape). The source's mirror pairs and mirror plane are found once."""
+    pairs, plane = mirror_pairs(source), mirror_plane(source)
+
+    def judge(delta: ShapeDelta) -> tuple[str | None, Shape]:
+        edited = apply_delta(source, delta)
+        return implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, edited), edited
+    return judge
+
+
 def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
     """Indices (ascending) of the ``n`` deltas to show (``len(deltas)`` >= n), picked as the module
     docstring's step 2 says; the deltas are read in order only until n new kinds are found."""
     chosen, kinds, plausible, area = [], set(), [], {}
-    pairs, plane = mirror_pairs(source), mirror_plane(source)
+    judge = set_aside_reason(source)
     for i, delta in enumerate(deltas):
-        edited = apply_delta(source, delta)
-        if (implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, edited)) is not None:
+        reason, edited = judge(delta)
+        if reason is not None:
             area[i] = leaf_area(edited)
             continue
         plausible.append(i)

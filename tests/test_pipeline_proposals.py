@@ -58,6 +58,10 @@ def test_an_edit_with_two_kinds_of_table_base_is_implausible():
     base = edited.root.children[0].children[1]  # table_base, an OR node of PartNet's table taxonomy
     base.children.append(Part("pedestal_base", base.box.copy(), [leaf("central_support", (0, -0.25, 0), (0.1, 0.6, 0.1))]))
     assert implausibility(shape, edited) == "two kinds of table_base"
+    emptied = apply_delta(shape, deleted(shape, 7, 8, 9, 10))  # every leg deleted: the leg base is left empty
+    emptied.root.children[0].children[1].children.append(Part("pedestal_base", base.box.copy(), [
+        leaf("central_support", (0, -0.25, 0), (0.1, 0.6, 0.1))]))
+    assert implausibility(shape, emptied) is None  # the base replaced, not doubled
 
 
 def test_an_edit_that_deletes_one_of_a_mirror_pair_is_lopsided():
