@@ -58,8 +58,8 @@ def main() -> None:
     import torch
 
     from pipeline import EditPipeline
-    from segmentation.orientation import yaw_matrix
     from pipeline.frame import Frame
+    from segmentation.orientation import yaw_matrix
 
     torch.set_num_threads(1)
     warnings.simplefilter("ignore")
@@ -84,7 +84,8 @@ def main() -> None:
         same, own_front, fur_front, agree, chairs = [], [], [], [], 0
         for i, (points, stands) in enumerate(clouds):
             extra = rng.uniform(-np.pi, np.pi)
-            unit = Frame.fit(points @ yaw_matrix(extra).T, "y").to_unit(points @ yaw_matrix(extra).T).astype(np.float32)
+            turned = points @ yaw_matrix(extra).T
+            unit = Frame.fit(turned, "y").to_unit(turned).astype(np.float32)
             true = -(stands + extra)  # the turn that takes the cloud back into its shape's frame
             category, fur_yaw = furniture.classify(unit)
             if category != "chair":  # the pipeline takes it elsewhere: neither search matters

@@ -83,7 +83,7 @@ def mixed_subtypes(shape: Shape) -> str | None:
     table base is a leg base or a drawer base or a pedestal) but whose children name two of them, or None."""
     taxonomy = shape.taxonomy
     for path, part in shape.walk():
-        if path in taxonomy and taxonomy.kinds[taxonomy.id(path)] == "subtypes":
+        if path in taxonomy and taxonomy.is_or_node(path):
             # a subtype an edit emptied (its parts all deleted, ``apply_delta`` keeps the node) does not count
             present = {c.label for c in part.children if c.children or taxonomy.is_leaf(f"{path}/{c.label}")}
             if len(present) > 1:

@@ -51,8 +51,8 @@ def one_subtype(labels: list[int], instance: np.ndarray, point_sem: np.ndarray, 
     point_sem: (N, C+1) semantic probabilities ("other" first) -> the new labels.
     """
     labels = list(labels)
-    for node, kind in zip(taxonomy.paths, taxonomy.kinds):  # parents come before their children
-        if kind != "subtypes":
+    for node in taxonomy.paths:  # parents come before their children
+        if not taxonomy.is_or_node(node):
             continue
         prefix = node + "/"
         subtype = {i: classes[c - 1][len(prefix):].split("/")[0]

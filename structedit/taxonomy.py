@@ -74,6 +74,10 @@ class Taxonomy:
     def is_leaf(self, path: str) -> bool:
         return self.kinds[self.id(path)] == "leaf"
 
+    def is_or_node(self, path: str) -> bool:
+        """A ``subtypes`` node: one of its child labels at most in a shape (a table base is a leg base or a pedestal)."""
+        return self.kinds[self.id(path)] == "subtypes"
+
     @classmethod
     def from_file(cls, path: str | Path, name: str | None = None) -> "Taxonomy":
         """Read ``<path> <kind>`` lines (ours) or PartNet's ``<id> <path> <kind>`` lines."""
