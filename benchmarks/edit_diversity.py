@@ -33,18 +33,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from results import append_result  # noqa: E402
+from results import append_result, interval  # noqa: E402
 
 K = 8
 NEIGHBOURS = 20  # the paper's test neighbourhood for E_qc
 CATEGORIES = ("chair", "table", "storage furniture")
-
-
-def interval(values: np.ndarray, seed: int = 0, digits: int = 2) -> str:
-    rng = np.random.default_rng(seed)
-    means = values[rng.integers(len(values), size=(1000, len(values)))].mean(axis=1)
-    lo, hi = np.quantile(means, [0.025, 0.975])
-    return f"{values.mean():.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
 def main() -> None:

@@ -1,4 +1,5 @@
-"""Append a benchmark's table to benchmarks/RESULTS.md with the command, the machine and the date."""
+"""Append a benchmark's table to benchmarks/RESULTS.md with the command, the machine and the date;
+bootstrap intervals for its cells."""
 from __future__ import annotations
 
 import datetime
@@ -35,3 +36,14 @@ def append_result(title: str, command: str | None, table: str) -> None:
     with RESULTS.open("a") as f:
         f.write(section)
     print(section)
+
+
+def interval(values, seed: int = 0, digits: int = 2) -> str:
+    """values: (n,) per-item numbers -> "mean [lo, hi]", a bootstrap 95% interval of the mean."""
+    import numpy as np
+
+    values = np.asarray(values, dtype=float)
+    rng = np.random.default_rng(seed)
+    means = values[rng.integers(len(values), size=(1000, len(values)))].mean(axis=1)
+    lo, hi = np.quantile(means, [0.025, 0.975])
+    return f"{values.mean():.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"

@@ -11,7 +11,7 @@ The furniture segmenter (``furniture_segmenter``) on held-out clouds of three so
   the same set's held-out shapes from the generator, points sampled uniformly on their leaves'
   meshes as from a user's mesh file (the ``<cat>_geo`` sets hold 1,000 points per part, so their
   clouds repeat a large part's points), no noise.
-Per category: the share of clouds taken for the right category, PartNet's semantic mIoU and
+Per category: the share of clouds taken for the right category, PartNet's semantic mIoU (over the category's classes), point accuracy and
 mAP@0.5 on its points, geo / struct distance of the recovered tree (clouds taken for the right
 category). ``--yaw search`` (default) finds each cloud's front as ``segment`` does.
 
@@ -25,6 +25,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from results import append_result  # noqa: E402
+
+SCORES = ("miou", "accuracy", "part_miou", "part_accuracy", "map")  # the columns after the category's
 
 
 def main() -> None:
@@ -62,21 +64,25 @@ def main() -> None:
                ("furniture world (part meshes' point sets)", lambda: folder_results(args.furniture, "geo"))]
     if args.meshes:
         sources.append(("furniture world, rebuilt meshes", mesh_results))
-    rows = ["| source | category | clouds | right category | mIoU | mAP@0.5 | geo | st |", "|---|---|---|---|---|---|---|---|"]
+    rows = ["| source | category | clouds | right category | mIoU | point accuracy | parts' mIoU | parts' accuracy "
+            "| mAP@0.5 | geo | st |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, evaluate in sources:
         r = evaluate()
         for category in segmenter.label_space.categories:
             v = r[category]
-            cells = [f"{v['category_accuracy']:.2f}", f"{v['miou']:.3f}", f"{v['map']:.3f}",
+            cells = [f"{v['category_accuracy']:.2f}", *(f"{v[k]:.3f}" for k in SCORES),
                      *("-" if v[k] is None else f"{v[k]:.3f}" for k in ("geo", "st"))]
             rows.append(f"| {name} | {category} | {v['n']} | " + " | ".join(cells) + " |")
             print(rows[-1], flush=True)
-        rows.append(f"| {name} | all | {r['n']} | {r['category_accuracy']:.2f} | {r['miou']:.3f} | {r['map']:.3f} | "
+        rows.append(f"| {name} | all | {r['n']} | {r['category_accuracy']:.2f} | "
+                    + " | ".join(f"{r[k]:.3f}" for k in SCORES) + " | "
                     f"{r['geo']:.3f} | {r['st']:.3f} |")
     note = (f"\n{args.points}-point clouds, the evaluation's randomisation (noise, outliers; box-part clouds also "
             f"density gradients and missing regions; rebuilt meshes: none, {args.meshes} per category), yaw {args.yaw} "
             f"(clouds turned within +-45 degrees); "
-            f"model: {args.model}. Goals (issue 20, on furniture-world clouds): mIoU >= 0.90, mAP >= 0.85, st <= 0.15.")
+            f"model: {args.model}. A category's mIoU averages its own classes (PartNet's per-category mIoU); 'all' "
+            f"averages every class with a union. mIoU and point accuracy: the semantic head's labels (PartNet's "
+            f"semantic segmentation); parts': the label of the recovered part each point belongs to. Goals (issue 20, on furniture-world clouds): mIoU >= 0.90, mAP >= 0.85, st <= 0.15.")
     append_result("Segmentation: furniture (chairs, tables, storage) at PartNet's fine level", None, "\n".join(rows) + note)
 
 

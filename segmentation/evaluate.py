@@ -4,7 +4,10 @@
 ``{"miou", "map", "geo", "st", ...}``: PartNet's semantic mIoU and mAP@0.5 (``metrics``) on the
 points of each cloud, and the mean ``geo_distance`` / ``struct_distance`` from the true tree (moved
 into the cloud's frame) to the recovered one (``miou_uncalibrated``: the mIoU without the checkpoint's
-class offsets). Test clouds have the training randomisation
+class offsets; ``accuracy``: the share of points given their true class; ``part_miou`` and
+``part_accuracy``: the same for the label of each point's recovered part, what an edit works on). With several categories,
+each category's entry averages the IoU over its own classes only (PartNet's per-category mIoU; a
+cloud taken for another category scores 0 on its true classes). Test clouds have the training randomisation
 (``CloudConfig`` defaults, no anisotropic stretch) at ``--points`` points; shape i uses the random
 stream ``(seed, i)``, so a run is reproducible. ``--limit`` picks shapes round-robin over the kinds
 from a seeded permutation of each kind's test ids.
@@ -91,6 +94,7 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
     space = segmenter.label_space
     classes, index = space.classes, {p: c + 1 for c, p in enumerate(space.classes)}
     sem_iou, raw_iou, inst_ap = SemanticIoU(len(classes)), SemanticIoU(len(classes)), InstanceAP(len(classes))
+    part_label_iou = SemanticIoU(len(classes))  # the label of each point's recovered part against its truth
     geo, st, per_kind = [], [], {}
     for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=total, desc="segment", disable=not progress,
                                                   mininterval=10)):
@@ -103,11 +107,14 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
         pred_class = segmenter.calibrated_classes(result.semantic_prob) + 1
         raw_class = result.semantic_prob.argmax(axis=1) + 1  # without the class offsets
         leaf_cls = np.array([index[p] for p, q in result.shape.walk() if q.is_leaf])
+        part_cls = np.array([index.get(p, 0) for p, _ in result.shape.walk()])[result.point_part]  # (N,)
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
         mine = per_kind.setdefault(kind, {"iou": SemanticIoU(len(classes)), "ap": InstanceAP(len(classes)),
+                                          "part_iou": SemanticIoU(len(classes)),
                                           "geo": [], "st": [], "category": [], "root": truth.root.label})
-        for iou, ap in ((sem_iou, inst_ap), (mine["iou"], mine["ap"])):
+        for iou, part_iou, ap in ((sem_iou, part_label_iou, inst_ap), (mine["iou"], mine["part_iou"], mine["ap"])):
             iou.update(pred_class, semantic)
+            part_iou.update(part_cls, semantic)
             ap.update(result.instance[None] == np.arange(len(leaf_cls))[:, None], leaf_cls, result.confidence,
                       cloud.leaf[None] == gt_ids[:, None], true_cls[gt_ids], semantic == 0)
         raw_iou.update(raw_class, semantic)
@@ -124,12 +131,17 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
         """A kind's numbers; geo and st over the clouds whose category was right."""
         right = [k for k, ok in enumerate(v["category"]) if ok]
         mean = lambda xs: float(np.mean([xs[k] for k in right])) if right else None
+        within = space.class_range(v["root"]) if v["root"] in space.categories else None
         return {"n": len(v["category"]), "category_accuracy": float(np.mean(v["category"])),
-                "miou": v["iou"].miou(), "map": v["ap"].map(), "geo": mean(v["geo"]), "st": mean(v["st"])}
+                "miou": v["iou"].miou(within), "accuracy": v["iou"].accuracy(), "map": v["ap"].map(),
+                "part_miou": v["part_iou"].miou(within), "part_accuracy": v["part_iou"].accuracy(),
+                "geo": mean(v["geo"]), "st": mean(v["st"])}
 
     right = ~np.isnan(st)
     return {
-        "miou": sem_iou.miou(), "miou_uncalibrated": raw_iou.miou(), "map": inst_ap.map(),
+        "miou": sem_iou.miou(), "miou_uncalibrated": raw_iou.miou(), "accuracy": sem_iou.accuracy(),
+        "part_miou": part_label_iou.miou(), "part_accuracy": part_label_iou.accuracy(),
+        "map": inst_ap.map(),
         "geo": float(np.mean(np.asarray(geo)[right])), "st": float(np.mean(np.asarray(st)[right])),
         "category_accuracy": float(right.mean()), "n": len(geo),
         "per_class_iou": clean(sem_iou.per_class()), "per_class_ap": clean(inst_ap.per_class()),

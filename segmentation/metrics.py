@@ -2,7 +2,9 @@
 
 - ``SemanticIoU``: per class, intersection and union summed over all shapes, points whose ground
   truth is 0 ("other") ignored; part IoU = I / U; mIoU = mean over the classes with a union
-  (PartNet's "category mean IoU" over classes 1..C).
+  (PartNet's "category mean IoU" over classes 1..C); with ``within``, over one category's classes
+  only, as PartNet's per-category models see them (a point given another category's class still
+  counts against its true class); accuracy = the share of those points given their true class.
 - ``InstanceAP``: per shape, predictions in decreasing confidence are each matched to the unused
   ground-truth instance of the same label with the largest IoU, computed after removing the
   prediction's points whose ground truth is "other"; IoU > 0.5 (strictly) is a true positive and
@@ -25,6 +27,7 @@ class SemanticIoU:
         self.num_classes = num_classes
         self.intersection = np.zeros(num_classes + 1)
         self.union = np.zeros(num_classes + 1)
+        self.points = 0
 
     def update(self, pred: np.ndarray, gt: np.ndarray) -> None:
         """pred, gt: (N,) class ids (gt 0 = other, ignored)."""
@@ -36,15 +39,20 @@ class SemanticIoU:
         hits = np.diag(confusion)
         self.intersection += hits
         self.union += confusion.sum(axis=0) + confusion.sum(axis=1) - hits
+        self.points += len(gt)
 
     def per_class(self) -> np.ndarray:
         """(C,) IoU of classes 1..C, NaN where a class never occurred."""
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(self.union[1:] > 0, self.intersection[1:] / np.maximum(self.union[1:], 1), np.nan)
 
-    def miou(self) -> float:
-        iou = self.per_class()
+    def miou(self, within: slice | None = None) -> float:
+        """within: a slice of class indices 0..C-1 (one category's classes), None for all."""
+        iou = self.per_class()[within if within is not None else slice(None)]
         return float(np.nanmean(iou)) if np.isfinite(iou).any() else float("nan")
+
+    def accuracy(self) -> float:
+        return float(self.intersection[1:].sum() / self.points) if self.points else float("nan")
 
 
 def average_precision(tp: np.ndarray, conf: np.ndarray, n_gt: int) -> float:

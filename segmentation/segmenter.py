@@ -78,6 +78,8 @@ from structedit.errors import InputError
 from structedit.pretrained import checkpoint_dict, load_checkpoint, save_checkpoint
 from structedit.shape import Shape
 from .clouds import normalize_points
+from .front import FrontModel
+from .front import subsample as front_subsample
 from .hierarchy import one_subtype, shape_from_instances
 from .label_space import SYNTHETIC, LabelSpace
 from .network import PartSegNet, SegmenterConfig
@@ -234,7 +236,7 @@ class PartSegmenter:
     """The trained network plus the post-processing that turns its masks into a ``Shape``."""
 
     def __init__(self, model: PartSegNet, label_space: LabelSpace = SYNTHETIC, min_points: int | None = None,
-                 passes: int = PASSES, class_offsets: np.ndarray | None = None):
+                 passes: int = PASSES, class_offsets: np.ndarray | None = None, front: FrontModel | None = None):
         self.model = model.eval()
         self.config: SegmenterConfig = model.config
         self.label_space = label_space
@@ -250,6 +252,7 @@ class PartSegmenter:
         if offsets.shape != (len(self.classes),) or not np.isfinite(offsets).all():
             raise ValueError(f"class_offsets must be {len(self.classes)} finite numbers, got shape {offsets.shape}")
         self.class_offsets = offsets  # (C,) added to the semantic log-probabilities (``segmentation.calibrate``)
+        self.front = front  # which side faces the front, for the categories it knows (``segmentation.front``)
         self._search_net: PartSegNet | None = None  # the network at ``YAW_SEARCH_SIZES``, made when first used
 
     @classmethod
@@ -260,7 +263,9 @@ class PartSegmenter:
         load_weights(model, data)
         offsets = data.get("class_offsets")
         space = LabelSpace.from_dict(data["label_space"]) if "label_space" in data else SYNTHETIC
-        return cls(model, space, class_offsets=None if offsets is None else torch.as_tensor(offsets).numpy())
+        front = data.get("front_weights")
+        return cls(model, space, class_offsets=None if offsets is None else torch.as_tensor(offsets).numpy(),
+                   front=FrontModel({c: w.numpy() for c, w in front.items()}) if front else None)
 
     def resized(self, n_points: int | None = None, centres: tuple[int, int] | None = None,
                 k: tuple[int, int] | None = None) -> "PartSegmenter":
@@ -269,13 +274,15 @@ class PartSegmenter:
         depends on them); its ``min_points`` is the default for its subsample."""
         model = PartSegNet(self.config.resized(n_points, centres, k))
         model.load_state_dict(self.model.state_dict())
-        return PartSegmenter(model, self.label_space, passes=self.passes, class_offsets=self.class_offsets)
+        return PartSegmenter(model, self.label_space, passes=self.passes, class_offsets=self.class_offsets,
+                             front=self.front)
 
     def save_pretrained(self, path: str | os.PathLike, half: bool = True, **extra) -> None:
-        """Write config, weights and class offsets (``extra``: more entries, e.g. ``provenance``)."""
+        """Write config, weights, class offsets and front model (``extra``: more entries, e.g. ``provenance``)."""
+        front = {c: torch.as_tensor(w, dtype=torch.float32) for c, w in self.front.weights.items()} if self.front else {}
         save_checkpoint(path, checkpoint_dict(self.model, self.config.to_dict(), half=half,
                                               class_offsets=torch.as_tensor(self.class_offsets, dtype=torch.float32),
-                                              label_space=self.label_space.to_dict(), **extra))
+                                              label_space=self.label_space.to_dict(), front_weights=front, **extra))
 
     @property
     def device(self) -> torch.device:
@@ -365,7 +372,8 @@ class PartSegmenter:
         (all four when neither pair clearly does) or, for a ``category`` whose front is its long side
         (``LabelSpace.wide``: cabinets, tables), the two that put an oblong footprint (``OBLONG``)
         long side to the front, and of those the one the network is most certain of
-        (``yaw_scores``) -> (yaw, scores (YAW_STEPS,), NaN for a turn not scored)."""
+        (``yaw_scores``), or, for a ``category`` that ``front`` knows, that one or its half turn as
+        the front model says -> (yaw, scores (YAW_STEPS,), NaN for a turn not scored)."""
         return self._search_yaw(points, seed, category)[:2]
 
     def _search_yaw(self, points: np.ndarray, seed: int, category: str | None) -> tuple[float, np.ndarray, np.ndarray]:
@@ -386,6 +394,11 @@ class PartSegmenter:
         scores = np.full(YAW_STEPS, np.nan)
         scores[pair], sems = self.yaw_scores(seen, yaws[pair])
         best = int(scores[pair].argmax())
+        if self.front is not None and category in self.front:  # the front model judges best and its half turn
+            cloud = front_subsample(points, seed)
+            back = pair.index((pair[best] + 2) % YAW_STEPS)
+            frames = [normalize_points(cloud @ yaw_matrix(yaws[pair[k]]).T)[0] for k in (best, back)]
+            best = best if self.front.margin(category, *frames) >= 0 else back
         return float(np.angle(np.exp(1j * yaws[pair[best]]))), scores, sems[best]
 
     @torch.no_grad()
@@ -395,12 +408,15 @@ class PartSegmenter:
         over the chosen turn (``LabelSpace.category_of``); a wide category's yaw is searched again
         with its prior (``find_yaw``). About a quarter of ``segment``'s time on 10,000 points;
         ``segment(points, yaw=yaw, category=category)`` goes on from it."""
-        points = self._checked(points)
-        yaw, _, sems = self._search_yaw(points, seed, None)
+        return self._classify(self._checked(points), seed)[:2]
+
+    def _classify(self, points: np.ndarray, seed: int) -> tuple[str, float, np.ndarray]:
+        """``classify``'s (category, yaw) and the yaw search's scores (YAW_STEPS,)."""
+        yaw, scores, sems = self._search_yaw(points, seed, None)
         category = self.label_space.category_of(sems[:, 1:])
         if category in self.label_space.wide:
-            yaw, _ = self.find_yaw(points, seed, category)
-        return category, yaw
+            yaw, scores = self.find_yaw(points, seed, category)
+        return category, yaw, scores
 
     @torch.no_grad()
     def features(self, points: np.ndarray, seed: int = 0, yaw: float | None = None) -> np.ndarray:
@@ -417,14 +433,17 @@ class PartSegmenter:
     def segment(self, points: np.ndarray, seed: int = 0, yaw: float | None = None,
                 category: str | None = None) -> SegmentationResult:
         """points: (N, 3), any count, scale and turn about y, y up -> ``SegmentationResult`` in
-        the input's frame. ``yaw`` None searches the turn (``find_yaw``); a number uses that one
-        (0: the cloud as given, facing as the training shapes). ``category`` (a root label of the
-        label space) None: the one the network finds (``LabelSpace.category_of``); else that one."""
+        the input's frame. ``yaw`` None searches the turn (``find_yaw``; with ``category`` None
+        too, ``classify`` finds both); a number uses that one (0: the cloud as given, facing as the
+        training shapes). ``category`` (a root label of the label space) None: the one the network
+        finds (``LabelSpace.category_of``); else that one."""
         points = self._checked(points)
         if category is not None and category not in self.label_space.categories:
             raise InputError(f"the segmenter knows {', '.join(self.label_space.categories)}, not {category}")
         scores = np.zeros(0)
-        if yaw is None:
+        if yaw is None and category is None:
+            category, yaw, scores = self._classify(points, seed)
+        elif yaw is None:
             yaw, scores = self.find_yaw(points, seed, category)
         if yaw == 0:
             return replace(self._segment_upright(points, seed, category), yaw_scores=scores)

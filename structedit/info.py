@@ -36,8 +36,14 @@ def describe(data: dict[str, Any]) -> dict[str, Any]:
     tensors = [v for v in state.values() if isinstance(v, torch.Tensor)]
     dtypes = sorted({str(v.dtype).removeprefix("torch.") for v in tensors if v.is_floating_point()})
     skip = {"model", "config", KEY, "model_class", "format_version", "optimizer", "scheduler", "rng", "generator"}
-    other = {k: ([round(x, 4) for x in v.flatten().tolist()] if isinstance(v, torch.Tensor) else v)
-             for k, v in data.items() if k not in skip}
+
+    def plain(v: Any) -> Any:
+        """Tensors, also inside dicts (a front model per category), as lists of rounded numbers."""
+        if isinstance(v, torch.Tensor):
+            return [round(x, 4) for x in v.flatten().tolist()]
+        return {k: plain(x) for k, x in v.items()} if isinstance(v, dict) else v
+
+    other = {k: plain(v) for k, v in data.items() if k not in skip}
     return {"model_class": data.get("model_class"), "format_version": data.get("format_version"),
             "parameters": int(sum(v.numel() for v in tensors)),
             "dtype": ", ".join(dtypes), "config": data["config"], "other": other, KEY: data.get(KEY)}

@@ -12,7 +12,7 @@ PARSERS = [
     ("structedit.evaluate", "build_parser"), ("segmentation.evaluate", "build_parser"),
     ("imaging.evaluate", "build_parser"), ("structedit.train", "build_parser"), ("segmentation.train", "build_parser"),
     ("imaging.train", "build_parser"), ("segmentation.calibrate", "build_parser"),
-    ("segmentation.recogniser", "build_parser"), ("imaging.cli", "build_parser"),
+    ("segmentation.recogniser", "build_parser"), ("segmentation.front", "build_parser"), ("imaging.cli", "build_parser"),
     ("structedit.synthetic.cli", "build_parser"), ("structedit.show", "build_parser"),
 ]
 DEVICE_COMMANDS = {"pipeline.cli:edit_parser", "pipeline.cli:analogy_parser", "segmentation.cli:build_parser",

@@ -12,6 +12,7 @@ PARSERS = {("structedit", "train"): "structedit.train", ("structedit", "synth"):
            ("python", "-m", "segmentation.train"): "segmentation.train",
            ("python", "-m", "segmentation.calibrate"): "segmentation.calibrate",
            ("python", "-m", "segmentation.recogniser"): "segmentation.recogniser",
+           ("python", "-m", "segmentation.front"): "segmentation.front",
            ("python", "-m", "imaging.train"): "imaging.train"}
 BUNDLED = {"structedit/weights/structedit_vae.pt": 16000, "structedit/weights/structedit_ae.pt": 4500,
            "structedit/weights/structurenet_ae.pt": 4000, "structedit/weights/structurenet_vae.pt": 6000,
@@ -60,7 +61,7 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
             # and all three in PartNet's for the furniture segmenter
             assert (args.category, args.taxonomy) in {("chair", "synthetic"), ("chair", "partnet"), ("table", "partnet"),
                                                       ("storage", "partnet")}
-        elif prefix[-1] in ("segmentation.calibrate", "segmentation.recogniser"):
+        elif prefix[-1] in ("segmentation.calibrate", "segmentation.recogniser", "segmentation.front"):
             written[args.out] = None
         elif prefix[-1] == "imaging.train" and args.export:
             written[args.export] = None

@@ -14,6 +14,14 @@ def test_semantic_iou_accumulates_over_shapes_and_ignores_other():
     assert np.isclose(m.miou(), (1 / 3 + 1 / 2 + 1 / 2) / 3)
 
 
+def test_a_categorys_miou_averages_its_own_classes_and_still_counts_points_given_others():
+    m = SemanticIoU(4)  # classes 1-2: one category, 3-4: another
+    m.update(np.array([1, 1, 4, 2]), np.array([1, 1, 2, 2]))  # a class-2 point given class 4
+    assert np.isclose(m.miou(), (1 + 1 / 2 + 0) / 3)  # class 4 has a union, IoU 0
+    assert np.isclose(m.miou(within=slice(0, 2)), (1 + 1 / 2) / 2)  # class 2 still pays for the point
+    assert np.isclose(m.accuracy(), 3 / 4)
+
+
 def test_semantic_iou_skips_absent_classes():
     m = SemanticIoU(4)
     m.update(np.array([1, 1]), np.array([1, 1]))
