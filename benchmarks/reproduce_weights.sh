@@ -196,7 +196,10 @@ if wants furniture; then
     # a warm restart on the same data (2026-12-18, session 19: 85 minutes, ended at step 3,821)
     run python -m segmentation.train --data "$RUNS/furniture_mixed" --points-from auto --out "$RUNS/furniture_seg3" --init "$RUNS/furniture_seg2/calibrated.pt" --steps 8000 --minutes 85 --batch 6 --lr 4e-4 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 2 --threads 1 --checkpoint-every 250
     run python -m segmentation.calibrate --data "$RUNS/furniture_mixed" --model "$RUNS/furniture_seg3/segmenter.pt" --out "$RUNS/furniture_seg3/calibrated.pt" --clouds 60 --points 2048
+    # a second warm restart (2026-12-23, session 24: 100 minutes, ended at step 4,288 on the time budget)
+    run python -m segmentation.train --data "$RUNS/furniture_mixed" --points-from auto --out "$RUNS/furniture_seg4" --init "$RUNS/furniture_seg3/calibrated.pt" --steps 8000 --minutes 100 --batch 6 --lr 3e-4 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 3 --threads 1 --checkpoint-every 250
+    run python -m segmentation.calibrate --data "$RUNS/furniture_mixed" --model "$RUNS/furniture_seg4/segmenter.pt" --out "$RUNS/furniture_seg4/calibrated.pt" --clouds 60 --points 2048
     # the front model of cabinets (which long side faces the front: a logistic regression on depth features, no network)
-    run python -m segmentation.front --data "$RUNS/furniture_mixed" --segmenter "$RUNS/furniture_seg3/calibrated.pt" --out "$SEG/furniture_segmenter.pt" --categories storage_furniture --clouds 2000 --seed 0
+    run python -m segmentation.front --data "$RUNS/furniture_mixed" --segmenter "$RUNS/furniture_seg4/calibrated.pt" --out "$SEG/furniture_segmenter.pt" --categories storage_furniture --clouds 2000 --seed 0
     run python -m segmentation.recogniser --data "$RUNS/furniture_mixed" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/furniture_recogniser.pt" --clouds 900
 fi
