@@ -33,7 +33,6 @@ CATEGORY = {"chair": "chair", "table": "table", "storagefurniture": "storage_fur
 def structurenet_clouds(root: str, per_category: int, seed: int, source: str, points: int = 4096,
                         full_yaw: bool = True) -> dict[str, list[tuple[str, np.ndarray]]]:
     """{category folder: [(true root label, (N, 3) cloud)]} of the test split, yaw U(-pi, pi) if ``full_yaw``."""
-    import dataclasses
     import math
 
     from segmentation.clouds import CloudConfig

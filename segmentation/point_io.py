@@ -27,7 +27,6 @@ used), so ``segmentation`` reads files without importing ``pipeline``.
 from __future__ import annotations
 
 import io
-import re
 import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
