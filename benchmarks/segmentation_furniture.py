@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from results import append_result  # noqa: E402
+from results import append_result, interval  # noqa: E402
 
 SCORES = ("miou", "accuracy", "part_miou", "part_accuracy", "map")  # the columns after the category's
 
@@ -71,7 +71,8 @@ def main() -> None:
         for category in segmenter.label_space.categories:
             v = r[category]
             cells = [f"{v['category_accuracy']:.2f}", *(f"{v[k]:.3f}" for k in SCORES),
-                     *("-" if v[k] is None else f"{v[k]:.3f}" for k in ("geo", "st"))]
+                     "-" if v["geo"] is None else f"{v['geo']:.3f}",
+                     "-" if v["st"] is None else interval(v["st_per_cloud"], args.seed, 3)]
             rows.append(f"| {name} | {category} | {v['n']} | " + " | ".join(cells) + " |")
             print(rows[-1], flush=True)
         rows.append(f"| {name} | all | {r['n']} | {r['category_accuracy']:.2f} | "
@@ -82,7 +83,8 @@ def main() -> None:
             f"(clouds turned within +-45 degrees); "
             f"model: {args.model}. A category's mIoU averages its own classes (PartNet's per-category mIoU); 'all' "
             f"averages every class with a union. mIoU and point accuracy: the semantic head's labels (PartNet's "
-            f"semantic segmentation); parts': the label of the recovered part each point belongs to. Goals (issue 20, on furniture-world clouds): mIoU >= 0.90, mAP >= 0.85, st <= 0.15.")
+            f"semantic segmentation); parts': the label of the recovered part each point belongs to; st: mean [bootstrap 95% "
+            f"interval] over the clouds taken for the right category. Goals (issue 20, on furniture-world clouds): mIoU >= 0.90, mAP >= 0.85, st <= 0.15.")
     append_result("Segmentation: furniture (chairs, tables, storage) at PartNet's fine level", None, "\n".join(rows) + note)
 
 

@@ -135,7 +135,7 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
         return {"n": len(v["category"]), "category_accuracy": float(np.mean(v["category"])),
                 "miou": v["iou"].miou(within), "accuracy": v["iou"].accuracy(), "map": v["ap"].map(),
                 "part_miou": v["part_iou"].miou(within), "part_accuracy": v["part_iou"].accuracy(),
-                "geo": mean(v["geo"]), "st": mean(v["st"])}
+                "geo": mean(v["geo"]), "st": mean(v["st"]), "st_per_cloud": [float(v["st"][k]) for k in right]}
 
     right = ~np.isnan(st)
     return {
