@@ -41,10 +41,10 @@ def main() -> None:
 
     from segmentation import PartSegmenter
     from segmentation.clouds import normalize_points
-    from segmentation.evaluate import randomised_clouds
-    from segmentation.front import subsample
+    from segmentation.evaluate import part_classes, randomised_clouds
+    from segmentation.front import subsample, true_front
     from segmentation.label_space import load_split
-    from segmentation.orientation import footprint_yaw, yaw_matrix
+    from segmentation.orientation import yaw_matrix
     from segmentation.segmenter import OBLONG
 
     torch.set_num_threads(1)
@@ -64,8 +64,7 @@ def main() -> None:
         clouds = randomised_clouds(data, [(kind, i) for i in ids], 4096, args.seed, source=source)
         for i, (_, cloud, truth) in enumerate(clouds):
             points = cloud.points
-            yaws = footprint_yaw(points) + np.arange(4) * (np.pi / 2)
-            right = int(np.abs(np.angle(np.exp(1j * (yaws + cloud.transform.yaw)))).argmin())
+            yaws, right = true_front(points, cloud.transform.yaw)
             extent = np.ptp(points @ yaw_matrix(yaws[right]).T, axis=0)
             if extent[0] < OBLONG * extent[2]:
                 continue  # not long side to the front: the search weighs other turns
@@ -80,8 +79,7 @@ def main() -> None:
             scores = []
             for yaw in pair:
                 result = segmenter.segment(points, seed=i, yaw=yaw, category=CATEGORY)
-                part_class = np.array([index.get(path, 0) for path, _ in result.shape.walk()])[result.point_part]
-                scores.append(float((part_class == semantic)[semantic > 0].mean()))
+                scores.append(float((part_classes(result, index) == semantic)[semantic > 0].mean()))
             accuracy.append(scores)
         accuracy = np.array(accuracy)
         for label, picks in (("the network's certainty", by_certainty), ("the front model", by_front),

@@ -81,6 +81,12 @@ def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], point
     return {**evaluate_clouds(segmenter, clouds, len(entries), progress, search_yaw), "points": points, "seed": seed}
 
 
+def part_classes(result, index: dict[str, int]) -> np.ndarray:
+    """A ``SegmentationResult`` -> (N,) the class (``index``: leaf path -> class + 1, 0 none) of
+    the recovered part each point belongs to."""
+    return np.array([index.get(path, 0) for path, _ in result.shape.walk()])[result.point_part]
+
+
 def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search_yaw: bool = True) -> dict:
     """``evaluate_segmenter``'s metrics over ``total`` labelled clouds: an iterable of (kind, cloud,
     true shape in the cloud's frame), the cloud with ``points`` (N, 3) and ``leaf`` (N,) (index into
@@ -107,7 +113,7 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
         pred_class = segmenter.calibrated_classes(result.semantic_prob) + 1
         raw_class = result.semantic_prob.argmax(axis=1) + 1  # without the class offsets
         leaf_cls = np.array([index[p] for p, q in result.shape.walk() if q.is_leaf])
-        part_cls = np.array([index.get(p, 0) for p, _ in result.shape.walk()])[result.point_part]  # (N,)
+        part_cls = part_classes(result, index)
         gt_ids = np.unique(cloud.leaf[cloud.leaf >= 0])
         mine = per_kind.setdefault(kind, {"iou": SemanticIoU(len(classes)), "ap": InstanceAP(len(classes)),
                                           "part_iou": SemanticIoU(len(classes)),

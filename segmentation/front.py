@@ -111,16 +111,24 @@ def fit_front(features: Sequence[tuple[np.ndarray, np.ndarray]], seed: int = 0) 
     return model.coef_[0], best[1], best[0]
 
 
-def front_pair(points: np.ndarray, transform_yaw: float) -> tuple[np.ndarray, np.ndarray]:
-    """A training cloud (N, 3) turned by ``transform_yaw`` from its shape's frame -> (f(front),
-    f(back)): the features in the footprint-aligned candidate nearest the shape's frame and in
-    its half-turned copy (as the yaw search sees the two)."""
-    from .clouds import normalize_points
-    from .orientation import footprint_yaw, yaw_matrix
+def true_front(points: np.ndarray, transform_yaw: float) -> tuple[np.ndarray, int]:
+    """A cloud (N, 3) turned by ``transform_yaw`` from its shape's frame -> the yaw search's four
+    footprint-aligned candidate yaws (4,) and the index of the one nearest the shape's frame."""
+    from .orientation import footprint_yaw
 
     yaws = footprint_yaw(points) + np.arange(4) * (np.pi / 2)
-    right = yaws[np.abs(np.angle(np.exp(1j * (yaws + transform_yaw)))).argmin()]
-    turned = [normalize_points(points @ yaw_matrix(y).T)[0] for y in (right, right + np.pi)]
+    return yaws, int(np.abs(np.angle(np.exp(1j * (yaws + transform_yaw)))).argmin())
+
+
+def front_pair(points: np.ndarray, transform_yaw: float) -> tuple[np.ndarray, np.ndarray]:
+    """A training cloud (N, 3) turned by ``transform_yaw`` from its shape's frame -> (f(front),
+    f(back)): the features in the candidate of ``true_front`` and in its half-turned copy (as the
+    yaw search sees the two)."""
+    from .clouds import normalize_points
+    from .orientation import yaw_matrix
+
+    yaws, right = true_front(points, transform_yaw)
+    turned = [normalize_points(points @ yaw_matrix(y).T)[0] for y in (yaws[right], yaws[right] + np.pi)]
     return depth_features(turned[0]), depth_features(turned[1])
 
 
