@@ -174,6 +174,10 @@ if wants real; then
     done
     # the table image encoder: renders of 3000 real train tables into real_table_structurenet_ae's latent space
     run python -m imaging.train --data "$REAL_PARTNET/table_hier" --out "$RUNS/img_table" --structurenet "$SE/real_table_structurenet_ae.pt" --max-shapes 3000 --views 3 --image-size 96 --steps 5000 --batch-size 48 --lr 2e-3 --eval-every 250 --max-minutes 40 --seed 0 --threads 1 --quiet --export "$IMG/table_image_encoder.pt"
+    # the storage image encoder: 6 renders of each real train storage structure (1,042) into real_storage_structurenet_ae's
+    run python -m imaging.train --data "$REAL_PARTNET/storagefurniture_hier" --out "$RUNS/img_storage" --structurenet "$SE/real_storage_structurenet_ae.pt" --max-shapes 3000 --views 6 --image-size 96 --steps 5000 --batch-size 48 --lr 2e-3 --eval-every 250 --max-minutes 50 --seed 0 --threads 1 --quiet --export "$IMG/storage_image_encoder.pt"
+    # the chair image encoder: renders of the real train chairs (the chair segmenter's vocabulary) into real_chair_structurenet_ae's
+    run python -m imaging.train --data "$REAL/chair_hier" --out "$RUNS/img_chair" --structurenet "$SE/real_chair_structurenet_ae.pt" --max-shapes 3000 --views 3 --image-size 96 --steps 5000 --batch-size 48 --lr 2e-3 --eval-every 250 --max-minutes 50 --seed 0 --threads 1 --quiet --export "$IMG/chair_image_encoder.pt"
 fi
 
 if wants furniture; then

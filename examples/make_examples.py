@@ -11,7 +11,10 @@ are renders of the shapes by ``imaging.render_shape``.
   ``edit_pointcloud chair.ply --like like_a.ply like_b.ply``;
 - edit_a.png -> edit_b.png: the same edit as images, for ``pointcloud_analogy``;
 - table.ply, cabinet.ply: a table and a cabinet of the furniture world (``structedit synth --family
-  furniture``, seed 1, test shapes 69 and 5), sampled area-weighted on their part meshes.
+  furniture``, seed 1, test shapes 69 and 5), sampled area-weighted on their part meshes;
+- table_a.png -> table_b.png, cabinet_a.png -> cabinet_b.png: edits shown on other furniture-world
+  test shapes (79: its stretchers removed; 68: its doors removed), for
+  ``pointcloud_analogy table_a.png table_b.png table.ply`` (and the cabinet's likewise).
 """
 from __future__ import annotations
 
@@ -35,6 +38,10 @@ CLOUDS = {  # file -> (kind, source, variant sub-indices)
 IMAGES = {"edit_a.png": ("chair", 193, PLAIN), "edit_b.png": ("chair", 193, EDITED)}
 FURNITURE_SEED = 1
 FURNITURE = {"table.ply": ("table", 69), "cabinet.ply": ("storage", 5)}  # file -> (category, test shape index)
+FURNITURE_IMAGES = {  # file -> (category, test shape index, the labels of the parts the edit removes)
+    "table_a.png": ("table", 79, ()), "table_b.png": ("table", 79, ("bar_stretcher",)),
+    "cabinet_a.png": ("storage", 68, ()), "cabinet_b.png": ("storage", 68, ("cabinet_door_surface", "handle", "hinge")),
+}
 
 
 def example_shape(kind: str, source: int, sub: dict):
@@ -54,15 +61,36 @@ def example_cloud(shape, seed: int):
     return PointCloud(c.points, properties={"semantic": c.semantic.astype(np.int32), "part": c.part.astype(np.int32)})
 
 
-def furniture_cloud(category: str, index: int, seed: int):
-    """A labelled ``PointCloud`` of ``N_POINTS`` points on the part meshes of a furniture-world shape."""
-    from segmentation.point_io import PointCloud
-    from structedit.synthetic.furniture.assembly import assemble, sample_points
+def furniture_shape(category: str, index: int):
+    """A furniture-world test shape (``structedit synth --family furniture --seed 1``) and its part solids."""
+    from structedit.synthetic.furniture.assembly import assemble
     from structedit.synthetic.furniture.writer import CATEGORIES
 
     build, taxonomy = CATEGORIES[category]
     stream = list(CATEGORIES).index(category)
-    shape, solids = assemble(build(np.random.default_rng([FURNITURE_SEED, stream, index])), taxonomy, str(index))
+    return assemble(build(np.random.default_rng([FURNITURE_SEED, stream, index])), taxonomy, str(index))
+
+
+def without(shape, labels: tuple[str, ...]):
+    """A copy of ``shape`` without its leaves labelled one of ``labels`` (and the parts they leave empty)."""
+    shape = shape.copy()
+
+    def prune(part) -> bool:  # whether the part stays
+        if part.is_leaf:
+            return part.label not in labels
+        part.children = [c for c in part.children if prune(c)]
+        return bool(part.children)
+
+    prune(shape.root)
+    return shape
+
+
+def furniture_cloud(category: str, index: int, seed: int):
+    """A labelled ``PointCloud`` of ``N_POINTS`` points on the part meshes of a furniture-world shape."""
+    from segmentation.point_io import PointCloud
+    from structedit.synthetic.furniture.assembly import sample_points
+
+    shape, solids = furniture_shape(category, index)
     walk = list(shape.walk())
     leaves = [k for k, (_, p) in enumerate(walk) if p.is_leaf]
     area = np.array([sum(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
@@ -89,9 +117,12 @@ def main() -> None:
     for seed, (name, spec) in enumerate(FURNITURE.items(), len(CLOUDS)):
         write_cloud(furniture_cloud(*spec, seed), HERE / name)
         print("wrote", HERE / name)
-    for name, spec in IMAGES.items():
+    shapes = {name: example_shape(*spec) for name, spec in IMAGES.items()}
+    for name, (category, index, removed) in FURNITURE_IMAGES.items():
+        shapes[name] = without(furniture_shape(category, index)[0], removed)
+    for name, shape in shapes.items():
         with atomic_path(HERE / name) as tmp:
-            cv2.imwrite(str(tmp), render_shape(example_shape(*spec), size=IMAGE_SIZE)[..., ::-1])
+            cv2.imwrite(str(tmp), render_shape(shape, size=IMAGE_SIZE)[..., ::-1])
         print("wrote", HERE / name)
 
 

@@ -39,6 +39,7 @@ VIEWS = {"unseen": TEST_VIEWS, "training": TRAIN_VIEWS}
 STYLES = ("random", "clean")
 EVAL_SIZE = 128  # side of the test renders
 DESCRIPTOR_SIZE = 32
+RESAMPLES = 1000  # bootstrap resamples of the test shapes
 
 
 def distinct_entries(dataset, limit: int | None, seed: int) -> list[tuple[str, str]]:
@@ -80,20 +81,23 @@ def nearest_shapes(query: np.ndarray, gallery: np.ndarray, gallery_shape: np.nda
     return gallery_shape[d.argmin(1)]
 
 
-def mean_errors(truth: Sequence[Shape], predicted: Sequence[Shape]) -> dict[str, float]:
-    """{"geo", "st"}: mean geo_distance and struct_distance of each true shape to its prediction."""
+def shape_errors(truth: Sequence[Shape], predicted: Sequence[Shape]) -> dict[str, np.ndarray]:
+    """{"geo", "st"}: (n,) geo_distance and struct_distance of each true shape to its prediction."""
     from structedit.distances import geo_distance, struct_distance
 
-    geo = [geo_distance(t, p) for t, p in zip(truth, predicted)]
-    st = [struct_distance(t, p) for t, p in zip(truth, predicted)]
-    return {"geo": float(np.mean(geo)), "st": float(np.mean(st))}
+    return {"geo": np.array([geo_distance(t, p) for t, p in zip(truth, predicted)]),
+            "st": np.array([struct_distance(t, p) for t, p in zip(truth, predicted)])}
 
 
 def evaluate(model, test_shapes: Sequence[Shape], gallery_shapes: Sequence[Shape], seed: int = 0,
              views: str = "unseen", style: str = "random", gallery_views: int = 2, batch_size: int = 64,
-             progress: Callable = lambda it, **kw: it) -> dict[str, dict[str, float]]:
-    """Errors of the three methods; ``model`` is an ``ImageToStructure``. Seeds are offset by 10^6
-    so that no render shares a random stream with a training render (seeded by small integers)."""
+             progress: Callable = lambda it, **kw: it) -> dict[str, dict]:
+    """{method: {"geo", "st", "geo_ci", "st_ci", "n"}}: the three methods' mean errors with bootstrap
+    95% intervals (the same resamples of the test shapes for each method); ``model`` is an
+    ``ImageToStructure``. Seeds are offset by 10^6 so that no render shares a random stream with a
+    training render (seeded by small integers)."""
+    from structedit.evaluate import summarize
+
     if views not in VIEWS:
         raise InputError(f"unknown views {views!r}: use one of {', '.join(VIEWS)}")
     base = 10 ** 6 + seed
@@ -110,14 +114,17 @@ def evaluate(model, test_shapes: Sequence[Shape], gallery_shapes: Sequence[Shape
     ceiling = []
     for i in range(0, len(test_shapes), batch_size):
         ceiling += model.structurenet.reconstruct(list(test_shapes[i:i + batch_size]))
-    return {"encoder": mean_errors(test_shapes, encoded),
-            "nearest": mean_errors(test_shapes, [gallery_shapes[j] for j in nearest]),
-            "ceiling": mean_errors(test_shapes, ceiling)}
+    units = {"encoder": shape_errors(test_shapes, encoded),
+             "nearest": shape_errors(test_shapes, [gallery_shapes[j] for j in nearest]),
+             "ceiling": shape_errors(test_shapes, ceiling)}
+    summary = summarize({m: {"test": errors} for m, errors in units.items()}, RESAMPLES, seed)
+    return {m: summary[m]["test"] for m in units}
 
 
-def markdown_table(results: dict[str, dict[str, float]]) -> str:
-    rows = ["| method | geo | st |", "|---|---|---|"]
-    rows += [f"| {m} | {r['geo']:.4f} | {r['st']:.4f} |" for m, r in results.items()]
+def markdown_table(results: dict[str, dict]) -> str:
+    rows = ["| method | geo (95% interval) | st (95% interval) |", "|---|---|---|"]
+    rows += [f"| {m} | " + " | ".join(f"{r[k]:.4f} ({r[k + '_ci'][0]:.4f}-{r[k + '_ci'][1]:.4f})" for k in ("geo", "st"))
+             + " |" for m, r in results.items()]
     return "\n".join(rows)
 
 

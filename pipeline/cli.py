@@ -67,7 +67,9 @@ def analogy_parser() -> argparse.ArgumentParser:
     parser.add_argument("image_a", help="image of the shape before the edit")
     parser.add_argument("image_b", help="image of the shape after the edit")
     parser.add_argument("cloud", help=INPUT_HELP)
-    parser.add_argument("--image-encoder", default="image_encoder", help="image encoder weights: bundled name or path")
+    parser.add_argument("--image-encoder", default="auto",
+                        help="image encoder weights: bundled name or path; auto: the bundled one of the cloud's "
+                             "category (chair_image_encoder, table_image_encoder, storage_image_encoder)")
     _common_options(parser)
     return parser
 
@@ -101,9 +103,9 @@ def analogy_main(argv: Sequence[str]) -> int:
         from imaging.image_io import load_image
 
         images = [load_image(args.image_a), load_image(args.image_b)]
-        pipe, clouds = _prepare(args, [args.cloud], image_encoder=args.image_encoder,
-                                others=[args.image_a, args.image_b])
-        pipe.load("segmenter", "editor", "image_encoder", progress=True)
+        pipe, clouds = _prepare(args, [args.cloud], others=[args.image_a, args.image_b],
+                                image_encoder=None if args.image_encoder == "auto" else args.image_encoder)
+        pipe.load(progress=True)  # the image encoder follows with the cloud's category
         result = pipe.analogy(images[0], images[1], clouds[0], seed=args.seed, progress=True)
         return _write(args, result, {"mode": "analogy", "images": [args.image_a, args.image_b]})
 

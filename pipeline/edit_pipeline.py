@@ -12,7 +12,9 @@ or passed in explicitly (tests pass tiny models):
   editor;
 - an editor (``StructEdit``): ``encode_delta(sources, deltas) -> z (B, D)``,
   ``decode_delta(sources, z) -> list[ShapeDelta]`` and ``config.feature_size``;
-- an image encoder (``ImageToStructure``, only for ``analogy``): ``predict(image) -> Shape``.
+- an image encoder (``ImageToStructure``, only for ``analogy``): ``predict(image) -> Shape``; a
+  category may have its own (``image_encoders``), which reads the images of an analogy whose cloud
+  is of that category.
 
 The pipeline works on deltas, not edited shapes, so that every surviving source part knows the
 edited part it became (``apply_delta_tracked``) and back-projection moves its points exactly.
@@ -64,6 +66,11 @@ SEGMENT_PASSES = 1  # network passes of the segmenter here: the parts (instances
 DEFAULT_EDITOR = "real_chair_structedit_vae"  # better than the synthetic-world editor on real chairs (RESULTS.md)
 FURNITURE_SEGMENTER = "furniture_segmenter"  # chairs, tables and storage furniture in PartNet's vocabulary
 CATEGORY_EDITORS = {"table": "real_table_structedit_vae", "storage_furniture": "real_storage_structedit_vae"}
+# the image encoder of each category, trained on renders of its real structures; their StructureNets
+# speak the vocabulary of the category's editor (the general one, ``image_encoder``, knows the
+# synthetic chairs, sofas and stools and reads real chairs far worse: RESULTS.md)
+CATEGORY_IMAGE_ENCODERS = {"chair": "chair_image_encoder", "table": "table_image_encoder",
+                           "storage_furniture": "storage_image_encoder"}
 # Larger clouds are segmented from a seeded subsample of this many points (the network sees 2048
 # points anyway; the segmenter's post-processing of all points grows faster than linearly:
 # about 0.6 s at 20k points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core).
@@ -119,14 +126,16 @@ class EditPipeline:
 
     def __init__(self, segmenter: Any = None, editor: Any = None, image_encoder: Any = None, *,
                  recogniser: Any = None, furniture_segmenter: Any = None, furniture_recogniser: Any = None,
-                 editors: dict[str, Any] | None = None, up: str = "y", force: bool = False,
+                 editors: dict[str, Any] | None = None, image_encoders: dict[str, Any] | None = None,
+                 up: str = "y", force: bool = False,
                  mesh_points: int = MESH_POINTS, max_segment_points: int = MAX_SEGMENT_POINTS,
                  min_points: int = MIN_POINTS, loaders: dict[str, Callable[[], Any]] | None = None,
                  contact: bool = True, category: str | None = None, pool: int = POOL):
         self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder,
                             "recogniser": recogniser, "furniture_segmenter": furniture_segmenter,
                             "furniture_recogniser": furniture_recogniser,
-                            **{f"editor:{c}": e for c, e in (editors or {}).items()}}
+                            **{f"editor:{c}": e for c, e in (editors or {}).items()},
+                            **{f"image_encoder:{c}": e for c, e in (image_encoders or {}).items()}}
         self._loaders = dict(loaders or {})
         self.up = up
         self.force = force
@@ -147,8 +156,9 @@ class EditPipeline:
         """The bundled models (names or checkpoint paths; None = each package's default), each
         loaded when first needed. The editor of chairs defaults to the StructEdit trained on real
         PartNet chairs (``DEFAULT_EDITOR``; ``editor="structedit_vae"`` is the synthetic-world one);
-        tables and storage furniture get theirs (``CATEGORY_EDITORS``). ``furniture_segmenter``
-        None: every cloud is taken for a chair, as before it existed."""
+        tables and storage furniture get theirs (``CATEGORY_EDITORS``). Each category gets its image
+        encoder (``CATEGORY_IMAGE_ENCODERS``) unless ``image_encoder`` names one for all.
+        ``furniture_segmenter`` None: every cloud is taken for a chair, as before it existed."""
 
         def segmenter_loader(weights: str | None):
             def load():
@@ -173,17 +183,21 @@ class EditPipeline:
                 return StructEdit.from_pretrained(weights)
             return load
 
-        def load_image_encoder():
-            from imaging.image_to_structure import ImageToStructure
+        def image_encoder_loader(weights: str | None):
+            def load():
+                from imaging.image_to_structure import ImageToStructure
 
-            return ImageToStructure.from_pretrained(image_encoder)
+                return ImageToStructure.from_pretrained(weights)
+            return load
 
         loaders = {"segmenter": segmenter_loader(segmenter), "editor": editor_loader(editor),
-                   "image_encoder": load_image_encoder, "recogniser": recogniser_loader(segmenter)}
+                   "image_encoder": image_encoder_loader(image_encoder), "recogniser": recogniser_loader(segmenter)}
         if furniture_segmenter is not None:
             loaders.update({"furniture_segmenter": segmenter_loader(furniture_segmenter),
                             "furniture_recogniser": recogniser_loader(furniture_segmenter),
                             **{f"editor:{c}": editor_loader(w) for c, w in CATEGORY_EDITORS.items()}})
+        if image_encoder is None:
+            loaders.update({f"image_encoder:{c}": image_encoder_loader(w) for c, w in CATEGORY_IMAGE_ENCODERS.items()})
         return cls(loaders=loaders, **options)
 
     def to(self, device) -> "EditPipeline":
@@ -247,6 +261,12 @@ class EditPipeline:
             raise InputError(f"no editor for a {category.replace('_', ' ')}: this pipeline edits "
                              f"{', '.join(c.replace('_', ' ') for c in self.categories())}")
         return self.component(f"editor:{category}")
+
+    def image_encoder_for(self, category: str) -> Any:
+        """The image encoder of a category (a root label): its own when this pipeline has one
+        (``image_encoders[category]``), else the general one."""
+        name = f"image_encoder:{category}"
+        return self.component(name) if self.has(name) else self.image_encoder
 
     def categories(self) -> list[str]:
         """The root labels this pipeline has an editor for."""
@@ -397,10 +417,11 @@ class EditPipeline:
 
     def analogy(self, image_a: Any, image_b: Any, cloud: CloudInput, seed: int = 0,
                 progress: bool = False, up: str | None = None) -> EditResult:
-        """The edit shown by image A -> image B, applied to a cloud (up axis ``up``)."""
-        shape_a = self.image_encoder.predict(image_a)                     # 1. images -> shapes
-        shape_b = self.image_encoder.predict(image_b)
-        source = self.segment(cloud, seed, up)                            # 2. segment the cloud
+        """The edit shown by image A -> image B, applied to a cloud (up axis ``up``); the images are
+        read by the image encoder of the cloud's category (``image_encoder_for``)."""
+        source = self.segment(cloud, seed, up)                            # 1. segment the cloud
+        encoder = self.image_encoder_for(source.shape.root.label)
+        shape_a, shape_b = encoder.predict(image_a), encoder.predict(image_b)  # 2. images -> shapes
         delta = self.transfer_delta(shape_a, shape_b, source.shape)       # 3. encode A -> B, decode on it
         result = self.apply(source, [delta], seed, progress)              # 4. apply and move the points
         result.examples = (shape_a, shape_b)

@@ -5,7 +5,7 @@ Prints the model class, the parameter count and dtype, the config, the other sto
 folder and fingerprint, split, seed, steps, schedule, every command with its git commit, and the
 parent weights' own record. A file written before provenance existed prints "no provenance
 recorded"; nothing is guessed. FILE is a path or a bundled name of ``structedit/weights``
-(``structedit_vae``, ...). ``--json`` prints everything but the tensors as one JSON object.
+(``structedit_vae``, ...), ``segmentation/weights`` or ``imaging/weights`` (``chair_image_encoder``, ...). ``--json`` prints everything but the tensors as one JSON object.
 Loading never runs code (``weights_only``).
 """
 from __future__ import annotations
@@ -17,12 +17,14 @@ from typing import Any, Sequence
 
 from .provenance import KEY
 
+PACKAGES = ("structedit", "segmentation", "imaging")  # whose weights/ folders hold bundled files
 NO_PROVENANCE = "no provenance recorded (written before checkpoints carried it; see the README's weights table)"
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="structedit info", description=__doc__.split("\n\n")[0])
-    p.add_argument("checkpoint", help="a .pt file or a bundled name (structedit_vae, structedit_ae, ...)")
+    p.add_argument("checkpoint", help="a .pt file or a bundled name of any package (structedit_vae, "
+                                      "furniture_segmenter, table_image_encoder, ...)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     return p
 
@@ -69,11 +71,25 @@ def _lines(value: Any, indent: str) -> list[str]:
     return [f"{indent}{value}"]
 
 
+def bundled_or_path(name: str):
+    """The file ``name`` refers to: a path, else the bundled file of that name in the first of
+    ``PACKAGES`` that has one; FileNotFoundError naming structedit's files otherwise."""
+    from .pretrained import resolve_checkpoint
+
+    missing = []
+    for package in PACKAGES:
+        try:
+            return resolve_checkpoint(name, package)
+        except FileNotFoundError as e:
+            missing.append(e)
+    raise missing[0]
+
+
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
-    from .pretrained import load_checkpoint, resolve_checkpoint
+    from .pretrained import load_checkpoint
 
-    path = resolve_checkpoint(args.checkpoint)
+    path = bundled_or_path(args.checkpoint)
     info = describe(load_checkpoint(path))
     if args.json:
         print(json.dumps({"file": str(path), **info}, indent=1, default=str))

@@ -1,5 +1,5 @@
-"""The bundled image encoders on renders of shapes they never saw: a synthetic chair, and a table
-built here for the table encoder (a missing file fails)."""
+"""The bundled image encoders on renders of shapes they never saw: a synthetic chair; chairs, a
+table and a cabinet built here for the encoders trained on real structures (a missing file fails)."""
 from pathlib import Path
 
 import pytest
@@ -28,6 +28,26 @@ def test_bundled_encoder_recovers_a_test_chair():
 
 
 @pytest.mark.slow
+def test_bundled_chair_encoder_tells_an_armchair_from_a_plain_chair():
+    """Hand-built chairs (pipeline_fixtures) from three views: the plain chair is read without arms,
+    the armchair with both arms and a stretcher; a random-weights encoder gives one fixed shape, a
+    plain chair, for both (measured when the file was bundled; the synthetic-world encoder gives
+    the plain chair arms)."""
+    from imaging.image_to_structure import ImageToStructure
+    from pipeline_fixtures import armchair, chair
+
+    path = WEIGHTS.parent / "chair_image_encoder.pt"
+    assert path.is_file(), "the bundled imaging/weights/chair_image_encoder.pt is missing"
+    model = ImageToStructure.from_pretrained("chair_image_encoder")
+    for azimuth, elevation in ((35, 20), (-30, 25), (120, 15)):
+        camera = Camera(azimuth=azimuth, elevation=elevation)
+        plain, arms = (model.predict(render_shape(s, camera, 240, colors="shaded")) for s in (chair(), armchair()))
+        plain_labels, arm_labels = ([p.label for p in s.leaves()] for s in (plain, arms))
+        assert plain.root.label == "chair" and "armrest" not in plain_labels and plain_labels.count("leg") == 4
+        assert arm_labels.count("armrest") >= 2 and "bar_stretcher" in arm_labels
+
+
+@pytest.mark.slow
 def test_bundled_table_encoder_reads_a_top_on_four_legs():
     """A hand-built table (a top on four legs, pipeline_fixtures) from three views: each prediction
     is a table with a board and at least four legs; a random-weights encoder gives one fixed shape
@@ -46,3 +66,28 @@ def test_bundled_table_encoder_reads_a_top_on_four_legs():
         labels = [p.label for p in predicted.leaves()]
         assert predicted.root.label == "table" and "board" in labels and labels.count("leg") >= 4
         assert struct_distance(truth, predicted) < 1.5  # 0.0-1.4 with the bundled weights, 1.64 with random ones
+
+
+@pytest.mark.slow
+def test_bundled_storage_encoder_beats_the_best_constant_cabinet_on_unseen_cabinets():
+    """Twelve cabinets of the furniture world (`synth --family furniture --seed 1`: other part
+    shapes than the real structures the encoder was trained on), one render each: the
+    predictions are cabinets, nearer in geometry than the best constant cabinet (the one of the
+    twelve nearest to all: an oracle). Measured when the file was bundled: 0.68 of the constant's
+    distance; with its weights shuffled (test_bundled_quality.shuffled) 1.19."""
+    import numpy as np
+
+    from imaging.image_to_structure import ImageToStructure
+    from structedit.synthetic.furniture.assembly import assemble
+    from structedit.synthetic.furniture.writer import CATEGORIES
+
+    path = WEIGHTS.parent / "storage_image_encoder.pt"
+    assert path.is_file(), "the bundled imaging/weights/storage_image_encoder.pt is missing"
+    model = ImageToStructure.from_pretrained("storage_image_encoder")
+    build, taxonomy = CATEGORIES["storage"]
+    stream = list(CATEGORIES).index("storage")
+    truths = [assemble(build(np.random.default_rng([1, stream, i])), taxonomy, str(i))[0] for i in range(60, 72)]
+    predicted = [model.predict(render_shape(t, Camera(azimuth=35, elevation=20), 240, colors="shaded")) for t in truths]
+    assert all(p.root.label == "storage_furniture" for p in predicted)
+    constant = min(np.mean([geo_distance(t, c) for t in truths]) for c in truths)
+    assert np.mean([geo_distance(t, p) for t, p in zip(truths, predicted)]) < 0.85 * constant

@@ -35,7 +35,10 @@ def test_evaluate_writes_all_methods(stool_data, tmp_path, views, style):
     results = json.loads(out.read_text())
     assert set(results) == {"encoder", "nearest", "ceiling"}
     for r in results.values():
-        assert set(r) == {"geo", "st"} and np.isfinite([r["geo"], r["st"]]).all() and r["geo"] >= 0
+        assert set(r) == {"geo", "st", "geo_ci", "st_ci", "n"} and r["n"] == 2
+        assert np.isfinite([r["geo"], r["st"]]).all() and r["geo"] >= 0
+        for key in ("geo", "st"):  # the bootstrap interval holds the mean
+            assert r[f"{key}_ci"][0] <= r[key] + 1e-12 and r[key] <= r[f"{key}_ci"][1] + 1e-12
 
 
 def test_bad_limit_is_an_error(stool_data, tmp_path):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pipeline import EditPipeline
-from structedit.delta import DELETE
+from structedit.delta import DELETE, compute_delta
 from structedit.errors import InputError
 
 from pipeline_fixtures import DeltaEditor, OracleSegmenter, chair, identity_delta, labelled_cloud, table
@@ -118,3 +118,36 @@ def test_a_cloud_taken_for_a_table_but_taller_than_any_table_goes_to_the_chair_p
     named.optional("furniture_segmenter").shapes = {len(tall): table()}
     assert named.segment(tall).shape.root.label == "table"
     assert named.segmenter.calls == []
+
+
+def test_an_analogy_reads_its_images_with_the_encoder_of_the_clouds_category():
+    """A table cloud's images go to the table's image encoder (its shapes are tables, so the edit
+    transfers); a chair cloud's to the general one; with no encoder of its own, a table's images go
+    to the general one too, and a chair pair cannot edit a table."""
+    from pipeline_fixtures import LookupImageEncoder
+
+    before, after = table(), table()
+    after.root.children[0].children[0].box = after.root.children[0].children[0].box + np.r_[0, 0.1, 0, 0, 0, 0, 0, 0, 0, 0]
+    images = [np.full((8, 8, 3), 10, np.uint8), np.full((8, 8, 3), 20, np.uint8)]
+    chairs = LookupImageEncoder({10: chair(), 20: chair()})
+    pipe, chair_points, table_points = pipeline()
+    pipe._components.update({"image_encoder": chairs, "image_encoder:table": LookupImageEncoder({10: before, 20: after})})
+    assert pipe.image_encoder_for("table") is not chairs and pipe.image_encoder_for("chair") is chairs
+    pipe.analogy(*images, table_points)
+    encoded = pipe.editor_for(table()).encoded[0]
+    np.testing.assert_allclose(encoded.box_deltas, compute_delta(before, after).box_deltas)
+    assert pipe.analogy(*images, chair_points).source.shape.root.label == "chair"
+    bare, _, table_points = pipeline()
+    bare._components["image_encoder"] = chairs
+    with pytest.raises(InputError, match="within one category"):
+        bare.analogy(*images, table_points)
+
+
+def test_from_pretrained_gives_tables_and_cabinets_their_image_encoders_unless_one_is_named():
+    from pipeline.edit_pipeline import CATEGORY_IMAGE_ENCODERS
+
+    pipe = EditPipeline.from_pretrained()
+    assert set(CATEGORY_IMAGE_ENCODERS) == {"chair", "table", "storage_furniture"}
+    assert all(pipe.has(f"image_encoder:{c}") for c in CATEGORY_IMAGE_ENCODERS)
+    named = EditPipeline.from_pretrained(image_encoder="table_image_encoder")
+    assert not any(named.has(f"image_encoder:{c}") for c in CATEGORY_IMAGE_ENCODERS)

@@ -81,6 +81,13 @@ def test_info_on_a_file_without_provenance_and_bad_input(tmp_path, capsys):
     assert len(err) == 2 and all(line.startswith("structedit info: error:") for line in err)
 
 
+def test_info_finds_the_bundled_files_of_every_package(capsys):
+    for name, model in (("structedit_vae", "StructEdit"), ("furniture_segmenter", "PartSegNet"),
+                        ("table_image_encoder", "ImageEncoder")):
+        assert structedit_main(["info", name]) == 0
+        assert f"model: {model}" in capsys.readouterr().out
+
+
 @pytest.mark.slow
 def test_segmenter_training_and_calibration_chain_their_provenance(synth_dir, tmp_path):  # noqa: F811
     from segmentation.calibrate import main as calibrate

@@ -19,6 +19,7 @@ BUNDLED = {"structedit/weights/structedit_vae.pt": 16000, "structedit/weights/st
            "segmentation/weights/segmenter.pt": None, "segmentation/weights/recogniser.pt": None,
            "segmentation/weights/furniture_segmenter.pt": None, "segmentation/weights/furniture_recogniser.pt": None,
            "imaging/weights/image_encoder.pt": None, "imaging/weights/table_image_encoder.pt": None,
+           "imaging/weights/chair_image_encoder.pt": None, "imaging/weights/storage_image_encoder.pt": None,
            **{f"structedit/weights/real_{category}_{model}.pt": 2400 for category in ("chair", "table", "storage")
               for model in ("structedit_vae", "structurenet_ae", "structurenet_vae")}}
 
