@@ -67,33 +67,6 @@ def table() -> Shape:
     return Shape(root, load_taxonomy("partnet_table"), name="hand_table")
 
 
-def cabinet() -> Shape:
-    """A small cabinet in PartNet's storage taxonomy: a frame of five panels and two doors.
-
-    Pre-order: 0 storage_furniture, 1 cabinet, 2 cabinet_frame, 3-4 vertical_side_panel,
-    5 top_panel, 6 bottom_panel, 7 back_panel, 8 and 10 cabinet_door, 9 and 11 their surfaces.
-    """
-    from structedit.taxonomy import load_taxonomy
-
-    frame = [leaf("vertical_side_panel", (x, 0, 0), (0.04, 1.0, 0.5)) for x in (-0.38, 0.38)] + [
-        leaf("top_panel", (0, 0.48, 0), (0.8, 0.04, 0.5)), leaf("bottom_panel", (0, -0.48, 0), (0.8, 0.04, 0.5)),
-        leaf("back_panel", (0, 0, -0.23), (0.72, 0.92, 0.04))]
-    doors = [Part("cabinet_door", box((x, 0, 0.26), (0.38, 0.92, 0.03)),
-                  [leaf("cabinet_door_surface", (x, 0, 0.26), (0.38, 0.92, 0.03))]) for x in (-0.19, 0.19)]
-    whole = box((0, 0, 0.01), (0.8, 1.0, 0.54))
-    root = Part("storage_furniture", whole, [
-        Part("cabinet", whole, [Part("cabinet_frame", box((0, 0, 0), (0.8, 1.0, 0.5)), frame), *doors])])
-    return Shape(root, load_taxonomy("partnet_storage"), name="hand_cabinet")
-
-
-def open_cabinet() -> Shape:
-    """``cabinet()`` without its doors, with two shelves instead (pre-order 8 and 9)."""
-    shape = cabinet()
-    body = shape.root.children[0]
-    body.children = body.children[:1] + [leaf("shelf", (0, y, 0), (0.72, 0.03, 0.46)) for y in (-0.15, 0.15)]
-    return shape
-
-
 def labelled_cloud(shape: Shape, n: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Points on the leaf boxes of ``shape`` and the pre-order part index of each: (n, 3), (n,)."""
     parts = shape.parts()
