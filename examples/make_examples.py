@@ -61,16 +61,6 @@ def example_cloud(shape, seed: int):
     return PointCloud(c.points, properties={"semantic": c.semantic.astype(np.int32), "part": c.part.astype(np.int32)})
 
 
-def furniture_shape(category: str, index: int):
-    """A furniture-world test shape (``structedit synth --family furniture --seed 1``) and its part solids."""
-    from structedit.synthetic.furniture.assembly import assemble
-    from structedit.synthetic.furniture.writer import CATEGORIES
-
-    build, taxonomy = CATEGORIES[category]
-    stream = list(CATEGORIES).index(category)
-    return assemble(build(np.random.default_rng([FURNITURE_SEED, stream, index])), taxonomy, str(index))
-
-
 def without(shape, labels: tuple[str, ...]):
     """A copy of ``shape`` without its leaves labelled one of ``labels`` (and the parts they leave empty)."""
     shape = shape.copy()
@@ -89,8 +79,9 @@ def furniture_cloud(category: str, index: int, seed: int):
     """A labelled ``PointCloud`` of ``N_POINTS`` points on the part meshes of a furniture-world shape."""
     from segmentation.point_io import PointCloud
     from structedit.synthetic.furniture.assembly import sample_points
+    from structedit.synthetic.furniture.writer import build_solids
 
-    shape, solids = furniture_shape(category, index)
+    shape, solids = build_solids(category, FURNITURE_SEED, index)
     walk = list(shape.walk())
     leaves = [k for k, (_, p) in enumerate(walk) if p.is_leaf]
     area = np.array([sum(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
@@ -110,6 +101,7 @@ def main() -> None:
     from imaging.render import render_shape
     from segmentation.point_io import write_cloud
     from structedit.atomic import atomic_path
+    from structedit.synthetic.furniture.writer import build_solids
 
     for seed, (name, spec) in enumerate(CLOUDS.items()):
         write_cloud(example_cloud(example_shape(*spec), seed), HERE / name)
@@ -119,7 +111,7 @@ def main() -> None:
         print("wrote", HERE / name)
     shapes = {name: example_shape(*spec) for name, spec in IMAGES.items()}
     for name, (category, index, removed) in FURNITURE_IMAGES.items():
-        shapes[name] = without(furniture_shape(category, index)[0], removed)
+        shapes[name] = without(build_solids(category, FURNITURE_SEED, index)[0], removed)
     for name, shape in shapes.items():
         with atomic_path(HERE / name) as tmp:
             cv2.imwrite(str(tmp), render_shape(shape, size=IMAGE_SIZE)[..., ::-1])

@@ -14,8 +14,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="shape JSON to write (StructureNet hierarchy format)")
     p.add_argument("--preview", help="also draw the predicted boxes to this PNG (default: no preview)")
     p.add_argument("--image-encoder", default="image_encoder",
-                   help="image encoder weights: bundled name (image_encoder: chairs, sofas, stools; "
-                        "table_image_encoder; storage_image_encoder: cabinets) or path")
+                   help="image encoder weights: bundled name (image_encoder: synthetic chairs, sofas, stools; "
+                        "chair_image_encoder: real chairs; table_image_encoder; storage_image_encoder: "
+                        "cabinets) or path")
     add_alias(p, "--weights", "--image-encoder")
     p.add_argument("--structurenet", help="StructureNet weights (default: the one the encoder was trained for)")
     p.add_argument("--preview-size", type=int, default=256, help="preview width and height in pixels")

@@ -78,15 +78,12 @@ def test_bundled_storage_encoder_beats_the_best_constant_cabinet_on_unseen_cabin
     import numpy as np
 
     from imaging.image_to_structure import ImageToStructure
-    from structedit.synthetic.furniture.assembly import assemble
-    from structedit.synthetic.furniture.writer import CATEGORIES
+    from structedit.synthetic.furniture.writer import build_solids
 
     path = WEIGHTS.parent / "storage_image_encoder.pt"
     assert path.is_file(), "the bundled imaging/weights/storage_image_encoder.pt is missing"
     model = ImageToStructure.from_pretrained("storage_image_encoder")
-    build, taxonomy = CATEGORIES["storage"]
-    stream = list(CATEGORIES).index("storage")
-    truths = [assemble(build(np.random.default_rng([1, stream, i])), taxonomy, str(i))[0] for i in range(60, 72)]
+    truths = [build_solids("storage", 1, i)[0] for i in range(60, 72)]
     predicted = [model.predict(render_shape(t, Camera(azimuth=35, elevation=20), 240, colors="shaded")) for t in truths]
     assert all(p.root.label == "storage_furniture" for p in predicted)
     constant = min(np.mean([geo_distance(t, c) for t in truths]) for c in truths)
