@@ -3,11 +3,11 @@
 Three components, each loaded on first use by ``from_pretrained`` (bundled weights, CPU, offline)
 or passed in explicitly (tests pass tiny models):
 
-- a segmenter: ``segment(points (N, 3), yaw=None) -> result`` with ``result.shape`` (a ``Shape`` in
+- a segmenter: ``segment(points (N, 3), seed=0, yaw=None) -> result`` with ``result.shape`` (a ``Shape`` in
   the frame of the points it was given) and ``result.point_part`` (N,) (pre-order node of each
   point; -1 for points it leaves out); ``yaw``: the turn to segment at, None to search it;
-- optionally a furniture segmenter: ``classify(points) -> (category, yaw)`` (a root label:
-  ``chair``, ``table``, ``storage_furniture``) and ``segment(points, yaw=None, category=None)``
+- optionally a furniture segmenter: ``classify(points, seed=0) -> (category, yaw)`` (a root label:
+  ``chair``, ``table``, ``storage_furniture``) and ``segment(points, seed=0, yaw=None, category=None)``
   likewise, and an editor per category (``editors``); a chair goes on to the chair segmenter and
   editor;
 - an editor (``StructEdit``): ``encode_delta(sources, deltas) -> z (B, D)``,
@@ -47,7 +47,8 @@ from typing import Any, Callable, Sequence, Union
 import numpy as np
 
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
-from segmentation.recogniser import TALLEST_TABLE, check_furniture, check_structure, height_over_width
+from segmentation.recogniser import check_furniture, check_structure
+from segmentation.routing import segment_routed
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.errors import InputError
 from structedit.shape import Shape
@@ -275,23 +276,11 @@ class EditPipeline:
 
     def _segment_points(self, points: np.ndarray):
         """Segment upright unit-frame points (N, 3) -> (result, its recogniser or None): the furniture
-        segmenter (when there is one) tells the category, unless ``self.category`` names it; a chair
-        is segmented again by the chair segmenter, which the chair editor's vocabulary and the
-        refusal rules were made for, at the turn the furniture segmenter found (it finds the front
-        of more real chairs than the chair segmenter's own search: ``benchmarks/chair_yaw.py``); so is
-        a cloud taken for a table that stands taller than any table (``TALLEST_TABLE`` times its
-        footprint's longer side: a floor lamp), with a search of its own."""
-        furniture, yaw = self.optional("furniture_segmenter"), None
-        if furniture is not None and self.category != "chair":
-            category, yaw = (self.category, None) if self.category else furniture.classify(points)
-            if category == "table" and not self.category and height_over_width(points) > TALLEST_TABLE:
-                category, yaw = "chair", None  # taller than any table: the chair path's recogniser judges it
-            if category != "chair":
-                return furniture.segment(points, yaw=yaw, category=category), self.optional("furniture_recogniser")
-        elif self.category not in (None, "chair"):
-            raise InputError(f"a {self.category.replace('_', ' ')} needs the furniture segmenter, which this "
-                             "pipeline has not")
-        return self.segmenter.segment(points, yaw=yaw), self.recogniser
+        segmenter (when there is one) tells the category, unless ``self.category`` names it, and a
+        chair goes on to the chair segmenter (``segmentation.routing.segment_routed``)."""
+        furniture = self.optional("furniture_segmenter") if self.category != "chair" else None
+        result, path = segment_routed(points, self.segmenter, furniture, self.category)
+        return result, self.optional("furniture_recogniser") if path == "furniture" else self.recogniser
 
     # ---------------------------------------------------------------------------------- steps
 

@@ -3,7 +3,10 @@
 Reads any cloud or mesh ``segmentation.point_io`` reads (meshes sampled to ``--points``), turns it
 upright (``--up``), refuses degenerate clouds and clouds the recogniser does not take for
 furniture (``segmentation.recogniser``; ``--force`` segments them anyway), segments it with
-``PartSegmenter`` (bundled weights unless ``--segmenter``; the yaw is searched), writes the
+``PartSegmenter`` (the yaw is searched; ``--segmenter auto``, the default, routes it as
+``edit_pointcloud`` does, ``segmentation.routing``: the furniture segmenter tells the category and
+segments a table or a cabinet in PartNet's vocabulary, the chair segmenter segments a chair; a
+named segmenter segments every cloud), writes the
 hierarchy as StructureNet/PartNet JSON in the input's frame and, with ``--labels``, the cloud
 (its points in the input's order, with its own colours, normals and properties) plus per-point
 ``semantic`` (taxonomy id of the point's leaf label), ``instance`` (leaf index, -1 for outliers)
@@ -33,7 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output hierarchy JSON")
     p.add_argument("--labels", default=None,
                    help="also write the cloud with its labels to this file (.ply, or any cloud format)")
-    p.add_argument("--segmenter", default="segmenter", help="segmenter weights: bundled name or path")
+    p.add_argument("--segmenter", default="auto",
+                   help="segmenter weights: bundled name or path; auto: the furniture segmenter tells the category, "
+                        "a chair goes on to the chair segmenter")
     add_alias(p, "--model", "--segmenter")
     p.add_argument("--seed", type=int, default=0, help="seed of the network's point subsample and of mesh sampling")
     add_input_options(p)
@@ -53,6 +58,7 @@ def main(argv: Sequence[str]) -> int:
     from .orientation import rotate_shape, up_matrix
     from .point_io import check_points, read_cloud, write_cloud
     from .recogniser import check_furniture, check_structure, recogniser_for
+    from .routing import AUTO, segment_routed
     from .segmenter import PartSegmenter
 
     if args.threads < 1 or args.points < 1:
@@ -64,11 +70,16 @@ def main(argv: Sequence[str]) -> int:
     if not args.force:
         check_furniture(points, args.cloud)
     turn = up_matrix(args.up)
-    segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
     upright = points @ turn.T
-    result = segmenter.segment(upright, seed=args.seed)
+    if args.segmenter == AUTO:
+        chair, furniture = (PartSegmenter.from_pretrained(n).to(device) for n in ("segmenter", "furniture_segmenter"))
+        result, path = segment_routed(upright, chair, furniture, seed=args.seed)
+        weights = "furniture_segmenter" if path == "furniture" else "segmenter"
+    else:
+        weights = args.segmenter
+        result = PartSegmenter.from_pretrained(weights).to(device).segment(upright, seed=args.seed)
     if not args.force:
-        recogniser = recogniser_for(args.segmenter)
+        recogniser = recogniser_for(weights)
         if recogniser is not None:
             recogniser.check(result.features, args.cloud)
         check_structure(result.shape, upright, result.point_part, args.cloud)
@@ -80,6 +91,7 @@ def main(argv: Sequence[str]) -> int:
         labelled.properties.update({k: np.asarray(v, dtype=np.int32) for k, v in labels.items()})
         write_cloud(labelled, args.labels)
     leaves = shape.leaves()
-    print(f"{len(points)} points -> {shape.num_nodes()} parts ({len(leaves)} leaves; up {args.up}, yaw "
-          f"{np.degrees(result.yaw):.0f} degrees); wrote {args.out}" + (f" and {args.labels}" if args.labels else ""))
+    print(f"{len(points)} points -> a {shape.root.label.replace('_', ' ')} of {shape.num_nodes()} parts "
+          f"({len(leaves)} leaves, by {weights}; up {args.up}, yaw "
+          f"{int(round(np.degrees(result.yaw)))} degrees); wrote {args.out}" + (f" and {args.labels}" if args.labels else ""))
     return 0

@@ -1,6 +1,10 @@
-"""Evaluate the segmenter on randomised clouds of a ``structedit synth`` folder's test split.
+"""Evaluate the segmenter on randomised clouds of a dataset's test split.
 
-``structedit evaluate --task segment --data DIR --json OUT [--limit N] [--model PATH]`` writes
+``structedit evaluate --task segment --data DIR --json OUT [--limit N] [--model PATH]`` (DIR: a
+``structedit synth`` folder, a StructureNet folder or PartNet's ``ins_seg_h5``; ``--model auto``, the
+default, takes the bundled segmenter that knows the folder's taxonomies,
+``segmentation.routing.segmenter_for_taxonomies``: the chair segmenter for the synthetic chairs,
+sofas and stools, the furniture segmenter for PartNet's vocabulary) writes
 ``{"miou", "map", "geo", "st", ...}``: PartNet's semantic mIoU and mAP@0.5 (``metrics``) on the
 points of each cloud, and the mean ``geo_distance`` / ``struct_distance`` from the true tree (moved
 into the cloud's frame) to the recovered one (``miou_uncalibrated``: the mIoU without the checkpoint's
@@ -36,7 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a `structedit synth` folder or a StructureNet folder (<cat>_hier; test split)")
     p.add_argument("--json", required=True, help="output JSON file")
     p.add_argument("--limit", type=int, default=300, help="number of test shapes")
-    p.add_argument("--segmenter", default="segmenter", help="segmenter weights: bundled name or path")
+    p.add_argument("--segmenter", default="auto",
+                   help="segmenter weights: bundled name or path; auto: the bundled one that knows the data's labels")
     add_alias(p, "--model", "--segmenter")
     p.add_argument("--points", type=int, default=4096, help="points per test cloud")
     p.add_argument("--yaw", choices=("search", "given"), default="search",
@@ -105,8 +110,8 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
     for i, (kind, cloud, truth) in enumerate(tqdm(clouds, total=total, desc="segment", disable=not progress,
                                                   mininterval=10)):
         if truth.taxonomy not in space.taxonomies:
-            raise InputError(f"the segmenter knows {', '.join(space.categories)} in its taxonomies, not the "
-                             f"{truth.taxonomy.root} shapes of {kind} (taxonomy {truth.taxonomy.name})")
+            raise InputError(f"the segmenter knows the taxonomies {', '.join(t.name for t in space.taxonomies)}, "
+                             f"not {truth.taxonomy.name} of the {kind} shapes (--segmenter auto picks one that does)")
         result = segmenter.segment(cloud.points, seed=i, yaw=None if search_yaw else 0.0)
         true_cls = space.shape_classes(truth)  # (L,) class of each true leaf
         semantic = np.where(cloud.leaf >= 0, true_cls[cloud.leaf.clip(0)], 0)
@@ -163,6 +168,7 @@ def main(argv: Sequence[str]) -> int:
     from structedit.atomic import atomic_write_text
     from structedit.cli_util import resolve_device
     from .label_space import load_split
+    from .routing import AUTO, segmenter_for_taxonomies
     from .segmenter import PartSegmenter
 
     if args.limit < 1 or args.points < 16:
@@ -171,10 +177,13 @@ def main(argv: Sequence[str]) -> int:
     torch.set_num_threads(args.threads)
     dataset = load_split(args.data, "test")
     entries = pick_entries(dataset, args.limit, args.seed)
-    segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
+    weights = args.segmenter
+    if weights == AUTO:
+        weights = segmenter_for_taxonomies({dataset.load(k, dataset.ids(k)[0]).taxonomy.name for k in dataset.kinds})
+    segmenter = PartSegmenter.from_pretrained(weights).to(device)
     result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed, search_yaw=args.yaw == "search",
                                 source=args.points_from)
-    result["model"] = args.segmenter
+    result["model"] = weights
     result["yaw"] = args.yaw
     result["points_from"] = args.points_from
     atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")

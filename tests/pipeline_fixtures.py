@@ -106,14 +106,15 @@ class OracleSegmenter:
         self.yaws: list[float | None] = []  # the yaw each ``segment`` call was given
         self.found_yaw: float | None = None  # what ``classify`` says it found
 
-    def classify(self, points: np.ndarray) -> tuple[str, float | None]:
+    def classify(self, points: np.ndarray, seed: int = 0) -> tuple[str, float | None]:
         """(the root label of the shape matched to ``points``, ``found_yaw``)."""
         return self._shape(points).root.label, self.found_yaw
 
     def _shape(self, points: np.ndarray) -> Shape:
         return self.shapes.get(len(points)) or next(iter(self.shapes.values()))
 
-    def segment(self, points: np.ndarray, yaw: float | None = None, category: str | None = None) -> SegmentationResult:
+    def segment(self, points: np.ndarray, seed: int = 0, yaw: float | None = None,
+                category: str | None = None) -> SegmentationResult:
         from pipeline.backproject import nearest_leaf
 
         self.calls.append(len(points))

@@ -50,7 +50,7 @@ def test_one_name_for_one_thing_old_spellings_still_parse():
     assert "--batch " not in seg_train.format_help() and "--minutes" not in seg_train.format_help()
     segment = parser_of("segmentation.cli", "build_parser")
     assert segment.parse_args(["c.ply", "--out", "o.json", "--model", "w.pt"]).segmenter == "w.pt"
-    assert segment.parse_args(["c.ply", "--out", "o.json"]).segmenter == "segmenter"
+    assert segment.parse_args(["c.ply", "--out", "o.json"]).segmenter == "auto"
     assert parser_of("imaging.cli", "build_parser").parse_args(["i.png", "--out", "o", "--weights", "e.pt"]).image_encoder == "e.pt"
     assert parser_of("imaging.train", "build_parser").parse_args(["--data", "d", "--out", "o", "--no-progress"]).quiet
     for module, name in PARSERS:  # the segmenter weights are --segmenter wherever they are an option

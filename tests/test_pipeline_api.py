@@ -183,7 +183,7 @@ class TurnedOracle:
     def __init__(self, unit_shape, yaw):
         self.unit_shape, self.yaw = unit_shape, yaw
 
-    def segment(self, points, yaw=None):
+    def segment(self, points, seed=0, yaw=None):
         from types import SimpleNamespace
 
         from pipeline.backproject import nearest_leaf
