@@ -2,7 +2,8 @@
 
 python benchmarks/segmentation_validation.py --data /work/data/synth --models A.pt B.pt --passes 2 4 [--min-points 2 3]
 Appends one row per (model, pass count, minimum part size) to benchmarks/RESULTS.md: mIoU with and without the
-checkpoint's calibration offsets, mAP@0.5, struct_distance. The clouds are drawn from other random
+checkpoint's calibration offsets, mAP@0.5, struct_distance, and with several categories (a StructureNet
+folder: ``--data /work/data/sa --models furniture_segmenter``) one row per category too. The clouds are drawn from other random
 streams than ``segmentation.calibrate``'s (entries seed 456, cloud seed 777), so neither the test
 split nor the calibration's clouds take part in a choice. These are not test results.
 """
@@ -23,29 +24,40 @@ def main() -> None:
     p.add_argument("--models", nargs="+", default=["segmenter"], help="checkpoints (default: the bundled one)")
     p.add_argument("--passes", type=int, nargs="+", default=[4])
     p.add_argument("--min-points", type=int, nargs="+", default=[None], help="subsampled points of a part")
+    p.add_argument("--fragment-points", type=int, nargs="+", default=[None],
+                   help="largest splinter (subsampled points) that joins a touching instance of its label (0: none)")
     p.add_argument("--clouds", type=int, default=150)
     p.add_argument("--points", type=int, default=4096)
+    p.add_argument("--points-from", choices=("boxes", "geo", "auto"), default="boxes",
+                   help="sample the clouds on the part boxes or on a StructureNet folder's <cat>_geo point sets")
     args = p.parse_args()
     import torch
 
     from segmentation.evaluate import evaluate_segmenter, pick_entries
+    from segmentation.label_space import load_split
     from segmentation.segmenter import PartSegmenter
-    from structedit.datasets import SynthDataset
 
     torch.set_num_threads(1)
-    dataset = SynthDataset(args.data, "train")
+    dataset = load_split(args.data, "train")
     entries = pick_entries(dataset, args.clouds, 456)
-    rows = ["| model | passes | min points | mIoU | mIoU uncalibrated | mAP@0.5 | struct_distance |",
-            "|---|---|---|---|---|---|---|"]
-    for model, passes, min_points in itertools.product(args.models, args.passes, args.min_points):
+    rows = ["| model | category | passes | min points | fragment points | mIoU | mIoU uncalibrated | parts' accuracy | mAP@0.5 | "
+            "struct_distance |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for model, passes, min_points, fragment in itertools.product(args.models, args.passes, args.min_points,
+                                                                 args.fragment_points):
         segmenter = PartSegmenter.from_pretrained(model)
         segmenter.passes, segmenter.min_points = passes, min_points or segmenter.min_points
-        r = evaluate_segmenter(segmenter, dataset, entries, args.points, 777, progress=False)
-        rows.append(f"| {model} | {passes} | {segmenter.min_points} | {r['miou']:.4f} | {r['miou_uncalibrated']:.4f} | {r['map']:.4f} "
-                    f"| {r['st']:.4f} |")
-        print(rows[-1], flush=True)
-    note = (f"\n{args.clouds} train-split shapes of {args.data} (round-robin over the kinds, seed 456), "
-            f"{args.points}-point clouds from the random streams (777, i): validation, not test results.")
+        segmenter.fragment_points = segmenter.fragment_points if fragment is None else fragment
+        r = evaluate_segmenter(segmenter, dataset, entries, args.points, 777, progress=False, source=args.points_from)
+        categories = segmenter.label_space.categories
+        for name, v in [("all", r)] + ([(c, r[c]) for c in categories if c in r] if len(categories) > 1 else []):
+            raw = f"{r['miou_uncalibrated']:.4f}" if name == "all" else "-"
+            rows.append(f"| {model} | {name} | {passes} | {segmenter.min_points} | {segmenter.fragment_points} "
+                        f"| {v['miou']:.4f} | {raw} "
+                        f"| {v['part_accuracy']:.4f} | {v['map']:.4f} | {v['st']:.4f} |")
+            print(rows[-1], flush=True)
+    note = (f"\n{args.clouds} train-split shapes of {args.data} (round-robin over the kinds, seed 456; clouds from "
+            f"{args.points_from}), {args.points}-point clouds from the random streams (777, i), the yaw searched: "
+            "validation, not test results.")
     append_result("Segmenter: validation clouds (train-split shapes)", None, "\n".join(rows) + "\n" + note)
 
 

@@ -51,7 +51,10 @@
    a stretcher in the seat's mask, far below the seat). This runs on the distinct
    subsampled points, so its cost does not grow with the input (on every input point it took 73 s
    for 200k points). (Splitting large components into parts of their own was tried: it raised the
-   struct distance.) Then every input point takes the instance of its nearest subsampled point.
+   struct distance.) In PartNet's vocabulary, an instance of fewer than ``FRAGMENT_POINTS`` that
+   touches (within ``LINK`` spacings) a larger one of its label joins it (``merge_fragments``: the
+   splinters of a side panel at a cabinet's corner). Then every input point takes the instance of
+   its nearest subsampled point.
    Instances of the thin back-surface bars, the stretchers and the legs are cut at empty gaps
    across them (``split_parallel``, ``PARALLEL_GAPS``): the network often gives two neighbouring
    bars, or the two side stretchers, one mask (on train-split clouds: stretcher AP 0.47 -> 0.53);
@@ -91,6 +94,11 @@ MIN_POINTS = 2  # per 2,048 subsampled points (4 of 4,096), for a mask to count 
 # clouds (15,000-step weights) 5 / 4 / 3 / 2 of 2,048 gave mAP 0.868 / 0.882 / 0.891 / 0.901 and struct_distance
 # 0.059 / 0.062 / 0.070 / 0.079: a thin bar often has only a few subsampled points, and a missed part costs AP more
 # than a fragment; of 4,096 points, 2 / 3 / 4 gave mAP 0.969 / 0.966 / 0.962 and struct_distance 0.086 / 0.075 / 0.070
+FRAGMENT_POINTS = 32  # per 2,048 subsampled points: in PartNet's vocabulary a smaller instance touching a larger one
+# of its label joins it (``merge_fragments``); on 60 train-split clouds per source the furniture segmenter's struct
+# distance fell 0.713 -> 0.533 (real structures) and 0.756 -> 0.577 (furniture world), mAP and parts' accuracy level;
+# the synthetic chair segmenter lost mAP (0.970 -> 0.958: its back bars stand closer than ``LINK``) and keeps none
+# (benchmarks/segmentation_validation.py, RESULTS.md)
 LINK = 4.0  # points closer than this many subsample spacings are connected
 FAR_LINK, FAR_SHARE = 12.0, 0.2  # linked at this many spacings, a piece under this share of its instance is
 # far from the part: on the real PartNet chair scan the seat's mask also took 583 points of two stretchers 0.3
@@ -187,6 +195,32 @@ def drop_stray_points(points: np.ndarray, instance: np.ndarray, radius: float, m
     return out
 
 
+def merge_fragments(points: np.ndarray, instance: np.ndarray, labels: list[int], radius: float,
+                    max_size: float) -> np.ndarray:
+    """Give each small instance (fewer than ``max_size`` points) that touches a larger instance of
+    the same label (a point within ``radius``) to that instance, smallest first: the splinters of a
+    panel or a leg rejoin it, while a small part of its own kind (a handle, a caster) stays.
+
+    points: (N, 3); instance: (N,) ids (-1 = none); labels: the label of each id -> new ids (N,).
+    """
+    out = instance.copy()
+    ids, sizes = np.unique(instance[instance >= 0], return_counts=True)
+    for i in ids[np.argsort(sizes, kind="stable")]:
+        idx = np.flatnonzero(out == i)
+        if len(idx) >= max_size:
+            break  # the rest are larger
+        rest, counts = np.unique(out[out >= 0], return_counts=True)
+        larger = rest[(counts > len(idx)) & (np.asarray(labels)[rest] == labels[i])]
+        if len(larger) == 0:
+            continue
+        others = np.flatnonzero(np.isin(out, larger))
+        dist, near = cKDTree(points[others]).query(points[idx], distance_upper_bound=radius)
+        touched = out[others[near[np.isfinite(dist)]]]
+        if len(touched):
+            out[idx] = np.bincount(touched).argmax()
+    return out
+
+
 def split_parallel(points: np.ndarray, instance: np.ndarray, labels: list[int], gaps: dict[int, float],
                    min_size: float) -> tuple[np.ndarray, np.ndarray]:
     """Split instances made of several parallel parts (bars, legs) at empty gaps across them.
@@ -245,6 +279,8 @@ class PartSegmenter:
             raise ValueError(f"the network has {self.config.num_classes} classes, its label space "
                              f"({', '.join(label_space.categories)}) {len(self.classes)} leaf labels")
         self.min_points = min_points or max(MIN_POINTS, round(MIN_POINTS * self.config.n_points / 2048))
+        synthetic = [t.name for t in label_space.taxonomies] == ["synthetic"]
+        self.fragment_points = 0 if synthetic else round(FRAGMENT_POINTS * self.config.n_points / 2048)
         if passes < 1:
             raise ValueError(f"passes must be at least 1, got {passes}")
         self.passes = passes
@@ -470,7 +506,8 @@ class PartSegmenter:
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
         spacing = float(np.median(sub_tree.query(sub_points, 2)[0][:, 1]))
         inst_sub = drop_stray_points(sub_points, inst_sub[first], LINK * spacing, self.min_points)
-        inst_sub = drop_stray_points(sub_points, inst_sub, FAR_LINK * spacing, self.min_points, FAR_SHARE)[inverse]
+        inst_sub = drop_stray_points(sub_points, inst_sub, FAR_LINK * spacing, self.min_points, FAR_SHARE)
+        inst_sub = merge_fragments(sub_points, inst_sub, labels, LINK * spacing, self.fragment_points)[inverse]
         # 5. every input point takes its nearest subsampled point's instance
         instance = inst_sub[nearest]
         min_size = self.min_points * max(1.0, len(points) / self.config.n_points)  # at the subsample's density

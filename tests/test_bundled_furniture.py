@@ -1,7 +1,7 @@
 """The bundled furniture segmenter on clouds built here: a table, a cabinet and a chair are each
 taken for their category and get the parts of their category (these fail with random weights).
 The cabinet's drawer fronts come out as drawer fronts or door surfaces: the bundled model mixes the
-two flat front panels up."""
+two flat front panels up; the splinters of its panels rejoin them (``merge_fragments``)."""
 import numpy as np
 import pytest
 
@@ -55,6 +55,7 @@ def test_a_cabinet_is_taken_for_storage_furniture_with_fronts_and_sides(furnitur
     labels = [p.label for p in shape.leaves()]
     fronts = labels.count("drawer_front") + labels.count("cabinet_door_surface")  # the model mixes the two up
     assert fronts >= 2 and "vertical_side_panel" in labels and "top_panel" in labels
+    assert len(labels) <= 10  # 8 true leaves; the panels' splinters rejoin them (13-14 leaves without)
 
 
 @pytest.mark.slow

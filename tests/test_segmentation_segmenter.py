@@ -261,6 +261,24 @@ def test_a_far_piece_under_a_share_of_its_instance_is_dropped_a_large_one_kept()
     assert (drop_stray_points(legs, np.zeros(60, dtype=np.int64), 0.2, 5, share=0.2) == 0).all()
 
 
+def test_a_splinter_rejoins_the_touching_part_of_its_label_a_small_part_of_another_label_stays():
+    """A side panel (label 1, 200 points) with a 4-point splinter of its label at its edge and a
+    second, 6-point splinter of it across the cabinet; a handle (label 2, 5 points) on the panel."""
+    from segmentation.segmenter import merge_fragments
+
+    rng = np.random.default_rng(0)
+    panel = np.c_[np.zeros(200), rng.uniform(0, 1, 200), rng.uniform(0, 0.5, 200)]
+    splinter = np.c_[np.zeros(4), rng.uniform(1.0, 1.02, 4), rng.uniform(0, 0.05, 4)]
+    far = np.c_[np.ones(6), rng.uniform(0, 0.05, 6), rng.uniform(0, 0.05, 6)]
+    handle = np.c_[np.full(5, 0.02), rng.uniform(0.5, 0.52, 5), rng.uniform(0.2, 0.22, 5)]
+    points = np.concatenate([panel, splinter, far, handle])
+    instance = np.repeat([0, 1, 2, 3], [200, 4, 6, 5])
+    merged = merge_fragments(points, instance, [1, 1, 1, 2], radius=0.1, max_size=16)
+    assert (merged[:204] == 0).all()  # the splinter at the panel's edge joins it
+    assert (merged[204:210] == 2).all() and (merged[210:] == 3).all()  # far away / another label: kept
+    assert (merge_fragments(points, instance, [1, 1, 1, 2], radius=0.1, max_size=4) == instance).all()
+
+
 def test_instance_confidence_falls_with_uncertain_masks_and_labels(tiny_segmenter):
     """Two masks with the same network confidence: the one whose points are unsure ranks lower."""
     n, c, k = 40, tiny_segmenter.config.num_classes, tiny_segmenter.config.num_masks
