@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -25,7 +26,11 @@ def main() -> None:
     p.add_argument("--passes", type=int, nargs="+", default=[4])
     p.add_argument("--min-points", type=int, nargs="+", default=[None], help="subsampled points of a part")
     p.add_argument("--fragment-points", type=int, nargs="+", default=[None],
-                   help="largest splinter (subsampled points) that joins a touching instance of its label (0: none)")
+                   help="largest splinter (per 2,048 subsampled points) that joins a touching instance of its label "
+                        "(0: none; default: the segmenter's rules, PartRules)")
+    p.add_argument("--split-share", type=float, nargs="+", default=[None],
+                   help="share of a mask above which its points of another class split off")
+    p.add_argument("--link", type=float, nargs="+", default=[None], help="link distance in subsample spacings")
     p.add_argument("--clouds", type=int, default=150)
     p.add_argument("--points", type=int, default=4096)
     p.add_argument("--points-from", choices=("boxes", "geo", "auto"), default="boxes",
@@ -40,19 +45,21 @@ def main() -> None:
     torch.set_num_threads(1)
     dataset = load_split(args.data, "train")
     entries = pick_entries(dataset, args.clouds, 456)
-    rows = ["| model | category | passes | min points | fragment points | mIoU | mIoU uncalibrated | parts' accuracy | mAP@0.5 | "
-            "struct_distance |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for model, passes, min_points, fragment in itertools.product(args.models, args.passes, args.min_points,
-                                                                 args.fragment_points):
+    rows = ["| model | category | passes | min points | fragment points | split share | link | mIoU | mIoU uncalibrated "
+            "| parts' accuracy | mAP@0.5 | struct_distance |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for model, passes, min_points, fragment, share, link in itertools.product(
+            args.models, args.passes, args.min_points, args.fragment_points, args.split_share, args.link):
         segmenter = PartSegmenter.from_pretrained(model)
         segmenter.passes, segmenter.min_points = passes, min_points or segmenter.min_points
-        segmenter.fragment_points = segmenter.fragment_points if fragment is None else fragment
+        given = {"fragment_points": fragment, "split_share": share, "link": link}
+        segmenter.rules = replace(segmenter.rules, **{k: v for k, v in given.items() if v is not None})
+        rules = segmenter.rules
         r = evaluate_segmenter(segmenter, dataset, entries, args.points, 777, progress=False, source=args.points_from)
         categories = segmenter.label_space.categories
         for name, v in [("all", r)] + ([(c, r[c]) for c in categories if c in r] if len(categories) > 1 else []):
             raw = f"{r['miou_uncalibrated']:.4f}" if name == "all" else "-"
-            rows.append(f"| {model} | {name} | {passes} | {segmenter.min_points} | {segmenter.fragment_points} "
-                        f"| {v['miou']:.4f} | {raw} "
+            rows.append(f"| {model} | {name} | {passes} | {segmenter.min_points} | {rules.fragment_points} "
+                        f"| {rules.split_share} | {rules.link} | {v['miou']:.4f} | {raw} "
                         f"| {v['part_accuracy']:.4f} | {v['map']:.4f} | {v['st']:.4f} |")
             print(rows[-1], flush=True)
     note = (f"\n{args.clouds} train-split shapes of {args.data} (round-robin over the kinds, seed 456; clouds from "

@@ -42,17 +42,17 @@
    the network's times its points' mean mask and label probabilities (PartNet ranks by the network's
    alone; on train-split clouds this ranking raised mAP from 0.801 to 0.826). The points of a
    mask whose own most probable class is another one split off as an instance of that class when
-   they are at least ``SPLIT_SHARE`` of the mask and ``min_points`` (a mask straddling a leg and a
+   they are at least ``rules.split_share`` of the mask and ``min_points`` (a mask straddling a leg and a
    stretcher becomes both); smaller such fragments become "other";
-5. the subsampled points of each instance in small connected components (points within ``LINK``
+5. the subsampled points of each instance in small connected components (points within ``rules.link``
    times the subsample's median point spacing linked; fewer than ``min_points``) become "other":
    outliers the network put into a part would otherwise blow up its box; so do the pieces of an
    instance, linked at ``FAR_LINK`` spacings, that hold less than ``FAR_SHARE`` of it (a piece of
    a stretcher in the seat's mask, far below the seat). This runs on the distinct
    subsampled points, so its cost does not grow with the input (on every input point it took 73 s
    for 200k points). (Splitting large components into parts of their own was tried: it raised the
-   struct distance.) In PartNet's vocabulary, an instance of fewer than ``FRAGMENT_POINTS`` that
-   touches (within ``LINK`` spacings) a larger one of its label joins it (``merge_fragments``: the
+   struct distance.) In PartNet's vocabulary, an instance of fewer than ``rules.fragment_points`` that
+   touches (within a link) a larger one of its label joins it (``merge_fragments``: the
    splinters of a side panel at a cabinet's corner). Then every input point takes the instance of
    its nearest subsampled point.
    Instances of the thin back-surface bars, the stretchers and the legs are cut at empty gaps
@@ -94,15 +94,33 @@ MIN_POINTS = 2  # per 2,048 subsampled points (4 of 4,096), for a mask to count 
 # clouds (15,000-step weights) 5 / 4 / 3 / 2 of 2,048 gave mAP 0.868 / 0.882 / 0.891 / 0.901 and struct_distance
 # 0.059 / 0.062 / 0.070 / 0.079: a thin bar often has only a few subsampled points, and a missed part costs AP more
 # than a fragment; of 4,096 points, 2 / 3 / 4 gave mAP 0.969 / 0.966 / 0.962 and struct_distance 0.086 / 0.075 / 0.070
-FRAGMENT_POINTS = 32  # per 2,048 subsampled points: in PartNet's vocabulary a smaller instance touching a larger one
-# of its label joins it (``merge_fragments``); on 60 train-split clouds per source the furniture segmenter's struct
-# distance fell 0.713 -> 0.533 (real structures) and 0.756 -> 0.577 (furniture world), mAP and parts' accuracy level;
-# the synthetic chair segmenter lost mAP (0.970 -> 0.958: its back bars stand closer than ``LINK``) and keeps none
-# (benchmarks/segmentation_validation.py, RESULTS.md)
-LINK = 4.0  # points closer than this many subsample spacings are connected
+
+
+@dataclass(frozen=True)
+class PartRules:
+    """How masks become parts (steps 4-5), one set per vocabulary: ``link``, points closer than this
+    many subsample spacings are connected; ``split_share``, a mask's points of another predicted
+    class split off as a part of their own above this share of the mask; ``fragment_points``, per
+    2,048 subsampled points, a smaller instance that touches a larger one of its label joins it
+    (``merge_fragments``; 0: none)."""
+
+    link: float = 4.0
+    split_share: float = 0.05
+    fragment_points: int = 0
+
+
+SYNTHETIC_RULES = PartRules()  # the synthetic chairs': tuned with their segmenter (mAP 0.97 on their test clouds)
+PARTNET_RULES = PartRules(link=6.0, split_share=0.15, fragment_points=32)
+# PartNet's vocabulary (the furniture segmenter), chosen on 60 train-split clouds of real structures and 60 of the
+# furniture world (mAP / parts' accuracy / struct distance, benchmarks/segmentation_validation.py, RESULTS.md):
+# the synthetic rules 0.299 / 0.689 / 0.713 and 0.219 / 0.664 / 0.756; merging splinters under 32 0.300 / 0.689 /
+# 0.533 and 0.218 / 0.664 / 0.577 (16: st 0.582 / 0.617, 64: 0.508 / 0.570 with furniture-world mAP 0.213); then
+# split share 0.15 and link 6: 0.316 / 0.691 / 0.487 and 0.233 / 0.666 / 0.532. Raising ``min_points`` instead
+# dropped small parts (16: furniture-world mAP 0.173). On the synthetic chairs merging cost mAP (0.970 -> 0.958:
+# their back bars stand closer than a link).
 FAR_LINK, FAR_SHARE = 12.0, 0.2  # linked at this many spacings, a piece under this share of its instance is
 # far from the part: on the real PartNet chair scan the seat's mask also took 583 points of two stretchers 0.3
-# below it (the seat's box then reached down to them); the scan's holes split the seat itself at ``LINK``
+# below it (the seat's box then reached down to them); the scan's holes split the seat itself at a link
 PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates two parallel parts
     "chair/chair_back/back_surface/back_surface_horizontal_bar": 0.015,
     "chair/chair_back/back_surface/back_surface_vertical_bar": 0.03,
@@ -110,7 +128,6 @@ PARALLEL_GAPS = {  # label -> the empty gap (unit-sphere units) that separates t
     "chair/chair_base/leg": 0.04,
 }
 GAP_RATIO = 1.5  # ... and wider than this many times the thickest piece it leaves
-SPLIT_SHARE = 0.05  # a mask's points of another predicted class than its label, above this share, split off
 YAW_STEPS = 4  # candidate yaws of the search: the footprint's axes turned by k quarter turns
 MIRROR_MARGIN = 0.2  # one pair of opposite candidates wins on symmetry when its mirror error is this much smaller
 OBLONG = 1.1  # a footprint this many times longer than wide has a long side (``LabelSpace.wide``)
@@ -280,7 +297,7 @@ class PartSegmenter:
                              f"({', '.join(label_space.categories)}) {len(self.classes)} leaf labels")
         self.min_points = min_points or max(MIN_POINTS, round(MIN_POINTS * self.config.n_points / 2048))
         synthetic = [t.name for t in label_space.taxonomies] == ["synthetic"]
-        self.fragment_points = 0 if synthetic else round(FRAGMENT_POINTS * self.config.n_points / 2048)
+        self.rules = SYNTHETIC_RULES if synthetic else PARTNET_RULES  # steps 4-5, per vocabulary
         if passes < 1:
             raise ValueError(f"passes must be at least 1, got {passes}")
         self.passes = passes
@@ -505,9 +522,10 @@ class PartSegmenter:
         # subsampled points, so that the cost does not grow with the input's size)
         inst_sub, labels, inst_conf = self._instances(sem_prob, mask_prob, conf)
         spacing = float(np.median(sub_tree.query(sub_points, 2)[0][:, 1]))
-        inst_sub = drop_stray_points(sub_points, inst_sub[first], LINK * spacing, self.min_points)
+        link, fragment = self.rules.link * spacing, self.rules.fragment_points * self.config.n_points / 2048
+        inst_sub = drop_stray_points(sub_points, inst_sub[first], link, self.min_points)
         inst_sub = drop_stray_points(sub_points, inst_sub, FAR_LINK * spacing, self.min_points, FAR_SHARE)
-        inst_sub = merge_fragments(sub_points, inst_sub, labels, LINK * spacing, self.fragment_points)[inverse]
+        inst_sub = merge_fragments(sub_points, inst_sub, labels, link, fragment)[inverse]
         # 5. every input point takes its nearest subsampled point's instance
         instance = inst_sub[nearest]
         min_size = self.min_points * max(1.0, len(points) / self.config.n_points)  # at the subsample's density
@@ -592,7 +610,7 @@ class PartSegmenter:
             main = int(sem_prob[idx, 1:].sum(axis=0).argmax()) + 1
             for c in np.unique(point_class[idx]):
                 piece = idx[point_class[idx] == c]
-                if c == main or (len(piece) >= self.min_points and len(piece) >= SPLIT_SHARE * len(idx)):
+                if c == main or (len(piece) >= self.min_points and len(piece) >= self.rules.split_share * len(idx)):
                     instance[piece] = len(labels)
                     labels.append(int(c))
                     certainty = mask_prob[piece, m].mean() * sem_prob[piece, c].mean()  # m is their argmax
