@@ -31,6 +31,8 @@ def add_input_options(parser: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from structedit.cli_util import add_alias, add_device_option, make_parser
 
+    from .routing import CATEGORIES
+
     p = make_parser("structedit segment", __doc__.splitlines()[0])
     p.add_argument("cloud", help="input point cloud or mesh (any format edit_pointcloud reads)")
     p.add_argument("--out", required=True, help="output hierarchy JSON")
@@ -40,6 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="segmenter weights: bundled name or path; auto: the furniture segmenter tells the category, "
                         "a chair goes on to the chair segmenter")
     add_alias(p, "--model", "--segmenter")
+    p.add_argument("--category", choices=("auto", *CATEGORIES), default="auto",
+                   help="what the cloud is: found by the segmenter (auto), or named (a stool is often taken for a table)")
     p.add_argument("--seed", type=int, default=0, help="seed of the network's point subsample and of mesh sampling")
     add_input_options(p)
     p.add_argument("--threads", type=int, default=1, help="CPU threads of torch and numpy's BLAS")
@@ -71,13 +75,14 @@ def main(argv: Sequence[str]) -> int:
         check_furniture(points, args.cloud)
     turn = up_matrix(args.up)
     upright = points @ turn.T
+    category = None if args.category == AUTO else args.category
     if args.segmenter == AUTO:
         chair, furniture = (PartSegmenter.from_pretrained(n).to(device) for n in ("segmenter", "furniture_segmenter"))
-        result, path = segment_routed(upright, chair, furniture, seed=args.seed)
+        result, path = segment_routed(upright, chair, furniture, category, seed=args.seed)
         weights = "furniture_segmenter" if path == "furniture" else "segmenter"
     else:
         weights = args.segmenter
-        result = PartSegmenter.from_pretrained(weights).to(device).segment(upright, seed=args.seed)
+        result = PartSegmenter.from_pretrained(weights).to(device).segment(upright, seed=args.seed, category=category)
     if not args.force:
         recogniser = recogniser_for(weights)
         if recogniser is not None:

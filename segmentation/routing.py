@@ -19,7 +19,8 @@ from structedit.errors import InputError
 from .recogniser import TALLEST_TABLE, height_over_width
 
 BUNDLED = ("segmenter", "furniture_segmenter")  # the chair segmenter, then the furniture segmenter
-AUTO = "auto"  # the CLIs' name for "pick one of BUNDLED"
+AUTO = "auto"  # the CLIs' name for "pick one of BUNDLED" (and for "find the category")
+CATEGORIES = ("chair", "table", "storage_furniture")  # the root labels the bundled segmenters know
 
 
 def segment_routed(points: np.ndarray, chair: Any, furniture: Any = None, category: str | None = None,

@@ -36,6 +36,8 @@ def test_segment_auto_reads_a_table_with_the_furniture_segmenter_and_a_chair_wit
     assert read_table.root.label == "table" and read_table.taxonomy.name == "partnet_table"
     assert [p.label for p in read_table.leaves()].count("leg") >= 3
     assert read_chair.root.label == "chair" and read_chair.taxonomy.name == "synthetic"
+    assert main([str(tmp_path / "table.npy"), "--out", str(tmp_path / "named.json"), "--category", "chair"]) == 0
+    assert load_shape(tmp_path / "named.json").taxonomy.name == "synthetic"  # named: the chair segmenter's
 
 
 @pytest.mark.slow
