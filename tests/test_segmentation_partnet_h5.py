@@ -61,6 +61,8 @@ def test_training_and_evaluation_read_ins_seg_h5(tmp_path):
     assert evaluate(["--data", str(tmp_path / "data"), "--json", str(out), "--segmenter", str(run / "segmenter.pt"),
                      "--points", "256", "--limit", "1"]) == 0
     assert json.loads(out.read_text())["n"] == 1
+    assert evaluate(["--data", str(tmp_path / "data"), "--json", str(out), "--points", "256", "--limit", "1"]) == 0
+    assert json.loads(out.read_text())["model"] == "furniture_segmenter"  # auto: the one that knows PartNet's labels
 
 
 def test_a_label_outside_the_taxonomy_is_one_clear_error(tmp_path):
