@@ -43,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "a chair goes on to the chair segmenter")
     add_alias(p, "--model", "--segmenter")
     p.add_argument("--category", choices=("auto", *CATEGORIES), default="auto",
-                   help="what the cloud is: found by the segmenter (auto), or named (a stool is often taken for a table)")
+                   help="what the cloud is: found by the segmenter (auto), or named (a stool is often taken for "
+                        "a table)")
     p.add_argument("--seed", type=int, default=0, help="seed of the network's point subsample and of mesh sampling")
     add_input_options(p)
     p.add_argument("--threads", type=int, default=1, help="CPU threads of torch and numpy's BLAS")
@@ -62,7 +63,7 @@ def main(argv: Sequence[str]) -> int:
     from .orientation import rotate_shape, up_matrix
     from .point_io import check_points, read_cloud, write_cloud
     from .recogniser import check_furniture, check_structure, recogniser_for
-    from .routing import AUTO, segment_routed
+    from .routing import AUTO, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
 
     if args.threads < 1 or args.points < 1:
@@ -77,9 +78,10 @@ def main(argv: Sequence[str]) -> int:
     upright = points @ turn.T
     category = None if args.category == AUTO else args.category
     if args.segmenter == AUTO:
-        chair, furniture = (PartSegmenter.from_pretrained(n).to(device) for n in ("segmenter", "furniture_segmenter"))
-        result, path = segment_routed(upright, chair, furniture, category, seed=args.seed)
-        weights = "furniture_segmenter" if path == "furniture" else "segmenter"
+        load = lambda path: PartSegmenter.from_pretrained(WEIGHTS[path]).to(device)
+        furniture = load("furniture") if category != "chair" else None  # a named chair needs no classification
+        result, path = segment_routed(upright, load("chair"), furniture, category, seed=args.seed)
+        weights = WEIGHTS[path]
     else:
         weights = args.segmenter
         result = PartSegmenter.from_pretrained(weights).to(device).segment(upright, seed=args.seed, category=category)
@@ -97,6 +99,6 @@ def main(argv: Sequence[str]) -> int:
         write_cloud(labelled, args.labels)
     leaves = shape.leaves()
     print(f"{len(points)} points -> a {shape.root.label.replace('_', ' ')} of {shape.num_nodes()} parts "
-          f"({len(leaves)} leaves, by {weights}; up {args.up}, yaw "
-          f"{int(round(np.degrees(result.yaw)))} degrees); wrote {args.out}" + (f" and {args.labels}" if args.labels else ""))
+          f"({len(leaves)} leaves, by {weights}; up {args.up}, yaw {int(round(np.degrees(result.yaw)))} degrees); "
+          f"wrote {args.out}" + (f" and {args.labels}" if args.labels else ""))
     return 0

@@ -2,8 +2,9 @@
 
 - A cloud (``segment_routed``): the furniture segmenter tells its category (``classify``); a table
   or a cabinet is segmented by it, in PartNet's vocabulary; a chair is segmented again by the chair
-  segmenter (the chair editor's vocabulary), at the turn the furniture segmenter found, and so is a
-  cloud taken for a table that stands taller than any table (``TALLEST_TABLE``: a floor lamp), with
+  segmenter (the chair editor's vocabulary), at the turn the furniture segmenter found (it finds the
+  front of more real chairs than the chair segmenter's own search: ``benchmarks/chair_yaw.py``), and
+  so is a cloud taken for a table that stands taller than any table (``TALLEST_TABLE``: a floor lamp), with
   a search of its own. ``EditPipeline`` and ``structedit segment --segmenter auto`` both go this way.
 - A dataset (``segmenter_for_taxonomies``): the bundled segmenter whose label space knows the
   taxonomies of its shapes (``structedit evaluate --task segment --segmenter auto``).
@@ -18,7 +19,8 @@ from structedit.errors import InputError
 
 from .recogniser import TALLEST_TABLE, height_over_width
 
-BUNDLED = ("segmenter", "furniture_segmenter")  # the chair segmenter, then the furniture segmenter
+WEIGHTS = {"chair": "segmenter", "furniture": "furniture_segmenter"}  # ``segment_routed``'s paths -> bundled names
+BUNDLED = tuple(WEIGHTS.values())  # the chair segmenter, then the furniture segmenter
 AUTO = "auto"  # the CLIs' name for "pick one of BUNDLED" (and for "find the category")
 CATEGORIES = ("chair", "table", "storage_furniture")  # the root labels the bundled segmenters know
 
@@ -30,10 +32,10 @@ def segment_routed(points: np.ndarray, chair: Any, furniture: Any = None, catego
     alone); ``category`` (a root label) skips the classification."""
     yaw = None
     if furniture is not None and category != "chair":
-        given = category
-        category, yaw = (category, None) if category else furniture.classify(points, seed)
-        if category == "table" and not given and height_over_width(points) > TALLEST_TABLE:
-            category, yaw = "chair", None  # taller than any table: the chair path's recogniser judges it
+        if category is None:
+            category, yaw = furniture.classify(points, seed)
+            if category == "table" and height_over_width(points) > TALLEST_TABLE:
+                category, yaw = "chair", None  # taller than any table: the chair path's recogniser judges it
         if category != "chair":
             return furniture.segment(points, seed=seed, yaw=yaw, category=category), "furniture"
     elif category not in (None, "chair"):
