@@ -132,7 +132,9 @@ def moves_table(reports) -> str:
             f"| contacts open after | {stats([r.open_after for r in reports])} |",
             f"| pairs released (closing them moved a leaf by more than MAX_CHANGE) | "
             f"{stats([getattr(r, 'released', 0) for r in reports])} |",
-            f"| step declined (still beyond MAX_CHANGE after releasing) | "
+            f"| leaves that kept their sizes (closing their pairs grew or shrank them beyond MAX_GROWTH) | "
+            f"{stats([getattr(r, 'frozen', 0) for r in reports])} |",
+            f"| step declined (still beyond a repair after releasing) | "
             f"{sum(getattr(r, 'declined', False) for r in reports)} of {len(reports)} edits | | | |"]
     return "\n".join(rows)
 

@@ -29,7 +29,9 @@
 # The "real" stage imports the real PartNet chairs from their ShapeAssembly programs (in the
 # segmenter's vocabulary) and the tables and storage furniture (in PartNet's), and trains three
 # models per category (StructEdit VAE on k-NN geo pairs, StructureNet AE and VAE), each 2400 steps
-# of 32 (the same budget) with the default step schedule, and an image encoder for the tables.
+# of 32 (the same budget) with the default step schedule, and an image encoder for the tables. It also
+# fine-tunes the segmenter stage's chair segmenter on the real chairs mixed with the synthetic shapes: the
+# bundled segmenter.pt and its recogniser come from this stage (the segmenter stage alone writes neither).
 #
 # The "furniture" stage imports all three categories in PartNet's vocabulary and trains the furniture
 # segmenter on them (95 minutes of time budget), then 95 minutes more on them mixed with furniture-world
@@ -72,6 +74,30 @@ mix_folders() {
             { cat "$1/${cat}_hier/$split.txt"; sed 's/^/f/' "$hier/$split.txt"; } > "$3/${cat}_hier/$split.txt"
         done
     done
+}
+
+# a StructureNet folder $3 of links to the real chairs of $1 (chair_hier, the chair segmenter's vocabulary) and to
+# the train shapes of the `structedit synth` folder $2 (ids s<kind><id>), added to the real chairs' train list
+mix_chairs() {
+    run mkdir -p "$3/chair_hier"
+    [ -z "${DRY_RUN:-}" ] || return 0
+    for f in "$1/chair_hier"/*.json; do ln -sf "$(realpath "$f")" "$3/chair_hier/"; done
+    cp "$1/chair_hier/taxonomy.txt" "$1/chair_hier/train.txt" "$1/chair_hier/test.txt" "$3/chair_hier/"
+    python - "$2" "$3/chair_hier" <<'PY'
+import sys
+from pathlib import Path
+from structedit.datasets import SynthDataset
+data, out = Path(sys.argv[1]), Path(sys.argv[2])
+dataset, names = SynthDataset(data, "train"), []
+for kind in dataset.kinds:
+    for shape_id in dataset.ids(kind):
+        link = out / f"s{kind}{shape_id}.json"
+        link.unlink(missing_ok=True)
+        link.symlink_to((data / kind / f"{shape_id}.json").resolve())
+        names.append(link.stem)
+with open(out / "train.txt", "a") as f:
+    f.write("".join(f"{name}\n" for name in names))
+PY
 }
 
 # a category of PartNet's ShapeAssembly programs imported in PartNet's vocabulary into $REAL_PARTNET
@@ -135,11 +161,10 @@ if wants segmenter; then
     # 4. grown by the local geometry (95 minutes; ended at step 5,579), calibrated
     run python -m segmentation.train --data "$DATA" --out "$RUNS/seg_local" --init "$RUNS/seg_x2_cal.pt" --points 4096 --centres 1024 256 --k 32 32 --local-k 16 --batch 6 --steps 9000 --minutes 95 --lr 5e-4 --seed 4 --threads 2 --part-balance 0.4
     run python -m segmentation.calibrate --data "$DATA" --model "$RUNS/seg_local/segmenter.pt" --out "$RUNS/seg_local_cal.pt" --clouds 300 --threads 2
-    # 5. fine-tuned on clouds without covered surface (95 minutes; ended at step 3,902), calibrated: the bundled file
+    # 5. fine-tuned on clouds without covered surface (95 minutes; ended at step 3,902), calibrated: the synthetic-world
+    # chair segmenter (bundled until 2026-12-24; the real stage fine-tunes it on real chairs into the bundled file)
     run python -m segmentation.train --data "$DATA" --out "$RUNS/seg_cov" --init "$RUNS/seg_local_cal.pt" --points 4096 --centres 1024 256 --k 32 32 --local-k 16 --part-balance 0.4 --batch 6 --steps 9000 --minutes 95 --lr 3e-4 --seed 6 --threads 2
-    run python -m segmentation.calibrate --data "$DATA" --model "$RUNS/seg_cov/segmenter.pt" --out "$SEG/segmenter.pt" --clouds 300 --threads 2
-    # 6. the furniture recogniser: a one-class model of that segmenter's global features on 900 training clouds
-    run python -m segmentation.recogniser --data "$DATA" --segmenter "$SEG/segmenter.pt" --out "$SEG/recogniser.pt" --clouds 900
+    run python -m segmentation.calibrate --data "$DATA" --model "$RUNS/seg_cov/segmenter.pt" --out "$RUNS/seg_synthetic.pt" --clouds 300 --threads 2
 fi
 
 if wants imaging; then
@@ -157,6 +182,13 @@ if wants real; then
         run structedit import-shapeassembly "$SHAPEASSEMBLY/chair" --category chair --taxonomy synthetic --out "$REAL" --quiet
     fi
     for category in table storage; do import_partnet $category; done
+    # the chair segmenter: the synthetic-world one fine-tuned on those real train chairs mixed one to one with the
+    # synthetic train shapes, at half every size (62 minutes of time budget), calibrated at its full sizes; then its
+    # recogniser, a one-class model of its global features on 900 training clouds
+    mix_chairs "$REAL" "$DATA" "$RUNS/chair_mixed"
+    run python -m segmentation.train --data "$RUNS/chair_mixed" --out "$RUNS/seg_realchair" --init "$RUNS/seg_synthetic.pt" --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.4 --batch-size 6 --steps 9000 --max-minutes 62 --lr 5e-4 --seed 7 --threads 2 --checkpoint-every 250
+    run python -m segmentation.calibrate --data "$RUNS/chair_mixed" --segmenter "$RUNS/seg_realchair/segmenter.pt" --out "$SEG/segmenter.pt" --net-points 4096 --centres 1024 256 --k 32 32 --clouds 150 --threads 2
+    run python -m segmentation.recogniser --data "$RUNS/chair_mixed" --segmenter "$SEG/segmenter.pt" --out "$SEG/recogniser.pt" --clouds 900
     for category in chair table storage; do
         folder=$REAL_PARTNET/${category/storage/storagefurniture}_hier
         if [ $category = chair ]; then folder=$REAL/chair_hier; fi
@@ -186,7 +218,7 @@ if wants furniture; then
     # the bundled run was resumed at steps 400 and 600 (a chair of 28 leaves stopped it once; --threads 2 -> 1;
     # --minutes 85 -> 115 -> 95)
     for category in chair table storage; do import_partnet $category; done
-    run python -m segmentation.train --data "$REAL_PARTNET" --out "$RUNS/furniture_seg" --init "$SEG/segmenter.pt" --steps 8000 --minutes 95 --batch 6 --lr 1e-3 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 0 --threads 1
+    run python -m segmentation.train --data "$REAL_PARTNET" --out "$RUNS/furniture_seg" --init "$RUNS/seg_synthetic.pt" --steps 8000 --minutes 95 --batch 6 --lr 1e-3 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 0 --threads 1
     run python -m segmentation.calibrate --data "$REAL_PARTNET" --model "$RUNS/furniture_seg/segmenter.pt" --out "$RUNS/furniture_seg/calibrated.pt" --clouds 30 --points 2048
     # then 95 more minutes on those structures mixed with 850 furniture-world meshes per category (clouds from their
     # part points where a shape has them: --points-from auto), calibrated, and the recogniser fitted to it

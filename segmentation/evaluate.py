@@ -179,8 +179,11 @@ def main(argv: Sequence[str]) -> int:
     entries = pick_entries(dataset, args.limit, args.seed)
     weights = args.segmenter
     if weights == AUTO:
-        weights = segmenter_for_taxonomies({dataset.load(k, dataset.ids(k)[0]).taxonomy.name for k in dataset.kinds})
-    segmenter = PartSegmenter.from_pretrained(weights).to(device)
+        weights, segmenter = segmenter_for_taxonomies({dataset.load(k, dataset.ids(k)[0]).taxonomy.name
+                                                       for k in dataset.kinds})
+    else:
+        segmenter = PartSegmenter.from_pretrained(weights)
+    segmenter = segmenter.to(device)
     result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed, search_yaw=args.yaw == "search",
                                 source=args.points_from)
     result["model"] = weights

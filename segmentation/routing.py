@@ -43,13 +43,15 @@ def segment_routed(points: np.ndarray, chair: Any, furniture: Any = None, catego
     return chair.segment(points, seed=seed, yaw=yaw), "chair"
 
 
-def segmenter_for_taxonomies(names: Iterable[str]) -> str:
-    """The first of ``BUNDLED`` whose label space holds every taxonomy of ``names``; InputError if none."""
+def segmenter_for_taxonomies(names: Iterable[str]):
+    """(name, loaded ``PartSegmenter``) of the first of ``BUNDLED`` whose label space holds every
+    taxonomy of ``names``; InputError if none."""
     from .segmenter import PartSegmenter
 
     wanted = set(names)
     for bundled in BUNDLED:
-        if wanted <= {t.name for t in PartSegmenter.from_pretrained(bundled).label_space.taxonomies}:
-            return bundled
+        segmenter = PartSegmenter.from_pretrained(bundled)
+        if wanted <= {t.name for t in segmenter.label_space.taxonomies}:
+            return bundled, segmenter
     raise InputError(f"no bundled segmenter knows the taxonomies {', '.join(sorted(wanted))}: "
                      "name one with --segmenter")

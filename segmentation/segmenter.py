@@ -51,9 +51,9 @@
    a stretcher in the seat's mask, far below the seat). This runs on the distinct
    subsampled points, so its cost does not grow with the input (on every input point it took 73 s
    for 200k points). (Splitting large components into parts of their own was tried: it raised the
-   struct distance.) In PartNet's vocabulary, an instance of fewer than ``rules.fragment_points`` that
-   touches (within a link) a larger one of its label joins it (``merge_fragments``: the
-   splinters of a side panel at a cabinet's corner). Then every input point takes the instance of
+   struct distance.) An instance of fewer than ``rules.fragment_points`` that touches (within a
+   link) a larger one of its label joins it (``merge_fragments``: the splinters of a side panel at
+   a cabinet's corner, a leg in three pieces). Then every input point takes the instance of
    its nearest subsampled point.
    Instances of the thin back-surface bars, the stretchers and the legs are cut at empty gaps
    across them (``split_parallel``, ``PARALLEL_GAPS``): the network often gives two neighbouring
@@ -98,26 +98,25 @@ MIN_POINTS = 2  # per 2,048 subsampled points (4 of 4,096), for a mask to count 
 
 @dataclass(frozen=True)
 class PartRules:
-    """How masks become parts (steps 4-5), one set per vocabulary: ``link``, points closer than this
-    many subsample spacings are connected; ``split_share``, a mask's points of another predicted
-    class split off as a part of their own above this share of the mask; ``fragment_points``, per
-    2,048 subsampled points, a smaller instance that touches a larger one of its label joins it
-    (``merge_fragments``; 0: none)."""
+    """How masks become parts (steps 4-5): ``link``, points closer than this many subsample spacings
+    are connected; ``split_share``, a mask's points of another predicted class split off as a part
+    of their own above this share of the mask; ``fragment_points``, per 2,048 subsampled points, a
+    smaller instance that touches a larger one of its label joins it (``merge_fragments``; 0: none)."""
 
-    link: float = 4.0
-    split_share: float = 0.05
-    fragment_points: int = 0
+    link: float = 6.0
+    split_share: float = 0.15
+    fragment_points: int = 32
 
 
-SYNTHETIC_RULES = PartRules()  # the synthetic chairs': tuned with their segmenter (mAP 0.97 on their test clouds)
-PARTNET_RULES = PartRules(link=6.0, split_share=0.15, fragment_points=32)
-# PartNet's vocabulary (the furniture segmenter), chosen on 60 train-split clouds of real structures and 60 of the
-# furniture world (mAP / parts' accuracy / struct distance, benchmarks/segmentation_validation.py, RESULTS.md):
-# the synthetic rules 0.299 / 0.689 / 0.713 and 0.219 / 0.664 / 0.756; merging splinters under 32 0.300 / 0.689 /
+RULES = PartRules()  # one set for every vocabulary, chosen on train-split clouds of real structures (RESULTS.md):
+# for the furniture segmenter on 60 real structures and 60 of the furniture world (mAP / parts' accuracy / struct
+# distance, benchmarks/segmentation_validation.py), link 4 / split share 0.05 / no merging (the rules tuned with the
+# synthetic chairs) 0.299 / 0.689 / 0.713 and 0.219 / 0.664 / 0.756; merging splinters under 32 0.300 / 0.689 /
 # 0.533 and 0.218 / 0.664 / 0.577 (16: st 0.582 / 0.617, 64: 0.508 / 0.570 with furniture-world mAP 0.213); then
 # split share 0.15 and link 6: 0.316 / 0.691 / 0.487 and 0.233 / 0.666 / 0.532. Raising ``min_points`` instead
-# dropped small parts (16: furniture-world mAP 0.173). On the synthetic chairs merging cost mAP (0.970 -> 0.958:
-# their back bars stand closer than a link).
+# dropped small parts (16: furniture-world mAP 0.173). For the chair segmenter fine-tuned on real chairs, on 60
+# real train chairs: no merging 0.436 mAP / 0.480 st, these rules 0.442 / 0.349. On the synthetic chairs merging
+# cost the synthetic-world segmenter mAP (0.970 -> 0.958: their back bars stand closer than a link).
 FAR_LINK, FAR_SHARE = 12.0, 0.2  # linked at this many spacings, a piece under this share of its instance is
 # far from the part: on the real PartNet chair scan the seat's mask also took 583 points of two stretchers 0.3
 # below it (the seat's box then reached down to them); the scan's holes split the seat itself at a link
@@ -296,8 +295,7 @@ class PartSegmenter:
             raise ValueError(f"the network has {self.config.num_classes} classes, its label space "
                              f"({', '.join(label_space.categories)}) {len(self.classes)} leaf labels")
         self.min_points = min_points or max(MIN_POINTS, round(MIN_POINTS * self.config.n_points / 2048))
-        synthetic = [t.name for t in label_space.taxonomies] == ["synthetic"]
-        self.rules = SYNTHETIC_RULES if synthetic else PARTNET_RULES  # steps 4-5, per vocabulary
+        self.rules = RULES  # steps 4-5
         if passes < 1:
             raise ValueError(f"passes must be at least 1, got {passes}")
         self.passes = passes

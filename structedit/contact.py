@@ -67,7 +67,11 @@ Choices the issue leaves open:
   to a sliver. The pairs of the leaves it moved that far are released (left open) and the problem
   solved again, up to ``RELEASES`` times; if that still fails, the step is declined and the boxes
   stay as the edit made them. (Declining at once, without releasing: at 0.6, 9.2% of the parts of
-  the furniture-world tables' edits floated; at 1.0, 6.5%; with no limit, 1.5%.)
+  the furniture-world tables' edits floated; at 1.0, 6.5%; with no limit, 1.5%.) Nor is a solution
+  that makes a size more than ``MAX_GROWTH`` times larger (plus the tolerance) or smaller: the cheap
+  added leaves used to close their gaps by growing (a new stretcher under a table top, 0.1 thick,
+  became a panel 0.76 tall that rose through the top, its twin a sheet 0.001 thin). Such a leaf
+  keeps its sizes (``FROZEN_COST``) and the problem is solved again; it may still move.
 """
 from __future__ import annotations
 
@@ -94,6 +98,9 @@ SIZE_MATCH = 0.1  # relative size difference under which two same-label leaves c
 REACH = 0.15  # contacts of kept parts farther apart than this are left open
 ADDED_REACH = 0.3  # ... of added parts (guesses, cheap to move): a new leg 0.2 below the seat still reaches it
 MAX_CHANGE = 1.0  # a solution that moves or resizes a leaf by more than this (half the unit sphere's diameter) ...
+MAX_GROWTH = 2.0  # a solution that makes a leaf's size more than this many times larger (plus the tolerance) or
+# smaller keeps that leaf's sizes as the edit made them and is solved again
+FROZEN_COST = 1e12  # cost of a size change of such a leaf (a contact row weighs CONTACT_WEIGHT ** 2 = 1e6)
 RELEASES = 2  # ... lets go of that leaf's pairs and is solved again, at most this many times, then is declined
 CONTACT_SPACINGS = 2.5  # with points: parts touch when their points come within this many point spacings
 SAMPLES = 48  # random points per part a contact is measured between (besides its extreme points)
@@ -112,8 +119,9 @@ class ContactReport:
     pair; max_shift / mean_shift: centre displacement of the leaves (over all leaves);
     max_resize: the largest size change of a leaf along one axis (unit-sphere units); dropped: the
     label paths of the added parts dropped because they touched nothing kept after the step;
-    released: pairs let go because closing them moved a leaf by more than ``MAX_CHANGE``;
-    declined: even then the solution moved or resized a leaf that far (pairs that no small moves
+    released: pairs let go because closing them moved or resized a leaf by more than ``MAX_CHANGE``;
+    frozen: leaves that kept their sizes because closing their pairs reshaped them (``MAX_GROWTH``);
+    declined: even then the solution changed a leaf beyond a repair (pairs that no small moves
     can all close), so the boxes were left as the edit made them; node_map: {source pre-order index: pre-order index in the returned shape} (not in ``to_dict``)."""
 
     contacts: int = 0
@@ -127,6 +135,7 @@ class ContactReport:
     max_resize: float = 0.0
     dropped: list[str] = field(default_factory=list)
     released: int = 0
+    frozen: int = 0
     declined: bool = False
     node_map: dict[int, int] = field(default_factory=dict, repr=False)
 
@@ -417,23 +426,27 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
             if kept.any():  # two parts that touched in the source: as close as they were
                 src = _source_boxes(source, node_map, leaves, boxes)
                 target[kept] = _sample_gaps(src, quat_to_matrix(src[:, 6:10]), i[kept], j[kept], local)[0]
-        use = np.ones(len(pairs), dtype=bool)
-        for attempt in range(RELEASES + 1):
+        use, frozen = np.ones(len(pairs), dtype=bool), np.zeros(len(leaves), dtype=bool)
+        releases, first = 0, True
+        while True:  # each pass freezes a leaf more or releases pairs (at most RELEASES times), so it ends
             trial = ContactReport()
-            boxes = _solve_contacts(source, edited, node_map, leaves, start.copy(), rot, cost, i[use], j[use],
+            boxes = _solve_contacts(source, edited, node_map, leaves, start.copy(), rot, cost, frozen, i[use], j[use],
                                     witness[use], target[use], ~free[use], tolerance, rounds, trial)
-            if attempt == 0:
-                report.open_before, report.max_gap_before = trial.open_before, trial.max_gap_before
+            if first:
+                report.open_before, report.max_gap_before, first = trial.open_before, trial.max_gap_before, False
             report.out_of_reach, report.open_after, report.max_gap_after = trial.out_of_reach, trial.open_after, trial.max_gap_after
-            change = np.maximum(np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1), np.abs(boxes[:, 3:6] - start[:, 3:6]).max(1))
-            wild = change > MAX_CHANGE  # (L,) leaves moved or resized beyond a repair
-            if not wild.any():
+            wild, reshaped = _beyond_repair(start, boxes, tolerance)  # (L,) each
+            if (reshaped & ~frozen).any():  # keep their sizes and solve again
+                frozen |= reshaped
+                continue
+            if not wild.any() or releases == RELEASES:
                 break
-            use &= ~(wild[i] | wild[j])  # release their pairs and solve again
+            releases += 1
+            use &= ~(wild[i] | wild[j])  # release the pairs of the leaves moved too far and solve again
             if not use.any():
                 boxes, wild = start.copy(), np.zeros_like(wild)
                 break
-        report.released = int((~use).sum())
+        report.released, report.frozen = int((~use).sum()), int(frozen.sum())
         report.open_after += report.released
         if wild.any():  # still not a repair: declined
             boxes, report.declined, report.open_after = start.copy(), True, report.open_before
@@ -450,9 +463,20 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
     return out, report
 
 
-def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, witness, target, anchors, tolerance,
-                    rounds, report) -> np.ndarray:
-    """The hinge problem (module docstring): (L, 10) boxes whose pairs ``i``, ``j`` (slots) touch;
+def _beyond_repair(start: np.ndarray, boxes: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Two (L,) bool masks of the leaf boxes (L, 10) that a solution changed from ``start`` beyond a
+    repair: moved or resized by more than ``MAX_CHANGE``; reshaped, a size grown past
+    ``MAX_GROWTH`` times its start plus ``tolerance`` or shrunk below its start over ``MAX_GROWTH``."""
+    before, after = start[:, 3:6], boxes[:, 3:6]
+    change = np.maximum(np.linalg.norm(boxes[:, :3] - start[:, :3], axis=1), np.abs(after - before).max(1))
+    reshaped = (after > MAX_GROWTH * before + tolerance) | (after < before / MAX_GROWTH)
+    return change > MAX_CHANGE, reshaped.any(1)
+
+
+def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, frozen, i, j, witness, target, anchors,
+                    tolerance, rounds, report) -> np.ndarray:
+    """The hinge problem (module docstring): (L, 10) boxes whose pairs ``i``, ``j`` (slots) touch,
+    the leaves ``frozen`` (L,) keeping their sizes;
     its held points: ``witness`` (P, 2, 3) box-local (anchors and samples; NaN: a box pair),
     ``anchors`` (P,) those of the source's anchors (held from the start, the others when they
     open); fills the pair counts and gaps of ``report``."""
@@ -488,7 +512,8 @@ def _solve_contacts(source, edited, node_map, leaves, boxes, rot, cost, i, j, wi
             held |= fresh
             _, pa, pb = _pair_points(boxes, rot, i, j, points)
         h = held
-        step = _solve(boxes, start, rot, cost, i[h], j[h], normal[h], pa[h], pb[h], target[h], anchored[h], twins, floor)
+        step = _solve(boxes, start, rot, cost, frozen, i[h], j[h], normal[h], pa[h], pb[h], target[h], anchored[h],
+                      twins, floor)
         boxes[:, :3] += step[:, :3]
         boxes[:, 3:6] = np.maximum(boxes[:, 3:6] + step[:, 3:6], MIN_SIZE)
         if not fresh.any() and np.abs(step).max() < SETTLED:
@@ -624,9 +649,10 @@ def _box_local(boxes: np.ndarray, rot: np.ndarray, points: np.ndarray) -> np.nda
     return np.einsum("mji,mj->mi", rot, points - boxes[:, :3]) / np.maximum(boxes[:, 3:6], MIN_SIZE)
 
 
-def _solve(boxes, start, rot, cost, i, j, direction, pa, pb, target, anchored, twins, floor) -> np.ndarray:
+def _solve(boxes, start, rot, cost, frozen, i, j, direction, pa, pb, target, anchored, twins, floor) -> np.ndarray:
     """One Gauss-Newton step (L, 6): translation and size change of every leaf, minimising the
-    squared total change (from ``start``, weighted by ``cost``) plus the held contacts' residuals
+    squared total change (from ``start``, weighted by ``cost``; the sizes of the leaves ``frozen``
+    by ``FROZEN_COST``) plus the held contacts' residuals
     (the offset ``pb' - pa' - target x direction`` of the two held points, ``direction`` fixed:
     along it for every pair; box pairs may slide across it, anchored and sample pairs only
     reluctantly: those rows weigh ``LATERAL_WEIGHT``),
@@ -666,7 +692,8 @@ def _solve(boxes, start, rot, cost, i, j, direction, pa, pb, target, anchored, t
         rhs.append(-TIE_WEIGHT * (ground @ done.ravel()))
     # Regularise the total change from the start: x = step, so penalise (current - start) + step.
     done = done.ravel()
-    weight = np.sqrt(np.repeat(cost, 6))
+    weight = np.sqrt(np.concatenate([np.repeat(cost[:, None], 3, 1), np.where(frozen, FROZEN_COST, cost)[:, None]
+                                     .repeat(3, 1)], axis=1).ravel())
     a, b = np.vstack(rows), np.concatenate(rhs)
     normal_matrix = a.T @ a + np.diag(weight ** 2)  # the normal equations of [a; diag(w)] x = [b; -w done]
     return np.linalg.solve(normal_matrix, a.T @ b - weight ** 2 * done).reshape(n_leaves, 6)

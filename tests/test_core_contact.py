@@ -92,6 +92,24 @@ def test_contacts_that_need_more_than_small_moves_are_released(monkeypatch):
     assert gap(out, SEAT, BACK_LEAF) <= TOLERANCE
 
 
+def test_a_part_is_not_stretched_many_times_its_size_to_reach_a_contact(monkeypatch):
+    import structedit.contact as contact
+
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.added.append((2, leaf("leg", (0, -0.33, 0), (0.06, 0.05, 0.06))))  # a stub 0.2 below the seat
+    edited, node_map = apply_delta_tracked(shape, delta)
+    new_leg = next(j for j, p in enumerate(edited.parts()) if p.label == "leg" and j not in node_map.values())
+    out, report = hold_contacts(shape, edited, node_map)
+    grown = out.parts()[new_leg].size[1] / edited.parts()[new_leg].size[1]
+    assert report.released == 0 and report.open_after == 0 and grown > 1.5  # moved up and grown
+    monkeypatch.setattr(contact, "MAX_GROWTH", 1.5)
+    out, report = hold_contacts(shape, edited, node_map)
+    assert report.frozen == 1 and report.released == 0 and not report.declined  # that growth is now too much ...
+    np.testing.assert_allclose(out.parts()[new_leg].size, edited.parts()[new_leg].size, atol=1e-4)  # ... sizes kept
+    assert gap(out, new_leg, 1) <= TOLERANCE  # it moved up to the seat instead
+
+
 def test_new_leg_attaches_like_the_old_ones_and_a_new_arm_reaches_the_seat():
     shape = chair()
     delta = identity_delta(shape)

@@ -15,8 +15,9 @@ from pipeline_fixtures import chair, labelled_cloud, table
 def test_the_bundled_segmenter_for_a_taxonomy_is_the_one_that_knows_it():
     from segmentation.routing import segmenter_for_taxonomies
 
-    assert segmenter_for_taxonomies({"synthetic"}) == "segmenter"
-    assert segmenter_for_taxonomies({"partnet_table", "partnet_storage"}) == "furniture_segmenter"
+    assert segmenter_for_taxonomies({"synthetic"})[0] == "segmenter"
+    name, segmenter = segmenter_for_taxonomies({"partnet_table", "partnet_storage"})
+    assert name == "furniture_segmenter" and "table" in segmenter.label_space.categories
     with pytest.raises(InputError, match="no bundled segmenter knows"):
         segmenter_for_taxonomies({"synthetic", "partnet_table"})
 
