@@ -102,9 +102,10 @@ def main() -> None:
         sources["synthetic chairs, sofas, stools"] = folder(args.synth, "boxes")
     rows = ["| source | model | clouds | mIoU | point accuracy | parts' accuracy | mAP@0.5 | geo | st |",
             "|---|---|---|---|---|---|---|---|---|"]
+    segmenters = {model: PartSegmenter.from_pretrained(model) for model in args.models}
     for name, clouds in sources.items():
-        for model in args.models:
-            r = evaluate_clouds(PartSegmenter.from_pretrained(model), clouds, len(clouds), progress=False)
+        for model, segmenter in segmenters.items():
+            r = evaluate_clouds(segmenter, clouds, len(clouds), progress=False)
             rows.append(f"| {name} | {model} | {r['n']} | {r['miou']:.3f} | {r['accuracy']:.3f} | "
                         f"{r['part_accuracy']:.3f} | {r['map']:.3f} | {r['geo']:.3f} | "
                         f"{interval(np.concatenate([v['st_per_cloud'] for v in r['per_kind'].values()]), args.seed, 3)} |")

@@ -692,8 +692,9 @@ def _solve(boxes, start, rot, cost, frozen, i, j, direction, pa, pb, target, anc
         rhs.append(-TIE_WEIGHT * (ground @ done.ravel()))
     # Regularise the total change from the start: x = step, so penalise (current - start) + step.
     done = done.ravel()
-    weight = np.sqrt(np.concatenate([np.repeat(cost[:, None], 3, 1), np.where(frozen, FROZEN_COST, cost)[:, None]
-                                     .repeat(3, 1)], axis=1).ravel())
+    costs = np.repeat(cost[:, None], 6, axis=1)  # (L, 6): translations, then sizes
+    costs[frozen, 3:] = FROZEN_COST
+    weight = np.sqrt(costs.ravel())
     a, b = np.vstack(rows), np.concatenate(rhs)
     normal_matrix = a.T @ a + np.diag(weight ** 2)  # the normal equations of [a; diag(w)] x = [b; -w done]
     return np.linalg.solve(normal_matrix, a.T @ b - weight ** 2 * done).reshape(n_leaves, 6)
