@@ -21,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from results import append_result  # noqa: E402
+from real_neighbours import held_out_neighbours  # noqa: E402
 
 GROUPS = (("adds no leaf", 0, 0), ("adds 1-3 leaves", 1, 3), ("adds 4 or more", 4, 10 ** 9))
 
@@ -35,18 +36,14 @@ def main() -> None:
     args = p.parse_args()
     import torch
 
-    from structedit.datasets import StructureNetDataset
     from structedit.delta import compute_delta
     from structedit.distances import geo_distance
     from structedit.model_structedit import StructEdit
     from structedit.model_structurenet import StructureNet
-    from structedit.neighborhoods import knn_neighborhoods
 
     torch.set_num_threads(1)
     folder = Path(args.data)
-    shapes = StructureNetDataset(folder.parent, "test", categories=[folder.name.removesuffix("_hier")]).shapes()
-    near = knn_neighborhoods(shapes, args.neighbours, "geo", progress=False, n_points=256, seed=args.seed,
-                             backend="torch").indices  # ranked with 256 points, as the evaluation
+    shapes, near = held_out_neighbours(folder, args.neighbours, args.seed)
     radius = float(np.mean([geo_distance(shapes[s], shapes[t]) for s in range(len(shapes)) for t in near[s]]))
     editor, autoencoder = StructEdit.from_pretrained(args.models[0]), StructureNet.from_pretrained(args.models[1])
     sources = np.random.default_rng(args.seed).permutation(len(shapes))[:args.sources]

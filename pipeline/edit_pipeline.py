@@ -67,6 +67,10 @@ SEGMENT_PASSES = 1  # network passes of the segmenter here: the parts (instances
 DEFAULT_EDITOR = "real_chair_structedit_vae"  # better than the synthetic-world editor on real chairs (RESULTS.md)
 FURNITURE_SEGMENTER = "furniture_segmenter"  # chairs, tables and storage furniture in PartNet's vocabulary
 CATEGORY_EDITORS = {"table": "real_table_structedit_vae", "storage_furniture": "real_storage_structedit_vae"}
+# these two decode with ``StructEdit.debias``: trained with the paper's box-delta weight, they get thin parts' sizes
+# wrong the same way for every code (the table editor thickens stretchers 3-5x); the chair editor, trained with 10x
+# that weight, has no such bias to take out (``benchmarks/part_proportions.py``, RESULTS.md)
+DEBIASED_EDITORS = frozenset(CATEGORY_EDITORS)
 # the image encoder of each category, trained on renders of its real structures; their StructureNets
 # speak the vocabulary of the category's editor (the general one, ``image_encoder``, knows the
 # synthetic chairs, sofas and stools and reads real chairs far worse: RESULTS.md)
@@ -159,7 +163,8 @@ class EditPipeline:
         PartNet chairs (``DEFAULT_EDITOR``; ``editor="structedit_vae"`` is the synthetic-world one);
         tables and storage furniture get theirs (``CATEGORY_EDITORS``). Each category gets its image
         encoder (``CATEGORY_IMAGE_ENCODERS``) unless ``image_encoder`` names one for all.
-        ``furniture_segmenter`` None: every cloud is taken for a chair, as before it existed."""
+        ``furniture_segmenter`` None: every cloud is taken for a chair, as before it existed.
+        The editors of ``DEBIASED_EDITORS`` decode with ``StructEdit.debias`` on."""
 
         def segmenter_loader(weights: str | None):
             def load():
@@ -177,11 +182,13 @@ class EditPipeline:
                 return recogniser_for(weights)
             return load
 
-        def editor_loader(weights: str):
+        def editor_loader(weights: str, debias: bool = False):
             def load():
                 from structedit.model_structedit import StructEdit
 
-                return StructEdit.from_pretrained(weights)
+                model = StructEdit.from_pretrained(weights)
+                model.debias = debias
+                return model
             return load
 
         def image_encoder_loader(weights: str | None):
@@ -196,7 +203,7 @@ class EditPipeline:
         if furniture_segmenter is not None:
             loaders.update({"furniture_segmenter": segmenter_loader(furniture_segmenter),
                             "furniture_recogniser": recogniser_loader(furniture_segmenter),
-                            **{f"editor:{c}": editor_loader(w) for c, w in CATEGORY_EDITORS.items()}})
+                            **{f"editor:{c}": editor_loader(w, c in DEBIASED_EDITORS) for c, w in CATEGORY_EDITORS.items()}})
         if image_encoder is None:
             loaders.update({f"image_encoder:{c}": image_encoder_loader(w) for c, w in CATEGORY_IMAGE_ENCODERS.items()})
         return cls(loaders=loaders, **options)

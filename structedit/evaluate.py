@@ -118,6 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="processes computing distances (default 1)")
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples for the 95%% intervals (default 1000)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--debias", action="store_true",
+                   help="StructEdit's decoded sizes less those its code of 'no edit' decodes to, as edit_pointcloud")
     add_device_option(p)
     return p
 
@@ -293,8 +295,9 @@ class Methods:
     structurenet: dict[str, object]
 
 
-def load_models(names: Sequence[str], device="cpu") -> Methods:
-    """Load checkpoints / bundled names onto ``device``; each goes to StructEdit or StructureNet by its class."""
+def load_models(names: Sequence[str], device="cpu", debias: bool = False) -> Methods:
+    """Load checkpoints / bundled names onto ``device``; each goes to StructEdit or StructureNet by its class
+    (StructEdit's ``debias`` set as given)."""
     from .pretrained import load_checkpoint
 
     modules = {"StructEdit": "structedit.model_structedit", "StructureNet": "structedit.model_structurenet"}
@@ -304,7 +307,10 @@ def load_models(names: Sequence[str], device="cpu") -> Methods:
         if kind not in modules:
             raise InputError(f"{name}: not a StructEdit or StructureNet checkpoint")
         model_cls = getattr(importlib.import_module(modules[kind]), kind)
-        found[kind].append((Path(str(name)).stem, model_cls.from_pretrained(name).to(device)))
+        model = model_cls.from_pretrained(name).to(device)
+        if kind == "StructEdit":
+            model.debias = debias
+        found[kind].append((Path(str(name)).stem, model))
 
     def named(label: str, models: list) -> dict[str, object]:
         if len(models) == 1:
@@ -606,7 +612,7 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
         raise InputError(f"{args.data}: the test split has no shapes of the kinds evaluated")
     if args.task == "transfer":
         transfer_columns(test)
-    methods = load_models(args.model or default_models(args.task), device)
+    methods = load_models(args.model or default_models(args.task), device, args.debias)
     units, details, radius = evaluate_set(args, test, methods)
     results = order_methods(summarize(units, args.bootstrap, args.seed))
     details = details and order_methods(summarize(details, args.bootstrap, args.seed))
@@ -657,7 +663,7 @@ def run_structurenet_folder(args: argparse.Namespace, device) -> tuple[Results, 
         if names is None:
             print(f"note: no bundled real-structure models for {category}; skipped", file=sys.stderr)
             continue
-        methods = load_models(names, device)
+        methods = load_models(names, device, args.debias)
         data = StructureNetDataset(args.data, "test", categories=[category])
         data = convert_for(data, methods)
         test = EvalSet.from_knn(data, category, args.neighbors, args.seed, args.neighbor_points, not args.quiet,

@@ -96,6 +96,15 @@ class PairBatch:
         return PairBatch(self.source.to(device), self.delta.to(device))
 
 
+def without_size_bias(box_deltas: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """Box deltas (N, 10) less a node's size ``bias`` (N, 10): the size change the model decodes for
+    "no edit" (its error on that box: a table editor thickens thin stretchers 3x). Centres and
+    rotations stay as decoded: their bias does not carry over to other codes."""
+    out = box_deltas.clone()
+    out[:, 3:6] -= bias[:, 3:6]
+    return out
+
+
 class StructEdit(PretrainedMixin, nn.Module):
     """The StructEdit shape-delta cVAE (see the module docstring)."""
 
@@ -119,6 +128,7 @@ class StructEdit(PretrainedMixin, nn.Module):
         self.add_decoder = ChildSlotDecoder(f, h, s, MAX_CHILDREN)  # d_add under kept parts
         self.added_decoder = TreeDecoder(s, f, h)  # d_box, leaf, d_add under added parts
         self.register_buffer("allowed", allowed_children(self.taxonomy), persistent=False)
+        self.debias = False  # True: decoded sizes less those of the code of "no edit" (``without_size_bias``)
 
     # ----------------------------------------------------------------------------------- training
 
@@ -366,8 +376,9 @@ class StructEdit(PretrainedMixin, nn.Module):
         alive[src.roots] = True
         for idx in src.levels[1:]:
             alive[idx] = alive[src.parent[idx]] & keep[idx]
-        box_deltas = self.box_delta_decoder(x)
-        box_deltas = torch.cat([box_deltas[:, :6], quat_canonical(box_deltas[:, 6:])], 1).double()
+        box_deltas = self._box_deltas(x)
+        if self.debias:
+            box_deltas = without_size_bias(box_deltas, self._identity_box_deltas(sources))
         box_deltas[~alive] = torch.from_numpy(IDENTITY_BOX_DELTA).to(x.device)
         kept = (alive & self.allowed[src.sem].any(1)).nonzero()[:, 0]  # kept nodes that admit children
         exists, sem_logits, slot_feat = self.add_decoder(x[kept])  # (K, S), (K, S, C), (K, S, F)
@@ -388,6 +399,24 @@ class StructEdit(PretrainedMixin, nn.Module):
         box_np = box_deltas.cpu().numpy()
         return [ShapeDelta(types[ptr[b]:ptr[b + 1]].copy(), box_np[ptr[b]:ptr[b + 1]].copy(), added[b])
                 for b in range(len(sources))]
+
+    def _box_deltas(self, x: torch.Tensor) -> torch.Tensor:
+        """Decoder features (N, F) -> box deltas (N, 10), float64, canonical rotations."""
+        box_deltas = self.box_delta_decoder(x)
+        return torch.cat([box_deltas[:, :6], quat_canonical(box_deltas[:, 6:])], 1).double()
+
+    def _identity_box_deltas(self, sources: list[Shape]) -> torch.Tensor:
+        """The box deltas (N, 10) that the code of "no edit" decodes to, per node of ``sources``
+        (one encode and decode per distinct source object): the model's own error on each box."""
+        distinct = list({id(s): s for s in sources}.values())
+        nothing = [ShapeDelta(np.full(s.num_nodes(), KEEP), np.tile(IDENTITY_BOX_DELTA, (s.num_nodes(), 1)))
+                   for s in distinct]
+        z = self.encode_delta(distinct, nothing)
+        src = TreeBatch.from_shapes(distinct).to(self.device)
+        box_feat, tree_feat = self.encoder(src)
+        per_node = self._box_deltas(self._node_features(src, z, box_feat, tree_feat, None)[0])
+        ptr, row = src.ptr.tolist(), {id(s): i for i, s in enumerate(distinct)}
+        return torch.cat([per_node[ptr[row[id(s)]]:ptr[row[id(s)] + 1]] for s in sources])
 
     def _apply_codes(self, sources: list[Shape], z: torch.Tensor) -> list[Shape]:
         return [apply_delta(s, d) for s, d in zip(sources, self.decode_delta(sources, z))]

@@ -318,6 +318,38 @@ def test_shape_reconstruction_check_fails_for_shuffled_weights(name, check):
     assert not ok, text
 
 
+# ----------------------------------------- thin parts in generated edits (``StructEdit.debias``)
+
+
+def thin_size_doubled(model: StructEdit, shapes: list[Shape]) -> float:
+    """The share of leaves kept by 16 generated deltas per shape whose thinnest size at least doubles
+    or halves."""
+    from structedit.delta import KEEP
+
+    changes = []
+    for i, shape in enumerate(shapes):
+        for delta in model.generate_deltas(shape, 16, seed=i):
+            for j, part in enumerate(shape.parts()):
+                if not part.children and delta.types[j] == KEEP:
+                    axis = 3 + int(np.argmin(part.box[3:6]))
+                    size = max(part.box[axis], 1e-3)
+                    changes.append(abs(np.log(max(part.box[axis] + delta.box_deltas[j, axis], 1e-3) / size)))
+    return float(np.mean(np.array(changes) > np.log(2)))
+
+
+@pytest.mark.parametrize("name", REAL_PROGRAM_STRUCTEDIT)
+def test_debiased_edits_keep_thin_parts_thin_more_often(name):
+    # the table editor thickens thin stretchers 3-5x in its raw edits (benchmarks/part_proportions.py);
+    # measured on these programs: tables 0.249 raw -> 0.182 debiased, cabinets 0.704 -> 0.626
+    model = StructEdit.from_pretrained(name)
+    shapes = program_shapes(category_of(name))
+    model.debias = False
+    raw = thin_size_doubled(model, shapes)
+    model.debias = True
+    debiased = thin_size_doubled(model, shapes)
+    assert debiased < raw - 0.04, f"thinnest sizes doubled or halved: {debiased:.3f} debiased, {raw:.3f} raw"
+
+
 # ------------------------------------------------------------------------------ image -> structure
 
 IMAGE_SHAPES = 3  # per kind: the first RECON_SHAPES of each kind

@@ -141,3 +141,24 @@ def test_encode_decode_delta_batch():
     assert np.allclose(single.box_deltas, deltas[1].box_deltas, atol=1e-5)
     with pytest.raises(ValueError):
         model.decode_delta(sources, z[:2])
+
+
+def test_the_code_of_no_edit_decodes_to_unchanged_sizes_once_their_bias_is_taken_out():
+    model = tiny().eval()
+    sources = [random_shape(7), random_shape(8)]
+    nothing = [compute_delta(s, s) for s in sources]
+    z = model.encode_delta(sources, nothing)
+    model.debias = False
+    raw = model.decode_delta(sources, z)
+    model.debias = True
+    clean = model.decode_delta(sources, z)
+    for r, c in zip(raw, clean):
+        kept = c.types == 0
+        assert not np.allclose(r.box_deltas[kept, 3:6], 0, atol=1e-3)  # an untrained model resizes every box
+        assert np.allclose(c.box_deltas[kept, 3:6], 0, atol=1e-6)  # less its own bias: no size changes
+        assert np.array_equal(c.box_deltas[:, :3], r.box_deltas[:, :3])  # centres and rotations as decoded
+        assert np.array_equal(c.box_deltas[:, 6:], r.box_deltas[:, 6:])
+    other = model.decode_delta(sources, torch.randn(2, 16, generator=torch.Generator().manual_seed(0)))
+    twice = model.decode_delta([sources[0]] * 2, z[[0, 0]])  # one source object decoded twice: one bias
+    assert np.allclose(twice[0].box_deltas, clean[0].box_deltas, atol=1e-6)
+    assert not all(np.allclose(o.box_deltas, c.box_deltas, atol=1e-3) for o, c in zip(other, clean))

@@ -87,6 +87,7 @@ def test_the_bundled_pipeline_routes_tables_to_the_bundled_table_editor():
     editor = pipe.editor_for(table())
     assert editor.taxonomy.name == "partnet_table"
     assert np.isfinite(editor.generate_deltas(table(), 1)[0].box_deltas).all()
+    assert editor.debias and not pipe.editor.debias  # the table editor's sizes debiased, the chair editor's raw
 
 
 def test_a_named_category_skips_the_search_or_the_furniture_segmenter():
