@@ -68,7 +68,7 @@ DEFAULT_EDITOR = "real_chair_structedit_vae"  # better than the synthetic-world 
 FURNITURE_SEGMENTER = "furniture_segmenter"  # chairs, tables and storage furniture in PartNet's vocabulary
 CATEGORY_EDITORS = {"table": "real_table_structedit_vae", "storage_furniture": "real_storage_structedit_vae"}
 # these two decode with ``StructEdit.debias``: trained with the paper's box-delta weight, they get thin parts' sizes
-# wrong the same way for every code (the table editor thickens stretchers 3-5x); the chair editor, trained with 10x
+# wrong the same way for every code (the table editor thickens stretchers 4x); the chair editor, trained with 10x
 # that weight, has no such bias to take out (``benchmarks/part_proportions.py``, RESULTS.md)
 DEBIASED_EDITORS = frozenset(CATEGORY_EDITORS)
 # the image encoder of each category, trained on renders of its real structures; their StructureNets

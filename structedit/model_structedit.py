@@ -98,7 +98,7 @@ class PairBatch:
 
 def without_size_bias(box_deltas: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
     """Box deltas (N, 10) less a node's size ``bias`` (N, 10): the size change the model decodes for
-    "no edit" (its error on that box: a table editor thickens thin stretchers 3x). Centres and
+    "no edit" (its error on that box: a table editor decodes thin stretchers 3x thicker). Centres and
     rotations stay as decoded: their bias does not carry over to other codes."""
     out = box_deltas.clone()
     out[:, 3:6] -= bias[:, 3:6]

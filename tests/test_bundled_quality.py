@@ -339,7 +339,7 @@ def thin_size_doubled(model: StructEdit, shapes: list[Shape]) -> float:
 
 @pytest.mark.parametrize("name", REAL_PROGRAM_STRUCTEDIT)
 def test_debiased_edits_keep_thin_parts_thin_more_often(name):
-    # the table editor thickens thin stretchers 3-5x in its raw edits (benchmarks/part_proportions.py);
+    # the table editor thickens thin stretchers 4x in its raw edits (benchmarks/part_proportions.py);
     # measured on these programs: tables 0.249 raw -> 0.182 debiased, cabinets 0.704 -> 0.626
     model = StructEdit.from_pretrained(name)
     shapes = program_shapes(category_of(name))
