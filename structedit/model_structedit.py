@@ -411,9 +411,10 @@ class StructEdit(PretrainedMixin, nn.Module):
         distinct = list({id(s): s for s in sources}.values())
         nothing = [ShapeDelta(np.full(s.num_nodes(), KEEP), np.tile(IDENTITY_BOX_DELTA, (s.num_nodes(), 1)))
                    for s in distinct]
-        z = self.encode_delta(distinct, nothing)
-        src = TreeBatch.from_shapes(distinct).to(self.device)
-        box_feat, tree_feat = self.encoder(src)
+        batch = self.collate(list(zip(distinct, nothing))).to(self.device)
+        src = batch.source
+        box_feat, tree_feat = self.encoder(src)  # once, for the code and for its decoding
+        z = self.sampler(self._delta_code(src, batch.delta, box_feat, tree_feat), sample=False)[1]
         per_node = self._box_deltas(self._node_features(src, z, box_feat, tree_feat, None)[0])
         ptr, row = src.ptr.tolist(), {id(s): i for i, s in enumerate(distinct)}
         return torch.cat([per_node[ptr[row[id(s)]]:ptr[row[id(s)] + 1]] for s in sources])
