@@ -142,7 +142,7 @@ def _write(args, result, info: dict) -> int:
     segmented = result.source
     info = {"input": str(source), "seed": args.seed, "category": segmented.shape.root.label, **info,
             "yaw_scores": [None if v != v else v for v in segmented.yaw_scores.tolist()],  # None: not scored
-            "recognition": segmented.recognition, "forced": args.force,
+            "recognition": segmented.recognition, "up_scores": segmented.up_scores, "forced": args.force,
             "mesh_points": segmented.cloud.format.mesh_points, "device": str(args.device)}
     with staged_dir(args.out, args.overwrite) as folder:
         names = write_result(result, folder, source.stem, output_suffix(source), preview=not args.no_preview,

@@ -26,7 +26,8 @@ In a transfer, added parts may copy the parts of the example cloud B (``PartDono
 ``generate`` decodes ``pool`` codes per edit and shows the plausible, varied ones
 (``pipeline.proposals``).
 
-Choices the paper leaves open: clouds are turned upright (``up``: the input's up axis), normalised
+Choices the paper leaves open: clouds are turned upright (``up``: the input's up axis; ``"auto"``
+finds it, ``segmentation.upright``, with the furniture segmenter's upright model), normalised
 to the unit sphere and turned about the up axis to face as the training shapes (the yaw the
 furniture segmenter found when it told the category, else the one the chair segmenter finds,
 ``PartSegmenter.find_yaw``) before segmentation and editing (``Frame``); every
@@ -47,8 +48,9 @@ from typing import Any, Callable, Sequence, Union
 import numpy as np
 
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
-from segmentation.recogniser import check_furniture, check_structure
+from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import segment_routed
+from segmentation.upright import AUTO_UP
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.errors import InputError
 from structedit.shape import Shape
@@ -88,7 +90,8 @@ class SegmentedCloud:
     shape: the part hierarchy in the unit frame; point_part: (N,) pre-order node of every point;
     subsampled: whether segmentation saw only a subsample; yaw_scores: the segmenter's score of
     each candidate yaw (empty if it searched none); recognition: the recogniser's scores over their
-    thresholds (``FurnitureRecogniser.scores``; None without a recogniser)."""
+    thresholds (``FurnitureRecogniser.scores``; None without a recogniser); up_scores: {axis: score}
+    of the upright model when the up axis was found (``up="auto"``), else None."""
 
     cloud: PointCloud
     frame: Frame
@@ -97,6 +100,7 @@ class SegmentedCloud:
     subsampled: bool = False
     yaw_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))
     recognition: dict[str, float] | None = None
+    up_scores: dict[str, float] | None = None
 
 
 @dataclass
@@ -182,6 +186,13 @@ class EditPipeline:
                 return recogniser_for(weights)
             return load
 
+        def upright_loader(weights: str):
+            def load():
+                from segmentation.upright import upright_model_for
+
+                return upright_model_for(weights)
+            return load
+
         def editor_loader(weights: str, debias: bool = False):
             def load():
                 from structedit.model_structedit import StructEdit
@@ -203,6 +214,7 @@ class EditPipeline:
         if furniture_segmenter is not None:
             loaders.update({"furniture_segmenter": segmenter_loader(furniture_segmenter),
                             "furniture_recogniser": recogniser_loader(furniture_segmenter),
+                            "upright": upright_loader(furniture_segmenter),
                             **{f"editor:{c}": editor_loader(w, c in DEBIASED_EDITORS) for c, w in CATEGORY_EDITORS.items()}})
         if image_encoder is None:
             loaders.update({f"image_encoder:{c}": image_encoder_loader(w) for c, w in CATEGORY_IMAGE_ENCODERS.items()})
@@ -303,15 +315,29 @@ class EditPipeline:
             return result
         return PointCloud(check_points(np.asarray(cloud), self.min_points, where))
 
+    def find_up(self, points: np.ndarray, seed: int = 0) -> tuple[str, dict[str, float]]:
+        """(N, 3) points in their file's frame -> (their up axis, {axis: score}): the furniture
+        segmenter's upright model (``segmentation.upright.find_up``); InputError without one."""
+        from segmentation.upright import find_up
+
+        segmenter, model = self.optional("furniture_segmenter"), self.optional("upright")
+        if segmenter is None or model is None:
+            raise InputError("finding the up axis needs the furniture segmenter and the upright model fitted to it "
+                             "(segmentation/weights/upright.pt); name the axis instead (--up y, --up z, ...)")
+        return find_up(points, segmenter, model, seed)
+
     def segment(self, cloud: CloudInput, seed: int = 0, up: str | None = None) -> SegmentedCloud:
-        """Turn upright (``up``, default ``self.up``), normalise, refuse what is not furniture
-        (unless ``force``), segment (a seeded subsample of large clouds; the segmenter finds the
-        yaw) and label every point."""
+        """Turn upright (``up``, default ``self.up``; ``"auto"``: ``find_up``), normalise, refuse
+        what is not furniture (unless ``force``), segment (a seeded subsample of large clouds; the
+        segmenter finds the yaw) and label every point."""
         cloud = self.read(cloud, seed=seed)
         where = cloud.format.source or "the cloud"  # the file it was read from, if any
         if not self.force:
             check_furniture(cloud.points, where)
-        upright = Frame.fit(cloud.points, up or self.up)
+        up, up_scores = up or self.up, None
+        if up == AUTO_UP:
+            up, up_scores = self.find_up(cloud.points, seed)
+        upright = Frame.fit(cloud.points, up)
         unit = upright.to_unit(cloud.points)
         subsampled = len(unit) > self.max_segment_points
         index = np.arange(len(unit))
@@ -324,10 +350,16 @@ class EditPipeline:
         features = getattr(result, "features", np.zeros(0))
         if recogniser is not None and len(features):
             recognition = recogniser.scores(features)
-            if not self.force:
-                recogniser.check(features, where)
         if not self.force:
-            check_structure(result.shape, unit[index], result.point_part, where)
+            try:
+                if recognition is not None:
+                    recogniser.check(features, where)
+                check_structure(result.shape, unit[index], result.point_part, where)
+            except NotFurnitureError as error:
+                if up_scores is not None:
+                    raise
+                raise NotFurnitureError(f"{error} (read with {up} up: if the file's up axis is another, --up names "
+                                        "it and --up auto finds it)") from None
         frame = Frame.fit(cloud.points, upright.up, getattr(result, "yaw", 0.0))  # faced as the training shapes
         shape = frame.shape_to_unit(upright.shape_from_unit(result.shape))
         unit = frame.to_unit(cloud.points)
@@ -337,7 +369,7 @@ class EditPipeline:
         if missing.any():
             point_part[missing] = nearest_leaf(shape, unit[missing])
         return SegmentedCloud(cloud, frame, shape, point_part, subsampled,
-                              np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition)
+                              np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition, up_scores)
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source``: ``pool`` x n decoded from z ~ N(0, I) by its category's editor

@@ -21,8 +21,11 @@ from typing import Sequence
 def add_input_options(parser: argparse.ArgumentParser) -> None:
     """--up, --points and --force: how an input file is read and checked (every cloud command)."""
     from .orientation import UP_AXES
+    from .upright import AUTO_UP
 
-    parser.add_argument("--up", choices=UP_AXES, default="y", help="the input's up axis (ModelNet/ShapeNet files: z)")
+    parser.add_argument("--up", choices=(*UP_AXES, AUTO_UP), default="y",
+                        help="the input's up axis (ModelNet files: z); auto: found by the furniture segmenter's "
+                             "upright model (segmentation.upright)")
     parser.add_argument("--points", type=int, default=10_000, help="points sampled on a mesh input (seeded by --seed)")
     parser.add_argument("--force", action="store_true",
                         help="go on with a cloud refused as degenerate or not furniture")
@@ -65,6 +68,7 @@ def main(argv: Sequence[str]) -> int:
     from .recogniser import check_furniture, check_structure, recogniser_for
     from .routing import AUTO, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
+    from .upright import AUTO_UP
 
     if args.threads < 1 or args.points < 1:
         raise InputError("--threads and --points must be at least 1")
@@ -74,12 +78,14 @@ def main(argv: Sequence[str]) -> int:
     points = check_points(cloud.points, 1, args.cloud)
     if not args.force:
         check_furniture(points, args.cloud)
-    turn = up_matrix(args.up)
-    upright = points @ turn.T
     category = None if args.category == AUTO else args.category
+    load = lambda path: PartSegmenter.from_pretrained(WEIGHTS[path]).to(device)
+    furniture = load("furniture") if args.up == AUTO_UP or (args.segmenter == AUTO and category != "chair") else None
+    up = find_up_with(furniture, points, args.seed) if args.up == AUTO_UP else args.up
+    turn = up_matrix(up)
+    upright = points @ turn.T
     if args.segmenter == AUTO:
-        load = lambda path: PartSegmenter.from_pretrained(WEIGHTS[path]).to(device)
-        furniture = load("furniture") if category != "chair" else None  # a named chair needs no classification
+        furniture = furniture if category != "chair" else None  # a named chair needs no classification
         result, path = segment_routed(upright, load("chair"), furniture, category, seed=args.seed)
         weights = WEIGHTS[path]
     else:
@@ -97,8 +103,21 @@ def main(argv: Sequence[str]) -> int:
         labelled = cloud.subset(np.arange(len(cloud)))
         labelled.properties.update({k: np.asarray(v, dtype=np.int32) for k, v in labels.items()})
         write_cloud(labelled, args.labels)
-    leaves = shape.leaves()
+    leaves, found = shape.leaves(), " (found)" if args.up == AUTO_UP else ""
     print(f"{len(points)} points -> a {shape.root.label.replace('_', ' ')} of {shape.num_nodes()} parts "
-          f"({len(leaves)} leaves, by {weights}; up {args.up}, yaw {int(round(np.degrees(result.yaw)))} degrees); "
+          f"({len(leaves)} leaves, by {weights}; up {up}{found}, yaw {int(round(np.degrees(result.yaw)))} degrees); "
           f"wrote {args.out}" + (f" and {args.labels}" if args.labels else ""))
     return 0
+
+
+def find_up_with(furniture, points, seed: int) -> str:
+    """The up axis of (N, 3) points that the furniture segmenter's upright model finds."""
+    from structedit.errors import InputError
+
+    from .routing import WEIGHTS
+    from .upright import find_up, upright_model_for
+
+    model = upright_model_for(WEIGHTS["furniture"])
+    if model is None:
+        raise InputError("--up auto: no upright model was fitted to the bundled furniture segmenter; name the axis")
+    return find_up(points, furniture, model, seed)[0]

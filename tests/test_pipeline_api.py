@@ -229,3 +229,15 @@ def test_degenerate_clouds_are_refused_unless_forced():
             pipe.generate(cloud, n=1)
     pipe.force = True
     assert len(pipe.generate(plane, n=1).clouds) == 1
+
+
+def test_a_cloud_refused_at_a_named_up_axis_says_how_to_name_or_find_another():
+    from segmentation.recogniser import NotFurnitureError
+    from structedit.shape import Part, Shape
+
+    points, shape, _ = input_cloud()
+    seat_only = Shape(Part("chair", shape.root.box.copy(), [shape.root.children[0].copy()]))
+    pipe = EditPipeline(OracleSegmenter((seat_only, points)), DeltaEditor(identity_delta(chair())), up="z")
+    with pytest.raises(NotFurnitureError, match=r"read with z up: .*--up auto finds it") as refused:
+        pipe.segment(points)
+    assert "\n" not in str(refused.value)

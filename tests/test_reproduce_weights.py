@@ -13,11 +13,13 @@ PARSERS = {("structedit", "train"): "structedit.train", ("structedit", "synth"):
            ("python", "-m", "segmentation.calibrate"): "segmentation.calibrate",
            ("python", "-m", "segmentation.recogniser"): "segmentation.recogniser",
            ("python", "-m", "segmentation.front"): "segmentation.front",
+           ("python", "-m", "segmentation.upright"): "segmentation.upright",
            ("python", "-m", "imaging.train"): "imaging.train"}
 BUNDLED = {"structedit/weights/structedit_vae.pt": 16000, "structedit/weights/structedit_ae.pt": 4500,
            "structedit/weights/structurenet_ae.pt": 4000, "structedit/weights/structurenet_vae.pt": 6000,
            "segmentation/weights/segmenter.pt": None, "segmentation/weights/recogniser.pt": None,
            "segmentation/weights/furniture_segmenter.pt": None, "segmentation/weights/furniture_recogniser.pt": None,
+           "segmentation/weights/upright.pt": None,
            "imaging/weights/image_encoder.pt": None, "imaging/weights/table_image_encoder.pt": None,
            "imaging/weights/chair_image_encoder.pt": None, "imaging/weights/storage_image_encoder.pt": None,
            **{f"structedit/weights/real_{category}_{model}.pt": 2400 for category in ("chair", "table", "storage")
@@ -62,7 +64,8 @@ def test_every_command_parses_and_every_bundled_file_is_rebuilt(tmp_path):
             # and all three in PartNet's for the furniture segmenter
             assert (args.category, args.taxonomy) in {("chair", "synthetic"), ("chair", "partnet"), ("table", "partnet"),
                                                       ("storage", "partnet")}
-        elif prefix[-1] in ("segmentation.calibrate", "segmentation.recogniser", "segmentation.front"):
+        elif prefix[-1] in ("segmentation.calibrate", "segmentation.recogniser", "segmentation.front",
+                            "segmentation.upright"):
             written[args.out] = None
         elif prefix[-1] == "imaging.train" and args.export:
             written[args.export] = None

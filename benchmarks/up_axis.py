@@ -1,0 +1,107 @@
+"""How often ``--up auto`` finds a cloud's up axis, per data source and category.
+
+Each furniture cloud (y up, as its source holds it) is stood on an axis drawn from the six of
+``UP_AXES`` (seeded), as a file with that up axis would hold it, at any yaw, and the bundled
+upright model (``segmentation.upright.find_up``, with the furniture segmenter) names the axis.
+Reported: the share found, the share of the two conventions files come in (y or z up) found when
+the truth is one of them and only those two are candidates, the wrong answers split into upside
+down and on a side, and the time per cloud. Sources, none of them seen in fitting (the model is
+fitted on train splits):
+- real PartNet structures of the held-out test split of the ShapeAssembly import (``--sa``), as
+  clouds sampled on their part boxes (the evaluation's randomisation);
+- the furniture world's test split (``--furniture``), clouds from its ``<cat>_geo`` point sets, and
+  its test shapes rebuilt as meshes (``real_inputs.furniture_world_meshes``);
+- chair, stool and sofa meshes built here (``real_inputs.mesh_furniture``) and the real PartNet chair.
+
+``python benchmarks/up_axis.py [--sa /work/data/sa --furniture /work/data/furniture --per-category 30]``
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from furniture_routing import CATEGORY, structurenet_clouds  # noqa: E402
+from real_inputs import furniture_world_meshes, mesh_furniture, real_chair  # noqa: E402
+from results import append_result, interval  # noqa: E402
+
+
+def judge(points: np.ndarray, true: str, segmenter, model, seed: int) -> tuple[str, float, float]:
+    """(found axis, CPU seconds, margin of y over z or z over y: > 0 when the true one of the two wins)."""
+    from segmentation.upright import find_up
+
+    start = time.process_time()
+    found, scores = find_up(points, segmenter, model, seed)
+    spent = time.process_time() - start
+    other = {"y": "z", "z": "y"}.get(true)
+    return found, spent, (scores[true] - scores[other]) if other else float("nan")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sa", default="/work/data/sa", help="ShapeAssembly import (StructureNet folder)")
+    p.add_argument("--furniture", default="/work/data/furniture", help="`structedit synth --family furniture` folder")
+    p.add_argument("--per-category", type=int, default=30)
+    p.add_argument("--meshes", type=int, default=12, help="built chair meshes (stools and sofas: a third)")
+    p.add_argument("--rebuilt", type=int, default=10, help="furniture-world test shapes rebuilt as meshes, per category")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    import torch
+
+    from segmentation.orientation import UP_AXES, up_matrix
+    from segmentation.routing import WEIGHTS
+    from segmentation.segmenter import PartSegmenter
+    from segmentation.upright import upright_model_for
+
+    torch.set_num_threads(1)
+    warnings.simplefilter("ignore")
+    segmenter = PartSegmenter.from_pretrained(WEIGHTS["furniture"])
+    model = upright_model_for(WEIGHTS["furniture"])
+    sources: dict[str, list[np.ndarray]] = {}
+    for name, root, source in (("real PartNet structures (box parts)", args.sa, "boxes"),
+                               ("furniture world (part point sets)", args.furniture, "geo")):
+        if Path(root).is_dir():
+            for kind, clouds in structurenet_clouds(root, args.per_category, args.seed, source).items():
+                sources[f"{name}: {CATEGORY.get(kind, kind)}"] = [c for _, c in clouds]
+    for category, clouds in furniture_world_meshes(args.rebuilt, sources=300).items():
+        sources[f"furniture world, rebuilt meshes: {CATEGORY.get(category, category)}"] = clouds
+    sources.update(mesh_furniture(args.meshes, args.seed))
+    sources.update(real_chair())
+    rows = ["| source | clouds | up axis found [95% interval] | y or z, found between the two | wrong: upside down / on a side "
+            "| CPU s per cloud |", "|---|---|---|---|---|---|"]
+    totals = np.zeros(4)
+    rng = np.random.default_rng(args.seed)
+    for name, clouds in sources.items():
+        right, two, times = [], [], []
+        flipped = sideways = 0
+        for i, points in enumerate(clouds):
+            true = UP_AXES[int(rng.integers(len(UP_AXES)))]
+            found, spent, _ = judge(points @ up_matrix(true), true, segmenter, model, i)
+            right.append(found == true)
+            flipped += found != true and found.strip("-") == true.strip("-")
+            sideways += found.strip("-") != true.strip("-")
+            times.append(spent)
+            for convention in ("y", "z"):  # the same cloud as a y-up and as a z-up file
+                two.append(judge(points @ up_matrix(convention), convention, segmenter, model, i)[2] > 0)
+        n = len(clouds)
+        totals += [n, sum(right), np.mean(two) * n, 0]
+        rows.append(f"| {name} | {n} | {interval(right)} | {interval(two)} | {flipped} / {sideways} | "
+                    f"{np.median(times):.2f} |")
+        print(rows[-1], flush=True)
+    rows.append(f"\nAll {int(totals[0])} clouds: up axis found {totals[1] / totals[0]:.3f}; between y and z "
+                f"{totals[2] / totals[0]:.3f}. Each cloud stood on a random one of the six axes (seeded) at its source's "
+                "yaw (the real structures' and point sets' clouds at any yaw, with the evaluation's noise, outliers, "
+                "density gradients and missing regions; meshes: 10,000 area-weighted samples); 'between the two': the "
+                "cloud as a y-up and as a z-up file, the true axis's score above the other's; intervals: bootstrap over the "
+                "clouds (a cell of a few clouds says little). Model: the bundled "
+                "`segmentation/weights/upright.pt` on the furniture segmenter.")
+    append_result("Up axis found by `--up auto`, per source and category", None, "\n".join(rows))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,253 @@
+"""Which axis of a cloud is up (``--up auto``): a linear model on how the points lie along each
+candidate axis and on how sure the furniture segmenter is of the cloud stood up that way.
+
+A file's up axis is a convention: y in ShapeNet, PartNet and most scanning apps, z in ModelNet and
+CAD tools, anything in a mesh exported by hand. ``find_up`` tries the six axes of ``UP_AXES``: each
+candidate stands the cloud up as ``--up`` with that axis would (``up_matrix``) and gets
+``candidate_features`` (F,): ``height_features`` (the geometry: histograms of the height, coarse
+and near the top and the bottom; how the top and bottom slabs and eight height bands cover the
+footprint, in the frame of its smallest rectangle, ``footprint_yaw``, so no yaw is assumed; the
+extents) and the segmenter's certainty of its best turn about the new up axis (the max and mean of
+``PartSegmenter.find_yaw``'s scores: a chair on its side is no chair the network knows).
+``UprightModel`` holds a weight vector w (F,) of a logistic regression without intercept on the
+standardised feature difference of the true up axis and each wrong one (``fit_upright``, on
+train-split clouds stood on a random axis of the six): the candidate with the largest ``w . f``
+is up. Its ``scores`` are the softmax of ``w . f`` over the six, recorded in the summary JSON.
+
+Upright and upside down are told apart by where the mass and the slabs lie (a top over legs, a seat
+over a base); a cabinet is nearly a closed box either way, and is the category it misses most
+(``benchmarks/up_axis.py``, per category and data source). The model uses the segmenter's scores,
+so it belongs to one segmenter checkpoint (its sha256 is stored and checked, as the recogniser's).
+
+``python -m segmentation.upright --data DIR [DIR ...] --out OUT [--segmenter furniture_segmenter]
+[--clouds 600]`` fits it on the TRAIN splits of StructureNet folders. The file is a plain dict of
+tensors and numbers (``torch.load(weights_only=True)``).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from structedit.errors import InputError
+
+from .orientation import UP_AXES, footprint_yaw, up_matrix, yaw_matrix
+
+AUTO_UP = "auto"  # the CLIs' and ``EditPipeline``'s name for "find the up axis"
+UP_POINTS = 4096  # points the geometry is measured on (a seeded subsample of a larger cloud)
+HEIGHT_BANDS = 8
+C_GRID = (0.01, 0.1, 1.0)  # inverse regularisation strengths tried by cross-validation
+FOLDS = 5
+DEFAULT_WEIGHTS = "upright"
+UP_SEED = 4242  # random streams of the fitting clouds (not the segmenter's training, calibration or validation)
+
+
+def height_features(points: np.ndarray, seed: int = 0) -> np.ndarray:
+    """points: (N, 3) a cloud stood up on a candidate axis (y up) -> (F_geo,) shares of points, of grid
+    cells and of extents: independent of scale, position and the turn about y."""
+    if len(points) > UP_POINTS:
+        points = points[np.random.default_rng(seed).choice(len(points), UP_POINTS, replace=False)]
+    points = points @ yaw_matrix(footprint_yaw(points)).T
+    low, high = points.min(axis=0), points.max(axis=0)
+    extent = np.maximum(high - low, 1e-9)
+    x, y, z = ((points - low) / extent).T
+    n = len(points)
+    parts = [np.histogram(y, 20, (0, 1))[0] / n,
+             np.histogram(y, 10, (0.85, 1))[0] / n, np.histogram(y, 10, (0, 0.15))[0] / n,
+             [extent[1] / extent.max(), min(extent[0], extent[2]) / max(extent[0], extent[2])]]
+    for slab in (y > 0.9, y > 0.97, y < 0.1, y < 0.03):  # the top and bottom slabs: how much of the footprint
+        cells = np.histogram2d(x[slab], z[slab], 8, [[0, 1], [0, 1]])[0]
+        parts.append([(cells > 0).mean(), slab.mean()])
+    for band in range(HEIGHT_BANDS):  # each band of the height: its cover of the footprint, spread and widths
+        inside = (y >= band / HEIGHT_BANDS) & (y < (band + 1) / HEIGHT_BANDS)
+        if not inside.any():
+            parts.append([0.0, 0.0, 0.0, 0.0])
+            continue
+        cells = np.histogram2d(x[inside], z[inside], 8, [[0, 1], [0, 1]])[0]
+        widths = sorted((np.ptp(x[inside]), np.ptp(z[inside])))  # the footprint's two sides, either way round
+        parts.append([(cells > 0).mean(), np.hypot(x[inside] - 0.5, z[inside] - 0.5).mean(), *widths])
+    return np.concatenate([np.asarray(p, dtype=np.float64) for p in parts])
+
+
+def candidate_features(points: np.ndarray, segmenter, seed: int = 0) -> np.ndarray:
+    """points: (N, 3) a cloud in its file's frame -> (len(UP_AXES), F) ``height_features`` and the
+    segmenter's certainty (max and mean of ``find_yaw``'s scores) of the cloud stood up on each axis."""
+    from .clouds import normalize_points
+
+    rows = []
+    for axis in UP_AXES:
+        upright = normalize_points(np.asarray(points, dtype=np.float64) @ up_matrix(axis).T)[0].astype(np.float64)
+        _, scores = segmenter.find_yaw(upright, seed)
+        rows.append(np.concatenate([height_features(upright, seed), [np.nanmax(scores), np.nanmean(scores)]]))
+    return np.stack(rows)
+
+
+@dataclass
+class UprightModel:
+    """weights: (F,) on standardised ``candidate_features``; scale: (F,) their standard deviations
+    on the fitting clouds; segmenter_sha256: the checkpoint whose certainty the features hold."""
+
+    weights: np.ndarray
+    scale: np.ndarray
+    segmenter_sha256: str = ""
+
+    def scores(self, features: np.ndarray) -> np.ndarray:
+        """features: (len(UP_AXES), F) -> (len(UP_AXES),) the softmax of each candidate's ``w . f``."""
+        logits = (np.asarray(features) / self.scale) @ self.weights
+        e = np.exp(logits - logits.max())
+        return e / e.sum()
+
+    def save(self, path: str | os.PathLike, provenance: dict | None = None) -> None:
+        """Write the model atomically (``provenance``: ``structedit.provenance.run_record``)."""
+        import torch
+
+        from structedit.pretrained import save_checkpoint
+
+        config = {"segmenter_sha256": self.segmenter_sha256, "axes": list(UP_AXES)}
+        save_checkpoint(path, {"format_version": 3, "model_class": "UprightModel", "config": config,
+                               "model": {"weights": torch.as_tensor(self.weights, dtype=torch.float64),
+                                         "scale": torch.as_tensor(self.scale, dtype=torch.float64)},
+                               **({"provenance": provenance} if provenance else {})})
+
+    @classmethod
+    def from_pretrained(cls, name_or_path: str | os.PathLike | None = None) -> "UprightModel":
+        """A path or a bundled name under ``segmentation/weights`` (default ``upright``)."""
+        from structedit.pretrained import load_checkpoint, resolve_checkpoint
+
+        data = load_checkpoint(resolve_checkpoint(name_or_path or DEFAULT_WEIGHTS, "segmentation", "upright model"),
+                               "UprightModel")
+        return cls(data["model"]["weights"].numpy(), data["model"]["scale"].numpy(),
+                   str(data["config"].get("segmenter_sha256", "")))
+
+
+def upright_model_for(segmenter_weights: str | os.PathLike | None) -> UprightModel | None:
+    """The bundled ``*upright*.pt`` model fitted to these segmenter weights (a name or path), or None."""
+    from importlib import resources
+
+    from .recogniser import weights_digest
+    from .segmenter import resolve_weights
+
+    digest = weights_digest(resolve_weights(segmenter_weights))
+    for path in sorted(Path(str(resources.files("segmentation") / "weights")).glob("*upright*.pt")):
+        model = UprightModel.from_pretrained(path)
+        if model.segmenter_sha256 == digest:
+            return model
+    return None
+
+
+def find_up(points: np.ndarray, segmenter, model: UprightModel, seed: int = 0) -> tuple[str, dict[str, float]]:
+    """points: (N, 3) in the file's frame -> (the up axis of ``UP_AXES``, {axis: score})."""
+    scores = model.scores(candidate_features(points, segmenter, seed))
+    return UP_AXES[int(scores.argmax())], {a: float(s) for a, s in zip(UP_AXES, scores)}
+
+
+# ------------------------------------------------------------------------------------ fitting
+
+
+def ranking_pairs(features: Sequence[tuple[np.ndarray, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """[((len(UP_AXES), F) candidate features, index of the true axis)] -> (X (2M, F), y (2M,)): the
+    true candidate's features less each wrong one's, both ways round."""
+    rows = [f[true] - f[k] for f, true in features for k in range(len(f)) if k != true]
+    X = np.concatenate([rows, -np.asarray(rows)])
+    return X, np.repeat([1, 0], len(rows))
+
+
+def fit_upright(features: Sequence[tuple[np.ndarray, int]], seed: int = 0) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Logistic regression without intercept on ``ranking_pairs`` of standardised features, its C
+    chosen by ``FOLDS``-fold cross-validation over the clouds -> (weights (F,), scale (F,), C, the
+    cross-validated share of clouds whose up axis it finds)."""
+    from sklearn.linear_model import LogisticRegression
+
+    scale = np.concatenate([f for f, _ in features]).std(axis=0)
+    scale = np.where(scale > 1e-9, scale, 1.0)
+    scaled = [(f / scale, true) for f, true in features]
+    folds = np.random.default_rng(seed).permutation(len(scaled)) % FOLDS
+    best = (-1.0, C_GRID[0])
+    for C in C_GRID:
+        right = 0
+        for k in range(FOLDS):
+            X, y = ranking_pairs([s for s, fold in zip(scaled, folds) if fold != k])
+            w = LogisticRegression(C=C, fit_intercept=False, max_iter=20000).fit(X, y).coef_[0]
+            right += sum(int((f @ w).argmax()) == true for (f, true), fold in zip(scaled, folds) if fold == k)
+        best = max(best, (right / len(scaled), C))
+    X, y = ranking_pairs(scaled)
+    w = LogisticRegression(C=best[1], fit_intercept=False, max_iter=20000).fit(X, y).coef_[0]
+    return w, scale, best[1], best[0]
+
+
+def fitting_features(segmenter, folders: Sequence[str], clouds: int, seed: int = UP_SEED,
+                     points_from: str = "auto", progress: bool = True) -> list[tuple[np.ndarray, int]]:
+    """[(candidate features (len(UP_AXES), F), true axis index)] of ``clouds`` randomised clouds per
+    folder (train split; ``evaluate.randomised_clouds``), each stood on an axis drawn from the random
+    stream ``(seed, folder, i)``, as a file with that up axis holds it."""
+    from tqdm import tqdm
+
+    from .evaluate import pick_entries, randomised_clouds
+    from .label_space import load_split
+
+    rows = []
+    for f, folder in enumerate(folders):
+        dataset = load_split(folder, "train")
+        entries = pick_entries(dataset, clouds, seed)
+        made = randomised_clouds(dataset, entries, UP_POINTS, seed + f, source=points_from)
+        for i, (_, cloud, _) in enumerate(tqdm(made, total=len(entries), desc=Path(folder).name,
+                                               disable=not progress, mininterval=10)):
+            true = int(np.random.default_rng([seed, f, i]).integers(len(UP_AXES)))
+            stood = cloud.points @ up_matrix(UP_AXES[true])  # a file whose up axis is UP_AXES[true]
+            rows.append((candidate_features(stood, segmenter, seed=i), true))
+    return rows
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from structedit.cli_util import make_parser
+
+    p = make_parser("python -m segmentation.upright", __doc__.splitlines()[0])
+    p.add_argument("--data", nargs="+", required=True, help="StructureNet folders (their train splits)")
+    p.add_argument("--points-from", choices=("boxes", "geo", "auto"), default="auto",
+                   help="clouds on the part boxes, the <cat>_geo point sets, or (auto) those where a shape has them")
+    p.add_argument("--segmenter", default="furniture_segmenter", help="segmenter weights: bundled name or path")
+    p.add_argument("--out", required=True, help="the model file to write (.pt)")
+    p.add_argument("--clouds", type=int, default=300, help="train-split clouds per folder")
+    p.add_argument("--seed", type=int, default=UP_SEED, help="seed of the shapes' pick, the clouds, their axes and the folds")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    return p
+
+
+def main(argv: Sequence[str]) -> int:
+    args = build_parser().parse_args(list(argv))
+    import torch
+
+    from structedit.provenance import command_line, data_fingerprint, invocation, parent_record, run_record
+
+    from .recogniser import weights_digest
+    from .segmenter import PartSegmenter, resolve_weights
+
+    if args.clouds < FOLDS:
+        raise InputError(f"--clouds must be at least {FOLDS}")
+    torch.set_num_threads(args.threads)
+    source = resolve_weights(args.segmenter).resolve()
+    if Path(args.out).exists() and Path(args.out).resolve() == source:
+        raise InputError(f"--out {args.out} is the segmenter's checkpoint; write the upright model elsewhere")
+    segmenter = PartSegmenter.from_pretrained(source)
+    features = fitting_features(segmenter, args.data, args.clouds, args.seed, args.points_from)
+    weights, scale, C, accuracy = fit_upright(features, args.seed)
+    provenance = run_record(data=args.data[0], split="train", seed=args.seed, steps=0,
+                            schedule="none: a logistic regression on candidate features",
+                            invocations=[invocation(command_line("python -m segmentation.upright", argv), 0)],
+                            parent=parent_record(source), clouds=args.clouds, C=C, cross_validated=accuracy,
+                            more_data=[{"data": d, "data_fingerprint": data_fingerprint(d)[0]} for d in args.data[1:]])
+    UprightModel(weights, scale, weights_digest(source)).save(args.out, provenance)
+    print(f"{len(features)} clouds, C {C:g}, up axis found {accuracy:.3f} (cross-validated); wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from structedit.cli_util import run_cli
+
+    sys.exit(run_cli("segmentation.upright", main))

@@ -1,0 +1,160 @@
+"""The upright model (``--up auto``): height features that ignore scale, position and yaw, a fit that
+learns which way is up, its checkpoint round trip, the bundled model on furniture built here (it
+fails with random weights), and the pipeline and CLI reading the axis they found."""
+import numpy as np
+import pytest
+
+from segmentation.orientation import UP_AXES, up_matrix, yaw_matrix
+from segmentation.upright import (UprightModel, candidate_features, find_up, fit_upright, height_features,
+                                  ranking_pairs)
+from structedit.errors import InputError
+
+from pipeline_fixtures import chair, labelled_cloud, table
+
+
+class EvenSegmenter:
+    """A stand-in whose certainty is the same for every turn: the geometry alone has to tell."""
+
+    def find_yaw(self, points, seed=0):
+        return 0.0, np.array([0.5, np.nan, 0.5, np.nan])
+
+
+def stool_cloud(rng: np.random.Generator, n: int = 2000) -> np.ndarray:
+    """A seat slab on three to five thin legs, y up, random proportions: (n, 3)."""
+    from structedit.box import sample_box_surfaces
+
+    w, h, legs = rng.uniform(0.5, 1.0), rng.uniform(0.5, 1.2), int(rng.integers(3, 6))
+    boxes = [[0, h, 0, w, 0.06, w * rng.uniform(0.7, 1.0), 1, 0, 0, 0]]
+    for k in range(legs):
+        a = 2 * np.pi * k / legs
+        boxes.append([0.4 * w * np.cos(a), h / 2, 0.4 * w * np.sin(a), 0.05, h, 0.05, 1, 0, 0, 0])
+    return sample_box_surfaces(np.array(boxes, dtype=np.float64), n, int(rng.integers(1 << 30)))[0]
+
+
+def stood(points: np.ndarray, axis: str) -> np.ndarray:
+    """A y-up cloud as a file whose up axis is ``axis`` holds it."""
+    return points @ up_matrix(axis)
+
+
+def test_height_features_ignore_scale_position_and_the_turn_about_up():
+    points = stool_cloud(np.random.default_rng(0), 6000)
+    f = height_features(points, seed=3)
+    assert f.ndim == 1 and np.isfinite(f).all()
+    assert np.allclose(height_features(points * 2.5 + 7.0, seed=3), f)
+    assert np.allclose(height_features(points @ yaw_matrix(0.7).T, seed=3), f, atol=0.02)
+    assert not np.allclose(height_features(points * np.array([1, -1, 1]), seed=3), f, atol=0.02)  # upside down
+
+
+def test_a_fitted_upright_model_finds_the_up_axis_of_held_out_clouds(tmp_path):
+    segmenter = EvenSegmenter()
+
+    def features(count, seed):
+        rng = np.random.default_rng(seed)
+        rows = []
+        for i in range(count):
+            true = int(rng.integers(len(UP_AXES)))
+            rows.append((candidate_features(stood(stool_cloud(rng), UP_AXES[true]), segmenter, i), true))
+        return rows
+
+    weights, scale, C, accuracy = fit_upright(features(30, 1), seed=0)
+    assert accuracy >= 0.8 and C > 0 and weights.shape == scale.shape
+    model = UprightModel(weights, scale, "abc")
+    model.save(tmp_path / "up.pt")
+    loaded = UprightModel.from_pretrained(tmp_path / "up.pt")
+    assert np.array_equal(loaded.weights, weights) and loaded.segmenter_sha256 == "abc"
+    held_out = features(18, 2)
+    assert np.mean([loaded.scores(f).argmax() == true for f, true in held_out]) >= 0.8
+    wrong = UprightModel(-weights, scale)  # a model that learnt the opposite
+    assert np.mean([wrong.scores(f).argmax() == true for f, true in held_out]) <= 0.2
+    scores = loaded.scores(held_out[0][0])
+    assert scores.shape == (len(UP_AXES),) and np.isclose(scores.sum(), 1)
+
+
+def test_ranking_pairs_hold_every_wrong_candidate_both_ways_round():
+    f = np.arange(12, dtype=float).reshape(6, 2)
+    X, y = ranking_pairs([(f, 2)])
+    assert X.shape == (10, 2) and y.tolist() == [1] * 5 + [0] * 5
+    assert np.allclose(X[:5], f[2] - np.delete(f, 2, axis=0)) and np.allclose(X[5:], -X[:5])
+
+
+@pytest.fixture(scope="module")
+def bundled():
+    from segmentation import PartSegmenter
+    from segmentation.upright import upright_model_for
+
+    model = upright_model_for("furniture_segmenter")
+    assert model is not None, "no bundled upright model fitted to the bundled furniture segmenter"
+    return PartSegmenter.from_pretrained("furniture_segmenter"), model
+
+
+def found_share(segmenter, model) -> float:
+    """The share of a table and a chair built here, each stood on all six axes, whose axis is found."""
+    right = []
+    for k, shape in enumerate((table(), chair())):
+        points, _ = labelled_cloud(shape, 3000, k)
+        for axis in UP_AXES:
+            right.append(find_up(stood(points, axis), segmenter, model, seed=0)[0] == axis)
+    return float(np.mean(right))
+
+
+@pytest.mark.slow
+def test_the_bundled_upright_model_finds_the_up_axis_of_furniture(bundled):
+    assert found_share(*bundled) >= 0.75
+
+
+@pytest.mark.slow
+def test_the_up_axis_check_fails_for_random_weights(bundled):
+    segmenter, model = bundled
+    rng = np.random.default_rng(0)
+    shares = [found_share(segmenter, UprightModel(rng.normal(size=model.weights.shape), model.scale))
+              for _ in range(2)]
+    assert max(shares) < 0.75
+
+
+@pytest.mark.slow
+def test_the_pipeline_finds_a_z_up_table_and_says_so(tmp_path):
+    import json
+
+    from pipeline import EditPipeline
+    from pipeline.cli import edit_main
+    from segmentation.point_io import PointCloud, write_cloud
+    from structedit.cli_util import run_cli
+
+    points, _ = labelled_cloud(table(), 3000, 0)
+    write_cloud(PointCloud(stood(points, "z")), tmp_path / "table.ply")
+    out = tmp_path / "out"
+    assert run_cli("edit_pointcloud", edit_main, [str(tmp_path / "table.ply"), "--up", "auto", "-n", "1",
+                                                  "--out", str(out), "--no-preview"]) == 0
+    summary = json.loads((out / "table_summary.json").read_text())
+    assert summary["frame"]["up"] == "z" and summary["category"] == "table"
+    assert max(summary["up_scores"], key=summary["up_scores"].get) == "z"
+    chair_only = EditPipeline.from_pretrained(furniture_segmenter=None, up="auto")
+    with pytest.raises(InputError, match="name the axis"):
+        chair_only.segment(points)
+
+
+@pytest.mark.slow
+def test_structedit_segment_finds_the_axis_and_writes_parts_in_the_files_frame(tmp_path, capsys):
+    from segmentation.cli import main
+    from structedit.partnet_io import load_shape
+
+    points, _ = labelled_cloud(table(), 3000, 1)
+    np.save(tmp_path / "x.npy", stood(points, "-x"))
+    assert main([str(tmp_path / "x.npy"), "--up", "auto", "--out", str(tmp_path / "x.json")]) == 0
+    assert "up -x (found)" in capsys.readouterr().out
+    shape = load_shape(tmp_path / "x.json")
+    board = next(p for p in shape.leaves() if p.label == "board")
+    legs = [p for p in shape.leaves() if p.label == "leg"]
+    assert shape.root.label == "table" and len(legs) >= 3
+    assert all(board.box[0] < leg.box[0] for leg in legs)  # the top lies towards -x in the file's frame
+
+
+def test_the_fitting_command_never_overwrites_the_segmenter(tmp_path, capsys):
+    from segmentation.upright import main
+    from structedit.cli_util import run_cli
+
+    weights = tmp_path / "seg.pt"
+    weights.write_bytes(b"not touched")
+    assert run_cli("segmentation.upright", main, ["--data", str(tmp_path), "--segmenter", str(weights),
+                                                  "--out", str(weights)]) == 2
+    assert "is the segmenter's checkpoint" in capsys.readouterr().err and weights.read_bytes() == b"not touched"
