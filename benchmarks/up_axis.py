@@ -11,6 +11,8 @@ fitted on train splits):
   clouds sampled on their part boxes (the evaluation's randomisation);
 - the furniture world's test split (``--furniture``), clouds from its ``<cat>_geo`` point sets, and
   its test shapes rebuilt as meshes (``real_inputs.furniture_world_meshes``);
+- the synthetic chairs, sofas and stools of a ``structedit synth`` folder's test split (``--synth``,
+  scan-like clouds, ``real_inputs.synthetic_test_clouds``);
 - chair, stool and sofa meshes built here (``real_inputs.mesh_furniture``) and the real PartNet chair.
 
 ``python benchmarks/up_axis.py [--sa /work/data/sa --furniture /work/data/furniture --per-category 30]``
@@ -27,7 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from furniture_routing import CATEGORY, structurenet_clouds  # noqa: E402
-from real_inputs import furniture_world_meshes, mesh_furniture, real_chair  # noqa: E402
+from real_inputs import furniture_world_meshes, mesh_furniture, real_chair, synthetic_test_clouds  # noqa: E402
 from results import append_result, interval  # noqa: E402
 
 
@@ -46,9 +48,11 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sa", default="/work/data/sa", help="ShapeAssembly import (StructureNet folder)")
     p.add_argument("--furniture", default="/work/data/furniture", help="`structedit synth --family furniture` folder")
+    p.add_argument("--synth", default="/work/data/synth", help="`structedit synth` folder (chairs, sofas, stools)")
     p.add_argument("--per-category", type=int, default=30)
     p.add_argument("--meshes", type=int, default=12, help="built chair meshes (stools and sofas: a third)")
     p.add_argument("--rebuilt", type=int, default=10, help="furniture-world test shapes rebuilt as meshes, per category")
+    p.add_argument("--model", default=None, help="an upright model file (default: the bundled one)")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     import torch
@@ -56,12 +60,12 @@ def main() -> None:
     from segmentation.orientation import UP_AXES, up_matrix
     from segmentation.routing import WEIGHTS
     from segmentation.segmenter import PartSegmenter
-    from segmentation.upright import upright_model_for
+    from segmentation.upright import UprightModel, upright_model_for
 
     torch.set_num_threads(1)
     warnings.simplefilter("ignore")
     segmenter = PartSegmenter.from_pretrained(WEIGHTS["furniture"])
-    model = upright_model_for(WEIGHTS["furniture"])
+    model = UprightModel.from_pretrained(args.model) if args.model else upright_model_for(WEIGHTS["furniture"])
     sources: dict[str, list[np.ndarray]] = {}
     for name, root, source in (("real PartNet structures (box parts)", args.sa, "boxes"),
                                ("furniture world (part point sets)", args.furniture, "geo")):
@@ -70,6 +74,8 @@ def main() -> None:
                 sources[f"{name}: {CATEGORY.get(kind, kind)}"] = [c for _, c in clouds]
     for category, clouds in furniture_world_meshes(args.rebuilt, sources=300).items():
         sources[f"furniture world, rebuilt meshes: {CATEGORY.get(category, category)}"] = clouds
+    if Path(args.synth).is_dir():
+        sources.update(synthetic_test_clouds(args.synth, args.per_category // 3, args.seed))
     sources.update(mesh_furniture(args.meshes, args.seed))
     sources.update(real_chair())
     rows = ["| source | clouds | up axis found [95% interval] | y or z, found between the two | wrong: upside down / on a side "
@@ -98,8 +104,9 @@ def main() -> None:
                 "yaw (the real structures' and point sets' clouds at any yaw, with the evaluation's noise, outliers, "
                 "density gradients and missing regions; meshes: 10,000 area-weighted samples); 'between the two': the "
                 "cloud as a y-up and as a z-up file, the true axis's score above the other's; intervals: bootstrap over the "
-                "clouds (a cell of a few clouds says little). Model: the bundled "
-                "`segmentation/weights/upright.pt` on the furniture segmenter.")
+                "clouds (a cell of a few clouds says little). Model: "
+                + (f"`{args.model}`" if args.model else "the bundled `segmentation/weights/upright.pt`")
+                + " on the furniture segmenter.")
     append_result("Up axis found by `--up auto`, per source and category", None, "\n".join(rows))
 
 

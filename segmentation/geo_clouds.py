@@ -91,7 +91,7 @@ def dataset_cloud(dataset, kind: str, shape_id: str, rng: np.random.Generator, c
     """(the shape, its randomised labelled cloud) of a dataset entry: ``make_cloud`` on its part boxes,
     or ``geo_cloud`` on its ``<cat>_geo`` point sets (``source``; a StructureNet folder only), or
     ``"auto"``: the point sets where the shape has a file, its boxes otherwise (a folder that mixes
-    box-only structures with shapes that have part points); a
+    box-only structures with shapes that have part points, or a ``structedit synth`` folder); a
     PartNet ``ins_seg_h5`` dataset (``partnet_h5``) always gives its own points, ``cfg.n_points`` of them."""
     from .clouds import make_cloud
 
@@ -100,9 +100,10 @@ def dataset_cloud(dataset, kind: str, shape_id: str, rng: np.random.Generator, c
         points, leaf = dataset.labelled_points(kind, shape_id)
         take = rng.choice(len(points), size=cfg.n_points, replace=len(points) < cfg.n_points)
         return shape, randomised_cloud(shape, points[take], leaf[take], rng, cfg)
-    if source == "boxes":
+    structurenet = hasattr(dataset, "path") and hasattr(dataset, "parts")
+    if source == "boxes" or (source == "auto" and not structurenet):  # a synth folder has no point sets
         return shape, make_cloud(shape, rng, cfg)
-    if not hasattr(dataset, "path") or not hasattr(dataset, "parts"):
+    if not structurenet:
         raise InputError("points from <cat>_geo need a StructureNet folder")
     path = geo_path(dataset.path(kind, shape_id))
     if source == "auto" and not path.is_file():

@@ -9,6 +9,7 @@ from structedit.errors import InputError
 
 from pipeline_fixtures import table
 from test_segmentation_label_space import write_folder
+from train_fixtures import synth_dir  # noqa: F401
 
 
 def part_points(shape, per_part: int = 1000) -> np.ndarray:
@@ -85,3 +86,18 @@ def test_auto_takes_the_geo_points_where_a_shape_has_them_and_its_boxes_elsewher
     assert cloud.points[:, 1].max() < 4.0
     with pytest.raises(InputError, match="no point file"):
         dataset_cloud(dataset, "table", without, np.random.default_rng(0), cfg, "geo")
+
+
+def test_auto_samples_the_boxes_of_a_synth_folder_which_has_no_point_sets(synth_dir):
+    from segmentation.geo_clouds import dataset_cloud
+    from segmentation.label_space import load_split
+
+    dataset = load_split(synth_dir, "train")
+    kind = dataset.kinds[0]
+    shape_id = dataset.ids(kind)[0]
+    cfg = CloudConfig(n_points=300)
+    _, auto = dataset_cloud(dataset, kind, shape_id, np.random.default_rng(0), cfg, "auto")
+    _, boxes = dataset_cloud(dataset, kind, shape_id, np.random.default_rng(0), cfg, "boxes")
+    assert np.array_equal(auto.points, boxes.points)
+    with pytest.raises(InputError, match="need a StructureNet folder"):
+        dataset_cloud(dataset, kind, shape_id, np.random.default_rng(0), cfg, "geo")
