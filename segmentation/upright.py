@@ -43,7 +43,7 @@ HEIGHT_BANDS = 8
 C_GRID = (0.01, 0.1, 1.0)  # inverse regularisation strengths tried by cross-validation
 FOLDS = 5
 DEFAULT_WEIGHTS = "upright"
-UP_SEED = 4242  # random streams of the fitting clouds (not the segmenter's training, calibration or validation)
+UP_SEED = 4242  # random streams of the fitting clouds (the segmenter's training shapes, other clouds of them)
 
 
 def height_features(points: np.ndarray, seed: int = 0) -> np.ndarray:
