@@ -320,11 +320,7 @@ class EditPipeline:
         segmenter's upright model (``segmentation.upright.find_up``); InputError without one."""
         from segmentation.upright import find_up
 
-        segmenter, model = self.optional("furniture_segmenter"), self.optional("upright")
-        if segmenter is None or model is None:
-            raise InputError("finding the up axis needs the furniture segmenter and the upright model fitted to it "
-                             "(segmentation/weights/upright.pt); name the axis instead (--up y, --up z, ...)")
-        return find_up(points, segmenter, model, seed)
+        return find_up(points, self.optional("furniture_segmenter"), self.optional("upright"), seed)
 
     def segment(self, cloud: CloudInput, seed: int = 0, up: str | None = None) -> SegmentedCloud:
         """Turn upright (``up``, default ``self.up``; ``"auto"``: ``find_up``), normalise, refuse

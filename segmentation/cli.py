@@ -68,7 +68,7 @@ def main(argv: Sequence[str]) -> int:
     from .recogniser import check_furniture, check_structure, recogniser_for
     from .routing import AUTO, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
-    from .upright import AUTO_UP
+    from .upright import AUTO_UP, find_up, upright_model_for
 
     if args.threads < 1 or args.points < 1:
         raise InputError("--threads and --points must be at least 1")
@@ -81,7 +81,8 @@ def main(argv: Sequence[str]) -> int:
     category = None if args.category == AUTO else args.category
     load = lambda path: PartSegmenter.from_pretrained(WEIGHTS[path]).to(device)
     furniture = load("furniture") if args.up == AUTO_UP or (args.segmenter == AUTO and category != "chair") else None
-    up = find_up_with(furniture, points, args.seed) if args.up == AUTO_UP else args.up
+    found_up = args.up == AUTO_UP
+    up = find_up(points, furniture, upright_model_for(WEIGHTS["furniture"]), args.seed)[0] if found_up else args.up
     turn = up_matrix(up)
     upright = points @ turn.T
     if args.segmenter == AUTO:
@@ -103,21 +104,9 @@ def main(argv: Sequence[str]) -> int:
         labelled = cloud.subset(np.arange(len(cloud)))
         labelled.properties.update({k: np.asarray(v, dtype=np.int32) for k, v in labels.items()})
         write_cloud(labelled, args.labels)
-    leaves, found = shape.leaves(), " (found)" if args.up == AUTO_UP else ""
+    leaves, found = shape.leaves(), " (found)" if found_up else ""
     print(f"{len(points)} points -> a {shape.root.label.replace('_', ' ')} of {shape.num_nodes()} parts "
           f"({len(leaves)} leaves, by {weights}; up {up}{found}, yaw {int(round(np.degrees(result.yaw)))} degrees); "
           f"wrote {args.out}" + (f" and {args.labels}" if args.labels else ""))
     return 0
 
-
-def find_up_with(furniture, points, seed: int) -> str:
-    """The up axis of (N, 3) points that the furniture segmenter's upright model finds."""
-    from structedit.errors import InputError
-
-    from .routing import WEIGHTS
-    from .upright import find_up, upright_model_for
-
-    model = upright_model_for(WEIGHTS["furniture"])
-    if model is None:
-        raise InputError("--up auto: no upright model was fitted to the bundled furniture segmenter; name the axis")
-    return find_up(points, furniture, model, seed)[0]

@@ -139,8 +139,12 @@ def upright_model_for(segmenter_weights: str | os.PathLike | None) -> UprightMod
     return None
 
 
-def find_up(points: np.ndarray, segmenter, model: UprightModel, seed: int = 0) -> tuple[str, dict[str, float]]:
-    """points: (N, 3) in the file's frame -> (the up axis of ``UP_AXES``, {axis: score})."""
+def find_up(points: np.ndarray, segmenter, model: UprightModel | None, seed: int = 0) -> tuple[str, dict[str, float]]:
+    """points: (N, 3) in the file's frame -> (the up axis of ``UP_AXES``, {axis: score}); InputError
+    when the segmenter or the model is None."""
+    if segmenter is None or model is None:
+        raise InputError("finding the up axis needs the furniture segmenter and the upright model fitted to it "
+                         "(segmentation/weights/upright.pt); name the axis instead (--up y, --up z, ...)")
     scores = model.scores(candidate_features(points, segmenter, seed))
     return UP_AXES[int(scores.argmax())], {a: float(s) for a, s in zip(UP_AXES, scores)}
 
