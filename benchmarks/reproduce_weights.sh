@@ -238,6 +238,12 @@ if wants furniture; then
     # the front model of cabinets (which long side faces the front: a logistic regression on depth features, no network)
     run python -m segmentation.front --data "$RUNS/furniture_mixed" --segmenter "$RUNS/furniture_seg4/calibrated.pt" --out "$SEG/furniture_segmenter.pt" --categories storage_furniture --clouds 2000 --seed 0
     run python -m segmentation.recogniser --data "$RUNS/furniture_mixed" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/furniture_recogniser.pt" --clouds 900
-    # the upright model of --up auto (a logistic regression on height features and the segmenter's certainty)
-    run python -m segmentation.upright --data "$REAL_PARTNET" "$FURNITURE" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/upright.pt" --clouds 300
+    # the upright model of --up auto (a logistic regression on height features and what the segmenter makes of
+    # each candidate; a prior of 2/3 of files y or z up), fitted on the real and furniture-world shapes and on the
+    # synthetic chairs, sofas and stools of a small `structedit synth` folder
+    SYNTH_SMALL=${SYNTH_SMALL:-data/synth_small}
+    if [ ! -f "$SYNTH_SMALL/index.json" ]; then
+        run structedit synth --out "$SYNTH_SMALL" --sources 12 --seed 0
+    fi
+    run python -m segmentation.upright --data "$REAL_PARTNET" "$FURNITURE" "$SYNTH_SMALL" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/upright.pt" --clouds 300
 fi

@@ -2,11 +2,12 @@
 
 Each furniture cloud (y up, as its source holds it) is stood on an axis drawn from the six of
 ``UP_AXES`` (seeded), as a file with that up axis would hold it, at any yaw, and the bundled
-upright model (``segmentation.upright.find_up``, with the furniture segmenter) names the axis.
-Reported: the share found, the share of the two conventions files come in (y or z up) found when
-the truth is one of them and only those two are candidates, the wrong answers split into upside
-down and on a side, and the time per cloud. Sources, none of them seen in fitting (the model is
-fitted on train splits):
+upright model (``segmentation.upright.find_up``, with the furniture segmenter) names the axis of
+the six. Reported: the share found, the wrong answers split into upside down and on a side, the
+share found when the same cloud comes as a y-up and as a z-up file (the two conventions files come
+in, which the model's prior favours; on a random axis the prior is against the truth four times in
+six), and the time per cloud. Sources, none of them seen in fitting (the model is fitted on train
+splits):
 - real PartNet structures of the held-out test split of the ShapeAssembly import (``--sa``), as
   clouds sampled on their part boxes (the evaluation's randomisation);
 - the furniture world's test split (``--furniture``), clouds from its ``<cat>_geo`` point sets, and
@@ -33,15 +34,13 @@ from real_inputs import furniture_world_meshes, mesh_furniture, real_chair, synt
 from results import append_result, interval  # noqa: E402
 
 
-def judge(points: np.ndarray, true: str, segmenter, model, seed: int) -> tuple[str, float, float]:
-    """(found axis, CPU seconds, margin of y over z or z over y: > 0 when the true one of the two wins)."""
+def judge(points: np.ndarray, segmenter, model, seed: int) -> tuple[str, float]:
+    """(found axis, CPU seconds)."""
     from segmentation.upright import find_up
 
     start = time.process_time()
-    found, scores = find_up(points, segmenter, model, seed)
-    spent = time.process_time() - start
-    other = {"y": "z", "z": "y"}.get(true)
-    return found, spent, (scores[true] - scores[other]) if other else float("nan")
+    found, _ = find_up(points, segmenter, model, seed)
+    return found, time.process_time() - start
 
 
 def main() -> None:
@@ -78,8 +77,9 @@ def main() -> None:
         sources.update(synthetic_test_clouds(args.synth, args.per_category // 3, args.seed))
     sources.update(mesh_furniture(args.meshes, args.seed))
     sources.update(real_chair())
-    rows = ["| source | clouds | up axis found [95% interval] | y or z, found between the two | wrong: upside down / on a side "
-            "| CPU s per cloud |", "|---|---|---|---|---|---|"]
+    prior_share = float(np.exp(model.log_prior[[UP_AXES.index("y"), UP_AXES.index("z")]]).sum())
+    rows = ["| source | clouds | stood on a random axis: found [95% interval] | wrong: upside down / on a side "
+            "| as a y-up and a z-up file: found | CPU s per cloud |", "|---|---|---|---|---|---|"]
     totals = np.zeros(4)
     rng = np.random.default_rng(args.seed)
     for name, clouds in sources.items():
@@ -87,26 +87,26 @@ def main() -> None:
         flipped = sideways = 0
         for i, points in enumerate(clouds):
             true = UP_AXES[int(rng.integers(len(UP_AXES)))]
-            found, spent, _ = judge(points @ up_matrix(true), true, segmenter, model, i)
+            found, spent = judge(points @ up_matrix(true), segmenter, model, i)
             right.append(found == true)
             flipped += found != true and found.strip("-") == true.strip("-")
             sideways += found.strip("-") != true.strip("-")
             times.append(spent)
             for convention in ("y", "z"):  # the same cloud as a y-up and as a z-up file
-                two.append(judge(points @ up_matrix(convention), convention, segmenter, model, i)[2] > 0)
+                two.append(judge(points @ up_matrix(convention), segmenter, model, i)[0] == convention)
         n = len(clouds)
         totals += [n, sum(right), np.mean(two) * n, 0]
-        rows.append(f"| {name} | {n} | {interval(right)} | {interval(two)} | {flipped} / {sideways} | "
+        rows.append(f"| {name} | {n} | {interval(right)} | {flipped} / {sideways} | {interval(two)} | "
                     f"{np.median(times):.2f} |")
         print(rows[-1], flush=True)
-    rows.append(f"\nAll {int(totals[0])} clouds: up axis found {totals[1] / totals[0]:.3f}; between y and z "
-                f"{totals[2] / totals[0]:.3f}. Each cloud stood on a random one of the six axes (seeded) at its source's "
+    rows.append(f"\nAll {int(totals[0])} clouds: up axis found {totals[1] / totals[0]:.3f} on a random axis, "
+                f"{totals[2] / totals[0]:.3f} as y- and z-up files. Each cloud stood on a random one of the six axes (seeded) at its source's "
                 "yaw (the real structures' and point sets' clouds at any yaw, with the evaluation's noise, outliers, "
-                "density gradients and missing regions; meshes: 10,000 area-weighted samples); 'between the two': the "
-                "cloud as a y-up and as a z-up file, the true axis's score above the other's; intervals: bootstrap over the "
+                "density gradients and missing regions; meshes: 10,000 area-weighted samples) and as a y-up and a z-up "
+                "file, six candidates each time; intervals: bootstrap over the "
                 "clouds (a cell of a few clouds says little). Model: "
                 + (f"`{args.model}`" if args.model else "the bundled `segmentation/weights/upright.pt`")
-                + " on the furniture segmenter.")
+                + f" on the furniture segmenter, its prior {prior_share:.2f} of files y or z up.")
     append_result("Up axis found by `--up auto`, per source and category", None, "\n".join(rows))
 
 

@@ -75,10 +75,14 @@ class LabelSpace:
         k = self.categories.index(category)
         return slice(self.offsets[k], self.offsets[k + 1])
 
+    def category_mass(self, semantic_prob: np.ndarray) -> np.ndarray:
+        """semantic_prob: (N, C) -> (T,) the mean over the points of each category's classes' probability."""
+        return np.array([semantic_prob[:, self.offsets[k]:self.offsets[k + 1]].sum(axis=1).mean()
+                         for k in range(len(self.taxonomies))])
+
     def category_of(self, semantic_prob: np.ndarray) -> str:
         """semantic_prob: (N, C) -> the category whose classes hold the most probability."""
-        mass = [semantic_prob[:, self.offsets[k]:self.offsets[k + 1]].sum() for k in range(len(self.taxonomies))]
-        return self.categories[int(np.argmax(mass))]
+        return self.categories[int(np.argmax(self.category_mass(semantic_prob)))]
 
     def shape_classes(self, shape: Shape) -> np.ndarray:
         """(L,) class + 1 of each of ``shape.leaves()`` (its taxonomy must be one of this space's)."""

@@ -425,9 +425,10 @@ class PartSegmenter:
         long side to the front, and of those the one the network is most certain of
         (``yaw_scores``), or, for a ``category`` that ``front`` knows, that one or its half turn as
         the front model says -> (yaw, scores (YAW_STEPS,), NaN for a turn not scored)."""
-        return self._search_yaw(points, seed, category)[:2]
+        return self.search_yaw(points, seed, category)[:2]
 
-    def _search_yaw(self, points: np.ndarray, seed: int, category: str | None) -> tuple[float, np.ndarray, np.ndarray]:
+    def search_yaw(self, points: np.ndarray, seed: int = 0,
+                   category: str | None = None) -> tuple[float, np.ndarray, np.ndarray]:
         """``find_yaw``'s (yaw, scores) and the search network's semantic probabilities of the
         chosen turn's subsample (n, C+1)."""
         base = footprint_yaw(points)
@@ -463,7 +464,7 @@ class PartSegmenter:
 
     def _classify(self, points: np.ndarray, seed: int) -> tuple[str, float, np.ndarray]:
         """``classify``'s (category, yaw) and the yaw search's scores (YAW_STEPS,)."""
-        yaw, scores, sems = self._search_yaw(points, seed, None)
+        yaw, scores, sems = self.search_yaw(points, seed, None)
         category = self.label_space.category_of(sems[:, 1:])
         if category in self.label_space.wide:
             yaw, scores = self.find_yaw(points, seed, category)

@@ -1,5 +1,6 @@
 """Which axis of a cloud is up (``--up auto``): a linear model on how the points lie along each
-candidate axis and on how sure the furniture segmenter is of the cloud stood up that way.
+candidate axis and on what the furniture segmenter makes of the cloud stood up that way, and a prior
+on the axes files come with.
 
 A file's up axis is a convention: y in ShapeNet, PartNet and most scanning apps, z in ModelNet and
 CAD tools, anything in a mesh exported by hand. ``find_up`` tries the six axes of ``UP_AXES``: each
@@ -7,27 +8,31 @@ candidate stands the cloud up as ``--up`` with that axis would (``up_matrix``) a
 ``candidate_features`` (F,): ``height_features`` (the geometry: histograms of the height, coarse
 and near the top and the bottom; how the top and bottom slabs and eight height bands cover the
 footprint, in the frame of its smallest rectangle, ``footprint_yaw``, so no yaw is assumed; the
-extents) and the segmenter's certainty of its best turn about the new up axis (the max and mean of
-``PartSegmenter.find_yaw``'s scores: a chair on its side is no chair the network knows).
-``UprightModel`` holds a weight vector w (F,) of a logistic regression without intercept on the
-standardised feature difference of the true up axis and each wrong one (``fit_upright``, on
-train-split clouds stood on a random axis of the six): the candidate with the largest ``w . f``
-is up. Its ``scores`` are the softmax of ``w . f`` over the six, recorded in the summary JSON.
+extents) and the segmenter's view of its best turn about the new up axis (the max and mean of
+``PartSegmenter.search_yaw``'s scores: a chair on its side is no chair the network knows; the
+probability on each category's classes and on no part). ``UprightModel`` holds a weight vector w
+(F,) of a logistic regression without intercept on the standardised feature difference of the true
+up axis and each wrong one (``fit_upright``, on train-split clouds stood on a random axis of the
+six), and a log prior over the six (``convention_prior``: by default 2/3 of files y or z up, 1/12
+each other axis): the candidate with the largest ``w . f`` + log prior is up. Its ``scores`` are the
+softmax of that over the six, recorded in the summary JSON.
 
 Upright and upside down are told apart by where the mass and the slabs lie (a top over legs, a seat
-over a base); a cabinet is nearly a closed box either way, and is the category it misses most
-(``benchmarks/up_axis.py``, per category and data source). The model uses the segmenter's scores,
-so it belongs to one segmenter checkpoint (its sha256 is stored and checked, as the recogniser's).
+over a base); a cabinet is nearly a closed box either way, and is the category the features miss
+most: the prior is what finds a y- or z-up cabinet file, and a cabinet stood on another axis is
+often read upside down (``benchmarks/up_axis.py``, per category and data source, both ways). The
+model uses the segmenter's outputs, so it belongs to one segmenter checkpoint (its sha256 is stored
+and checked, as the recogniser's).
 
 ``python -m segmentation.upright --data DIR [DIR ...] --out OUT [--segmenter furniture_segmenter]
-[--clouds 600]`` fits it on the TRAIN splits of StructureNet folders. The file is a plain dict of
-tensors and numbers (``torch.load(weights_only=True)``).
+[--clouds 300] [--convention-share 0.667]`` fits it on the TRAIN splits of StructureNet folders. The
+file is a plain dict of tensors and numbers (``torch.load(weights_only=True)``).
 """
 from __future__ import annotations
 
 import argparse
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -43,6 +48,7 @@ HEIGHT_BANDS = 8
 C_GRID = (0.01, 0.1, 1.0)  # inverse regularisation strengths tried by cross-validation
 FOLDS = 5
 DEFAULT_WEIGHTS = "upright"
+CONVENTION_SHARE = 2 / 3  # prior share of y- or z-up files: half the files in a convention, half on any of the six axes
 UP_SEED = 4242  # random streams of the fitting clouds (the segmenter's training shapes, other clouds of them)
 
 
@@ -74,30 +80,44 @@ def height_features(points: np.ndarray, seed: int = 0) -> np.ndarray:
 
 
 def candidate_features(points: np.ndarray, segmenter, seed: int = 0) -> np.ndarray:
-    """points: (N, 3) a cloud in its file's frame -> (len(UP_AXES), F) ``height_features`` and the
-    segmenter's certainty (max and mean of ``find_yaw``'s scores) of the cloud stood up on each axis."""
+    """points: (N, 3) a cloud in its file's frame -> (len(UP_AXES), F) ``height_features`` and what the
+    segmenter makes of the cloud stood up on each axis: its certainty (max and mean of the yaw search's
+    scores), the probability it puts on each category's classes and on no part, over the best turn."""
     from .clouds import normalize_points
 
     rows = []
     for axis in UP_AXES:
         upright = normalize_points(np.asarray(points, dtype=np.float64) @ up_matrix(axis).T)[0].astype(np.float64)
-        _, scores = segmenter.find_yaw(upright, seed)
-        rows.append(np.concatenate([height_features(upright, seed), [np.nanmax(scores), np.nanmean(scores)]]))
+        _, scores, sems = segmenter.search_yaw(upright, seed)  # sems: (n, C+1), class 0 no part
+        rows.append(np.concatenate([height_features(upright, seed), [np.nanmax(scores), np.nanmean(scores)],
+                                    segmenter.label_space.category_mass(sems[:, 1:]), [sems[:, 0].mean()]]))
     return np.stack(rows)
+
+
+def convention_prior(share: float) -> np.ndarray:
+    """(len(UP_AXES),) log prior of a file's up axis: ``share`` of files y or z up (half each, the
+    conventions of PartNet/ShapeNet and of ModelNet/CAD), the rest spread over the other four axes;
+    1/3 is no preference."""
+    if not 0 < share < 1:
+        raise InputError(f"the share of y- or z-up files must lie between 0 and 1, not {share}")
+    return np.log([share / 2 if axis in ("y", "z") else (1 - share) / 4 for axis in UP_AXES])
 
 
 @dataclass
 class UprightModel:
     """weights: (F,) on standardised ``candidate_features``; scale: (F,) their standard deviations
-    on the fitting clouds; segmenter_sha256: the checkpoint whose certainty the features hold."""
+    on the fitting clouds; log_prior: (len(UP_AXES),) of the file's axis (``convention_prior``; zeros:
+    none); segmenter_sha256: the checkpoint whose certainty the features hold."""
 
     weights: np.ndarray
     scale: np.ndarray
     segmenter_sha256: str = ""
+    log_prior: np.ndarray = field(default_factory=lambda: np.zeros(len(UP_AXES)))
 
     def scores(self, features: np.ndarray) -> np.ndarray:
-        """features: (len(UP_AXES), F) -> (len(UP_AXES),) the softmax of each candidate's ``w . f``."""
-        logits = (np.asarray(features) / self.scale) @ self.weights
+        """features: (len(UP_AXES), F) -> (len(UP_AXES),) the posterior of each candidate: the softmax
+        of ``w . f`` plus the log prior."""
+        logits = (np.asarray(features) / self.scale) @ self.weights + self.log_prior
         e = np.exp(logits - logits.max())
         return e / e.sum()
 
@@ -109,8 +129,9 @@ class UprightModel:
 
         config = {"segmenter_sha256": self.segmenter_sha256, "axes": list(UP_AXES)}
         save_checkpoint(path, {"format_version": 3, "model_class": "UprightModel", "config": config,
-                               "model": {"weights": torch.as_tensor(self.weights, dtype=torch.float64),
-                                         "scale": torch.as_tensor(self.scale, dtype=torch.float64)},
+                               "model": {k: torch.as_tensor(v, dtype=torch.float64) for k, v in
+                                         (("weights", self.weights), ("scale", self.scale),
+                                          ("log_prior", self.log_prior))},
                                **({"provenance": provenance} if provenance else {})})
 
     @classmethod
@@ -120,8 +141,9 @@ class UprightModel:
 
         data = load_checkpoint(resolve_checkpoint(name_or_path or DEFAULT_WEIGHTS, "segmentation", "upright model"),
                                "UprightModel")
-        return cls(data["model"]["weights"].numpy(), data["model"]["scale"].numpy(),
-                   str(data["config"].get("segmenter_sha256", "")))
+        model = data["model"]
+        return cls(model["weights"].numpy(), model["scale"].numpy(), str(data["config"].get("segmenter_sha256", "")),
+                   model["log_prior"].numpy())
 
 
 def upright_model_for(segmenter_weights: str | os.PathLike | None) -> UprightModel | None:
@@ -216,6 +238,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--segmenter", default="furniture_segmenter", help="segmenter weights: bundled name or path")
     p.add_argument("--out", required=True, help="the model file to write (.pt)")
     p.add_argument("--clouds", type=int, default=300, help="train-split clouds per folder")
+    p.add_argument("--convention-share", type=float, default=CONVENTION_SHARE,
+                   help="prior share of files whose up axis is y or z (1/3: every axis alike) (default: 2/3)")
     p.add_argument("--seed", type=int, default=UP_SEED, help="seed of the shapes' pick, the clouds, their axes and the folds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     return p
@@ -230,6 +254,7 @@ def main(argv: Sequence[str]) -> int:
     from .recogniser import weights_digest
     from .segmenter import PartSegmenter, resolve_weights
 
+    log_prior = convention_prior(args.convention_share)
     if args.clouds < FOLDS:
         raise InputError(f"--clouds must be at least {FOLDS}")
     torch.set_num_threads(args.threads)
@@ -243,9 +268,11 @@ def main(argv: Sequence[str]) -> int:
                             schedule="none: a logistic regression on candidate features",
                             invocations=[invocation(command_line("python -m segmentation.upright", argv), 0)],
                             parent=parent_record(source), clouds=args.clouds, C=C, cross_validated=accuracy,
+                            convention_share=args.convention_share,
                             more_data=[{"data": d, "data_fingerprint": data_fingerprint(d)[0]} for d in args.data[1:]])
-    UprightModel(weights, scale, weights_digest(source)).save(args.out, provenance)
-    print(f"{len(features)} clouds, C {C:g}, up axis found {accuracy:.3f} (cross-validated); wrote {args.out}")
+    UprightModel(weights, scale, weights_digest(source), log_prior).save(args.out, provenance)
+    print(f"{len(features)} clouds, C {C:g}, up axis found {accuracy:.3f} (cross-validated, without the prior); "
+          f"wrote {args.out}")
     return 0
 
 

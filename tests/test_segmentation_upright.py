@@ -5,18 +5,21 @@ import numpy as np
 import pytest
 
 from segmentation.orientation import UP_AXES, up_matrix, yaw_matrix
-from segmentation.upright import (UprightModel, candidate_features, find_up, fit_upright, height_features,
-                                  ranking_pairs)
+from segmentation.upright import (UprightModel, candidate_features, convention_prior, find_up, fit_upright,
+                                  height_features, ranking_pairs)
 from structedit.errors import InputError
 
 from pipeline_fixtures import chair, labelled_cloud, table
 
 
 class EvenSegmenter:
-    """A stand-in whose certainty is the same for every turn: the geometry alone has to tell."""
+    """A stand-in whose certainty and categories are the same for every turn: the geometry alone has to tell."""
 
-    def find_yaw(self, points, seed=0):
-        return 0.0, np.array([0.5, np.nan, 0.5, np.nan])
+    from segmentation.label_space import SYNTHETIC as label_space
+
+    def search_yaw(self, points, seed=0):
+        sems = np.full((64, len(self.label_space.classes) + 1), 1 / (len(self.label_space.classes) + 1))
+        return 0.0, np.array([0.5, np.nan, 0.5, np.nan]), sems
 
 
 def stool_cloud(rng: np.random.Generator, n: int = 2000) -> np.ndarray:
@@ -62,12 +65,29 @@ def test_a_fitted_upright_model_finds_the_up_axis_of_held_out_clouds(tmp_path):
     model.save(tmp_path / "up.pt")
     loaded = UprightModel.from_pretrained(tmp_path / "up.pt")
     assert np.array_equal(loaded.weights, weights) and loaded.segmenter_sha256 == "abc"
+    assert np.array_equal(loaded.log_prior, np.zeros(len(UP_AXES)))
     held_out = features(18, 2)
     assert np.mean([loaded.scores(f).argmax() == true for f, true in held_out]) >= 0.8
     wrong = UprightModel(-weights, scale)  # a model that learnt the opposite
     assert np.mean([wrong.scores(f).argmax() == true for f, true in held_out]) <= 0.2
     scores = loaded.scores(held_out[0][0])
     assert scores.shape == (len(UP_AXES),) and np.isclose(scores.sum(), 1)
+
+
+def test_the_convention_prior_favours_y_and_z_and_decides_what_the_features_cannot(tmp_path):
+    prior = np.exp(convention_prior(0.8))
+    assert np.isclose(prior.sum(), 1) and np.allclose(prior[[UP_AXES.index("y"), UP_AXES.index("z")]], 0.4)
+    assert np.allclose(np.exp(convention_prior(1 / 3)), 1 / 6)
+    with pytest.raises(InputError, match="between 0 and 1"):
+        convention_prior(1.0)
+    features = np.zeros((len(UP_AXES), 3))
+    features[[UP_AXES.index("z"), UP_AXES.index("-z")], 0] = 0.1, 0.6  # the features lean to the z axis, a little to -z ...
+    model = UprightModel(np.array([1.0, 0.0, 0.0]), np.ones(3), "", convention_prior(0.8))
+    model.save(tmp_path / "up.pt")
+    loaded = UprightModel.from_pretrained(tmp_path / "up.pt")
+    assert UP_AXES[loaded.scores(features).argmax()] == "z"  # ... the prior says files come z up, not -z
+    features[UP_AXES.index("-z"), 0] = 5.0  # a clear lean is not overruled
+    assert UP_AXES[loaded.scores(features).argmax()] == "-z"
 
 
 def test_ranking_pairs_hold_every_wrong_candidate_both_ways_round():
@@ -106,7 +126,7 @@ def test_the_bundled_upright_model_finds_the_up_axis_of_furniture(bundled):
 def test_the_up_axis_check_fails_for_random_weights(bundled):
     segmenter, model = bundled
     rng = np.random.default_rng(0)
-    shares = [found_share(segmenter, UprightModel(rng.normal(size=model.weights.shape), model.scale))
+    shares = [found_share(segmenter, UprightModel(rng.normal(size=model.weights.shape), model.scale, "", model.log_prior))
               for _ in range(2)]
     assert max(shares) < 0.75
 
