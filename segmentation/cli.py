@@ -25,7 +25,7 @@ def add_input_options(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--up", choices=(*UP_AXES, AUTO_UP), default="y",
                         help="the input's up axis (ModelNet files: z); auto: found by the furniture segmenter's "
-                             "upright model (segmentation.upright)")
+                             "upright model (segmentation.upright), which expects y or z more often than the others")
     parser.add_argument("--points", type=int, default=10_000, help="points sampled on a mesh input (seeded by --seed)")
     parser.add_argument("--force", action="store_true",
                         help="go on with a cloud refused as degenerate or not furniture")
