@@ -32,9 +32,9 @@ import numpy as np
 
 from structedit.errors import InputError
 
+from .pairwise_fit import FOLDS, fit_pairwise
+
 FRONT_POINTS = 4096  # points the features are computed on (a seeded subsample of a larger cloud)
-C_GRID = (0.01, 0.1, 1.0)  # inverse regularisation strengths tried by cross-validation
-FOLDS = 5
 
 
 def depth_features(points: np.ndarray) -> np.ndarray:
@@ -91,24 +91,9 @@ def pair_differences(features: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple
 
 
 def fit_front(features: Sequence[tuple[np.ndarray, np.ndarray]], seed: int = 0) -> tuple[np.ndarray, float, float]:
-    """Logistic regression without intercept on ``pair_differences``, its C chosen by ``FOLDS``-fold
-    cross-validation over the clouds -> (weights (F,), C, the cross-validated share of clouds whose
-    front it finds)."""
-    from sklearn.linear_model import LogisticRegression
-
-    folds = np.random.default_rng(seed).permutation(len(features)) % FOLDS
-    best = (-1.0, C_GRID[0])
-    for C in C_GRID:
-        right = 0
-        for k in range(FOLDS):
-            X, y = pair_differences([f for f, fold in zip(features, folds) if fold != k])
-            model = LogisticRegression(C=C, fit_intercept=False, max_iter=20000).fit(X, y)
-            held = [f for f, fold in zip(features, folds) if fold == k]
-            right += sum(float(model.coef_[0] @ (f - b)) > 0 for f, b in held)
-        best = max(best, (right / len(features), C))
-    X, y = pair_differences(features)
-    model = LogisticRegression(C=best[1], fit_intercept=False, max_iter=20000).fit(X, y)
-    return model.coef_[0], best[1], best[0]
+    """``pairwise_fit.fit_pairwise`` on ``pair_differences`` -> (weights (F,), C, the cross-validated
+    share of clouds whose front it finds)."""
+    return fit_pairwise(features, pair_differences, lambda w, pair: float(w @ (pair[0] - pair[1])) > 0, seed)
 
 
 def true_front(points: np.ndarray, transform_yaw: float) -> tuple[np.ndarray, int]:

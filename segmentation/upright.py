@@ -41,12 +41,11 @@ import numpy as np
 from structedit.errors import InputError
 
 from .orientation import UP_AXES, footprint_yaw, up_matrix, yaw_matrix
+from .pairwise_fit import FOLDS, fit_pairwise
 
 AUTO_UP = "auto"  # the CLIs' and ``EditPipeline``'s name for "find the up axis"
 UP_POINTS = 4096  # points the geometry is measured on (a seeded subsample of a larger cloud)
 HEIGHT_BANDS = 8
-C_GRID = (0.01, 0.1, 1.0)  # inverse regularisation strengths tried by cross-validation
-FOLDS = 5
 DEFAULT_WEIGHTS = "upright"
 CONVENTION_SHARE = 2 / 3  # prior share of y- or z-up files: half the files in a convention, half on any of the six axes
 UP_SEED = 4242  # random streams of the fitting clouds (the segmenter's training shapes, other clouds of them)
@@ -183,26 +182,13 @@ def ranking_pairs(features: Sequence[tuple[np.ndarray, int]]) -> tuple[np.ndarra
 
 
 def fit_upright(features: Sequence[tuple[np.ndarray, int]], seed: int = 0) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Logistic regression without intercept on ``ranking_pairs`` of standardised features, its C
-    chosen by ``FOLDS``-fold cross-validation over the clouds -> (weights (F,), scale (F,), C, the
-    cross-validated share of clouds whose up axis it finds)."""
-    from sklearn.linear_model import LogisticRegression
-
+    """``pairwise_fit.fit_pairwise`` on ``ranking_pairs`` of standardised features -> (weights (F,),
+    scale (F,), C, the cross-validated share of clouds whose up axis it finds)."""
     scale = np.concatenate([f for f, _ in features]).std(axis=0)
     scale = np.where(scale > 1e-9, scale, 1.0)
     scaled = [(f / scale, true) for f, true in features]
-    folds = np.random.default_rng(seed).permutation(len(scaled)) % FOLDS
-    best = (-1.0, C_GRID[0])
-    for C in C_GRID:
-        right = 0
-        for k in range(FOLDS):
-            X, y = ranking_pairs([s for s, fold in zip(scaled, folds) if fold != k])
-            w = LogisticRegression(C=C, fit_intercept=False, max_iter=20000).fit(X, y).coef_[0]
-            right += sum(int((f @ w).argmax()) == true for (f, true), fold in zip(scaled, folds) if fold == k)
-        best = max(best, (right / len(scaled), C))
-    X, y = ranking_pairs(scaled)
-    w = LogisticRegression(C=best[1], fit_intercept=False, max_iter=20000).fit(X, y).coef_[0]
-    return w, scale, best[1], best[0]
+    w, C, accuracy = fit_pairwise(scaled, ranking_pairs, lambda w, cloud: int((cloud[0] @ w).argmax()) == cloud[1], seed)
+    return w, scale, C, accuracy
 
 
 def fitting_features(segmenter, folders: Sequence[str], clouds: int, seed: int = UP_SEED,
