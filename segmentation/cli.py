@@ -109,4 +109,3 @@ def main(argv: Sequence[str]) -> int:
           f"({len(leaves)} leaves, by {weights}; up {up}{found}, yaw {int(round(np.degrees(result.yaw)))} degrees); "
           f"wrote {args.out}" + (f" and {args.labels}" if args.labels else ""))
     return 0
-
