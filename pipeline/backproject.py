@@ -55,6 +55,7 @@ NEIGHBOURS = 10  # new points of a grown part lie between a point and one of thi
 CANDIDATES = 4  # ... the best of this many candidates (4 and 10: spacing 0.93-1.03x the input's on the tests' chair)
 THIN_GRID = 0.8  # a shrunk part that keeps less than this share of its points is thinned on a grid
 THIN_STEPS = 3  # bisections of the cell size of the grid that thins a shrunk part (to a factor of 1.19)
+SPACING_QUERIES = 20_000  # the spacing of a larger cloud is the median over this many of its points (1M: 0.9 s, not 13)
 MIN_SIZE = 1e-9  # box extents below this are treated as flat: no scaling along that axis
 _TAG = -(10 ** 12)  # temporary node ids that mark source nodes while a delta is applied
 
@@ -162,10 +163,15 @@ def surface_density(points: np.ndarray, spacing: float | None = None) -> float:
 
 def point_spacing(points: np.ndarray) -> float:
     """The median distance of a point to its nearest other point, over the distinct points (a cloud
-    written twice has the spacing of the cloud; 0 with fewer than two). points (N, 3)."""
+    written twice has the spacing of the cloud; 0 with fewer than two); of a cloud of more than
+    ``SPACING_QUERIES`` points, the median over a seeded subset of that many of them (each still
+    against all the others). points (N, 3)."""
     from scipy.spatial import cKDTree
 
-    nearest = cKDTree(points).query(points, 2)[0][:, 1]
+    queries = points
+    if len(points) > SPACING_QUERIES:
+        queries = points[np.random.default_rng(0).choice(len(points), SPACING_QUERIES, replace=False)]
+    nearest = cKDTree(points).query(queries, 2)[0][:, 1]
     if nearest.all():
         return float(np.median(nearest))
     distinct = np.unique(points, axis=0)
@@ -233,8 +239,8 @@ def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited
 
     # 2. carry over the points of surviving nodes, drop the others
     keep = target[point_part] >= 0
-    kept = _mapped(cloud.subset(keep), a[point_part[keep]], b[point_part[keep]], nmat[point_part[keep]])
     owner = point_part[keep]
+    kept = _mapped(cloud.subset(keep), owner, a, b, nmat)
     kept.properties["part"] = target[owner].astype(np.int32)
     kept.properties["is_new"] = np.zeros(len(kept), dtype=np.uint8)
     point_moved = (moved | scaled)[owner]
@@ -282,11 +288,18 @@ def _without_part(cloud: PointCloud) -> PointCloud:
     return out
 
 
-def _mapped(cloud: PointCloud, a: np.ndarray, b: np.ndarray, nmat: np.ndarray) -> PointCloud:
-    """The cloud with every point mapped by its own affine map. a (n, 3, 3), b (n, 3), nmat (n, 3, 3)."""
-    points = np.einsum("nij,nj->ni", a, cloud.points) + b
-    normals = None if cloud.normals is None else _unit(np.einsum("nij,nj->ni", nmat, cloud.normals))
-    return cloud.with_points(points, normals)
+def _mapped(cloud: PointCloud, owner: np.ndarray, a: np.ndarray, b: np.ndarray, nmat: np.ndarray) -> PointCloud:
+    """The cloud with every point mapped by its node's affine map. owner (n,) node of each point;
+    per node a (S, 3, 3), b (S, 3), nmat (S, 3, 3)."""
+    points = np.empty_like(cloud.points, dtype=np.float64)
+    normals = None if cloud.normals is None else np.empty_like(cloud.normals, dtype=np.float64)
+    order = np.argsort(owner, kind="stable")
+    nodes, starts = np.unique(owner[order], return_index=True)
+    for node, mine in zip(nodes, np.split(order, starts[1:])):
+        points[mine] = cloud.points[mine] @ a[node].T + b[node]
+        if normals is not None:
+            normals[mine] = cloud.normals[mine] @ nmat[node].T
+    return cloud.with_points(points, None if normals is None else _unit(normals))
 
 
 def _resample_scaled(kept: PointCloud, owner: np.ndarray, src_boxes: np.ndarray, edit_boxes: np.ndarray,
@@ -411,7 +424,7 @@ def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density
     donor, i = model
     part = donor.cloud.subset(donor.point_part == i)
     a, b, n = box_maps(donor.shape.parts()[i].box[None], box[None])
-    part = _mapped(part, np.repeat(a, len(part), 0), np.repeat(b, len(part), 0), np.repeat(n, len(part), 0))
+    part = _mapped(part, np.zeros(len(part), dtype=np.int64), a, b, n)
     props = {k: part.properties[k].astype(v.dtype) if k in part.properties and part.properties[k].shape[1:] == v.shape[1:]
              else np.zeros((len(part),) + v.shape[1:], dtype=v.dtype) for k, v in like.properties.items()}
     colors = None

@@ -35,8 +35,9 @@ output is mapped back to the input frame. Degenerate clouds and clouds the recog
 take for furniture (``segmentation.recogniser``) raise ``NotFurnitureError`` unless ``force``.
 Meshes are sampled to ``mesh_points`` points (``segmentation.point_io``). Clouds larger than
 ``max_segment_points`` are segmented from a seeded random subset and the other points take the
-part whose box surface is nearest (so the edit still moves every point); points the segmenter
-leaves unlabelled are assigned the same way.
+part of the nearest segmented point (so the edit still moves every point); points the segmenter
+leaves unlabelled are assigned the same way (to the part whose box surface is nearest when it
+labels none).
 """
 from __future__ import annotations
 
@@ -61,6 +62,10 @@ from .frame import Frame
 from .proposals import POOL, choose
 
 CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
+CONTACT_POINTS = 20_000  # the contact step finds where parts meet (anchors, samples) on at most this many points
+# of a cloud (a seeded subset; its tolerance still from all of them): on all the points of a 1M-point scan the
+# closest pairs took 48 s; at this density the closest points of touching parts are still well within
+# ``structedit.contact.TOLERANCE``
 MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliably
 SEGMENT_PASSES = 1  # network passes of the segmenter here: the parts (instances, labels, boxes) come from the
 # first pass alone and the others only refine the per-point semantic labels, which no edit uses, so on the
@@ -362,8 +367,15 @@ class EditPipeline:
         point_part = np.full(len(unit), -1, dtype=np.int64)
         point_part[index] = np.asarray(result.point_part, dtype=np.int64)
         missing = point_part < 0
-        if missing.any():
-            point_part[missing] = nearest_leaf(shape, unit[missing])
+        if missing.all():
+            point_part = nearest_leaf(shape, unit)
+        elif missing.any():  # the nearest labelled point's part: it agrees with the segmentation more than
+            # the nearest box surface does (of a fifth of the segmented points held out of the examples' clouds,
+            # 0.96-1.00 of them against 0.78 (the cabinet)-0.97: ``benchmarks/large_clouds.py``)
+            from scipy.spatial import cKDTree
+
+            labelled = np.flatnonzero(~missing)
+            point_part[missing] = point_part[labelled[cKDTree(unit[labelled]).query(unit[missing])[1]]]
         return SegmentedCloud(cloud, frame, shape, point_part, subsampled,
                               np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition, up_scores)
 
@@ -403,9 +415,10 @@ class EditPipeline:
         if self.contact:  # once per source: its touching parts, where their points meet, every part's samples
             tolerance = contact_tolerance(spacing)
             touching = touching_pairs(source.shape, tolerance)[0]
-            anchors = contact_anchors(source.shape, unit_cloud.points, source.point_part, touching)
             library = [PartDonor(unit_cloud, source.point_part, source.shape, density), *donors]
-            samples = [part_samples(d.shape, d.cloud.points, d.point_part, seed=seed) for d in library]
+            measured = [_contact_subset(d.cloud.points, d.point_part, seed) for d in library]
+            anchors = contact_anchors(source.shape, *measured[0], touching)
+            samples = [part_samples(d.shape, *m, seed=seed) for d, m in zip(library, measured)]
         for i, delta in enumerate(_progress(deltas, "back-projecting", progress)):
             edited, node_map = apply_delta_tracked(source.shape, delta)
             if self.contact:
@@ -452,6 +465,15 @@ class EditPipeline:
         return result
 
     __call__ = generate
+
+
+def _contact_subset(points: np.ndarray, point_part: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The points (N, 3) and their parts (N,) that the contact step measures: all of them, or a
+    seeded subset of ``CONTACT_POINTS`` of a larger cloud."""
+    if len(points) <= CONTACT_POINTS:
+        return points, point_part
+    keep = np.sort(np.random.default_rng(seed).choice(len(points), CONTACT_POINTS, replace=False))
+    return points[keep], point_part[keep]
 
 
 def _progress(items, desc: str, enabled: bool):

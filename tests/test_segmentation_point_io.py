@@ -78,6 +78,25 @@ def test_pts_with_count_line_intensity_and_colours(tmp_path):
     assert (tmp_path / "o.pts").read_text().split("\n") == rows + [""]
 
 
+def test_plain_and_commented_text_read_alike_and_write_as_savetxt_would(tmp_path, monkeypatch):
+    """Numbers alone take numpy's reader, comments and commas the line-by-line one: one result;
+    the writer's text is np.savetxt's, beyond one formatting chunk too."""
+    import segmentation.point_io as point_io
+
+    rng = np.random.default_rng(3)
+    table = np.concatenate([rng.normal(size=(40, 3)), rng.integers(0, 256, (40, 3))], axis=1)
+    np.savetxt(tmp_path / "plain.xyz", table, fmt="%.9g")
+    rows = [", ".join(f"{v:.9g}" for v in r) for r in table]
+    (tmp_path / "noted.xyz").write_text("# scanner export\n" + "\n".join(rows[:20] + ["// half", ""] + rows[20:]) + "\n")
+    plain, noted = read_cloud(tmp_path / "plain.xyz"), read_cloud(tmp_path / "noted.xyz")
+    np.testing.assert_array_equal(plain.points, noted.points)
+    np.testing.assert_array_equal(plain.colors, noted.colors)
+    monkeypatch.setattr(point_io, "TEXT_CHUNK", 7)  # several chunks and a short last one
+    write_cloud(plain, tmp_path / "out.xyz")
+    np.savetxt(tmp_path / "want.xyz", table, fmt=["%.9g"] * 3 + ["%d"] * 3)
+    assert (tmp_path / "out.xyz").read_bytes() == (tmp_path / "want.xyz").read_bytes()
+
+
 def test_xyz_float_colours_in_unit_range(tmp_path):
     (tmp_path / "c.xyzrgb").write_text("0 0 0 1 0.5 0\n1 1 1 0 0 1\n")
     cloud = read_cloud(tmp_path / "c.xyzrgb")
