@@ -78,17 +78,22 @@ def label_rows(args) -> list[str]:
     return rows
 
 
+# the command, then its own peak RSS from /proc (Linux): a child's ru_maxrss starts at its parent's, this one's
+# large after it wrote the clouds
+COMMAND = ("import sys\nfrom pipeline.cli import edit_pointcloud_main\ncode = edit_pointcloud_main()\n"
+           "print(next(l for l in open('/proc/self/status') if l.startswith('VmHWM')), file=sys.stderr)\n"
+           "sys.exit(code)")
+
+
 def run_command(tree: Path, argv: list[str]) -> tuple[float, float]:
     """(wall seconds, peak RSS MiB) of ``edit_pointcloud argv`` importing the package from ``tree``."""
-    env = dict(os.environ, PYTHONPATH=str(tree))
     start = time.perf_counter()
-    child = subprocess.Popen([sys.executable, "-c", "from pipeline.cli import edit_pointcloud_main; "
-                              "edit_pointcloud_main()", *argv], env=env, cwd=tree,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(child.pid, 0)
-    if status:
-        raise RuntimeError(f"edit_pointcloud {' '.join(argv)} failed in {tree}")
-    return time.perf_counter() - start, usage.ru_maxrss / 1024
+    done = subprocess.run([sys.executable, "-c", COMMAND, *argv], env=dict(os.environ, PYTHONPATH=str(tree)),
+                          cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    seconds = time.perf_counter() - start
+    if done.returncode:
+        raise RuntimeError(f"edit_pointcloud {' '.join(argv)} failed in {tree}: {done.stderr[-500:]}")
+    return seconds, int(done.stderr.rsplit("VmHWM:", 1)[1].split()[0]) / 1024
 
 
 def speed_rows(args) -> list[str]:

@@ -35,9 +35,9 @@ output is mapped back to the input frame. Degenerate clouds and clouds the recog
 take for furniture (``segmentation.recogniser``) raise ``NotFurnitureError`` unless ``force``.
 Meshes are sampled to ``mesh_points`` points (``segmentation.point_io``). Clouds larger than
 ``max_segment_points`` are segmented from a seeded random subset and the other points take the
-part of the nearest segmented point (so the edit still moves every point); points the segmenter
-leaves unlabelled are assigned the same way (to the part whose box surface is nearest when it
-labels none).
+part of the nearest segmented point (``segmentation.subset``; so the edit still moves every point);
+points the segmenter leaves unlabelled are assigned the same way (to the part whose box surface is
+nearest when it labels none).
 """
 from __future__ import annotations
 
@@ -51,6 +51,7 @@ import numpy as np
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import segment_routed
+from segmentation.subset import MAX_SEGMENT_POINTS, segmented_subset, spread_labels
 from segmentation.upright import AUTO_UP
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.errors import InputError
@@ -83,10 +84,6 @@ DEBIASED_EDITORS = frozenset(CATEGORY_EDITORS)
 # synthetic chairs, sofas and stools and reads real chairs far worse: RESULTS.md)
 CATEGORY_IMAGE_ENCODERS = {"chair": "chair_image_encoder", "table": "table_image_encoder",
                            "storage_furniture": "storage_image_encoder"}
-# Larger clouds are segmented from a seeded subsample of this many points (the network sees 2048
-# points anyway; the segmenter's post-processing of all points grows faster than linearly:
-# about 0.6 s at 20k points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core).
-MAX_SEGMENT_POINTS = 50_000
 
 
 @dataclass
@@ -340,12 +337,11 @@ class EditPipeline:
             up, up_scores = self.find_up(cloud.points, seed)
         upright = Frame.fit(cloud.points, up)
         unit = upright.to_unit(cloud.points)
-        subsampled = len(unit) > self.max_segment_points
-        index = np.arange(len(unit))
+        index = segmented_subset(len(unit), self.max_segment_points, seed)
+        subsampled = len(index) < len(unit)
         if subsampled:
             warnings.warn(f"{len(unit)} points: segmenting a random subset of {self.max_segment_points}; "
                           "the edits still move every point", stacklevel=2)
-            index = np.sort(np.random.default_rng(seed).choice(len(unit), self.max_segment_points, replace=False))
         result, recogniser = self._segment_points(unit[index].astype(np.float32))
         recognition = None
         features = getattr(result, "features", np.zeros(0))
@@ -366,16 +362,11 @@ class EditPipeline:
         unit = frame.to_unit(cloud.points)
         point_part = np.full(len(unit), -1, dtype=np.int64)
         point_part[index] = np.asarray(result.point_part, dtype=np.int64)
-        missing = point_part < 0
-        if missing.all():
+        labelled = np.flatnonzero(point_part >= 0)
+        if not len(labelled):
             point_part = nearest_leaf(shape, unit)
-        elif missing.any():  # the nearest labelled point's part: it agrees with the segmentation more than
-            # the nearest box surface does (of a fifth of the segmented points held out of the examples' clouds,
-            # 0.96-1.00 of them against 0.78 (the cabinet)-0.97: ``benchmarks/large_clouds.py``)
-            from scipy.spatial import cKDTree
-
-            labelled = np.flatnonzero(~missing)
-            point_part[missing] = point_part[labelled[cKDTree(unit[labelled]).query(unit[missing])[1]]]
+        elif len(labelled) < len(unit):
+            point_part = spread_labels(unit, labelled, point_part[labelled])
         return SegmentedCloud(cloud, frame, shape, point_part, subsampled,
                               np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition, up_scores)
 

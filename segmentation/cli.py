@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
+    import sys
+
     import numpy as np
 
     from structedit.cli_util import resolve_device, set_cpu_threads
@@ -68,6 +70,7 @@ def main(argv: Sequence[str]) -> int:
     from .recogniser import check_furniture, check_structure, recogniser_for
     from .routing import AUTO, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
+    from .subset import MAX_SEGMENT_POINTS, segmented_subset, spread_labels
     from .upright import AUTO_UP, find_up, upright_model_for
 
     if args.threads < 1 or args.points < 1:
@@ -85,24 +88,30 @@ def main(argv: Sequence[str]) -> int:
     up = find_up(points, furniture, upright_model_for(WEIGHTS["furniture"]), args.seed)[0] if found_up else args.up
     turn = up_matrix(up)
     upright = points @ turn.T
+    index = segmented_subset(len(upright), MAX_SEGMENT_POINTS, args.seed)
+    if len(index) < len(upright):
+        print(f"structedit segment: warning: {len(upright)} points: segmenting a random subset of {MAX_SEGMENT_POINTS}; "
+              "the other points take the labels of the nearest one", file=sys.stderr)
+    seen = upright[index]
     if args.segmenter == AUTO:
         furniture = furniture if category != "chair" else None  # a named chair needs no classification
-        result, path = segment_routed(upright, load("chair"), furniture, category, seed=args.seed)
+        result, path = segment_routed(seen, load("chair"), furniture, category, seed=args.seed)
         weights = WEIGHTS[path]
     else:
         weights = args.segmenter
-        result = PartSegmenter.from_pretrained(weights).to(device).segment(upright, seed=args.seed, category=category)
+        result = PartSegmenter.from_pretrained(weights).to(device).segment(seen, seed=args.seed, category=category)
     if not args.force:
         recogniser = recogniser_for(weights)
         if recogniser is not None:
             recogniser.check(result.features, args.cloud)
-        check_structure(result.shape, upright, result.point_part, args.cloud)
+        check_structure(result.shape, seen, result.point_part, args.cloud)
     shape = rotate_shape(result.shape, turn.T)
     save_shape(shape, args.out)
     if args.labels:
-        labels = {"semantic": result.semantic, "instance": result.instance, "part": result.point_part}
+        labels = np.stack([result.semantic, result.instance, result.point_part], axis=1).astype(np.int32)
+        labels = spread_labels(upright, index, labels)  # (N, 3)
         labelled = cloud.subset(np.arange(len(cloud)))
-        labelled.properties.update({k: np.asarray(v, dtype=np.int32) for k, v in labels.items()})
+        labelled.properties.update({k: labels[:, i] for i, k in enumerate(("semantic", "instance", "part"))})
         write_cloud(labelled, args.labels)
     leaves, found = shape.leaves(), " (found)" if found_up else ""
     print(f"{len(points)} points -> a {shape.root.label.replace('_', ' ')} of {shape.num_nodes()} parts "

@@ -30,7 +30,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 
 from structedit.shape import MAX_CHILDREN, Part, Shape
@@ -144,6 +143,8 @@ class _Grouper:
 
     def split(self, path: str, instances: list[int]) -> list[list[int]]:
         """Spatial groups of a repeated intermediate label (see the module docstring)."""
+        from scipy.optimize import linear_sum_assignment
+
         depth = path.count("/") + 1
         by_label: dict[str, list[int]] = {}
         for i in instances:

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import cdist
 
 from .box import box_points
@@ -28,6 +27,8 @@ def match_children(a: Part, b: Part) -> list[tuple[int, int]]:
     Each label group is solved by a linear assignment on ``box_cost``; a group of unequal sizes
     gives min(n_a, n_b) pairs. Children left out are unmatched.
     """
+    from scipy.optimize import linear_sum_assignment
+
     groups: dict[str, tuple[list[int], list[int]]] = {}
     for i, c in enumerate(a.children):
         groups.setdefault(c.label, ([], []))[0].append(i)

@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 import torch
 import torch.nn.functional as F
-from scipy.optimize import linear_sum_assignment
 from torch import nn
 
 from .box import CUBE_POINTS, box_points
@@ -257,6 +256,8 @@ def match_slots(gt_boxes: torch.Tensor, slot_boxes: torch.Tensor, gt_parent: tor
     then runs per parent.
     Returns (C,) long slot of each child.
     """
+    from scipy.optimize import linear_sum_assignment
+
     c = len(gt_boxes)
     if c == 0:
         return torch.zeros(0, dtype=torch.long, device=gt_boxes.device)

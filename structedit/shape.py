@@ -5,7 +5,6 @@ from dataclasses import dataclass, field
 from typing import Iterator
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from .box import canonical_box
 from .taxonomy import Taxonomy, load_taxonomy
@@ -128,6 +127,8 @@ def shapes_equal(a: Part, b: Part, atol: float = 1e-5) -> bool:
     if that fails, by a perfect matching of the "equal subtrees" relation, so near-duplicate
     siblings cannot mislead it.
     """
+    from scipy.optimize import linear_sum_assignment
+
     if a.label != b.label or len(a.children) != len(b.children):
         return False
     if not _boxes_close(a.box, b.box, atol):

@@ -114,6 +114,26 @@ def test_save_load_round_trip_and_cli(tmp_path, tiny_segmenter):
         resolve_weights(tmp_path / "nothing.pt")
 
 
+def test_segment_cli_segments_a_large_cloud_from_a_subset_and_labels_every_point(tmp_path, tiny_segmenter, capsys,
+                                                                                 monkeypatch):
+    import segmentation.subset
+    from segmentation.cli import main
+
+    monkeypatch.setattr(segmentation.subset, "MAX_SEGMENT_POINTS", 300)
+    weights = tmp_path / "seg.pt"
+    tiny_segmenter.save_pretrained(weights)
+    points = make_cloud(chair(), np.random.default_rng(2), CloudConfig(n_points=900)).points.astype(np.float64)
+    np.save(tmp_path / "big.npy", points)
+    assert main([str(tmp_path / "big.npy"), "--out", str(tmp_path / "parts.json"), "--labels",
+                 str(tmp_path / "big.ply"), "--segmenter", str(weights), "--force"]) == 0
+    assert "900 points: segmenting a random subset of 300" in capsys.readouterr().err
+    part = read_cloud(tmp_path / "big.ply").properties["part"]
+    seen = segmentation.subset.segmented_subset(900, 300, 0)
+    rest = np.setdiff1d(np.arange(900), seen)
+    nearest = seen[np.linalg.norm(points[rest, None] - points[None, seen], axis=2).argmin(axis=1)]
+    assert len(part) == 900 and (part[rest] == part[nearest]).all()  # each takes its nearest segmented point's
+
+
 def test_segment_cli_reads_other_up_axes_and_refuses_degenerate_clouds(tmp_path, tiny_segmenter, capsys):
     from segmentation.cli import main
     from segmentation.orientation import up_matrix

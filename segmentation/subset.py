@@ -1,0 +1,37 @@
+"""Large clouds: the segmenter sees a seeded subset of at most ``MAX_SEGMENT_POINTS`` points, and
+every other point takes the labels of its nearest segmented point.
+
+The part rules after the network grow faster than linearly with the points (about 0.6 s at 20k
+points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core); the network itself sees 2,048-4,096
+points anyway. Of a fifth of the segmented points held out and labelled from the rest, the nearest
+point's part was the segmenter's for 0.95-0.98 of them on real PartNet structures and furniture-
+world clouds, the nearest box surface's (the rule before) for 0.43-0.76; on built sofa meshes the box
+rule did better, 0.97 against 0.89 (3 clouds; ``benchmarks/large_clouds.py``).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+MAX_SEGMENT_POINTS = 50_000
+
+
+def segmented_subset(count: int, limit: int, seed: int) -> np.ndarray:
+    """Sorted indices of the points of a cloud of ``count`` that are segmented: all of them, or a
+    seeded random ``limit`` of a larger cloud."""
+    if count <= limit:
+        return np.arange(count)
+    return np.sort(np.random.default_rng(seed).choice(count, limit, replace=False))
+
+
+def spread_labels(points: np.ndarray, labelled: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Every point's labels: its own for the points of ``labelled`` (L,) indices, those of the
+    nearest labelled point for the others. points (N, 3), labels (L, ...) -> (N, ...)."""
+    from scipy.spatial import cKDTree
+
+    out = np.empty((len(points),) + labels.shape[1:], dtype=labels.dtype)
+    rest = np.ones(len(points), dtype=bool)
+    rest[labelled] = False
+    out[labelled] = labels
+    if rest.any():
+        out[rest] = labels[cKDTree(points[labelled]).query(points[rest])[1]]
+    return out
