@@ -129,7 +129,8 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder,
                                         furniture_segmenter=furniture, up=args.up,
                                         category=None if args.category == "auto" else args.category,
-                                        force=args.force, mesh_points=args.points, contact=not args.no_contact).to(device)
+                                        force=args.force, mesh_points=args.points, contact=not args.no_contact,
+                                        keep_floor=args.keep_floor).to(device)
     return pipe, [pipe.read(path, seed=args.seed) for path in inputs]
 
 

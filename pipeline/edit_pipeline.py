@@ -48,6 +48,7 @@ from typing import Any, Callable, Sequence, Union
 
 import numpy as np
 
+from segmentation.floor import floor_mask
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import segment_routed
@@ -93,7 +94,8 @@ class SegmentedCloud:
     subsampled: whether segmentation saw only a subsample; yaw_scores: the segmenter's score of
     each candidate yaw (empty if it searched none); recognition: the recogniser's scores over their
     thresholds (``FurnitureRecogniser.scores``; None without a recogniser); up_scores: {axis: score}
-    of the upright model when the up axis was found (``up="auto"``), else None."""
+    of the upright model when the up axis was found (``up="auto"``), else None; floor_points: how many
+    points of a floor under the shape were left out of ``cloud`` (``segmentation.floor``)."""
 
     cloud: PointCloud
     frame: Frame
@@ -103,6 +105,7 @@ class SegmentedCloud:
     yaw_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))
     recognition: dict[str, float] | None = None
     up_scores: dict[str, float] | None = None
+    floor_points: int = 0
 
 
 @dataclass
@@ -141,7 +144,7 @@ class EditPipeline:
                  up: str = "y", force: bool = False,
                  mesh_points: int = MESH_POINTS, max_segment_points: int = MAX_SEGMENT_POINTS,
                  min_points: int = MIN_POINTS, loaders: dict[str, Callable[[], Any]] | None = None,
-                 contact: bool = True, category: str | None = None, pool: int = POOL):
+                 contact: bool = True, category: str | None = None, pool: int = POOL, keep_floor: bool = False):
         self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder,
                             "recogniser": recogniser, "furniture_segmenter": furniture_segmenter,
                             "furniture_recogniser": furniture_recogniser,
@@ -154,6 +157,7 @@ class EditPipeline:
         self.max_segment_points = max_segment_points
         self.min_points = min_points
         self.contact = contact
+        self.keep_floor = keep_floor  # False: a floor under the shape is left out (``segmentation.floor``)
         if pool < 1:
             raise InputError(f"the proposal pool must be at least 1 code per edit, got {pool}")
         self.pool = pool  # codes decoded per edit that generate shows (pipeline.proposals)
@@ -337,6 +341,14 @@ class EditPipeline:
             up, up_scores = self.find_up(cloud.points, seed)
         upright = Frame.fit(cloud.points, up)
         unit = upright.to_unit(cloud.points)
+        floor = np.zeros(len(unit), dtype=bool) if self.keep_floor else floor_mask(unit)
+        if floor.any():  # the shape alone from here on: its frame, its segmentation, its edits
+            warnings.warn(f"left out {floor.sum()} points of a floor under the shape (keep_floor / --keep-floor "
+                          "edits them as part of it)", stacklevel=2)
+            cloud = cloud.subset(~floor)
+            check_points(cloud.points, self.min_points, where)
+            upright = Frame.fit(cloud.points, up)
+            unit = upright.to_unit(cloud.points)
         index = segmented_subset(len(unit), self.max_segment_points, seed)
         subsampled = len(index) < len(unit)
         if subsampled:
@@ -368,7 +380,8 @@ class EditPipeline:
         elif len(labelled) < len(unit):
             point_part = spread_labels(unit, labelled, point_part[labelled])
         return SegmentedCloud(cloud, frame, shape, point_part, subsampled,
-                              np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition, up_scores)
+                              np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition, up_scores,
+                              int(floor.sum()))
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source``: ``pool`` x n decoded from z ~ N(0, I) by its category's editor

@@ -10,7 +10,8 @@ named segmenter segments every cloud), writes the
 hierarchy as StructureNet/PartNet JSON in the input's frame and, with ``--labels``, the cloud
 (its points in the input's order, with its own colours, normals and properties) plus per-point
 ``semantic`` (taxonomy id of the point's leaf label), ``instance`` (leaf index, -1 for outliers)
-and ``part`` (index into the hierarchy's pre-order nodes).
+and ``part`` (index into the hierarchy's pre-order nodes); a floor found under the shape
+(``segmentation.floor``; ``--keep-floor`` keeps it) is not segmented and its points get -1.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from typing import Sequence
 
 
 def add_input_options(parser: argparse.ArgumentParser) -> None:
-    """--up, --points and --force: how an input file is read and checked (every cloud command)."""
+    """--up, --points, --force and --keep-floor: how an input file is read and checked (every cloud command)."""
     from .orientation import UP_AXES
     from .upright import AUTO_UP
 
@@ -29,6 +30,9 @@ def add_input_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--points", type=int, default=10_000, help="points sampled on a mesh input (seeded by --seed)")
     parser.add_argument("--force", action="store_true",
                         help="go on with a cloud refused as degenerate or not furniture")
+    parser.add_argument("--keep-floor", action="store_true",
+                        help="keep a floor found under the shape as part of it (by default it is left out: "
+                             "segmentation.floor)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -67,6 +71,7 @@ def main(argv: Sequence[str]) -> int:
 
     from .orientation import rotate_shape, up_matrix
     from .point_io import check_points, read_cloud, write_cloud
+    from .floor import floor_mask
     from .recogniser import check_furniture, check_structure, recogniser_for
     from .routing import AUTO, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
@@ -88,9 +93,15 @@ def main(argv: Sequence[str]) -> int:
     up = find_up(points, furniture, upright_model_for(WEIGHTS["furniture"]), args.seed)[0] if found_up else args.up
     turn = up_matrix(up)
     upright = points @ turn.T
-    index = segmented_subset(len(upright), MAX_SEGMENT_POINTS, args.seed)
-    if len(index) < len(upright):
-        print(f"structedit segment: warning: {len(upright)} points: segmenting a random subset of {MAX_SEGMENT_POINTS}; "
+    floor = np.zeros(len(upright), dtype=bool) if args.keep_floor else floor_mask(upright)
+    if floor.any():
+        print(f"structedit segment: warning: left out {floor.sum()} points of a floor under the shape (labels -1; "
+              "--keep-floor segments them with it)", file=sys.stderr)
+    body = np.flatnonzero(~floor)  # the shape's points
+    check_points(upright[body], 1, args.cloud)
+    index = body[segmented_subset(len(body), MAX_SEGMENT_POINTS, args.seed)]
+    if len(index) < len(body):
+        print(f"structedit segment: warning: {len(body)} points: segmenting a random subset of {MAX_SEGMENT_POINTS}; "
               "the other points take the labels of the nearest one", file=sys.stderr)
     seen = upright[index]
     if args.segmenter == AUTO:
@@ -108,8 +119,9 @@ def main(argv: Sequence[str]) -> int:
     shape = rotate_shape(result.shape, turn.T)
     save_shape(shape, args.out)
     if args.labels:
-        labels = np.stack([result.semantic, result.instance, result.point_part], axis=1).astype(np.int32)
-        labels = spread_labels(upright, index, labels)  # (N, 3)
+        seen_labels = np.stack([result.semantic, result.instance, result.point_part], axis=1).astype(np.int32)
+        labels = np.full((len(upright), 3), -1, dtype=np.int32)  # the floor's stay -1
+        labels[body] = spread_labels(upright[body], np.searchsorted(body, index), seen_labels)
         labelled = cloud.subset(np.arange(len(cloud)))
         labelled.properties.update({k: labels[:, i] for i, k in enumerate(("semantic", "instance", "part"))})
         write_cloud(labelled, args.labels)

@@ -1,0 +1,58 @@
+"""The floor under a scanned piece of furniture: found so that it can be left out before segmentation.
+
+Scans keep a patch of the floor the furniture stands on; segmented with it, the floor becomes a
+seat or a tabletop as wide as the room and every edit drags it along. A floor here is the thin
+horizontal slab of an upright cloud's points at its bottom (``SLAB`` of the height thick, at the
+densest such level of the lowest ``LOW`` of the height, so that a few outliers below do not
+matter) that reaches beyond the footprint of the points above it (some of the slab's points lie
+more than ``MARGIN`` of the footprint's size outside it, at least ``MIN_POINTS`` and ``MIN_SHARE``
+of the cloud): a cabinet's bottom panel, a pedestal's disc or the feet of legs lie within the
+footprint and are never a floor. A plane fitted to the slab's points beyond the footprint (a
+floor a little tilted: an up axis a degree or two off) then makes the slab again; of it, the
+points farther than twice its thickness from every point above it are the floor; the feet of
+legs, next to the legs above them, stay.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+SLAB = 0.02  # the floor's thickness, a share of the cloud's height
+LOW = 0.1  # the floor's level is looked for in this lowest share of the height
+MARGIN = 0.05  # floor points reach this share of the footprint's size beyond it
+MIN_POINTS, MIN_SHARE = 50, 0.01  # ... at least this many of them, and this share of the cloud
+
+
+def floor_mask(points: np.ndarray) -> np.ndarray:
+    """points (N, 3), upright (y up) -> (N,) bool, True for the points of a floor under the
+    shape (none when the cloud has no floor)."""
+    points = np.asarray(points, dtype=np.float64)
+    none = np.zeros(len(points), dtype=bool)
+    y = points[:, 1]
+    height = float(np.ptp(y)) if len(points) else 0.0
+    if height <= 0:
+        return none
+    thick = SLAB * height
+    bins = np.arange(y.min(), y.min() + LOW * height + thick, thick)
+    counts = np.histogram(y, bins)[0]
+    level = bins[int(counts.argmax())] + thick / 2  # the middle of the densest thin bin near the bottom
+    slab = np.abs(y - level) <= thick
+    above = y > level + thick
+    if above.sum() < MIN_POINTS:
+        return none
+    footprint = points[above][:, [0, 2]]
+    lo, hi = footprint.min(axis=0), footprint.max(axis=0)
+    pad = MARGIN * float((hi - lo).max())
+    xz = points[:, [0, 2]]
+    beyond = slab & ((xz < lo - pad) | (xz > hi + pad)).any(axis=1)
+    if beyond.sum() < max(MIN_POINTS, MIN_SHARE * len(points)):
+        return none
+    # the floor's plane, y = a x + b z + c, fitted to the slab's points beyond the footprint (floor alone)
+    design = np.column_stack([xz[beyond], np.ones(int(beyond.sum()))])
+    plane = np.linalg.lstsq(design, y[beyond], rcond=None)[0]
+    rise = y - np.column_stack([xz, np.ones(len(points))]) @ plane  # (N,) height over the plane
+    slab, above = np.abs(rise) <= thick, rise > thick
+    from scipy.spatial import cKDTree
+
+    out = none.copy()
+    out[slab] = cKDTree(points[above]).query(points[slab])[0] > 2 * thick
+    return out
