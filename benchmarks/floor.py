@@ -5,7 +5,8 @@ Each furniture cloud (y up) gets a floor: a disc under it (radius 0.8-1.5x its f
 diagonal), at the cloud's own density (``pipeline.backproject.surface_density``), with scan noise
 (0.3 spacings) and tilted 0-1 degrees (seeded). Reported: the share of the floor's points found,
 the share of the furniture's points taken with it, clouds without a floor in which a floor was
-found (goal 0), and the share of the furniture's points whose part has the label it has in the
+found (goal 0; also with the clean cloud stood on each of the other five axes, as a file read with
+the wrong up axis holds it), and the share of the furniture's points whose part has the label it has in the
 pipeline's segmentation of the clean cloud: in the floored cloud's with the floor left out (the
 default) and kept (``keep_floor``, the pipeline before 2026-12-24), and, for the noise of the
 segmentation itself, in the clean cloud's with its points in another order (another subsample
@@ -72,6 +73,7 @@ def main() -> None:
 
     from pipeline import EditPipeline
     from segmentation.floor import floor_mask
+    from segmentation.orientation import UP_AXES, up_matrix
 
     torch.set_num_threads(1)
     warnings.simplefilter("ignore")
@@ -89,10 +91,10 @@ def main() -> None:
     kept = EditPipeline.from_pretrained(force=True, keep_floor=True)
     rng = np.random.default_rng(args.seed)
     rows = ["| source | clouds | floor points found [95% interval] | furniture points taken with it | clean clouds with "
-            "a floor found | furniture points labelled as in the clean cloud: the clean cloud in another order | with the "
+            "a floor found: upright / stood on the other five axes | furniture points labelled as in the clean cloud: the clean cloud in another order | with the "
             "floor left out | with the floor kept |", "|---|---|---|---|---|---|---|---|"]
     for name, clouds in sources.items():
-        found, taken, false, again, same_out, same_kept = [], [], 0, [], [], []
+        found, taken, false, lying, again, same_out, same_kept = [], [], 0, 0, [], [], []
         for points in clouds:
             floor = with_floor(points, rng)
             cloud = np.concatenate([points, floor])
@@ -100,13 +102,14 @@ def main() -> None:
             found.append(mask[len(points):].mean())
             taken.append(mask[:len(points)].mean())
             false += bool(floor_mask(points).any())
+            lying += sum(bool(floor_mask(points @ up_matrix(axis)).any()) for axis in UP_AXES if axis != "y")
             clean = point_labels(left_out, points, 0)
             order = rng.permutation(len(points))  # the same cloud, another subsample seen by the network
             again.append(np.mean(point_labels(left_out, points[order], 0)[np.argsort(order)] == clean))
             same_out.append(np.mean(point_labels(left_out, cloud, 0)[:len(points)] == clean))
             same_kept.append(np.mean(point_labels(kept, cloud, 0)[:len(points)] == clean))
         rows.append(f"| {name} | {len(clouds)} | {interval(found, digits=3)} | {interval(taken, digits=3)} | "
-                    f"{false} | {interval(again)} | {interval(same_out)} | {interval(same_kept)} |")
+                    f"{false} / {lying} | {interval(again)} | {interval(same_out)} | {interval(same_kept)} |")
         print(rows[-1], flush=True)
     append_result("Floor under the furniture: found, and the segmentation with it left out or kept", None,
                   "\n".join(rows) + "\n\nEach cloud y up with a floor disc added (module docstring of "
