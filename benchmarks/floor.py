@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from furniture_routing import CATEGORY, structurenet_clouds  # noqa: E402
+from furniture_routing import CATEGORY, held_out_structures  # noqa: E402
 from real_inputs import furniture_world_meshes, mesh_furniture, real_chair  # noqa: E402
 from results import append_result, interval  # noqa: E402
 
@@ -78,11 +78,7 @@ def main() -> None:
     torch.set_num_threads(1)
     warnings.simplefilter("ignore")
     sources: dict[str, list[np.ndarray]] = {}
-    for name, root, kind in (("real PartNet structures (box parts)", args.sa, "boxes"),
-                             ("furniture world (part point sets)", args.furniture, "geo")):
-        if Path(root).is_dir():
-            for folder, clouds in structurenet_clouds(root, args.per_category, args.seed, kind).items():
-                sources[f"{name}: {CATEGORY.get(folder, folder)}"] = [c for _, c in clouds]
+    sources.update(held_out_structures(args.sa, args.furniture, args.per_category, args.seed))
     for category, clouds in furniture_world_meshes(args.per_category // 2, sources=300).items():
         sources[f"furniture world, rebuilt meshes: {CATEGORY.get(category, category)}"] = clouds
     sources.update(mesh_furniture(args.meshes, args.seed))

@@ -49,6 +49,19 @@ def structurenet_clouds(root: str, per_category: int, seed: int, source: str, po
     return out
 
 
+def held_out_structures(sa: str, furniture: str, per_category: int, seed: int) -> dict[str, list[np.ndarray]]:
+    """{"real PartNet structures (box parts): <category>" | "furniture world (part point sets): <category>":
+    [(N, 3) clouds]} of the test splits of the ShapeAssembly import ``sa`` and the furniture world
+    ``furniture`` (each skipped when its folder is not here), at any yaw."""
+    out: dict[str, list[np.ndarray]] = {}
+    for name, root, source in (("real PartNet structures (box parts)", sa, "boxes"),
+                               ("furniture world (part point sets)", furniture, "geo")):
+        if Path(root).is_dir():
+            for kind, clouds in structurenet_clouds(root, per_category, seed, source).items():
+                out[f"{name}: {CATEGORY.get(kind, kind)}"] = [c for _, c in clouds]
+    return out
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sa", default="/work/data/sa", help="ShapeAssembly import (StructureNet folder)")

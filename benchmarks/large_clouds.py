@@ -34,7 +34,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from furniture_routing import CATEGORY, structurenet_clouds  # noqa: E402
+from furniture_routing import held_out_structures  # noqa: E402
 from real_inputs import mesh_furniture, real_chair  # noqa: E402
 from results import append_result, interval  # noqa: E402
 
@@ -61,11 +61,7 @@ def label_rows(args) -> list[str]:
 
     pipe = EditPipeline.from_pretrained(force=True)
     sources: dict[str, list[np.ndarray]] = {}
-    for name, root, kind in (("real PartNet structures (box parts)", args.sa, "boxes"),
-                             ("furniture world (part point sets)", args.furniture, "geo")):
-        if Path(root).is_dir():
-            for folder, clouds in structurenet_clouds(root, args.per_category, args.seed, kind).items():
-                sources[f"{name}: {CATEGORY.get(folder, folder)}"] = [c for _, c in clouds]
+    sources.update(held_out_structures(args.sa, args.furniture, args.per_category, args.seed))
     sources.update(mesh_furniture(args.meshes, args.seed))
     sources.update(real_chair())
     rows = ["| source | clouds | points | nearest box surface [95% interval] | nearest segmented point |",

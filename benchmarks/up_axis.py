@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from furniture_routing import CATEGORY, structurenet_clouds  # noqa: E402
+from furniture_routing import CATEGORY, held_out_structures  # noqa: E402
 from real_inputs import furniture_world_meshes, mesh_furniture, real_chair, synthetic_test_clouds  # noqa: E402
 from results import append_result, interval  # noqa: E402
 
@@ -66,11 +66,7 @@ def main() -> None:
     segmenter = PartSegmenter.from_pretrained(WEIGHTS["furniture"])
     model = UprightModel.from_pretrained(args.model) if args.model else upright_model_for(WEIGHTS["furniture"])
     sources: dict[str, list[np.ndarray]] = {}
-    for name, root, source in (("real PartNet structures (box parts)", args.sa, "boxes"),
-                               ("furniture world (part point sets)", args.furniture, "geo")):
-        if Path(root).is_dir():
-            for kind, clouds in structurenet_clouds(root, args.per_category, args.seed, source).items():
-                sources[f"{name}: {CATEGORY.get(kind, kind)}"] = [c for _, c in clouds]
+    sources.update(held_out_structures(args.sa, args.furniture, args.per_category, args.seed))
     for category, clouds in furniture_world_meshes(args.rebuilt, sources=300).items():
         sources[f"furniture world, rebuilt meshes: {CATEGORY.get(category, category)}"] = clouds
     if Path(args.synth).is_dir():
