@@ -49,10 +49,11 @@ from typing import Any, Callable, Sequence, Union
 import numpy as np
 
 from segmentation.floor import floor_mask
+from segmentation.orientation import up_matrix
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import segment_routed
-from segmentation.subset import MAX_SEGMENT_POINTS, segmented_subset, spread_labels
+from segmentation.subset import MAX_SEGMENT_POINTS, seeded_subset, spread_labels
 from segmentation.upright import AUTO_UP
 from structedit.delta import ShapeDelta, compute_delta
 from structedit.errors import InputError
@@ -339,17 +340,15 @@ class EditPipeline:
         up, up_scores = up or self.up, None
         if up == AUTO_UP:
             up, up_scores = self.find_up(cloud.points, seed)
-        upright = Frame.fit(cloud.points, up)
-        unit = upright.to_unit(cloud.points)
-        floor = np.zeros(len(unit), dtype=bool) if self.keep_floor else floor_mask(unit)
+        floor = np.zeros(len(cloud), dtype=bool) if self.keep_floor else floor_mask(cloud.points @ up_matrix(up).T)
         if floor.any():  # the shape alone from here on: its frame, its segmentation, its edits
             warnings.warn(f"left out {floor.sum()} points of a floor under the shape (keep_floor / --keep-floor "
                           "edits them as part of it)", stacklevel=2)
             cloud = cloud.subset(~floor)
             check_points(cloud.points, self.min_points, where)
-            upright = Frame.fit(cloud.points, up)
-            unit = upright.to_unit(cloud.points)
-        index = segmented_subset(len(unit), self.max_segment_points, seed)
+        upright = Frame.fit(cloud.points, up)
+        unit = upright.to_unit(cloud.points)
+        index = seeded_subset(len(unit), self.max_segment_points, seed)
         subsampled = len(index) < len(unit)
         if subsampled:
             warnings.warn(f"{len(unit)} points: segmenting a random subset of {self.max_segment_points}; "
@@ -420,7 +419,8 @@ class EditPipeline:
             tolerance = contact_tolerance(spacing)
             touching = touching_pairs(source.shape, tolerance)[0]
             library = [PartDonor(unit_cloud, source.point_part, source.shape, density), *donors]
-            measured = [_contact_subset(d.cloud.points, d.point_part, seed) for d in library]
+            subsets = [seeded_subset(len(d.cloud), CONTACT_POINTS, seed) for d in library]
+            measured = [(d.cloud.points[k], d.point_part[k]) for d, k in zip(library, subsets)]
             anchors = contact_anchors(source.shape, *measured[0], touching)
             samples = [part_samples(d.shape, *m, seed=seed) for d, m in zip(library, measured)]
         for i, delta in enumerate(_progress(deltas, "back-projecting", progress)):
@@ -469,15 +469,6 @@ class EditPipeline:
         return result
 
     __call__ = generate
-
-
-def _contact_subset(points: np.ndarray, point_part: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """The points (N, 3) and their parts (N,) that the contact step measures: all of them, or a
-    seeded subset of ``CONTACT_POINTS`` of a larger cloud."""
-    if len(points) <= CONTACT_POINTS:
-        return points, point_part
-    keep = np.sort(np.random.default_rng(seed).choice(len(points), CONTACT_POINTS, replace=False))
-    return points[keep], point_part[keep]
 
 
 def _progress(items, desc: str, enabled: bool):

@@ -15,9 +15,9 @@ import numpy as np
 MAX_SEGMENT_POINTS = 50_000
 
 
-def segmented_subset(count: int, limit: int, seed: int) -> np.ndarray:
-    """Sorted indices of the points of a cloud of ``count`` that are segmented: all of them, or a
-    seeded random ``limit`` of a larger cloud."""
+def seeded_subset(count: int, limit: int, seed: int) -> np.ndarray:
+    """Sorted indices of the points of a cloud of ``count`` that are used (segmented, measured):
+    all of them, or a seeded random ``limit`` of a larger cloud."""
     if count <= limit:
         return np.arange(count)
     return np.sort(np.random.default_rng(seed).choice(count, limit, replace=False))

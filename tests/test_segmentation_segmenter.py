@@ -128,7 +128,7 @@ def test_segment_cli_segments_a_large_cloud_from_a_subset_and_labels_every_point
                  str(tmp_path / "big.ply"), "--segmenter", str(weights), "--force"]) == 0
     assert "900 points: segmenting a random subset of 300" in capsys.readouterr().err
     part = read_cloud(tmp_path / "big.ply").properties["part"]
-    seen = segmentation.subset.segmented_subset(900, 300, 0)
+    seen = segmentation.subset.seeded_subset(900, 300, 0)
     rest = np.setdiff1d(np.arange(900), seen)
     nearest = seen[np.linalg.norm(points[rest, None] - points[None, seen], axis=2).argmin(axis=1)]
     assert len(part) == 900 and (part[rest] == part[nearest]).all()  # each takes its nearest segmented point's
