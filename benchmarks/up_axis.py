@@ -15,6 +15,7 @@ splits):
 - the synthetic chairs, sofas and stools of a ``structedit synth`` folder's test split (``--synth``,
   scan-like clouds, ``real_inputs.synthetic_test_clouds``);
 - chair, stool and sofa meshes built here (``real_inputs.mesh_furniture``) and the real PartNet chair.
+``--floor``: every cloud stands on a floor disc first (``floor.with_floor``: what a scan keeps).
 
 ``python benchmarks/up_axis.py [--sa /work/data/sa --furniture /work/data/furniture --per-category 30]``
 """
@@ -34,13 +35,13 @@ from real_inputs import furniture_world_meshes, mesh_furniture, real_chair, synt
 from results import append_result, interval  # noqa: E402
 
 
-def judge(points: np.ndarray, segmenter, model, seed: int) -> tuple[str, float]:
-    """(found axis, CPU seconds)."""
+def judge(points: np.ndarray, segmenter, model, seed: int) -> tuple[str, str, float]:
+    """(axis found, the axis the model alone would name: its best score, before a floor decides; CPU seconds)."""
     from segmentation.upright import find_up
 
     start = time.process_time()
-    found, _ = find_up(points, segmenter, model, seed)
-    return found, time.process_time() - start
+    found, scores = find_up(points, segmenter, model, seed)
+    return found, max(scores, key=scores.get), time.process_time() - start
 
 
 def main() -> None:
@@ -52,6 +53,7 @@ def main() -> None:
     p.add_argument("--meshes", type=int, default=12, help="built chair meshes (stools and sofas: a third)")
     p.add_argument("--rebuilt", type=int, default=10, help="furniture-world test shapes rebuilt as meshes, per category")
     p.add_argument("--model", default=None, help="an upright model file (default: the bundled one)")
+    p.add_argument("--floor", action="store_true", help="a floor disc under every cloud (floor.with_floor)")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     import torch
@@ -73,37 +75,51 @@ def main() -> None:
         sources.update(synthetic_test_clouds(args.synth, args.per_category // 3, args.seed))
     sources.update(mesh_furniture(args.meshes, args.seed))
     sources.update(real_chair())
+    if args.floor:
+        from floor import with_floor
+
+        sources = {name: [np.concatenate([c, with_floor(c, np.random.default_rng([args.seed, i]))])
+                          for i, c in enumerate(clouds)] for name, clouds in sources.items()}
     prior_share = float(np.exp(model.log_prior[[UP_AXES.index("y"), UP_AXES.index("z")]]).sum())
-    rows = ["| source | clouds | stood on a random axis: found [95% interval] | wrong: upside down / on a side "
-            "| as a y-up and a z-up file: found | CPU s per cloud |", "|---|---|---|---|---|---|"]
-    totals = np.zeros(4)
+    rows = ["| source | clouds | stood on a random axis: found [95% interval] (the model alone) | wrong: upside down "
+            "/ on a side | as a y-up and a z-up file: found (the model alone) | CPU s per cloud |",
+            "|---|---|---|---|---|---|"]
+    totals = np.zeros(5)
     rng = np.random.default_rng(args.seed)
     for name, clouds in sources.items():
-        right, two, times = [], [], []
+        right, two, alone, two_alone, times = [], [], [], [], []
         flipped = sideways = 0
         for i, points in enumerate(clouds):
             true = UP_AXES[int(rng.integers(len(UP_AXES)))]
-            found, spent = judge(points @ up_matrix(true), segmenter, model, i)
+            found, model_axis, spent = judge(points @ up_matrix(true), segmenter, model, i)
             right.append(found == true)
+            alone.append(model_axis == true)
             flipped += found != true and found.strip("-") == true.strip("-")
             sideways += found.strip("-") != true.strip("-")
             times.append(spent)
             for convention in ("y", "z"):  # the same cloud as a y-up and as a z-up file
-                two.append(judge(points @ up_matrix(convention), segmenter, model, i)[0] == convention)
+                found, model_axis, _ = judge(points @ up_matrix(convention), segmenter, model, i)
+                two.append(found == convention)
+                two_alone.append(model_axis == convention)
         n = len(clouds)
-        totals += [n, sum(right), np.mean(two) * n, 0]
-        rows.append(f"| {name} | {n} | {interval(right)} | {flipped} / {sideways} | {interval(two)} | "
-                    f"{np.median(times):.2f} |")
+        totals += [n, sum(right), np.mean(two) * n, sum(alone), np.mean(two_alone) * n]
+        rows.append(f"| {name} | {n} | {interval(right)} ({np.mean(alone):.2f}) | {flipped} / {sideways} | "
+                    f"{interval(two)} ({np.mean(two_alone):.2f}) | {np.median(times):.2f} |")
         print(rows[-1], flush=True)
     rows.append(f"\nAll {int(totals[0])} clouds: up axis found {totals[1] / totals[0]:.3f} on a random axis, "
-                f"{totals[2] / totals[0]:.3f} as y- and z-up files. Each cloud stood on a random one of the six axes (seeded) at its source's "
+                f"{totals[2] / totals[0]:.3f} as y- and z-up files (the model alone: {totals[3] / totals[0]:.3f} / "
+                f"{totals[4] / totals[0]:.3f}; the axis found is the best scored of y and z with a floor under the cloud, "
+                "`segmentation.upright.floored_axes`, when either has one). Each cloud stood on a random one of the six axes (seeded) at its source's "
                 "yaw (the real structures' and point sets' clouds at any yaw, with the evaluation's noise, outliers, "
                 "density gradients and missing regions; meshes: 10,000 area-weighted samples) and as a y-up and a z-up "
-                "file, six candidates each time; intervals: bootstrap over the "
+                "file, six candidates each time"
+                + ("; every cloud on a floor disc (`floor.with_floor`: radius 0.8-1.5x the footprint's half diagonal, "
+                   "noise, tilted up to 1 degree)" if args.floor else "") + "; intervals: bootstrap over the "
                 "clouds (a cell of a few clouds says little). Model: "
                 + (f"`{args.model}`" if args.model else "the bundled `segmentation/weights/upright.pt`")
                 + f" on the furniture segmenter, its prior {prior_share:.2f} of files y or z up.")
-    append_result("Up axis found by `--up auto`, per source and category", None, "\n".join(rows))
+    append_result("Up axis found by `--up auto`, per source and category" + (", clouds on a floor" if args.floor else ""),
+                  None, "\n".join(rows))
 
 
 if __name__ == "__main__":

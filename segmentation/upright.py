@@ -20,9 +20,14 @@ softmax of that over the six, recorded in the summary JSON.
 Upright and upside down are told apart by where the mass and the slabs lie (a top over legs, a seat
 over a base); a cabinet is nearly a closed box either way, and is the category the features miss
 most: the prior is what finds a y- or z-up cabinet file, and a cabinet stood on another axis is
-often read upside down (``benchmarks/up_axis.py``, per category and data source, both ways). The
-model uses the segmenter's outputs, so it belongs to one segmenter checkpoint (its sha256 is stored
-and checked, as the recogniser's).
+often read upside down (``benchmarks/up_axis.py``, per category and data source, both ways). A
+floor under the shape (``segmentation.floor``: a scan's patch of the floor it stands on) decides
+between the conventions (``CONVENTIONS``): when the cloud stood up on y or on z has a floor under it,
+that axis is up (upside down, the floor looks like a tabletop to the model). Only those two: stood
+upside down, a clean table's top looks like a floor (rebuilt table meshes as y- and z-up files: 0.70
+found with a floor on any axis deciding, 1.00 without; ``benchmarks/up_axis.py``). A cloud larger than ``FIND_POINTS``
+is judged on a seeded subset of that many points. The model uses the segmenter's outputs, so it
+belongs to one segmenter checkpoint (its sha256 is stored and checked, as the recogniser's).
 
 ``python -m segmentation.upright --data DIR [DIR ...] --out OUT [--segmenter furniture_segmenter]
 [--clouds 300] [--convention-share 0.667]`` fits it on the TRAIN splits of StructureNet folders. The
@@ -40,11 +45,15 @@ import numpy as np
 
 from structedit.errors import InputError
 
+from .floor import floor_mask
 from .orientation import UP_AXES, footprint_yaw, up_matrix, yaw_matrix
 from .pairwise_fit import FOLDS, fit_pairwise
+from .subset import seeded_subset
 
 AUTO_UP = "auto"  # the CLIs' and ``EditPipeline``'s name for "find the up axis"
 UP_POINTS = 4096  # points the geometry is measured on (a seeded subsample of a larger cloud)
+CONVENTIONS = ("y", "z")  # the up axes files come with (PartNet/ShapeNet, ModelNet/CAD): a floor decides between them
+FIND_POINTS = 20_000  # points the up axis is found on (a seeded subset of a larger cloud: a scan's million)
 HEIGHT_BANDS = 8
 DEFAULT_WEIGHTS = "upright"
 CONVENTION_SHARE = 2 / 3  # prior share of y- or z-up files: half the files in a convention, half on any of the six axes
@@ -161,13 +170,24 @@ def upright_model_for(segmenter_weights: str | os.PathLike | None) -> UprightMod
 
 
 def find_up(points: np.ndarray, segmenter, model: UprightModel | None, seed: int = 0) -> tuple[str, dict[str, float]]:
-    """points: (N, 3) in the file's frame -> (the up axis of ``UP_AXES``, {axis: score}); InputError
-    when the segmenter or the model is None."""
+    """points: (N, 3) in the file's frame (a seeded subset of ``FIND_POINTS`` of a larger cloud is
+    judged) -> (the up axis of ``UP_AXES``: the best scored, or the best scored of the ``CONVENTIONS``
+    with a floor under the cloud, ``floored_axes``; {axis: the model's score}); InputError when the
+    segmenter or the model is None."""
     if segmenter is None or model is None:
         raise InputError("finding the up axis needs the furniture segmenter and the upright model fitted to it "
                          "(segmentation/weights/upright.pt); name the axis instead (--up y, --up z, ...)")
+    points = np.asarray(points, dtype=np.float64)[seeded_subset(len(points), FIND_POINTS, seed)]
     scores = model.scores(candidate_features(points, segmenter, seed))
-    return UP_AXES[int(scores.argmax())], {a: float(s) for a, s in zip(UP_AXES, scores)}
+    floored = floored_axes(points) & np.isin(UP_AXES, CONVENTIONS)
+    best = np.where(floored, scores, -np.inf).argmax() if floored.any() else scores.argmax()
+    return UP_AXES[int(best)], {a: float(s) for a, s in zip(UP_AXES, scores)}
+
+
+def floored_axes(points: np.ndarray) -> np.ndarray:
+    """points: (N, 3) in the file's frame -> (len(UP_AXES),) bool: stood up on that axis, the cloud has
+    a floor under it (``floor_mask``)."""
+    return np.array([floor_mask(points @ up_matrix(axis).T).any() for axis in UP_AXES])
 
 
 # ------------------------------------------------------------------------------------ fitting

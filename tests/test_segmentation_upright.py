@@ -6,7 +6,7 @@ import pytest
 
 from segmentation.orientation import UP_AXES, up_matrix, yaw_matrix
 from segmentation.upright import (UprightModel, candidate_features, convention_prior, find_up, fit_upright,
-                                  height_features, ranking_pairs)
+                                  floored_axes, height_features, ranking_pairs)
 from structedit.errors import InputError
 
 from pipeline_fixtures import chair, labelled_cloud, table
@@ -88,6 +88,30 @@ def test_the_convention_prior_favours_y_and_z_and_decides_what_the_features_cann
     assert UP_AXES[loaded.scores(features).argmax()] == "z"  # ... the prior says files come z up, not -z
     features[UP_AXES.index("-z"), 0] = 5.0  # a clear lean is not overruled
     assert UP_AXES[loaded.scores(features).argmax()] == "-z"
+
+
+def floor_disc(points: np.ndarray, rng: np.random.Generator, n: int = 1500) -> np.ndarray:
+    """A flat disc (n, 3) under a y-up cloud, reaching well beyond its footprint: a scan's floor."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    radius, angle = 0.7 * np.hypot(*(hi - lo)[[0, 2]]) * np.sqrt(rng.random(n)), rng.uniform(0, 2 * np.pi, n)
+    centre = (lo + hi) / 2
+    return np.stack([centre[0] + radius * np.cos(angle), np.full(n, lo[1]), centre[2] + radius * np.sin(angle)], axis=1)
+
+
+def test_a_floor_under_the_cloud_decides_between_y_and_z_up():
+    rng = np.random.default_rng(5)
+    points = stool_cloud(rng, 3000)
+    floored = np.concatenate([points, floor_disc(points, rng)])
+    width = candidate_features(points, EvenSegmenter()).shape[1]
+    prior_only = UprightModel(np.zeros(width), np.ones(width), "", convention_prior(0.8))  # it says y or z, whatever the cloud
+    for axis in UP_AXES:
+        assert not floored_axes(stood(points, axis)).any()  # legs' feet are no floor
+        assert floored_axes(stood(floored, axis)).tolist() == [a == axis for a in UP_AXES]
+        found, scores = find_up(stood(floored, axis), EvenSegmenter(), prior_only)
+        model_axis = max(scores, key=scores.get)  # the model's scores, as it gave them: y or z, whichever the cloud
+        assert model_axis in ("y", "z")
+        assert found == (axis if axis in ("y", "z") else model_axis)  # a floor decides between the conventions only
+    assert find_up(stood(points, "z"), EvenSegmenter(), prior_only)[0] == model_axis  # no floor: the model decides
 
 
 def test_ranking_pairs_hold_every_wrong_candidate_both_ways_round():
