@@ -61,7 +61,7 @@ def main() -> None:
     from segmentation.orientation import UP_AXES, up_matrix
     from segmentation.routing import WEIGHTS
     from segmentation.segmenter import PartSegmenter
-    from segmentation.upright import UprightModel, upright_model_for
+    from segmentation.upright import CONVENTIONS, UprightModel, upright_model_for
 
     torch.set_num_threads(1)
     warnings.simplefilter("ignore")
@@ -80,7 +80,7 @@ def main() -> None:
 
         sources = {name: [np.concatenate([c, with_floor(c, np.random.default_rng([args.seed, i]))])
                           for i, c in enumerate(clouds)] for name, clouds in sources.items()}
-    prior_share = float(np.exp(model.log_prior[[UP_AXES.index("y"), UP_AXES.index("z")]]).sum())
+    prior_share = float(np.exp(model.log_prior[[UP_AXES.index(a) for a in CONVENTIONS]]).sum())
     rows = ["| source | clouds | stood on a random axis: found [95% interval] (the model alone) | wrong: upside down "
             "/ on a side | as a y-up and a z-up file: found (the model alone) | CPU s per cloud |",
             "|---|---|---|---|---|---|"]
@@ -97,7 +97,7 @@ def main() -> None:
             flipped += found != true and found.strip("-") == true.strip("-")
             sideways += found.strip("-") != true.strip("-")
             times.append(spent)
-            for convention in ("y", "z"):  # the same cloud as a y-up and as a z-up file
+            for convention in CONVENTIONS:  # the same cloud as a y-up and as a z-up file
                 found, model_axis, _ = judge(points @ up_matrix(convention), segmenter, model, i)
                 two.append(found == convention)
                 two_alone.append(model_axis == convention)

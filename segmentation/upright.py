@@ -25,8 +25,8 @@ floor under the shape (``segmentation.floor``: a scan's patch of the floor it st
 between the conventions (``CONVENTIONS``): when the cloud stood up on y or on z has a floor under it,
 that axis is up (upside down, the floor looks like a tabletop to the model). Only those two: stood
 upside down, a clean table's top looks like a floor (rebuilt table meshes as y- and z-up files: 0.70
-found with a floor on any axis deciding, 1.00 without; ``benchmarks/up_axis.py``). A cloud larger than ``FIND_POINTS``
-is judged on a seeded subset of that many points. The model uses the segmenter's outputs, so it
+found with a floor on any axis deciding, 1.00 without; ``benchmarks/up_axis.py``). A cloud larger
+than ``FIND_POINTS`` is judged on a seeded subset of that many points. The model uses the segmenter's outputs, so it
 belongs to one segmenter checkpoint (its sha256 is stored and checked, as the recogniser's).
 
 ``python -m segmentation.upright --data DIR [DIR ...] --out OUT [--segmenter furniture_segmenter]
@@ -108,7 +108,7 @@ def convention_prior(share: float) -> np.ndarray:
     1/3 is no preference."""
     if not 0 < share < 1:
         raise InputError(f"the share of y- or z-up files must lie between 0 and 1, not {share}")
-    return np.log([share / 2 if axis in ("y", "z") else (1 - share) / 4 for axis in UP_AXES])
+    return np.log([share / 2 if axis in CONVENTIONS else (1 - share) / 4 for axis in UP_AXES])
 
 
 @dataclass
