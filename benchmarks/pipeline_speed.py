@@ -61,10 +61,10 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--segmenter", default=None, help="segmenter weights (default: bundled)")
-    parser.add_argument("--editor", default="structedit_vae", help="StructEdit weights (default: bundled)")
+    parser.add_argument("--editor", default=None, help="StructEdit weights (default: the CLI's default editor)")
     parser.add_argument("--print-only", action="store_true", help="print the table, do not append it to RESULTS.md")
     args = parser.parse_args(argv)
-    weights = ["--editor", args.editor] + (["--segmenter", args.segmenter] if args.segmenter else [])
+    weights = (["--editor", args.editor] if args.editor else []) + (["--segmenter", args.segmenter] if args.segmenter else [])
     load_avg = os.getloadavg()[0]
     work = Path(tempfile.mkdtemp(prefix="pipeline_speed_"))
     cloud = work / "chair10k.ply"
@@ -79,7 +79,7 @@ def main(argv=None) -> None:
     from structedit.cli_util import set_cpu_threads
 
     start = time.perf_counter()
-    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor)
+    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, **({"editor": args.editor} if args.editor else {}))
     pipe.load()
     load_s = time.perf_counter() - start
     source_cloud = pipe.read(cloud)

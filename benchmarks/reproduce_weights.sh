@@ -77,7 +77,8 @@ mix_folders() {
 }
 
 # a StructureNet folder $3 of links to the real chairs of $1 (chair_hier, the chair segmenter's vocabulary) and to
-# the train shapes of the `structedit synth` folder $2 (ids s<kind><id>), added to the real chairs' train list
+# train shapes of the `structedit synth` folder $2 (ids s<kind><id>), added to the real chairs' train list: one to
+# one, a seeded draw of as many as there are real train chairs where the folder has more (its 200 sources: 43,200)
 mix_chairs() {
     run mkdir -p "$3/chair_hier"
     [ -z "${DRY_RUN:-}" ] || return 0
@@ -88,13 +89,17 @@ import sys
 from pathlib import Path
 from structedit.datasets import SynthDataset
 data, out = Path(sys.argv[1]), Path(sys.argv[2])
+import numpy as np
 dataset, names = SynthDataset(data, "train"), []
-for kind in dataset.kinds:
-    for shape_id in dataset.ids(kind):
-        link = out / f"s{kind}{shape_id}.json"
-        link.unlink(missing_ok=True)
-        link.symlink_to((data / kind / f"{shape_id}.json").resolve())
-        names.append(link.stem)
+shapes = [(kind, shape_id) for kind in dataset.kinds for shape_id in dataset.ids(kind)]
+real = len((out / "train.txt").read_text().split())
+if len(shapes) > real:
+    shapes = [shapes[i] for i in sorted(np.random.default_rng(0).choice(len(shapes), real, replace=False))]
+for kind, shape_id in shapes:
+    link = out / f"s{kind}{shape_id}.json"
+    link.unlink(missing_ok=True)
+    link.symlink_to((data / kind / f"{shape_id}.json").resolve())
+    names.append(link.stem)
 with open(out / "train.txt", "a") as f:
     f.write("".join(f"{name}\n" for name in names))
 PY

@@ -12,15 +12,19 @@ RESULTS = Path(__file__).with_name("RESULTS.md")
 
 
 def machine() -> str:
-    """A one-line description of this machine."""
+    """A one-line description of this machine: the CPU's name with its family and model numbers and
+    whether it has AVX-512 (a virtual machine's name may be only a brand, "AMD EPYC", that spans
+    generations twice as fast as each other)."""
     cpu = platform.processor() or platform.machine()
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+        first_cpu = Path("/proc/cpuinfo").read_text().split("\n\n")[0]
     except OSError:
-        pass
+        first_cpu = ""
+    fields = {k.strip(): v.strip() for k, v in (line.split(":", 1) for line in first_cpu.splitlines() if ":" in line)}
+    cpu = fields.get("model name", cpu)
+    if "cpu family" in fields:
+        avx512 = "AVX-512" if "avx512f" in fields.get("flags", "").split() else "no AVX-512"
+        cpu += f", family {fields['cpu family']} model {fields.get('model', '?')}, {avx512}"
     import torch
 
     return f"{os.cpu_count()} CPU cores ({cpu}), Python {platform.python_version()}, torch {torch.__version__}"
