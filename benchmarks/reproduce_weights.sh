@@ -188,12 +188,16 @@ if wants real; then
     fi
     for category in table storage; do import_partnet $category; done
     # the chair segmenter: the synthetic-world one fine-tuned on those real train chairs mixed one to one with the
-    # synthetic train shapes, at half every size (62 minutes of time budget), calibrated at its full sizes; then its
-    # recogniser, a one-class model of its global features on 900 training clouds
+    # synthetic train shapes, at half every size (62 minutes of time budget), calibrated at its full sizes, then warm
+    # restarted once; then its recogniser, a one-class model of its global features on 900 training clouds
     mix_chairs "$REAL" "$DATA" "$RUNS/chair_mixed"
     run python -m segmentation.train --data "$RUNS/chair_mixed" --out "$RUNS/seg_realchair" --init "$RUNS/seg_synthetic.pt" --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.4 --batch-size 6 --steps 9000 --max-minutes 62 --lr 5e-4 --seed 7 --threads 2 --checkpoint-every 250
-    run python -m segmentation.calibrate --data "$RUNS/chair_mixed" --segmenter "$RUNS/seg_realchair/segmenter.pt" --out "$SEG/segmenter.pt" --net-points 4096 --centres 1024 256 --k 32 32 --clouds 150 --threads 2
-    run python -m segmentation.recogniser --data "$RUNS/chair_mixed" --segmenter "$SEG/segmenter.pt" --out "$SEG/recogniser.pt" --clouds 900
+    run python -m segmentation.calibrate --data "$RUNS/chair_mixed" --segmenter "$RUNS/seg_realchair/segmenter.pt" --out "$RUNS/seg_realchair/calibrated.pt" --net-points 4096 --centres 1024 256 --k 32 32 --clouds 150 --threads 2
+    # a warm restart on the same mixture, 9000 steps to the end of its schedule (55 minutes on the AVX-512 machine of
+    # 2026-12-24 evening, 2.7 steps/s), calibrated at its full sizes again: the bundled chair segmenter
+    run python -m segmentation.train --data "$RUNS/chair_mixed" --out "$RUNS/seg_realchair2" --init "$RUNS/seg_realchair/calibrated.pt" --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.4 --batch-size 6 --steps 9000 --max-minutes 75 --lr 3e-4 --seed 8 --threads 2 --checkpoint-every 250
+    run python -m segmentation.calibrate --data "$RUNS/chair_mixed" --segmenter "$RUNS/seg_realchair2/segmenter.pt" --out "$SEG/segmenter.pt" --net-points 4096 --centres 1024 256 --k 32 32 --clouds 150 --threads 2
+    run python -m segmentation.recogniser --data "$RUNS/chair_mixed" --segmenter "$SEG/segmenter.pt" --out "$SEG/recogniser.pt" --clouds 900 --threads 2
     for category in chair table storage; do
         folder=$REAL_PARTNET/${category/storage/storagefurniture}_hier
         if [ $category = chair ]; then folder=$REAL/chair_hier; fi
