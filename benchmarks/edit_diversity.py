@@ -8,7 +8,8 @@ test split (real PartNet structures, the ShapeAssembly import; chairs in the cha
 vocabulary), two ways of proposing 8 edits with the category's bundled StructEdit:
 - ``raw``: the first 8 deltas decoded from z ~ N(0, I) (seeded), as the paper samples;
 - ``chosen``: what ``EditPipeline.generate`` shows, 8 of ``POOL`` x 8 such deltas
-  (``pipeline.proposals.choose``: plausible ones, one per kind of change first);
+  (``pipeline.proposals.choose``: plausible ones, one per kind of change first; another pool decoded
+  while those are not all plausible: ``choose_from_pools``);
 and the 8 deltas from the source to its 8 nearest test shapes (``geo_distance``, the paper's N^g at
 k = 8): the variety of the changes the neighbourhood shows. Per way: distinct kinds, the share of
 the neighbourhood's kinds that some proposal shows (``covered``), the share of proposals that change
@@ -51,7 +52,7 @@ def main() -> None:
     args = p.parse_args()
     import torch
 
-    from pipeline.proposals import POOL, choose, kinds_of_change, lopsided_edit, mirror_pairs, mirror_plane, set_aside_reason
+    from pipeline.proposals import EXTRA_POOLS, POOL, choose_from_pools, kinds_of_change, lopsided_edit, mirror_pairs, mirror_plane, set_aside_reason
     from structedit.datasets import StructureNetDataset
     from structedit.delta import compute_delta
     from structedit.evaluate import quality_coverage
@@ -76,14 +77,15 @@ def main() -> None:
         stats = {way: {c: [] for c in columns} for way in ("raw", "chosen")}
         theirs, their_lopsided, their_set_aside = [], [], []
         for s in sources:
-            pool = model.generate_deltas(shapes[s], POOL * K, args.seed + int(s))
+            pool, chosen = choose_from_pools(shapes[s], lambda count, seed: model.generate_deltas(shapes[s], count, seed),
+                                             K, POOL, args.seed + int(s))
             pairs, plane, judge = mirror_pairs(shapes[s]), mirror_plane(shapes[s]), set_aside_reason(shapes[s])
             true_deltas = [compute_delta(shapes[s], shapes[t]) for t in near[s][:K]]
             neighbours = {kinds_of_change(shapes[s], d) for d in true_deltas}
             theirs.append(len(neighbours))
             their_lopsided.append(np.mean([lopsided_edit(shapes[s], d, pairs, plane) is not None for d in true_deltas]))
             their_set_aside.append(np.mean([judge(d)[0] is not None for d in true_deltas]))
-            for way, picked in (("raw", range(K)), ("chosen", choose(shapes[s], pool, K))):
+            for way, picked in (("raw", range(K)), ("chosen", chosen)):
                 proposals = [kinds_of_change(shapes[s], pool[i]) for i in picked]
                 v = stats[way]
                 v["kinds"].append(len(set(proposals)))
@@ -102,7 +104,8 @@ def main() -> None:
             rows.append(f"| {category} | {len(sources)} | {way} | " + " | ".join(cells) + " |")
             print(rows[-1], flush=True)
     rows.append(f"\nMeans over the sources with 95% bootstrap intervals; {K} proposals per source (z ~ N(0, I); raw: the "
-                f"first {K} samples, chosen: {K} of {POOL * K} by pipeline.proposals.choose); the "
+                f"first {K} samples, chosen: {K} of {POOL * K} by pipeline.proposals.choose, up to {EXTRA_POOLS} more pools of "
+                f"{POOL * K} decoded while the picks are not all plausible, as generate does); the "
                 f"neighbours are the {K} nearest held-out shapes of the category by geo_distance (256 points; E_q / E_c: "
                 f"the {NEIGHBOURS} nearest, distances not divided by r_N). A kind of change is the set of (added / deleted / "
                 "moved, label path) of a delta; `chosen` picks one proposal per kind first, so its kinds count is what it "

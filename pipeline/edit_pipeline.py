@@ -62,7 +62,7 @@ from structedit.shape import Shape
 from .backproject import (EditSummary, PartDonor, apply_delta_tracked, backproject, leaf_samples, nearest_leaf,
                           point_spacing, surface_density)
 from .frame import Frame
-from .proposals import POOL, choose
+from .proposals import POOL, choose_from_pools
 
 CloudInput = Union[str, os.PathLike, np.ndarray, PointCloud]
 CONTACT_POINTS = 20_000  # the contact step finds where parts meet (anchors, samples) on at most this many points
@@ -385,9 +385,14 @@ class EditPipeline:
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source``: ``pool`` x n decoded from z ~ N(0, I) by its category's editor
         (``StructEdit.generate_deltas``), n of them chosen plausible and varied
-        (``pipeline.proposals.choose``; ``pool`` 1: the first n samples as they come)."""
-        deltas = self.editor_for(source).generate_deltas(source, self.pool * n, seed)
-        return [deltas[i] for i in choose(source, deltas, n)] if self.pool > 1 else deltas
+        (``pipeline.proposals.choose``), another pool decoded while fewer than n are plausible (at most
+        ``EXTRA_POOLS`` more); ``pool`` 1: the first n samples as they come."""
+        editor = self.editor_for(source)
+        if self.pool == 1:
+            return editor.generate_deltas(source, n, seed)
+        deltas, picked = choose_from_pools(source, lambda count, s: editor.generate_deltas(source, count, s), n,
+                                           self.pool, seed)
+        return [deltas[i] for i in picked]
 
     def transfer_delta(self, shape_a: Shape, shape_b: Shape, shape_c: Shape) -> ShapeDelta:
         """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``; InputError

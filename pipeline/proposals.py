@@ -22,7 +22,11 @@ the additions (``benchmarks/RESULTS.md``, "Generated edits: plausibility and var
 2. **varied** (``choose``): in sampling order, one proposal per *kind of change*
    (``kinds_of_change``: the set of added / deleted / moved label paths; the identity, which changes
    nothing, not among them) first; then the remaining plausible ones in sampling order; then, if fewer than n are plausible, the implausible ones that
-   keep the most surface.
+   keep the most surface;
+3. **enough** (``EditPipeline.propose_deltas``): while fewer than n of the decoded deltas are
+   plausible, another pool of codes is decoded (seeded by ``extra_pool_seed``), at most
+   ``EXTRA_POOLS`` more: an input far from the editor's training shapes (a stool read as a table)
+   gets plausible edits where the first pool had too few, instead of a board without legs.
 
 Every choice is deterministic for a seed; ``pool=1`` shows the raw samples.
 """
@@ -42,11 +46,17 @@ from structedit.shape import Shape
 from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE
 
 POOL = 4  # codes decoded per edit shown
+EXTRA_POOLS = 3  # pools decoded again, at most, while fewer than n deltas of those decoded are plausible
 MIN_AREA_KEPT = 0.5  # an edited shape keeps at least this share of the source's leaf-box surface
 MIRROR_CENTRE = 0.1  # two twins mirror each other when their midpoint is this near the root's middle (share of its size)
 TWIN_DISTANCE = 0.15  # an added leaf's twin lies this near its mirror image across x (share of the shape's width)
 MIRRORED = ("chair", "table")  # root labels whose additions must keep a mirror-symmetric source so (not cabinets,
 # which often hold a door or drawers on one side)
+
+
+def extra_pool_seed(seed: int, pool: int) -> int:
+    """The seed of the codes of pool ``pool`` (0: the first, ``seed`` itself) of a ``generate`` seeded ``seed``."""
+    return seed if pool == 0 else int(np.random.SeedSequence([seed, pool]).generate_state(1)[0])
 
 
 def kinds_of_change(source: Shape, delta: ShapeDelta) -> frozenset:
@@ -72,10 +82,17 @@ def kinds_of_change(source: Shape, delta: ShapeDelta) -> frozenset:
     return frozenset(kinds)
 
 
-def leaf_area(shape: Shape) -> float:
-    """Total surface area of the shape's leaf boxes."""
-    sizes = np.abs(shape.leaf_boxes()[:, 3:6]) if shape.leaves() else np.zeros((0, 3))
+def leaf_area(shape: Shape, ignore: frozenset = frozenset()) -> float:
+    """Total surface area of the shape's leaf boxes, but those of childless nodes at the label paths
+    ``ignore`` (``emptied_paths``)."""
+    sizes = np.abs(np.array([p.box[3:6] for path, p in shape.walk() if p.is_leaf and path not in ignore]).reshape(-1, 3))
     return float((2 * (sizes[:, 0] * sizes[:, 1] + sizes[:, 1] * sizes[:, 2] + sizes[:, 2] * sizes[:, 0])).sum())
+
+
+def emptied_paths(source: Shape) -> frozenset:
+    """The label paths of the source's inner nodes: childless in an edit, such a node is one whose
+    parts the edit deleted (``apply_delta`` keeps it), not a part."""
+    return frozenset(path for path, p in source.walk() if not p.is_leaf)
 
 
 def mixed_subtypes(shape: Shape) -> str | None:
@@ -93,17 +110,18 @@ def mixed_subtypes(shape: Shape) -> str | None:
 
 def implausibility(source: Shape, edited: Shape) -> str | None:
     """Why ``edited`` (an edit of ``source``) is not a plausible shape of its category, or None."""
-    labels = {p.label for p in edited.leaves()}
+    emptied = emptied_paths(source)
+    labels = {p.label for path, p in edited.walk() if p.is_leaf and path not in emptied}
     category = source.root.label
     if category in SLABS:
-        if not holds_slab(edited):
+        if not holds_slab(edited, emptied):
             return f"not {SLABS[category][2]}"
     elif len(labels) < 2:
         return "one kind of part"
     mixed = mixed_subtypes(edited)
     if mixed is not None:
         return f"two kinds of {mixed.rsplit('/', 1)[-1]}"
-    kept = leaf_area(edited) / max(leaf_area(source), 1e-12)
+    kept = leaf_area(edited, emptied) / max(leaf_area(source), 1e-12)
     if kept < MIN_AREA_KEPT:
         return f"{100 * kept:.0f}% of the part surface kept"
     return None
@@ -209,15 +227,28 @@ def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, 
     return judge
 
 
-def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
+def remembered(judge: Callable[[ShapeDelta], tuple[str | None, Shape]]) -> Callable[[ShapeDelta], tuple[str | None, Shape]]:
+    """``judge`` that judges each delta object once (for ``choose`` called again on a grown pool)."""
+    verdicts: dict[int, tuple[ShapeDelta, tuple[str | None, Shape]]] = {}
+
+    def again(delta: ShapeDelta) -> tuple[str | None, Shape]:
+        if id(delta) not in verdicts:
+            verdicts[id(delta)] = (delta, judge(delta))  # the delta is kept so that its id stays its own
+        return verdicts[id(delta)][1]
+    return again
+
+
+def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int,
+           judge: Callable[[ShapeDelta], tuple[str | None, Shape]] | None = None) -> list[int]:
     """Indices (ascending) of the ``n`` deltas to show (``len(deltas)`` >= n), picked as the module
-    docstring's step 2 says; the deltas are read in order only until n new kinds are found."""
+    docstring's step 2 says; the deltas are read in order only until n new kinds are found.
+    ``judge``: ``set_aside_reason(source)`` or a ``remembered`` one."""
     chosen, kinds, plausible, area = [], set(), [], {}
-    judge = set_aside_reason(source)
+    judge, emptied = judge or set_aside_reason(source), emptied_paths(source)
     for i, delta in enumerate(deltas):
         reason, edited = judge(delta)
         if reason is not None:
-            area[i] = leaf_area(edited)
+            area[i] = leaf_area(edited, emptied)
             continue
         plausible.append(i)
         kind = kinds_of_change(source, delta)
@@ -228,3 +259,18 @@ def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int) -> list[int]:
                 return chosen
     chosen += [i for i in plausible if i not in chosen]
     return sorted((chosen + sorted(area, key=lambda i: -area[i]))[:n])
+
+
+def choose_from_pools(source: Shape, decode: Callable[[int, int], list[ShapeDelta]], n: int, pool: int = POOL,
+                      seed: int = 0) -> tuple[list[ShapeDelta], list[int]]:
+    """Step 3: pools of ``pool`` x n deltas of ``source`` (``decode(count, seed)``, seeded by
+    ``extra_pool_seed``) decoded while ``choose``'s n picks are not all plausible, at most
+    ``EXTRA_POOLS`` more than one -> (every delta decoded, the indices of the n picked)."""
+    judge, deltas = remembered(set_aside_reason(source)), []
+    for extra in range(1 + EXTRA_POOLS):
+        deltas += decode(pool * n, extra_pool_seed(seed, extra))
+        picked = choose(source, deltas, n, judge)
+        if all(judge(deltas[i])[0] is None for i in picked):
+            break
+    return deltas, picked
+

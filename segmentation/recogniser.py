@@ -296,11 +296,12 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
                                 "--force edits it anyway")
 
 
-def holds_slab(shape) -> bool:
+def holds_slab(shape, ignore: frozenset = frozenset()) -> bool:
     """Whether a ``Shape`` of a ``SLABS`` category has its slab (a leaf under a node named like it)
-    and a leaf that carries it (a label naming one of the carriers)."""
+    and a leaf that carries it (a label naming one of the carriers); childless nodes at the label
+    paths ``ignore`` do not count (an edit's emptied nodes: a table base whose legs it deleted)."""
     slab, carriers, _, _ = SLABS[shape.root.label]
-    leaves = [(path, p.label) for path, p in shape.walk() if p.is_leaf]
+    leaves = [(path, p.label) for path, p in shape.walk() if p.is_leaf and path not in ignore]
     return (any(slab in path for path, _ in leaves)
             and any(c in label for c in carriers for _, label in leaves))
 

@@ -2,8 +2,8 @@
 import numpy as np
 
 from pipeline import EditPipeline
-from pipeline.proposals import (choose, deleted_nodes, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs,
-                                mirror_plane, unpaired_additions)
+from pipeline.proposals import (EXTRA_POOLS, choose, choose_from_pools, deleted_nodes, emptied_paths, extra_pool_seed, implausibility, kinds_of_change,
+                                leaf_area, lopsided, mirror_pairs, mirror_plane, unpaired_additions)
 from structedit.delta import DELETE, apply_delta
 from structedit.shape import Part, shapes_equal
 
@@ -47,6 +47,17 @@ def test_implausibility_refuses_what_is_no_longer_a_chair_or_a_fragment_of_it():
     edited = apply_delta(shape, shrunk)
     assert leaf_area(edited) < 0.3 * leaf_area(shape)
     assert "surface kept" in implausibility(shape, edited)
+
+
+def test_a_table_whose_legs_an_edit_deleted_is_a_board_alone():
+    from pipeline_fixtures import table
+
+    shape = table()
+    edited = apply_delta(shape, deleted(shape, 7, 8, 9, 10))  # every leg: regular_leg_base stays, childless
+    assert [p.label for p in edited.leaves()] == ["board", "regular_leg_base"]
+    assert implausibility(shape, edited) == "not a top with a base"  # an emptied base carries nothing
+    assert leaf_area(edited, emptied_paths(shape)) == leaf_area(apply_delta(shape, deleted(shape, 5, 6, 7, 8, 9, 10)))
+    assert implausibility(shape, apply_delta(shape, deleted(shape, 7, 8))) is None  # two legs left
 
 
 def test_an_edit_with_two_kinds_of_table_base_is_implausible():
@@ -122,16 +133,51 @@ def test_choose_prefers_plausible_then_new_kinds_in_sampling_order():
     assert choose(shape, deltas, 5) == [0, 1, 2, 3, 4]
 
 
+class PoolsBySeed:
+    """An editor whose pool of deltas is plausible (legs moved, each pool its own distances) for the
+    seeds in ``plausible`` and implausible (the seat deleted) for the others; it counts its pools."""
+
+    def __init__(self, plausible):
+        self.plausible, self.seeds = set(plausible), []
+
+    def generate_deltas(self, source, n, seed=0):
+        self.seeds.append(seed)
+        if seed in self.plausible:
+            return [moved_leg(source, 0.05 + 0.01 * i + 0.001 * len(self.seeds)) for i in range(n)]
+        return [deleted(source, SEAT) for _ in range(n)]
+
+
+def test_generate_decodes_another_pool_while_too_few_deltas_are_plausible():
+    shape = chair()
+    points, _ = labelled_cloud(shape, 2000, 0)
+    seeds = [extra_pool_seed(4, k) for k in range(1 + EXTRA_POOLS)]
+    assert seeds[0] == 4 and len(set(seeds)) == len(seeds)  # the first pool is the seed's own, as before
+
+    def propose(editor):
+        pipe = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False, pool=3)
+        source = pipe.segment(points).shape
+        shown = pipe.propose_deltas(source, 2, seed=4)
+        return [implausibility(source, apply_delta(source, d)) for d in shown]
+
+    editor = PoolsBySeed({4})  # a plausible first pool: decoded once
+    assert propose(editor) == [None, None] and editor.seeds == [4]
+    editor = PoolsBySeed({seeds[1]})  # an implausible first pool, a plausible second: both decoded, plausible shown
+    assert propose(editor) == [None, None] and editor.seeds == seeds[:2]
+    editor = PoolsBySeed(set())  # nothing plausible anywhere: every extra pool, then the implausible ones shown
+    assert None not in propose(editor) and editor.seeds == seeds
+
+
 def test_generate_shows_plausible_varied_deltas_of_its_pool():
     shape = chair()
     points, _ = labelled_cloud(shape, 2000, 0)
     editor = tiny_editor()
     pipe = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False, pool=3)
     result = pipe.generate(points, n=2, seed=4)
-    pool = editor.generate_deltas(result.source_shape, 6, seed=4)
-    picked = choose(result.source_shape, pool, 2)
+    pools, picked = choose_from_pools(result.source_shape, lambda count, s: editor.generate_deltas(
+        result.source_shape, count, s), 2, pool=3, seed=4)
+    assert len(pools) in (6, 12, 18, 24)  # whole pools of 3 x 2
     for mine, i in zip(result.shapes, picked):
-        assert shapes_equal(mine.root, apply_delta(result.source_shape, pool[i]).root, atol=1e-9)
+        assert shapes_equal(mine.root, apply_delta(result.source_shape, pools[i]).root, atol=1e-9)
     raw = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False, pool=1).generate(points, n=2, seed=4)
     for mine, theirs in zip(raw.shapes, editor.generate(raw.source_shape, 2, seed=4)):
         assert shapes_equal(mine.root, theirs.root, atol=1e-9)
