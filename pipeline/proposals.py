@@ -18,7 +18,8 @@ the additions (``benchmarks/RESULTS.md``, "Generated edits: plausibility and var
    bases); and it is not **lopsided** (``lopsided``): it does not
    delete one part of a mirror pair of the source (``mirror_pairs``: the left of two legs, one
    upright of a back) and keep the other, nor add a part off the middle without a twin mirrored
-   across it (``unpaired_additions``: an arm on one side only);
+   across it (``unpaired_additions``: an arm on one side only); and its added parts are within the
+   contact step's reach of the kept ones (``hanging_additions``);
 2. **varied** (``choose``): in sampling order, one proposal per *kind of change*
    (``kinds_of_change``: the set of added / deleted / moved label paths; the identity, which changes
    nothing, not among them) first; then the remaining plausible ones in sampling order; then, if fewer than n are plausible, the implausible ones that
@@ -38,12 +39,12 @@ import numpy as np
 
 from segmentation.recogniser import SLABS, holds_slab
 from structedit.box import box_points
-from structedit.contact import mirror_twins
+from structedit.contact import ADDED_REACH, box_gaps, mirror_twins, spread
 from structedit.delta import DELETE, ShapeDelta, apply_delta
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 
-from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE
+from .backproject import MOVE_TOLERANCE, SCALE_TOLERANCE, apply_delta_tracked
 
 POOL = 4  # codes decoded per edit shown
 EXTRA_POOLS = 3  # pools decoded again, at most, while fewer than n deltas of those decoded are plausible
@@ -125,6 +126,22 @@ def implausibility(source: Shape, edited: Shape) -> str | None:
     if kept < MIN_AREA_KEPT:
         return f"{100 * kept:.0f}% of the part surface kept"
     return None
+
+
+def hanging_additions(source: Shape, delta: ShapeDelta) -> int:
+    """How many added leaves of ``apply_delta(source, delta)`` no kept leaf reaches, not even through
+    other leaves, in steps of at most ``contact.ADDED_REACH`` (box gaps): the contact step cannot
+    attach them, so they would hang in the air (new supports 0.4 under a board whose base was deleted)."""
+    edited, node_map = apply_delta_tracked(source, delta)
+    parts, kept = edited.parts(), set(node_map.values())
+    leaves = [j for j, p in enumerate(parts) if p.is_leaf]
+    reached = np.array([j in kept for j in leaves])
+    if reached.all() or not reached.any():
+        return 0
+    boxes = np.stack([parts[j].box for j in leaves])  # (L, 10)
+    i, j = np.triu_indices(len(leaves), 1)
+    near = box_gaps(boxes[i], boxes[j])[0] <= ADDED_REACH
+    return int((~spread(reached, i[near], j[near])).sum())
 
 
 def mirror_pairs(shape: Shape) -> list[tuple[int, int]]:
@@ -223,7 +240,10 @@ def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, 
 
     def judge(delta: ShapeDelta) -> tuple[str | None, Shape]:
         edited = apply_delta(source, delta)
-        return implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, edited), edited
+        reason = implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, edited)
+        if reason is None and hanging_additions(source, delta):
+            reason = "added parts out of the shape's reach"
+        return reason, edited
     return judge
 
 

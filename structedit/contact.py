@@ -537,15 +537,20 @@ def _loose_added(leaves: list[int], boxes: np.ndarray, rot: np.ndarray, local: n
     if local is not None and len(i):
         touch = _sample_gaps(boxes, rot, i, j, local)[0] <= tolerance
         i, j = i[touch], j[touch]
-    reached = ~added
-    for _ in range(len(leaves)):  # spread from the kept leaves
+    return [leaves[s] for s in np.flatnonzero(~spread(~added, i, j))]
+
+
+def spread(reached: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """reached (L,) bool grown along the links ``i``-``j`` (E,) until it stops: what the starting
+    leaves reach through others."""
+    for _ in range(len(reached)):
         grown = reached.copy()
         grown[j[reached[i]]] = True
         grown[i[reached[j]]] = True
         if (grown == reached).all():
             break
         reached = grown
-    return [leaves[s] for s in np.flatnonzero(~reached)]
+    return reached
 
 
 def drop_parts(shape: Shape, node_map: dict[int, int], leaves: list[int]) -> tuple[Shape, dict[int, int], list[int]]:

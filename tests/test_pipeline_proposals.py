@@ -2,8 +2,9 @@
 import numpy as np
 
 from pipeline import EditPipeline
-from pipeline.proposals import (EXTRA_POOLS, choose, choose_from_pools, deleted_nodes, emptied_paths, extra_pool_seed, implausibility, kinds_of_change,
-                                leaf_area, lopsided, mirror_pairs, mirror_plane, unpaired_additions)
+from pipeline.proposals import (EXTRA_POOLS, choose, choose_from_pools, deleted_nodes, emptied_paths, extra_pool_seed,
+                                hanging_additions, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs,
+                                mirror_plane, set_aside_reason, unpaired_additions)
 from structedit.delta import DELETE, apply_delta
 from structedit.shape import Part, shapes_equal
 
@@ -100,6 +101,16 @@ def with_arms(shape, *xs):
     delta.added = [(0, Part("chair_arm", box((x, 0.15, 0), (0.06, 0.2, 0.5)), [leaf("armrest", (x, 0.15, 0), (0.06, 0.2, 0.5))]))
                    for x in xs]
     return delta
+
+
+def test_added_parts_beyond_the_contact_steps_reach_would_hang_and_are_set_aside():
+    shape = chair()
+    judge = set_aside_reason(shape)
+    assert hanging_additions(shape, with_arms(shape, 0.28, -0.28)) == 0  # arms beside the seat
+    assert judge(with_arms(shape, 0.28, -0.28))[0] is None
+    assert hanging_additions(shape, with_arms(shape, 1.5, -1.5)) == 2  # 1.2 beside it: out of reach
+    assert judge(with_arms(shape, 1.5, -1.5))[0] == "added parts out of the shape's reach"
+    assert hanging_additions(shape, identity_delta(shape)) == 0
 
 
 def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
