@@ -18,8 +18,8 @@ the additions (``benchmarks/RESULTS.md``, "Generated edits: plausibility and var
    bases); and it is not **lopsided** (``lopsided``): it does not
    delete one part of a mirror pair of the source (``mirror_pairs``: the left of two legs, one
    upright of a back) and keep the other, nor add a part off the middle without a twin mirrored
-   across it (``unpaired_additions``: an arm on one side only); and its added parts are within the
-   contact step's reach of the kept ones (``hanging_additions``);
+   across it (``unpaired_additions``: an arm on one side only); and its parts are within the
+   contact step's reach of its seat or top (``hanging_parts``);
 2. **varied** (``choose``): in sampling order, one proposal per *kind of change*
    (``kinds_of_change``: the set of added / deleted / moved label paths; the identity, which changes
    nothing, not among them) first; then the remaining plausible ones in sampling order; then, if fewer than n are plausible, the implausible ones that
@@ -128,20 +128,31 @@ def implausibility(source: Shape, edited: Shape) -> str | None:
     return None
 
 
-def hanging_additions(source: Shape, delta: ShapeDelta) -> int:
-    """How many added leaves of ``apply_delta(source, delta)`` no kept leaf reaches, not even through
-    other leaves, in steps of at most ``contact.ADDED_REACH`` (box gaps): the contact step cannot
-    attach them, so they would hang in the air (new supports 0.4 under a board whose base was deleted)."""
+def hanging_parts(source: Shape, delta: ShapeDelta) -> int:
+    """How many leaves of ``apply_delta(source, delta)`` hang in the air: out of the contact step's
+    reach, steps of at most ``contact.ADDED_REACH`` between boxes, from the slab (``SLABS``: a chair's
+    seat, a table's top; for other categories from the kept leaves), not even through other leaves,
+    where the source's slab reached them (new supports 0.4 under a board whose base was deleted; a
+    star base under a top whose central support was deleted)."""
     edited, node_map = apply_delta_tracked(source, delta)
-    parts, kept = edited.parts(), set(node_map.values())
-    leaves = [j for j, p in enumerate(parts) if p.is_leaf]
-    reached = np.array([j in kept for j in leaves])
-    if reached.all() or not reached.any():
-        return 0
-    boxes = np.stack([parts[j].box for j in leaves])  # (L, 10)
-    i, j = np.triu_indices(len(leaves), 1)
-    near = box_gaps(boxes[i], boxes[j])[0] <= ADDED_REACH
-    return int((~spread(reached, i[near], j[near])).sum())
+    slab = SLABS[source.root.label][0] if source.root.label in SLABS else None
+    origin = {e: k for k, e in node_map.items()}
+    src_reached = _reached_leaves(source, lambda k, path: slab is None or slab in path)
+    edit_reached = _reached_leaves(edited, lambda k, path: slab in path if slab else k in origin)
+    return sum(not ok and src_reached.get(origin.get(k), True) for k, ok in edit_reached.items())
+
+
+def _reached_leaves(shape: Shape, start: Callable[[int, str], bool]) -> dict[int, bool]:
+    """{leaf pre-order index: whether the leaves ``start(index, label path)`` reach it in steps of at
+    most ``ADDED_REACH`` between boxes}."""
+    leaves = [(k, path, p) for k, (path, p) in enumerate(shape.walk()) if p.is_leaf]
+    reached = np.array([start(k, path) for k, path, _ in leaves], dtype=bool)
+    if len(leaves) > 1 and reached.any() and not reached.all():
+        boxes = np.stack([p.box for _, _, p in leaves])  # (L, 10)
+        i, j = np.triu_indices(len(leaves), 1)
+        near = box_gaps(boxes[i], boxes[j])[0] <= ADDED_REACH
+        reached = spread(reached, i[near], j[near])
+    return {k: bool(r) for (k, _, _), r in zip(leaves, reached)}
 
 
 def mirror_pairs(shape: Shape) -> list[tuple[int, int]]:
@@ -241,8 +252,8 @@ def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, 
     def judge(delta: ShapeDelta) -> tuple[str | None, Shape]:
         edited = apply_delta(source, delta)
         reason = implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, edited)
-        if reason is None and hanging_additions(source, delta):
-            reason = "added parts out of the shape's reach"
+        if reason is None and hanging_parts(source, delta):
+            reason = "parts out of the shape's reach"
         return reason, edited
     return judge
 

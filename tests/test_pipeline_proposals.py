@@ -3,7 +3,7 @@ import numpy as np
 
 from pipeline import EditPipeline
 from pipeline.proposals import (EXTRA_POOLS, choose, choose_from_pools, deleted_nodes, emptied_paths, extra_pool_seed,
-                                hanging_additions, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs,
+                                hanging_parts, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs,
                                 mirror_plane, set_aside_reason, unpaired_additions)
 from structedit.delta import DELETE, apply_delta
 from structedit.shape import Part, shapes_equal
@@ -103,14 +103,20 @@ def with_arms(shape, *xs):
     return delta
 
 
-def test_added_parts_beyond_the_contact_steps_reach_would_hang_and_are_set_aside():
+def test_parts_beyond_the_contact_steps_reach_would_hang_and_are_set_aside():
     shape = chair()
     judge = set_aside_reason(shape)
-    assert hanging_additions(shape, with_arms(shape, 0.28, -0.28)) == 0  # arms beside the seat
+    assert hanging_parts(shape, with_arms(shape, 0.28, -0.28)) == 0  # arms beside the seat
     assert judge(with_arms(shape, 0.28, -0.28))[0] is None
-    assert hanging_additions(shape, with_arms(shape, 1.5, -1.5)) == 2  # 1.2 beside it: out of reach
-    assert judge(with_arms(shape, 1.5, -1.5))[0] == "added parts out of the shape's reach"
-    assert hanging_additions(shape, identity_delta(shape)) == 0
+    assert hanging_parts(shape, with_arms(shape, 1.5, -1.5)) == 2  # 1.2 beside it: out of reach
+    assert judge(with_arms(shape, 1.5, -1.5))[0] == "parts out of the shape's reach"
+    assert hanging_parts(shape, identity_delta(shape)) == 0
+    dropped = identity_delta(shape)
+    dropped.box_deltas[3:7, 1] = -0.6  # the four legs 0.6 lower: 0.35 under the seat, kept parts hanging
+    assert hanging_parts(shape, dropped) == 4
+    source = chair()
+    source.parts()[3].box[1] = -1.5  # a leg that hangs in the source already does not count against an edit
+    assert hanging_parts(source, identity_delta(source)) == 0
 
 
 def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
