@@ -134,12 +134,23 @@ def hanging_parts(source: Shape, delta: ShapeDelta) -> int:
     seat, a table's top; for other categories from the kept leaves), not even through other leaves,
     where the source's slab reached them (new supports 0.4 under a board whose base was deleted; a
     star base under a top whose central support was deleted)."""
-    edited, node_map = apply_delta_tracked(source, delta)
+    return _hanging(source, *apply_delta_tracked(source, delta), slab_reach(source))
+
+
+def slab_reach(source: Shape) -> dict[int, bool]:
+    """{leaf pre-order index: whether the source's slab reaches it} (``hanging_parts``; a category
+    without a slab: every leaf)."""
+    slab = SLABS[source.root.label][0] if source.root.label in SLABS else None
+    return _reached_leaves(source, lambda k, path: slab is None or slab in path)
+
+
+def _hanging(source: Shape, edited: Shape, node_map: dict[int, int], source_reached: dict[int, bool]) -> int:
+    """``hanging_parts`` of the edit ``apply_delta_tracked`` gave (``edited``, ``node_map``), the
+    source's ``slab_reach`` given."""
     slab = SLABS[source.root.label][0] if source.root.label in SLABS else None
     origin = {e: k for k, e in node_map.items()}
-    src_reached = _reached_leaves(source, lambda k, path: slab is None or slab in path)
     edit_reached = _reached_leaves(edited, lambda k, path: slab in path if slab else k in origin)
-    return sum(not ok and src_reached.get(origin.get(k), True) for k, ok in edit_reached.items())
+    return sum(not ok and source_reached.get(origin.get(k), True) for k, ok in edit_reached.items())
 
 
 def _reached_leaves(shape: Shape, start: Callable[[int, str], bool]) -> dict[int, bool]:
@@ -246,13 +257,14 @@ def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]]
 
 def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, Shape]]:
     """The judge ``choose`` applies to the deltas of ``source``: delta -> (why it is set aside, or
-    None; the edited shape). The source's mirror pairs and mirror plane are found once."""
-    pairs, plane = mirror_pairs(source), mirror_plane(source)
+    None; the edited shape, as ``apply_delta_tracked`` gives it). The source's mirror pairs, mirror
+    plane and slab reach are found once; each delta is applied once."""
+    pairs, plane, reach = mirror_pairs(source), mirror_plane(source), slab_reach(source)
 
     def judge(delta: ShapeDelta) -> tuple[str | None, Shape]:
-        edited = apply_delta(source, delta)
+        edited, node_map = apply_delta_tracked(source, delta)
         reason = implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, edited)
-        if reason is None and hanging_parts(source, delta):
+        if reason is None and _hanging(source, edited, node_map, reach):
             reason = "parts out of the shape's reach"
         return reason, edited
     return judge
