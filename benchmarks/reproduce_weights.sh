@@ -245,8 +245,11 @@ if wants furniture; then
     run python -m segmentation.train --data "$RUNS/furniture_mixed" --points-from auto --out "$RUNS/furniture_seg4" --init "$RUNS/furniture_seg3/calibrated.pt" --steps 8000 --minutes 100 --batch 6 --lr 3e-4 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 3 --threads 1 --checkpoint-every 250
     run python -m segmentation.calibrate --data "$RUNS/furniture_mixed" --model "$RUNS/furniture_seg4/segmenter.pt" --out "$RUNS/furniture_seg4/calibrated.pt" --clouds 60 --points 2048
     # the front model of cabinets (which long side faces the front: a logistic regression on depth features, no network)
-    run python -m segmentation.front --data "$RUNS/furniture_mixed" --segmenter "$RUNS/furniture_seg4/calibrated.pt" --out "$SEG/furniture_segmenter.pt" --categories storage_furniture --clouds 2000 --seed 0
-    run python -m segmentation.recogniser --data "$RUNS/furniture_mixed" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/furniture_recogniser.pt" --clouds 900
+    # a third warm restart (2026-12-24 night; its furniture world has stools, 128 of 1,000 chairs: the bundled weights)
+    run python -m segmentation.train --data "$RUNS/furniture_mixed" --points-from auto --out "$RUNS/furniture_seg5" --init "$RUNS/furniture_seg4/calibrated.pt" --steps 10000 --minutes 65 --batch 6 --lr 3e-4 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 4 --threads 2 --checkpoint-every 250
+    run python -m segmentation.calibrate --data "$RUNS/furniture_mixed" --model "$RUNS/furniture_seg5/segmenter.pt" --out "$RUNS/furniture_seg5/calibrated.pt" --clouds 60 --points 2048 --threads 2
+    run python -m segmentation.front --data "$RUNS/furniture_mixed" --segmenter "$RUNS/furniture_seg5/calibrated.pt" --out "$SEG/furniture_segmenter.pt" --categories storage_furniture --clouds 2000 --seed 0
+    run python -m segmentation.recogniser --data "$RUNS/furniture_mixed" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/furniture_recogniser.pt" --clouds 900 --threads 2
     # the upright model of --up auto (a logistic regression on height features and what the segmenter makes of
     # each candidate; a prior of 2/3 of files y or z up), fitted on the real and furniture-world shapes and on the
     # synthetic chairs, sofas and stools of a small `structedit synth` folder
@@ -254,5 +257,5 @@ if wants furniture; then
     if [ ! -f "$SYNTH_SMALL/index.json" ]; then
         run structedit synth --out "$SYNTH_SMALL" --sources 12 --seed 0
     fi
-    run python -m segmentation.upright --data "$REAL_PARTNET" "$FURNITURE" "$SYNTH_SMALL" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/upright.pt" --clouds 300
+    run python -m segmentation.upright --data "$REAL_PARTNET" "$FURNITURE" "$SYNTH_SMALL" --segmenter "$SEG/furniture_segmenter.pt" --out "$SEG/upright.pt" --clouds 300 --threads 2
 fi

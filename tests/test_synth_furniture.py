@@ -129,6 +129,16 @@ def test_label_trees_vary_and_keep_growing():
         assert few >= 5 and many >= few + 10, (category, few, many)
 
 
+def test_some_chairs_are_stools_on_a_seat_and_base():
+    """PartNet's chairs hold backless stools; the furniture world draws them too (``STOOL_SHARE``)."""
+    build, taxonomy = CATEGORIES["chair"]
+    tops = [sorted(c.label for c in build(np.random.default_rng([0, 0, i])).children) for i in range(200)]
+    stools = [top for top in tops if "chair_back" not in top]
+    assert 8 <= len(stools) <= 40
+    assert all("chair_seat" in top and "chair_base" in top and "chair_arm" not in top
+               and "chair_head" not in top for top in stools)
+
+
 @pytest.mark.parametrize("args, message", [
     (["--sources", "0"], "--sources"),
     (["--workers", "0"], "--workers"),

@@ -9,7 +9,9 @@ back and a writing tablet on the right; sofa-style blocks; bent-tube holistic fr
 0-4 bar_stretchers or feet, runners (sled) or rockers), star_leg_base (4-6 spokes with or
 without casters, a central_support, sometimes a mechanical_control lever and knob), pedestal_base
 (a column on a disc or dome) and foot_base (4 short feet under a low seat). The back tilts back by
-0-17 degrees about the rear edge of the seat. The front faces +z.
+0-17 degrees about the rear edge of the seat. A share ``STOOL_SHARE`` of the chairs on regular, star
+and pedestal bases are stools: no back, head or arms (PartNet's chairs hold such backless ones, most on
+regular legs). The front faces +z.
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ from .parts import FOOT_STYLES, LEG_STYLES, caster, foot, leg
 
 BASES = ("regular", "star", "pedestal", "sled", "rocker", "foot")
 BASE_WEIGHTS = (0.42, 0.2, 0.12, 0.1, 0.06, 0.1)
+STOOL_SHARE = 0.15  # of the chairs on regular, star and pedestal bases: about 11% of all chairs
 
 
 def build_chair(rng: np.random.Generator) -> Node:
@@ -43,6 +46,8 @@ def build_chair(rng: np.random.Generator) -> Node:
     children.append(build_base(c, rng))
     if base_kind in ("regular", "pedestal") and rng.random() < 0.08:
         children.append(build_footrest(c, rng))
+    if base_kind in ("regular", "star", "pedestal") and rng.random() < STOOL_SHARE:  # drawn last: chairs stay the same
+        children = [child for child in children if child.label not in ("chair_back", "chair_head", "chair_arm")]
     return group("chair", children)
 
 
