@@ -132,11 +132,13 @@ def test_label_trees_vary_and_keep_growing():
 def test_some_chairs_are_stools_on_a_seat_and_base():
     """PartNet's chairs hold backless stools; the furniture world draws them too (``STOOL_SHARE``)."""
     build, taxonomy = CATEGORIES["chair"]
-    tops = [sorted(c.label for c in build(np.random.default_rng([0, 0, i])).children) for i in range(200)]
-    stools = [top for top in tops if "chair_back" not in top]
+    shapes = [assemble(build(np.random.default_rng([0, 0, i])), taxonomy, "x")[0] for i in range(200)]
+    stools = [s for s in shapes if "chair_back" not in [c.label for c in s.root.children]]
     assert 8 <= len(stools) <= 40
-    assert all("chair_seat" in top and "chair_base" in top and "chair_arm" not in top
-               and "chair_head" not in top for top in stools)
+    assert all({"chair_base", "chair_seat"} <= {c.label for c in s.root.children} <= {"chair_base", "chair_seat", "footrest"}
+               for s in stools)
+    tall = [s.root.size[1] > 1.3 * max(s.root.size[0], s.root.size[2]) for s in stools]  # bar stools
+    assert 0.15 <= np.mean(tall) <= 0.7
 
 
 @pytest.mark.parametrize("args, message", [

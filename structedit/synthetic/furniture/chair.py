@@ -11,7 +11,7 @@ without casters, a central_support, sometimes a mechanical_control lever and kno
 (a column on a disc or dome) and foot_base (4 short feet under a low seat). The back tilts back by
 0-17 degrees about the rear edge of the seat. A share ``STOOL_SHARE`` of the chairs on regular, star
 and pedestal bases are stools: no back, head or arms (PartNet's chairs hold such backless ones, most on
-regular legs). The front faces +z.
+regular legs), ``BAR_STOOL_SHARE`` of them bar stools. The front faces +z.
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from .parts import FOOT_STYLES, LEG_STYLES, caster, foot, leg
 BASES = ("regular", "star", "pedestal", "sled", "rocker", "foot")
 BASE_WEIGHTS = (0.42, 0.2, 0.12, 0.1, 0.06, 0.1)
 STOOL_SHARE = 0.15  # of the chairs on regular, star and pedestal bases: about 11% of all chairs
+BAR_STOOL_SHARE = 0.4  # of the stools: seat 0.6-0.82 high, taller than wide (a fifth of PartNet's stools are)
 
 
 def build_chair(rng: np.random.Generator) -> Node:
@@ -48,6 +49,11 @@ def build_chair(rng: np.random.Generator) -> Node:
         children.append(build_footrest(c, rng))
     if base_kind in ("regular", "star", "pedestal") and rng.random() < STOOL_SHARE:  # drawn last: chairs stay the same
         children = [child for child in children if child.label not in ("chair_back", "chair_head", "chair_arm")]
+        if rng.random() < BAR_STOOL_SHARE:  # a bar stool: a small seat high up, seat and base built again
+            c.update(W=rng.uniform(0.3, 0.45), D=rng.uniform(0.3, 0.45), H=rng.uniform(0.6, 0.82),
+                     ts=rng.uniform(0.03, 0.08))
+            c.pop("support_h", None)
+            children = [build_seat(c, rng), build_base(c, rng)]
     return group("chair", children)
 
 
