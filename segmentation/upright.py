@@ -21,9 +21,14 @@ Upright and upside down are told apart by where the mass and the slabs lie (a to
 over a base); a cabinet is nearly a closed box either way, and is the category the features miss
 most: the prior is what finds a y- or z-up cabinet file, and a cabinet stood on another axis is
 often read upside down (``benchmarks/up_axis.py``, per category and data source, both ways). A
-floor under the shape (``segmentation.floor``: a scan's patch of the floor it stands on) decides
-between the conventions (``CONVENTIONS``): when the cloud stood up on y or on z has a floor under it,
-that axis is up (upside down, the floor looks like a tabletop to the model). Only those two: stood
+floor under the shape (``segmentation.floor``: a scan's patch of the floor it stands on) is left out
+of the candidate it lies under and of the opposite one, over which it lies, before they are judged, so
+that either way up a scan reads as the clean shape the model was fitted on (floored clouds on a random
+axis 0.60 -> 0.78 found, ``benchmarks/up_axis.py --floor``; 0.75 leaving out the floor under a candidate
+only, whose opposite then carried it on top like a tabletop). A clean table stood upside down shows its
+top as a floor, so both its ways up are judged without the top (clean clouds 0.83 either way). The
+floor also decides between the conventions (``CONVENTIONS``): when the cloud stood up on y or on z has
+a floor under it, that axis is up. Only those two: stood
 upside down, a clean table's top looks like a floor (rebuilt table meshes as y- and z-up files: 0.70
 found with a floor on any axis deciding, 1.00 without; ``benchmarks/up_axis.py``). A cloud larger
 than ``FIND_POINTS`` is judged on a seeded subset of that many points. The model uses the segmenter's outputs, so it
@@ -45,7 +50,7 @@ import numpy as np
 
 from structedit.errors import InputError
 
-from .floor import floor_mask
+from .floor import MIN_POINTS, floor_mask
 from .orientation import UP_AXES, footprint_yaw, up_matrix, yaw_matrix
 from .pairwise_fit import FOLDS, fit_pairwise
 from .subset import seeded_subset
@@ -89,13 +94,19 @@ def height_features(points: np.ndarray, seed: int = 0) -> np.ndarray:
 
 def candidate_features(points: np.ndarray, segmenter, seed: int = 0) -> np.ndarray:
     """points: (N, 3) a cloud in its file's frame -> (len(UP_AXES), F) ``height_features`` and what the
-    segmenter makes of the cloud stood up on each axis: its certainty (max and mean of the yaw search's
-    scores), the probability it puts on each category's classes and on no part, over the best turn."""
+    segmenter makes of the cloud stood up on each axis, without the floor found under it or over it (the
+    opposite axis's; ``floor_mask``): its certainty (max and mean of the yaw search's scores), the probability it puts on
+    each category's classes and on no part, over the best turn."""
     from .clouds import normalize_points
 
+    points = np.asarray(points, dtype=np.float64)
+    floors = {axis: floor_mask(points @ up_matrix(axis).T) for axis in UP_AXES}
     rows = []
     for axis in UP_AXES:
-        upright = normalize_points(np.asarray(points, dtype=np.float64) @ up_matrix(axis).T)[0].astype(np.float64)
+        kept = ~(floors[axis] | floors[axis[1:] if axis.startswith("-") else "-" + axis])  # the opposite's floor: over it
+        if kept.sum() < MIN_POINTS:  # two slabs and little between: nothing left to judge without them
+            kept[:] = True
+        upright = normalize_points((points @ up_matrix(axis).T)[kept])[0].astype(np.float64)
         _, scores, sems = segmenter.search_yaw(upright, seed)  # sems: (n, C+1), class 0 no part
         rows.append(np.concatenate([height_features(upright, seed), [np.nanmax(scores), np.nanmean(scores)],
                                     segmenter.label_space.category_mass(sems[:, 1:]), [sems[:, 0].mean()]]))

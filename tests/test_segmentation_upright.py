@@ -4,6 +4,7 @@ fails with random weights), and the pipeline and CLI reading the axis they found
 import numpy as np
 import pytest
 
+from segmentation.clouds import normalize_points
 from segmentation.orientation import UP_AXES, up_matrix, yaw_matrix
 from segmentation.upright import (UprightModel, candidate_features, convention_prior, find_up, fit_upright,
                                   floored_axes, height_features, ranking_pairs)
@@ -112,6 +113,19 @@ def test_a_floor_under_the_cloud_decides_between_y_and_z_up():
         assert model_axis in ("y", "z")
         assert found == (axis if axis in ("y", "z") else model_axis)  # a floor decides between the conventions only
     assert find_up(stood(points, "z"), EvenSegmenter(), prior_only)[0] == model_axis  # no floor: the model decides
+
+
+def test_each_candidate_is_judged_without_the_floor_found_under_it_or_over_it():
+    rng = np.random.default_rng(6)
+    points = stool_cloud(rng, 3000)
+    floored = np.concatenate([points, floor_disc(points, rng)])
+    geometry = len(height_features(points))
+    upright, upside_down = (normalize_points(points * np.array(s))[0] for s in ((1, 1, 1), (1, -1, -1)))  # no floor
+    for axis in ("y", "-x", "z"):
+        features = candidate_features(stood(floored, axis), EvenSegmenter())
+        flipped = axis[1:] if axis.startswith("-") else "-" + axis
+        assert np.allclose(features[UP_AXES.index(axis)][:geometry], height_features(upright), atol=0.05)  # on its floor
+        assert np.allclose(features[UP_AXES.index(flipped)][:geometry], height_features(upside_down), atol=0.05)  # under it
 
 
 def test_ranking_pairs_hold_every_wrong_candidate_both_ways_round():
