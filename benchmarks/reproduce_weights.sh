@@ -245,7 +245,9 @@ if wants furniture; then
     run python -m segmentation.train --data "$RUNS/furniture_mixed" --points-from auto --out "$RUNS/furniture_seg4" --init "$RUNS/furniture_seg3/calibrated.pt" --steps 8000 --minutes 100 --batch 6 --lr 3e-4 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 3 --threads 1 --checkpoint-every 250
     run python -m segmentation.calibrate --data "$RUNS/furniture_mixed" --model "$RUNS/furniture_seg4/segmenter.pt" --out "$RUNS/furniture_seg4/calibrated.pt" --clouds 60 --points 2048
     # the front model of cabinets (which long side faces the front: a logistic regression on depth features, no network)
-    # a third warm restart (2026-12-24 night; its furniture world has stools, 128 of 1,000 chairs: the bundled weights)
+    # a third warm restart (2026-12-24 night; its furniture world has stools, 128 of 1,000 chairs: the bundled weights;
+    # that FW was made at commit 5c309f6, before the bar stools of 1aee67a, which a FW made now has: the upright model
+    # below was fitted on one with them; a fourth warm restart on it is kept out of the package, checkpoints/README.md)
     run python -m segmentation.train --data "$RUNS/furniture_mixed" --points-from auto --out "$RUNS/furniture_seg5" --init "$RUNS/furniture_seg4/calibrated.pt" --steps 10000 --minutes 65 --batch 6 --lr 3e-4 --points 2048 --centres 512 128 --k 16 16 --local-k 16 --part-balance 0.3 --seed 4 --threads 2 --checkpoint-every 250
     run python -m segmentation.calibrate --data "$RUNS/furniture_mixed" --model "$RUNS/furniture_seg5/segmenter.pt" --out "$RUNS/furniture_seg5/calibrated.pt" --clouds 60 --points 2048 --threads 2
     run python -m segmentation.front --data "$RUNS/furniture_mixed" --segmenter "$RUNS/furniture_seg5/calibrated.pt" --out "$SEG/furniture_segmenter.pt" --categories storage_furniture --clouds 2000 --seed 0

@@ -20,6 +20,11 @@ _UP_MATRICES = {  # proper rotations taking each axis to +y
 }
 
 
+def opposite_axis(up: str) -> str:
+    """The axis of ``UP_AXES`` pointing the other way ("x" -> "-x", "-z" -> "z")."""
+    return up[1:] if up.startswith("-") else "-" + up
+
+
 def up_matrix(up: str) -> np.ndarray:
     """(3, 3) proper rotation that takes the axis ``up`` (one of ``UP_AXES``) to +y."""
     from structedit.errors import InputError

@@ -51,7 +51,7 @@ import numpy as np
 from structedit.errors import InputError
 
 from .floor import MIN_POINTS, floor_mask
-from .orientation import UP_AXES, footprint_yaw, up_matrix, yaw_matrix
+from .orientation import UP_AXES, footprint_yaw, opposite_axis, up_matrix, yaw_matrix
 from .pairwise_fit import FOLDS, fit_pairwise
 from .subset import seeded_subset
 
@@ -92,18 +92,19 @@ def height_features(points: np.ndarray, seed: int = 0) -> np.ndarray:
     return np.concatenate([np.asarray(p, dtype=np.float64) for p in parts])
 
 
-def candidate_features(points: np.ndarray, segmenter, seed: int = 0) -> np.ndarray:
+def candidate_features(points: np.ndarray, segmenter, seed: int = 0,
+                       floors: dict[str, np.ndarray] | None = None) -> np.ndarray:
     """points: (N, 3) a cloud in its file's frame -> (len(UP_AXES), F) ``height_features`` and what the
     segmenter makes of the cloud stood up on each axis, without the floor found under it or over it (the
-    opposite axis's; ``floor_mask``): its certainty (max and mean of the yaw search's scores), the probability it puts on
-    each category's classes and on no part, over the best turn."""
+    opposite axis's; ``floors``, None: ``floor_masks``): its certainty (max and mean of the yaw search's
+    scores), the probability it puts on each category's classes and on no part, over the best turn."""
     from .clouds import normalize_points
 
     points = np.asarray(points, dtype=np.float64)
-    floors = {axis: floor_mask(points @ up_matrix(axis).T) for axis in UP_AXES}
+    floors = floor_masks(points) if floors is None else floors
     rows = []
     for axis in UP_AXES:
-        kept = ~(floors[axis] | floors[axis[1:] if axis.startswith("-") else "-" + axis])  # the opposite's floor: over it
+        kept = ~(floors[axis] | floors[opposite_axis(axis)])  # the opposite's floor lies over it
         if kept.sum() < MIN_POINTS:  # two slabs and little between: nothing left to judge without them
             kept[:] = True
         upright = normalize_points((points @ up_matrix(axis).T)[kept])[0].astype(np.float64)
@@ -189,16 +190,23 @@ def find_up(points: np.ndarray, segmenter, model: UprightModel | None, seed: int
         raise InputError("finding the up axis needs the furniture segmenter and the upright model fitted to it "
                          "(segmentation/weights/upright.pt); name the axis instead (--up y, --up z, ...)")
     points = np.asarray(points, dtype=np.float64)[seeded_subset(len(points), FIND_POINTS, seed)]
-    scores = model.scores(candidate_features(points, segmenter, seed))
-    floored = floored_axes(points) & np.isin(UP_AXES, CONVENTIONS)
+    floors = floor_masks(points)
+    scores = model.scores(candidate_features(points, segmenter, seed, floors))
+    floored = np.array([floors[axis].any() for axis in UP_AXES]) & np.isin(UP_AXES, CONVENTIONS)
     best = np.where(floored, scores, -np.inf).argmax() if floored.any() else scores.argmax()
     return UP_AXES[int(best)], {a: float(s) for a, s in zip(UP_AXES, scores)}
 
 
+def floor_masks(points: np.ndarray) -> dict[str, np.ndarray]:
+    """points: (N, 3) in the file's frame -> {axis of ``UP_AXES``: (N,) bool, the floor under the cloud
+    stood up on that axis (``floor_mask``; all False: none)}."""
+    return {axis: floor_mask(points @ up_matrix(axis).T) for axis in UP_AXES}
+
+
 def floored_axes(points: np.ndarray) -> np.ndarray:
     """points: (N, 3) in the file's frame -> (len(UP_AXES),) bool: stood up on that axis, the cloud has
-    a floor under it (``floor_mask``)."""
-    return np.array([floor_mask(points @ up_matrix(axis).T).any() for axis in UP_AXES])
+    a floor under it."""
+    return np.array([mask.any() for mask in floor_masks(points).values()])
 
 
 # ------------------------------------------------------------------------------------ fitting

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from segmentation.clouds import normalize_points
-from segmentation.orientation import UP_AXES, up_matrix, yaw_matrix
+from segmentation.orientation import UP_AXES, opposite_axis, up_matrix, yaw_matrix
 from segmentation.upright import (UprightModel, candidate_features, convention_prior, find_up, fit_upright,
                                   floored_axes, height_features, ranking_pairs)
 from structedit.errors import InputError
@@ -123,7 +123,7 @@ def test_each_candidate_is_judged_without_the_floor_found_under_it_or_over_it():
     upright, upside_down = (normalize_points(points * np.array(s))[0] for s in ((1, 1, 1), (1, -1, -1)))  # no floor
     for axis in ("y", "-x", "z"):
         features = candidate_features(stood(floored, axis), EvenSegmenter())
-        flipped = axis[1:] if axis.startswith("-") else "-" + axis
+        flipped = opposite_axis(axis)
         assert np.allclose(features[UP_AXES.index(axis)][:geometry], height_features(upright), atol=0.05)  # on its floor
         assert np.allclose(features[UP_AXES.index(flipped)][:geometry], height_features(upside_down), atol=0.05)  # under it
 
