@@ -6,7 +6,9 @@ upright model (``segmentation.upright.find_up``, with the furniture segmenter) n
 the six. Reported: the share found, the wrong answers split into upside down and on a side, the
 share found when the same cloud comes as a y-up and as a z-up file (the two conventions files come
 in, which the model's prior favours; on a random axis the prior is against the truth four times in
-six), and the time per cloud. Sources, none of them seen in fitting (the model is fitted on train
+six), how often reading the cloud with y up (the default ``--up``) gets ``up_doubt``'s warning (false
+alarms on y-up files; z-up files and clouds on the other four axes should be warned), and the time per
+cloud. Sources, none of them seen in fitting (the model is fitted on train
 splits):
 - real PartNet structures of the held-out test split of the ShapeAssembly import (``--sa``), as
   clouds sampled on their part boxes (the evaluation's randomisation);
@@ -35,13 +37,14 @@ from real_inputs import furniture_world_meshes, mesh_furniture, real_chair, synt
 from results import append_result, interval  # noqa: E402
 
 
-def judge(points: np.ndarray, segmenter, model, seed: int) -> tuple[str, str, float]:
-    """(axis found, the axis the model alone would name: its best score, before a floor decides; CPU seconds)."""
-    from segmentation.upright import find_up
+def judge(points: np.ndarray, segmenter, model, seed: int) -> tuple[str, str, float, bool]:
+    """(axis found, the axis the model alone would name: its best score, before a floor decides; CPU seconds;
+    whether reading the cloud with y up, the default, gets a warning: ``upright.up_doubt``)."""
+    from segmentation.upright import find_up, up_doubt
 
     start = time.process_time()
     found, scores = find_up(points, segmenter, model, seed)
-    return found, max(scores, key=scores.get), time.process_time() - start
+    return found, max(scores, key=scores.get), time.process_time() - start, up_doubt("y", found, scores) is not None
 
 
 def main() -> None:
@@ -61,7 +64,7 @@ def main() -> None:
     from segmentation.orientation import UP_AXES, up_matrix
     from segmentation.routing import WEIGHTS
     from segmentation.segmenter import PartSegmenter
-    from segmentation.upright import CONVENTIONS, UprightModel, upright_model_for
+    from segmentation.upright import CONVENTIONS, DOUBT_SCORE, UprightModel, upright_model_for
 
     torch.set_num_threads(1)
     warnings.simplefilter("ignore")
@@ -82,29 +85,37 @@ def main() -> None:
                           for i, c in enumerate(clouds)] for name, clouds in sources.items()}
     prior_share = float(np.exp(model.log_prior[[UP_AXES.index(a) for a in CONVENTIONS]]).sum())
     rows = ["| source | clouds | stood on a random axis: found [95% interval] (the model alone) | wrong: upside down "
-            "/ on a side | as a y-up and a z-up file: found (the model alone) | CPU s per cloud |",
-            "|---|---|---|---|---|---|"]
-    totals = np.zeros(5)
+            "/ on a side | as a y-up and a z-up file: found (the model alone) | read with y up, warned: y-up file "
+            "(false alarms) / z-up file / other axis | CPU s per cloud |",
+            "|---|---|---|---|---|---|---|"]
+    totals, alarms = np.zeros(5), np.zeros(3)
     rng = np.random.default_rng(args.seed)
     for name, clouds in sources.items():
         right, two, alone, two_alone, times = [], [], [], [], []
         flipped = sideways = 0
+        warned = {"y": 0, "z": 0, "other": [0, 0]}  # other: [warned, clouds stood on neither y nor z]
         for i, points in enumerate(clouds):
             true = UP_AXES[int(rng.integers(len(UP_AXES)))]
-            found, model_axis, spent = judge(points @ up_matrix(true), segmenter, model, i)
+            found, model_axis, spent, doubted = judge(points @ up_matrix(true), segmenter, model, i)
             right.append(found == true)
             alone.append(model_axis == true)
             flipped += found != true and found.strip("-") == true.strip("-")
             sideways += found.strip("-") != true.strip("-")
             times.append(spent)
+            if true not in CONVENTIONS:
+                warned["other"][0] += doubted
+                warned["other"][1] += 1
             for convention in CONVENTIONS:  # the same cloud as a y-up and as a z-up file
-                found, model_axis, _ = judge(points @ up_matrix(convention), segmenter, model, i)
+                found, model_axis, _, doubted = judge(points @ up_matrix(convention), segmenter, model, i)
                 two.append(found == convention)
                 two_alone.append(model_axis == convention)
+                warned[convention] += doubted
         n = len(clouds)
         totals += [n, sum(right), np.mean(two) * n, sum(alone), np.mean(two_alone) * n]
+        alarms += [warned["y"], warned["z"], n]
         rows.append(f"| {name} | {n} | {interval(right)} ({np.mean(alone):.2f}) | {flipped} / {sideways} | "
-                    f"{interval(two)} ({np.mean(two_alone):.2f}) | {np.median(times):.2f} |")
+                    f"{interval(two)} ({np.mean(two_alone):.2f}) | {warned['y']} / {warned['z']} / "
+                    f"{warned['other'][0]} of {warned['other'][1]} | {np.median(times):.2f} |")
         print(rows[-1], flush=True)
     rows.append(f"\nAll {int(totals[0])} clouds: up axis found {totals[1] / totals[0]:.3f} on a random axis, "
                 f"{totals[2] / totals[0]:.3f} as y- and z-up files (the model alone: {totals[3] / totals[0]:.3f} / "
@@ -117,7 +128,10 @@ def main() -> None:
                    "noise, tilted up to 1 degree)" if args.floor else "") + "; intervals: bootstrap over the "
                 "clouds (a cell of a few clouds says little). Model: "
                 + (f"`{args.model}`" if args.model else "the bundled `segmentation/weights/upright.pt`")
-                + f" on the furniture segmenter, its prior {prior_share:.2f} of files y or z up.")
+                + f" on the furniture segmenter, its prior {prior_share:.2f} of files y or z up. Read with y up (the "
+                f"default `--up`), `edit_pointcloud` warns when the model puts at least {DOUBT_SCORE} on another axis "
+                f"(`segmentation.upright.up_doubt`): {int(alarms[0])} of {int(alarms[2])} y-up files warned (false "
+                f"alarms), {int(alarms[1])} of {int(alarms[2])} z-up files.")
     append_result("Up axis found by `--up auto`, per source and category" + (", clouds on a floor" if args.floor else ""),
                   None, "\n".join(rows))
 

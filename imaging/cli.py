@@ -28,24 +28,26 @@ def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     import cv2
 
+    from contextlib import nullcontext
+
     from structedit.atomic import atomic_path
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import check_spares_inputs, resolve_device
     from structedit.partnet_io import save_shape
 
-    from .image_io import load_image
+    from .image_io import load_photo
     from .image_to_structure import ImageToStructure
     from .render import render_shape
 
+    check_spares_inputs([args.image], out=args.out, preview=args.preview)
     device = resolve_device(args.device)
-    image = load_image(args.image)  # fails before the models load for a missing or corrupt file
+    image = load_photo(args.image)  # fails before the models load for a missing, corrupt or blank file
     model = ImageToStructure.from_pretrained(args.image_encoder, args.structurenet).to(device)
     shape = model.predict(image)
-    save_shape(shape, args.out)
-    print(f"wrote {args.out} ({shape.num_nodes()} parts, {len(shape.leaves())} leaves)")
-    if args.preview:
-        picture = render_shape(shape, size=args.preview_size)
-        with atomic_path(args.preview) as tmp:
-            if not cv2.imwrite(str(tmp), picture[..., ::-1]):
-                raise OSError(f"cannot write preview {args.preview}")
-        print(f"wrote {args.preview}")
+    preview = atomic_path(args.preview) if args.preview else nullcontext()
+    with atomic_path(args.out) as out, preview as preview_out:  # both files or neither
+        save_shape(shape, out)
+        if args.preview and not cv2.imwrite(str(preview_out), render_shape(shape, size=args.preview_size)[..., ::-1]):
+            raise OSError(f"cannot write preview {args.preview}")
+    print(f"wrote {args.out} ({shape.num_nodes()} parts, {len(shape.leaves())} leaves)"
+          + (f" and {args.preview}" if args.preview else ""))
     return 0

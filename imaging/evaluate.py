@@ -129,7 +129,7 @@ def markdown_table(results: dict[str, dict]) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser
+    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
 
     p = make_parser("structedit evaluate --task image", __doc__.split("\n\n")[0])
     p.add_argument("--task", default="image", choices=["image"], help="accepted and ignored")
@@ -144,7 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--style", default="random", choices=list(STYLES), help="test and gallery appearance")
     p.add_argument("--gallery", type=int, default=1000, help="distinct training shapes per kind for `nearest`")
     p.add_argument("--gallery-views", type=int, default=2, help="renders per gallery shape")
-    p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick and the views")
+    p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick and the views")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     add_device_option(p)
     return p

@@ -30,6 +30,8 @@ def load_image(image: ImageInput, background: Sequence[int] = (255, 255, 255)) -
         array = image
     else:
         path = Path(image)
+        if path.is_dir():
+            raise IsADirectoryError(f"{path}: is a directory, not an image file")
         if not path.is_file():
             raise FileNotFoundError(f"image not found: {path}")
         array = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
@@ -40,6 +42,16 @@ def load_image(image: ImageInput, background: Sequence[int] = (255, 255, 255)) -
         elif array.ndim == 3 and array.shape[2] == 4:
             array = cv2.cvtColor(array, cv2.COLOR_BGRA2RGBA)
     return to_rgb(array, background)
+
+
+def load_photo(image: ImageInput) -> np.ndarray:
+    """``load_image`` of an image a command reads an object from: InputError when every pixel has
+    one colour (a blank or fully transparent image shows nothing to read)."""
+    rgb = load_image(image)
+    if (rgb == rgb.reshape(-1, 3)[0]).all():
+        where = image if isinstance(image, (str, Path)) else "the image"
+        raise InputError(f"{where}: every pixel has one colour: no object to read")
+    return rgb
 
 
 def to_rgb(array: np.ndarray, background: Sequence[int] = (255, 255, 255)) -> np.ndarray:

@@ -221,7 +221,7 @@ def _progress(steps: range, enabled: bool):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser
+    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
 
     p = make_parser("python -m imaging.train", __doc__.split("\n\n")[0])
     p.add_argument("--data", required=True,
@@ -243,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-minutes", type=float, default=None, help="stop training after this long (default: no limit)")
     p.add_argument("--stop-after", type=int, default=None, metavar="S",
                    help="stop after step S, as if stopped there (the schedule still runs to --steps)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick, renders and batches")
+    p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick, renders and batches")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--resume", action="store_true", help="continue RUN/checkpoint.pt")
     p.add_argument("--export", help="write the float16 bundle here at the end, e.g. imaging/weights/image_encoder.pt "

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Sequence
 
 from segmentation.cli import add_input_options
-from structedit.cli_util import add_device_option, make_parser, run_cli
+from structedit.cli_util import add_device_option, make_parser, run_cli, seed_value
 from structedit.errors import InputError
 
 from .edit_pipeline import CATEGORY_EDITORS, DEFAULT_EDITOR, FURNITURE_SEGMENTER
@@ -28,7 +28,7 @@ INPUT_HELP = ("input cloud (.ply .xyz .pts .txt .npy .npz, .pcd with open3d) or 
 
 def _common_options(parser: argparse.ArgumentParser) -> None:
     add_input_options(parser)
-    parser.add_argument("--seed", type=int, default=0, help="seed of the edits and of sampled points")
+    parser.add_argument("--seed", type=seed_value, default=0, help="seed of the edits and of sampled points")
     parser.add_argument("--out", default=DEFAULT_OUT, help="output folder")
     parser.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
     parser.add_argument("--no-preview", action="store_true", help="do not draw the preview PNG")
@@ -100,9 +100,9 @@ def edit_main(argv: Sequence[str]) -> int:
 def analogy_main(argv: Sequence[str]) -> int:
     args = analogy_parser().parse_args(argv)
     with _warnings_as_messages("pointcloud_analogy"):
-        from imaging.image_io import load_image
+        from imaging.image_io import load_photo
 
-        images = [load_image(args.image_a), load_image(args.image_b)]
+        images = [load_photo(args.image_a), load_photo(args.image_b)]
         pipe, clouds = _prepare(args, [args.cloud], others=[args.image_a, args.image_b],
                                 image_encoder=None if args.image_encoder == "auto" else args.image_encoder)
         pipe.load(progress=True)  # the image encoder follows with the cloud's category
@@ -130,7 +130,7 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
                                         furniture_segmenter=furniture, up=args.up,
                                         category=None if args.category == "auto" else args.category,
                                         force=args.force, mesh_points=args.points, contact=not args.no_contact,
-                                        keep_floor=args.keep_floor).to(device)
+                                        keep_floor=args.keep_floor, check_up=True).to(device)
     return pipe, [pipe.read(path, seed=args.seed) for path in inputs]
 
 
@@ -143,7 +143,8 @@ def _write(args, result, info: dict) -> int:
     segmented = result.source
     info = {"input": str(source), "seed": args.seed, "category": segmented.shape.root.label, **info,
             "yaw_scores": [None if v != v else v for v in segmented.yaw_scores.tolist()],  # None: not scored
-            "recognition": segmented.recognition, "up_scores": segmented.up_scores, "forced": args.force,
+            "recognition": segmented.recognition, "up_scores": segmented.up_scores, "up_doubt": segmented.up_doubt,
+            "forced": args.force,
             "mesh_points": segmented.cloud.format.mesh_points, "device": str(args.device)}
     with staged_dir(args.out, args.overwrite) as folder:
         names = write_result(result, folder, source.stem, output_suffix(source), preview=not args.no_preview,

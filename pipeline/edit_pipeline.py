@@ -54,8 +54,8 @@ from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cl
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import segment_routed
 from segmentation.subset import MAX_SEGMENT_POINTS, seeded_subset, spread_labels
-from segmentation.upright import AUTO_UP
-from structedit.delta import ShapeDelta, compute_delta
+from segmentation.upright import AUTO_UP, up_doubt
+from structedit.delta import IDENTITY_BOX_DELTA, KEEP, ShapeDelta, compute_delta
 from structedit.errors import InputError
 from structedit.shape import Shape
 
@@ -95,7 +95,8 @@ class SegmentedCloud:
     subsampled: whether segmentation saw only a subsample; yaw_scores: the segmenter's score of
     each candidate yaw (empty if it searched none); recognition: the recogniser's scores over their
     thresholds (``FurnitureRecogniser.scores``; None without a recogniser); up_scores: {axis: score}
-    of the upright model when the up axis was found (``up="auto"``), else None; floor_points: how many
+    of the upright model when the up axis was found (``up="auto"``) or checked (``check_up``), else None;
+    up_doubt: why the named up axis looks wrong (``segmentation.upright.up_doubt``), else None; floor_points: how many
     points of a floor under the shape were left out of ``cloud`` (``segmentation.floor``)."""
 
     cloud: PointCloud
@@ -107,6 +108,7 @@ class SegmentedCloud:
     recognition: dict[str, float] | None = None
     up_scores: dict[str, float] | None = None
     floor_points: int = 0
+    up_doubt: str | None = None
 
 
 @dataclass
@@ -145,7 +147,8 @@ class EditPipeline:
                  up: str = "y", force: bool = False,
                  mesh_points: int = MESH_POINTS, max_segment_points: int = MAX_SEGMENT_POINTS,
                  min_points: int = MIN_POINTS, loaders: dict[str, Callable[[], Any]] | None = None,
-                 contact: bool = True, category: str | None = None, pool: int = POOL, keep_floor: bool = False):
+                 contact: bool = True, category: str | None = None, pool: int = POOL, keep_floor: bool = False,
+                 check_up: bool = False):
         self._components = {"segmenter": segmenter, "editor": editor, "image_encoder": image_encoder,
                             "recogniser": recogniser, "furniture_segmenter": furniture_segmenter,
                             "furniture_recogniser": furniture_recogniser,
@@ -159,6 +162,7 @@ class EditPipeline:
         self.min_points = min_points
         self.contact = contact
         self.keep_floor = keep_floor  # False: a floor under the shape is left out (``segmentation.floor``)
+        self.check_up = check_up  # True: a named up axis is checked by the upright model (``segment``)
         if pool < 1:
             raise InputError(f"the proposal pool must be at least 1 code per edit, got {pool}")
         self.pool = pool  # codes decoded per edit that generate shows (pipeline.proposals)
@@ -330,16 +334,23 @@ class EditPipeline:
         return find_up(points, self.optional("furniture_segmenter"), self.optional("upright"), seed)
 
     def segment(self, cloud: CloudInput, seed: int = 0, up: str | None = None) -> SegmentedCloud:
-        """Turn upright (``up``, default ``self.up``; ``"auto"``: ``find_up``), normalise, refuse
+        """Turn upright (``up``, default ``self.up``; ``"auto"``: ``find_up``; a named axis that
+        ``find_up`` doubts, with ``check_up``: a warning, ``up_doubt``, and the axis kept), normalise, refuse
         what is not furniture (unless ``force``), segment (a seeded subsample of large clouds; the
         segmenter finds the yaw) and label every point."""
         cloud = self.read(cloud, seed=seed)
         where = cloud.format.source or "the cloud"  # the file it was read from, if any
         if not self.force:
             check_furniture(cloud.points, where)
-        up, up_scores = up or self.up, None
-        if up == AUTO_UP:
+        up, up_scores, doubt = up or self.up, None, None
+        found_up = up == AUTO_UP
+        if found_up:
             up, up_scores = self.find_up(cloud.points, seed)
+        elif self.check_up and self.optional("furniture_segmenter") is not None and self.optional("upright") is not None:
+            found, up_scores = self.find_up(cloud.points, seed)
+            doubt = up_doubt(up, found, up_scores)
+            if doubt:
+                warnings.warn(f"{where}: {doubt}", stacklevel=2)
         floor = np.zeros(len(cloud), dtype=bool) if self.keep_floor else floor_mask(cloud.points @ up_matrix(up).T)
         if floor.any():  # the shape alone from here on: its frame, its segmentation, its edits
             warnings.warn(f"left out {floor.sum()} points of a floor under the shape (keep_floor / --keep-floor "
@@ -364,9 +375,10 @@ class EditPipeline:
                     recogniser.check(features, where)
                 check_structure(result.shape, unit[index], result.point_part, where)
             except NotFurnitureError as error:
-                if up_scores is not None:
+                if found_up:
                     raise
-                raise NotFurnitureError(f"{error} (read with {up} up: if the file's up axis is another, --up names "
+                raise NotFurnitureError(f"{error} ({doubt})" if doubt else
+                                        f"{error} (read with {up} up: if the file's up axis is another, --up names "
                                         "it and --up auto finds it)") from None
         frame = Frame.fit(cloud.points, upright.up, getattr(result, "yaw", 0.0))  # faced as the training shapes
         shape = frame.shape_to_unit(upright.shape_from_unit(result.shape))
@@ -380,7 +392,7 @@ class EditPipeline:
             point_part = spread_labels(unit, labelled, point_part[labelled])
         return SegmentedCloud(cloud, frame, shape, point_part, subsampled,
                               np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition, up_scores,
-                              int(floor.sum()))
+                              int(floor.sum()), doubt)
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source``: ``pool`` x n decoded from z ~ N(0, I) by its category's editor
@@ -395,15 +407,19 @@ class EditPipeline:
         return [deltas[i] for i in picked]
 
     def transfer_delta(self, shape_a: Shape, shape_b: Shape, shape_c: Shape) -> ShapeDelta:
-        """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``; InputError
-        unless all three are of one category."""
+        """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``, the identity when A
+        and B are the same shape (the editor's decoding of "no edit" is not quite that: its own error);
+        InputError unless all three are of one category."""
         kinds = [s.root.label for s in (shape_a, shape_b, shape_c)]
         if len(set(kinds)) > 1:
             raise InputError(f"an edit transfers within one category: A, B and the shape to edit are "
                              f"{', '.join(k.replace('_', ' ') for k in kinds)}")
+        shown = compute_delta(shape_a, shape_b)
+        if shown.is_identity():
+            nodes = shape_c.num_nodes()
+            return ShapeDelta(np.full(nodes, KEEP), np.tile(IDENTITY_BOX_DELTA, (nodes, 1)))
         editor = self.editor_for(shape_c)
-        z = editor.encode_delta([shape_a], [compute_delta(shape_a, shape_b)])
-        return editor.decode_delta([shape_c], z)[0]
+        return editor.decode_delta([shape_c], editor.encode_delta([shape_a], [shown]))[0]
 
     def apply(self, source: SegmentedCloud, deltas: Sequence[ShapeDelta], seed: int = 0,
               progress: bool = False, donors: Sequence[SegmentedCloud] = ()) -> EditResult:

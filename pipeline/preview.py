@@ -24,6 +24,7 @@ MAX_POINTS = 5000  # points drawn per tile (a seeded subset of larger clouds: pl
 VIEWS = ((35.0, 20.0), (215.0, 25.0))  # (azimuth, elevation) of the two cameras, degrees
 EXAMPLE_POINTS = 4000  # points sampled on the boxes of an example shape (analogy: no cloud)
 LEGEND_ROW = 18
+MAX_EDITS_SHOWN = 24  # edits the preview and the viewer show, at most (``-n 1000`` writes every cloud, shows these)
 
 
 @dataclass
@@ -51,7 +52,7 @@ def part_colors(shape: Shape) -> np.ndarray:
 
 
 def result_panels(result: EditResult) -> list[Panel]:
-    """The example pair (if any), the source and every edit of ``result``."""
+    """The example pair (if any), the source and the edits of ``result`` (the first ``MAX_EDITS_SHOWN``)."""
     panels = []
     for name, example in zip("AB", result.examples or ()):
         if isinstance(example, Shape):  # an analogy's shape read from an image: points on its boxes
@@ -64,10 +65,13 @@ def result_panels(result: EditResult) -> list[Panel]:
             panels.append(Panel(example.frame.to_unit(example.cloud.points), example.point_part, example.shape,
                                 "example", f"example {name}", f"{len(example.cloud)} points"))
     frame, source = result.frame, result.source
+    shown = min(len(result.clouds), MAX_EDITS_SHOWN)
     panels.append(Panel(frame.to_unit(source.cloud.points), source.point_part, source.shape, "source", "source",
-                        f"{len(source.cloud)} points, {len(source.shape.leaves())} parts"))
-    contacts = result.contacts or [None] * len(result.clouds)
-    for k, (cloud, shape, s, c) in enumerate(zip(result.clouds, result.shapes, result.summaries, contacts)):
+                        f"{len(source.cloud)} points, {len(source.shape.leaves())} parts"
+                        + (f"; the first {shown} of {len(result.clouds)} edits shown" if shown < len(result.clouds)
+                           else "")))
+    contacts = (result.contacts or [None] * len(result.clouds))[:shown]
+    for k, (cloud, shape, s, c) in enumerate(zip(result.clouds[:shown], result.shapes, result.summaries, contacts)):
         title = f"edit {k:02d}: +{s.parts_added} -{s.parts_deleted} parts, {s.parts_moved} moved"
         info = (f"parts kept {s.parts_kept} (moved {s.parts_moved}, scaled {s.parts_scaled}), deleted "
                 f"{s.parts_deleted}, added {s.parts_added} ({s.parts_copied} copied from a real part); "

@@ -90,7 +90,7 @@ def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[floa
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, make_parser
+    from structedit.cli_util import add_alias, make_parser, seed_value
 
     p = make_parser("python -m segmentation.calibrate", __doc__.splitlines()[0])
     p.add_argument("--data", required=True,
@@ -100,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="the calibrated copy (never the input file)")
     p.add_argument("--clouds", type=int, default=150, help="train-split clouds to fit on")
     p.add_argument("--points", type=int, default=4096, help="points per cloud")
-    p.add_argument("--seed", type=int, default=1, help="seed of the shapes' pick and of the clouds")
+    p.add_argument("--seed", type=seed_value, default=1, help="seed of the shapes' pick and of the clouds")
     p.add_argument("--net-points", type=int, default=None,
                    help="points the network sees per pass (default: the checkpoint's)")
     p.add_argument("--centres", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),

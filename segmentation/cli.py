@@ -36,7 +36,7 @@ def add_input_options(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser
+    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
 
     from .routing import CATEGORIES
 
@@ -44,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("cloud", help="input point cloud or mesh (any format edit_pointcloud reads)")
     p.add_argument("--out", required=True, help="output hierarchy JSON")
     p.add_argument("--labels", default=None,
-                   help="also write the cloud with its labels to this file (.ply, or any cloud format)")
+                   help="also write the cloud with its labels to this file: .ply or .npz (named properties), "
+                        ".xyz/.txt/.pts or .npy (semantic, instance and part as the last three columns)")
     p.add_argument("--segmenter", default="auto",
                    help="segmenter weights: bundled name or path; auto: the furniture segmenter tells the category, "
                         "a chair goes on to the chair segmenter")
@@ -52,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--category", choices=("auto", *CATEGORIES), default="auto",
                    help="what the cloud is: found by the segmenter (auto), or named (a stool is often taken for "
                         "a table)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the network's point subsample and of mesh sampling")
+    p.add_argument("--seed", type=seed_value, default=0, help="seed of the network's point subsample and of mesh sampling")
     add_input_options(p)
     p.add_argument("--threads", type=int, default=1, help="CPU threads of torch and numpy's BLAS")
     add_device_option(p)
@@ -62,35 +63,43 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     import sys
+    from contextlib import nullcontext
 
     import numpy as np
 
-    from structedit.cli_util import resolve_device, set_cpu_threads
+    from structedit.atomic import atomic_path
+    from structedit.cli_util import check_spares_inputs, resolve_device, set_cpu_threads
     from structedit.errors import InputError
     from structedit.partnet_io import save_shape
 
     from .floor import floor_mask
     from .orientation import rotate_shape, up_matrix
-    from .point_io import check_points, read_cloud, write_cloud
+    from .point_io import check_points, format_with_properties, read_cloud, write_cloud
     from .recogniser import check_furniture, check_structure, recogniser_for
     from .routing import AUTO, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
     from .subset import MAX_SEGMENT_POINTS, seeded_subset, spread_labels
-    from .upright import AUTO_UP, find_up, upright_model_for
+    from .upright import AUTO_UP, find_up, up_doubt, upright_model_for
 
     if args.threads < 1 or args.points < 1:
         raise InputError("--threads and --points must be at least 1")
     device = resolve_device(args.device)
     set_cpu_threads(args.threads)
+    check_spares_inputs([args.cloud], out=args.out, labels=args.labels)
     cloud = read_cloud(args.cloud, points=args.points, seed=args.seed)
     points = check_points(cloud.points, 1, args.cloud)
+    label_names = ("semantic", "instance", "part")
+    labels_format = format_with_properties(cloud, args.labels, label_names) if args.labels else None
     if not args.force:
         check_furniture(points, args.cloud)
     category = None if args.category == AUTO else args.category
     load = lambda path: PartSegmenter.from_pretrained(WEIGHTS[path]).to(device)
     furniture = load("furniture") if args.up == AUTO_UP or (args.segmenter == AUTO and category != "chair") else None
-    found_up = args.up == AUTO_UP
-    up = find_up(points, furniture, upright_model_for(WEIGHTS["furniture"]), args.seed)[0] if found_up else args.up
+    found_up, upright_model = args.up == AUTO_UP, upright_model_for(WEIGHTS["furniture"]) if furniture else None
+    up = find_up(points, furniture, upright_model, args.seed)[0] if found_up else args.up
+    doubt = up_doubt(up, *find_up(points, furniture, upright_model, args.seed)) if upright_model and not found_up else None
+    if doubt:
+        print(f"structedit segment: warning: {args.cloud}: {doubt}", file=sys.stderr)
     turn = up_matrix(up)
     upright = points @ turn.T
     floor = np.zeros(len(upright), dtype=bool) if args.keep_floor else floor_mask(upright)
@@ -117,14 +126,16 @@ def main(argv: Sequence[str]) -> int:
             recogniser.check(result.features, args.cloud)
         check_structure(result.shape, seen, result.point_part, args.cloud)
     shape = rotate_shape(result.shape, turn.T)
-    save_shape(shape, args.out)
-    if args.labels:
-        seen_labels = np.stack([result.semantic, result.instance, result.point_part], axis=1).astype(np.int32)
-        labels = np.full((len(upright), 3), -1, dtype=np.int32)  # the floor's stay -1
-        labels[body] = spread_labels(upright[body], np.searchsorted(body, index), seen_labels)
-        labelled = cloud.subset(np.arange(len(cloud)))
-        labelled.properties.update({k: labels[:, i] for i, k in enumerate(("semantic", "instance", "part"))})
-        write_cloud(labelled, args.labels)
+    labels_path = atomic_path(args.labels) if args.labels else nullcontext()
+    with atomic_path(args.out) as out, labels_path as labels_out:  # both files or neither
+        save_shape(shape, out)
+        if args.labels:
+            seen_labels = np.stack([result.semantic, result.instance, result.point_part], axis=1).astype(np.int32)
+            labels = np.full((len(upright), 3), -1, dtype=np.int32)  # the floor's stay -1
+            labels[body] = spread_labels(upright[body], np.searchsorted(body, index), seen_labels)
+            labelled = cloud.subset(np.arange(len(cloud)))
+            labelled.properties.update({k: labels[:, i] for i, k in enumerate(label_names)})
+            write_cloud(labelled, labels_out, labels_format)
     leaves, found = shape.leaves(), " (found)" if found_up else ""
     print(f"{len(points)} points -> a {shape.root.label.replace('_', ' ')} of {shape.num_nodes()} parts "
           f"({len(leaves)} leaves, by {weights}; up {up}{found}, yaw {int(round(np.degrees(result.yaw)))} degrees); "

@@ -32,7 +32,7 @@ from .geo_clouds import SOURCES, dataset_cloud
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser
+    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
 
     p = make_parser("structedit evaluate --task segment", __doc__.splitlines()[0])
     p.add_argument("--task", default="segment", help="accepted and ignored (the dispatcher's argument)")
@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points-from", choices=SOURCES, default="boxes",
                    help="sample test clouds on the part boxes, on a StructureNet folder's <cat>_geo point sets, "
                         "or (auto) on the point sets where a shape has them, its boxes elsewhere")
-    p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick and of the clouds")
+    p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick and of the clouds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     add_device_option(p)
     return p

@@ -10,7 +10,12 @@ of the cloud): a cabinet's bottom panel, a pedestal's disc or the feet of legs l
 footprint and are never a floor. A plane fitted to the slab's points beyond the footprint (a
 floor a little tilted: an up axis a degree or two off) then makes the slab again; of it, the
 points farther than twice its thickness from every point above it are the floor; the feet of
-legs, next to the legs above them, stay.
+legs, next to the legs above them, stay. So would a ring of floor around each foot, a blob at the
+bottom of every leg: the points next to the feet that lie in the floor's plane (within
+``FLAT_SIGMAS`` of the noise of the floor found) and not under the shape (farther across than
+``UNDER_SPACINGS`` of the floor's point spacing from every point just over the slab) are floor too
+(``flat_floor``; the real PartNet chair on a floor disc: 1,100 floor points left -> 300, none of the
+chair's taken; ``benchmarks/floor.py``).
 """
 from __future__ import annotations
 
@@ -20,6 +25,8 @@ SLAB = 0.02  # the floor's thickness, a share of the cloud's height
 LOW = 0.1  # the floor's level is looked for in this lowest share of the height
 MARGIN = 0.05  # floor points reach this share of the footprint's size beyond it
 MIN_POINTS, MIN_SHARE = 50, 0.01  # ... at least this many of them, and this share of the cloud
+FLAT_SIGMAS = 3  # a point within this many of the floor's noise sigmas of its plane lies in it (``flat_floor``)
+UNDER_SPACINGS = 2  # ... and is under the shape within this many of the floor's point spacings, across, of a point over it
 
 
 def floor_mask(points: np.ndarray) -> np.ndarray:
@@ -55,4 +62,26 @@ def floor_mask(points: np.ndarray) -> np.ndarray:
 
     out = none.copy()
     out[slab] = cKDTree(points[above]).query(points[slab])[0] > 2 * thick
+    return out | flat_floor(points, rise, out, thick)
+
+
+def flat_floor(points: np.ndarray, rise: np.ndarray, floor: np.ndarray, thick: float) -> np.ndarray:
+    """The floor next to the feet: (N,) bool, the points not in ``floor`` (N,) bool, the floor found
+    far from the shape, that lie within ``FLAT_SIGMAS`` of its noise (a robust sigma of its points'
+    ``rise`` (N,) over the plane) of the plane and farther across (in x-z) than ``UNDER_SPACINGS`` of
+    its point spacing from every point just over it (rise above that, up to 3 ``thick``: the lowest
+    ends of legs and panels, under which their own feet lie). points (N, 3), upright."""
+    from scipy.spatial import cKDTree
+
+    flat_rise = rise[floor]
+    sigma = 1.4826 * float(np.median(np.abs(flat_rise - np.median(flat_rise))))
+    ground = points[floor][np.random.default_rng(0).permutation(int(floor.sum()))[:2000]]
+    spacing = float(np.median(cKDTree(points[floor]).query(ground, 2)[0][:, 1]))
+    flat = max(FLAT_SIGMAS * sigma, spacing / 2)
+    near = ~floor & (np.abs(rise) <= flat)
+    over = (rise > flat) & (rise <= 3 * thick)
+    out = np.zeros(len(points), dtype=bool)
+    if near.any() and over.any():
+        across = cKDTree(points[over][:, [0, 2]]).query(points[near][:, [0, 2]])[0]
+        out[np.flatnonzero(near)[across > UNDER_SPACINGS * spacing]] = True
     return out

@@ -118,7 +118,7 @@ def front_pair(points: np.ndarray, transform_yaw: float) -> tuple[np.ndarray, np
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, make_parser
+    from structedit.cli_util import add_alias, make_parser, seed_value
 
     p = make_parser("python -m segmentation.front", __doc__.splitlines()[0])
     p.add_argument("--data", required=True, help="a StructureNet folder (train split)")
@@ -130,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--categories", nargs="+", default=["storage_furniture"],
                    help="root labels to fit a front model for")
     p.add_argument("--clouds", type=int, default=2000, help="train-split clouds per category")
-    p.add_argument("--seed", type=int, default=0, help="seed of the shapes' pick, the clouds and the folds")
+    p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick, the clouds and the folds")
     return p
 
 

@@ -30,6 +30,7 @@ import io
 import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -238,6 +239,21 @@ def write_cloud(cloud: PointCloud, path: str | Path, fmt: CloudFormat | None = N
             writer(cloud, fmt, f)
 
 
+def format_with_properties(cloud: PointCloud, path: str | Path, names: Sequence[str]) -> CloudFormat:
+    """The format ``write_cloud`` gives ``cloud`` at ``path``, with its per-point properties ``names``
+    as the last columns where the format has columns (XYZ/PTS/TXT, NPY; PLY and NPZ write every
+    property by name); ``PointCloudError`` for a mesh or a PCD file, which hold no such values."""
+    kind = cloud_format_kind(path)
+    if kind in ("mesh", "pcd"):
+        raise PointCloudError(f"{path}: {kind.upper()} files hold no per-point values; write them as "
+                              ".ply, .npz, .xyz or .npy")
+    fmt = cloud.format if cloud.format.kind == kind else CloudFormat(kind=kind)
+    if kind in ("xyz", "pts", "npy"):
+        base = list(fmt.columns) or _default_columns(cloud, colors=kind != "npy")
+        fmt = replace(fmt, columns=tuple(base + [n for n in names if n not in base]))
+    return fmt
+
+
 # ---------------------------------------------------------------------------------------- PLY
 
 PLY_TYPES = {
@@ -398,15 +414,18 @@ def _ply_storable(values: np.ndarray) -> np.ndarray:
 def read_text_table(data: bytes) -> tuple[np.ndarray, bool]:
     """The numbers of an XYZ/PTS/TXT file -> ((N, k) float64 rows, whether line 1 was a point count).
 
-    Blank lines and comments (``#``, ``//``) are skipped and commas count as spaces; every row must
-    hold the same number k >= 3 of values. A PTS file may start with a line holding the point count.
-    Raises ``PointCloudError`` (without the file name; callers add it).
+    Blank lines and comments (``#``, ``//``) are skipped, commas and semicolons count as spaces, a
+    byte-order mark and a header line of column names (``x y z r g b``: no number in it) are skipped;
+    every row must hold the same number k >= 3 of values. A PTS file may start with a line holding the
+    point count. Raises ``PointCloudError`` (without the file name; callers add it).
     """
-    text = data.decode("utf-8", errors="replace").replace(",", " ")
+    text = data.decode("utf-8-sig", errors="replace").replace(",", " ").replace(";", " ")
     table = _plain_table(text)
     if table is not None:
         return table
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith(("#", "//"))]
+    if lines and not any(_all_numbers(token) for token in lines[0].split()):  # a header of column names
+        lines = lines[1:]
     count_line = len(lines) > 1 and len(lines[0].split()) == 1 and len(lines[1].split()) > 1
     if count_line:
         if not lines[0].strip().isdigit():
@@ -416,9 +435,11 @@ def read_text_table(data: bytes) -> tuple[np.ndarray, bool]:
         return np.zeros((0, 3)), count_line
     k = len(lines[0].split())
     counts = [len(ln.split()) for ln in lines]
-    if k < 3 or any(c != k for c in counts):
-        row = next((i for i, c in enumerate(counts) if c != k or c < 3), 0)
-        raise PointCloudError(f"row {row + 1}: every row needs the same number (at least 3 numbers) of values, "
+    if k < 3:
+        raise PointCloudError(f"row 1 holds {k} value{'s' if k > 1 else ''}; a point needs at least 3 (x y z)")
+    if any(c != k for c in counts):
+        row = next(i for i, c in enumerate(counts) if c != k)
+        raise PointCloudError(f"row {row + 1}: every row needs the same number of values, "
                              f"row 1 holds {k} and row {row + 1} holds {counts[row]}")
     try:
         values = np.array(" ".join(lines).split(), dtype=np.float64)

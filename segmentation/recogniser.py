@@ -210,7 +210,7 @@ class FurnitureRecogniser:
             text = ", ".join(f"{k} {v:.2f}" for k, v in scores.items())
             raise NotFurnitureError(f"{where}: not recognised as furniture (a chair, sofa, stool, table or cabinet): "
                                     f"its distance to the training clouds over the largest accepted is {text}; "
-                                    "--force edits it anyway")
+                                    "--force goes on anyway")
 
     def save(self, path: str | os.PathLike) -> None:
         from structedit.pretrained import save_checkpoint
@@ -279,21 +279,21 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
     if category not in SLABS:
         if len(labels) < 2:
             raise NotFurnitureError(f"{where}: not recognised as furniture: it segments as one kind of part "
-                                    f"({', '.join(labels)}) of a {category.replace('_', ' ')}; --force edits it anyway")
+                                    f"({', '.join(labels)}) of a {category.replace('_', ' ')}; --force goes on anyway")
         if category == "storage_furniture" and (empty := empty_corners(points)) > MAX_EMPTY_CORNERS:
             raise NotFurnitureError(f"{where}: not recognised as furniture: {empty} of the 4 corners of its footprint "
                                     f"are empty (a cabinet's panels reach every corner; a scan may miss "
-                                    f"{MAX_EMPTY_CORNERS}); --force edits it anyway")
+                                    f"{MAX_EMPTY_CORNERS}); --force goes on anyway")
         return
     slab, _, whole, rest = SLABS[category]
     if not holds_slab(shape):
         raise NotFurnitureError(f"{where}: not recognised as furniture: its parts ({', '.join(sorted(labels))}) "
-                                f"are not {whole}; --force edits it anyway")
+                                f"are not {whole}; --force goes on anyway")
     share = seat_span(shape, points, point_part)
     if share > SEAT_SPAN:
         raise NotFurnitureError(f"{where}: not recognised as furniture: its {slab} spans {100 * share:.0f}% of its "
                                 f"height (at most {100 * SEAT_SPAN:.0f}%: a {slab} is a slab with {rest}); "
-                                "--force edits it anyway")
+                                "--force goes on anyway")
 
 
 def holds_slab(shape, ignore: frozenset = frozenset()) -> bool:
@@ -356,7 +356,7 @@ def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:
     """Raise ``NotFurnitureError`` for a degenerate cloud (``degenerate_reason``)."""
     reason = degenerate_reason(points)
     if reason:
-        raise NotFurnitureError(f"{where}: {reason}: not a shape the models can edit; --force edits it anyway")
+        raise NotFurnitureError(f"{where}: {reason}: not a shape the models can edit; --force goes on anyway")
 
 
 # ------------------------------------------------------------------------------------ fitting
@@ -409,10 +409,11 @@ def weights_digest(path: str | os.PathLike) -> str:
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import check_spares_inputs, resolve_device
 
     from .segmenter import PartSegmenter, resolve_weights
 
+    check_spares_inputs([resolve_weights(args.segmenter)], out=args.out)
     if args.clouds < COMPONENTS + 2 or args.points < 256:
         raise InputError(f"--clouds must be at least {COMPONENTS + 2} and --points at least 256")
     device = resolve_device(args.device)  # a bad --device fails before any file is read

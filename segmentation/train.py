@@ -64,7 +64,7 @@ WARMUP = 100
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser
+    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
 
     p = make_parser("python -m segmentation.train", __doc__.splitlines()[0])
     p.add_argument("--data", required=True,
@@ -92,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the local geometry; fresh optimizer)")
     p.add_argument("--part-balance", type=float, default=0.0,
                    help="chance that a training cloud has the same expected point count per part")
-    p.add_argument("--seed", type=int, default=0, help="seed of the weights and the training clouds")
+    p.add_argument("--seed", type=seed_value, default=0, help="seed of the weights and the training clouds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--checkpoint-every", type=int, default=100, help="steps between checkpoints")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")

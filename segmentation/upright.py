@@ -31,7 +31,10 @@ floor also decides between the conventions (``CONVENTIONS``): when the cloud sto
 a floor under it, that axis is up. Only those two: stood
 upside down, a clean table's top looks like a floor (rebuilt table meshes as y- and z-up files: 0.70
 found with a floor on any axis deciding, 1.00 without; ``benchmarks/up_axis.py``). A cloud larger
-than ``FIND_POINTS`` is judged on a seeded subset of that many points. The model uses the segmenter's outputs, so it
+than ``FIND_POINTS`` is judged on a seeded subset of that many points. A named axis (``--up y``, the
+default) is checked the same way by the CLIs: ``up_doubt`` words a warning when the model is at least
+``DOUBT_SCORE`` sure of another axis (no y-up test file of ``benchmarks/up_axis.py`` warned; 65-71% of
+the z-up ones read with y up). The model uses the segmenter's outputs, so it
 belongs to one segmenter checkpoint (its sha256 is stored and checked, as the recogniser's).
 
 ``python -m segmentation.upright --data DIR [DIR ...] --out OUT [--segmenter furniture_segmenter]
@@ -63,6 +66,7 @@ HEIGHT_BANDS = 8
 DEFAULT_WEIGHTS = "upright"
 CONVENTION_SHARE = 2 / 3  # prior share of y- or z-up files: half the files in a convention, half on any of the six axes
 UP_SEED = 4242  # random streams of the fitting clouds (the segmenter's training shapes, other clouds of them)
+DOUBT_SCORE = 0.9  # a named up axis is doubted when the upright model puts at least this on another one (``up_doubt``)
 
 
 def height_features(points: np.ndarray, seed: int = 0) -> np.ndarray:
@@ -197,6 +201,17 @@ def find_up(points: np.ndarray, segmenter, model: UprightModel | None, seed: int
     return UP_AXES[int(best)], {a: float(s) for a, s in zip(UP_AXES, scores)}
 
 
+def up_doubt(named: str, found: str, scores: dict[str, float]) -> str | None:
+    """Why the up axis ``named`` (``--up``, the default y included) looks wrong, or None: ``find_up``
+    answered ``found`` with a score of at least ``DOUBT_SCORE`` (``scores``: its {axis: score}). A
+    z-up file read with y up lies on its back and is edited as something else (a chair as a table)."""
+    if found == named or scores.get(found, 0.0) < DOUBT_SCORE:
+        return None
+    return (f"read with {named} up, the cloud looks {found}-up (the upright model's score {scores[found]:.2f}, "
+            f"{scores.get(named, 0.0):.2f} for {named}): if its file is {found}-up, --up {found} reads it so "
+            "(--up auto finds the axis)")
+
+
 def floor_masks(points: np.ndarray) -> dict[str, np.ndarray]:
     """points: (N, 3) in the file's frame -> {axis of ``UP_AXES``: (N,) bool, the floor under the cloud
     stood up on that axis (``floor_mask``; all False: none)}."""
@@ -254,7 +269,7 @@ def fitting_features(segmenter, folders: Sequence[str], clouds: int, seed: int =
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import make_parser
+    from structedit.cli_util import make_parser, seed_value
 
     p = make_parser("python -m segmentation.upright", __doc__.splitlines()[0])
     p.add_argument("--data", nargs="+", required=True, help="StructureNet folders (their train splits)")
@@ -265,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clouds", type=int, default=300, help="train-split clouds per folder")
     p.add_argument("--convention-share", type=float, default=CONVENTION_SHARE,
                    help="prior share of files whose up axis is y or z (1/3: every axis alike) (default: 2/3)")
-    p.add_argument("--seed", type=int, default=UP_SEED, help="seed of the shapes' pick, the clouds, their axes and the folds")
+    p.add_argument("--seed", type=seed_value, default=UP_SEED, help="seed of the shapes' pick, the clouds, their axes and the folds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     return p
 

@@ -4,30 +4,48 @@
 ``run_cli`` prints the project's own input errors (``structedit.errors.InputError``) and OS errors
 (a missing or unreadable file, a full disk) as ``prog: error: <first line>`` and returns 2; any
 other exception is a bug: its traceback is printed and 1 returned. ``--debug`` anywhere on the
-command line shows the traceback of input errors too.
+command line shows the traceback of input errors too. SIGTERM (``timeout``, a batch scheduler) stops
+a command as Ctrl-C does, so that its staged outputs are cleaned up (exit 143).
 """
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 import traceback
+from pathlib import Path
 from typing import Callable, Sequence
 
 from .errors import InputError
 
 EXIT_INPUT_ERROR = 2
 EXIT_BUG = 1
+EXIT_TERMINATED = 128 + signal.SIGTERM
+MAX_SEED = 2 ** 32 - 1  # seeds of numpy's and torch's generators, as every ``--seed`` takes them
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread while ``run_cli`` runs a command."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
 
 
 def run_cli(prog: str, main: Callable[[Sequence[str]], int | None], argv: Sequence[str] | None = None) -> int:
     """Run ``main(argv)`` and turn its exceptions into exit codes (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return int(main(argv) or 0)
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"{prog}: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except (InputError, OSError) as e:
         if debug:
             traceback.print_exc()
@@ -39,6 +57,8 @@ def run_cli(prog: str, main: Callable[[Sequence[str]], int | None], argv: Sequen
         print(f"{prog}: internal error (a bug, not a problem with the input); the traceback is above",
               file=sys.stderr)
         return EXIT_BUG
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def version() -> str:
@@ -68,11 +88,52 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._format_action(action)
 
 
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser, but a value that begins with a dash is the option's own when it is one of
+    its choices: ``--up -y`` as ``--up=-y`` (argparse alone takes ``-y`` for an option)."""
+
+    def parse_known_args(self, args=None, namespace=None):
+        args = list(sys.argv[1:] if args is None else args)
+        dashed = {option: action.choices for action in self._actions if action.choices
+                  and any(str(c).startswith("-") for c in action.choices) for option in action.option_strings}
+        joined = []
+        for arg in args:
+            if joined and joined[-1] in dashed and arg in dashed[joined[-1]]:
+                joined[-1] = f"{joined[-1]}={arg}"
+            else:
+                joined.append(arg)
+        return super().parse_known_args(joined, namespace)
+
+
 def make_parser(prog: str, description: str | None = None, **kwargs) -> argparse.ArgumentParser:
     """An ``ArgumentParser`` with the project's help formatter, ``--version`` and ``--debug``."""
-    parser = argparse.ArgumentParser(prog=prog, description=description, formatter_class=HelpFormatter, **kwargs)
+    parser = ArgumentParser(prog=prog, description=description, formatter_class=HelpFormatter, **kwargs)
     add_standard_options(parser)
     return parser
+
+
+def seed_value(text: str) -> int:
+    """The argparse type of every ``--seed``: an integer from 0 to ``MAX_SEED``."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"a seed lies between 0 and {MAX_SEED}, not {value}")
+    return value
+
+
+def check_spares_inputs(inputs: Sequence[str | os.PathLike], **outputs: str | os.PathLike | None) -> None:
+    """InputError when an output file (keyword: its option, ``labels`` for ``--labels``) is one of the
+    ``inputs``, by any path to it: a command never writes over what it reads."""
+    def same(a: Path, b: Path) -> bool:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+
+    for option, output in outputs.items():
+        for source in inputs:
+            if output is not None and same(Path(output), Path(source)):
+                raise InputError(f"--{option.replace('_', '-')} {output} would overwrite the input {source}; "
+                                 "name another file")
 
 
 def add_standard_options(parser: argparse.ArgumentParser) -> None:

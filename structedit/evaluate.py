@@ -91,7 +91,7 @@ IDENTITY = "Identity"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli_util import add_device_option, make_parser
+    from .cli_util import add_device_option, make_parser, seed_value
 
     p = make_parser("structedit evaluate", __doc__.split("\n\n")[0])
     p.add_argument("--task", required=True, choices=TASKS, help="what to evaluate (segment and image take their own options)")
@@ -113,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="StructureNet generation: latent noise levels (default 0.2 0.5 1.0)")
     p.add_argument("--radius-sources", type=int, default=100, help="sources per kind for r_N (default 100)")
     p.add_argument("--batch-size", type=int, default=64, help="shapes per model call (default 64)")
-    p.add_argument("--seed", type=int, default=0, help="source order, neighbours and samples (default 0)")
+    p.add_argument("--seed", type=seed_value, default=0, help="source order, neighbours and samples (default 0)")
     p.add_argument("--threads", type=int, help="torch threads (default: torch's)")
     p.add_argument("--workers", type=int, default=1, help="processes computing distances (default 1)")
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples for the 95%% intervals (default 1000)")

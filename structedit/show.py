@@ -92,8 +92,10 @@ def build_parser():
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(argv)
+    from .cli_util import check_spares_inputs
     from .partnet_io import load_shape
 
+    check_spares_inputs([args.shape], out=args.out)
     shape = load_shape(args.shape, args.taxonomy)
     draw_shape(shape, args.out, args.size, args.azimuth, args.elevation, args.all)
     print(f"wrote {args.out}")

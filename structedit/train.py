@@ -97,7 +97,7 @@ RUN_OPTIONS = [f.name for f in fields(RunSettings)]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli_util import make_parser
+    from .cli_util import make_parser, seed_value
 
     p = make_parser("structedit train", __doc__.split("\n\n")[0])
     p.add_argument("--data", help="a folder written by `structedit synth`, or a StructureNet folder "
@@ -125,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr-step", type=int, help="steps between lr decays of the step schedule (default 500)")
     p.add_argument("--lr-gamma", type=float, help="lr factor of the step schedule (default 0.9)")
     p.add_argument("--clip", type=float, help="clip the gradient norm to this (default 0: off)")
-    p.add_argument("--seed", type=int, help="default 0")
+    p.add_argument("--seed", type=seed_value, help="default 0")
     p.add_argument("--hidden", type=int, help="feature/hidden size override for tiny runs (default: the model's)")
     p.add_argument("--latent", type=int, help="latent size override for tiny runs (default: the model's)")
     p.add_argument("--loss-weights", nargs="+", type=loss_weight, metavar="TERM=W",

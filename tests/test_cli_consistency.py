@@ -1,5 +1,6 @@
-"""Every command: --version, --debug, defaults in --help, --device, old option spellings, and
-run_cli's split between input errors (one line, exit 2) and bugs (traceback, exit 1)."""
+"""Every command: --version, --debug, defaults in --help, --device, old option spellings, seeds,
+values that begin with a dash, outputs that would overwrite an input, and run_cli's split between
+input errors (one line, exit 2) and bugs (traceback, exit 1), and SIGTERM."""
 import importlib
 
 import pytest
@@ -14,6 +15,7 @@ PARSERS = [
     ("imaging.train", "build_parser"), ("segmentation.calibrate", "build_parser"),
     ("segmentation.recogniser", "build_parser"), ("segmentation.front", "build_parser"), ("imaging.cli", "build_parser"),
     ("structedit.synthetic.cli", "build_parser"), ("structedit.show", "build_parser"),
+    ("structedit.shapeassembly.cli", "build_parser"),
 ]
 DEVICE_COMMANDS = {"pipeline.cli:edit_parser", "pipeline.cli:analogy_parser", "segmentation.cli:build_parser",
                    "structedit.evaluate:build_parser", "segmentation.evaluate:build_parser",
@@ -102,7 +104,9 @@ def test_a_bad_or_missing_device_is_one_line_and_exit_2(tmp_path, monkeypatch, c
 
     monkeypatch.chdir(tmp_path)
     for image in ("a.png", "b.png"):  # the analogy reads its images first
-        cv2.imwrite(image, np.full((8, 8, 3), 255, np.uint8))
+        picture = np.full((8, 8, 3), 255, np.uint8)
+        picture[2:6, 3:5] = 40  # an object on a plain background
+        cv2.imwrite(image, picture)
     device, words = ("tpu0", "is not a torch device") if kind == "malformed" else unavailable_device()
     code = run_cli(module, getattr(importlib.import_module(module), name), [*argv, "--device", device])
     err = capsys.readouterr().err
@@ -149,3 +153,77 @@ def test_the_thread_count_limits_torch_and_numpys_blas():
         assert torch.get_num_threads() == 1
         assert blas and all(n == 1 for n in blas)
     torch.set_num_threads(before)
+
+
+SEEDED = [(module, name) for module, name in PARSERS
+          if any("--seed" in a.option_strings for a in parser_of(module, name)._actions)]
+
+
+@pytest.mark.parametrize("module,name", SEEDED)
+def test_every_seed_is_checked_by_the_parser(module, name, capsys):
+    from structedit.cli_util import MAX_SEED
+
+    parser = parser_of(module, name)
+    action = next(a for a in parser._actions if "--seed" in a.option_strings)
+    assert action.type("7") == 7 and action.type(str(MAX_SEED)) == MAX_SEED
+    for bad in ("-1", str(MAX_SEED + 1), "99999999999999999999", "1.5"):
+        with pytest.raises(Exception):
+            action.type(bad)
+    with pytest.raises(SystemExit) as done:  # numpy and torch would raise deep inside: a usage error instead
+        parser.parse_args(["--seed", "-1"])
+    assert done.value.code == 2 and "--seed" in capsys.readouterr().err
+
+
+def test_an_up_axis_that_begins_with_a_dash_is_the_options_value():
+    edit = parser_of("pipeline.cli", "edit_parser")
+    for axis in ("-x", "-y", "-z"):
+        assert edit.parse_args(["c.ply", "--up", axis]).up == axis
+        assert edit.parse_args(["c.ply", f"--up={axis}"]).up == axis
+    assert parser_of("segmentation.cli", "build_parser").parse_args(["c.ply", "--out", "o.json", "--up", "-z"]).up == "-z"
+    assert edit.parse_args(["c.ply", "--up", "z", "-n", "3"]).n == 3  # a dashed option after it stays an option
+
+
+def test_an_output_that_is_an_input_by_any_path_is_refused(tmp_path, monkeypatch):
+    import os
+
+    from structedit.cli_util import check_spares_inputs
+
+    cloud = tmp_path / "in.ply"
+    cloud.write_bytes(b"data")
+    os.symlink(cloud, tmp_path / "link.ply")
+    monkeypatch.chdir(tmp_path)
+    for same in (cloud, "in.ply", "./in.ply", tmp_path / "link.ply"):
+        with pytest.raises(InputError, match="would overwrite the input"):
+            check_spares_inputs([cloud], labels=same)
+    check_spares_inputs([cloud], out=tmp_path / "out.json", labels=None)  # other files, or none, are fine
+    assert cloud.read_bytes() == b"data"
+
+
+def test_sigterm_stops_a_command_as_ctrl_c_does_and_its_staged_files_go(tmp_path, capsys):
+    import os
+    import signal
+
+    from structedit.atomic import atomic_path
+
+    def work(argv):
+        with atomic_path(tmp_path / "out.json") as tmp:
+            tmp.write_text("half")
+            os.kill(os.getpid(), signal.SIGTERM)
+        return 0
+
+    before = signal.getsignal(signal.SIGTERM)
+    assert run_cli("prog", work, []) == 128 + signal.SIGTERM
+    assert capsys.readouterr().err == "prog: terminated\n"
+    assert list(tmp_path.iterdir()) == []  # neither the output nor its temporary file
+    assert signal.getsignal(signal.SIGTERM) is before  # put back
+
+
+def test_a_file_that_cannot_be_created_is_named_not_its_temporary(tmp_path, capsys):
+    from structedit.atomic import atomic_write_text
+
+    def work(argv):
+        atomic_write_text(tmp_path / "no_folder" / "out.json", "{}")
+
+    assert run_cli("prog", work, []) == 2
+    err = capsys.readouterr().err
+    assert "cannot write" in err and "no_folder/out.json" in err and ".tmp" not in err

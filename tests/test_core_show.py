@@ -46,3 +46,6 @@ def test_cli_show(tmp_path, capsys):
     assert not (tmp_path / "b.png").exists()
     with pytest.raises(SystemExit):
         structedit_main(["show"])  # argparse usage error
+    bad.write_text(PARTNET_CHAIR.read_text())
+    assert structedit_main(["show", str(bad), "--out", str(bad)]) == 2
+    assert "would overwrite the input" in capsys.readouterr().err and bad.read_text() == PARTNET_CHAIR.read_text()

@@ -29,6 +29,19 @@ def test_image2shape_writes_shape_and_preview(tmp_path):
     assert cv2.imread(str(preview)).shape == (64, 64, 3)
 
 
+def test_image2shape_never_writes_over_its_image_and_writes_both_files_or_neither(tmp_path, capsys):
+    photo = tmp_path / "photo.png"
+    cv2.imwrite(str(photo), render_shape(tiny_chair(), size=80)[..., ::-1])
+    before, weights = photo.read_bytes(), _weights(tmp_path)
+    for argv in (["--out", str(photo)], ["--out", str(tmp_path / "s.json"), "--preview", str(photo)]):
+        assert run_cli("structedit image2shape", main, [str(photo), *argv, "--image-encoder", weights]) == 2
+        assert "would overwrite the input" in capsys.readouterr().err
+    assert photo.read_bytes() == before
+    assert run_cli("structedit image2shape", main, [str(photo), "--out", str(tmp_path / "s.json"), "--preview",
+                                                    str(tmp_path / "no_folder" / "p.png"), "--image-encoder", weights]) == 2
+    assert not (tmp_path / "s.json").exists()
+
+
 def test_missing_and_corrupt_images_are_one_line_errors(tmp_path, capsys):
     assert run_cli("structedit image2shape", main, [str(tmp_path / "none.png"), "--out", str(tmp_path / "s.json")]) == 2
     err = capsys.readouterr().err.strip()
@@ -43,7 +56,16 @@ def test_missing_and_corrupt_images_are_one_line_errors(tmp_path, capsys):
 
 def test_missing_weights_is_a_one_line_error(tmp_path, capsys):
     photo = tmp_path / "p.png"
-    cv2.imwrite(str(photo), np.zeros((10, 10, 3), np.uint8))
+    cv2.imwrite(str(photo), render_shape(tiny_chair(), size=40)[..., ::-1])
     code = run_cli("structedit image2shape", main,
                    [str(photo), "--out", str(tmp_path / "s.json"), "--weights", str(tmp_path / "no.pt")])
     assert code == 2 and "no image encoder weights" in capsys.readouterr().err
+
+
+def test_a_blank_image_or_a_folder_is_a_one_line_error(tmp_path, capsys):
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.zeros((10, 10, 3), np.uint8))
+    for image, words in ((blank, "one colour"), (tmp_path, "is a directory")):
+        assert run_cli("structedit image2shape", main, [str(image), "--out", str(tmp_path / "s.json")]) == 2
+        err = capsys.readouterr().err
+        assert words in err and err.count("\n") == 1

@@ -94,6 +94,19 @@ def test_transfer_encodes_a_to_b_and_decodes_on_c():
     assert result.summaries[0].points_in == 1700
 
 
+def test_an_example_pair_that_changes_nothing_transfers_nothing():
+    pa, sa, _ = input_cloud(1500, seed=1)
+    pc, sc, _ = input_cloud(1700, seed=3)
+    moved = identity_delta(chair())
+    moved.box_deltas[1, :3] = [0, 0.2, 0]  # what the editor would decode: not the example's edit
+    editor = DeltaEditor(moved)
+    result = EditPipeline(OracleSegmenter((sa, pa), (sa, pa), (sc, pc)), editor).transfer(pa, pa, pc)
+    assert not editor.encoded  # the editor is not asked
+    summary = result.summaries[0]
+    assert (summary.parts_moved, summary.parts_scaled, summary.parts_added, summary.parts_deleted) == (0, 0, 0, 0)
+    np.testing.assert_allclose(result.clouds[0].points, pc, atol=1e-9)
+
+
 def test_analogy_predicts_shapes_from_images():
     points, shape, _ = input_cloud()
     before, after = chair(), chair()

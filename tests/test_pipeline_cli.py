@@ -102,7 +102,9 @@ def test_pointcloud_analogy(tmp_path, cloud_file, stand_ins):
     import cv2
 
     for name, value in (("a.png", 10), ("b.png", 20)):
-        cv2.imwrite(str(tmp_path / name), np.full((16, 16, 3), value, np.uint8))
+        picture = np.full((16, 16, 3), value, np.uint8)  # the stand-in encoder reads the top-left pixel
+        picture[4:12, 6:10] = 255  # not one colour: an image of something
+        cv2.imwrite(str(tmp_path / name), picture)
     out = tmp_path / "out"
     assert run(analogy_main, [tmp_path / "a.png", tmp_path / "b.png", cloud_file, "--out", out],
                "pointcloud_analogy") == 0

@@ -10,11 +10,15 @@ from pipeline_fixtures import DeltaEditor, OracleSegmenter, chair, identity_delt
 
 
 def run(cloud, examples=False):
+    stretcher = leaf("bar_stretcher", (0, -0.45, 0), (0.5, 0.04, 0.04))
     delta = identity_delta(chair())
-    delta.added.append((2, leaf("bar_stretcher", (0, -0.45, 0), (0.5, 0.04, 0.04))))
-    pipe = EditPipeline(OracleSegmenter((chair(), cloud.points)), DeltaEditor(delta))
+    delta.added.append((2, stretcher))
+    shown = chair()  # example B: the chair with the stretcher (an example pair that changes nothing transfers nothing)
+    shown.root.children[1].children.append(stretcher.copy())
+    example_b, _ = labelled_cloud(shown, len(cloud) + 100, seed=5)
+    pipe = EditPipeline(OracleSegmenter((chair(), cloud.points), (shown, example_b)), DeltaEditor(delta))
     if examples:
-        return pipe.transfer(cloud, cloud, cloud)
+        return pipe.transfer(cloud, example_b, cloud)
     return pipe.generate(cloud, n=2)
 
 
@@ -54,3 +58,13 @@ def test_preview_has_two_views_the_example_pair_and_a_legend():
         assert (strip == color).all(axis=1).sum() >= 100  # a swatch of every label
     first, second = image[TITLE_HEIGHT:TITLE_HEIGHT + TILE], image[TITLE_HEIGHT + TILE:cell]
     assert (first != 255).any() and (second != 255).any() and not np.array_equal(first, second)
+
+
+def test_the_preview_and_viewer_show_at_most_max_edits_shown(monkeypatch):
+    import pipeline.preview
+
+    points, _ = labelled_cloud(chair(), 1500)
+    result = run(PointCloud(points))  # two edits
+    monkeypatch.setattr(pipeline.preview, "MAX_EDITS_SHOWN", 1)
+    panels = result_panels(result)
+    assert [p.kind for p in panels] == ["source", "edit"] and "the first 1 of 2 edits shown" in panels[0].info

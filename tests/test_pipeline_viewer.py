@@ -21,8 +21,11 @@ def transfer_result(n=3000):
     delta = identity_delta(chair())
     delta.box_deltas[1, 4] = 0.05
     delta.added.append((2, leaf("leg", (0, -0.35, 0), (0.06, 0.5, 0.06))))
-    pipe = EditPipeline(OracleSegmenter((chair(), points)), DeltaEditor(delta))
-    return pipe.transfer(points, points, points)
+    shown = chair()  # example B: a leg more (an example pair that changes nothing transfers nothing)
+    shown.root.children[1].children.append(leaf("leg", (0, -0.35, 0), (0.06, 0.5, 0.06)))
+    example_b, _ = labelled_cloud(shown, n + 100, seed=5)
+    pipe = EditPipeline(OracleSegmenter((chair(), points), (shown, example_b)), DeltaEditor(delta))
+    return pipe.transfer(points, example_b, points)
 
 
 def page_data(page: str) -> dict:

@@ -27,6 +27,15 @@ def test_a_floor_under_a_chair_and_a_table_is_found_and_their_legs_stay():
         assert mask[:len(points)].mean() < 0.02  # the shape: at most the bottom caps of its legs
 
 
+def test_the_floor_next_to_the_feet_goes_too():
+    """A scan's density: without ``flat_floor`` a ring of floor around each leg stayed (1.6% of the floor)."""
+    points, _ = labelled_cloud(chair(), 20000, seed=1)
+    floor = floor_disc(points, 20000, radius=1.2)
+    mask = floor_mask(np.concatenate([points, floor]))
+    assert mask[len(points):].mean() > 0.99
+    assert mask[:len(points)].mean() < 0.005  # the bottom caps of the legs, in the floor's plane
+
+
 def test_a_shapes_own_bottom_is_not_a_floor():
     cabinet = np.array([[0, 0, 0, 0.8, 1.0, 0.5, 1, 0, 0, 0],  # a closed box: its bottom panel spans the footprint
                         [0, 0, 0, 0.78, 0.02, 0.48, 1, 0, 0, 0]], dtype=float)  # and a shelf in it

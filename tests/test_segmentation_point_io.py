@@ -197,7 +197,7 @@ def test_pcd_round_trip_through_open3d(tmp_path, monkeypatch):
     ("nov.ply", b"ply\nformat ascii 1.0\nelement face 0\nend_header\n", PointCloudError, "no vertex"),
     ("noz.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n",
      PointCloudError, "lack"),
-    ("short.xyz", b"0 0\n", PointCloudError, "at least 3 numbers"),
+    ("short.xyz", b"0 0\n", PointCloudError, "a point needs at least 3"),
     ("junk.obj", b"\x00\x01garbage", PointCloudError, "junk.obj"),
     ("flat.stl", b"solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 2 0 0\n"
                  b"endloop\nendfacet\nendsolid s\n", PointCloudError, "no area"),
@@ -307,6 +307,23 @@ def test_obj_of_vertices_alone_is_a_cloud(tmp_path):
     cloud = read_cloud(tmp_path / "v.obj")
     assert len(cloud) == 4 and cloud.format.mesh_points == 0
     assert output_suffix(tmp_path / "c.xyz") == ".xyz"
+
+
+def test_an_obj_that_is_not_utf8_is_read(tmp_path):
+    box_mesh().export(tmp_path / "box.obj")
+    text = (tmp_path / "box.obj").read_bytes()
+    (tmp_path / "latin1.obj").write_bytes("# St\u00fchle von M\u00fcller\n".encode("latin-1") + text)
+    np.testing.assert_array_equal(read_cloud(tmp_path / "latin1.obj", points=500).points,
+                                  read_cloud(tmp_path / "box.obj", points=500).points)
+
+
+@pytest.mark.parametrize("text", ["x y z\n{rows}", "\ufeff{rows}", "X,Y,Z\n{rows}", "{semicolons}"])
+def test_text_with_a_header_a_byte_order_mark_or_semicolons(tmp_path, text):
+    rows = np.random.default_rng(0).random((300, 3))
+    body = "".join(f"{a} {b} {c}\n" for a, b, c in rows)
+    semicolons = "".join(f"{a};{b};{c}\n" for a, b, c in rows)
+    (tmp_path / "c.txt").write_bytes(text.format(rows=body, semicolons=semicolons).encode("utf-8"))
+    np.testing.assert_allclose(read_cloud(tmp_path / "c.txt").points, rows)
 
 
 def test_clouds_are_not_written_as_meshes(tmp_path):

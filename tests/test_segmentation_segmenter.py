@@ -159,6 +159,34 @@ def test_segment_cli_reads_other_up_axes_and_refuses_degenerate_clouds(tmp_path,
     assert "one spot" in err and "--force" in err and err.count("\n") == 1
 
 
+def test_segment_cli_writes_labels_as_columns_never_over_its_input_and_both_files_or_neither(tmp_path, tiny_segmenter,
+                                                                                             capsys):
+    from structedit.cli import main
+
+    weights = tmp_path / "seg.pt"
+    tiny_segmenter.save_pretrained(weights)
+    points = make_cloud(chair(), np.random.default_rng(2), CloudConfig(n_points=500)).points.astype(np.float64)
+    np.save(tmp_path / "c.npy", points)
+    np.savetxt(tmp_path / "c.xyz", points)
+    run = lambda *argv: main(["segment", *map(str, argv), "--segmenter", str(weights), "--force"])
+    for name in ("c.npy", "c.xyz"):  # formats without names: the labels are the last three columns
+        assert run(tmp_path / name, "--out", tmp_path / "p.json", "--labels", tmp_path / f"l_{name}") == 0
+        table = np.load(tmp_path / f"l_{name}") if name.endswith(".npy") else np.loadtxt(tmp_path / f"l_{name}")
+        assert table.shape == (500, 6)
+        np.testing.assert_allclose(table[:, :3], points, atol=1e-6)
+        assert 0 <= table[:, 5].min() and table[:, 5].max() < load_shape(tmp_path / "p.json").num_nodes()
+    capsys.readouterr()
+    before = (tmp_path / "c.xyz").read_bytes()
+    assert run(tmp_path / "c.xyz", "--out", tmp_path / "q.json", "--labels", tmp_path / "c.xyz") == 2
+    assert "would overwrite the input" in capsys.readouterr().err
+    assert run(tmp_path / "c.xyz", "--out", tmp_path / "c.xyz") == 2
+    assert (tmp_path / "c.xyz").read_bytes() == before
+    for bad in ("l.pcd", "l.obj", "no_folder/l.ply"):  # refused before or when writing: no hierarchy left behind
+        assert run(tmp_path / "c.xyz", "--out", tmp_path / "r.json", "--labels", tmp_path / bad) == 2
+        assert not (tmp_path / "r.json").exists()
+    assert not [f for f in tmp_path.iterdir() if ".tmp" in f.name]
+
+
 def test_structedit_segment_errors_are_one_line(tmp_path, capsys):
     from structedit.cli import main
 

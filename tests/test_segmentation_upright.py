@@ -6,8 +6,8 @@ import pytest
 
 from segmentation.clouds import normalize_points
 from segmentation.orientation import UP_AXES, opposite_axis, up_matrix, yaw_matrix
-from segmentation.upright import (UprightModel, candidate_features, convention_prior, find_up, fit_upright,
-                                  floored_axes, height_features, ranking_pairs)
+from segmentation.upright import (DOUBT_SCORE, UprightModel, candidate_features, convention_prior, find_up,
+                                  fit_upright, floored_axes, height_features, ranking_pairs, up_doubt)
 from structedit.errors import InputError
 
 from pipeline_fixtures import chair, labelled_cloud, table
@@ -189,6 +189,36 @@ def test_the_pipeline_finds_a_z_up_table_and_says_so(tmp_path):
     chair_only = EditPipeline.from_pretrained(furniture_segmenter=None, up="auto")
     with pytest.raises(InputError, match="name the axis"):
         chair_only.segment(points)
+
+
+def test_a_named_axis_is_doubted_only_when_the_model_is_sure_of_another():
+    scores = {axis: 0.0 for axis in UP_AXES}
+    assert up_doubt("y", "y", {**scores, "y": 1.0}) is None
+    assert up_doubt("y", "z", {**scores, "z": DOUBT_SCORE - 0.01, "y": 0.01}) is None  # not sure enough
+    doubt = up_doubt("y", "z", {**scores, "z": DOUBT_SCORE, "y": 0.02})
+    assert doubt is not None and "looks z-up" in doubt and "--up z" in doubt and "\n" not in doubt
+
+
+@pytest.mark.slow
+def test_edit_pointcloud_warns_when_a_file_read_with_y_up_looks_z_up_and_keeps_the_named_axis(tmp_path, capsys):
+    import json
+
+    from pipeline.cli import edit_main
+    from segmentation.point_io import PointCloud, write_cloud
+    from structedit.cli_util import run_cli
+
+    points, _ = labelled_cloud(table(), 3000, 0)
+    summaries = {}
+    for axis in ("y", "z"):
+        write_cloud(PointCloud(stood(points, axis)), tmp_path / f"{axis}.ply")
+        out = tmp_path / f"out_{axis}"
+        assert run_cli("edit_pointcloud", edit_main, [str(tmp_path / f"{axis}.ply"), "-n", "1", "--out", str(out),
+                                                      "--no-preview", "--force"]) == 0
+        summaries[axis] = json.loads((out / f"{axis}_summary.json").read_text()), capsys.readouterr().err
+    (y_summary, y_err), (z_summary, z_err) = summaries["y"], summaries["z"]
+    assert y_summary["up_doubt"] is None and "looks" not in y_err
+    assert "z.ply: read with y up, the cloud looks z-up" in z_err and "--up z" in z_err
+    assert z_summary["up_doubt"] and z_summary["frame"]["up"] == "y"  # warned, not overruled
 
 
 @pytest.mark.slow

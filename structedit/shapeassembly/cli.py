@@ -6,14 +6,15 @@ import sys
 import time
 from typing import Sequence
 
+from ..cli_util import make_parser, seed_value
 from ..errors import InputError
 from .importer import FOLDERS, SPLITS, TAXONOMIES
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="structedit import-shapeassembly",
-        description="Execute ShapeAssembly programs, label their cuboids with PartNet's hierarchy and write "
+    parser = make_parser(
+        "structedit import-shapeassembly",
+        "Execute ShapeAssembly programs, label their cuboids with PartNet's hierarchy and write "
                     "a StructureNet folder (<cat>_hier/<id>.json + train.txt/test.txt), unit sphere, y up.")
     parser.add_argument("src", help="a folder of <id>.txt programs, or one program file")
     parser.add_argument("--category", required=True, choices=list(FOLDERS), help="the programs' category")
@@ -21,7 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--split", default="all", choices=SPLITS,
                         help="import only this split of our own train/test split (default: both)")
     parser.add_argument("--test-fraction", type=float, default=0.15, help="share of the ids held out as test")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the train/test split")
+    parser.add_argument("--seed", type=seed_value, default=0, help="seed of the train/test split")
     parser.add_argument("--taxonomy", default="partnet", choices=TAXONOMIES,
                         help="partnet (default): the category's PartNet labels; synthetic (chairs): the "
                              "segmenter's coarser vocabulary, for the pipeline's models")

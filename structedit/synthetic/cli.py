@@ -13,7 +13,7 @@ import sys
 import time
 from typing import Sequence
 
-from ..cli_util import make_parser
+from ..cli_util import make_parser, seed_value
 from ..errors import InputError
 from .transfer import TUPLES_PER_COLUMN
 from .variants import KINDS, NUM_VARIANTS
@@ -31,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", required=True, help="output folder (new or empty, unless --overwrite)")
     parser.add_argument("--sources", type=int, default=200,
                         help="synshapes: source shapes per kind (96 variants each); furniture: shapes per category")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the shapes, the split and the transfer tuples")
+    parser.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes, the split and the transfer tuples")
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS), help="synshapes kinds to generate")
     parser.add_argument("--categories", nargs="+", choices=FURNITURE_CATEGORIES, default=list(FURNITURE_CATEGORIES),
                         help="furniture categories to generate")
