@@ -129,7 +129,7 @@ def main() -> None:
                 "clouds (a cell of a few clouds says little). Model: "
                 + (f"`{args.model}`" if args.model else "the bundled `segmentation/weights/upright.pt`")
                 + f" on the furniture segmenter, its prior {prior_share:.2f} of files y or z up. Read with y up (the "
-                f"default `--up`), `edit_pointcloud` warns when the model puts at least {DOUBT_SCORE} on another axis "
+                f"default `--up`), `edit_pointcloud` warns when the model puts at most {DOUBT_SCORE} on y "
                 f"(`segmentation.upright.up_doubt`): {int(alarms[0])} of {int(alarms[2])} y-up files warned (false "
                 f"alarms), {int(alarms[1])} of {int(alarms[2])} z-up files.")
     append_result("Up axis found by `--up auto`, per source and category" + (", clouds on a floor" if args.floor else ""),

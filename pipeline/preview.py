@@ -99,6 +99,17 @@ def legend(panels: list[Panel]) -> list[tuple[str, np.ndarray]]:
     return [("/".join(n) if tails.count(t) > 1 else t, c) for t, n, c in zip(tails, names, seen.values())]
 
 
+def legend_spots(labels: list[str], width: int) -> list[tuple[int, int]]:
+    """(x, y) of each legend entry (its swatch's top-left corner; y from the legend's top) in rows of
+    ``width`` pixels, in columns as wide as the longest label's text plus the swatch and a gap: no
+    label runs into the next."""
+    import cv2
+
+    column = 30 + max([cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)[0][0] for label in labels], default=0)
+    per_row = max(1, (width - 16) // column)
+    return [(8 + (k % per_row) * column, (k // per_row) * LEGEND_ROW) for k in range(len(labels))]
+
+
 def preview_image(result: EditResult, tile: int = TILE, columns: int = COLUMNS) -> np.ndarray:
     """(H, W, 3) uint8: titled tiles of two ``tile``-pixel views, ``columns`` per row, then a legend."""
     import cv2
@@ -112,8 +123,8 @@ def preview_image(result: EditResult, tile: int = TILE, columns: int = COLUMNS) 
     rows = -(-len(panels) // columns)
     cell = TITLE_HEIGHT + len(cameras) * tile
     entries = legend(panels)
-    per_row = max(1, columns * tile // 170)
-    legend_height = 8 + LEGEND_ROW * -(-len(entries) // per_row)
+    spots = legend_spots([label for label, _ in entries], columns * tile)
+    legend_height = 8 + LEGEND_ROW + max([y for _, y in spots], default=0)
     image = np.full((rows * cell + legend_height, columns * tile, 3), 255, dtype=np.uint8)
     for i, panel in enumerate(panels):
         points, colors = panel.points, panel.palette[panel.part]
@@ -129,9 +140,8 @@ def preview_image(result: EditResult, tile: int = TILE, columns: int = COLUMNS) 
         cv2.rectangle(image, (c * tile, r * cell), ((c + 1) * tile - 1, (r + 1) * cell - 1), (215, 215, 215), 1)
         cv2.putText(image, panel.title, (c * tile + 6, r * cell + 15), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (40, 40, 40), 1,
                     cv2.LINE_AA)
-    for k, (label, color) in enumerate(entries):
-        row, col = divmod(k, per_row)
-        x, y = 8 + col * 170, rows * cell + 6 + row * LEGEND_ROW
+    for (label, color), (x, dy) in zip(entries, spots):
+        y = rows * cell + 6 + dy
         cv2.rectangle(image, (x, y), (x + 12, y + 12), tuple(int(v) for v in color), -1)
         cv2.putText(image, label, (x + 18, y + 11), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (40, 40, 40), 1, cv2.LINE_AA)
     return image

@@ -32,9 +32,9 @@ a floor under it, that axis is up. Only those two: stood
 upside down, a clean table's top looks like a floor (rebuilt table meshes as y- and z-up files: 0.70
 found with a floor on any axis deciding, 1.00 without; ``benchmarks/up_axis.py``). A cloud larger
 than ``FIND_POINTS`` is judged on a seeded subset of that many points. A named axis (``--up y``, the
-default) is checked the same way by the CLIs: ``up_doubt`` words a warning when the model is at least
-``DOUBT_SCORE`` sure of another axis (no y-up test file of ``benchmarks/up_axis.py`` warned; 65-71% of
-the z-up ones read with y up). The model uses the segmenter's outputs, so it
+default) is checked the same way by the CLIs: ``up_doubt`` words a warning when the model puts at most
+``DOUBT_SCORE`` on it (the rule and its threshold chosen on train-split clouds, ``benchmarks/up_doubt.py``;
+held out, ``benchmarks/up_axis.py``: see RESULTS.md). The model uses the segmenter's outputs, so it
 belongs to one segmenter checkpoint (its sha256 is stored and checked, as the recogniser's).
 
 ``python -m segmentation.upright --data DIR [DIR ...] --out OUT [--segmenter furniture_segmenter]
@@ -66,7 +66,8 @@ HEIGHT_BANDS = 8
 DEFAULT_WEIGHTS = "upright"
 CONVENTION_SHARE = 2 / 3  # prior share of y- or z-up files: half the files in a convention, half on any of the six axes
 UP_SEED = 4242  # random streams of the fitting clouds (the segmenter's training shapes, other clouds of them)
-DOUBT_SCORE = 0.9  # a named up axis is doubted when the upright model puts at least this on another one (``up_doubt``)
+DOUBT_SCORE = 0.03  # a named up axis is doubted when the upright model puts at most this on it (``up_doubt``; chosen
+# on train-split clouds, benchmarks/up_doubt.py: no y-up file warned, 97% of z-up ones)
 
 
 def height_features(points: np.ndarray, seed: int = 0) -> np.ndarray:
@@ -203,9 +204,10 @@ def find_up(points: np.ndarray, segmenter, model: UprightModel | None, seed: int
 
 def up_doubt(named: str, found: str, scores: dict[str, float]) -> str | None:
     """Why the up axis ``named`` (``--up``, the default y included) looks wrong, or None: ``find_up``
-    answered ``found`` with a score of at least ``DOUBT_SCORE`` (``scores``: its {axis: score}). A
-    z-up file read with y up lies on its back and is edited as something else (a chair as a table)."""
-    if found == named or scores.get(found, 0.0) < DOUBT_SCORE:
+    answered ``found``, another axis, and put at most ``DOUBT_SCORE`` on ``named`` (``scores``: its
+    {axis: score}). A z-up file read with y up lies on its back and is edited as something else (a
+    chair as a table)."""
+    if found == named or scores.get(named, 0.0) > DOUBT_SCORE:
         return None
     return (f"read with {named} up, the cloud looks {found}-up (the upright model's score {scores[found]:.2f}, "
             f"{scores.get(named, 0.0):.2f} for {named}): if its file is {found}-up, --up {found} reads it so "

@@ -68,3 +68,17 @@ def test_the_preview_and_viewer_show_at_most_max_edits_shown(monkeypatch):
     monkeypatch.setattr(pipeline.preview, "MAX_EDITS_SHOWN", 1)
     panels = result_panels(result)
     assert [p.kind for p in panels] == ["source", "edit"] and "the first 1 of 2 edits shown" in panels[0].info
+
+
+def test_no_legend_label_runs_into_the_next():
+    import cv2
+
+    from pipeline.preview import legend_spots
+
+    labels = ["back_surface_horizontal_bar", "leg", "back_frame_vertical_bar", "chair_seat", "arm_sofa_style"] * 3
+    spots = legend_spots(labels, 5 * TILE)
+    assert len({y for _, y in spots}) > 1  # more than one row
+    for (label, (x, y)), (_, (x_next, y_next)) in zip(zip(labels, spots), zip(labels[1:], spots[1:])):
+        if y_next == y:
+            assert x + 18 + cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)[0][0] < x_next
+        assert x_next + 18 <= 5 * TILE

@@ -191,11 +191,11 @@ def test_the_pipeline_finds_a_z_up_table_and_says_so(tmp_path):
         chair_only.segment(points)
 
 
-def test_a_named_axis_is_doubted_only_when_the_model_is_sure_of_another():
+def test_a_named_axis_is_doubted_only_when_the_model_all_but_rules_it_out():
     scores = {axis: 0.0 for axis in UP_AXES}
     assert up_doubt("y", "y", {**scores, "y": 1.0}) is None
-    assert up_doubt("y", "z", {**scores, "z": DOUBT_SCORE - 0.01, "y": 0.01}) is None  # not sure enough
-    doubt = up_doubt("y", "z", {**scores, "z": DOUBT_SCORE, "y": 0.02})
+    assert up_doubt("y", "z", {**scores, "z": 0.5, "y": DOUBT_SCORE + 0.01}) is None  # y still possible
+    doubt = up_doubt("y", "z", {**scores, "z": 0.6, "-x": 0.4 - DOUBT_SCORE, "y": DOUBT_SCORE})
     assert doubt is not None and "looks z-up" in doubt and "--up z" in doubt and "\n" not in doubt
 
 
