@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from structedit.atomic import atomic_path
+from structedit.errors import InputError
 from structedit.shape import Shape
 
 from .augment import TRAIN_VIEWS, render_augmented
@@ -59,9 +60,15 @@ def load_or_render(path: str | Path, keys: list[str], shapes: Sequence[Shape], v
     path = Path(path)
     settings = {"keys": keys, "views": views, "size": size, "seed": seed, "format": "imaging-renders/1"}
     if path.is_file():
-        with np.load(path) as data:
-            if json.loads(str(data["settings"])) == settings:
-                return data["images"], data["shape_index"]
+        try:
+            with np.load(path) as data:
+                cached = json.loads(str(data["settings"]))
+                if cached == settings:
+                    return data["images"], data["shape_index"]
+        except (ValueError, KeyError, OSError, EOFError):  # not a cache of these renders: never written over
+            raise InputError(f"{path}: not a render cache of imaging.train; name a new file or a cache") from None
+        if not isinstance(cached, dict) or cached.get("format") != settings["format"]:
+            raise InputError(f"{path}: not a render cache of imaging.train; name a new file or a cache")
     images, shape_index = render_set(shapes, views, size, seed, progress)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -158,8 +159,11 @@ def main(argv: Sequence[str]) -> int:
     from tqdm import tqdm
 
     from structedit.atomic import atomic_write_text
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import check_outside, check_spares_inputs, resolve_device
     from structedit.datasets import open_split
+
+    check_outside(args.data, json=args.json)
+    check_spares_inputs([w for w in (args.image_encoder, args.structurenet) if w and Path(w).is_file()], json=args.json)
 
     from .image_to_structure import ImageToStructure
 
@@ -172,6 +176,10 @@ def main(argv: Sequence[str]) -> int:
     if not test_shapes:
         raise InputError(f"{args.data}: the test split is empty")
     model = ImageToStructure.from_pretrained(args.image_encoder, args.structurenet).to(device)
+    speaks, have = model.structurenet.taxonomy.name, test.taxonomy.name
+    if speaks != have:
+        raise InputError(f"{args.data}: its shapes are in the {have} vocabulary and the encoder's StructureNet in "
+                         f"{speaks}: pass an encoder trained on shapes of the data's labels")
     results = evaluate(model, test_shapes, gallery_shapes, args.seed, args.views, args.style, args.gallery_views,
                        progress=lambda it, **kw: tqdm(it, mininterval=10, **kw))
     atomic_write_text(args.json, json.dumps(results, indent=1))

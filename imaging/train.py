@@ -221,7 +221,8 @@ def _progress(steps: range, enabled: bool):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
+    from structedit.cli_util import (add_alias, add_device_option, make_parser, positive_float, positive_int,
+                                     seed_value)
 
     p = make_parser("python -m imaging.train", __doc__.split("\n\n")[0])
     p.add_argument("--data", required=True,
@@ -230,17 +231,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="run folder: renders, checkpoint, log")
     p.add_argument("--structurenet", default="structurenet_ae", help="frozen StructureNet: bundled name or file")
     p.add_argument("--renders", help="render cache (default RUN/renders.npz)")
-    p.add_argument("--max-shapes", type=int, default=8000, help="training shapes drawn from the split")
-    p.add_argument("--views", type=int, default=3, help="randomised renders per shape")
-    p.add_argument("--image-size", type=int, default=96, help="encoder input width and height in pixels")
+    p.add_argument("--max-shapes", type=positive_int, default=8000, help="training shapes drawn from the split")
+    p.add_argument("--views", type=positive_int, default=3, help="randomised renders per shape")
+    p.add_argument("--image-size", type=positive_int, default=96, help="encoder input width and height in pixels")
     p.add_argument("--channels", default="24,32,48,64,96,128", help="conv block widths")
-    p.add_argument("--steps", type=int, default=TrainOptions.steps, help="optimizer steps")
-    p.add_argument("--batch-size", type=int, default=TrainOptions.batch_size, help="images per step")
-    p.add_argument("--lr", type=float, default=TrainOptions.lr, help="peak learning rate")
-    p.add_argument("--eval-every", type=int, default=TrainOptions.eval_every,
+    p.add_argument("--steps", type=positive_int, default=TrainOptions.steps, help="optimizer steps")
+    p.add_argument("--batch-size", type=positive_int, default=TrainOptions.batch_size, help="images per step")
+    p.add_argument("--lr", type=positive_float, default=TrainOptions.lr, help="peak learning rate")
+    p.add_argument("--eval-every", type=positive_int, default=TrainOptions.eval_every,
                    help="steps between validations and checkpoints")
     p.add_argument("--structure-weight", type=float, default=0.0, help="weight of the decoded-structure loss")
-    p.add_argument("--max-minutes", type=float, default=None, help="stop training after this long (default: no limit)")
+    p.add_argument("--max-minutes", type=positive_float, default=None, help="stop training after this long (default: no limit)")
     p.add_argument("--stop-after", type=int, default=None, metavar="S",
                    help="stop after step S, as if stopped there (the schedule still runs to --steps)")
     p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick, renders and batches")
@@ -263,14 +264,18 @@ def main(argv: Sequence[str]) -> int:
     from tqdm import tqdm
 
     from .dataset import load_or_render, pick_shapes, shape_codes
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import check_outside, check_spares_inputs, resolve_device
 
     from .encoder import EncoderConfig, file_digest, save_encoder
 
+    run = Path(args.out)
+    check_outside(args.data, out=args.out, export=args.export, renders=args.renders)
+    check_spares_inputs([resolve_checkpoint(args.structurenet), run / CHECKPOINT], export=args.export)
+    if not args.resume and (run / CHECKPOINT).exists():
+        raise InputError(f"{run} holds a run ({CHECKPOINT}): --resume continues it; name another --out to start afresh")
     device = resolve_device(args.device)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
-    run = Path(args.out)
     run.mkdir(parents=True, exist_ok=True)
     log_file = (run / LOG).open("a")
 
@@ -304,6 +309,8 @@ def main(argv: Sequence[str]) -> int:
                            structure_weight=args.structure_weight,
                            device=str(device))
     resumed = load_checkpoint(run / CHECKPOINT) if args.resume and (run / CHECKPOINT).is_file() else None
+    if resumed is not None and "step" not in resumed:
+        raise InputError(f"{run / CHECKPOINT}: not an imaging.train checkpoint (an exported encoder?)")
     start = int(resumed["step"]) if resumed else 0
     command = command_line("python -m imaging.train", argv)
     provenance = run_record(

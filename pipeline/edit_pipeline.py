@@ -284,14 +284,19 @@ class EditPipeline:
 
     def editor_for(self, shape: Shape) -> Any:
         """The editor of the shape's category (its root label): the chair editor for a chair,
-        ``editors[category]`` otherwise; InputError for a category without one."""
+        ``editors[category]`` otherwise; InputError for a category without one, or whose editor
+        speaks another vocabulary than the segmenter that made the shape."""
         category = shape.root.label
-        if category == "chair":
-            return self.editor
-        if category not in self.categories():
+        if category != "chair" and category not in self.categories():
             raise InputError(f"no editor for a {category.replace('_', ' ')}: this pipeline edits "
                              f"{', '.join(c.replace('_', ' ') for c in self.categories())}")
-        return self.component(f"editor:{category}")
+        editor = self.editor if category == "chair" else self.component(f"editor:{category}")
+        speaks = getattr(getattr(editor, "taxonomy", None), "name", shape.taxonomy.name)
+        if speaks != shape.taxonomy.name:
+            raise InputError(f"the {category.replace('_', ' ')} editor speaks the {speaks} vocabulary and the "
+                             f"segmented {category.replace('_', ' ')} is in {shape.taxonomy.name}: pass an editor "
+                             "trained on shapes in the segmenter's labels")
+        return editor
 
     def image_encoder_for(self, category: str) -> Any:
         """The image encoder of a category (a root label): its own when this pipeline has one

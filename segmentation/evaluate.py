@@ -23,6 +23,7 @@ from structedit.errors import InputError
 import argparse
 import json
 import math
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -166,11 +167,13 @@ def main(argv: Sequence[str]) -> int:
     import torch
 
     from structedit.atomic import atomic_write_text
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import check_outside, check_spares_inputs, resolve_device
     from .label_space import load_split
     from .routing import AUTO, segmenter_for_taxonomies
     from .segmenter import PartSegmenter
 
+    check_outside(args.data, json=args.json)
+    check_spares_inputs([args.segmenter] if Path(args.segmenter).is_file() else [], json=args.json)
     if args.limit < 1 or args.points < 16:
         raise InputError("--limit must be positive and --points at least 16")
     device = resolve_device(args.device)

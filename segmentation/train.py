@@ -64,7 +64,8 @@ WARMUP = 100
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
+    from structedit.cli_util import (add_alias, add_device_option, make_parser, nonnegative_float, positive_float,
+                                     positive_int, seed_value)
 
     p = make_parser("python -m segmentation.train", __doc__.splitlines()[0])
     p.add_argument("--data", required=True,
@@ -74,12 +75,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "point sets, or (auto) on the point sets where a shape has them, its boxes elsewhere")
     p.add_argument("--out", default="runs/seg", help="run folder for checkpoints and the exported weights")
     p.add_argument("--steps", type=int, default=2500, help="the most optimisation steps")
-    p.add_argument("--max-minutes", type=float, default=None,
+    p.add_argument("--max-minutes", type=positive_float, default=None,
                    help="time budget: training wall time, resumes included (default: none)")
     add_alias(p, "--minutes", "--max-minutes")
     p.add_argument("--batch-size", type=int, default=8, help="clouds per step")
     add_alias(p, "--batch", "--batch-size")
-    p.add_argument("--lr", type=float, default=2e-3, help="peak learning rate")
+    p.add_argument("--lr", type=nonnegative_float, default=2e-3, help="peak learning rate (0: frozen)")
     p.add_argument("--points", type=int, default=2048, help="points per training cloud")
     p.add_argument("--centres", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
                    help="centres of the two set abstractions (default 512 128)")
@@ -94,7 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="chance that a training cloud has the same expected point count per part")
     p.add_argument("--seed", type=seed_value, default=0, help="seed of the weights and the training clouds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    p.add_argument("--checkpoint-every", type=int, default=100, help="steps between checkpoints")
+    p.add_argument("--checkpoint-every", type=positive_int, default=100, help="steps between checkpoints")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
     p.add_argument("--tiny", action="store_true", help="a tiny network (tests)")
     add_device_option(p)
@@ -182,8 +183,11 @@ def main(argv: Sequence[str]) -> int:
     from .network import PartSegNet, SegmenterConfig
     from .segmenter import resolve_weights
 
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import check_outside, resolve_device
 
+    check_outside(args.data, out=args.out)
+    if not args.resume and (Path(args.out) / "last.pt").exists():
+        raise InputError(f"{args.out} holds a run (last.pt): --resume continues it; name another --out to start afresh")
     if args.steps < 1 or args.batch_size < 1 or args.points < 16 or args.local_k < 0:
         raise InputError("--steps and --batch-size must be positive, --points at least 16 and --local-k not negative")
     device = resolve_device(args.device)
@@ -207,8 +211,13 @@ def main(argv: Sequence[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     start, spent = 0, 0.0
     if args.resume and (out / "last.pt").is_file():
-        state = torch.load(out / "last.pt", map_location="cpu", weights_only=True)
-        if SegmenterConfig.from_dict(state["config"]) != config:
+        try:
+            state = torch.load(out / "last.pt", map_location="cpu", weights_only=True)
+            same = SegmenterConfig.from_dict(state["config"]) == config
+        except Exception as e:  # truncated, another kind of checkpoint, objects weights_only refuses
+            raise InputError(f"{out / 'last.pt'}: not a segmenter training checkpoint "
+                             f"({str(e).strip().splitlines()[0][:100] if str(e).strip() else type(e).__name__})") from None
+        if not same:
             raise InputError(f"{out / 'last.pt'}: made with another network configuration")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])

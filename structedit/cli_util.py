@@ -10,6 +10,7 @@ a command as Ctrl-C does, so that its staged outputs are cleaned up (exit 143).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
@@ -121,6 +122,43 @@ def seed_value(text: str) -> int:
     if not 0 <= value <= MAX_SEED:
         raise argparse.ArgumentTypeError(f"a seed lies between 0 and {MAX_SEED}, not {value}")
     return value
+
+
+def _number(kind, text: str, ok, words: str):
+    try:
+        value = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and ok(value)):
+        raise argparse.ArgumentTypeError(f"must be {words}, not {text}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number above 0 (a learning rate, a factor)."""
+    return _number(float, text, lambda v: v > 0, "above 0")
+
+
+def nonnegative_float(text: str) -> float:
+    """argparse type: a finite number of at least 0 (a weight decay, a clip norm; 0: off)."""
+    return _number(float, text, lambda v: v >= 0, "0 or more")
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer of at least 1 (a size, a count, an interval)."""
+    return _number(int, text, lambda v: v >= 1, "at least 1")
+
+
+def check_outside(folder: str | os.PathLike | None, **outputs: str | os.PathLike | None) -> None:
+    """InputError when an output (keyword: its option) lies in ``folder``, a dataset the command reads:
+    a command never writes into its data (a file there may be read as one of its shapes next time)."""
+    if folder is None:
+        return
+    root = Path(folder).resolve()
+    for option, output in outputs.items():
+        if output is not None and (Path(output).resolve() == root or root in Path(output).resolve().parents):
+            raise InputError(f"--{option.replace('_', '-')} {output} lies in the data folder {folder}; "
+                             "write it elsewhere")
 
 
 def check_spares_inputs(inputs: Sequence[str | os.PathLike], **outputs: str | os.PathLike | None) -> None:

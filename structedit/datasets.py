@@ -294,4 +294,6 @@ def _read_list(path: Path) -> list[str]:
         text = path.read_text()
     except OSError as e:
         raise OSError(f"{path}: cannot read ({e.strerror})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text (UTF-8) list of shape ids") from None
     return [line.strip() for line in text.splitlines() if line.strip()]

@@ -613,6 +613,7 @@ def run(args: argparse.Namespace) -> tuple[Results, str]:
     if args.task == "transfer":
         transfer_columns(test)
     methods = load_models(args.model or default_models(args.task), device, args.debias)
+    convert_for(data, methods)  # a model of another vocabulary than the synthetic shapes': an error, not numbers
     units, details, radius = evaluate_set(args, test, methods)
     results = order_methods(summarize(units, args.bootstrap, args.seed))
     details = details and order_methods(summarize(details, args.bootstrap, args.seed))
@@ -750,6 +751,10 @@ def main(argv: Sequence[str]) -> int:
         rest = _without_task(argv)
         return int(importlib.import_module(DELEGATED[task]).main(rest) or 0)
     args = build_parser().parse_args(argv)
+    from .cli_util import check_outside, check_spares_inputs
+
+    check_outside(args.data, json=args.json)
+    check_spares_inputs([m for m in args.model or [] if Path(m).is_file()], json=args.json)
     for name in ("limit", "neighbors", "samples", "radius_sources", "batch_size", "workers", "bootstrap"):
         value = getattr(args, name)
         if value is not None and value < 1:

@@ -97,7 +97,7 @@ RUN_OPTIONS = [f.name for f in fields(RunSettings)]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli_util import make_parser, seed_value
+    from .cli_util import make_parser, nonnegative_float, positive_float, positive_int, seed_value
 
     p = make_parser("structedit train", __doc__.split("\n\n")[0])
     p.add_argument("--data", help="a folder written by `structedit synth`, or a StructureNet folder "
@@ -114,20 +114,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="run folder: checkpoint.pt and log.txt")
     length = p.add_mutually_exclusive_group()
     length.add_argument("--steps", type=int, help="total optimizer steps (default 1000)")
-    length.add_argument("--epochs", type=float, help="total epochs (one epoch = one sample per training shape)")
+    length.add_argument("--epochs", type=positive_float, help="total epochs (one epoch = one sample per training shape)")
     p.add_argument("--batch-size", type=int, help="items per process and micro-batch (default 32)")
     p.add_argument("--accumulate", type=int, metavar="A",
                    help="micro-batches per optimizer step, gradients averaged: an effective batch of "
                         "A x --batch-size x processes (default 1)")
-    p.add_argument("--lr", type=float, help="default 1e-3")
-    p.add_argument("--weight-decay", type=float, help="Adam weight decay (default 1e-5)")
+    p.add_argument("--lr", type=positive_float, help="default 1e-3")
+    p.add_argument("--weight-decay", type=nonnegative_float, help="Adam weight decay (default 1e-5)")
     p.add_argument("--schedule", choices=("step", "cosine"), help="lr schedule (default step: x0.9 every 500 steps)")
-    p.add_argument("--lr-step", type=int, help="steps between lr decays of the step schedule (default 500)")
-    p.add_argument("--lr-gamma", type=float, help="lr factor of the step schedule (default 0.9)")
-    p.add_argument("--clip", type=float, help="clip the gradient norm to this (default 0: off)")
+    p.add_argument("--lr-step", type=positive_int, help="steps between lr decays of the step schedule (default 500)")
+    p.add_argument("--lr-gamma", type=positive_float, help="lr factor of the step schedule (default 0.9)")
+    p.add_argument("--clip", type=nonnegative_float, help="clip the gradient norm to this (default 0: off)")
     p.add_argument("--seed", type=seed_value, help="default 0")
-    p.add_argument("--hidden", type=int, help="feature/hidden size override for tiny runs (default: the model's)")
-    p.add_argument("--latent", type=int, help="latent size override for tiny runs (default: the model's)")
+    p.add_argument("--hidden", type=positive_int, help="feature/hidden size override for tiny runs (default: the model's)")
+    p.add_argument("--latent", type=positive_int, help="latent size override for tiny runs (default: the model's)")
     p.add_argument("--loss-weights", nargs="+", type=loss_weight, metavar="TERM=W",
                    help="loss term weights over the model's defaults, e.g. diff_box=100 kl=0.01 (default: none)")
     p.add_argument("--resume", action="store_true", help="continue from RUN_DIR's last checkpoint")
@@ -329,7 +329,11 @@ def read_run_checkpoint(path: Path) -> dict:
     """A checkpoint written by this trainer (``weights_only``)."""
     import torch
 
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # truncated, not a zip, objects weights_only refuses: never a traceback
+        reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise InputError(f"{path}: cannot read the checkpoint ({reason[:120]})") from None
     if not isinstance(ckpt, dict) or ckpt.get("train_format") != FORMAT:
         raise InputError(f"{path} is not a `structedit train` checkpoint")
     return ckpt
@@ -481,11 +485,14 @@ def total_steps_for(args: argparse.Namespace, checkpoint: dict | None, epoch_siz
 
 
 def main(argv: Sequence[str]) -> int:
+    from .cli_util import check_outside, check_spares_inputs
     from .provenance import command_line
 
     args = build_parser().parse_args(argv)
     command = command_line("structedit train", argv)
     run_dir = Path(args.out)
+    check_spares_inputs([run_dir / CHECKPOINT], export=args.export)
+    check_outside(args.data, out=args.out, export=args.export)
     if args.export and args.data is None and not args.resume:
         checkpoint = run_dir / CHECKPOINT
         if not checkpoint.exists():

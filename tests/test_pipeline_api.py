@@ -254,3 +254,15 @@ def test_a_cloud_refused_at_a_named_up_axis_says_how_to_name_or_find_another():
     with pytest.raises(NotFurnitureError, match=r"read with z up: .*--up auto finds it") as refused:
         pipe.segment(points)
     assert "\n" not in str(refused.value)
+
+
+def test_an_editor_of_another_vocabulary_than_the_segmenter_is_refused_in_one_line():
+    from structedit.errors import InputError
+    from structedit.taxonomy import load_taxonomy
+
+    points, shape, _ = input_cloud()
+    editor = DeltaEditor(identity_delta(chair()))
+    editor.taxonomy = load_taxonomy("partnet_chair")  # trained on PartNet's chairs; the segmenter speaks "synthetic"
+    with pytest.raises(InputError, match="speaks the partnet_chair vocabulary") as refused:
+        EditPipeline(OracleSegmenter((shape, points)), editor).generate(points, n=1)
+    assert "\n" not in str(refused.value)

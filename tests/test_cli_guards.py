@@ -1,0 +1,116 @@
+"""The training and evaluation commands never write over what they read (a checkpoint, a dataset's
+files, the model they were given), restart a finished run only when asked, and turn bad numbers,
+damaged checkpoints and unreadable split lists into one-line errors (exit 2), never a traceback."""
+import pytest
+
+from structedit.cli_util import run_cli
+
+
+def one_line_error(capsys, words: str) -> None:
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and "Traceback" not in err, err
+
+
+@pytest.fixture
+def data(tmp_path):
+    """A folder that stands for a dataset: the guards act before anything is read from it."""
+    folder = tmp_path / "data" / "chair_hier"
+    folder.mkdir(parents=True)
+    (folder / "train.txt").write_text("a\n")
+    (folder / "a.json").write_text("{}")
+    return folder
+
+
+def test_structedit_train_writes_neither_into_its_data_nor_over_its_run(tmp_path, data, capsys):
+    from structedit.train import main
+
+    before = (data / "a.json").read_bytes()
+    assert run_cli("structedit train", main, ["--data", str(data), "--out", str(tmp_path / "run"),
+                                              "--export", str(data / "a.json")]) == 2
+    one_line_error(capsys, "lies in the data folder")
+    assert (data / "a.json").read_bytes() == before
+    assert run_cli("structedit train", main, ["--data", str(data), "--out", str(data / "run")]) == 2
+    one_line_error(capsys, "lies in the data folder")
+    run = tmp_path / "run2"
+    run.mkdir()
+    (run / "checkpoint.pt").write_bytes(b"a run")
+    assert run_cli("structedit train", main, ["--out", str(run), "--export", str(run / "checkpoint.pt")]) == 2
+    one_line_error(capsys, "would overwrite the input")
+    assert (run / "checkpoint.pt").read_bytes() == b"a run"
+
+
+def test_a_damaged_run_checkpoint_is_a_one_line_error(tmp_path, capsys):
+    from structedit.train import main
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "checkpoint.pt").write_bytes(b"PK\x03\x04 truncated")
+    assert run_cli("structedit train", main, ["--out", str(run), "--export", str(tmp_path / "x.pt")]) == 2
+    one_line_error(capsys, "cannot read the checkpoint")
+
+
+@pytest.mark.parametrize("option,value", [("--lr", "-1"), ("--lr", "nan"), ("--weight-decay", "-1"),
+                                          ("--latent", "-2"), ("--hidden", "0"), ("--lr-gamma", "0")])
+def test_structedit_train_checks_its_numbers(tmp_path, option, value, capsys):
+    from structedit.train import build_parser
+
+    with pytest.raises(SystemExit) as done:
+        build_parser().parse_args(["--out", str(tmp_path), option, value])
+    assert done.value.code == 2 and option in capsys.readouterr().err
+
+
+def test_segmentation_train_neither_restarts_a_run_nor_writes_into_its_data(tmp_path, data, capsys):
+    from segmentation.train import build_parser, main
+
+    run = tmp_path / "seg"
+    run.mkdir()
+    (run / "last.pt").write_bytes(b"a finished run")
+    assert run_cli("segmentation.train", main, ["--data", str(data), "--out", str(run)]) == 2
+    one_line_error(capsys, "--resume continues it")
+    assert run_cli("segmentation.train", main, ["--data", str(data), "--out", str(data / "seg")]) == 2
+    one_line_error(capsys, "lies in the data folder")
+    assert (run / "last.pt").read_bytes() == b"a finished run"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["--data", "d", "--checkpoint-every", "0"])
+
+
+def test_imaging_train_never_writes_over_its_structurenet_or_a_file_that_is_no_cache(tmp_path, data, capsys):
+    from imaging.train import main
+
+    frozen = tmp_path / "sn.pt"
+    frozen.write_bytes(b"the StructureNet")
+    argv = ["--data", str(data), "--out", str(tmp_path / "run"), "--structurenet", str(frozen)]
+    assert run_cli("imaging.train", main, [*argv, "--export", str(frozen)]) == 2
+    one_line_error(capsys, "would overwrite the input")
+    assert frozen.read_bytes() == b"the StructureNet"
+    from imaging.dataset import load_or_render
+
+    notes = tmp_path / "notes.npz"
+    notes.write_bytes(b"not an archive")
+    with pytest.raises(Exception, match="not a render cache"):
+        load_or_render(notes, [], [], 1, 8, 0)
+    assert notes.read_bytes() == b"not an archive"
+
+
+@pytest.mark.parametrize("task,model_option", [("recon", "--model"), ("segment", "--segmenter"),
+                                               ("image", "--image-encoder")])
+def test_evaluate_writes_its_json_over_no_input(tmp_path, data, task, model_option, capsys):
+    from structedit.evaluate import main
+
+    weights = tmp_path / "model.pt"
+    weights.write_bytes(b"weights")
+    base = ["--task", task, "--data", str(data.parent), model_option, str(weights)]
+    assert run_cli("structedit evaluate", main, [*base, "--json", str(weights)]) == 2
+    one_line_error(capsys, "would overwrite the input")
+    assert run_cli("structedit evaluate", main, [*base, "--json", str(data / "results.json")]) == 2
+    one_line_error(capsys, "lies in the data folder")
+    assert weights.read_bytes() == b"weights" and not (data / "results.json").exists()
+
+
+def test_a_split_list_that_is_not_text_is_a_one_line_error(tmp_path):
+    from structedit.datasets import _read_list
+    from structedit.errors import InputError
+
+    (tmp_path / "train.txt").write_bytes(b"\x80\x81\x00abc\n")
+    with pytest.raises(InputError, match="not a text"):
+        _read_list(tmp_path / "train.txt")
