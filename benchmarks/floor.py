@@ -19,7 +19,6 @@ here, the real PartNet chair.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import warnings
 from pathlib import Path
@@ -28,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from furniture_routing import CATEGORY, held_out_structures  # noqa: E402
-from real_inputs import furniture_world_meshes, mesh_furniture, real_chair  # noqa: E402
+from real_inputs import furniture_world_meshes, mesh_furniture, real_chair, source_options  # noqa: E402
 from results import append_result, interval  # noqa: E402
 
 
@@ -62,13 +61,7 @@ def point_labels(pipe, cloud: np.ndarray, seed: int) -> np.ndarray:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--sa", default="/work/data/sa", help="ShapeAssembly import (StructureNet folder)")
-    p.add_argument("--furniture", default="/work/data/furniture", help="`structedit synth --family furniture` folder")
-    p.add_argument("--per-category", type=int, default=10)
-    p.add_argument("--meshes", type=int, default=6, help="built chair meshes (stools and sofas: a third)")
-    p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args()
+    args = source_options(__doc__.splitlines()[0]).parse_args()
     import torch
 
     from pipeline import EditPipeline

@@ -120,6 +120,20 @@ def build_chair(rng: np.random.Generator, arms: bool | None = None, back: bool =
     return trimesh.util.concatenate(parts)
 
 
+def source_options(description: str, per_category: int = 10, meshes: int = 6):
+    """An argparse parser of the sources the real-input benchmarks draw from: --sa, --furniture,
+    --per-category, --meshes and --seed."""
+    import argparse
+
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--sa", default="/work/data/sa", help="ShapeAssembly import (StructureNet folder)")
+    p.add_argument("--furniture", default="/work/data/furniture", help="`structedit synth --family furniture` folder")
+    p.add_argument("--per-category", type=int, default=per_category)
+    p.add_argument("--meshes", type=int, default=meshes, help="built chair meshes (stools and sofas: a third)")
+    p.add_argument("--seed", type=int, default=0)
+    return p
+
+
 def mesh_furniture(count: int = 10, seed: int = 0):
     """{"mesh chair" | "mesh stool" | "mesh sofa": [(N, 3) clouds]}: built meshes, exported as OBJ and
     sampled by ``segmentation.point_io.read_cloud``."""

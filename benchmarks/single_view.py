@@ -16,7 +16,6 @@ built here, the real PartNet chair.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import warnings
 from pathlib import Path
@@ -25,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from furniture_routing import held_out_structures  # noqa: E402
-from real_inputs import mesh_furniture, real_chair  # noqa: E402
+from real_inputs import mesh_furniture, real_chair, source_options  # noqa: E402
 from results import append_result, interval  # noqa: E402
 
 VIEWS = 2
@@ -57,13 +56,7 @@ def cameras(points: np.ndarray, rng: np.random.Generator) -> list[np.ndarray]:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--sa", default="/work/data/sa", help="ShapeAssembly import (StructureNet folder)")
-    p.add_argument("--furniture", default="/work/data/furniture", help="`structedit synth --family furniture` folder")
-    p.add_argument("--per-category", type=int, default=10)
-    p.add_argument("--meshes", type=int, default=6, help="built chair meshes (stools and sofas: a third)")
-    p.add_argument("--seed", type=int, default=0)
-    args = p.parse_args()
+    args = source_options(__doc__.splitlines()[0]).parse_args()
     import torch
 
     from pipeline import EditPipeline, NotFurnitureError
