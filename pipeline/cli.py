@@ -8,12 +8,11 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Sequence
 
 from segmentation.cli import add_input_options
-from structedit.cli_util import add_device_option, make_parser, run_cli, seed_value
+from structedit.cli_util import add_device_option, make_parser, run_cli, seed_value, warnings_as_messages
 from structedit.errors import InputError
 
 from .edit_pipeline import CATEGORY_EDITORS, DEFAULT_EDITOR, FURNITURE_SEGMENTER
@@ -81,7 +80,7 @@ def edit_main(argv: Sequence[str]) -> int:
         raise InputError(f"-n must be at least 1, got {n}")
     if args.pool < 1:
         raise InputError(f"--pool must be at least 1, got {args.pool}")
-    with _warnings_as_messages("edit_pointcloud"):
+    with warnings_as_messages("edit_pointcloud"):
         if args.like and args.n is not None:
             warnings.warn("-n is ignored with --like: a transfer gives one edit")
         inputs = [args.cloud] + list(args.like or [])
@@ -99,7 +98,7 @@ def edit_main(argv: Sequence[str]) -> int:
 
 def analogy_main(argv: Sequence[str]) -> int:
     args = analogy_parser().parse_args(argv)
-    with _warnings_as_messages("pointcloud_analogy"):
+    with warnings_as_messages("pointcloud_analogy"):
         from imaging.image_io import load_photo
 
         images = [load_photo(args.image_a), load_photo(args.image_b)]
@@ -155,14 +154,6 @@ def _write(args, result, info: dict) -> int:
               f"(moved {s.parts_moved}, scaled {s.parts_scaled}), deleted {s.parts_deleted}, added {s.parts_added}"
               + dropped)
     return 0
-
-
-@contextmanager
-def _warnings_as_messages(prog: str):
-    """Show warnings as ``prog: warning: ...`` lines on stderr."""
-    with warnings.catch_warnings():
-        warnings.showwarning = lambda message, *_, **__: print(f"{prog}: warning: {message}", file=sys.stderr)
-        yield
 
 
 def edit_pointcloud_main() -> int:

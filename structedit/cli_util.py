@@ -15,6 +15,8 @@ import os
 import signal
 import sys
 import traceback
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -34,13 +36,28 @@ def _terminate(signum, frame):
     raise Terminated()
 
 
+@contextmanager
+def warnings_as_messages(prog: str):
+    """Show warnings as ``prog: warning: ...`` lines on stderr (not Python's file, line and source)."""
+    with warnings.catch_warnings():
+        warnings.showwarning = lambda message, *_, **__: print(f"{prog}: warning: {message}", file=sys.stderr)
+        yield
+
+
 def run_cli(prog: str, main: Callable[[Sequence[str]], int | None], argv: Sequence[str] | None = None) -> int:
     """Run ``main(argv)`` and turn its exceptions into exit codes (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        return int(main(argv) or 0)
+        with warnings_as_messages(prog):
+            return int(main(argv) or 0)
+    except BrokenPipeError:  # the reader of the output went away (``| head``): nothing more to say
+        try:  # and nothing for Python to flush into the closed pipe at exit
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (AttributeError, OSError, ValueError):  # stdout is no file (captured)
+            pass
+        return 0
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
@@ -91,7 +108,11 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 class ArgumentParser(argparse.ArgumentParser):
     """argparse's parser, but a value that begins with a dash is the option's own when it is one of
-    its choices: ``--up -y`` as ``--up=-y`` (argparse alone takes ``-y`` for an option)."""
+    its choices: ``--up -y`` as ``--up=-y`` (argparse alone takes ``-y`` for an option); and a usage
+    error is one line, as every other input error (``--help`` shows the usage)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_INPUT_ERROR, f"{self.prog}: error: {message} (--help lists the options)\n")
 
     def parse_known_args(self, args=None, namespace=None):
         args = list(sys.argv[1:] if args is None else args)

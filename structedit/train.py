@@ -318,7 +318,7 @@ def check_run_dir(run_dir: Path, resume: bool, overwrite: bool) -> Path | None:
     checkpoint = run_dir / CHECKPOINT
     if resume:
         return checkpoint if checkpoint.exists() else None
-    if run_dir.is_dir() and any(run_dir.iterdir()) and not overwrite:
+    if run_dir.is_dir() and any(f.name != LOG for f in run_dir.iterdir()) and not overwrite:  # a failed start's log
         raise InputError(f"{run_dir} exists and is not empty (--resume continues it, --overwrite starts afresh)")
     if run_dir.exists() and not run_dir.is_dir():
         raise InputError(f"{run_dir} is not a folder")
@@ -512,6 +512,8 @@ def main(argv: Sequence[str]) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     device = process_device(args.device)
+    if args.data is not None and not Path(args.data).is_dir():
+        raise InputError(f"--data {args.data}: no such folder")
     dist_info = init_distributed(device)
     try:
         code = train(args, run_dir, dist_info, device, command)

@@ -227,3 +227,25 @@ def test_a_file_that_cannot_be_created_is_named_not_its_temporary(tmp_path, caps
     assert run_cli("prog", work, []) == 2
     err = capsys.readouterr().err
     assert "cannot write" in err and "no_folder/out.json" in err and ".tmp" not in err
+
+
+def test_a_usage_error_is_one_line_warnings_are_lines_and_a_closed_pipe_is_quiet(capsys):
+    import warnings
+
+    parser = parser_of("pipeline.cli", "edit_parser")
+    with pytest.raises(SystemExit) as done:
+        parser.parse_args(["c.ply", "--no-such-option"])
+    err = capsys.readouterr().err
+    assert done.value.code == 2 and err.count("\n") == 1 and err.startswith("edit_pointcloud: error:")
+
+    def warns(argv):
+        warnings.warn("the cloud is large")
+        return 0
+
+    assert run_cli("prog", warns, []) == 0
+    assert capsys.readouterr().err == "prog: warning: the cloud is large\n"
+
+    def reader_gone(argv):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    assert run_cli("prog", reader_gone, []) == 0
