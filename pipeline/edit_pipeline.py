@@ -53,7 +53,7 @@ from segmentation.orientation import up_matrix
 from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import segment_routed
-from segmentation.subset import MAX_SEGMENT_POINTS, seeded_subset, spread_labels
+from segmentation.subset import MAX_SEGMENT_POINTS, canonical_subset, spread_labels
 from segmentation.upright import AUTO_UP, up_doubt
 from structedit.delta import IDENTITY_BOX_DELTA, KEEP, ShapeDelta, compute_delta
 from structedit.errors import InputError
@@ -364,7 +364,7 @@ class EditPipeline:
             check_points(cloud.points, self.min_points, where)
         upright = Frame.fit(cloud.points, up)
         unit = upright.to_unit(cloud.points)
-        index = seeded_subset(len(unit), self.max_segment_points, seed)
+        index = canonical_subset(unit, self.max_segment_points, seed)  # the file's point order changes nothing
         subsampled = len(index) < len(unit)
         if subsampled:
             warnings.warn(f"{len(unit)} points: segmenting a random subset of {self.max_segment_points}; "
@@ -445,7 +445,7 @@ class EditPipeline:
             tolerance = contact_tolerance(spacing)
             touching = touching_pairs(source.shape, tolerance)[0]
             library = [PartDonor(unit_cloud, source.point_part, source.shape, density), *donors]
-            subsets = [seeded_subset(len(d.cloud), CONTACT_POINTS, seed) for d in library]
+            subsets = [canonical_subset(d.cloud.points, CONTACT_POINTS, seed) for d in library]
             measured = [(d.cloud.points[k], d.point_part[k]) for d, k in zip(library, subsets)]
             anchors = contact_anchors(source.shape, *measured[0], touching)
             samples = [part_samples(d.shape, *m, seed=seed) for d, m in zip(library, measured)]

@@ -1,5 +1,6 @@
 """Large clouds: the segmenter sees a seeded subset of at most ``MAX_SEGMENT_POINTS`` points, and
-every other point takes the labels of its nearest segmented point.
+every other point takes the labels of its nearest segmented point. The subset is taken in the points'
+canonical order (``canonical_subset``), so the file's point order changes nothing.
 
 The part rules after the network grow faster than linearly with the points (about 0.6 s at 20k
 points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core); the network itself sees 2,048-4,096
@@ -21,6 +22,14 @@ def seeded_subset(count: int, limit: int, seed: int) -> np.ndarray:
     if count <= limit:
         return np.arange(count)
     return np.sort(np.random.default_rng(seed).choice(count, limit, replace=False))
+
+
+def canonical_subset(points: np.ndarray, limit: int, seed: int) -> np.ndarray:
+    """``seeded_subset`` of a cloud (N, 3) in a canonical order, its points sorted by their coordinates:
+    (min(N, limit),) indices into ``points``, the same points in the same order whatever order the file
+    holds them in, so that a segmentation does not change when the points are shuffled."""
+    order = np.lexsort(np.asarray(points).T[::-1])  # by x, then y, then z; stable for repeated points
+    return order[seeded_subset(len(order), limit, seed)]
 
 
 def spread_labels(points: np.ndarray, labelled: np.ndarray, labels: np.ndarray) -> np.ndarray:

@@ -266,3 +266,23 @@ def test_an_editor_of_another_vocabulary_than_the_segmenter_is_refused_in_one_li
     with pytest.raises(InputError, match="speaks the partnet_chair vocabulary") as refused:
         EditPipeline(OracleSegmenter((shape, points)), editor).generate(points, n=1)
     assert "\n" not in str(refused.value)
+
+
+def test_the_files_point_order_changes_neither_the_parts_nor_the_edits():
+    class FirstPointsElsewhere(OracleSegmenter):
+        """The oracle, but the first 40 points it is given go to the first leaf: what it makes of a
+        cloud depends on the order of its points, as a network that subsamples them does."""
+
+        def segment(self, points, seed=0, yaw=None, category=None):
+            result = super().segment(points, seed, yaw, category)
+            result.point_part[:40] = result.shape.parts().index(result.shape.leaves()[0])
+            return result
+
+    points, shape, _ = input_cloud(1500)
+    order = np.random.default_rng(3).permutation(len(points))
+    delta = identity_delta(chair())
+    delta.box_deltas[1, 4] = 0.05
+    pipe = EditPipeline(FirstPointsElsewhere((shape, points)), DeltaEditor(delta))
+    a, b = pipe.generate(points, n=1, seed=0), pipe.generate(points[order], n=1, seed=0)
+    np.testing.assert_array_equal(b.source.point_part, a.source.point_part[order])
+    assert a.summaries[0].to_dict() == b.summaries[0].to_dict()
