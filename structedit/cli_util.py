@@ -14,6 +14,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import traceback
 import warnings
 from contextlib import contextmanager
@@ -32,8 +33,16 @@ class Terminated(BaseException):
     """SIGTERM, raised in the main thread while ``run_cli`` runs a command."""
 
 
-def _terminate(signum, frame):
-    raise Terminated()
+def _terminate_handler(owner: int):
+    """The SIGTERM handler of the process ``owner``: raise ``Terminated`` there; a process forked from
+    it (a DataLoader worker, told to stop with SIGTERM) dies as the signal asks."""
+    def terminate(signum, frame):
+        if os.getpid() != owner:
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+            return
+        raise Terminated()
+    return terminate
 
 
 @contextmanager
@@ -48,7 +57,8 @@ def run_cli(prog: str, main: Callable[[Sequence[str]], int | None], argv: Sequen
     """Run ``main(argv)`` and turn its exceptions into exit codes (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    in_main = threading.current_thread() is threading.main_thread()  # only the main thread may take signals
+    previous = signal.signal(signal.SIGTERM, _terminate_handler(os.getpid())) if in_main else None
     try:
         with warnings_as_messages(prog):
             return int(main(argv) or 0)
@@ -76,7 +86,8 @@ def run_cli(prog: str, main: Callable[[Sequence[str]], int | None], argv: Sequen
               file=sys.stderr)
         return EXIT_BUG
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def version() -> str:
@@ -134,17 +145,6 @@ def make_parser(prog: str, description: str | None = None, **kwargs) -> argparse
     return parser
 
 
-def seed_value(text: str) -> int:
-    """The argparse type of every ``--seed``: an integer from 0 to ``MAX_SEED``."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if not 0 <= value <= MAX_SEED:
-        raise argparse.ArgumentTypeError(f"a seed lies between 0 and {MAX_SEED}, not {value}")
-    return value
-
-
 def _number(kind, text: str, ok, words: str):
     try:
         value = kind(text)
@@ -163,6 +163,11 @@ def positive_float(text: str) -> float:
 def nonnegative_float(text: str) -> float:
     """argparse type: a finite number of at least 0 (a weight decay, a clip norm; 0: off)."""
     return _number(float, text, lambda v: v >= 0, "0 or more")
+
+
+def seed_value(text: str) -> int:
+    """The argparse type of every ``--seed``: an integer from 0 to ``MAX_SEED``."""
+    return _number(int, text, lambda v: 0 <= v <= MAX_SEED, f"between 0 and {MAX_SEED}")
 
 
 def positive_int(text: str) -> int:

@@ -249,3 +249,19 @@ def test_a_usage_error_is_one_line_warnings_are_lines_and_a_closed_pipe_is_quiet
         raise BrokenPipeError(32, "Broken pipe")
 
     assert run_cli("prog", reader_gone, []) == 0
+
+
+def test_a_process_forked_while_a_command_runs_still_dies_of_sigterm():
+    import multiprocessing
+    import os
+    import signal
+    import time
+
+    def work(argv):  # a DataLoader or a distance pool forks its workers, then stops them with SIGTERM
+        child = multiprocessing.get_context("fork").Process(target=time.sleep, args=(30,))
+        child.start()
+        os.kill(child.pid, signal.SIGTERM)
+        child.join(10)
+        return 0 if child.exitcode == -signal.SIGTERM else 3
+
+    assert run_cli("prog", work, []) == 0
