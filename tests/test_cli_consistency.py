@@ -257,11 +257,19 @@ def test_a_process_forked_while_a_command_runs_still_dies_of_sigterm():
     import signal
     import time
 
+    fork = multiprocessing.get_context("fork")
+    started = fork.Event()
+
+    def wait():
+        started.set()
+        time.sleep(60)
+
     def work(argv):  # a DataLoader or a distance pool forks its workers, then stops them with SIGTERM
-        child = multiprocessing.get_context("fork").Process(target=time.sleep, args=(30,))
+        child = fork.Process(target=wait)
         child.start()
+        started.wait(30)
         os.kill(child.pid, signal.SIGTERM)
-        child.join(10)
+        child.join(60)
         return 0 if child.exitcode == -signal.SIGTERM else 3
 
     assert run_cli("prog", work, []) == 0
