@@ -28,9 +28,7 @@ def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     import cv2
 
-    from contextlib import nullcontext
-
-    from structedit.atomic import atomic_path
+    from structedit.atomic import atomic_paths
     from structedit.cli_util import check_spares_inputs, resolve_device
     from structedit.partnet_io import save_shape
 
@@ -43,8 +41,7 @@ def main(argv: Sequence[str]) -> int:
     image = load_photo(args.image)  # fails before the models load for a missing, corrupt or blank file
     model = ImageToStructure.from_pretrained(args.image_encoder, args.structurenet).to(device)
     shape = model.predict(image)
-    preview = atomic_path(args.preview) if args.preview else nullcontext()
-    with atomic_path(args.out) as out, preview as preview_out:  # both files or neither
+    with atomic_paths(args.out, args.preview) as (out, preview_out):  # both files or neither
         save_shape(shape, out)
         if args.preview and not cv2.imwrite(str(preview_out), render_shape(shape, size=args.preview_size)[..., ::-1]):
             raise OSError(f"cannot write preview {args.preview}")

@@ -270,7 +270,8 @@ def main(argv: Sequence[str]) -> int:
 
     run = Path(args.out)
     check_outside(args.data, out=args.out, export=args.export, renders=args.renders)
-    check_spares_inputs([resolve_checkpoint(args.structurenet), run / CHECKPOINT], export=args.export)
+    weights = resolve_checkpoint(args.structurenet)
+    check_spares_inputs([weights, run / CHECKPOINT], export=args.export)
     if not args.resume and (run / CHECKPOINT).exists():
         raise InputError(f"{run} holds a run ({CHECKPOINT}): --resume continues it; name another --out to start afresh")
     device = resolve_device(args.device)
@@ -286,7 +287,6 @@ def main(argv: Sequence[str]) -> int:
 
     log(f"imaging.train {' '.join(argv)}")
     keys, shapes = pick_shapes(open_split(args.data, "train"), args.max_shapes, args.seed)
-    weights = resolve_checkpoint(args.structurenet)
     target = {"structurenet": args.structurenet, "sha256": file_digest(weights)}  # before training: the file may change
     structurenet = StructureNet.from_pretrained(weights)
     vocabularies = {s.taxonomy.name for s in shapes} - {structurenet.taxonomy.name}

@@ -63,11 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
     import sys
-    from contextlib import nullcontext
 
     import numpy as np
 
-    from structedit.atomic import atomic_path
+    from structedit.atomic import atomic_paths
     from structedit.cli_util import check_spares_inputs, resolve_device, set_cpu_threads
     from structedit.errors import InputError
     from structedit.partnet_io import save_shape
@@ -126,8 +125,7 @@ def main(argv: Sequence[str]) -> int:
             recogniser.check(result.features, args.cloud)
         check_structure(result.shape, seen, result.point_part, args.cloud)
     shape = rotate_shape(result.shape, turn.T)
-    labels_path = atomic_path(args.labels) if args.labels else nullcontext()
-    with atomic_path(args.out) as out, labels_path as labels_out:  # both files or neither
+    with atomic_paths(args.out, args.labels) as (out, labels_out):  # both files or neither
         save_shape(shape, out)
         if args.labels:
             seen_labels = np.stack([result.semantic, result.instance, result.point_part], axis=1).astype(np.int32)

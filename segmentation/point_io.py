@@ -228,15 +228,18 @@ def write_cloud(cloud: PointCloud, path: str | Path, fmt: CloudFormat | None = N
     kind = cloud_format_kind(path)
     if kind == "mesh":
         raise PointCloudError(f"{path}: clouds are written as {', '.join(CLOUD_SUFFIXES)}, not as a mesh")
-    fmt = fmt or cloud.format
-    if fmt.kind != kind:
-        fmt = CloudFormat(kind=kind)
+    fmt = _format_for(fmt or cloud.format, kind)
     if kind == "pcd":
         return _write_pcd(cloud, path)
     writer = {"ply": _write_ply, "xyz": _write_text, "pts": _write_text, "npy": _write_npy, "npz": _write_npz}[kind]
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             writer(cloud, fmt, f)
+
+
+def _format_for(fmt: CloudFormat, kind: str) -> CloudFormat:
+    """``fmt`` when it is of ``kind``, else that kind's default settings."""
+    return fmt if fmt.kind == kind else CloudFormat(kind=kind)
 
 
 def format_with_properties(cloud: PointCloud, path: str | Path, names: Sequence[str]) -> CloudFormat:
@@ -247,7 +250,7 @@ def format_with_properties(cloud: PointCloud, path: str | Path, names: Sequence[
     if kind in ("mesh", "pcd"):
         raise PointCloudError(f"{path}: {kind.upper()} files hold no per-point values; write them as "
                               ".ply, .npz, .xyz or .npy")
-    fmt = cloud.format if cloud.format.kind == kind else CloudFormat(kind=kind)
+    fmt = _format_for(cloud.format, kind)
     if kind in ("xyz", "pts", "npy"):
         base = list(fmt.columns) or _default_columns(cloud, colors=kind != "npy")
         fmt = replace(fmt, columns=tuple(base + [n for n in names if n not in base]))

@@ -413,12 +413,13 @@ def main(argv: Sequence[str]) -> int:
 
     from .segmenter import PartSegmenter, resolve_weights
 
-    check_spares_inputs([resolve_weights(args.segmenter)], out=args.out)
+    weights = resolve_weights(args.segmenter)
+    check_spares_inputs([weights], out=args.out)
     if args.clouds < COMPONENTS + 2 or args.points < 256:
         raise InputError(f"--clouds must be at least {COMPONENTS + 2} and --points at least 256")
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     torch.set_num_threads(args.threads)
-    digest = weights_digest(resolve_weights(args.segmenter))
+    digest = weights_digest(weights)
     segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
     features = training_features(segmenter, args.data, args.clouds, args.points)
     model = FurnitureRecogniser.fit(features, digest)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Iterator
 
@@ -24,6 +24,14 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def atomic_paths(*paths: str | os.PathLike | None) -> Iterator[list[Path | None]]:
+    """``atomic_path`` of several files at once (None: no file, None yielded): each replaces its file
+    only when all were written, so a failure leaves every one of them as it was."""
+    with ExitStack() as stack:
+        yield [None if path is None else stack.enter_context(atomic_path(path)) for path in paths]
 
 
 def _umask() -> int:
