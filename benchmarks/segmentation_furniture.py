@@ -64,27 +64,33 @@ def main() -> None:
                ("furniture world (part meshes' point sets)", lambda: folder_results(args.furniture, "geo"))]
     if args.meshes:
         sources.append(("furniture world, rebuilt meshes", mesh_results))
+    def score(v: dict, key: str) -> str:
+        """A score's cell: "mean [bootstrap 95% interval]" where the evaluation gives one."""
+        ci = v.get(f"{key}_ci")
+        return f"{v[key]:.3f}" + (f" [{ci[0]:.3f}, {ci[1]:.3f}]" if ci else "")
+
     rows = ["| source | category | clouds | right category | mIoU | point accuracy | parts' mIoU | parts' accuracy "
             "| mAP@0.5 | geo | st |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, evaluate in sources:
         r = evaluate()
         for category in segmenter.label_space.categories:
             v = r[category]
-            cells = [f"{v['category_accuracy']:.2f}", *(f"{v[k]:.3f}" for k in SCORES),
+            cells = [f"{v['category_accuracy']:.2f}", *(score(v, k) for k in SCORES),
                      "-" if v["geo"] is None else f"{v['geo']:.3f}",
                      "-" if v["st"] is None else interval(v["st_per_cloud"], args.seed, 3)]
             rows.append(f"| {name} | {category} | {v['n']} | " + " | ".join(cells) + " |")
             print(rows[-1], flush=True)
         rows.append(f"| {name} | all | {r['n']} | {r['category_accuracy']:.2f} | "
-                    + " | ".join(f"{r[k]:.3f}" for k in SCORES) + " | "
-                    f"{r['geo']:.3f} | {r['st']:.3f} |")
+                    + " | ".join(score(r, k) for k in SCORES) + " | "
+                    f"{r['geo']:.3f} | {score(r, 'st')} |")
     note = (f"\n{args.points}-point clouds, the evaluation's randomisation (noise, outliers; box-part clouds also "
             f"density gradients and missing regions; rebuilt meshes: none, {args.meshes} per category), yaw {args.yaw} "
             f"(clouds turned within +-45 degrees); "
             f"model: {args.model}. A category's mIoU averages its own classes (PartNet's per-category mIoU); 'all' "
             f"averages every class with a union. mIoU and point accuracy: the semantic head's labels (PartNet's "
-            f"semantic segmentation); parts': the label of the recovered part each point belongs to; st: mean [bootstrap 95% "
-            f"interval] over the clouds taken for the right category. Goals (issue 20, on furniture-world clouds): mIoU >= 0.90, mAP >= 0.85, st <= 0.15.")
+            f"semantic segmentation); parts': the label of the recovered part each point belongs to; mIoU: [bootstrap 95% "
+            f"interval] over the clouds (each draw's mIoU from its summed intersections and unions); st: mean [bootstrap "
+            f"95% interval] over the clouds taken for the right category. Goals (issue 20, on furniture-world clouds): mIoU >= 0.90, mAP >= 0.85, st <= 0.15.")
     append_result("Segmentation: furniture (chairs, tables, storage) at PartNet's fine level", None, "\n".join(rows) + note)
 
 

@@ -92,7 +92,7 @@ def shape_errors(truth: Sequence[Shape], predicted: Sequence[Shape]) -> dict[str
 
 def evaluate(model, test_shapes: Sequence[Shape], gallery_shapes: Sequence[Shape], seed: int = 0,
              views: str = "unseen", style: str = "random", gallery_views: int = 2, batch_size: int = 64,
-             progress: Callable = lambda it, **kw: it) -> dict[str, dict]:
+             progress: Callable = lambda it, **kw: it, resamples: int = RESAMPLES) -> dict[str, dict]:
     """{method: {"geo", "st", "geo_ci", "st_ci", "n"}}: the three methods' mean errors with bootstrap
     95% intervals (the same resamples of the test shapes for each method); ``model`` is an
     ``ImageToStructure``. Seeds are offset by 10^6 so that no render shares a random stream with a
@@ -118,7 +118,7 @@ def evaluate(model, test_shapes: Sequence[Shape], gallery_shapes: Sequence[Shape
     units = {"encoder": shape_errors(test_shapes, encoded),
              "nearest": shape_errors(test_shapes, [gallery_shapes[j] for j in nearest]),
              "ceiling": shape_errors(test_shapes, ceiling)}
-    summary = summarize({m: {"test": errors} for m, errors in units.items()}, RESAMPLES, seed)
+    summary = summarize({m: {"test": errors} for m, errors in units.items()}, resamples, seed)
     return {m: summary[m]["test"] for m in units}
 
 
@@ -130,7 +130,7 @@ def markdown_table(results: dict[str, dict]) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
+    from structedit.cli_util import add_alias, add_device_option, make_parser, positive_int, seed_value
 
     p = make_parser("structedit evaluate --task image", __doc__.split("\n\n")[0])
     p.add_argument("--task", default="image", choices=["image"], help="accepted and ignored")
@@ -147,6 +147,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gallery-views", type=int, default=2, help="renders per gallery shape")
     p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick and the views")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    p.add_argument("--bootstrap", type=positive_int, default=RESAMPLES,
+                   help="bootstrap resamples of the test shapes for the 95%% intervals")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_device_option(p)
     return p
 
@@ -181,7 +184,8 @@ def main(argv: Sequence[str]) -> int:
         raise InputError(f"{args.data}: its shapes are in the {have} vocabulary and the encoder's StructureNet in "
                          f"{speaks}: pass an encoder trained on shapes of the data's labels")
     results = evaluate(model, test_shapes, gallery_shapes, args.seed, args.views, args.style, args.gallery_views,
-                       progress=lambda it, **kw: tqdm(it, mininterval=10, **kw))
+                       progress=lambda it, **kw: tqdm(it, mininterval=10, disable=args.quiet, **kw),
+                       resamples=args.bootstrap)
     atomic_write_text(args.json, json.dumps(results, indent=1))
     print(f"{len(test_shapes)} test shapes, {args.views} views, {args.style} style, "
           f"gallery of {len(gallery_shapes)} training shapes x {args.gallery_views} views")

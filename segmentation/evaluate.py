@@ -9,7 +9,8 @@ sofas and stools, the furniture segmenter for PartNet's vocabulary) writes
 points of each cloud, and the mean ``geo_distance`` / ``struct_distance`` from the true tree (moved
 into the cloud's frame) to the recovered one (``miou_uncalibrated``: the mIoU without the checkpoint's
 class offsets; ``accuracy``: the share of points given their true class; ``part_miou`` and
-``part_accuracy``: the same for the label of each point's recovered part, what an edit works on). With several categories,
+``part_accuracy``: the same for the label of each point's recovered part, what an edit works on; ``miou_ci``,
+``part_miou_ci`` and ``st_ci``: bootstrap 95% intervals over the clouds, ``--bootstrap`` draws). With several categories,
 each category's entry averages the IoU over its own classes only (PartNet's per-category mIoU; a
 cloud taken for another category scores 0 on its true classes). Test clouds have the training randomisation
 (``CloudConfig`` defaults, no anisotropic stretch) at ``--points`` points; shape i uses the random
@@ -33,7 +34,7 @@ from .geo_clouds import SOURCES, dataset_cloud
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
+    from structedit.cli_util import add_alias, add_device_option, make_parser, positive_int, seed_value
 
     p = make_parser("structedit evaluate --task segment", __doc__.splitlines()[0])
     p.add_argument("--task", default="segment", help="accepted and ignored (the dispatcher's argument)")
@@ -52,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "or (auto) on the point sets where a shape has them, its boxes elsewhere")
     p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick and of the clouds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--bootstrap", type=positive_int, default=1000,
+                   help="bootstrap resamples of the clouds for the 95%% intervals (*_ci)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_device_option(p)
     return p
 
@@ -79,12 +83,14 @@ def randomised_clouds(dataset, entries: list[tuple[str, str]], points: int = 409
 
 
 def evaluate_segmenter(segmenter, dataset, entries: list[tuple[str, str]], points: int = 4096, seed: int = 0,
-                       progress: bool = True, search_yaw: bool = True, source: str = "boxes") -> dict:
+                       progress: bool = True, search_yaw: bool = True, source: str = "boxes",
+                       resamples: int = 1000) -> dict:
     """Metrics of ``segmenter`` over the clouds of ``entries`` (see the module docstring); with
     ``search_yaw`` False the clouds are segmented as given (``segment(yaw=0)``); ``source``: see
-    ``randomised_clouds``."""
+    ``randomised_clouds``; ``resamples``: bootstrap draws of the intervals."""
     clouds = randomised_clouds(dataset, entries, points, seed, source=source)
-    return {**evaluate_clouds(segmenter, clouds, len(entries), progress, search_yaw), "points": points, "seed": seed}
+    return {**evaluate_clouds(segmenter, clouds, len(entries), progress, search_yaw, resamples, seed),
+            "points": points, "seed": seed}
 
 
 def part_classes(result, index: dict[str, int]) -> np.ndarray:
@@ -93,15 +99,17 @@ def part_classes(result, index: dict[str, int]) -> np.ndarray:
     return np.array([index.get(path, 0) for path, _ in result.shape.walk()])[result.point_part]
 
 
-def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search_yaw: bool = True) -> dict:
+def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search_yaw: bool = True,
+                    resamples: int = 1000, seed: int = 0) -> dict:
     """``evaluate_segmenter``'s metrics over ``total`` labelled clouds: an iterable of (kind, cloud,
     true shape in the cloud's frame), the cloud with ``points`` (N, 3) and ``leaf`` (N,) (index into
-    the true shape's leaves, -1 none), as ``randomised_clouds`` yields them."""
+    the true shape's leaves, -1 none), as ``randomised_clouds`` yields them. ``*_ci``: bootstrap 95%
+    intervals over the clouds (``resamples`` draws seeded by ``seed``)."""
     from tqdm import tqdm
 
     from structedit.distances import geo_distance, struct_distance
 
-    from .metrics import InstanceAP, SemanticIoU
+    from .metrics import InstanceAP, SemanticIoU, mean_interval
 
     space = segmenter.label_space
     classes, index = space.classes, {p: c + 1 for c, p in enumerate(space.classes)}
@@ -145,16 +153,24 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
         mean = lambda xs: float(np.mean([xs[k] for k in right])) if right else None
         within = space.class_range(v["root"]) if v["root"] in space.categories else None
         return {"n": len(v["category"]), "category_accuracy": float(np.mean(v["category"])),
-                "miou": v["iou"].miou(within), "accuracy": v["iou"].accuracy(), "map": v["ap"].map(),
-                "part_miou": v["part_iou"].miou(within), "part_accuracy": v["part_iou"].accuracy(),
-                "geo": mean(v["geo"]), "st": mean(v["st"]), "st_per_cloud": [float(v["st"][k]) for k in right]}
+                "miou": v["iou"].miou(within), "miou_ci": v["iou"].miou_interval(within, resamples, seed),
+                "accuracy": v["iou"].accuracy(), "map": v["ap"].map(),
+                "part_miou": v["part_iou"].miou(within),
+                "part_miou_ci": v["part_iou"].miou_interval(within, resamples, seed),
+                "part_accuracy": v["part_iou"].accuracy(),
+                "geo": mean(v["geo"]), "st": mean(v["st"]),
+                "st_ci": mean_interval([v["st"][k] for k in right], resamples, seed),
+                "st_per_cloud": [float(v["st"][k]) for k in right]}
 
     right = ~np.isnan(st)
     return {
-        "miou": sem_iou.miou(), "miou_uncalibrated": raw_iou.miou(), "accuracy": sem_iou.accuracy(),
-        "part_miou": part_label_iou.miou(), "part_accuracy": part_label_iou.accuracy(),
+        "miou": sem_iou.miou(), "miou_ci": sem_iou.miou_interval(None, resamples, seed),
+        "miou_uncalibrated": raw_iou.miou(), "accuracy": sem_iou.accuracy(),
+        "part_miou": part_label_iou.miou(), "part_miou_ci": part_label_iou.miou_interval(None, resamples, seed),
+        "part_accuracy": part_label_iou.accuracy(),
         "map": inst_ap.map(),
         "geo": float(np.mean(np.asarray(geo)[right])), "st": float(np.mean(np.asarray(st)[right])),
+        "st_ci": mean_interval(np.asarray(st)[right], resamples, seed),
         "category_accuracy": float(right.mean()), "n": len(geo),
         "per_class_iou": clean(sem_iou.per_class()), "per_class_ap": clean(inst_ap.per_class()),
         "per_kind": {k: summary(v) for k, v in per_kind.items()},  # by folder (synthetic: chair, sofa, stool)
@@ -187,11 +203,11 @@ def main(argv: Sequence[str]) -> int:
     else:
         segmenter = PartSegmenter.from_pretrained(weights)
     segmenter = segmenter.to(device)
-    result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed, search_yaw=args.yaw == "search",
-                                source=args.points_from)
+    result = evaluate_segmenter(segmenter, dataset, entries, args.points, args.seed, progress=not args.quiet,
+                                search_yaw=args.yaw == "search", source=args.points_from, resamples=args.bootstrap)
     result["model"] = weights
     result["yaw"] = args.yaw
     result["points_from"] = args.points_from
     atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-    print(json.dumps({k: result[k] for k in ("miou", "map", "geo", "st", "n")}))
+    print(json.dumps({k: result[k] for k in ("miou", "miou_ci", "map", "geo", "st", "st_ci", "n")}))
     return 0

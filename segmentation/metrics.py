@@ -4,7 +4,8 @@
   truth is 0 ("other") ignored; part IoU = I / U; mIoU = mean over the classes with a union
   (PartNet's "category mean IoU" over classes 1..C); with ``within``, over one category's classes
   only, as PartNet's per-category models see them (a point given another category's class still
-  counts against its true class); accuracy = the share of those points given their true class.
+  counts against its true class); accuracy = the share of those points given their true class;
+  ``miou_interval``: a bootstrap 95% interval of the mIoU over the shapes.
 - ``InstanceAP``: per shape, predictions in decreasing confidence are each matched to the unused
   ground-truth instance of the same label with the largest IoU, computed after removing the
   prediction's points whose ground truth is "other"; IoU > 0.5 (strictly) is a true positive and
@@ -28,6 +29,7 @@ class SemanticIoU:
         self.intersection = np.zeros(num_classes + 1)
         self.union = np.zeros(num_classes + 1)
         self.points = 0
+        self.shapes: list[tuple[np.ndarray, np.ndarray]] = []  # each update's (intersection, union), (C+1,)
 
     def update(self, pred: np.ndarray, gt: np.ndarray) -> None:
         """pred, gt: (N,) class ids (gt 0 = other, ignored)."""
@@ -37,9 +39,11 @@ class SemanticIoU:
         size = self.num_classes + 1
         confusion = np.bincount(gt * size + pred, minlength=size * size).reshape(size, size)  # (C+1, C+1)
         hits = np.diag(confusion)
+        union = confusion.sum(axis=0) + confusion.sum(axis=1) - hits
         self.intersection += hits
-        self.union += confusion.sum(axis=0) + confusion.sum(axis=1) - hits
+        self.union += union
         self.points += len(gt)
+        self.shapes.append((hits.astype(np.float64), union.astype(np.float64)))
 
     def per_class(self) -> np.ndarray:
         """(C,) IoU of classes 1..C, NaN where a class never occurred."""
@@ -51,8 +55,37 @@ class SemanticIoU:
         iou = self.per_class()[within if within is not None else slice(None)]
         return float(np.nanmean(iou)) if np.isfinite(iou).any() else float("nan")
 
+    def miou_interval(self, within: slice | None = None, resamples: int = 1000, seed: int = 0) -> list[float] | None:
+        """Bootstrap 95% interval of ``miou(within)``: the updates (shapes) drawn with replacement,
+        each draw's mIoU from its summed intersections and unions; None without updates."""
+        if not self.shapes:
+            return None
+        within = within if within is not None else slice(None)
+        inter = np.stack([i for i, _ in self.shapes])[:, 1:][:, within]  # (S, C)
+        union = np.stack([u for _, u in self.shapes])[:, 1:][:, within]
+        draws = np.random.default_rng(seed).integers(0, len(self.shapes), (resamples, len(self.shapes)))
+        weights = np.stack([np.bincount(d, minlength=len(self.shapes)) for d in draws]).astype(np.float64)  # (R, S)
+        inter, union = weights @ inter, weights @ union  # (R, C)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            iou = np.where(union > 0, inter / np.maximum(union, 1), np.nan)
+        seen = np.isfinite(iou).any(axis=1)
+        if not seen.any():
+            return None
+        lo, hi = np.percentile(np.nanmean(iou[seen], axis=1), [2.5, 97.5])
+        return [float(lo), float(hi)]
+
     def accuracy(self) -> float:
         return float(self.intersection[1:].sum() / self.points) if self.points else float("nan")
+
+
+def mean_interval(values, resamples: int = 1000, seed: int = 0) -> list[float] | None:
+    """(n,) per-shape values -> a bootstrap 95% interval [lo, hi] of their mean; None if n = 0."""
+    values = np.asarray(values, dtype=np.float64)
+    if len(values) == 0:
+        return None
+    draws = np.random.default_rng(seed).integers(0, len(values), (resamples, len(values)))
+    lo, hi = np.percentile(values[draws].mean(axis=1), [2.5, 97.5])
+    return [float(lo), float(hi)]
 
 
 def average_precision(tp: np.ndarray, conf: np.ndarray, n_gt: int) -> float:

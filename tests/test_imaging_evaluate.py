@@ -41,6 +41,15 @@ def test_evaluate_writes_all_methods(stool_data, tmp_path, views, style):
             assert r[f"{key}_ci"][0] <= r[key] + 1e-12 and r[key] <= r[f"{key}_ci"][1] + 1e-12
 
 
+def test_quiet_and_bootstrap(stool_data, tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(["--task", "image", "--data", str(stool_data), "--json", str(out), "--limit", "2", "--gallery", "3",
+                 "--gallery-views", "1", "--weights", _weights(tmp_path), "--bootstrap", "1", "--quiet"]) == 0
+    assert capsys.readouterr().err == ""  # no progress bars
+    for r in json.loads(out.read_text()).values():  # one resample: an interval of one draw's mean
+        assert r["geo_ci"][0] == r["geo_ci"][1] and r["st_ci"][0] == r["st_ci"][1]
+
+
 def test_bad_limit_is_an_error(stool_data, tmp_path):
     with pytest.raises(ValueError, match="--limit"):
         main(["--data", str(stool_data), "--json", str(tmp_path / "r.json"), "--limit", "0"])

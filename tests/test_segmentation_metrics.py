@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from segmentation.metrics import InstanceAP, SemanticIoU, average_precision
+from segmentation.metrics import InstanceAP, SemanticIoU, average_precision, mean_interval
 
 
 def test_semantic_iou_accumulates_over_shapes_and_ignores_other():
@@ -26,6 +26,28 @@ def test_semantic_iou_skips_absent_classes():
     m = SemanticIoU(4)
     m.update(np.array([1, 1]), np.array([1, 1]))
     assert np.isnan(m.per_class()[1:]).all() and m.miou() == 1.0
+
+
+def test_miou_interval_resamples_the_shapes():
+    same = SemanticIoU(2)
+    for _ in range(5):
+        same.update(np.array([1, 2, 2]), np.array([1, 1, 2]))  # every shape alike: no spread
+    lo, hi = same.miou_interval(resamples=200)
+    assert np.isclose(lo, same.miou()) and np.isclose(hi, same.miou())
+    mixed = SemanticIoU(2)
+    mixed.update(np.array([1, 1, 2, 2]), np.array([1, 1, 2, 2]))  # right
+    mixed.update(np.array([2, 2, 1, 1]), np.array([1, 1, 2, 2]))  # every point wrong
+    lo, hi = mixed.miou_interval(resamples=500, seed=3)
+    assert np.isclose(lo, 0.0) and np.isclose(hi, 1.0) and lo <= mixed.miou() <= hi  # a draw of one kind only
+    assert mixed.miou_interval(slice(0, 1), resamples=500, seed=3) == [lo, hi]  # class 1 alone: the same draws
+    assert SemanticIoU(2).miou_interval() is None
+
+
+def test_mean_interval_brackets_the_mean():
+    values = np.random.default_rng(0).normal(size=400)
+    lo, hi = mean_interval(values, 1000, seed=1)
+    assert lo < values.mean() < hi and 0.1 < hi - lo < 0.3  # about 2 x 1.96 / sqrt(400)
+    assert mean_interval([], 10) is None and mean_interval([2.0, 2.0], 10) == [2.0, 2.0]
 
 
 def test_average_precision_101_points():

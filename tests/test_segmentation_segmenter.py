@@ -237,10 +237,13 @@ def test_train_and_evaluate_commands(tmp_path):
         train(["--data", str(data), "--out", str(tmp_path / "wide"), "--steps", "1", "--init", str(run / "segmenter.pt")])
     out = tmp_path / "eval.json"
     assert evaluate(["--task", "segment", "--data", str(data), "--json", str(out), "--limit", "2",
-                     "--points", "256", "--model", str(run / "segmenter.pt")]) == 0
+                     "--points", "256", "--model", str(run / "segmenter.pt"), "--bootstrap", "50", "--quiet"]) == 0
     result = json.loads(out.read_text())
     assert {"miou", "map", "geo", "st"} <= set(result) and result["n"] == 2
     assert 0 <= result["miou"] <= 1 and result["st"] >= 0
+    for key in ("miou", "part_miou"):  # bootstrap intervals over the two clouds
+        assert 0 <= result[f"{key}_ci"][0] <= result[f"{key}_ci"][1] <= 1
+    assert result["st_ci"][0] <= result["st"] <= result["st_ci"][1]
     from segmentation.calibrate import main as calibrate
 
     calibrated = tmp_path / "calibrated.pt"

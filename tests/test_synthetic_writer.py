@@ -65,8 +65,10 @@ def test_transfer_files():
 
 def test_same_seed_same_bytes(tmp_path):
     for name in ("a", "b"):
-        synth_main(["--out", str(tmp_path / name), "--sources", "1", "--kinds", "stool", "--workers", "1",
-                    "--quiet"])
+        with pytest.warns(UserWarning) as said:  # one source: no train split, no transfer tuples
+            synth_main(["--out", str(tmp_path / name), "--sources", "1", "--kinds", "stool", "--workers", "1",
+                        "--quiet"])
+        assert len(said) == 2
     for rel in ("index.json", "stool/00017.json", "stool/train.txt", "stool/test.txt", "transfer/stool.txt"):
         assert (tmp_path / "a" / rel).read_bytes() == (tmp_path / "b" / rel).read_bytes()
     assert not (tmp_path / "a" / "chair").exists()
@@ -104,3 +106,15 @@ def test_unknown_kind_is_an_argparse_error(tmp_path):
     with pytest.raises(SystemExit) as e:
         synth_main(["--out", str(tmp_path), "--kinds", "bench"])
     assert e.value.code == 2
+
+
+@pytest.mark.parametrize("sources, warned", [(1, ("the train split is empty", "no edit-transfer tuples")),
+                                             (4, ("no edit-transfer tuples",)), (5, ())])
+def test_small_splits_are_said(tmp_path, capsys, sources, warned):
+    code = structedit_main(["synth", "--out", str(tmp_path / "x"), "--sources", str(sources), "--kinds", "stool",
+                            "--workers", "1", "--quiet"])
+    warnings = [line for line in capsys.readouterr().err.splitlines() if line.startswith("structedit synth: warning:")]
+    assert code == 0 and len(warnings) == len(warned)
+    assert all(text in line for text, line in zip(warned, warnings))
+    tuples = (tmp_path / "x" / "transfer" / "stool.txt").read_text()
+    assert (tuples == "") == ("no edit-transfer tuples" in warned)

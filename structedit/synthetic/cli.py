@@ -11,6 +11,7 @@ import argparse
 import os
 import sys
 import time
+import warnings
 from typing import Sequence
 
 from ..cli_util import make_parser, seed_value
@@ -55,10 +56,21 @@ def main(argv: Sequence[str]) -> int:
     index = write_dataset(args.out, args.sources, args.seed, args.kinds, args.workers, args.tuples,
                           args.overwrite, progress=not args.quiet)
     shapes = len(index["kinds"]) * args.sources * NUM_VARIANTS
+    _warn_small_splits(index["train_sources"], args.sources - index["train_sources"], args.tuples)
     print(f"wrote {shapes} shapes ({', '.join(index['kinds'])}; {index['train_sources']} train / "
           f"{args.sources - index['train_sources']} test sources) to {args.out} "
           f"in {time.perf_counter() - start:.1f} s", file=sys.stderr)
     return 0
+
+
+def _warn_small_splits(train: int, test: int, tuples: int) -> None:
+    """Say so when a split is empty or too small for the edit-transfer tuples (two test sources)."""
+    if train == 0:
+        warnings.warn(f"the train split is empty: {train + test} source(s) give {test} test and no train source "
+                      f"(the first 3/4 of the sources train); use --sources 2 or more")
+    if tuples > 0 and test < 2:
+        warnings.warn(f"no edit-transfer tuples written: they take two test sources, and {test} of the "
+                      f"{train + test} source(s) are test sources (the last 1/4); use --sources 5 or more")
 
 
 def _furniture(args: argparse.Namespace) -> int:
