@@ -55,6 +55,10 @@ def main(argv=None) -> None:
 
     from pipeline import EditPipeline
     from pipeline.backproject import point_spacing
+    from structedit.errors import InputError
+
+    def new_stats() -> dict:
+        return {"ratios": [], "new": 0, "sampled": 0, "parts": 0, "copied_parts": 0, "skipped": 0}
 
     torch.set_num_threads(1)
     pipe = EditPipeline.from_pretrained()
@@ -66,10 +70,13 @@ def main(argv=None) -> None:
         spacing = point_spacing(points)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            runs = {"generate": pipe.generate(points, n=args.edits, seed=args.seed),
-                    "transfer": pipe.transfer(examples[0], examples[1], points, seed=args.seed)}
+            runs = {"generate": pipe.generate(points, n=args.edits, seed=args.seed)}
+            try:
+                runs["transfer"] = pipe.transfer(examples[0], examples[1], points, seed=args.seed)
+            except InputError:  # the cloud is taken for another category than the chairs A and B
+                stats.setdefault((group, "transfer"), new_stats())["skipped"] += 1
         for mode, result in runs.items():
-            s = stats.setdefault((group, mode), {"ratios": [], "new": 0, "sampled": 0, "parts": 0, "copied_parts": 0})
+            s = stats.setdefault((group, mode), new_stats())
             for cloud, summary in zip(result.clouds, result.summaries):
                 s["ratios"] += part_spacings(cloud, spacing)
                 s["new"] += summary.points_added
@@ -78,16 +85,18 @@ def main(argv=None) -> None:
                 s["copied_parts"] += summary.parts_copied
         print(name, {k: (len(v["ratios"]), v["new"], v["sampled"]) for k, v in stats.items()}, flush=True)
     rows = ["| data | mode | parts with new points | spacing / input's, median | within +-25% | new points copied "
-            "from a real part | added parts copied |", "|---|---|---|---|---|---|---|"]
+            "from a real part | added parts copied | clouds skipped |", "|---|---|---|---|---|---|---|---|"]
     for (group, mode), s in stats.items():
         r = np.asarray(s["ratios"])
         within = np.mean((r >= 0.75) & (r <= 1.25)) if len(r) else float("nan")
         copied = 1 - s["sampled"] / max(s["new"], 1)
-        rows.append(f"| {group} | {mode} | {len(r)} | {np.median(r):.2f} | {100 * within:.0f}% | {100 * copied:.1f}% "
-                    f"| {s['copied_parts']}/{s['parts']} |")
+        median = f"{np.median(r):.2f}" if len(r) else "-"
+        rows.append(f"| {group} | {mode} | {len(r)} | {median} | {100 * within:.0f}% | {100 * copied:.1f}% "
+                    f"| {s['copied_parts']}/{s['parts']} | {s['skipped']} |")
     table = (f"{args.edits} edits per cloud (generate) and one transfer of examples/like_a.ply -> like_b.ply, on "
              f"scan-like clouds of {args.points} points ({args.clouds} test sources per kind) and the real PartNet "
-             f"chair:\n\n" + "\n".join(rows))
+             f"chair; clouds skipped: a transfer refused because the cloud was taken for another category than the "
+             f"example chairs (a stool read as a table):\n\n" + "\n".join(rows))
     append_result("Added and scaled parts: spacing and copied points", None, table)
 
 

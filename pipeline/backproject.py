@@ -28,7 +28,9 @@ that comes without its delta. Then
 The output cloud carries two extra properties: ``part`` (pre-order index into ``edited.parts()``
 of each point's node; it replaces a ``part`` property of the input) and ``is_new`` (1 for every
 point that is not an input point carried over: the points of added parts and the points that
-fill grown parts).
+fill grown parts). Every random draw takes a part's points in their canonical order
+(``segmentation.subset.canonical_order``), so a file with its points shuffled gets the same
+points back: the unchanged parts' in the file's order, the resampled and copied ones sorted.
 """
 from __future__ import annotations
 
@@ -45,6 +47,7 @@ from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 
 from segmentation.point_io import PointCloud, concatenate
+from segmentation.subset import canonical_order, canonical_subset
 
 # What the summary counts as moved / scaled (the points always follow the exact map): a decoded
 # delta is never exactly the identity, so changes below these are reported as "kept as is".
@@ -164,13 +167,11 @@ def surface_density(points: np.ndarray, spacing: float | None = None) -> float:
 def point_spacing(points: np.ndarray) -> float:
     """The median distance of a point to its nearest other point, over the distinct points (a cloud
     written twice has the spacing of the cloud; 0 with fewer than two); of a cloud of more than
-    ``SPACING_QUERIES`` points, the median over a seeded subset of that many of them (each still
-    against all the others). points (N, 3)."""
+    ``SPACING_QUERIES`` points, the median over a seeded subset of that many of them, taken in their
+    canonical order (each still against all the others). points (N, 3)."""
     from scipy.spatial import cKDTree
 
-    queries = points
-    if len(points) > SPACING_QUERIES:
-        queries = points[np.random.default_rng(0).choice(len(points), SPACING_QUERIES, replace=False)]
+    queries = points[canonical_subset(points, SPACING_QUERIES, 0)]
     nearest = cKDTree(points).query(queries, 2)[0][:, 1]
     if nearest.all():
         return float(np.median(nearest))
@@ -327,7 +328,9 @@ def _resampled(part: PointCloud, count: int, rng: np.random.Generator) -> PointC
     (module docstring), with ``is_new = 1``. Each new point is the best of ``CANDIDATES`` random
     points on segments from a random point to one of its ``NEIGHBOURS`` nearest: the one farthest
     from the part's points (Mitchell's best candidate), so that new points fill the gaps of a
-    stretched part and the spacing stays the input's."""
+    stretched part and the spacing stays the input's. The part is taken in its points' canonical
+    order, so the draws do not depend on the order of the input file."""
+    part = part.subset(canonical_order(part.points))
     if count <= len(part):
         return part.subset(_thinned(part.points, count, rng))
     if len(part) < 2:

@@ -24,11 +24,16 @@ def seeded_subset(count: int, limit: int, seed: int) -> np.ndarray:
     return np.sort(np.random.default_rng(seed).choice(count, limit, replace=False))
 
 
+def canonical_order(points: np.ndarray) -> np.ndarray:
+    """(N,) indices that sort a cloud (N, 3) by x, then y, then z (stable for repeated points): the
+    same points in the same order whatever order the file holds them in."""
+    return np.lexsort(np.asarray(points).T[::-1])
+
+
 def canonical_subset(points: np.ndarray, limit: int, seed: int) -> np.ndarray:
-    """``seeded_subset`` of a cloud (N, 3) in a canonical order, its points sorted by their coordinates:
-    (min(N, limit),) indices into ``points``, the same points in the same order whatever order the file
-    holds them in, so that a segmentation does not change when the points are shuffled."""
-    order = np.lexsort(np.asarray(points).T[::-1])  # by x, then y, then z; stable for repeated points
+    """``seeded_subset`` of a cloud (N, 3) in its ``canonical_order``: (min(N, limit),) indices into
+    ``points``, so that a segmentation does not change when the points are shuffled."""
+    order = canonical_order(points)
     return order[seeded_subset(len(order), limit, seed)]
 
 

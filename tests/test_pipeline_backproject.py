@@ -323,3 +323,23 @@ def test_an_inner_node_the_delta_emptied_goes_with_its_children():
     kept = identity_delta(source)
     kept.types[8:11] = DELETE  # one leg stays, and so do its parents
     assert len(apply_delta_tracked(source, kept)[0].parts()) == 8
+
+
+def test_a_shuffled_cloud_gets_the_same_points_back():
+    shape = chair()
+    delta = identity_delta(shape)
+    delta.box_deltas[SEAT, 3] = shape.parts()[SEAT].size[0]  # grown: new points drawn between old ones
+    delta.box_deltas[BACK + 2, 4] = -0.5 * shape.parts()[BACK + 2].size[1]  # shrunk: a drawn subset
+    delta.added.append((2, leaf("leg", (0, -0.35, 0), (0.06, 0.5, 0.06))))  # copied from a leg
+    cloud, part = coloured_cloud(shape, 4000)
+    shuffle = np.random.default_rng(5).permutation(len(cloud))
+    edited, node_map = apply_delta_tracked(shape, delta)
+    outs = [backproject(c, p, shape, edited, node_map, seed=2)[0]
+            for c, p in ((cloud, part), (cloud.subset(shuffle), part[shuffle]))]
+
+    def rows(out):  # every point with its colour and properties, in a canonical order
+        table = np.column_stack([out.points, out.colors, out.properties["part"], out.properties["is_new"]])
+        return table[np.lexsort(table.T[::-1])]
+
+    assert (outs[0].properties["is_new"] == 1).sum() > 100
+    assert np.array_equal(rows(outs[0]), rows(outs[1]))
