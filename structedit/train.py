@@ -137,7 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="start afresh in a non-empty RUN_DIR")
     p.add_argument("--device", default="cpu", help="torch device: cpu, cuda (under torchrun: each process the GPU "
                    "of its LOCAL_RANK) or cuda:N (default cpu)")
-    p.add_argument("--workers", type=int, default=0, help="DataLoader worker processes (default 0)")
+    p.add_argument("--workers", type=int, help="DataLoader worker processes that build the batches while the model "
+                   "trains (default: 1 where each process has 2 or more CPUs, else 0; the batches are the same)")
     p.add_argument("--threads", type=int, help="torch threads per process (default: torch's)")
     p.add_argument("--checkpoint-every", type=int, default=500, help="steps between checkpoints (default 500)")
     p.add_argument("--log-every", type=int, default=50, help="steps between log.txt lines (default 50)")
@@ -504,7 +505,7 @@ def main(argv: Sequence[str]) -> int:
         value = getattr(args, name)
         if value is not None and value < 1:
             raise InputError(f"--{name.replace('_', '-')} must be at least 1")
-    if args.workers < 0:
+    if args.workers is not None and args.workers < 0:
         raise InputError("--workers must be 0 or more")
 
     import torch
@@ -524,6 +525,16 @@ def main(argv: Sequence[str]) -> int:
             import torch.distributed as dist
 
             dist.destroy_process_group()
+
+
+def loader_workers(asked: int | None, world: int) -> int:
+    """DataLoader workers of one process: ``asked``, or by default one where each of the ``world``
+    processes has two or more CPUs (the batch building then overlaps the model: 1.3-1.5x the samples/s
+    of none on 2 cores, ``benchmarks/train_throughput.py``), else none. A sample is a function of the
+    seed and its number, so the workers change no batch."""
+    if asked is not None:
+        return asked
+    return 1 if (os.cpu_count() or 1) // max(world, 1) >= 2 else 0
 
 
 def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, device, command: str) -> int:
@@ -579,7 +590,7 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, device, 
     model_cls, _ = model_classes(settings.model)
     loader = DataLoader(samples, batch_sampler=StepBatches(step, stop, settings.batch_size, dist_info.rank,
                                                            dist_info.world, settings.accumulate),
-                        collate_fn=model_cls.collate, num_workers=args.workers,
+                        collate_fn=model_cls.collate, num_workers=loader_workers(args.workers, dist_info.world),
                         generator=torch.Generator().manual_seed(settings.seed))
 
     log = (run_dir / LOG).open("a" if checkpoint else "w") if rank0 else None

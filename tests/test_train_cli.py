@@ -14,7 +14,7 @@ from structedit.cli_util import run_cli
 from structedit.model_structedit import StructEdit
 from structedit.model_structurenet import StructureNet
 from structedit.errors import InputError
-from structedit.train import CHECKPOINT, main, process_device
+from structedit.train import CHECKPOINT, loader_workers, main, process_device
 from train_fixtures import synth_dir, train_args  # noqa: F401
 
 REPO = Path(__file__).resolve().parents[1]
@@ -153,6 +153,16 @@ def test_a_seed_makes_the_run_reproducible(synth_dir, tmp_path):
     a, b, c = (load(tmp_path / n)["model"] for n in "abc")
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert not all(torch.equal(a[k], c[k]) for k in a)
+
+
+def test_dataloader_workers_change_no_batch(synth_dir, tmp_path, monkeypatch):
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert loader_workers(None, 1) == 1 and loader_workers(None, 2) == 0 and loader_workers(3, 2) == 3
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    assert loader_workers(None, 1) == 0
+    for name, workers in (("none", "0"), ("one", "1")):
+        assert main(train_args(synth_dir, tmp_path / name, "--steps", "3", "--workers", workers)) == 0
+    assert_same_state(load(tmp_path / "none"), load(tmp_path / "one"))
 
 
 def test_refuses_a_non_empty_run_dir_and_changed_settings(synth_dir, tmp_path, capsys):
