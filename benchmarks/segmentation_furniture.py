@@ -88,8 +88,9 @@ def main() -> None:
             f"(clouds turned within +-45 degrees); "
             f"model: {args.model}. A category's mIoU averages its own classes (PartNet's per-category mIoU); 'all' "
             f"averages every class with a union. mIoU and point accuracy: the semantic head's labels (PartNet's "
-            f"semantic segmentation); parts': the label of the recovered part each point belongs to; mIoU: [bootstrap 95% "
-            f"interval] over the clouds (each draw's mIoU from its summed intersections and unions); st: mean [bootstrap "
+            f"semantic segmentation); parts': the label of the recovered part each point belongs to; mIoU and mAP: [bootstrap 95% "
+            f"interval] over the clouds (each draw's mIoU from its summed intersections and unions, its mAP from "
+            f"its precision/recall curves); st: mean [bootstrap "
             f"95% interval] over the clouds taken for the right category. Goals (issue 20, on furniture-world clouds): mIoU >= 0.90, mAP >= 0.85, st <= 0.15.")
     append_result("Segmentation: furniture (chairs, tables, storage) at PartNet's fine level", None, "\n".join(rows) + note)
 

@@ -10,7 +10,7 @@ points of each cloud, and the mean ``geo_distance`` / ``struct_distance`` from t
 into the cloud's frame) to the recovered one (``miou_uncalibrated``: the mIoU without the checkpoint's
 class offsets; ``accuracy``: the share of points given their true class; ``part_miou`` and
 ``part_accuracy``: the same for the label of each point's recovered part, what an edit works on; ``miou_ci``,
-``part_miou_ci`` and ``st_ci``: bootstrap 95% intervals over the clouds, ``--bootstrap`` draws). With several categories,
+``part_miou_ci``, ``map_ci`` and ``st_ci``: bootstrap 95% intervals over the clouds, ``--bootstrap`` draws). With several categories,
 each category's entry averages the IoU over its own classes only (PartNet's per-category mIoU; a
 cloud taken for another category scores 0 on its true classes). Test clouds have the training randomisation
 (``CloudConfig`` defaults, no anisotropic stretch) at ``--points`` points; shape i uses the random
@@ -154,7 +154,7 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
         within = space.class_range(v["root"]) if v["root"] in space.categories else None
         return {"n": len(v["category"]), "category_accuracy": float(np.mean(v["category"])),
                 "miou": v["iou"].miou(within), "miou_ci": v["iou"].miou_interval(within, resamples, seed),
-                "accuracy": v["iou"].accuracy(), "map": v["ap"].map(),
+                "accuracy": v["iou"].accuracy(), "map": v["ap"].map(), "map_ci": v["ap"].map_interval(resamples, seed),
                 "part_miou": v["part_iou"].miou(within),
                 "part_miou_ci": v["part_iou"].miou_interval(within, resamples, seed),
                 "part_accuracy": v["part_iou"].accuracy(),
@@ -168,7 +168,7 @@ def evaluate_clouds(segmenter, clouds, total: int, progress: bool = True, search
         "miou_uncalibrated": raw_iou.miou(), "accuracy": sem_iou.accuracy(),
         "part_miou": part_label_iou.miou(), "part_miou_ci": part_label_iou.miou_interval(None, resamples, seed),
         "part_accuracy": part_label_iou.accuracy(),
-        "map": inst_ap.map(),
+        "map": inst_ap.map(), "map_ci": inst_ap.map_interval(resamples, seed),
         "geo": float(np.mean(np.asarray(geo)[right])), "st": float(np.mean(np.asarray(st)[right])),
         "st_ci": mean_interval(np.asarray(st)[right], resamples, seed),
         "category_accuracy": float(right.mean()), "n": len(geo),
@@ -209,5 +209,5 @@ def main(argv: Sequence[str]) -> int:
     result["yaw"] = args.yaw
     result["points_from"] = args.points_from
     atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
-    print(json.dumps({k: result[k] for k in ("miou", "miou_ci", "map", "geo", "st", "st_ci", "n")}))
+    print(json.dumps({k: result[k] for k in ("miou", "miou_ci", "map", "map_ci", "geo", "st", "st_ci", "n")}))
     return 0

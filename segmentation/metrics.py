@@ -12,7 +12,8 @@
   uses that ground truth, otherwise a false positive. Per category, TP/FP of all shapes are sorted
   by confidence into a precision/recall curve; AP = the mean over recall thresholds 0, 0.01, ..., 1
   of the largest precision at recall >= the threshold (101 points; 0 where no recall reaches it).
-  Categories without ground truth are left out; mAP = the mean AP of the others.
+  Categories without ground truth are left out; mAP = the mean AP of the others; ``map_interval``:
+  a bootstrap 95% interval of it over the shapes.
 """
 from __future__ import annotations
 
@@ -108,6 +109,27 @@ def average_precision(tp: np.ndarray, conf: np.ndarray, n_gt: int) -> float:
     return ap / 101
 
 
+def _weighted_ap(tp: np.ndarray, conf: np.ndarray, weight: np.ndarray, n_gt: np.ndarray) -> np.ndarray:
+    """``average_precision`` of R draws at once: each draw's predictions are the P predictions
+    (tp, conf: (P,)) each repeated ``weight`` (R, P) times, n_gt (R,) (0: AP 0). A repeated true
+    positive raises precision and recall together and a repeated false positive lowers precision at
+    the same recall, so the curve's points at the end of each prediction's repeats give the same
+    envelope as every repeat's. -> (R,)."""
+    order = np.argsort(-conf, kind="stable")
+    weight = weight[:, order].astype(np.float64)
+    tp_sum = np.cumsum(weight * tp[order], axis=1)  # (R, P)
+    count = np.cumsum(weight, axis=1)
+    precision = np.where(count > 0, tp_sum / np.maximum(count, 1), 0.0)
+    recall = tp_sum / np.maximum(n_gt, 1)[:, None]
+    envelope = np.maximum.accumulate(precision[:, ::-1], axis=1)[:, ::-1]  # the best precision from here on
+    padded = np.concatenate([envelope, np.zeros((len(envelope), 1))], axis=1)  # index P: no recall reaches t
+    ap = np.zeros(len(weight))
+    for t in np.linspace(0, 1, 101):
+        first = (recall < t - 1e-12).sum(axis=1)  # recall is non-decreasing along each row
+        ap += padded[np.arange(len(weight)), first]
+    return np.where(n_gt > 0, ap / 101, 0.0)
+
+
 class InstanceAP:
     """Accumulates per-category true/false positives of instance predictions over shapes."""
 
@@ -116,6 +138,8 @@ class InstanceAP:
         self.tp = [[] for _ in range(num_classes + 1)]
         self.conf = [[] for _ in range(num_classes + 1)]
         self.n_gt = np.zeros(num_classes + 1, dtype=np.int64)
+        self.shape = [[] for _ in range(num_classes + 1)]  # the update (shape) each prediction came from
+        self.shape_gt: list[np.ndarray] = []  # per update, (C+1,) its ground-truth instances per class
 
     def update(self, pred_masks: np.ndarray, pred_labels: np.ndarray, pred_conf: np.ndarray,
                gt_masks: np.ndarray, gt_labels: np.ndarray, gt_other: np.ndarray) -> None:
@@ -124,8 +148,9 @@ class InstanceAP:
         pred_masks = np.asarray(pred_masks, dtype=bool).reshape(len(pred_labels), -1)
         gt_masks = np.asarray(gt_masks, dtype=bool).reshape(len(gt_labels), -1)
         pred_masks = pred_masks & ~np.asarray(gt_other, dtype=bool)[None]
-        for c in gt_labels:
-            self.n_gt[c] += 1
+        shape_gt = np.bincount(np.asarray(gt_labels, dtype=np.int64), minlength=self.num_classes + 1)
+        self.n_gt += shape_gt
+        self.shape_gt.append(shape_gt)
         used = np.zeros(len(gt_labels), dtype=bool)
         inter = pred_masks.astype(np.float64) @ gt_masks.T.astype(np.float64)  # (P, G)
         union = pred_masks.sum(1)[:, None] + gt_masks.sum(1)[None] - inter
@@ -140,6 +165,7 @@ class InstanceAP:
                     used[best] = hit = True
             self.tp[c].append(hit)
             self.conf[c].append(float(pred_conf[p]))
+            self.shape[c].append(len(self.shape_gt) - 1)
 
     def per_class(self) -> np.ndarray:
         """(C,) AP of classes 1..C, NaN for classes without ground truth."""
@@ -149,3 +175,29 @@ class InstanceAP:
     def map(self) -> float:
         ap = self.per_class()
         return float(np.nanmean(ap)) if np.isfinite(ap).any() else float("nan")
+
+    def map_interval(self, resamples: int = 1000, seed: int = 0) -> list[float] | None:
+        """Bootstrap 95% interval of ``map``: the updates (shapes) drawn with replacement, each
+        draw's precision/recall curves those of the drawn shapes' predictions (a shape drawn twice
+        counts twice: its predictions weigh 2); None without updates."""
+        shapes = len(self.shape_gt)
+        if not shapes:
+            return None
+        rng = np.random.default_rng(seed)
+        counts = np.stack([np.bincount(d, minlength=shapes) for d in rng.integers(0, shapes, (resamples, shapes))])
+        n_gt = (counts @ np.stack(self.shape_gt)).astype(np.float64)  # (R, C+1) ground-truth instances per draw
+        ap_sum, classes_seen = np.zeros(resamples), np.zeros(resamples)
+        for c in range(1, self.num_classes + 1):
+            seen = n_gt[:, c] > 0
+            if self.n_gt[c] == 0:
+                continue
+            classes_seen += seen
+            if not self.tp[c]:
+                continue  # AP 0 wherever the class has ground truth
+            ap_sum += np.where(seen, _weighted_ap(np.array(self.tp[c]), np.array(self.conf[c]),
+                                                  counts[:, np.array(self.shape[c])], n_gt[:, c]), 0.0)
+        maps = ap_sum[classes_seen > 0] / classes_seen[classes_seen > 0]
+        if not len(maps):
+            return None
+        lo, hi = np.percentile(maps, [2.5, 97.5])
+        return [float(lo), float(hi)]

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from segmentation.metrics import InstanceAP, SemanticIoU, average_precision, mean_interval
+from segmentation.metrics import InstanceAP, SemanticIoU, _weighted_ap, average_precision, mean_interval
 
 
 def test_semantic_iou_accumulates_over_shapes_and_ignores_other():
@@ -41,6 +41,36 @@ def test_miou_interval_resamples_the_shapes():
     assert np.isclose(lo, 0.0) and np.isclose(hi, 1.0) and lo <= mixed.miou() <= hi  # a draw of one kind only
     assert mixed.miou_interval(slice(0, 1), resamples=500, seed=3) == [lo, hi]  # class 1 alone: the same draws
     assert SemanticIoU(2).miou_interval() is None
+
+
+def test_map_interval_resamples_the_shapes():
+    gt = np.array([[True, True, False, False], [False, False, True, True]])
+    right = (gt, np.array([1, 2]), np.array([0.9, 0.8]))  # both instances found
+    wrong = (gt[::-1], np.array([1, 2]), np.array([0.9, 0.8]))  # each mask given the other's label
+    same = InstanceAP(2)
+    for _ in range(4):
+        same.update(*right, gt, np.array([1, 2]), np.zeros(4, bool))
+    assert same.map_interval(200) == [same.map(), same.map()] == [1.0, 1.0]
+    mixed = InstanceAP(2)
+    for pred in (right, wrong):
+        mixed.update(*pred, gt, np.array([1, 2]), np.zeros(4, bool))
+    lo, hi = mixed.map_interval(500, seed=1)
+    assert np.isclose(lo, 0.0) and np.isclose(hi, 1.0) and lo < mixed.map() < hi
+    assert InstanceAP(2).map_interval() is None
+
+
+def test_weighted_ap_is_the_ap_of_the_repeated_predictions():
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        p = int(rng.integers(1, 12))
+        tp, conf = rng.random(p) < 0.5, rng.integers(0, 4, p) / 4  # tied confidences too
+        weight = rng.integers(0, 3, (5, p))
+        n_gt = rng.integers(0, 6, 5) + tp @ weight.T  # at least the true positives drawn; 0 possible
+        got = _weighted_ap(tp, conf, weight, n_gt.astype(float))
+        for r in range(5):
+            keep = np.repeat(np.arange(p), weight[r])
+            want = average_precision(tp[keep], conf[keep], int(n_gt[r])) if n_gt[r] > 0 else 0.0
+            assert np.isclose(got[r], want), (r, got[r], want)
 
 
 def test_mean_interval_brackets_the_mean():

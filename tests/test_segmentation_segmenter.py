@@ -241,7 +241,7 @@ def test_train_and_evaluate_commands(tmp_path):
     result = json.loads(out.read_text())
     assert {"miou", "map", "geo", "st"} <= set(result) and result["n"] == 2
     assert 0 <= result["miou"] <= 1 and result["st"] >= 0
-    for key in ("miou", "part_miou"):  # bootstrap intervals over the two clouds
+    for key in ("miou", "part_miou", "map"):  # bootstrap intervals over the two clouds
         assert 0 <= result[f"{key}_ci"][0] <= result[f"{key}_ci"][1] <= 1
     assert result["st_ci"][0] <= result["st"] <= result["st_ci"][1]
     from segmentation.calibrate import main as calibrate
