@@ -1,6 +1,7 @@
 """Reading images of any size and format into RGB, and cropping the object on a plain background.
 
-``load_image`` accepts a path (PNG, JPG, anything OpenCV reads) or an array: grey, RGB or RGBA,
+``load_image`` accepts a path (PNG, JPG, anything OpenCV reads; a photo turned by its EXIF orientation,
+as viewers show it) or an array: grey, RGB or RGBA,
 uint8, uint16 or floats in [0, 1]; RGBA is composited on a background colour. ``crop_to_foreground``
 compares every pixel with the border's colour, crops a square around the pixels that differ and
 resizes it, so a render and a photo of an object on a plain backdrop end up framed alike.
@@ -34,9 +35,11 @@ def load_image(image: ImageInput, background: Sequence[int] = (255, 255, 255)) -
             raise IsADirectoryError(f"{path}: is a directory, not an image file")
         if not path.is_file():
             raise FileNotFoundError(f"image not found: {path}")
-        array = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        array = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)  # keeps alpha and 16 bits, ignores EXIF orientation
         if array is None:
             raise InputError(f"cannot read image {path}: not an image file or corrupt")
+        if (array.ndim == 2 or array.shape[2] == 3) and _has_exif(path):  # a phone photo: turned as it is shown
+            array = cv2.imread(str(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)
         if array.ndim == 3 and array.shape[2] == 3:
             array = cv2.cvtColor(array, cv2.COLOR_BGR2RGB)
         elif array.ndim == 3 and array.shape[2] == 4:
@@ -52,6 +55,12 @@ def load_photo(image: ImageInput) -> np.ndarray:
         where = image if isinstance(image, (str, Path)) else "the image"
         raise InputError(f"{where}: every pixel has one colour: no object to read")
     return rgb
+
+
+def _has_exif(path: Path) -> bool:
+    """Whether the file's first 64 KiB hold an EXIF block (where a camera writes its orientation)."""
+    with open(path, "rb") as f:
+        return b"Exif\x00\x00" in f.read(65536)
 
 
 def to_rgb(array: np.ndarray, background: Sequence[int] = (255, 255, 255)) -> np.ndarray:

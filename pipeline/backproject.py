@@ -22,7 +22,7 @@ that comes without its delta. Then
   its box into the new box and resampled as above (its count x box area ratio x the input's
   density / the donor's). Only a part with no model anywhere is sampled on its box surface
   (``area x density`` points), with face normals, the mean colour of the nearest kept part and
-  zeros for the other properties. Densities are points per unit area estimated from the spacing
+  the other properties (an alpha, an intensity) of the kept point nearest to the box centre. Densities are points per unit area estimated from the spacing
   (``surface_density``), so new points get the input's spacing.
 
 The output cloud carries two extra properties: ``part`` (pre-order index into ``edited.parts()``
@@ -429,7 +429,7 @@ def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density
     a, b, n = box_maps(donor.shape.parts()[i].box[None], box[None])
     part = _mapped(part, np.zeros(len(part), dtype=np.int64), a, b, n)
     props = {k: part.properties[k].astype(v.dtype) if k in part.properties and part.properties[k].shape[1:] == v.shape[1:]
-             else np.zeros((len(part),) + v.shape[1:], dtype=v.dtype) for k, v in like.properties.items()}
+             else _nearest_properties(kept, box[:3], k, v, len(part)) for k, v in like.properties.items()}
     colors = None
     if like.colors is not None:
         colors = part.colors if part.colors is not None else np.tile(_nearest_part_color(kept, box[:3]), (len(part), 1))
@@ -476,7 +476,8 @@ def _sample_parts(boxes: np.ndarray, nodes: list[int], density: float, seed: int
                   kept: PointCloud, cap: int) -> PointCloud | None:
     """Points on the surfaces of ``boxes[nodes]`` (``round(area * density)`` each, at most ``cap``
     in all) in the layout of ``like``: face normals, the colour of the nearest kept part (``kept``:
-    the carried points with their ``part``), zero properties."""
+    the carried points with their ``part``), the other properties of the kept point nearest to each
+    box's centre (``_nearest_properties``)."""
     counts = np.rint(box_surface_area(boxes[nodes].reshape(-1, 10)) * density).astype(int)
     if counts.sum() > cap:
         warnings.warn(f"the added parts would get {counts.sum()} points; thinned to {cap}", stacklevel=3)
@@ -490,7 +491,8 @@ def _sample_parts(boxes: np.ndarray, nodes: list[int], density: float, seed: int
     colors = None
     if like.colors is not None:
         colors = np.concatenate([np.tile(_nearest_part_color(kept, boxes[j, :3]), (len(p), 1)) for j, p, _ in chunks])
-    props = {k: np.zeros((len(points),) + v.shape[1:], dtype=v.dtype) for k, v in like.properties.items()}
+    props = {k: np.concatenate([_nearest_properties(kept, boxes[j, :3], k, v, len(p)) for j, p, _ in chunks])
+             for k, v in like.properties.items()}
     props["part"] = node.astype(np.int32)
     props["is_new"] = np.ones(len(points), dtype=np.uint8)
     return PointCloud(points, normals, colors, props, like.format)
@@ -503,6 +505,17 @@ def _nearest_part_color(kept: PointCloud, point: np.ndarray) -> np.ndarray:
     nearest = int(np.linalg.norm(kept.points - point, axis=1).argmin())
     mine = kept.properties["part"] == kept.properties["part"][nearest]
     return np.rint(kept.colors[mine].mean(axis=0)).astype(np.uint8)
+
+
+def _nearest_properties(kept: PointCloud, point: np.ndarray, name: str, like: np.ndarray, count: int) -> np.ndarray:
+    """``count`` copies of property ``name``'s value at the kept point nearest to ``point`` (3,)
+    (an alpha, an intensity, a label: a new point looks like its neighbourhood), in the layout of
+    ``like`` (the input's column); zeros where no point is kept or the kept points lack it."""
+    values = kept.properties.get(name)
+    if not len(kept) or values is None or values.shape[1:] != like.shape[1:]:
+        return np.zeros((count,) + like.shape[1:], dtype=like.dtype)
+    nearest = int(np.linalg.norm(kept.points - point, axis=1).argmin())
+    return np.repeat(values[nearest:nearest + 1].astype(like.dtype), count, axis=0)
 
 
 def _box_face_normals(boxes: np.ndarray, points: np.ndarray) -> np.ndarray:

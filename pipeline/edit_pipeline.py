@@ -50,7 +50,7 @@ import numpy as np
 
 from segmentation.floor import floor_mask
 from segmentation.orientation import up_matrix
-from segmentation.point_io import MESH_POINTS, PointCloud, check_points, read_cloud
+from segmentation.point_io import MESH_POINTS, PointCloud, PointCloudError, check_points, read_cloud
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import segment_routed
 from segmentation.subset import MAX_SEGMENT_POINTS, canonical_subset, spread_labels
@@ -327,6 +327,9 @@ class EditPipeline:
             return cloud
         if isinstance(cloud, (str, os.PathLike)):
             result = read_cloud(cloud, points=self.mesh_points, seed=seed)
+            if result.format.mesh_points and len(result) < self.min_points:
+                raise PointCloudError(f"{cloud}: a mesh sampled with --points {len(result)}: at least "
+                                      f"{self.min_points} points are needed")
             check_points(result.points, self.min_points, str(cloud))
             return result
         return PointCloud(check_points(np.asarray(cloud), self.min_points, where))

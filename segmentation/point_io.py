@@ -27,6 +27,7 @@ used), so ``segmentation`` reads files without importing ``pipeline``.
 from __future__ import annotations
 
 import io
+import re
 import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -337,6 +338,8 @@ def _ply_ascii_vertices(body: bytes, elements: list, path: Path) -> dict[str, np
         if name == "vertex":
             if any(dtype is None for _, dtype in props):
                 raise PointCloudError(f"{path}: list properties in PLY vertices are not supported")
+            if count == 0:
+                return {pname: np.zeros(0, dtype=dtype) for pname, dtype in props}
             rows = lines[start:start + count]
             if len(rows) < count:
                 raise PointCloudError(f"{path}: PLY declares {count} vertices, the file holds {len(rows)}")
@@ -374,15 +377,16 @@ def _write_ply(cloud: PointCloud, fmt: CloudFormat, f) -> None:
     columns: list[tuple[str, np.ndarray]] = [(a, cloud.points[:, i].astype(point_code)) for i, a in enumerate("xyz")]
     if cloud.normals is not None:
         columns += [(a, cloud.normals[:, i].astype("f4")) for i, a in enumerate(NORMAL_NAMES)]
-    if cloud.colors is not None:
-        names = next((c for c in COLOR_NAMES if c[0] in fmt.columns), COLOR_NAMES[0])
-        columns += [(a, cloud.colors[:, i]) for i, a in enumerate(names)]
+    read_as = next((c for c in COLOR_NAMES if c[0] in fmt.columns), COLOR_NAMES[0])
+    if cloud.colors is not None:  # always red green blue (what MeshLab and CloudCompare read), where the input's were
+        columns += [(a, cloud.colors[:, i]) for i, a in enumerate(COLOR_NAMES[0])]
     for name, values in cloud.properties.items():
         if values.ndim != 1:
             warnings.warn(f"property {name!r} is not one value per point; not written to PLY", stacklevel=3)
             continue
         columns.append((name, _ply_storable(values)))
-    order = list(fmt.columns) + [n for n, _ in columns if n not in fmt.columns]
+    renamed = [dict(zip(read_as, COLOR_NAMES[0])).get(n, n) for n in fmt.columns]
+    order = renamed + [n for n, _ in columns if n not in renamed]
     rank = {n: i for i, n in enumerate(order)}
     columns.sort(key=lambda c: rank[c[0]])
     encoding = fmt.encoding if fmt.encoding in ("ascii", "binary_little_endian", "binary_big_endian") else "binary_little_endian"
@@ -567,6 +571,9 @@ def _read_npy(data: bytes, kind: str) -> PointCloud:
     a = load_numpy(data, "NPY")
     if not isinstance(a, np.ndarray) or a.ndim != 2 or a.shape[1] < 3 or not np.issubdtype(a.dtype, np.number):
         raise PointCloudError(f"expected an (N, 3) (or (N, k >= 3)) numeric array, got shape {getattr(a, 'shape', '?')}")
+    if a.shape[0] in (3, 4, 6, 7, 9) and a.shape[1] > 9 * a.shape[0]:
+        raise PointCloudError(f"an array of shape {a.shape}: {a.shape[0]} rows of {a.shape[1]} values looks like "
+                              f"the points' transpose; save it as ({a.shape[1]}, {a.shape[0]}), a point per row")
     names, scale = _guess_columns(a.astype(np.float64))
     columns = {n: a[:, i] for i, n in enumerate(names)}
     return _cloud_from_columns(columns, CloudFormat(kind="npy", columns=tuple(names), point_dtype=a.dtype.name,
@@ -631,34 +638,143 @@ def _write_npz(cloud: PointCloud, fmt: CloudFormat, f) -> None:
 
 def _read_mesh(path: Path, n_points: int, seed: int) -> PointCloud:
     """``n_points`` area-weighted samples of a mesh's surface (seeded), with face normals and the
-    mesh's colours where it has them; the vertices alone for a mesh without faces."""
+    mesh's colours where it has them (``_face_colors``); the vertices alone (with their colours)
+    for a mesh without faces."""
     import trimesh
 
-    try:  # trimesh raises many kinds of exception for a corrupt file; each is an input error here
-        loaded = trimesh.load(str(path), process=False)
-    except Exception as e:
-        reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise PointCloudError(f"{path}: cannot read the mesh ({reason})") from None
+    loaded = _load_mesh(path)
     parts = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]  # a scene's meshes, transformed
     meshes = [m for m in parts if isinstance(m, trimesh.Trimesh) and len(m.faces)]
     fmt = CloudFormat(kind="ply", mesh_points=n_points)
     if not meshes:
-        vertices = [np.asarray(m.vertices) for m in parts if len(getattr(m, "vertices", ()))]
-        if not vertices:
+        clouds = [m for m in parts if len(getattr(m, "vertices", ()))]
+        if not clouds:
             raise PointCloudError(f"{path}: the mesh has neither faces nor vertices")
-        return PointCloud(np.concatenate(vertices), format=replace(fmt, mesh_points=0))
+        colors = [getattr(m, "colors", None) for m in clouds]  # a trimesh.PointCloud's (n, 4), else None
+        rgb = np.concatenate([c[:, :3] for c in colors]) if all(c is not None and len(c) for c in colors) else None
+        return PointCloud(np.concatenate([np.asarray(m.vertices) for m in clouds]), colors=rgb,
+                          format=replace(fmt, mesh_points=0))
+    colors = [_face_colors(m) for m in meshes]
     mesh = meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
+    face_colors = np.concatenate(colors) if all(c is not None for c in colors) else None
     vertices = np.asarray(mesh.vertices)
     if not np.isfinite(vertices).all():
         raise PointCloudError(f"{path}: the mesh has NaN or infinite vertex coordinates")
     if not mesh.area > 0:
         raise PointCloudError(f"{path}: the mesh's faces have no area to sample")
     points, face = trimesh.sample.sample_surface(mesh, n_points, seed=seed)
+    return PointCloud(points, np.asarray(mesh.face_normals)[face],
+                      None if face_colors is None else face_colors[face], format=fmt)
+
+
+def _load_mesh(path: Path):
+    """``trimesh.load`` of a mesh file, with three repairs: an OBJ's tabs and relative (negative)
+    indices, which trimesh misreads (``_obj_for_trimesh``), and a binary PLY whose faces mix
+    triangles and quads, which it refuses (``_ply_polygon_mesh``)."""
+    import trimesh
+
+    suffix = path.suffix.lower()
+    try:  # trimesh raises many kinds of exception for a corrupt file; each is an input error here
+        if suffix == ".obj":
+            return trimesh.load(io.BytesIO(_obj_for_trimesh(path.read_bytes())), file_type="obj",
+                                resolver=trimesh.resolvers.FilePathResolver(str(path)), process=False)
+        return trimesh.load(str(path), process=False)
+    except Exception as e:
+        if suffix == ".ply":
+            mesh = _ply_polygon_mesh(path.read_bytes(), path)
+            if mesh is not None:
+                return mesh
+        reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise PointCloudError(f"{path}: cannot read the mesh ({reason})") from None
+
+
+def _obj_for_trimesh(data: bytes) -> bytes:
+    """An OBJ's text with tabs as spaces and every relative index (``f -4 -3 -2 -1``: counted back
+    from the last vertex read so far) made absolute, in ``f``, ``l`` and ``p`` lines and for
+    ``vt``/``vn`` references alike."""
+    data = data.replace(b"\t", b" ")
+    if not re.search(rb"^[ ]*[flp] [^\n]*-\d", data, re.M):
+        return data
+    counts = {b"v": 0, b"vt": 0, b"vn": 0}
+    kinds = (b"v", b"vt", b"vn")  # the index slots of a face corner: vertex / texture / normal
+    out = []
+    for line in data.splitlines():
+        tokens = line.split()
+        if tokens and tokens[0] in counts:
+            counts[tokens[0]] += 1
+        elif tokens and tokens[0] in (b"f", b"l", b"p"):
+            corners = []
+            for corner in tokens[1:]:
+                slots = corner.split(b"/")
+                slots = [str(counts[kinds[k]] + 1 + int(v)).encode() if v.startswith(b"-") else v
+                         for k, v in enumerate(slots[:3])]
+                corners.append(b"/".join(slots))
+            line = b" ".join([tokens[0], *corners])
+        out.append(line)
+    return b"\n".join(out) + b"\n"
+
+
+def _ply_polygon_mesh(data: bytes, path: Path):
+    """A binary PLY mesh whose faces have different vertex counts (Blender writes quads and
+    triangles in one list), read here and fanned into triangles, with the vertex colours; None for
+    any other layout (trimesh's error stands then)."""
+    import trimesh
+
+    fmt, elements, body_start = _ply_header(data, path)
+    if fmt == "ascii" or [e[0] for e in elements[:2]] != ["vertex", "face"]:
+        return None
+    header = data[:body_start].decode("ascii", errors="replace").splitlines()
+    face_line = next(i for i, line in enumerate(header) if line.split()[:2] == ["element", "face"])
+    face_props = [line.split() for line in header[face_line + 1:] if line.split()[:1] == ["property"]]
+    face_props = face_props[:len(elements[1][2])]
+    if [p[-1] for p in face_props if p[1] == "list"] not in (["vertex_indices"], ["vertex_index"]):
+        return None
+    order = PLY_FORMATS[fmt]
+    columns = read_ply(data, path)
+    vertex_size = np.dtype([(n, order + c) for n, c in elements[0][2]]).itemsize
+    offset, triangles = body_start + elements[0][1] * vertex_size, []
+    try:
+        for _ in range(elements[1][1]):
+            for prop in face_props:
+                if prop[1] != "list":
+                    offset += np.dtype(PLY_TYPES[prop[1]]).itemsize
+                    continue
+                count_type, item_type = np.dtype(order + PLY_TYPES[prop[2]]), np.dtype(order + PLY_TYPES[prop[3]])
+                n = int(np.frombuffer(data, count_type, 1, offset)[0])
+                corners = np.frombuffer(data, item_type, n, offset + count_type.itemsize).tolist()
+                offset += count_type.itemsize + n * item_type.itemsize
+                triangles += [(corners[0], corners[k], corners[k + 1]) for k in range(1, n - 1)]
+    except ValueError:  # np.frombuffer past the end
+        raise PointCloudError(f"{path}: binary PLY is truncated (declares {elements[1][1]} faces)") from None
+    cloud = _cloud_from_columns(columns, CloudFormat(kind="ply"))
+    faces = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(cloud)):
+        raise PointCloudError(f"{path}: PLY faces index vertices outside 0..{len(cloud) - 1}")
+    return trimesh.Trimesh(cloud.points, faces, vertex_colors=cloud.colors, process=False)
+
+
+def _face_colors(mesh) -> np.ndarray | None:
+    """(F, 3) uint8 colour of each face of a trimesh mesh: its vertex or face colours, its texture
+    sampled at its corners' UVs (a face the mean of its corners), or its material's own colour (a
+    glTF base colour, an OBJ ``Kd``); None where it carries none: no visual, trimesh's placeholder
+    texture (a 2 x 2 grey image it makes for UVs without a material) or its default material grey."""
+    import trimesh
+
     visual = mesh.visual
-    if visual.kind == "texture":
-        visual = visual.to_color()
-    colors = np.asarray(visual.face_colors)[face, :3] if visual.kind in ("vertex", "face") else None
-    return PointCloud(points, np.asarray(mesh.face_normals)[face], colors, format=fmt)
+    if visual.kind in ("vertex", "face"):
+        return np.asarray(visual.face_colors)[:, :3]
+    if visual.kind != "texture":
+        return None
+    material = visual.material
+    image = getattr(material, "image", None) or getattr(material, "baseColorTexture", None)
+    if image is not None and visual.uv is not None and len(visual.uv) == len(mesh.vertices):
+        corner = trimesh.visual.uv_to_color(visual.uv, image)[:, :3]  # (V, 3)
+        if not (image.size == (2, 2) and (corner == 100).all()):  # trimesh.visual.material.color_image()
+            return np.rint(corner[mesh.faces].mean(axis=1)).astype(np.uint8)
+    color = np.asarray(getattr(material, "main_color", trimesh.visual.color.DEFAULT_COLOR))[:3]
+    if (color == trimesh.visual.color.DEFAULT_COLOR[:3]).all():
+        return None
+    return np.tile(color.astype(np.uint8), (len(mesh.faces), 1))
 
 
 # ---------------------------------------------------------------------------------------- PCD
@@ -698,10 +814,14 @@ def _write_pcd(cloud: PointCloud, path: Path) -> None:
 # ---------------------------------------------------------------------------------------- shared
 
 def _to_uint8_colors(c: np.ndarray) -> np.ndarray:
-    """Colours as uint8: floats in [0, 1] are scaled by 255, anything else clipped to 0..255."""
+    """Colours as uint8: floats in [0, 1] are scaled by 255, colours above 255 are 16-bit ones
+    (0..65535, a PLY ``ushort``) scaled by 255 / 65535, anything else clipped to 0..255."""
     c = np.asarray(c)
-    if c.dtype.kind == "f" and c.size and np.nanmax(c) <= 1.0:
+    top = np.nanmax(c) if c.size and np.isfinite(c).any() else 0
+    if c.dtype.kind == "f" and top <= 1.0:
         c = c * 255.0
+    elif top > 255:
+        c = c * (255.0 / 65535.0)
     return np.clip(np.round(np.nan_to_num(c.astype(np.float64))), 0, 255).astype(np.uint8)
 
 

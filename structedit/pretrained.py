@@ -59,6 +59,8 @@ def load_checkpoint(name_or_path: str | os.PathLike, model_class: str | None = N
             reason = "it holds objects other than tensors and plain data, refused by weights_only loading"
         elif isinstance(e, pickle.UnpicklingError):
             reason = "not a torch save file"
+        elif "central directory" in str(e) or "zip archive" in str(e):
+            reason = "not a complete zip archive: truncated or damaged"
         else:
             reason = (str(e).strip().splitlines() or [type(e).__name__])[0][:120]
         raise InputError(f"{path}: not a readable model checkpoint ({reason})") from None

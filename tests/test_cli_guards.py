@@ -1,6 +1,8 @@
 """The training and evaluation commands never write over what they read (a checkpoint, a dataset's
 files, the model they were given), restart a finished run only when asked, and turn bad numbers,
 damaged checkpoints and unreadable split lists into one-line errors (exit 2), never a traceback."""
+from pathlib import Path
+
 import pytest
 
 from structedit.cli_util import run_cli
@@ -47,6 +49,16 @@ def test_a_damaged_run_checkpoint_is_a_one_line_error(tmp_path, capsys):
     (run / "checkpoint.pt").write_bytes(b"PK\x03\x04 truncated")
     assert run_cli("structedit train", main, ["--out", str(run), "--export", str(tmp_path / "x.pt")]) == 2
     one_line_error(capsys, "cannot read the checkpoint")
+
+
+def test_a_truncated_bundle_says_so(tmp_path, capsys):
+    from structedit.info import main
+    from structedit.pretrained import resolve_checkpoint
+
+    whole = Path(resolve_checkpoint("structurenet_ae", "structedit")).read_bytes()
+    (tmp_path / "cut.pt").write_bytes(whole[:len(whole) // 2])  # a download that stopped half way
+    assert run_cli("structedit info", main, [str(tmp_path / "cut.pt")]) == 2
+    one_line_error(capsys, "truncated or damaged")
 
 
 @pytest.mark.parametrize("option,value", [("--lr", "-1"), ("--lr", "nan"), ("--weight-decay", "-1"),

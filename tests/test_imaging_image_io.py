@@ -67,3 +67,16 @@ def test_crop_of_odd_sized_image_with_object_at_the_edge():
 def test_crop_of_blank_image_keeps_everything():
     crop = crop_to_foreground(np.full((20, 40, 3), 7, np.uint8), 16)
     assert crop.shape == (16, 16, 3) and (crop == 7).all()
+
+
+def test_a_photo_is_turned_by_its_exif_orientation(tmp_path):
+    from PIL import Image
+
+    upright = np.zeros((40, 60, 3), np.uint8)
+    upright[5:15, 10:50] = (250, 30, 30)  # a red bar across the top
+    Image.fromarray(upright).save(tmp_path / "upright.jpg", quality=95)
+    exif = Image.Exif()
+    exif[0x0112] = 6  # "turn 90 degrees clockwise to show": the pixels are stored turned the other way
+    Image.fromarray(upright).transpose(Image.Transpose.ROTATE_90).save(tmp_path / "phone.jpg", quality=95, exif=exif)
+    a, b = load_image(tmp_path / "upright.jpg"), load_image(tmp_path / "phone.jpg")
+    assert a.shape == b.shape == (40, 60, 3) and np.abs(a.astype(int) - b.astype(int)).mean() < 3

@@ -129,7 +129,11 @@ def test_colours_and_properties_follow_their_points():
     out, _ = backproject(cloud, part, shape, edited, node_map)
     old = out.properties["is_new"] == 0
     np.testing.assert_array_equal(out.colors[old][:, 1], out.properties["label"][old])
-    assert out.properties["label"].dtype == np.int16 and (out.properties["label"][~old] == 0).all()
+    assert out.properties["label"].dtype == np.int16
+    # the sampled bar takes the properties of the kept point nearest its box centre
+    kept = out.points[old]
+    nearest = out.properties["label"][old][np.linalg.norm(kept - [0, -0.4, 0], axis=1).argmin()]
+    assert (out.properties["label"][~old] == nearest).all()
 
 
 def test_tracked_application_equals_apply_delta_and_restores_ids():
@@ -260,6 +264,8 @@ def test_part_with_no_model_is_sampled_in_the_colour_of_the_nearest_kept_part():
     assert summary.parts_copied == 0 and summary.points_sampled == new.sum() > 0
     leg_colors = {tuple(np.rint(cloud.colors[part == k].mean(axis=0)).astype(int)) for k in (5, 6)}
     assert {tuple(c) for c in out.colors[new].astype(int)} <= leg_colors
+    # its other properties (here the label; an alpha alike) are those of a kept point near it, not 0
+    assert set(out.properties["label"][new].tolist()) <= {3, 4, 5, 6} and 0 not in out.properties["label"][new]
 
 
 def test_scaled_parts_keep_the_input_density_and_spacing():

@@ -132,6 +132,38 @@ def test_empty_existing_output_folder_is_used(tmp_path, cloud_file, stand_ins):
     assert (out / "chair_edit_00.ply").exists()
 
 
+def test_the_working_folder_or_a_link_can_be_the_output(tmp_path, cloud_file, stand_ins, monkeypatch):
+    """An existing folder stays where it is (a mount point cannot be renamed or removed): the files move in."""
+    here, target = tmp_path / "here", tmp_path / "target"
+    here.mkdir()
+    target.mkdir()
+    (tmp_path / "link").symlink_to(target, target_is_directory=True)
+    monkeypatch.chdir(here)
+    assert run(edit_main, [cloud_file, "--out", ".", "-n", "1", "--no-preview"]) == 0
+    assert (here / "chair_edit_00.ply").exists() and not [p for p in here.iterdir() if p.name.startswith(".")]
+    (here / "mine.txt").write_text("x")
+    assert run(edit_main, [cloud_file, "--out", ".", "-n", "1", "--no-preview", "--overwrite"]) == 0
+    assert not (here / "mine.txt").exists() and (here / "chair_summary.json").exists()
+    assert not [p for p in here.iterdir() if p.name.startswith(".")] and here.is_dir()
+    assert run(edit_main, [cloud_file, "--out", tmp_path / "link", "-n", "1", "--no-preview"]) == 0
+    assert (tmp_path / "link").is_symlink() and (target / "chair_edit_00.ply").exists()
+
+
+def test_a_failed_overwrite_leaves_the_old_files(tmp_path, cloud_file, stand_ins, monkeypatch):
+    import pipeline.outputs as outputs
+
+    out = tmp_path / "edits"
+    out.mkdir()
+    (out / "old.txt").write_text("mine")
+
+    def broken(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(outputs, "write_result", broken)
+    assert run(edit_main, [cloud_file, "--out", out, "-n", "1", "--no-preview", "--overwrite"]) == 2
+    assert [p.name for p in out.iterdir()] == ["old.txt"] and (out / "old.txt").read_text() == "mine"
+
+
 def test_overwrite_never_replaces_the_folder_holding_the_input(tmp_path, cloud_file, stand_ins, capsys):
     assert run(edit_main, [cloud_file, "--out", tmp_path, "--overwrite"]) == 2
     assert "holds the input" in capsys.readouterr().err

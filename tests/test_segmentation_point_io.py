@@ -329,3 +329,114 @@ def test_text_with_a_header_a_byte_order_mark_or_semicolons(tmp_path, text):
 def test_clouds_are_not_written_as_meshes(tmp_path):
     with pytest.raises(PointCloudError, match="not as a mesh"):
         write_cloud(make_cloud(5), tmp_path / "c.obj")
+
+
+def _box_obj_lines(relative: bool) -> list[str]:
+    """An OBJ of the box [0, 2] x [0, 1] x [0, 0.5] as six quads, its faces by absolute or relative indices."""
+    corners = [(x, y, z) for x in (0, 2) for y in (0, 1) for z in (0, 0.5)]
+    quads = [(1, 2, 4, 3), (5, 7, 8, 6), (1, 5, 6, 2), (3, 4, 8, 7), (1, 3, 7, 5), (2, 6, 8, 4)]
+    lines = [f"v {x} {y} {z}" for x, y, z in corners]
+    return lines + ["f " + " ".join(str(i - 9 if relative else i) for i in q) for q in quads]
+
+
+def test_obj_with_relative_indices_tabs_and_uvs_is_read_right(tmp_path):
+    """trimesh alone misreads the first two (all faces on the last vertices; nothing) and fails on the third."""
+    expected = 2 * (2 * 1 + 2 * 0.5 + 1 * 0.5)  # the box's area: 7
+    relative = "\n".join(_box_obj_lines(True)) + "\n"
+    tabbed = "\n".join(line.replace(" ", "\t") for line in _box_obj_lines(False)) + "\n"
+    uvs = "\n".join(_box_obj_lines(False)[:8] + [f"vt {u} {v}" for u in (0, 1) for v in (0, 1)]
+                    + [" ".join(["f"] + [f"{i}/{1 + k}" for k, i in enumerate(q.split()[1:])])
+                       for q in _box_obj_lines(False)[8:]]) + "\n"
+    from segmentation.point_io import _load_mesh
+
+    for name, text in (("relative", relative), ("tabs", tabbed), ("uvs", uvs)):
+        (tmp_path / f"{name}.obj").write_text(text)
+        assert np.isclose(_load_mesh(tmp_path / f"{name}.obj").area, expected), name
+        cloud = read_cloud(tmp_path / f"{name}.obj", points=2000)
+        assert np.allclose(cloud.points.min(axis=0), 0, atol=1e-6) and np.allclose(cloud.points.max(axis=0), [2, 1, 0.5])
+        assert cloud.colors is None, name  # no colour in the file: none invented (trimesh's placeholder grey)
+
+
+def test_a_binary_ply_of_quads_and_triangles_is_fanned(tmp_path):
+    corners = np.array([(x, y, z) for x in (0, 2) for y in (0, 1) for z in (0, 0.5)], dtype="<f4")
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6)]
+    triangles = [(0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]  # the last two faces as two triangles each
+    header = ("ply\nformat binary_little_endian 1.0\nelement vertex 8\nproperty float x\nproperty float y\n"
+              "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+              f"element face {len(quads) + len(triangles)}\nproperty list uchar int vertex_indices\nend_header\n")
+    vertices = b"".join(struct.pack("<fffBBB", *c, 10, 200, 30) for c in corners)
+    faces = b"".join(struct.pack(f"<B{len(f)}i", len(f), *f) for f in quads + triangles)
+    (tmp_path / "m.ply").write_bytes(header.encode() + vertices + faces)
+    cloud = read_cloud(tmp_path / "m.ply", points=1000)
+    assert np.allclose(cloud.points.max(axis=0), [2, 1, 0.5]) and len(np.unique(cloud.points[:, 0].round(6))) > 10
+    assert (cloud.colors == [10, 200, 30]).all()
+    (tmp_path / "cut.ply").write_bytes(header.encode() + vertices + faces[:-5])
+    with pytest.raises(PointCloudError, match="truncated"):
+        read_cloud(tmp_path / "cut.ply")
+
+
+def test_mesh_colours_from_a_material_and_a_texture(tmp_path):
+    import trimesh
+
+    plain = trimesh.creation.box(extents=(2.0, 1.0, 0.5))
+    pbr = plain.copy()
+    pbr.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(
+        baseColorFactor=[200, 30, 30, 255]))  # a glTF colour without UVs: trimesh's to_color() fails on it
+    pbr.export(tmp_path / "pbr.glb")
+    assert (read_cloud(tmp_path / "pbr.glb", points=500).colors == [200, 30, 30]).all()
+    (tmp_path / "kd.mtl").write_text("newmtl red\nKd 0.8 0.1 0.1\n")
+    (tmp_path / "kd.obj").write_text("mtllib kd.mtl\nusemtl red\n" + "\n".join(_box_obj_lines(False)) + "\n")
+    assert (read_cloud(tmp_path / "kd.obj", points=500).colors == [204, 26, 26]).all()
+    image = np.zeros((8, 8, 3), np.uint8)
+    image[:, :4] = (255, 0, 0)  # left half red, right half blue
+    image[:, 4:] = (0, 0, 255)
+    textured = plain.copy()
+    uv = np.where(textured.vertices[:, :1] < 0, 0.2, 0.8) * [1, 0] + [0, 0.5]  # x < 0 -> red, x > 0 -> blue
+    from PIL import Image
+
+    textured.visual = trimesh.visual.TextureVisuals(uv=uv, image=Image.fromarray(image))
+    textured.export(tmp_path / "tex.glb")
+    cloud = read_cloud(tmp_path / "tex.glb", points=2000)
+    left, right = cloud.colors[cloud.normals[:, 0] < -0.9], cloud.colors[cloud.normals[:, 0] > 0.9]  # the x = -+1 faces
+    assert (left[:, 0] > 200).all() and (right[:, 2] > 200).all()
+
+
+def test_coloured_obj_and_glb_points_keep_their_colours(tmp_path):
+    import trimesh
+
+    points = np.random.default_rng(0).random((300, 3))
+    colors = np.random.default_rng(1).integers(0, 256, (300, 3)).astype(np.uint8)
+    (tmp_path / "c.obj").write_text("".join(f"v {x} {y} {z} {r / 255} {g / 255} {b / 255}\n"
+                                            for (x, y, z), (r, g, b) in zip(points, colors)))
+    trimesh.Scene(trimesh.PointCloud(points, colors=np.c_[colors, np.full(300, 255)])).export(tmp_path / "c.glb")
+    for name in ("c.obj", "c.glb"):
+        cloud = read_cloud(tmp_path / name)
+        assert len(cloud) == 300 and np.abs(cloud.colors.astype(int) - colors).max() <= 1, name
+
+
+def test_sixteen_bit_colours_are_scaled_and_colours_written_as_red_green_blue(tmp_path):
+    text = ("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+            "property ushort r\nproperty ushort g\nproperty ushort b\nend_header\n"
+            "0 0 0 65535 32896 0\n1 0 0 257 0 65535\n")
+    (tmp_path / "c.ply").write_text(text)
+    cloud = read_cloud(tmp_path / "c.ply")
+    np.testing.assert_array_equal(cloud.colors, [[255, 128, 0], [1, 0, 255]])
+    write_cloud(cloud, tmp_path / "out.ply")
+    header = (tmp_path / "out.ply").read_bytes().split(b"end_header")[0].decode()
+    assert "uchar red" in header and "uchar blue" in header and " r\n" not in header
+    assert header.index(" red") < header.index(" blue")
+
+
+def test_an_empty_ascii_ply_is_one_clear_error(tmp_path, recwarn):
+    (tmp_path / "e.ply").write_text("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                                    "property float z\nend_header\n")
+    assert len(read_cloud(tmp_path / "e.ply")) == 0
+    assert not [w for w in recwarn if "loadtxt" in str(w.message)]
+
+
+def test_a_transposed_npy_is_named_so(tmp_path):
+    np.save(tmp_path / "t.npy", np.random.default_rng(0).random((3, 500)))
+    with pytest.raises(PointCloudError, match=r"transpose; save it as \(500, 3\)"):
+        read_cloud(tmp_path / "t.npy")
+    np.save(tmp_path / "few.npy", np.random.default_rng(0).random((4, 3)))  # four points, not a transpose
+    assert len(read_cloud(tmp_path / "few.npy")) == 4
