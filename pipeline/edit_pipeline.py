@@ -70,6 +70,8 @@ CONTACT_POINTS = 20_000  # the contact step finds where parts meet (anchors, sam
 # closest pairs took 48 s; at this density the closest points of touching parts are still well within
 # ``structedit.contact.TOLERANCE``
 MIN_POINTS = 256  # fewer points than this cannot be segmented into parts reliably
+FLOOR_RESAMPLE_SHARE = 0.5  # a mesh whose floor takes more of its samples than this is sampled again, more densely,
+MAX_MESH_RESAMPLE = 10  # ... with up to this many times its points, so that about as many lie on the shape itself
 SEGMENT_PASSES = 1  # network passes of the segmenter here: the parts (instances, labels, boxes) come from the
 # first pass alone and the others only refine the per-point semantic labels, which no edit uses, so on the
 # README's 10k-point chair 1 and 3 passes give the same edits to the point, in 0.38 against 0.74 CPU s
@@ -360,6 +362,12 @@ class EditPipeline:
             if doubt:
                 warnings.warn(f"{where}: {doubt}", stacklevel=2)
         floor = np.zeros(len(cloud), dtype=bool) if self.keep_floor else floor_mask(cloud.points @ up_matrix(up).T)
+        if floor.mean() > FLOOR_RESAMPLE_SHARE and cloud.format.mesh_points and cloud.format.source:
+            points = round(cloud.format.mesh_points * min(MAX_MESH_RESAMPLE, 1 / max(1 - floor.mean(), 1e-6)))
+            warnings.warn(f"{where}: a floor takes {floor.mean():.0%} of the mesh's {len(cloud)} samples: sampled "
+                          f"again with {points} points (--points sets the count)", stacklevel=2)
+            cloud = read_cloud(cloud.format.source, points=points, seed=seed)
+            floor = floor_mask(cloud.points @ up_matrix(up).T)
         if floor.any():  # the shape alone from here on: its frame, its segmentation, its edits
             warnings.warn(f"left out {floor.sum()} points of a floor under the shape (keep_floor / --keep-floor "
                           "edits them as part of it)", stacklevel=2)

@@ -78,3 +78,27 @@ def test_structedit_segment_labels_the_floor_minus_one(tmp_path, capsys):
     assert "points of a floor under the shape" in capsys.readouterr().err
     part = read_cloud(tmp_path / "l.ply").properties["part"]
     assert (part[1500:] == -1).mean() > 0.95 and (part[:1500] >= 0).mean() > 0.98
+
+
+def test_a_mesh_on_a_wide_floor_is_sampled_again_so_the_shape_keeps_its_points(tmp_path):
+    import trimesh
+
+    from pipeline import EditPipeline
+    from structedit.quaternion import quat_to_matrix
+
+    shape = chair()
+    meshes = []
+    for part in shape.leaves():
+        box = trimesh.creation.box(extents=part.box[3:6])
+        pose = np.eye(4)
+        pose[:3, :3], pose[:3, 3] = quat_to_matrix(part.box[6:10]), part.box[:3]
+        meshes.append(box.apply_transform(pose))
+    points, _ = labelled_cloud(shape, 2000, seed=3)
+    floor = trimesh.creation.box(extents=(3.0, 0.002, 3.0))  # a floor: most of the mesh's area
+    floor.apply_translation([0, points[:, 1].min() - 0.001, 0])
+    trimesh.util.concatenate(meshes + [floor]).export(tmp_path / "room.obj")
+    pipe = EditPipeline(OracleSegmenter((shape, points)), DeltaEditor(identity_delta(shape)), contact=False,
+                        mesh_points=2000)
+    with pytest.warns(UserWarning, match="sampled again with"):
+        result = pipe.generate(tmp_path / "room.obj", n=1)
+    assert len(result.source.cloud) >= 1200  # about 2,000 on the chair, not the 250 a single sample leaves it
