@@ -323,18 +323,28 @@ class EditPipeline:
 
     def read(self, cloud: CloudInput, where: str = "point cloud", seed: int = 0) -> PointCloud:
         """A path, an (N, 3) array or a ``PointCloud`` -> a checked ``PointCloud`` (never modified);
-        a mesh file is sampled to ``mesh_points`` points, seeded by ``seed``."""
-        if isinstance(cloud, PointCloud):
-            check_points(cloud.points, self.min_points, where)
-            return cloud
+        a mesh file is sampled to ``mesh_points`` points, seeded by ``seed``; points with NaN or
+        infinite coordinates are left out with a warning (all of them: an error)."""
         if isinstance(cloud, (str, os.PathLike)):
             result = read_cloud(cloud, points=self.mesh_points, seed=seed)
             if result.format.mesh_points and len(result) < self.min_points:
                 raise PointCloudError(f"{cloud}: a mesh sampled with --points {len(result)}: at least "
                                       f"{self.min_points} points are needed")
-            check_points(result.points, self.min_points, str(cloud))
-            return result
-        return PointCloud(check_points(np.asarray(cloud), self.min_points, where))
+            where = str(cloud)
+        elif isinstance(cloud, PointCloud):
+            result = cloud
+        else:
+            array = np.asarray(cloud)
+            if array.ndim != 2 or array.shape[-1] != 3 or not np.issubdtype(array.dtype, np.number):
+                check_points(array, self.min_points, where)  # its one-line error
+            result = PointCloud(array.astype(np.float64))
+        finite = np.isfinite(result.points).all(axis=1)
+        if finite.any() and not finite.all():  # a scanner's missing returns, an organised cloud's holes
+            warnings.warn(f"{where}: left out {int((~finite).sum())} points with NaN or infinite coordinates",
+                          stacklevel=2)
+            result = result.subset(finite)
+        check_points(result.points, self.min_points, where)
+        return result
 
     def find_up(self, points: np.ndarray, seed: int = 0) -> tuple[str, dict[str, float]]:
         """(N, 3) points in their file's frame -> (their up axis, {axis: score}): the furniture

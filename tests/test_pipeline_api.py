@@ -162,6 +162,18 @@ def test_bad_arrays_are_rejected_before_segmentation(array, match):
     assert seg.calls == []
 
 
+def test_points_without_coordinates_are_left_out_with_a_warning():
+    points, shape, part = input_cloud()
+    holes = points.copy()
+    holes[::50] = np.nan  # a scanner's missing returns
+    holes[1] = [np.inf, 0, 0]
+    pipe = EditPipeline(OracleSegmenter((shape, points[np.isfinite(holes).all(axis=1)])),
+                        DeltaEditor(identity_delta(chair())))
+    with pytest.warns(UserWarning, match=f"left out {len(points[::50]) + 1} points with NaN or infinite"):
+        result = pipe.generate(holes, n=1)
+    assert len(result.clouds[0]) == np.isfinite(holes).all(axis=1).sum()
+
+
 def test_from_pretrained_loads_lazily():
     loaded = []
     pipe = EditPipeline(loaders={"segmenter": lambda: loaded.append("s") or "S",

@@ -215,7 +215,7 @@ def test_failure_midway_leaves_no_output(tmp_path, cloud_file, stand_ins, monkey
     ("short.ply", "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nend_header\n1\n", "declares 5 vertices"),
     ("nox.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n", "lack x, y or z"),
     ("few.xyz", "\n".join(["0 0 0"] * 50), "only 50 points, at least 256"),
-    ("nan.xyz", "\n".join(["0 0 0"] * 299 + ["nan 0 0"]), "NaN or infinite"),
+    ("nan.xyz", "\n".join(["nan 0 0"] * 300), "NaN or infinite"),
     ("empty.npy", None, "no points"),
     ("flat.npy", None, "expected an"),
 ])
