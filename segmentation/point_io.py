@@ -603,9 +603,16 @@ def _read_npz(data: bytes, kind: str) -> PointCloud:
         raise PointCloudError(f"NPZ has no points: name the points array one of {', '.join(POINT_KEYS)} "
                               f"(it holds {', '.join(sorted(arrays)) or 'nothing'})")
     points = arrays.pop(key)
-    if points.ndim != 2 or points.shape[1] != 3 or not np.issubdtype(points.dtype, np.number):
-        raise PointCloudError(f"NPZ {key!r}: expected an (N, 3) numeric array, got shape {points.shape}")
+    if points.ndim != 2 or points.shape[1] < 3 or not np.issubdtype(points.dtype, np.number):
+        raise PointCloudError(f"NPZ {key!r}: expected an (N, 3) (or (N, k >= 3)) numeric array, got shape {points.shape}")
     n = len(points)
+    if points.shape[1] > 3:  # a table (x y z, then colours, normals...), as an NPY holds it: read and written back so
+        names, scale = _guess_columns(points.astype(np.float64))
+        columns = {name: points[:, i] for i, name in enumerate(names)}
+        columns.update({k: v for k, v in arrays.items() if v.ndim >= 1 and len(v) == n and k not in columns})
+        other = {k: v for k, v in arrays.items() if k not in columns}
+        return _cloud_from_columns(columns, CloudFormat(kind="npz", columns=tuple(names), point_dtype=points.dtype.name,
+                                                        points_key=key, color_scale=scale, other_arrays=other))
     normals = arrays.pop("normals", None)
     ckey = next((k for k in COLOR_KEYS if k in arrays), "colors")
     colors = arrays.pop(ckey, None)
@@ -625,6 +632,11 @@ def _read_npz(data: bytes, kind: str) -> PointCloud:
 def _write_npz(cloud: PointCloud, fmt: CloudFormat, f) -> None:
     dtype = fmt.point_dtype if fmt.point_dtype in ("float32", "float64") else "float32"
     arrays = dict(fmt.other_arrays)
+    if fmt.columns:  # the points were a table: the same table, the other properties beside it
+        arrays[fmt.points_key] = np.stack([_column(cloud, n, fmt.color_scale)[0] for n in fmt.columns], 1).astype(dtype)
+        arrays.update({k: v for k, v in cloud.properties.items() if k not in fmt.columns})
+        np.savez(f, **arrays)
+        return
     arrays[fmt.points_key] = cloud.points.astype(dtype)
     if cloud.normals is not None:
         arrays["normals"] = cloud.normals.astype(dtype)

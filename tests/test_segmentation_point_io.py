@@ -440,3 +440,17 @@ def test_a_transposed_npy_is_named_so(tmp_path):
         read_cloud(tmp_path / "t.npy")
     np.save(tmp_path / "few.npy", np.random.default_rng(0).random((4, 3)))  # four points, not a transpose
     assert len(read_cloud(tmp_path / "few.npy")) == 4
+
+
+def test_an_npz_table_of_points_and_colours_is_read_and_written_back_alike(tmp_path):
+    rng = np.random.default_rng(0)
+    table = np.c_[rng.random((400, 3)), rng.integers(0, 256, (400, 3))].astype(np.float64)
+    np.savez(tmp_path / "t.npz", data=table)
+    cloud = read_cloud(tmp_path / "t.npz")
+    np.testing.assert_allclose(cloud.points, table[:, :3])
+    np.testing.assert_array_equal(cloud.colors, table[:, 3:].astype(np.uint8))
+    cloud.properties["part"] = np.arange(400, dtype=np.int32)
+    write_cloud(cloud, tmp_path / "out.npz")
+    back = np.load(tmp_path / "out.npz")
+    assert set(back.files) == {"data", "part"} and back["data"].shape == (400, 6)
+    np.testing.assert_allclose(back["data"], table)
