@@ -421,12 +421,16 @@ def _ply_storable(values: np.ndarray) -> np.ndarray:
 def read_text_table(data: bytes) -> tuple[np.ndarray, bool]:
     """The numbers of an XYZ/PTS/TXT file -> ((N, k) float64 rows, whether line 1 was a point count).
 
-    Blank lines and comments (``#``, ``//``) are skipped, commas and semicolons count as spaces, a
+    Blank lines and comments (``#``, ``//``) are skipped, commas and semicolons count as spaces (but
+    in a file of semicolons and decimal commas, ``0,25;1,5;2``, the commas are decimal points), a
     byte-order mark and a header line of column names (``x y z r g b``: no number in it) are skipped;
     every row must hold the same number k >= 3 of values. A PTS file may start with a line holding the
     point count. Raises ``PointCloudError`` (without the file name; callers add it).
     """
-    text = data.decode("utf-8-sig", errors="replace").replace(",", " ").replace(";", " ")
+    text = data.decode("utf-8-sig", errors="replace")
+    if ";" in text and re.search(r"\d,\d", text) and not re.search(r"\d\.\d", text):
+        text = text.replace(",", ".")  # a European CSV: values separated by semicolons, decimal commas
+    text = text.replace(",", " ").replace(";", " ")
     table = _plain_table(text)
     if table is not None:
         return table

@@ -454,3 +454,10 @@ def test_an_npz_table_of_points_and_colours_is_read_and_written_back_alike(tmp_p
     back = np.load(tmp_path / "out.npz")
     assert set(back.files) == {"data", "part"} and back["data"].shape == (400, 6)
     np.testing.assert_allclose(back["data"], table)
+
+
+def test_a_european_csv_reads_its_decimal_commas(tmp_path):
+    (tmp_path / "e.txt").write_text("x;y;z\n0,25;1,5;-2\n1;0,125;3,75\n2,5;4;0\n")
+    np.testing.assert_allclose(read_cloud(tmp_path / "e.txt").points, [[0.25, 1.5, -2], [1, 0.125, 3.75], [2.5, 4, 0]])
+    (tmp_path / "c.txt").write_text("0.25,1.5,-2\n1,0.125,3.75\n2.5,4,0\n")  # commas as separators, decimal points
+    np.testing.assert_allclose(read_cloud(tmp_path / "c.txt").points, [[0.25, 1.5, -2], [1, 0.125, 3.75], [2.5, 4, 0]])
