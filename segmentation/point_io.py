@@ -247,7 +247,11 @@ def format_with_properties(cloud: PointCloud, path: str | Path, names: Sequence[
     """The format ``write_cloud`` gives ``cloud`` at ``path``, with its per-point properties ``names``
     as the last columns where the format has columns (XYZ/PTS/TXT, NPY; PLY and NPZ write every
     property by name); ``PointCloudError`` for a mesh or a PCD file, which hold no such values."""
-    kind = cloud_format_kind(path)
+    try:
+        kind = cloud_format_kind(path)
+    except PointCloudError:
+        raise PointCloudError(f"{path}: labels are written as .ply, .npz, .xyz, .txt, .pts or .npy, not "
+                              f"{Path(path).suffix.lower() or 'a file without an extension'}") from None
     if kind in ("mesh", "pcd"):
         raise PointCloudError(f"{path}: {kind.upper()} files hold no per-point values; write them as "
                               ".ply, .npz, .xyz or .npy")
