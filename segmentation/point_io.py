@@ -61,6 +61,8 @@ class CloudFormat:
     color_scale : 255 for 0..255 colours, 1 for [0, 1] float colours in the file.
     points_key : the NPZ key of the coordinates ("points" or "xyz"); colors_key likewise.
     count_line : a PTS file whose first line is the point count.
+    header : a text file's line of column names (``x y z red green blue label``, ``//X,Y,Z,R,G,B``),
+        written back as it was above the same columns.
     other_arrays : NPZ entries that are not per-point, written back verbatim.
     mesh_points : the number of points sampled when the file was a mesh (0: a cloud).
     source : the path it was read from ("" for a cloud made in memory), for messages.
@@ -74,6 +76,7 @@ class CloudFormat:
     points_key: str = "points"
     colors_key: str = "colors"
     count_line: bool = False
+    header: str = ""
     other_arrays: dict = field(default_factory=dict)
     mesh_points: int = 0
     source: str = ""
@@ -491,9 +494,34 @@ def _all_numbers(line: str) -> bool:
 def _read_text(data: bytes, kind: str) -> PointCloud:
     values, count_line = read_text_table(data)
     names, scale = _guess_columns(values)
+    header, named = _header_names(data, values.shape[1])
+    if named:  # the file names its columns: x y z wherever they stand, its colours, its own properties
+        names = named
+        color = next((c for c in COLOR_NAMES if set(c) <= set(named)), None)
+        scale = 255 if color is None else _color_scale(values[:, [named.index(c) for c in color]]) or 255
     columns = {n: values[:, i] for i, n in enumerate(names)}
-    fmt = CloudFormat(kind=kind, columns=tuple(names), point_dtype="float64", color_scale=scale, count_line=count_line)
+    fmt = CloudFormat(kind=kind, columns=tuple(names), point_dtype="float64", color_scale=scale, count_line=count_line,
+                      header=header)
     return _cloud_from_columns(columns, fmt)
+
+
+def _header_names(data: bytes, k: int | None) -> tuple[str, list[str] | None]:
+    """(the first line, its k lower-case column names; any number for k None) when the text's first line names its k
+    columns, x, y and z among them (``x y z r g b``, ``//X,Y,Z,R,G,B``, ``# x y z label``); else ("", None)."""
+    first = data[:4096].decode("utf-8-sig", errors="replace").lstrip("\r\n").split("\n", 1)[0].rstrip("\r")
+    names = [t.lower() for t in re.split(r"[\s,;]+", first.strip().lstrip("#/").strip()) if t]
+    if (k is not None and len(names) != k) or not {"x", "y", "z"} <= set(names) or len(set(names)) != len(names):
+        return "", None
+    return first, names
+
+
+def _color_scale(block: np.ndarray) -> int:
+    """255 for a block of 0..255 integers, 1 for one of [0, 1] values, 0 for neither (not colours)."""
+    if block.size and ((block >= 0) & (block <= 255) & (block == np.round(block))).all() and block.max() > 1:
+        return 255
+    if block.size and ((block >= 0) & (block <= 1)).all():
+        return 1
+    return 0
 
 
 def _guess_columns(values: np.ndarray) -> tuple[list[str], int]:
@@ -501,13 +529,7 @@ def _guess_columns(values: np.ndarray) -> tuple[list[str], int]:
     k = values.shape[1]
     names = ["x", "y", "z"] + [f"column_{i}" for i in range(3, k)]
 
-    def color_scale(block):
-        if block.size and ((block >= 0) & (block <= 255) & (block == np.round(block))).all() and block.max() > 1:
-            return 255
-        if block.size and ((block >= 0) & (block <= 1)).all():
-            return 1
-        return 0
-
+    color_scale = _color_scale
     unit = lambda block: bool(np.allclose(np.linalg.norm(block, axis=1), 1, atol=1e-3))
     scale = 255
     if k == 4:
@@ -538,6 +560,9 @@ def _write_text(cloud: PointCloud, fmt: CloudFormat, f) -> None:
         formats.append("%d" if is_int else "%.9g")
     if fmt.count_line:
         f.write(f"{len(cloud)}\n".encode())
+    if fmt.header:  # the input's line of names, and the names of any columns added after its own
+        extra = names[len(_header_names(fmt.header.encode(), None)[1] or ()):]
+        f.write((fmt.header + "".join(("," if "," in fmt.header else " ") + n for n in extra) + "\n").encode())
     row = " ".join(formats) + "\n"
     for start in range(0, len(table), TEXT_CHUNK):  # one %-format per chunk: np.savetxt's text, 3x faster
         chunk = table[start:start + TEXT_CHUNK]

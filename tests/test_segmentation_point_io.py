@@ -461,3 +461,19 @@ def test_a_european_csv_reads_its_decimal_commas(tmp_path):
     np.testing.assert_allclose(read_cloud(tmp_path / "e.txt").points, [[0.25, 1.5, -2], [1, 0.125, 3.75], [2.5, 4, 0]])
     (tmp_path / "c.txt").write_text("0.25,1.5,-2\n1,0.125,3.75\n2.5,4,0\n")  # commas as separators, decimal points
     np.testing.assert_allclose(read_cloud(tmp_path / "c.txt").points, [[0.25, 1.5, -2], [1, 0.125, 3.75], [2.5, 4, 0]])
+
+
+def test_a_text_header_names_the_columns_and_is_written_back(tmp_path):
+    rng = np.random.default_rng(0)
+    points, colors, label = rng.random((50, 3)), rng.integers(0, 256, (50, 3)), rng.integers(0, 9, 50)
+    rows = "".join(f"{l} {x:.6f} {y:.6f} {z:.6f} {r} {g} {b}\n" for l, (x, y, z), (r, g, b) in zip(label, points, colors))
+    (tmp_path / "h.txt").write_text("//label,X,Y,Z,R,G,B\n" + rows)  # seven columns that no guess would read right
+    cloud = read_cloud(tmp_path / "h.txt")
+    np.testing.assert_allclose(cloud.points, points, atol=1e-6)
+    np.testing.assert_array_equal(cloud.colors, colors)
+    np.testing.assert_array_equal(cloud.properties["label"], label)
+    write_cloud(cloud, tmp_path / "out.txt")
+    text = (tmp_path / "out.txt").read_text()
+    assert text.startswith("//label,X,Y,Z,R,G,B\n")
+    again = read_cloud(tmp_path / "out.txt")
+    np.testing.assert_allclose(again.points, points, atol=1e-6) and np.testing.assert_array_equal(again.colors, colors)
