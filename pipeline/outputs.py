@@ -6,7 +6,7 @@ one) and puts it in place only when everything was written, so a failure leaves 
 
 Files, for an input ``<stem><suffix>``: ``<stem>_edit_<k><suffix>`` (the edited clouds, in the
 input's format and frame), ``<stem>_edit_<k>_shape.json`` and ``<stem>_source_shape.json`` (the
-part hierarchies in the input frame, StructureNet JSON), ``<stem>_preview.png``,
+part hierarchies in the input frame, StructureNet JSON; an edit's node ids are the ``part`` values of its cloud), ``<stem>_preview.png``,
 ``<stem>_viewer.html`` (``pipeline.viewer``) and ``<stem>_summary.json``.
 
 Every edited cloud written as PLY carries ``red green blue`` (uchar) for every point: the input's
@@ -96,6 +96,15 @@ def staged_dir(out: str | os.PathLike, overwrite: bool) -> Iterator[Path]:
         raise
 
 
+def _numbered(shape):
+    """``shape`` (a copy the caller owns) with every node's id its pre-order index: the ``part``
+    value of its points in the edited cloud (an edit keeps the source's ids, with gaps where parts
+    went and 0 for the parts it added)."""
+    for index, part in enumerate(shape.parts()):
+        part.id = index
+    return shape
+
+
 def _move_entries(src: Path, dst: Path, skip: set[str] = frozenset()) -> None:
     """Move every entry of ``src`` (but those named in ``skip``) into ``dst`` (the same file system);
     if one fails, the ones moved go back before the error is raised."""
@@ -129,7 +138,7 @@ def write_result(result: EditResult, folder: Path, stem: str, suffix: str, previ
             cloud = PointCloud(cloud.points, cloud.normals, part_colors(shape)[cloud.properties["part"]],
                                cloud.properties, cloud.format)
         write_cloud(cloud, cloud_path)
-        save_shape(frame.shape_from_unit(shape), shape_path)
+        save_shape(_numbered(frame.shape_from_unit(shape)), shape_path)
         written.append(cloud_path)
         edits.append({"cloud": cloud_path.name, "shape": shape_path.name, **summary.to_dict(),
                       "contact": None if contact is None else contact.to_dict()})

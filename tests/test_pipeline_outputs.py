@@ -32,6 +32,22 @@ def test_ply_outputs_carry_part_colours_when_the_input_has_none(tmp_path):
     assert out.properties["is_new"].any()
 
 
+def test_an_edits_json_node_ids_are_its_clouds_part_values(tmp_path):
+    from structedit import load_shape
+
+    points, _ = labelled_cloud(chair(), 1500)
+    result = run(PointCloud(points))  # every edit adds a stretcher: a node the source has no id for
+    write_result(result, tmp_path, "c", ".ply", preview=False)
+    shape = load_shape(tmp_path / "c_edit_00_shape.json")
+    ids = [p.id for p in shape.parts()]
+    assert ids == list(range(len(ids)))  # unique, no gaps
+    out = read_cloud(tmp_path / "c_edit_00.ply")
+    labels = {p.id: p.label for p in shape.parts()}
+    new = out.properties["is_new"] == 1
+    assert {labels[int(k)] for k in np.unique(out.properties["part"][new])} == {"bar_stretcher"}
+    assert [p.id for p in result.shapes[0].parts()] != ids  # the result in memory is not renumbered
+
+
 def test_ply_outputs_keep_the_inputs_colours(tmp_path):
     points, part = labelled_cloud(chair(), 1500)
     colors = np.stack([part * 25, 255 - part * 25, np.full_like(part, 7)], axis=1).astype(np.uint8)
