@@ -6,7 +6,7 @@ from typing import Sequence
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, add_device_option, make_parser
+    from structedit.cli_util import add_alias, add_device_option, int_in, make_parser
 
     p = make_parser("structedit image2shape", "Predict a part hierarchy (StructureNet boxes) from an image of an "
                                               "object on a plain background.")
@@ -19,7 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "cabinets) or path")
     add_alias(p, "--weights", "--image-encoder")
     p.add_argument("--structurenet", help="StructureNet weights (default: the one the encoder was trained for)")
-    p.add_argument("--preview-size", type=int, default=256, help="preview width and height in pixels")
+    p.add_argument("--preview-size", type=int_in(32, 8192), default=256, help="preview width and height in pixels")
     add_device_option(p)
     return p
 

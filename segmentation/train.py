@@ -64,8 +64,8 @@ WARMUP = 100
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import (add_alias, add_device_option, make_parser, nonnegative_float, positive_float,
-                                     positive_int, seed_value)
+    from structedit.cli_util import (add_alias, add_device_option, int_in, make_parser, nonnegative_float,
+                                     positive_float, positive_int, seed_value)
 
     p = make_parser("python -m segmentation.train", __doc__.splitlines()[0])
     p.add_argument("--data", required=True,
@@ -78,7 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-minutes", type=positive_float, default=None,
                    help="time budget: training wall time, resumes included (default: none)")
     add_alias(p, "--minutes", "--max-minutes")
-    p.add_argument("--batch-size", type=int, default=8, help="clouds per step")
+    p.add_argument("--batch-size", type=int_in(2, 1 << 20), default=8,
+                   help="clouds per step (2 or more: the network's batch norm needs two)")
     add_alias(p, "--batch", "--batch-size")
     p.add_argument("--lr", type=nonnegative_float, default=2e-3, help="peak learning rate (0: frozen)")
     p.add_argument("--points", type=int, default=2048, help="points per training cloud")

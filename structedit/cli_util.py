@@ -175,6 +175,14 @@ def positive_int(text: str) -> int:
     return _number(int, text, lambda v: v >= 1, "at least 1")
 
 
+def int_in(low: int, high: int):
+    """argparse type: an integer from ``low`` to ``high`` (an image size, a batch that batch norm needs two of)."""
+    def parse(text: str) -> int:
+        return _number(int, text, lambda v: low <= v <= high, f"from {low} to {high}")
+
+    return parse
+
+
 def check_outside(folder: str | os.PathLike | None, **outputs: str | os.PathLike | None) -> None:
     """InputError when an output (keyword: its option) lies in ``folder``, a dataset the command reads:
     a command never writes into its data (a file there may be read as one of its shapes next time)."""

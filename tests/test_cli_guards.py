@@ -126,3 +126,17 @@ def test_a_split_list_that_is_not_text_is_a_one_line_error(tmp_path):
     (tmp_path / "train.txt").write_bytes(b"\x80\x81\x00abc\n")
     with pytest.raises(InputError, match="not a text"):
         _read_list(tmp_path / "train.txt")
+
+
+@pytest.mark.parametrize("module,option,value", [("segmentation.train", "--batch-size", "1"),
+                                                 ("imaging.cli", "--preview-size", "0"),
+                                                 ("imaging.cli", "--preview-size", "100000")])
+def test_sizes_a_network_or_an_image_cannot_take_are_refused_when_parsed(module, option, value, capsys):
+    import importlib
+
+    parser = importlib.import_module(module).build_parser()
+    needed = ["--data", "d", "--out", "o"] if module == "segmentation.train" else ["photo.png", "--out", "o.json"]
+    with pytest.raises(SystemExit) as done:
+        parser.parse_args([*needed, option, value])
+    err = capsys.readouterr().err
+    assert done.value.code == 2 and option in err and "from " in err and len(err.strip().splitlines()) == 1
