@@ -43,9 +43,10 @@ class ImageToStructure:
             target = meta.get("target", {})
             name = structurenet if structurenet is not None else target.get("structurenet", "structurenet_ae")
             path = resolve_checkpoint(name)
-            if structurenet is None and target.get("sha256") not in (None, file_digest(path)):
-                warnings.warn(f"the image encoder was trained for other {name} weights than {path}; "
-                              "its predictions will be poor until it is retrained", stacklevel=2)
+            if target.get("sha256") not in (None, file_digest(path)):  # named or by default: codes of another model
+                warnings.warn(f"the image encoder was trained for other StructureNet weights than {path} "
+                              f"({target.get('structurenet', 'unknown')}); its predictions will be poor until it is "
+                              "retrained for them", stacklevel=2)
             structurenet = StructureNet.from_pretrained(path)
         return cls(encoder, structurenet)
 

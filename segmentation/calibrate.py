@@ -90,7 +90,7 @@ def fit_class_offsets(log_prob: np.ndarray, gt: np.ndarray, steps: Sequence[floa
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, make_parser, seed_value
+    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
 
     p = make_parser("python -m segmentation.calibrate", __doc__.splitlines()[0])
     p.add_argument("--data", required=True,
@@ -108,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--k", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
                    help="inference neighbours per centre (default: the checkpoint's)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    add_device_option(p)
     return p
 
 
@@ -124,6 +125,9 @@ def main(argv: Sequence[str]) -> int:
 
     if args.clouds < 1 or args.points < 16 or (args.net_points is not None and args.net_points < 16):
         raise InputError("--clouds must be positive and --points and --net-points at least 16")
+    from structedit.cli_util import resolve_device
+
+    device = resolve_device(args.device)  # a bad --device fails before any file is read
     source, out = resolve_weights(args.segmenter).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:
         raise InputError(f"--out {out} is the input checkpoint; write the calibrated copy elsewhere")
@@ -137,6 +141,7 @@ def main(argv: Sequence[str]) -> int:
     segmenter.label_space = counted
     if args.net_points or args.centres or args.k:
         segmenter = segmenter.resized(args.net_points, args.centres, args.k)
+    segmenter.to(device)
     log_probs, truths = [], []
     clouds = randomised_clouds(dataset, entries, args.points, args.seed)
     for i, (_, cloud, truth) in enumerate(tqdm(clouds, total=len(entries), desc="calibrate", mininterval=10)):

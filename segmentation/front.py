@@ -118,7 +118,7 @@ def front_pair(points: np.ndarray, transform_yaw: float) -> tuple[np.ndarray, np
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_alias, make_parser, seed_value
+    from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
 
     p = make_parser("python -m segmentation.front", __doc__.splitlines()[0])
     p.add_argument("--data", required=True, help="a StructureNet folder (train split)")
@@ -131,6 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="root labels to fit a front model for")
     p.add_argument("--clouds", type=int, default=2000, help="train-split clouds per category")
     p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick, the clouds and the folds")
+    add_device_option(p)
     return p
 
 
@@ -146,10 +147,13 @@ def main(argv: Sequence[str]) -> int:
 
     if args.clouds < FOLDS:
         raise InputError(f"--clouds must be at least {FOLDS}")
+    from structedit.cli_util import resolve_device
+
+    device = resolve_device(args.device)  # a bad --device fails before any file is read
     source, out = resolve_weights(args.segmenter).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:
         raise InputError(f"--out {out} is the input checkpoint; write the copy elsewhere")
-    segmenter = PartSegmenter.from_pretrained(source)
+    segmenter = PartSegmenter.from_pretrained(source).to(device)
     dataset = load_split(args.data, "train")
     kinds = {dataset.load(kind, dataset.ids(kind)[0]).root.label: kind for kind in dataset.kinds if dataset.ids(kind)}
     missing = [c for c in args.categories if c not in kinds or c not in segmenter.label_space.categories]

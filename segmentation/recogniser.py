@@ -212,13 +212,15 @@ class FurnitureRecogniser:
                                     f"its distance to the training clouds over the largest accepted is {text}; "
                                     "--force goes on anyway")
 
-    def save(self, path: str | os.PathLike) -> None:
+    def save(self, path: str | os.PathLike, provenance: dict | None = None) -> None:
+        """Write the model (``provenance``: the record ``structedit info`` prints)."""
         from structedit.pretrained import save_checkpoint
 
         tensors, numbers = self.network.to_dict()
         config = {"segmenter_sha256": self.segmenter_sha256, "quantile": QUANTILE, "margin": MARGIN, "network": numbers}
         save_checkpoint(path, {"format_version": 3, "model_class": "FurnitureRecogniser", "config": config,
-                               "model": {f"network.{k}": v for k, v in tensors.items()}})
+                               "model": {f"network.{k}": v for k, v in tensors.items()},
+                               **({"provenance": provenance} if provenance else {})})
 
     @classmethod
     def from_pretrained(cls, name_or_path: str | os.PathLike | None = None) -> "FurnitureRecogniser":
@@ -423,7 +425,13 @@ def main(argv: Sequence[str]) -> int:
     segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
     features = training_features(segmenter, args.data, args.clouds, args.points)
     model = FurnitureRecogniser.fit(features, digest)
-    model.save(args.out)
+    from structedit.provenance import command_line, invocation, parent_record, run_record
+
+    model.save(args.out, run_record(data=args.data, split="train", seed=CLOUD_SEED, steps=0,
+                                    schedule="none: a one-class model (whitened PCA) of the segmenter's features",
+                                    invocations=[invocation(command_line("python -m segmentation.recogniser", argv), 0)],
+                                    parent=parent_record(Path(weights).resolve()), clouds=args.clouds,
+                                    points=args.points))
     scores = model.network.score(features)
     print(f"network: training scores median {np.median(scores):.2f}, max {scores.max():.2f}; "
           f"threshold {model.network.threshold:.2f}")

@@ -272,7 +272,7 @@ def fitting_features(segmenter, folders: Sequence[str], clouds: int, seed: int =
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import make_parser, seed_value
+    from structedit.cli_util import add_device_option, make_parser, seed_value
 
     p = make_parser("python -m segmentation.upright", __doc__.splitlines()[0])
     p.add_argument("--data", nargs="+", required=True, help="StructureNet folders (their train splits)")
@@ -285,6 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="prior share of files whose up axis is y or z (1/3: every axis alike) (default: 2/3)")
     p.add_argument("--seed", type=seed_value, default=UP_SEED, help="seed of the shapes' pick, the clouds, their axes and the folds")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    add_device_option(p)
     return p
 
 
@@ -300,11 +301,14 @@ def main(argv: Sequence[str]) -> int:
     log_prior = convention_prior(args.convention_share)
     if args.clouds < FOLDS:
         raise InputError(f"--clouds must be at least {FOLDS}")
+    from structedit.cli_util import resolve_device
+
+    device = resolve_device(args.device)  # a bad --device fails before any file is read
     torch.set_num_threads(args.threads)
     source = resolve_weights(args.segmenter).resolve()
     if Path(args.out).exists() and Path(args.out).resolve() == source:
         raise InputError(f"--out {args.out} is the segmenter's checkpoint; write the upright model elsewhere")
-    segmenter = PartSegmenter.from_pretrained(source)
+    segmenter = PartSegmenter.from_pretrained(source).to(device)
     features = fitting_features(segmenter, args.data, args.clouds, args.seed, args.points_from)
     weights, scale, C, accuracy = fit_upright(features, args.seed)
     provenance = run_record(data=args.data[0], split="train", seed=args.seed, steps=0,

@@ -245,6 +245,9 @@ class StructureNetDataset(_CachedShapes):
         names = {_named_taxonomy(self._folders[c]) or CATEGORY_TAXONOMIES.get(c.lower()) for c in self.kinds}
         if len(names) == 1 and None not in names:
             return load_taxonomy(names.pop())
+        if len(names - {None}) > 1:
+            raise InputError(f"{self.root} holds {', '.join(f'{c}_hier' for c in self.kinds)}, each in its own "
+                             f"vocabulary: name one category's folder, e.g. {self.root / (self.kinds[0] + '_hier')}")
         first = next(((c, i) for c, i in self.entries()), None)
         if first is None:
             raise InputError(f"{self.root}: the split is empty, cannot guess the taxonomy; pass one")

@@ -18,11 +18,14 @@ from typing import Any, Sequence
 from .provenance import KEY
 
 PACKAGES = ("structedit", "segmentation", "imaging")  # whose weights/ folders hold bundled files
-NO_PROVENANCE = "no provenance recorded (written before checkpoints carried it; see the README's weights table)"
+NO_PROVENANCE = ("no provenance recorded in this file (the bundled files without one: the README's weights table "
+                 "has their commands)")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="structedit info", description=__doc__.split("\n\n")[0])
+    from .cli_util import make_parser
+
+    p = make_parser("structedit info", __doc__.split("\n\n")[0])
     p.add_argument("checkpoint", help="a .pt file or a bundled name of any package (structedit_vae, "
                                       "furniture_segmenter, table_image_encoder, ...)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")

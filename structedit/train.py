@@ -142,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, help="torch threads per process (default: torch's)")
     p.add_argument("--checkpoint-every", type=int, default=500, help="steps between checkpoints (default 500)")
     p.add_argument("--log-every", type=int, default=50, help="steps between log.txt lines (default 50)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar (log.txt still gets its lines)")
     p.add_argument("--export", metavar="NAME.pt", help="write the bundle from_pretrained loads (after training, "
                    "or at once from RUN_DIR's last checkpoint when --data is not given; default: no export)")
     p.add_argument("--fp32", action="store_true", help="export float32 weights (default float16)")
@@ -597,7 +598,7 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, device, 
     _log(log, f"{'resume at' if checkpoint else 'start'} step {step}/{total} world {dist_info.world} "
               f"settings {json.dumps(_jsonable(asdict(settings)))} config {json.dumps(_jsonable(config.to_dict()))}")
     params = [p for p in model.parameters() if p.requires_grad]
-    bar = tqdm(total=total, initial=step, disable=not rank0, desc=f"train {settings.model}-{settings.variant}",
+    bar = tqdm(total=total, initial=step, disable=not rank0 or args.quiet, desc=f"train {settings.model}-{settings.variant}",
                mininterval=1.0 if sys.stderr.isatty() else 30.0, dynamic_ncols=True)
     meter, shown, skipped = LossMeter(), LossMeter(), 0
     tick = time.perf_counter()

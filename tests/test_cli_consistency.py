@@ -15,13 +15,15 @@ PARSERS = [
     ("imaging.train", "build_parser"), ("segmentation.calibrate", "build_parser"),
     ("segmentation.recogniser", "build_parser"), ("segmentation.front", "build_parser"), ("imaging.cli", "build_parser"),
     ("structedit.synthetic.cli", "build_parser"), ("structedit.show", "build_parser"),
-    ("structedit.shapeassembly.cli", "build_parser"),
+    ("structedit.shapeassembly.cli", "build_parser"), ("structedit.info", "build_parser"),
+    ("segmentation.upright", "build_parser"),
 ]
 DEVICE_COMMANDS = {"pipeline.cli:edit_parser", "pipeline.cli:analogy_parser", "segmentation.cli:build_parser",
                    "structedit.evaluate:build_parser", "segmentation.evaluate:build_parser",
                    "imaging.evaluate:build_parser", "structedit.train:build_parser",
                    "segmentation.train:build_parser", "imaging.train:build_parser", "imaging.cli:build_parser",
-                   "segmentation.recogniser:build_parser"}
+                   "segmentation.recogniser:build_parser", "segmentation.calibrate:build_parser",
+                   "segmentation.front:build_parser", "segmentation.upright:build_parser"}
 
 
 def parser_of(module, name):

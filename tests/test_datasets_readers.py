@@ -129,3 +129,14 @@ def test_structurenet_errors(structurenet_folder):
         StructureNetDataset(structurenet_folder, "test")
     with pytest.raises(FileNotFoundError, match="no such folder"):
         StructureNetDataset(structurenet_folder / "missing")
+
+
+def test_a_folder_of_categories_in_different_vocabularies_says_to_name_one(tmp_path):
+    for category in ("chair", "table"):
+        (tmp_path / f"{category}_hier").mkdir()
+        (tmp_path / f"{category}_hier" / "train.txt").write_text("1\n")
+    shutil.copy(PARTNET_CHAIR, tmp_path / "chair_hier" / "1.json")
+    shutil.copy(PARTNET_CHAIR, tmp_path / "table_hier" / "1.json")
+    with pytest.raises(ValueError, match=r"holds chair_hier, table_hier, each in its own vocabulary: .*chair_hier"):
+        StructureNetDataset(tmp_path, "train")
+    assert StructureNetDataset(tmp_path, "train", categories=["chair"]).taxonomy.name == "partnet_chair"

@@ -88,3 +88,16 @@ def test_bundled_storage_encoder_beats_the_best_constant_cabinet_on_unseen_cabin
     assert all(p.root.label == "storage_furniture" for p in predicted)
     constant = min(np.mean([geo_distance(t, c) for t in truths]) for c in truths)
     assert np.mean([geo_distance(t, p) for t, p in zip(truths, predicted)]) < 0.85 * constant
+
+
+def test_an_encoder_paired_with_another_structurenet_warns():
+    import warnings
+
+    from imaging.image_to_structure import ImageToStructure
+
+    with pytest.warns(UserWarning, match="trained for other StructureNet weights"):
+        ImageToStructure.from_pretrained("image_encoder", "real_chair_structurenet_ae")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # its own StructureNet, named or by default: no warning
+        ImageToStructure.from_pretrained("image_encoder", "structurenet_ae")
+        ImageToStructure.from_pretrained("image_encoder")

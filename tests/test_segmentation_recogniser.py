@@ -96,6 +96,23 @@ def test_a_bundle_of_one_class_models_is_a_plain_file(tmp_path):
     assert back.scores(far) == pytest.approx(model.scores(far), rel=1e-4)
 
 
+def test_the_fitting_command_records_its_provenance(tmp_path, monkeypatch, capsys):
+    import segmentation.recogniser as recogniser
+    from structedit.info import main as info
+
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "train.txt").write_text("a\n")
+    monkeypatch.setattr(recogniser, "training_features", lambda *args, **kwargs: training_features(60))
+    assert recogniser.main(["--data", str(tmp_path / "data"), "--segmenter", "segmenter",
+                            "--out", str(tmp_path / "r.pt"), "--clouds", "60"]) == 0
+    provenance = torch.load(tmp_path / "r.pt", weights_only=True)["provenance"]
+    assert provenance["data"] == str(tmp_path / "data") and provenance["parent"]["sha256"]
+    assert "segmentation.recogniser" in provenance["invocations"][0]["command"]
+    capsys.readouterr()
+    assert info([str(tmp_path / "r.pt")]) == 0
+    assert "no provenance" not in capsys.readouterr().out
+
+
 @pytest.mark.slow
 def test_the_bundled_recogniser_belongs_to_the_bundled_segmenter():
     from segmentation.recogniser import recogniser_for

@@ -147,6 +147,13 @@ def test_cuda_is_the_gpu_of_the_local_rank(monkeypatch):
         process_device("cuda")
 
 
+def test_quiet_draws_no_progress_bar(synth_dir, tmp_path, capfd):
+    assert main(train_args(synth_dir, tmp_path / "q", "--steps", "2", "--quiet")) == 0
+    assert "train structedit" not in capfd.readouterr().err
+    assert main(["--out", str(tmp_path / "q"), "--resume", "--steps", "3", "--threads", "1"]) == 0  # not a setting
+    assert "train structedit" in capfd.readouterr().err and load(tmp_path / "q")["step"] == 3
+
+
 def test_a_seed_makes_the_run_reproducible(synth_dir, tmp_path):
     for name, seed in (("a", "1"), ("b", "1"), ("c", "2")):
         assert main(train_args(synth_dir, tmp_path / name, "--steps", "2", "--seed", seed)) == 0
