@@ -428,11 +428,12 @@ def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density
     part = donor.cloud.subset(donor.point_part == i)
     a, b, n = box_maps(donor.shape.parts()[i].box[None], box[None])
     part = _mapped(part, np.zeros(len(part), dtype=np.int64), a, b, n)
+    near = _nearest_kept(kept, box[:3])
     props = {k: part.properties[k].astype(v.dtype) if k in part.properties and part.properties[k].shape[1:] == v.shape[1:]
-             else _nearest_properties(kept, box[:3], k, v, len(part)) for k, v in like.properties.items()}
+             else _nearest_properties(kept, near, k, v, len(part)) for k, v in like.properties.items()}
     colors = None
     if like.colors is not None:
-        colors = part.colors if part.colors is not None else np.tile(_nearest_part_color(kept, box[:3]), (len(part), 1))
+        colors = part.colors if part.colors is not None else np.tile(_nearest_part_color(kept, near), (len(part), 1))
     normals = None
     if like.normals is not None:
         normals = part.normals if part.normals is not None else _box_face_normals(np.repeat(box[None], len(part), 0),
@@ -488,33 +489,37 @@ def _sample_parts(boxes: np.ndarray, nodes: list[int], density: float, seed: int
     points = np.concatenate([p for _, p, _ in chunks])
     node = np.concatenate([np.full(len(p), j) for j, p, _ in chunks])
     normals = _box_face_normals(boxes[node], points) if like.normals is not None else None
+    near = {j: _nearest_kept(kept, boxes[j, :3]) for j, _, _ in chunks}
     colors = None
     if like.colors is not None:
-        colors = np.concatenate([np.tile(_nearest_part_color(kept, boxes[j, :3]), (len(p), 1)) for j, p, _ in chunks])
-    props = {k: np.concatenate([_nearest_properties(kept, boxes[j, :3], k, v, len(p)) for j, p, _ in chunks])
+        colors = np.concatenate([np.tile(_nearest_part_color(kept, near[j]), (len(p), 1)) for j, p, _ in chunks])
+    props = {k: np.concatenate([_nearest_properties(kept, near[j], k, v, len(p)) for j, p, _ in chunks])
              for k, v in like.properties.items()}
     props["part"] = node.astype(np.int32)
     props["is_new"] = np.ones(len(points), dtype=np.uint8)
     return PointCloud(points, normals, colors, props, like.format)
 
 
-def _nearest_part_color(kept: PointCloud, point: np.ndarray) -> np.ndarray:
-    """(3,) uint8 mean colour of the kept part with the point nearest to ``point`` (grey if none)."""
-    if not len(kept):
+def _nearest_kept(kept: PointCloud, point: np.ndarray) -> int | None:
+    """Index of the kept point nearest to ``point`` (3,); None if no point is kept."""
+    return int(np.linalg.norm(kept.points - point, axis=1).argmin()) if len(kept) else None
+
+
+def _nearest_part_color(kept: PointCloud, nearest: int | None) -> np.ndarray:
+    """(3,) uint8 mean colour of the kept part of the point ``nearest`` (``_nearest_kept``; grey if None)."""
+    if nearest is None:
         return np.full(3, 128, dtype=np.uint8)
-    nearest = int(np.linalg.norm(kept.points - point, axis=1).argmin())
     mine = kept.properties["part"] == kept.properties["part"][nearest]
     return np.rint(kept.colors[mine].mean(axis=0)).astype(np.uint8)
 
 
-def _nearest_properties(kept: PointCloud, point: np.ndarray, name: str, like: np.ndarray, count: int) -> np.ndarray:
-    """``count`` copies of property ``name``'s value at the kept point nearest to ``point`` (3,)
-    (an alpha, an intensity, a label: a new point looks like its neighbourhood), in the layout of
-    ``like`` (the input's column); zeros where no point is kept or the kept points lack it."""
+def _nearest_properties(kept: PointCloud, nearest: int | None, name: str, like: np.ndarray, count: int) -> np.ndarray:
+    """``count`` copies of property ``name``'s value at the kept point ``nearest`` (``_nearest_kept``: an
+    alpha, an intensity, a label; a new point looks like its neighbourhood), in the layout of ``like``
+    (the input's column); zeros where no point is kept or the kept points lack it."""
     values = kept.properties.get(name)
-    if not len(kept) or values is None or values.shape[1:] != like.shape[1:]:
+    if nearest is None or values is None or values.shape[1:] != like.shape[1:]:
         return np.zeros((count,) + like.shape[1:], dtype=like.dtype)
-    nearest = int(np.linalg.norm(kept.points - point, axis=1).argmin())
     return np.repeat(values[nearest:nearest + 1].astype(like.dtype), count, axis=0)
 
 

@@ -64,8 +64,7 @@ class SemanticIoU:
         within = within if within is not None else slice(None)
         inter = np.stack([i for i, _ in self.shapes])[:, 1:][:, within]  # (S, C)
         union = np.stack([u for _, u in self.shapes])[:, 1:][:, within]
-        draws = np.random.default_rng(seed).integers(0, len(self.shapes), (resamples, len(self.shapes)))
-        weights = np.stack([np.bincount(d, minlength=len(self.shapes)) for d in draws]).astype(np.float64)  # (R, S)
+        weights = bootstrap_counts(len(self.shapes), resamples, seed).astype(np.float64)  # (R, S)
         inter, union = weights @ inter, weights @ union  # (R, C)
         with np.errstate(invalid="ignore", divide="ignore"):
             iou = np.where(union > 0, inter / np.maximum(union, 1), np.nan)
@@ -77,6 +76,12 @@ class SemanticIoU:
 
     def accuracy(self) -> float:
         return float(self.intersection[1:].sum() / self.points) if self.points else float("nan")
+
+
+def bootstrap_counts(n: int, resamples: int, seed: int) -> np.ndarray:
+    """(resamples, n) how often each of n items is drawn in each bootstrap draw of n with replacement
+    (seeded: the interval of every metric of one evaluation draws the same shapes)."""
+    return np.stack([np.bincount(d, minlength=n) for d in np.random.default_rng(seed).integers(0, n, (resamples, n))])
 
 
 def mean_interval(values, resamples: int = 1000, seed: int = 0) -> list[float] | None:
@@ -183,8 +188,7 @@ class InstanceAP:
         shapes = len(self.shape_gt)
         if not shapes:
             return None
-        rng = np.random.default_rng(seed)
-        counts = np.stack([np.bincount(d, minlength=shapes) for d in rng.integers(0, shapes, (resamples, shapes))])
+        counts = bootstrap_counts(shapes, resamples, seed)
         n_gt = (counts @ np.stack(self.shape_gt)).astype(np.float64)  # (R, C+1) ground-truth instances per draw
         ap_sum, classes_seen = np.zeros(resamples), np.zeros(resamples)
         for c in range(1, self.num_classes + 1):
