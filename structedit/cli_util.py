@@ -35,14 +35,27 @@ class Terminated(BaseException):
 
 def _terminate_handler(owner: int):
     """The SIGTERM handler of the process ``owner``: raise ``Terminated`` there; a process forked from
-    it (a DataLoader worker, told to stop with SIGTERM) dies as the signal asks."""
+    it dies as the signal asks (``_default_sigterm_after_fork``; this covers a signal that arrives
+    during the fork)."""
     def terminate(signum, frame):
         if os.getpid() != owner:
             signal.signal(signum, signal.SIG_DFL)
             os.kill(os.getpid(), signum)
             return
         raise Terminated()
+    terminate.raises_terminated = True
     return terminate
+
+
+def _default_sigterm_after_fork():
+    """A forked child (a pool or DataLoader worker) takes SIGTERM's default action again, so that it
+    dies at once: Python runs a handler only between bytecodes, and a worker that the signal finds
+    entering a lock wait never would (``multiprocessing.Pool.terminate`` then waits on it forever)."""
+    if getattr(signal.getsignal(signal.SIGTERM), "raises_terminated", False):
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+os.register_at_fork(after_in_child=_default_sigterm_after_fork)
 
 
 @contextmanager

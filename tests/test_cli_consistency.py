@@ -275,3 +275,26 @@ def test_a_process_forked_while_a_command_runs_still_dies_of_sigterm():
         return 0 if child.exitcode == -signal.SIGTERM else 3
 
     assert run_cli("prog", work, []) == 0
+
+
+def test_a_forked_worker_takes_sigterm_by_default_while_its_parent_raises():
+    """Python runs a handler only between bytecodes: a pool worker that SIGTERM finds entering a lock
+    wait would never die, and ``Pool.terminate`` would wait on it forever. Forked children get SIG_DFL."""
+    import multiprocessing
+    import signal
+
+    fork = multiprocessing.get_context("fork")
+
+    def report(conn):
+        conn.send(signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)
+
+    def work(argv):
+        parent_raises = getattr(signal.getsignal(signal.SIGTERM), "raises_terminated", False)
+        receive, send = fork.Pipe(duplex=False)
+        child = fork.Process(target=report, args=(send,))
+        child.start()
+        child_default = receive.recv() if receive.poll(30) else None
+        child.join(30)
+        return 0 if parent_raises and child_default is True else 3
+
+    assert run_cli("prog", work, []) == 0
