@@ -136,7 +136,9 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
 def _write(args, result, info: dict) -> int:
     from segmentation.point_io import output_suffix
 
-    from .outputs import staged_dir, write_result
+    from structedit.atomic import staged_dir
+
+    from .outputs import write_result
 
     source = Path(args.cloud)
     segmented = result.source
@@ -145,7 +147,7 @@ def _write(args, result, info: dict) -> int:
             "recognition": segmented.recognition, "up_scores": segmented.up_scores, "up_doubt": segmented.up_doubt,
             "forced": args.force,
             "mesh_points": segmented.cloud.format.mesh_points, "device": str(args.device)}
-    with staged_dir(args.out, args.overwrite) as folder:
+    with staged_dir(args.out) as folder:  # checked by _prepare
         names = write_result(result, folder, source.stem, output_suffix(source), preview=not args.no_preview,
                              info=info)
     for name, s, contact in zip(names, result.summaries, result.contacts or [None] * len(names)):

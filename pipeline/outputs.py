@@ -1,8 +1,7 @@
 """Writing an ``EditResult`` to a folder, all or nothing.
 
 ``check_output_dir`` fails early (before any model is loaded) for a folder that cannot be used;
-``staged_dir`` builds the output in a hidden temporary folder (beside a new folder, inside an existing
-one) and puts it in place only when everything was written, so a failure leaves no partial output behind.
+the command then writes into ``structedit.atomic.staged_dir``, so a failure leaves no partial output behind.
 
 Files, for an input ``<stem><suffix>``: ``<stem>_edit_<k><suffix>`` (the edited clouds, in the
 input's format and frame), ``<stem>_edit_<k>_shape.json`` and ``<stem>_source_shape.json`` (the
@@ -17,11 +16,9 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import tempfile
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Sequence
 
 from structedit.partnet_io import save_shape
 
@@ -57,45 +54,6 @@ def check_output_dir(out: str | os.PathLike, overwrite: bool, inputs: Sequence[s
     return out
 
 
-@contextmanager
-def staged_dir(out: str | os.PathLike, overwrite: bool) -> Iterator[Path]:
-    """Yield an empty temporary folder; on success its files become ``out``'s.
-
-    A new ``out`` is the temporary folder, made beside it and renamed into place. An existing one
-    (empty, or with ``overwrite``) stays where it is, so that a mount point, a symbolic link or the
-    working folder can be the output: the temporary folder is made inside it, and on success the old
-    entries move aside into another hidden folder there, the new ones move in, and the old ones go
-    (if a move fails, what moved goes back)."""
-    out = Path(out)
-    check_output_dir(out, overwrite)
-    existed = out.is_dir()
-    home = out if existed else out.absolute().parent
-    home.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=home, prefix=f".{out.absolute().name}.tmp-"))
-    try:
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o777 & ~mask)  # mkdtemp made it 0700
-        yield tmp
-        if not existed:
-            os.replace(tmp, out)
-            return
-        old = Path(tempfile.mkdtemp(dir=out, prefix=f".{out.absolute().name}.old-"))
-        staged = {tmp.name, old.name}
-        _move_entries(out, old, skip=staged)
-        try:
-            _move_entries(tmp, out)
-        except OSError:
-            _move_entries(out, tmp, skip=staged)
-            _move_entries(old, out)
-            raise
-        shutil.rmtree(old, ignore_errors=True)
-        tmp.rmdir()
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-
-
 def _numbered(shape):
     """``shape`` (a copy the caller owns) with every node's id its pre-order index: the ``part``
     value of its points in the edited cloud (an edit keeps the source's ids, with gaps where parts
@@ -103,21 +61,6 @@ def _numbered(shape):
     for index, part in enumerate(shape.parts()):
         part.id = index
     return shape
-
-
-def _move_entries(src: Path, dst: Path, skip: set[str] = frozenset()) -> None:
-    """Move every entry of ``src`` (but those named in ``skip``) into ``dst`` (the same file system);
-    if one fails, the ones moved go back before the error is raised."""
-    moved = []
-    try:
-        for entry in sorted(src.iterdir()):
-            if entry.name not in skip:
-                os.replace(entry, dst / entry.name)
-                moved.append(entry.name)
-    except OSError:
-        for name in moved:
-            os.replace(dst / name, src / name)
-        raise
 
 
 def write_result(result: EditResult, folder: Path, stem: str, suffix: str, preview: bool = True,

@@ -118,3 +118,30 @@ def test_small_splits_are_said(tmp_path, capsys, sources, warned):
     assert all(text in line for text, line in zip(warned, warnings))
     tuples = (tmp_path / "x" / "transfer" / "stool.txt").read_text()
     assert (tuples == "") == ("no edit-transfer tuples" in warned)
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_stopped_run_leaves_no_partial_set(tmp_path, monkeypatch, capsys, existing):
+    """Ctrl-C (or SIGTERM, or a kill) part-way: a new ``--out`` does not appear, and an existing one
+    keeps what it held; no staging folder is left."""
+    from structedit.synthetic import writer
+
+    out = tmp_path / "set"
+    if existing:
+        out.mkdir()
+        (out / "index.json").write_text("old")
+    real, calls = writer.write_block, []
+
+    def stopping(task):
+        calls.append(task)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(task)
+
+    monkeypatch.setattr(writer, "write_block", stopping)
+    args = ["synth", "--out", str(out), "--sources", "2", "--kinds", "stool", "--workers", "1", "--quiet"]
+    assert structedit_main(args + ["--overwrite"] * existing) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == (["set"] if existing else [])
+    if existing:
+        assert [p.name for p in out.iterdir()] == ["index.json"] and (out / "index.json").read_text() == "old"

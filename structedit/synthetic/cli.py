@@ -39,7 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: the CPU count)")
     parser.add_argument("--tuples", type=int, default=TUPLES_PER_COLUMN,
                         help="edit-transfer tuples per column (from the test sources)")
-    parser.add_argument("--overwrite", action="store_true", help="write into a non-empty folder")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="write into a non-empty folder (the entries the set writes replace those of the same names)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 

@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from ..atomic import atomic_write_text
+from ..atomic import atomic_write_text, staged_dir
 from ..errors import InputError
 from ..partnet_io import save_shape
 from .grammar import build_shape
@@ -93,14 +93,15 @@ def worker_count(workers: int | None) -> int:
     return workers
 
 
-def prepare_output(out: Path, overwrite: bool) -> None:
-    """Create ``out``; refuse a non-empty existing folder unless ``overwrite`` (files are replaced,
-    nothing is deleted: index.json and the split lists say which files belong to the set)."""
+def check_output(out: Path, overwrite: bool) -> None:
+    """Refuse a file, or a non-empty folder unless ``overwrite``: the set is then written into it
+    through ``structedit.atomic.staged_dir(out, keep_others=True)``, so that a stopped or killed run
+    leaves no partial set there, and the entries the set writes replace those of the same names
+    (its other files stay)."""
     if out.exists() and not out.is_dir():
         raise NotADirectoryError(f"{out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not overwrite:
         raise InputError(f"{out} is not empty; choose a new folder or pass --overwrite")
-    out.mkdir(parents=True, exist_ok=True)
 
 
 def write_dataset(out: str | os.PathLike, sources: int, seed: int = 0, kinds: Sequence[str] = KINDS,
@@ -116,33 +117,34 @@ def write_dataset(out: str | os.PathLike, sources: int, seed: int = 0, kinds: Se
         raise InputError("no kinds to generate")
     workers = worker_count(workers)
     out = Path(out)
-    prepare_output(out, overwrite)
-    for kind in kinds:
-        (out / kind).mkdir(exist_ok=True)
+    check_output(out, overwrite)
+    with staged_dir(out, keep_others=True) as stage:
+        for kind in kinds:
+            (stage / kind).mkdir(exist_ok=True)
 
-    tasks = [(str(out), kind, seed, s) for kind in kinds for s in range(sources)]
-    with tqdm(total=len(tasks) * NUM_VARIANTS, unit="shape", file=sys.stderr, disable=not progress,
-              desc="synth") as bar:
-        if workers == 1:
-            for task in tasks:
-                bar.update(write_block(task))
-        else:
-            with multiprocessing.get_context().Pool(min(workers, len(tasks))) as pool:
-                for n in pool.imap_unordered(write_block, tasks):
-                    bar.update(n)
+        tasks = [(str(stage), kind, seed, s) for kind in kinds for s in range(sources)]
+        with tqdm(total=len(tasks) * NUM_VARIANTS, unit="shape", file=sys.stderr, disable=not progress,
+                  desc="synth") as bar:
+            if workers == 1:
+                for task in tasks:
+                    bar.update(write_block(task))
+            else:
+                with multiprocessing.get_context().Pool(min(workers, len(tasks))) as pool:
+                    for n in pool.imap_unordered(write_block, tasks):
+                        bar.update(n)
 
-    n_train = num_train_sources(sources)
-    for kind in kinds:
-        for split, block in (("train", range(n_train)), ("test", range(n_train, sources))):
-            atomic_write_text(out / kind / f"{split}.txt",
-                              "".join(f"{shape_id(s, v)}\n" for s in block for v in range(NUM_VARIANTS)))
-    columns = [c for c in COLUMNS if all(k in kinds for k in column_kinds(c))]
-    (out / TRANSFER_DIR).mkdir(exist_ok=True)
-    test_sources = range(n_train, sources)
-    for column in columns:
-        tuples = sample_tuples(column, test_sources, seed, tuples_per_column)
-        atomic_write_text(out / TRANSFER_DIR / column_filename(column),
-                          "".join(" ".join(f"{i:05d}" for i in t) + "\n" for t in tuples))
-    index = build_index(seed, sources, kinds, columns, tuples_per_column)
-    atomic_write_text(out / "index.json", json.dumps(index, separators=(",", ":")))
+        n_train = num_train_sources(sources)
+        for kind in kinds:
+            for split, block in (("train", range(n_train)), ("test", range(n_train, sources))):
+                atomic_write_text(stage / kind / f"{split}.txt",
+                                  "".join(f"{shape_id(s, v)}\n" for s in block for v in range(NUM_VARIANTS)))
+        columns = [c for c in COLUMNS if all(k in kinds for k in column_kinds(c))]
+        (stage / TRANSFER_DIR).mkdir(exist_ok=True)
+        test_sources = range(n_train, sources)
+        for column in columns:
+            tuples = sample_tuples(column, test_sources, seed, tuples_per_column)
+            atomic_write_text(stage / TRANSFER_DIR / column_filename(column),
+                              "".join(" ".join(f"{i:05d}" for i in t) + "\n" for t in tuples))
+        index = build_index(seed, sources, kinds, columns, tuples_per_column)
+        atomic_write_text(stage / "index.json", json.dumps(index, separators=(",", ":")))
     return index

@@ -26,12 +26,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ...atomic import atomic_path, atomic_write_text
+from ...atomic import atomic_path, atomic_write_text, staged_dir
 from ...errors import InputError
 from ...partnet_io import save_shape
 from ...shape import Shape
 from ...shapeassembly.importer import FOLDERS, held_out_ids
-from ..writer import prepare_output, worker_count
+from ..writer import check_output, worker_count
 from .assembly import Node, assemble, sample_points
 from .chair import build_chair
 from .meshes import Solid
@@ -102,24 +102,25 @@ def write_furniture(out: str | os.PathLike, sources: int, seed: int = 0, categor
     categories = list(dict.fromkeys(categories))
     workers = worker_count(workers)
     out = Path(out)
-    prepare_output(out, overwrite)
-    for category in categories:
-        (out / FOLDERS[category]).mkdir(exist_ok=True)
-        (out / geo_folder(category)).mkdir(exist_ok=True)
-    tasks = [(str(out), c, seed, i) for c in categories for i in range(sources)]
-    with tqdm(total=len(tasks), unit="shape", file=sys.stderr, disable=not progress, desc="synth furniture") as bar:
-        if workers == 1:
-            for task in tasks:
-                bar.update(write_one(task))
-        else:
-            with multiprocessing.get_context().Pool(min(workers, len(tasks))) as pool:
-                for n in pool.imap_unordered(write_one, tasks, chunksize=4):
-                    bar.update(n)
-    splits = {}
-    for category in categories:
-        ids = [shape_id(i) for i in range(sources)]
-        test = held_out_ids(ids, TEST_FRACTION, seed)
-        splits[category] = {"train": [i for i in ids if i not in test], "test": [i for i in ids if i in test]}
-        for name, chosen in splits[category].items():
-            atomic_write_text(out / FOLDERS[category] / f"{name}.txt", "".join(f"{i}\n" for i in chosen))
+    check_output(out, overwrite)
+    with staged_dir(out, keep_others=True) as stage:
+        for category in categories:
+            (stage / FOLDERS[category]).mkdir(exist_ok=True)
+            (stage / geo_folder(category)).mkdir(exist_ok=True)
+        tasks = [(str(stage), c, seed, i) for c in categories for i in range(sources)]
+        with tqdm(total=len(tasks), unit="shape", file=sys.stderr, disable=not progress, desc="synth furniture") as bar:
+            if workers == 1:
+                for task in tasks:
+                    bar.update(write_one(task))
+            else:
+                with multiprocessing.get_context().Pool(min(workers, len(tasks))) as pool:
+                    for n in pool.imap_unordered(write_one, tasks, chunksize=4):
+                        bar.update(n)
+        splits = {}
+        for category in categories:
+            ids = [shape_id(i) for i in range(sources)]
+            test = held_out_ids(ids, TEST_FRACTION, seed)
+            splits[category] = {"train": [i for i in ids if i not in test], "test": [i for i in ids if i in test]}
+            for name, chosen in splits[category].items():
+                atomic_write_text(stage / FOLDERS[category] / f"{name}.txt", "".join(f"{i}\n" for i in chosen))
     return splits
