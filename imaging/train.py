@@ -271,7 +271,8 @@ def main(argv: Sequence[str]) -> int:
     run = Path(args.out)
     check_outside(args.data, out=args.out, export=args.export, renders=args.renders)
     weights = resolve_checkpoint(args.structurenet)
-    check_spares_inputs([weights, run / CHECKPOINT], export=args.export)
+    renders = Path(args.renders) if args.renders else run / "renders.npz"
+    check_spares_inputs([weights, run / CHECKPOINT, renders, run / LOG], export=args.export)
     if not args.resume and (run / CHECKPOINT).exists():
         raise InputError(f"{run} holds a run ({CHECKPOINT}): --resume continues it; name another --out to start afresh")
     device = resolve_device(args.device)
@@ -295,7 +296,7 @@ def main(argv: Sequence[str]) -> int:
                          f"--structurenet {args.structurenet} in {structurenet.taxonomy.name}: pass a StructureNet "
                          "of the data's (e.g. real_table_structurenet_ae for PartNet's tables)")
     bar = None if args.quiet else (lambda it: tqdm(it, desc="render", unit="shape", mininterval=10))
-    images, shape_index = load_or_render(args.renders or run / "renders.npz", keys, shapes, args.views,
+    images, shape_index = load_or_render(renders, keys, shapes, args.views,
                                          args.image_size, args.seed, bar)
     log(f"{len(shapes)} shapes, {len(images)} renders of {args.image_size}px")
     codes = shape_codes(structurenet, shapes)

@@ -95,6 +95,12 @@ def test_imaging_train_never_writes_over_its_structurenet_or_a_file_that_is_no_c
     assert run_cli("imaging.train", main, [*argv, "--export", str(frozen)]) == 2
     one_line_error(capsys, "would overwrite the input")
     assert frozen.read_bytes() == b"the StructureNet"
+    for own in ("renders.npz", "log.txt", "checkpoint.pt"):  # the run's own files, render cache included
+        assert run_cli("imaging.train", main, [*argv, "--export", str(tmp_path / "run" / own)]) == 2
+        one_line_error(capsys, "would overwrite the input")
+    cache = tmp_path / "cache.npz"
+    assert run_cli("imaging.train", main, [*argv, "--renders", str(cache), "--export", str(cache)]) == 2
+    one_line_error(capsys, "would overwrite the input")
     from imaging.dataset import load_or_render
 
     notes = tmp_path / "notes.npz"
