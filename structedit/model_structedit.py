@@ -59,7 +59,7 @@ from .nn import (BoxDeltaDecoder, ChildSlotDecoder, Sampler, SetPool, SkipMLP, a
 from .pretrained import ConfigDict, PretrainedMixin
 from .quaternion import quat_canonical
 from .shape import MAX_CHILDREN, Part, Shape
-from .taxonomy import load_taxonomy
+from .taxonomy import check_vocabulary, load_taxonomy
 
 ADD = 2  # the encoder's third component type (KEEP = 0, DELETE = 1 come from structedit.delta)
 NUM_TYPES = 3
@@ -353,6 +353,7 @@ class StructEdit(PretrainedMixin, nn.Module):
     @torch.no_grad()
     def encode_delta(self, sources: list[Shape], deltas: list[ShapeDelta]) -> torch.Tensor:
         """Latent codes of deltas of their sources (the means): (B, D)."""
+        check_vocabulary(sources, self.taxonomy)
         batch = self.collate(list(zip(sources, deltas))).to(self.device)
         box_feat, tree_feat = self.encoder(batch.source)
         return self.sampler(self._delta_code(batch.source, batch.delta, box_feat, tree_feat), sample=False)[1]
@@ -368,6 +369,7 @@ class StructEdit(PretrainedMixin, nn.Module):
         z = torch.as_tensor(z, dtype=torch.float32, device=self.device)
         if len(sources) != len(z):
             raise ValueError(f"{len(sources)} sources but {len(z)} codes")
+        check_vocabulary(sources, self.taxonomy)
         src = TreeBatch.from_shapes(sources).to(self.device)
         box_feat, tree_feat = self.encoder(src)
         x, _ = self._node_features(src, z, box_feat, tree_feat, None)

@@ -38,7 +38,7 @@ from .batch import TreeBatch, parts_from_flat
 from .nn import BoxDecoder, ChildSlotDecoder, Sampler, SetPool, SkipMLP, box_loss, kl_divergence, match_slots
 from .pretrained import ConfigDict, PretrainedMixin
 from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape
-from .taxonomy import Taxonomy, load_taxonomy
+from .taxonomy import Taxonomy, check_vocabulary, load_taxonomy
 
 
 @dataclass
@@ -289,6 +289,7 @@ class StructureNet(PretrainedMixin, nn.Module):
     @torch.no_grad()
     def encode(self, shapes: list[Shape]) -> torch.Tensor:
         """Latent codes (the means): (B, D)."""
+        check_vocabulary(shapes, self.taxonomy)
         batch = self.collate(shapes).to(self.device)
         _, tree_feat = self.encoder(batch)
         return self.sampler(tree_feat[batch.roots], sample=False)[1]

@@ -108,3 +108,12 @@ def load_taxonomy(name: str = "synthetic") -> Taxonomy:
     if Path(name).is_file():
         return Taxonomy.from_file(name)
     raise InputError(f"unknown taxonomy {name!r}: use one of {', '.join(BUILTIN)} or a file path")
+
+
+def check_vocabulary(shapes, taxonomy: Taxonomy) -> None:
+    """InputError when a shape's labels belong to another taxonomy than ``taxonomy`` (a model's): its
+    label ids would name other parts, and the model's output would be nonsense."""
+    for shape in shapes:
+        if shape.taxonomy is not taxonomy and shape.taxonomy.paths != taxonomy.paths:
+            raise InputError(f"shape {shape.name!r} is in the {shape.taxonomy.name} vocabulary and the model in "
+                             f"{taxonomy.name}: use a model of the shape's vocabulary")

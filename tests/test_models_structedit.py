@@ -162,3 +162,19 @@ def test_the_code_of_no_edit_decodes_to_unchanged_sizes_once_their_bias_is_taken
     twice = model.decode_delta([sources[0]] * 2, z[[0, 0]])  # one source object decoded twice: one bias
     assert np.allclose(twice[0].box_deltas, clean[0].box_deltas, atol=1e-6)
     assert not all(np.allclose(o.box_deltas, c.box_deltas, atol=1e-3) for o, c in zip(other, clean))
+
+
+def test_a_shape_of_another_vocabulary_is_refused():
+    """A synthetic-vocabulary chair given to a PartNet-table editor: its label ids would name table parts."""
+    from structedit import StructureNet, StructureNetConfig
+    from structedit.errors import InputError
+
+    shape = random_shape(0)
+    table_editor = StructEdit(StructEditConfig(taxonomy="partnet_table", **TINY))
+    with pytest.raises(InputError, match="synthetic vocabulary and the model in partnet_table"):
+        table_editor.generate(shape, n=1)
+    with pytest.raises(InputError, match="vocabulary"):
+        table_editor.transfer(shape, shape, shape)
+    with pytest.raises(InputError, match="vocabulary"):
+        StructureNet(StructureNetConfig(taxonomy="partnet_table", feature_size=16, hidden_size=16)).encode([shape])
+    assert len(tiny().generate(shape, n=2)) == 2
