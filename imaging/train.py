@@ -255,8 +255,34 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def channel_widths(text: str) -> tuple[int, ...]:
+    """``--channels`` "24,32,..." -> the widths; each a positive multiple of the GroupNorm groups."""
+    from .encoder import EncoderConfig
+
+    groups = EncoderConfig.groups
+    try:
+        widths = tuple(int(c) for c in text.split(","))
+    except ValueError:
+        raise InputError(f"--channels takes comma-separated widths, e.g. 24,32,48; got {text!r}") from None
+    if not widths or any(w < 1 or w % groups for w in widths):
+        raise InputError(f"--channels {text}: every width must be a positive multiple of {groups} (GroupNorm groups)")
+    return widths
+
+
+def resumed_settings(state: dict) -> dict:
+    """What ``--resume`` keeps of the run of checkpoint ``state`` ({dest: value}; the budget, the
+    validation interval, the structure-loss weight, threads and device may change)."""
+    options, config, record = state.get("options") or {}, state.get("config") or {}, state.get("provenance") or {}
+    kept = {"batch_size": options.get("batch_size"), "lr": options.get("lr"), "seed": options.get("seed"),
+            "image_size": config.get("image_size"), "max_shapes": record.get("max_shapes"), "views": record.get("views")}
+    if config.get("channels"):
+        kept["channels"] = ",".join(str(c) for c in config["channels"])
+    return {name: value for name, value in kept.items() if value is not None}
+
+
 def main(argv: Sequence[str]) -> int:
-    args = build_parser().parse_args(list(argv))
+    parser = build_parser()
+    args = parser.parse_args(list(argv))
     from structedit.datasets import open_split
     from structedit.model_structurenet import StructureNet
     from structedit.pretrained import resolve_checkpoint
@@ -264,7 +290,8 @@ def main(argv: Sequence[str]) -> int:
     from tqdm import tqdm
 
     from .dataset import load_or_render, pick_shapes, shape_codes
-    from structedit.cli_util import check_outside, check_spares_inputs, resolve_device
+    from structedit.cli_util import (adopt_resumed_settings, check_outside, check_spares_inputs, given_options,
+                                     resolve_device)
 
     from .encoder import EncoderConfig, file_digest, save_encoder
 
@@ -275,6 +302,12 @@ def main(argv: Sequence[str]) -> int:
     check_spares_inputs([weights, run / CHECKPOINT, renders, run / LOG], export=args.export)
     if not args.resume and (run / CHECKPOINT).exists():
         raise InputError(f"{run} holds a run ({CHECKPOINT}): --resume continues it; name another --out to start afresh")
+    resumed = load_checkpoint(run / CHECKPOINT) if args.resume and (run / CHECKPOINT).is_file() else None
+    if resumed is not None and "step" not in resumed:
+        raise InputError(f"{run / CHECKPOINT}: not an imaging.train checkpoint (an exported encoder?)")
+    if resumed is not None:
+        adopt_resumed_settings(args, resumed_settings(resumed), given_options(parser, argv))
+    widths = channel_widths(args.channels)
     device = resolve_device(args.device)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -301,17 +334,13 @@ def main(argv: Sequence[str]) -> int:
     log(f"{len(shapes)} shapes, {len(images)} renders of {args.image_size}px")
     codes = shape_codes(structurenet, shapes)
     log(f"target codes {tuple(codes.shape)} from {weights} (sha256 {target['sha256'][:12]})")
-    config = EncoderConfig(image_size=args.image_size, channels=tuple(int(c) for c in args.channels.split(",")),
-                           latent_dim=codes.shape[1])
+    config = EncoderConfig(image_size=args.image_size, channels=widths, latent_dim=codes.shape[1])
     encoder = ImageEncoder(config)
     options = TrainOptions(steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                            eval_every=args.eval_every, checkpoint_every=args.eval_every,
                            max_minutes=args.max_minutes, stop_after=args.stop_after,
                            structure_weight=args.structure_weight,
                            device=str(device))
-    resumed = load_checkpoint(run / CHECKPOINT) if args.resume and (run / CHECKPOINT).is_file() else None
-    if resumed is not None and "step" not in resumed:
-        raise InputError(f"{run / CHECKPOINT}: not an imaging.train checkpoint (an exported encoder?)")
     start = int(resumed["step"]) if resumed else 0
     command = command_line("python -m imaging.train", argv)
     provenance = run_record(

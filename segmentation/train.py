@@ -172,8 +172,27 @@ def training_batch(dataset, pools: list, space: LabelSpace, rng: np.random.Gener
     return np.stack(pts), np.stack(sem), np.stack(ins)
 
 
+RESUMED_SETTINGS = ("points_from", "batch_size", "lr", "points", "centres", "k", "local_k", "part_balance", "seed",
+                    "tiny")  # what --resume keeps of the run (the budget, threads and device may change)
+
+
+def read_state(path: Path) -> dict:
+    """The training checkpoint ``path`` (last.pt), or a one-line InputError."""
+    import torch
+
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        if not isinstance(state, dict) or "model" not in state:
+            raise ValueError("no training state in it")
+        return state
+    except Exception as e:  # truncated, another kind of checkpoint, objects weights_only refuses
+        raise InputError(f"{path}: not a segmenter training checkpoint "
+                         f"({str(e).strip().splitlines()[0][:100] if str(e).strip() else type(e).__name__})") from None
+
+
 def main(argv: Sequence[str]) -> int:
-    args = build_parser().parse_args(list(argv))
+    parser = build_parser()
+    args = parser.parse_args(list(argv))
     import torch
     from tqdm import tqdm
 
@@ -184,11 +203,16 @@ def main(argv: Sequence[str]) -> int:
     from .network import PartSegNet, SegmenterConfig
     from .segmenter import resolve_weights
 
-    from structedit.cli_util import check_outside, resolve_device
+    from structedit.cli_util import adopt_resumed_settings, check_outside, given_options, resolve_device
 
     check_outside(args.data, out=args.out)
     if not args.resume and (Path(args.out) / "last.pt").exists():
         raise InputError(f"{args.out} holds a run (last.pt): --resume continues it; name another --out to start afresh")
+    state = read_state(Path(args.out) / "last.pt") if args.resume and (Path(args.out) / "last.pt").is_file() else None
+    if state is not None:
+        recorded = state.get("args") or {}
+        adopt_resumed_settings(args, {k: recorded[k] for k in RESUMED_SETTINGS if k in recorded},
+                               given_options(parser, argv))
     if args.steps < 1 or args.batch_size < 1 or args.points < 16 or args.local_k < 0:
         raise InputError("--steps and --batch-size must be positive, --points at least 16 and --local-k not negative")
     device = resolve_device(args.device)
@@ -203,19 +227,17 @@ def main(argv: Sequence[str]) -> int:
     config = config.resized(args.points, args.centres, args.k)
     model = PartSegNet(config)
     pools = training_pools(dataset, space, config.num_masks)
-    if args.init:
+    if args.init and state is None:
         initial_weights(model, args.init)
-    state = None
     model.to(device)  # before the optimizer, so that a resumed optimizer state lands there too
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     start, spent = 0, 0.0
-    if args.resume and (out / "last.pt").is_file():
+    if state is not None:
         try:
-            state = torch.load(out / "last.pt", map_location="cpu", weights_only=True)
             same = SegmenterConfig.from_dict(state["config"]) == config
-        except Exception as e:  # truncated, another kind of checkpoint, objects weights_only refuses
+        except Exception as e:  # another kind of checkpoint
             raise InputError(f"{out / 'last.pt'}: not a segmenter training checkpoint "
                              f"({str(e).strip().splitlines()[0][:100] if str(e).strip() else type(e).__name__})") from None
         if not same:

@@ -261,6 +261,33 @@ def set_cpu_threads(count: int) -> None:
     threadpool_limits(limits=count, user_api="blas")
 
 
+def given_options(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str]:
+    """The ``dest`` of every option that ``argv`` names (any spelling, alias or abbreviation): ``argv``
+    parsed again with every default suppressed."""
+    defaults = [(action, action.default) for action in parser._actions]
+    try:
+        for action, _ in defaults:
+            action.default = argparse.SUPPRESS
+        return set(vars(parser.parse_args(list(argv))))
+    finally:
+        for action, default in defaults:
+            action.default = default
+
+
+def adopt_resumed_settings(args: argparse.Namespace, recorded: dict, given: set[str]) -> None:
+    """On ``--resume``: each setting of ``recorded`` ({dest: the resumed run's value}) that the command
+    line did not give becomes the run's; one it gave with another value is an InputError (a resumed
+    run keeps its settings)."""
+    def plain(value):
+        return list(value) if isinstance(value, (list, tuple)) else value
+
+    for name, before in recorded.items():
+        if name in given and plain(getattr(args, name)) != plain(before):
+            raise InputError(f"--{name.replace('_', '-')} {getattr(args, name)} differs from the resumed run's "
+                             f"{before} (a resumed run keeps its settings)")
+        setattr(args, name, before)
+
+
 def add_alias(parser: argparse.ArgumentParser, old: str, new: str) -> None:
     """Accept the old spelling ``old`` of the option ``new`` too, hidden from the help."""
     action = next(a for a in parser._actions if new in a.option_strings)

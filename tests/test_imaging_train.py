@@ -32,6 +32,16 @@ def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path):
     model = ImageToStructure.from_pretrained(export)
     assert model.image_size == 32
     model.predict(render_shape(tiny_chair(), size=40)).validate()
+    from structedit.cli_util import run_cli
+
+    for changed in (["--lr", "0.01"], ["--channels", "16,16"], ["--image-size", "64"], ["--seed", "3"]):
+        assert run_cli("imaging.train", main, [*argv[:-5], "--steps", "7", "--resume", *changed]) == 2
+    bare = ["--data", str(stool_data), "--out", str(run), "--structurenet", str(tmp_path / "sn.pt")]
+    assert main([*bare, "--steps", "7", "--eval-every", "2", "--quiet", "--resume"]) == 0  # the rest from the run
+    state = torch.load(run / "checkpoint.pt", weights_only=True)
+    assert state["step"] == 7 and state["config"]["image_size"] == 32 and state["options"]["batch_size"] == 4
+    assert run_cli("imaging.train", main, [*bare[:3], str(tmp_path / "new"), *bare[4:], "--channels", "4,4"]) == 2
+    assert not (tmp_path / "new").exists()  # refused before anything is written
 
 
 def test_training_and_evaluation_read_a_structurenet_folder(tmp_path):

@@ -206,11 +206,17 @@ def test_train_and_evaluate_commands(tmp_path):
     data = write_tiny_synth(tmp_path / "synth")
     run = tmp_path / "run"
     common = ["--data", str(data), "--out", str(run), "--batch-size", "2", "--points", "128", "--tiny"]
-    assert train(common + ["--steps", "2", "--checkpoint-every", "1"]) == 0
-    assert train(common + ["--steps", "3", "--resume"]) == 0
+    assert train(common + ["--steps", "2", "--checkpoint-every", "1", "--lr", "1e-3", "--part-balance", "0.5"]) == 0
+    from structedit.cli_util import run_cli
+
+    for changed in (["--lr", "0.05"], ["--seed", "9"], ["--part-bal", "0.9"]):  # a resumed run keeps its settings
+        assert run_cli("segmentation.train", train, common + ["--steps", "3", "--resume", *changed]) == 2
+    assert train(["--data", str(data), "--out", str(run), "--steps", "3", "--resume"]) == 0  # the rest from the run
     import torch
 
-    assert torch.load(run / "last.pt", weights_only=True)["step"] == 3
+    resumed = torch.load(run / "last.pt", weights_only=True)
+    assert resumed["step"] == 3 and resumed["args"]["lr"] == 1e-3 and resumed["args"]["part_balance"] == 0.5
+    assert resumed["args"]["tiny"] and resumed["args"]["points"] == 128
     # fine-tuning from those weights at another resolution; at lr 0 the weights (not the batch-norm
     # statistics) stay the same
     tuned = tmp_path / "tuned"
