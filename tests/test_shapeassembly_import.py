@@ -73,6 +73,18 @@ def test_storage_goes_to_storagefurniture_hier(tmp_path):
     assert radius.max() == pytest.approx(1.0)
 
 
+def test_a_program_whose_numbers_overflow_is_skipped(chair_programs, tmp_path, capsys, recwarn):
+    write_program(chair_programs, "300", CHAIR.replace("Cuboid(1.0, 2.0, 1.0, True)", "Cuboid(1e308, 1e308, 1e308, True)"))
+    write_program(chair_programs, "301", CHAIR.replace("Program_1 = Cuboid(1.0, 0.9, 1.0, True)",
+                                                       "Program_1 = Cuboid(1e308, 1e308, 1e308, True)"))
+    out = tmp_path / "sa"
+    assert main(["import-shapeassembly", str(chair_programs), "--category", "chair", "--out", str(out), "--quiet"]) == 0
+    failures = dict(line.split("\t") for line in (out / "chair_hier" / "import_failures.txt").read_text().splitlines())
+    assert sorted(failures) == ["200", "300", "301"]
+    assert "out of range" in failures["300"] and "overflow" in failures["301"]
+    assert not (out / "chair_hier" / "300.json").exists() and not [w for w in recwarn if "overflow" in str(w.message)]
+
+
 def test_a_missing_source_is_a_one_line_error(tmp_path, capsys):
     assert main(["import-shapeassembly", str(tmp_path / "missing"), "--category", "chair", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
+import numpy as np
+
 from ..atomic import atomic_write_text
 from ..errors import InputError
 from ..partnet_io import shape_to_dict
@@ -96,12 +98,16 @@ def import_programs(source: str | Path, category: str, out: str | Path, split: s
     chosen = [i for i in programs if split == "all" or (i in held_out) == (split == "test")]
     for shape_id in tqdm(chosen, unit="program", disable=not progress, desc=f"import {category}"):
         try:
-            shape = label_program(execute_file(programs[shape_id]), category, normalize=True, name=shape_id)
+            with np.errstate(over="raise"):  # an overflow is this program's failure, not a warning and a flat shape
+                shape = label_program(execute_file(programs[shape_id]), category, normalize=True, name=shape_id)
             if taxonomy == "synthetic":
                 shape = coarsen_chair(shape)
             text = json.dumps(shape_to_dict(shape), indent=1)
         except (ProgramError, ShapeError) as e:
             report.failures.append((shape_id, str(e)))
+            continue
+        except FloatingPointError:
+            report.failures.append((shape_id, "its numbers overflow (a size or place beyond floating point)"))
             continue
         atomic_write_text(folder / f"{shape_id}.json", text)
         report.written["test" if shape_id in held_out else "train"].append(shape_id)

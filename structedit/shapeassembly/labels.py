@@ -37,7 +37,7 @@ import numpy as np
 
 from ..box import box12_to_box10
 from ..errors import InputError
-from ..shape import Part, Shape
+from ..shape import Part, Shape, ShapeError
 from ..synthetic.bounds import fit_internal_boxes
 from ..synthetic.normalize import normalize_leaves
 from ..taxonomy import load_taxonomy
@@ -520,6 +520,9 @@ def leaf_labels(executed: ExecutedProgram, category: str) -> list[tuple[str, str
     return [labels[order[id(c)]] for c in executed.leaves]
 
 
+MAX_COORDINATE = 1e9  # beyond it a part's place swamps its size in float64 (a program in mm stays far below)
+
+
 def label_program(executed: ExecutedProgram, category: str, normalize: bool = True, name: str = "") -> Shape:
     """An executed program as a PartNet-format ``Shape`` of the category's PartNet taxonomy.
 
@@ -532,7 +535,10 @@ def label_program(executed: ExecutedProgram, category: str, normalize: bool = Tr
     depth = _LEVEL1_DEPTH[category]
     root = Part(taxonomy.root, _identity_box())
     nodes: dict[tuple, Part] = {}
-    for cuboid, (path, key) in zip(executed.leaves, labels):
+    boxes = np.array([_leaf_box(cuboid) for cuboid in executed.leaves])
+    if not (np.abs(boxes[:, :6]) <= MAX_COORDINATE).all():  # NaN too
+        raise ShapeError(f"a cuboid's size or place is beyond {MAX_COORDINATE:g}: its numbers are out of range")
+    for box, (path, key) in zip(boxes, labels):
         names = path.split("/")
         parent = root
         for level in range(1, len(names) - 1):
@@ -541,7 +547,7 @@ def label_program(executed: ExecutedProgram, category: str, normalize: bool = Tr
                 nodes[node_key] = Part(names[level], _identity_box())
                 parent.children.append(nodes[node_key])
             parent = nodes[node_key]
-        parent.children.append(Part(names[-1], _leaf_box(cuboid)))
+        parent.children.append(Part(names[-1], box))
     if normalize:
         normalize_leaves(root)
     fit_internal_boxes(root)
