@@ -41,6 +41,7 @@ from structedit.errors import InputError
 CLOUD_SUFFIXES = (".ply", ".xyz", ".xyzn", ".xyzrgb", ".pts", ".txt", ".asc", ".npy", ".npz", ".pcd")
 MESH_SUFFIXES = (".obj", ".off", ".stl", ".glb", ".gltf")
 TEXT_CHUNK = 65536  # rows formatted at a time when a text cloud is written
+TEXT_RESOLUTION = 1e-8  # text coordinates keep this share of the cloud's extent, whatever its offset
 SUPPORTED = CLOUD_SUFFIXES + MESH_SUFFIXES
 MESH_POINTS = 10_000  # default number of points sampled on a mesh
 OPEN3D_HINT = "pip install structedit-toolkit[open3d]"
@@ -401,7 +402,8 @@ def _write_ply(cloud: PointCloud, fmt: CloudFormat, f) -> None:
     header += [f"property {NUMPY_TO_PLY[v.dtype.str[1:]]} {n}" for n, v in columns]
     f.write(("\n".join(header) + "\nend_header\n").encode("ascii"))
     if encoding == "ascii":
-        formats = ["%.9g" if v.dtype.kind == "f" else "%d" for _, v in columns]
+        coordinate = _coordinate_format(cloud.points)
+        formats = [coordinate if n in ("x", "y", "z") else "%.9g" if v.dtype.kind == "f" else "%d" for n, v in columns]
         np.savetxt(f, np.stack([v.astype(np.float64) for _, v in columns], axis=1), fmt=formats)
     else:
         bo = "<" if encoding == "binary_little_endian" else ">"
@@ -551,13 +553,25 @@ def _default_columns(cloud: PointCloud, colors: bool) -> list[str]:
     return names + (list(COLOR_NAMES[0]) if colors and cloud.colors is not None else [])
 
 
+def _coordinate_format(points: np.ndarray) -> str:
+    """The %-format of a cloud's x, y and z in text: nine significant digits, or, for a cloud far from
+    the origin (survey coordinates: 5e6 m), which they would round to centimetres, fixed decimals
+    down to ``TEXT_RESOLUTION`` of its extent. points (N, 3)."""
+    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    farthest = float(np.abs(points).max()) if len(points) else 0.0
+    if not (np.isfinite(extent) and extent > 0) or farthest * 1e-9 <= extent * TEXT_RESOLUTION:
+        return "%.9g"
+    return f"%.{int(np.clip(np.ceil(-np.log10(extent * TEXT_RESOLUTION)), 0, 17))}f"
+
+
 def _write_text(cloud: PointCloud, fmt: CloudFormat, f) -> None:
     names = list(fmt.columns) or _default_columns(cloud, colors=True)
     table = np.empty((len(cloud), len(names)))
     formats = []
+    coordinate = _coordinate_format(cloud.points)
     for i, n in enumerate(names):
         table[:, i], is_int = _column(cloud, n, fmt.color_scale)
-        formats.append("%d" if is_int else "%.9g")
+        formats.append("%d" if is_int else coordinate if n in ("x", "y", "z") else "%.9g")
     if fmt.count_line:
         f.write(f"{len(cloud)}\n".encode())
     if fmt.header:  # the input's line of names, and the names of any columns added after its own

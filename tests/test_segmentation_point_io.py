@@ -477,3 +477,14 @@ def test_a_text_header_names_the_columns_and_is_written_back(tmp_path):
     assert text.startswith("//label,X,Y,Z,R,G,B\n")
     again = read_cloud(tmp_path / "out.txt")
     np.testing.assert_allclose(again.points, points, atol=1e-6) and np.testing.assert_array_equal(again.colors, colors)
+
+
+@pytest.mark.parametrize("name", ["scan.xyz", "scan.txt", "scan.pts", "scan_ascii.ply"])
+def test_text_keeps_the_detail_of_a_cloud_far_from_the_origin(tmp_path, name):
+    """Survey coordinates (5e6 m) with millimetre detail: significant digits alone would round it to 1 cm."""
+    points = np.random.default_rng(0).random((500, 3)) + [5e5, 100.0, 5e6]
+    path = tmp_path / name
+    fmt = CloudFormat(kind="ply", encoding="ascii", point_dtype="float64") if name.endswith(".ply") else None
+    write_cloud(PointCloud(points), path, fmt)
+    back = read_cloud(path).points
+    assert np.abs(back - points).max() < 1e-7 and len(np.unique(back[:, 2])) == 500
