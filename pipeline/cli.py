@@ -21,6 +21,7 @@ from .proposals import POOL
 CATEGORIES = ("chair", *CATEGORY_EDITORS)
 
 DEFAULT_OUT = "edits"
+MAX_EDITS, MAX_POOL = 256, 64  # at most 16,384 codes decoded at once
 INPUT_HELP = ("input cloud (.ply .xyz .pts .txt .npy .npz, .pcd with open3d) or mesh (.obj .off .stl .glb "
               ".gltf, .ply with faces: sampled)")
 
@@ -76,10 +77,10 @@ def analogy_parser() -> argparse.ArgumentParser:
 def edit_main(argv: Sequence[str]) -> int:
     args = edit_parser().parse_args(argv)
     n = 8 if args.n is None else args.n
-    if n < 1:
-        raise InputError(f"-n must be at least 1, got {n}")
-    if args.pool < 1:
-        raise InputError(f"--pool must be at least 1, got {args.pool}")
+    if not 1 <= n <= MAX_EDITS:
+        raise InputError(f"-n must be from 1 to {MAX_EDITS}, got {n}")
+    if not 1 <= args.pool <= MAX_POOL:
+        raise InputError(f"--pool must be from 1 to {MAX_POOL}, got {args.pool}")
     with warnings_as_messages("edit_pointcloud"):
         if args.like and args.n is not None:
             warnings.warn("-n is ignored with --like: a transfer gives one edit")
@@ -120,8 +121,6 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     check_output_dir(args.out, args.overwrite, [*inputs, *others])
     if args.threads < 1:
         raise InputError(f"--threads must be at least 1, got {args.threads}")
-    if args.points < 1:
-        raise InputError(f"--points must be at least 1, got {args.points}")
     device = resolve_device(args.device)
     set_cpu_threads(args.threads)
     furniture = None if args.furniture_segmenter == "none" else args.furniture_segmenter

@@ -19,15 +19,21 @@ import argparse
 from typing import Sequence
 
 
+MAX_MESH_POINTS = 10_000_000  # points sampled on a mesh: 240 MB of float64, ten times the largest scan timed
+
+
 def add_input_options(parser: argparse.ArgumentParser) -> None:
     """--up, --points, --force and --keep-floor: how an input file is read and checked (every cloud command)."""
+    from structedit.cli_util import int_in
+
     from .orientation import UP_AXES
     from .upright import AUTO_UP
 
     parser.add_argument("--up", choices=(*UP_AXES, AUTO_UP), default="y",
                         help="the input's up axis (ModelNet files: z); auto: found by the furniture segmenter's "
                              "upright model (segmentation.upright), which expects y or z more often than the others")
-    parser.add_argument("--points", type=int, default=10_000, help="points sampled on a mesh input (seeded by --seed)")
+    parser.add_argument("--points", type=int_in(1, MAX_MESH_POINTS), default=10_000,
+                        help="points sampled on a mesh input (seeded by --seed)")
     parser.add_argument("--force", action="store_true",
                         help="go on with a cloud refused as degenerate or not furniture")
     parser.add_argument("--keep-floor", action="store_true",
@@ -80,8 +86,8 @@ def main(argv: Sequence[str]) -> int:
     from .subset import MAX_SEGMENT_POINTS, canonical_subset, spread_labels
     from .upright import AUTO_UP, find_up, up_doubt, upright_model_for
 
-    if args.threads < 1 or args.points < 1:
-        raise InputError("--threads and --points must be at least 1")
+    if args.threads < 1:
+        raise InputError(f"--threads must be at least 1, got {args.threads}")
     device = resolve_device(args.device)
     set_cpu_threads(args.threads)
     check_spares_inputs([args.cloud], out=args.out, labels=args.labels)

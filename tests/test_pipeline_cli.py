@@ -257,7 +257,13 @@ def test_large_cloud_warning_is_one_line(tmp_path, stand_ins, capsys, monkeypatc
 
 def test_bad_n_and_threads(tmp_path, cloud_file, stand_ins, capsys):
     assert run(edit_main, [cloud_file, "-n", "0", "--out", tmp_path / "o"]) == 2
-    assert "-n must be at least 1" in capsys.readouterr().err
+    assert "-n must be from 1 to 256" in capsys.readouterr().err
+    for option, value in (("-n", "100000"), ("--pool", "1000000"), ("--pool", "0")):
+        assert run(edit_main, [cloud_file, option, value, "--out", tmp_path / "o"]) == 2
+        assert f"{option} must be from 1 to" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # refused as it is parsed: no 745 GiB allocation
+        edit_main([str(cloud_file), "--points", "99999999999", "--out", str(tmp_path / "o")])
+    assert "--points" in capsys.readouterr().err
     assert run(edit_main, [cloud_file, "--threads", "0", "--out", tmp_path / "o"]) == 2
     assert "--threads must be at least 1" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
