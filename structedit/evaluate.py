@@ -91,7 +91,7 @@ IDENTITY = "Identity"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .cli_util import add_device_option, make_parser, seed_value
+    from .cli_util import add_device_option, make_parser, positive_float, seed_value
 
     p = make_parser("structedit evaluate", __doc__.split("\n\n")[0])
     p.add_argument("--task", required=True, choices=TASKS, help="what to evaluate (segment and image take their own options)")
@@ -109,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--neighbor-points", type=int, default=256,
                    help="StructureNet folders: surface points per shape ranking the k-NN neighbours (default 256)")
     p.add_argument("--samples", type=int, default=100, help="generated samples per source (default 100)")
-    p.add_argument("--sigmas", type=float, nargs="+", default=[0.2, 0.5, 1.0],
+    p.add_argument("--sigmas", type=positive_float, nargs="+", default=[0.2, 0.5, 1.0],
                    help="StructureNet generation: latent noise levels (default 0.2 0.5 1.0)")
     p.add_argument("--radius-sources", type=int, default=100, help="sources per kind for r_N (default 100)")
     p.add_argument("--batch-size", type=int, default=64, help="shapes per model call (default 64)")

@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "of its LOCAL_RANK) or cuda:N (default cpu)")
     p.add_argument("--workers", type=int, help="DataLoader worker processes that build the batches while the model "
                    "trains (default: 1 where each process has 2 or more CPUs, else 0; the batches are the same)")
-    p.add_argument("--threads", type=int, help="torch threads per process (default: torch's)")
+    p.add_argument("--threads", type=positive_int, help="torch threads per process (default: torch's)")
     p.add_argument("--checkpoint-every", type=int, default=500, help="steps between checkpoints (default 500)")
     p.add_argument("--log-every", type=int, default=50, help="steps between log.txt lines (default 50)")
     p.add_argument("--quiet", action="store_true", help="no progress bar (log.txt still gets its lines)")
@@ -201,7 +201,7 @@ def build_model(settings: RunSettings, config_dict: dict | None = None, taxonomy
     return model_cls(config), config
 
 
-def training_samples(settings: RunSettings, run_dir: Path, dist_info: "DistInfo"):
+def training_samples(settings: RunSettings, run_dir: Path, dist_info: "DistInfo", progress: bool = True):
     """The Dataset of the run: shapes (StructureNet) or (source, delta) pairs (StructEdit)."""
     from .pairs import NeighborhoodPairs, ShapeCatalog, ShapeSamples, SyntheticBlockPairs
 
@@ -213,7 +213,7 @@ def training_samples(settings: RunSettings, run_dir: Path, dist_info: "DistInfo"
     if settings.neighborhood == "synthetic":
         return SyntheticBlockPairs(data, data.kinds, settings.seed), taxonomy
     shapes = ShapeCatalog(data, data.kinds)
-    neighbors = knn_table(data, settings, run_dir, dist_info)
+    neighbors = knn_table(data, settings, run_dir, dist_info, progress)
     return NeighborhoodPairs(shapes, neighbors, settings.seed), taxonomy
 
 
@@ -226,10 +226,14 @@ def open_train_split(settings: RunSettings):
     if not is_synth_folder(root) and settings.model == "structedit" and settings.neighborhood == "synthetic":
         raise InputError(f"{root}: --neighborhood synthetic needs a `structedit synth` folder; "
                          "use --neighborhood geo or struct for a StructureNet folder")
-    return open_split(root, "train", kinds=settings.kinds)
+    data = open_split(root, "train", kinds=settings.kinds)
+    missing = sorted(set(settings.kinds or ()) - set(data.kinds))
+    if missing:
+        raise InputError(f"{root} holds no {', '.join(missing)} (its kinds: {', '.join(data.kinds)})")
+    return data
 
 
-def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo"):
+def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo", progress: bool = True):
     """(S, k) neighbour indices into the kinds' concatenated train shapes, each kind within itself.
 
     Computed by ``knn_neighborhoods`` once per run (rank 0) and cached in RUN_DIR.
@@ -251,7 +255,7 @@ def knn_table(data, settings: RunSettings, run_dir: Path, dist_info: "DistInfo")
         for kind, size in zip(settings.kinds, sizes):
             shapes = [data.load(kind, i) for i in data.ids(kind)]
             nb = knn_neighborhoods(shapes, k, metric=settings.neighborhood, n_points=settings.neighbor_points,
-                                   backend=fastest_backend(settings.neighbor_points))
+                                   backend=fastest_backend(settings.neighbor_points), progress=progress)
             rows.append(np.asarray(nb.indices) + offset)
             offset += size
         with atomic_path(cache) as tmp:
@@ -318,6 +322,8 @@ def to_device(batch, device):
 def check_run_dir(run_dir: Path, resume: bool, overwrite: bool) -> Path | None:
     """The checkpoint to resume from (None: start afresh); refuse to clobber a run by accident."""
     checkpoint = run_dir / CHECKPOINT
+    if resume and overwrite:
+        raise InputError("--resume continues a run and --overwrite starts one afresh: choose one")
     if resume:
         return checkpoint if checkpoint.exists() else None
     if run_dir.is_dir() and any(f.name != LOG for f in run_dir.iterdir()) and not overwrite:  # a failed start's log
@@ -557,7 +563,7 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, device, 
         run_dir.mkdir(parents=True, exist_ok=True)
 
     torch.manual_seed(settings.seed)
-    samples, taxonomy = training_samples(settings, run_dir, dist_info)
+    samples, taxonomy = training_samples(settings, run_dir, dist_info, progress=rank0 and not args.quiet)
     model, config = build_model(settings, checkpoint["config"] if checkpoint else None, taxonomy)
     if settings.lr is None:
         settings.lr = getattr(config, "learning_rate", 1e-3)

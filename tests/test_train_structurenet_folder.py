@@ -29,7 +29,7 @@ def partnet_folder(tmp_path):
     return tmp_path / "partnet"
 
 
-def test_structurenet_and_structedit_train_on_a_structurenet_folder(partnet_folder, tmp_path):
+def test_structurenet_and_structedit_train_on_a_structurenet_folder(partnet_folder, tmp_path, capfd):
     run = tmp_path / "snet"
     assert main(["--data", str(partnet_folder), "--model", "structurenet", "--variant", "ae", "--out", str(run),
                  "--steps", "2", "--batch-size", "2", "--threads", "1", "--workers", "0", *TINY]) == 0
@@ -40,7 +40,18 @@ def test_structurenet_and_structedit_train_on_a_structurenet_folder(partnet_fold
     run = tmp_path / "se"
     assert main(["--data", str(partnet_folder), "--model", "structedit", "--neighborhood", "geo", "--k", "2",
                  "--out", str(run), "--steps", "2", "--batch-size", "2", "--threads", "1", "--workers", "0",
-                 *TINY]) == 0
+                 "--quiet", *TINY]) == 0
+    assert "neighbourhoods" not in capfd.readouterr().err  # --quiet: the neighbourhoods' bar too
+
+
+def test_kinds_the_folder_does_not_hold_and_resume_with_overwrite_are_refused(partnet_folder, tmp_path, capsys):
+    from structedit.cli_util import run_cli
+
+    base = ["--data", str(partnet_folder), "--model", "structurenet", "--steps", "1", "--workers", "0", *TINY]
+    assert run_cli("structedit train", main, [*base, "--out", str(tmp_path / "r"), "--kinds", "sofa"]) == 2
+    assert "holds no sofa (its kinds: chair)" in capsys.readouterr().err
+    assert run_cli("structedit train", main, [*base, "--out", str(tmp_path / "r"), "--resume", "--overwrite"]) == 2
+    assert "choose one" in capsys.readouterr().err
 
 
 def test_synthetic_pairs_need_a_synth_folder(partnet_folder, tmp_path, capsys):
