@@ -41,6 +41,7 @@ nearest when it labels none).
 """
 from __future__ import annotations
 
+import numbers
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -56,6 +57,7 @@ from segmentation.routing import segment_routed
 from segmentation.subset import MAX_SEGMENT_POINTS, canonical_subset, spread_labels
 from segmentation.upright import AUTO_UP, up_doubt
 from structedit.delta import IDENTITY_BOX_DELTA, KEEP, ShapeDelta, compute_delta
+from structedit.cli_util import check_seed
 from structedit.errors import InputError
 from structedit.shape import Shape
 
@@ -138,6 +140,12 @@ class EditResult:
     @property
     def frame(self) -> Frame:
         return self.source.frame
+
+
+def check_edit_count(n) -> None:
+    """InputError unless ``n`` (edits asked for from Python) is a whole number of at least 1."""
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
+        raise InputError(f"the number of edits must be a whole number of at least 1, got {n!r}")
 
 
 class EditPipeline:
@@ -358,7 +366,7 @@ class EditPipeline:
         ``find_up`` doubts, with ``check_up``: a warning, ``up_doubt``, and the axis kept), normalise, refuse
         what is not furniture (unless ``force``), segment (a seeded subsample of large clouds; the
         segmenter finds the yaw) and label every point."""
-        cloud = self.read(cloud, seed=seed)
+        cloud = self.read(cloud, seed=check_seed(seed))
         where = cloud.format.source or "the cloud"  # the file it was read from, if any
         if not self.force:
             check_furniture(cloud.points, where)
@@ -425,6 +433,7 @@ class EditPipeline:
         (``StructEdit.generate_deltas``), n of them chosen plausible and varied
         (``pipeline.proposals.choose``), another pool decoded while fewer than n are plausible (at most
         ``EXTRA_POOLS`` more); ``pool`` 1: the first n samples as they come."""
+        check_edit_count(n)
         editor = self.editor_for(source)
         if self.pool == 1:
             return editor.generate_deltas(source, n, seed)
@@ -489,6 +498,7 @@ class EditPipeline:
     def generate(self, cloud: CloudInput, n: int = 8, seed: int = 0, progress: bool = False,
                  up: str | None = None) -> EditResult:
         """``n`` plausible edits of a cloud (``up``: its up axis, default ``self.up``)."""
+        check_edit_count(n)
         source = self.segment(cloud, seed, up)                  # 1. read, turn upright, normalise, segment
         deltas = self.propose_deltas(source.shape, n, seed)     # 2. sample n deltas of its shape
         return self.apply(source, deltas, seed, progress)       # 3. apply them and move the points

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import numbers
 import os
 import signal
 import sys
@@ -181,6 +182,14 @@ def nonnegative_float(text: str) -> float:
 def seed_value(text: str) -> int:
     """The argparse type of every ``--seed``: an integer from 0 to ``MAX_SEED``."""
     return _number(int, text, lambda v: 0 <= v <= MAX_SEED, f"between 0 and {MAX_SEED}")
+
+
+def check_seed(seed) -> int:
+    """A seed given from Python as the generators take it: an integer from 0 to ``MAX_SEED``, or an
+    InputError (numpy and torch would fail with their own words)."""
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed <= MAX_SEED:
+        raise InputError(f"a seed is an integer from 0 to {MAX_SEED}, got {seed!r}")
+    return int(seed)
 
 
 def positive_int(text: str) -> int:

@@ -41,6 +41,18 @@ def test_generate_matches_structedit_generate_and_is_seeded():
     assert any(len(a) != len(b) or not np.allclose(a.points, b.points) for a, b in zip(result.clouds, other.clouds))
 
 
+@pytest.mark.parametrize("kwargs, match", [({"n": -1}, "at least 1, got -1"), ({"n": True}, "got True"),
+                                           ({"n": 2.5}, "got 2.5"), ({"seed": -1}, "a seed is an integer"),
+                                           ({"seed": 1.5}, "got 1.5")])
+def test_bad_counts_and_seeds_from_python_are_input_errors(kwargs, match):
+    from structedit.errors import InputError
+
+    points, shape, _ = input_cloud()
+    pipe = EditPipeline(OracleSegmenter((shape, points)), tiny_editor())
+    with pytest.raises(InputError, match=match):
+        pipe.generate(points, **{"n": 2, **kwargs})
+
+
 def test_edits_are_exact_in_the_input_frame():
     points, shape, part = input_cloud()
     delta = identity_delta(chair())
