@@ -235,7 +235,8 @@ class StructureNetDataset(_CachedShapes):
                     return where / name
         found = sorted(p.name for p in {*folder.glob("*.txt"), *self.root.glob("*.txt")})
         raise FileNotFoundError(f"{folder}: no split list {' or '.join(names)} "
-                                f"(lists found: {', '.join(found) or 'none'}; or use split='all')")
+                                f"(lists found: {', '.join(found) or 'none'}; write one id per line, e.g. as "
+                                "`structedit import-shapeassembly` does)")
 
     def _resolve_taxonomy(self, taxonomy: Taxonomy | str | None) -> Taxonomy:
         if isinstance(taxonomy, Taxonomy):

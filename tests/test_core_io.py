@@ -204,3 +204,11 @@ def test_box12_batch_matches_single():
     shape = load_shape(PARTNET_CHAIR)
     b12 = np.stack([box10_to_box12(p.box) for p in shape.parts()])
     np.testing.assert_allclose(box12_to_box10(b12), np.stack([p.box for p in shape.parts()]), atol=1e-12)
+
+
+def test_an_atomic_write_onto_a_folder_names_the_folder(tmp_path):
+    from structedit.atomic import atomic_write_text
+
+    with pytest.raises(IsADirectoryError, match=f"cannot write {tmp_path}: it is a folder"):
+        atomic_write_text(tmp_path, "x")
+    assert list(tmp_path.iterdir()) == []  # no temporary file left beside it
