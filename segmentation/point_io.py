@@ -64,6 +64,7 @@ class CloudFormat:
     count_line : a PTS file whose first line is the point count.
     header : a text file's line of column names (``x y z red green blue label``, ``//X,Y,Z,R,G,B``),
         written back as it was above the same columns.
+    separator : between a text file's values: "," for a CSV's rows, else " ".
     other_arrays : NPZ entries that are not per-point, written back verbatim.
     mesh_points : the number of points sampled when the file was a mesh (0: a cloud).
     source : the path it was read from ("" for a cloud made in memory), for messages.
@@ -78,6 +79,7 @@ class CloudFormat:
     colors_key: str = "colors"
     count_line: bool = False
     header: str = ""
+    separator: str = " "
     other_arrays: dict = field(default_factory=dict)
     mesh_points: int = 0
     source: str = ""
@@ -503,8 +505,16 @@ def _read_text(data: bytes, kind: str) -> PointCloud:
         scale = 255 if color is None else _color_scale(values[:, [named.index(c) for c in color]]) or 255
     columns = {n: values[:, i] for i, n in enumerate(names)}
     fmt = CloudFormat(kind=kind, columns=tuple(names), point_dtype="float64", color_scale=scale, count_line=count_line,
-                      header=header)
+                      header=header, separator=_row_separator(data))
     return _cloud_from_columns(columns, fmt)
+
+
+def _row_separator(data: bytes) -> str:
+    """"," when a text cloud's rows are comma-separated (a CSV; not a European one of semicolons and
+    decimal commas), else " ": how its rows are written back. Read from its last line."""
+    lines = data[-4096:].decode("utf-8", errors="replace").strip().splitlines()
+    last = lines[-1] if lines else ""
+    return "," if "," in last and ";" not in last else " "
 
 
 def _header_names(data: bytes, k: int | None) -> tuple[str, list[str] | None]:
@@ -577,7 +587,7 @@ def _write_text(cloud: PointCloud, fmt: CloudFormat, f) -> None:
     if fmt.header:  # the input's line of names, and the names of any columns added after its own
         extra = names[len(_header_names(fmt.header.encode(), None)[1] or ()):]
         f.write((fmt.header + "".join(("," if "," in fmt.header else " ") + n for n in extra) + "\n").encode())
-    row = " ".join(formats) + "\n"
+    row = fmt.separator.join(formats) + "\n"
     for start in range(0, len(table), TEXT_CHUNK):  # one %-format per chunk: np.savetxt's text, 3x faster
         chunk = table[start:start + TEXT_CHUNK]
         f.write(((row * len(chunk)) % tuple(chunk.ravel().tolist())).encode())

@@ -488,3 +488,16 @@ def test_text_keeps_the_detail_of_a_cloud_far_from_the_origin(tmp_path, name):
     write_cloud(PointCloud(points), path, fmt)
     back = read_cloud(path).points
     assert np.abs(back - points).max() < 1e-7 and len(np.unique(back[:, 2])) == 500
+
+
+def test_a_csv_is_written_back_with_commas_and_a_spaced_table_with_spaces(tmp_path):
+    table = np.random.default_rng(1).random((20, 4))
+    np.savetxt(tmp_path / "c.txt", table, delimiter=",", header="x,y,z,intensity", comments="")
+    np.savetxt(tmp_path / "s.txt", table, header="//X,Y,Z,Intensity", comments="")  # CloudCompare's: spaces
+    for name, separator in (("c.txt", ","), ("s.txt", " ")):
+        cloud = read_cloud(tmp_path / name)
+        write_cloud(cloud, tmp_path / f"out_{name}")
+        rows = (tmp_path / f"out_{name}").read_text().splitlines()
+        assert len(rows[1].split(separator)) == 4 and rows[0] == (tmp_path / name).read_text().splitlines()[0]
+        np.testing.assert_allclose(np.loadtxt(tmp_path / f"out_{name}", delimiter=separator.strip() or None,
+                                              skiprows=1), table, atol=1e-8)
