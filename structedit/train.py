@@ -354,6 +354,10 @@ def settings_for_run(args: argparse.Namespace, checkpoint: dict | None) -> RunSe
         given["kinds"] = tuple(given["kinds"])
     if "loss_weights" in given:
         given["loss_weights"] = tuple(given["loss_weights"])
+    pair_options = [n for n in ("neighborhood", "k", "neighbor_points") if n in given]
+    if given.get("model") == "structurenet" and pair_options:
+        raise InputError(f"--{pair_options[0].replace('_', '-')} chooses StructEdit's training pairs; "
+                         "a StructureNet trains on shapes alone")
     if checkpoint is None:
         if "data" not in given:
             raise InputError("--data is required to start a run")

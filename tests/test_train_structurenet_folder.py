@@ -61,3 +61,11 @@ def test_synthetic_pairs_need_a_synth_folder(partnet_folder, tmp_path, capsys):
                                               "--steps", "1", *TINY])
     assert code == 2
     assert "--neighborhood synthetic needs" in capsys.readouterr().err
+
+
+def test_pair_options_are_refused_for_a_structurenet(partnet_folder, tmp_path, capsys):
+    from structedit.cli_util import run_cli
+
+    assert run_cli("structedit train", main, ["--data", str(partnet_folder), "--model", "structurenet", "--out",
+                                              str(tmp_path / "r"), "--neighborhood", "geo", *TINY]) == 2
+    assert "--neighborhood chooses StructEdit's training pairs" in capsys.readouterr().err
