@@ -54,6 +54,7 @@ from segmentation.subset import canonical_order, canonical_subset
 MOVE_TOLERANCE = 0.01  # centre shift in unit-sphere units (1% of the shape's radius)
 ROTATE_TOLERANCE = np.radians(2.0)  # rotation angle
 SCALE_TOLERANCE = 0.02  # relative size change along any box axis
+RESAMPLE_SURFACE = 2.0  # a grown part gets at most this many times the input's density x its box area in points
 NEIGHBOURS = 10  # new points of a grown part lie between a point and one of this many nearest
 CANDIDATES = 4  # ... the best of this many candidates (4 and 10: spacing 0.93-1.03x the input's on the tests' chair)
 THIN_GRID = 0.8  # a shrunk part that keeps less than this share of its points is thinned on a grid
@@ -249,7 +250,7 @@ def backproject(cloud: PointCloud, point_part: np.ndarray, source: Shape, edited
     # 3. resample the kept leaves whose area changed, copy or sample the empty leaves
     pieces, budget = [kept], 4 * len(cloud) if max_new_points is None else max_new_points
     if resample:
-        pieces = _resample_scaled(kept, owner, src_boxes, edit_boxes, target, rng)
+        pieces = _resample_scaled(kept, owner, src_boxes, edit_boxes, target, density, rng)
     filled = set(target[owner].tolist())
     empty = [j for j, p in enumerate(edit_parts) if p.is_leaf and j not in filled]
     library = [PartDonor(cloud, point_part, source, density), *donors]
@@ -304,9 +305,11 @@ def _mapped(cloud: PointCloud, owner: np.ndarray, a: np.ndarray, b: np.ndarray, 
 
 
 def _resample_scaled(kept: PointCloud, owner: np.ndarray, src_boxes: np.ndarray, edit_boxes: np.ndarray,
-                     target: np.ndarray, rng: np.random.Generator) -> list[PointCloud]:
+                     target: np.ndarray, density: float, rng: np.random.Generator) -> list[PointCloud]:
     """``kept`` split into its unchanged points and, per source node whose box area changed by
-    more than ``SCALE_TOLERANCE``, that node's points resampled to count x area ratio."""
+    more than ``SCALE_TOLERANCE``, that node's points resampled to count x area ratio, at most
+    ``RESAMPLE_SURFACE`` x the input's ``density`` x the new box's area (a part of repeated points
+    in a near-flat box would otherwise grow by the huge ratio of its areas)."""
     src_area = box_surface_area(src_boxes)
     edit_area = np.zeros(len(src_boxes))
     alive = target >= 0
@@ -319,7 +322,9 @@ def _resample_scaled(kept: PointCloud, owner: np.ndarray, src_boxes: np.ndarray,
     for i in np.flatnonzero(changed):
         mine = np.flatnonzero(owner == i)
         if len(mine):
-            pieces.append(_resampled(kept.subset(mine), int(round(len(mine) * ratio[i])), rng))
+            surface = int(round(RESAMPLE_SURFACE * density * edit_area[i]))
+            pieces.append(_resampled(kept.subset(mine), int(round(min(len(mine) * ratio[i], max(len(mine), surface)))),
+                                     rng))
     return pieces
 
 

@@ -289,6 +289,23 @@ def test_scaled_parts_keep_the_input_density_and_spacing():
     assert summary.points_out == len(out) == summary.points_kept + summary.points_added
 
 
+def test_a_part_of_repeated_points_in_a_flat_box_grows_to_the_input_density_not_its_area_ratio():
+    """The seat's points all repeats of 5 spots and its box flattened to 1e-4 of its height: the
+    edit's box (the usual seat) is thousands of times its area; at most twice the input's density
+    times that area in points (it was that ratio times 10,000: hundreds of millions)."""
+    shape = chair()
+    points, part = labelled_cloud(shape, 3000)
+    seat = np.flatnonzero(part == SEAT)
+    points[seat] = np.repeat(points[seat[:5]], len(seat) // 5 + 1, axis=0)[:len(seat)]
+    flat = shape.copy()
+    flat.parts()[SEAT].box[3:6] = [1e-4, 1e-4, 1e-4]
+    edited, node_map = apply_delta_tracked(flat, compute_delta(flat, shape))
+    density = surface_density(points)
+    out, _ = backproject(PointCloud(points), part, flat, edited, node_map, density=density, seed=0)
+    seat_area = box_surface_area(shape.parts()[SEAT].box[None])[0]
+    assert (out.properties["part"] == SEAT).sum() <= max(len(seat), 2 * density * seat_area) + 1
+
+
 def test_an_input_part_property_is_replaced_by_the_edited_part():
     shape = chair()
     points, part = labelled_cloud(shape, 2000)
