@@ -563,12 +563,18 @@ def train(args: argparse.Namespace, run_dir: Path, dist_info: DistInfo, device, 
                          f"this run has {dist_info.world}")
     dist_info.barrier()  # every process has checked RUN_DIR before rank 0 writes to it
     rank0 = dist_info.rank == 0
+    created = rank0 and not run_dir.exists()
     if rank0:
         run_dir.mkdir(parents=True, exist_ok=True)
 
     torch.manual_seed(settings.seed)
-    samples, taxonomy = training_samples(settings, run_dir, dist_info, progress=rank0 and not args.quiet)
-    model, config = build_model(settings, checkpoint["config"] if checkpoint else None, taxonomy)
+    try:
+        samples, taxonomy = training_samples(settings, run_dir, dist_info, progress=rank0 and not args.quiet)
+        model, config = build_model(settings, checkpoint["config"] if checkpoint else None, taxonomy)
+    except BaseException:
+        if created and not any(run_dir.iterdir()):  # bad data: no empty run folder left behind
+            run_dir.rmdir()
+        raise
     if settings.lr is None:
         settings.lr = getattr(config, "learning_rate", 1e-3)
     if settings.weight_decay is None:

@@ -50,6 +50,7 @@ def test_kinds_the_folder_does_not_hold_and_resume_with_overwrite_are_refused(pa
     base = ["--data", str(partnet_folder), "--model", "structurenet", "--steps", "1", "--workers", "0", *TINY]
     assert run_cli("structedit train", main, [*base, "--out", str(tmp_path / "r"), "--kinds", "sofa"]) == 2
     assert "holds no sofa (its kinds: chair)" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()  # no empty run folder left by a run that could not start
     assert run_cli("structedit train", main, [*base, "--out", str(tmp_path / "r"), "--resume", "--overwrite"]) == 2
     assert "choose one" in capsys.readouterr().err
 
