@@ -189,3 +189,11 @@ def test_primitive_boxes_enclose_their_meshes():
         assert (np.abs(local) <= box[3:6] / 2 + 1e-9).all()
         if size is not None:
             assert np.allclose(box[3:6], size, atol=1e-3)
+
+
+def test_an_option_of_the_other_family_is_said_to_be_ignored(tmp_path, capsys):
+    args = ["synth", "--family", "furniture", "--out", str(tmp_path / "f"), "--sources", "1", "--categories", "table",
+            "--workers", "1", "--quiet", "--tuples", "5"]
+    assert structedit_main(args) == 0
+    err = capsys.readouterr().err
+    assert "--tuples is an option of --family synshapes; ignored" in err and "--categories" not in err

@@ -45,8 +45,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+FAMILY_OPTIONS = {"synshapes": ("kinds", "tuples"), "furniture": ("categories",)}  # options of one family only
+
+
 def main(argv: Sequence[str]) -> int:
-    args = build_parser().parse_args(list(argv))
+    from ..cli_util import given_options
+
+    parser = build_parser()
+    args = parser.parse_args(list(argv))
+    given = given_options(parser, argv)
+    for family, names in FAMILY_OPTIONS.items():
+        for name in (n for n in names if n in given and family != args.family):
+            warnings.warn(f"--{name} is an option of --family {family}; ignored")
     if args.family == "furniture":
         return _furniture(args)
     if args.tuples < 0:
