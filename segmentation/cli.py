@@ -92,7 +92,11 @@ def main(argv: Sequence[str]) -> int:
     set_cpu_threads(args.threads)
     check_spares_inputs([args.cloud], out=args.out, labels=args.labels)
     cloud = read_cloud(args.cloud, points=args.points, seed=args.seed)
-    points = check_points(cloud.points, 1, args.cloud)
+    located = np.flatnonzero(np.isfinite(cloud.points).all(axis=1))  # as edit_pointcloud, NaN points left out
+    if len(located) < len(cloud):
+        print(f"structedit segment: warning: left out {len(cloud) - len(located)} points with NaN or infinite "
+              "coordinates (labels -1)", file=sys.stderr)
+    points = check_points(cloud.points[located], 1, args.cloud)
     label_names = ("semantic", "instance", "part")
     labels_format = format_with_properties(cloud, args.labels, label_names) if args.labels else None
     if not args.force:
@@ -135,8 +139,8 @@ def main(argv: Sequence[str]) -> int:
         save_shape(shape, out)
         if args.labels:
             seen_labels = np.stack([result.semantic, result.instance, result.point_part], axis=1).astype(np.int32)
-            labels = np.full((len(upright), 3), -1, dtype=np.int32)  # the floor's stay -1
-            labels[body] = spread_labels(upright[body], np.searchsorted(body, index), seen_labels)
+            labels = np.full((len(cloud), 3), -1, dtype=np.int32)  # the floor's and NaN points' stay -1
+            labels[located[body]] = spread_labels(upright[body], np.searchsorted(body, index), seen_labels)
             labelled = cloud.subset(np.arange(len(cloud)))
             labelled.properties.update({k: labels[:, i] for i, k in enumerate(label_names)})
             write_cloud(labelled, labels_out, labels_format)

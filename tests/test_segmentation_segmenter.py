@@ -134,6 +134,22 @@ def test_segment_cli_segments_a_large_cloud_from_a_subset_and_labels_every_point
     assert len(part) == 900 and (part[rest] == part[nearest]).all()  # each takes its nearest segmented point's
 
 
+def test_segment_cli_leaves_points_without_coordinates_out_and_labels_them_minus_one(tmp_path, tiny_segmenter, capsys):
+    """As edit_pointcloud: NaN rows are left out with a warning; --labels still has every input row."""
+    from segmentation.cli import main
+
+    weights = tmp_path / "seg.pt"
+    tiny_segmenter.save_pretrained(weights)
+    points = make_cloud(chair(), np.random.default_rng(2), CloudConfig(n_points=400)).points.astype(np.float64)
+    points[[5, 77]] = np.nan
+    np.save(tmp_path / "holes.npy", points)
+    assert main([str(tmp_path / "holes.npy"), "--out", str(tmp_path / "p.json"), "--labels", str(tmp_path / "l.npy"),
+                 "--segmenter", str(weights), "--force"]) == 0
+    assert "left out 2 points with NaN or infinite coordinates" in capsys.readouterr().err
+    labels = np.load(tmp_path / "l.npy")
+    assert labels.shape == (400, 6) and (labels[[5, 77], 3:] == -1).all() and (np.delete(labels, [5, 77], 0)[:, 5] >= 0).all()
+
+
 def test_segment_cli_reads_other_up_axes_and_refuses_degenerate_clouds(tmp_path, tiny_segmenter, capsys):
     from segmentation.cli import main
     from segmentation.orientation import up_matrix
