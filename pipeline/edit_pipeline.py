@@ -54,7 +54,7 @@ from segmentation.orientation import up_matrix
 from segmentation.point_io import MESH_POINTS, PointCloud, PointCloudError, check_points, read_cloud
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import segment_routed
-from segmentation.subset import MAX_SEGMENT_POINTS, canonical_subset, spread_labels
+from segmentation.subset import MAX_SEGMENT_POINTS, canonical_subset, distinct_subset, spread_labels
 from segmentation.upright import AUTO_UP, up_doubt
 from structedit.delta import IDENTITY_BOX_DELTA, KEEP, ShapeDelta, compute_delta
 from structedit.cli_util import check_seed
@@ -393,7 +393,7 @@ class EditPipeline:
             check_points(cloud.points, self.min_points, where)
         upright = Frame.fit(cloud.points, up)
         unit = upright.to_unit(cloud.points)
-        index = canonical_subset(unit, self.max_segment_points, seed)  # the file's point order changes nothing
+        index = distinct_subset(unit, self.max_segment_points, seed)  # the file's point order changes nothing
         subsampled = len(index) < len(unit)
         if subsampled:
             warnings.warn(f"{len(unit)} points: segmenting a random subset of {self.max_segment_points}; "

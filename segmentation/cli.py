@@ -83,7 +83,7 @@ def main(argv: Sequence[str]) -> int:
     from .recogniser import check_furniture, check_structure, recogniser_for
     from .routing import AUTO, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
-    from .subset import MAX_SEGMENT_POINTS, canonical_subset, spread_labels
+    from .subset import MAX_SEGMENT_POINTS, distinct_subset, spread_labels
     from .upright import AUTO_UP, find_up, up_doubt, upright_model_for
 
     if args.threads < 1:
@@ -117,7 +117,7 @@ def main(argv: Sequence[str]) -> int:
               "--keep-floor segments them with it)", file=sys.stderr)
     body = np.flatnonzero(~floor)  # the shape's points
     check_points(upright[body], 1, args.cloud)
-    index = body[canonical_subset(upright[body], MAX_SEGMENT_POINTS, args.seed)]  # the file's point order changes nothing
+    index = body[distinct_subset(upright[body], MAX_SEGMENT_POINTS, args.seed)]  # the file's point order changes nothing
     if len(index) < len(body):
         print(f"structedit segment: warning: {len(body)} points: segmenting a random subset of {MAX_SEGMENT_POINTS}; "
               "the other points take the labels of the nearest one", file=sys.stderr)

@@ -1,6 +1,7 @@
 """Large clouds: the segmenter sees a seeded subset of at most ``MAX_SEGMENT_POINTS`` points, and
 every other point takes the labels of its nearest segmented point. The subset is taken in the points'
-canonical order (``canonical_subset``), so the file's point order changes nothing.
+canonical order (``canonical_subset``), so the file's point order changes nothing, and of its distinct
+points (``distinct_subset``), so a cloud written twice segments as the cloud.
 
 The part rules after the network grow faster than linearly with the points (about 0.6 s at 20k
 points, 2 s at 50k, 40 s and 3 GB at 200k on one CPU core); the network itself sees 2,048-4,096
@@ -34,6 +35,20 @@ def canonical_subset(points: np.ndarray, limit: int, seed: int) -> np.ndarray:
     """``seeded_subset`` of a cloud (N, 3) in its ``canonical_order``: (min(N, limit),) indices into
     ``points``, so that a segmentation does not change when the points are shuffled."""
     order = canonical_order(points)
+    return order[seeded_subset(len(order), limit, seed)]
+
+
+def distinct_subset(points: np.ndarray, limit: int, seed: int) -> np.ndarray:
+    """``canonical_subset`` of a cloud's distinct points: (at most ``limit``,) indices into ``points``
+    (N, 3), a point repeated counted once. A cloud written twice (or scans merged with their overlap)
+    gives every point a twin at distance 0, which leaves the segmenter's neighbourhoods no shape; near
+    twins (jittered copies) are not merged, since any distance would also merge points of a plain
+    random sample. Without repeated points it is ``canonical_subset`` itself."""
+    order = canonical_order(points)
+    ranked = np.asarray(points)[order]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = (ranked[1:] != ranked[:-1]).any(axis=1)  # in canonical order the copies of a point are adjacent
+    order = order[first]
     return order[seeded_subset(len(order), limit, seed)]
 
 

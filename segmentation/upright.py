@@ -56,7 +56,7 @@ from structedit.errors import InputError
 from .floor import MIN_POINTS, floor_mask
 from .orientation import UP_AXES, footprint_yaw, opposite_axis, up_matrix, yaw_matrix
 from .pairwise_fit import FOLDS, fit_pairwise
-from .subset import canonical_subset
+from .subset import distinct_subset
 
 AUTO_UP = "auto"  # the CLIs' and ``EditPipeline``'s name for "find the up axis"
 UP_POINTS = 4096  # points the geometry is measured on (a seeded subsample of a larger cloud)
@@ -195,7 +195,7 @@ def find_up(points: np.ndarray, segmenter, model: UprightModel | None, seed: int
         raise InputError("finding the up axis needs the furniture segmenter and the upright model fitted to it "
                          "(segmentation/weights/upright.pt); name the axis instead (--up y, --up z, ...)")
     points = np.asarray(points, dtype=np.float64)
-    points = points[canonical_subset(points, FIND_POINTS, seed)]  # the file's point order changes nothing
+    points = points[distinct_subset(points, FIND_POINTS, seed)]  # the file's point order changes nothing
     floors = floor_masks(points)
     scores = model.scores(candidate_features(points, segmenter, seed, floors))
     floored = np.array([floors[axis].any() for axis in UP_AXES]) & np.isin(UP_AXES, CONVENTIONS)

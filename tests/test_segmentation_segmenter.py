@@ -150,6 +150,25 @@ def test_segment_cli_leaves_points_without_coordinates_out_and_labels_them_minus
     assert labels.shape == (400, 6) and (labels[[5, 77], 3:] == -1).all() and (np.delete(labels, [5, 77], 0)[:, 5] >= 0).all()
 
 
+def test_a_cloud_written_twice_segments_as_the_cloud(tmp_path, tiny_segmenter):
+    """Twin points at distance 0 would leave the segmenter's neighbourhoods no shape (the seat and
+    legs came out as zero-size boxes): the distinct points are segmented, the twins take their labels."""
+    from segmentation.cli import main
+
+    weights = tmp_path / "seg.pt"
+    tiny_segmenter.save_pretrained(weights)
+    points = make_cloud(chair(), np.random.default_rng(4), CloudConfig(n_points=400)).points.astype(np.float64)
+    np.save(tmp_path / "once.npy", points)
+    np.save(tmp_path / "twice.npy", np.concatenate([points, points])[np.random.default_rng(0).permutation(800)])
+    for name in ("once", "twice"):
+        assert main([str(tmp_path / f"{name}.npy"), "--out", str(tmp_path / f"{name}.json"), "--labels",
+                     str(tmp_path / f"{name}_labels.npy"), "--segmenter", str(weights), "--force"]) == 0
+    assert (tmp_path / "once.json").read_bytes() == (tmp_path / "twice.json").read_bytes()
+    once, twice = (np.load(tmp_path / f"{n}_labels.npy") for n in ("once", "twice"))
+    by_point = {tuple(row[:3]): tuple(row[3:]) for row in once}
+    assert all(by_point[tuple(row[:3])] == tuple(row[3:]) for row in twice)
+
+
 def test_segment_cli_reads_other_up_axes_and_refuses_degenerate_clouds(tmp_path, tiny_segmenter, capsys):
     from segmentation.cli import main
     from segmentation.orientation import up_matrix
