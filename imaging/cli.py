@@ -29,7 +29,7 @@ def main(argv: Sequence[str]) -> int:
     import cv2
 
     from structedit.atomic import atomic_paths
-    from structedit.cli_util import check_spares_inputs, resolve_device
+    from structedit.cli_util import check_distinct_outputs, check_image_output, check_spares_inputs, resolve_device
     from structedit.partnet_io import save_shape
 
     from .image_io import load_photo
@@ -37,6 +37,8 @@ def main(argv: Sequence[str]) -> int:
     from .render import render_shape
 
     check_spares_inputs([args.image], out=args.out, preview=args.preview)
+    check_distinct_outputs(out=args.out, preview=args.preview)
+    check_image_output("--preview", args.preview)
     device = resolve_device(args.device)
     image = load_photo(args.image)  # fails before the models load for a missing, corrupt or blank file
     model = ImageToStructure.from_pretrained(args.image_encoder, args.structurenet).to(device)

@@ -73,7 +73,7 @@ def main(argv: Sequence[str]) -> int:
     import numpy as np
 
     from structedit.atomic import atomic_paths
-    from structedit.cli_util import check_spares_inputs, resolve_device, set_cpu_threads
+    from structedit.cli_util import check_distinct_outputs, check_spares_inputs, resolve_device, set_cpu_threads
     from structedit.errors import InputError
     from structedit.partnet_io import save_shape
 
@@ -91,6 +91,7 @@ def main(argv: Sequence[str]) -> int:
     device = resolve_device(args.device)
     set_cpu_threads(args.threads)
     check_spares_inputs([args.cloud], out=args.out, labels=args.labels)
+    check_distinct_outputs(out=args.out, labels=args.labels)
     cloud = read_cloud(args.cloud, points=args.points, seed=args.seed)
     located = np.flatnonzero(np.isfinite(cloud.points).all(axis=1))  # as edit_pointcloud, NaN points left out
     if len(located) < len(cloud):

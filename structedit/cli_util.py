@@ -28,6 +28,7 @@ EXIT_INPUT_ERROR = 2
 EXIT_BUG = 1
 EXIT_TERMINATED = 128 + signal.SIGTERM
 MAX_SEED = 2 ** 32 - 1  # seeds of numpy's and torch's generators, as every ``--seed`` takes them
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")  # what OpenCV writes
 
 
 class Terminated(BaseException):
@@ -169,6 +170,11 @@ def _number(kind, text: str, ok, words: str):
     return value
 
 
+def finite_float(text: str) -> float:
+    """argparse type: a finite number (an angle)."""
+    return _number(float, text, lambda v: True, "a finite number")
+
+
 def positive_float(text: str) -> float:
     """argparse type: a finite number above 0 (a learning rate, a factor)."""
     return _number(float, text, lambda v: v > 0, "above 0")
@@ -228,6 +234,25 @@ def check_spares_inputs(inputs: Sequence[str | os.PathLike], **outputs: str | os
             if output is not None and same(Path(output), Path(source)):
                 raise InputError(f"--{option.replace('_', '-')} {output} would overwrite the input {source}; "
                                  "name another file")
+
+
+def check_distinct_outputs(**outputs: str | os.PathLike | None) -> None:
+    """InputError when two output files (keyword: its option) are one file: one would be lost."""
+    seen: dict[Path, str] = {}
+    for option, output in outputs.items():
+        if output is None:
+            continue
+        key = Path(output).resolve()
+        if key in seen:
+            raise InputError(f"--{seen[key]} and --{option} name the same file {output}; name two files")
+        seen[key] = option
+
+
+def check_image_output(option: str, path: str | os.PathLike | None, suffixes: Sequence[str] = IMAGE_SUFFIXES) -> None:
+    """InputError unless the image file ``path`` (None: none asked for) ends in one of ``suffixes``,
+    the kinds the writer can write."""
+    if path is not None and Path(path).suffix.lower() not in suffixes:
+        raise InputError(f"{option} {path}: an image file's name ends in {' '.join(suffixes)}")
 
 
 def add_standard_options(parser: argparse.ArgumentParser) -> None:

@@ -296,11 +296,15 @@ class StructureNet(PretrainedMixin, nn.Module):
 
     @torch.no_grad()
     def decode(self, z: torch.Tensor) -> list[Shape]:
-        """Shapes from latent codes z: (B, D)."""
+        """Shapes from latent codes z: (B, D), their node ids in pre-order (0 the root)."""
         z = torch.as_tensor(z, dtype=torch.float32, device=self.device)
         root_sem = torch.full((len(z),), self.taxonomy.id(self.taxonomy.root), dtype=torch.long, device=z.device)
         roots = self.decoder.decode(self.root_decoder(z), root_sem, self.allowed, self.taxonomy)
-        return [Shape(r, self.taxonomy) for r in roots]
+        shapes = [Shape(r, self.taxonomy) for r in roots]
+        for shape in shapes:
+            for k, part in enumerate(shape.parts()):
+                part.id = k
+        return shapes
 
     @torch.no_grad()
     def reconstruct(self, shapes: list[Shape]) -> list[Shape]:

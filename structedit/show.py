@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from .atomic import atomic_path
-from .cli_util import make_parser
+from .cli_util import finite_float, make_parser
 from .errors import InputError
 from .quaternion import quat_to_matrix
 from .shape import Shape
@@ -83,8 +83,8 @@ def build_parser():
     parser.add_argument("shape", help="hierarchy JSON file (StructureNet / PartNet format)")
     parser.add_argument("--out", required=True, help="PNG file to write")
     parser.add_argument("--size", type=int, default=512, help="image width and height in pixels")
-    parser.add_argument("--azimuth", type=float, default=60.0, help="view azimuth in degrees")
-    parser.add_argument("--elevation", type=float, default=20.0, help="view elevation in degrees")
+    parser.add_argument("--azimuth", type=finite_float, default=60.0, help="view azimuth in degrees")
+    parser.add_argument("--elevation", type=finite_float, default=20.0, help="view elevation in degrees")
     parser.add_argument("--all", action="store_true", help="also draw internal boxes (translucent)")
     parser.add_argument("--taxonomy", default=None, help="taxonomy name or file (default: guessed)")
     return parser
@@ -92,10 +92,11 @@ def build_parser():
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(argv)
-    from .cli_util import check_spares_inputs
+    from .cli_util import check_image_output, check_spares_inputs
     from .partnet_io import load_shape
 
     check_spares_inputs([args.shape], out=args.out)
+    check_image_output("--out", args.out, (".png",))
     shape = load_shape(args.shape, args.taxonomy)
     draw_shape(shape, args.out, args.size, args.azimuth, args.elevation, args.all)
     print(f"wrote {args.out}")

@@ -146,3 +146,24 @@ def test_sizes_a_network_or_an_image_cannot_take_are_refused_when_parsed(module,
         parser.parse_args([*needed, option, value])
     err = capsys.readouterr().err
     assert done.value.code == 2 and option in err and "from " in err and len(err.strip().splitlines()) == 1
+
+
+def test_two_outputs_never_name_one_file_and_images_get_image_names(tmp_path, capsys):
+    from structedit.cli import main
+
+    (tmp_path / "c.xyz").write_text("0 0 0\n")
+    (tmp_path / "a.png").write_bytes(b"")
+    (tmp_path / "s.json").write_text("{}")
+    cases = [(["segment", str(tmp_path / "c.xyz"), "--out", str(tmp_path / "x.ply"), "--labels", str(tmp_path / "x.ply")],
+              "--out and --labels name the same file"),
+             (["image2shape", str(tmp_path / "a.png"), "--out", str(tmp_path / "p.png"), "--preview", str(tmp_path / "p.png")],
+              "--out and --preview name the same file"),
+             (["image2shape", str(tmp_path / "a.png"), "--out", str(tmp_path / "o.json"), "--preview", str(tmp_path / "p.xyz")],
+              "an image file's name ends in .png"),
+             (["show", str(tmp_path / "s.json"), "--out", str(tmp_path / "s.xyz")], "an image file's name ends in .png")]
+    for argv, message in cases:
+        assert main(argv) == 2
+        one_line_error(capsys, message)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "c.xyz", "s.json"]  # nothing written
+    with pytest.raises(SystemExit):
+        main(["show", str(tmp_path / "s.json"), "--out", str(tmp_path / "s.png"), "--azimuth", "nan"])

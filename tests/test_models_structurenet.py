@@ -56,4 +56,5 @@ def test_encode_decode_reconstruct():
         assert s.root.label == "chair"
         assert all(len(p.children) <= MAX_CHILDREN for p in s.parts())
         assert all(np.isfinite(p.box).all() for p in s.parts())
+        assert [p.id for p in s.parts()] == list(range(s.num_nodes()))  # pre-order ids, as a file's shape has
     assert model.decode(torch.zeros(0, 16)) == []
