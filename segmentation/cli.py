@@ -97,7 +97,7 @@ def main(argv: Sequence[str]) -> int:
     if len(located) < len(cloud):
         print(f"structedit segment: warning: left out {len(cloud) - len(located)} points with NaN or infinite "
               "coordinates (labels -1)", file=sys.stderr)
-    points = check_points(cloud.points[located], 1, args.cloud)
+    points = check_points(cloud.points[located], where=args.cloud)  # at least 256, as edit_pointcloud
     label_names = ("semantic", "instance", "part")
     labels_format = format_with_properties(cloud, args.labels, label_names) if args.labels else None
     if not args.force:

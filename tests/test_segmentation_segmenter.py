@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from segmentation.clouds import CloudConfig, make_cloud, transform_shape
-from segmentation.point_io import read_cloud
+from segmentation.point_io import PointCloudError, read_cloud
 from segmentation.segmenter import PartSegmenter, resolve_weights
 from structedit import load_shape, struct_distance
 from structedit.quaternion import quat_to_matrix
@@ -148,6 +148,9 @@ def test_segment_cli_leaves_points_without_coordinates_out_and_labels_them_minus
     assert "left out 2 points with NaN or infinite coordinates" in capsys.readouterr().err
     labels = np.load(tmp_path / "l.npy")
     assert labels.shape == (400, 6) and (labels[[5, 77], 3:] == -1).all() and (np.delete(labels, [5, 77], 0)[:, 5] >= 0).all()
+    np.save(tmp_path / "few.npy", points[:200])  # too few to segment: said so, not "not furniture"
+    with pytest.raises(PointCloudError, match="only 198 points, at least 256 are needed"):  # 2 of the 200 are NaN
+        main([str(tmp_path / "few.npy"), "--out", str(tmp_path / "f.json"), "--segmenter", str(weights)])
 
 
 def test_a_cloud_written_twice_segments_as_the_cloud(tmp_path, tiny_segmenter):
