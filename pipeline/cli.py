@@ -32,6 +32,7 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=DEFAULT_OUT, help="output folder")
     parser.add_argument("--overwrite", action="store_true", help="replace a non-empty output folder")
     parser.add_argument("--no-preview", action="store_true", help="do not draw the preview PNG")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars (warnings and the summary lines stay)")
     parser.add_argument("--no-contact", action="store_true",
                         help="skip the contact step that keeps touching parts touching after an edit")
     parser.add_argument("--segmenter", default="segmenter", help="segmentation weights: bundled name or path")
@@ -86,13 +87,13 @@ def edit_main(argv: Sequence[str]) -> int:
             warnings.warn("-n is ignored with --like: a transfer gives one edit")
         inputs = [args.cloud] + list(args.like or [])
         pipe, clouds = _prepare(args, inputs)
-        pipe.load(progress=True)
+        pipe.load(progress=not args.quiet)
         if args.like:
-            result = pipe.transfer(clouds[1], clouds[2], clouds[0], seed=args.seed, progress=True)
+            result = pipe.transfer(clouds[1], clouds[2], clouds[0], seed=args.seed, progress=not args.quiet)
             info = {"mode": "transfer", "like": list(args.like)}
         else:
             pipe.pool = args.pool
-            result = pipe.generate(clouds[0], n=n, seed=args.seed, progress=True)
+            result = pipe.generate(clouds[0], n=n, seed=args.seed, progress=not args.quiet)
             info = {"mode": "generate", "n": n, "pool": args.pool}
         return _write(args, result, info)
 
@@ -105,8 +106,8 @@ def analogy_main(argv: Sequence[str]) -> int:
         images = [load_photo(args.image_a), load_photo(args.image_b)]
         pipe, clouds = _prepare(args, [args.cloud], others=[args.image_a, args.image_b],
                                 image_encoder=None if args.image_encoder == "auto" else args.image_encoder)
-        pipe.load(progress=True)  # the image encoder follows with the cloud's category
-        result = pipe.analogy(images[0], images[1], clouds[0], seed=args.seed, progress=True)
+        pipe.load(progress=not args.quiet)  # the image encoder follows with the cloud's category
+        result = pipe.analogy(images[0], images[1], clouds[0], seed=args.seed, progress=not args.quiet)
         return _write(args, result, {"mode": "analogy", "images": [args.image_a, args.image_b]})
 
 
