@@ -143,8 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--structurenet", help="StructureNet weights (default: the encoder's target)")
     p.add_argument("--views", default="unseen", choices=list(VIEWS), help="test viewpoints (see above)")
     p.add_argument("--style", default="random", choices=list(STYLES), help="test and gallery appearance")
-    p.add_argument("--gallery", type=int, default=1000, help="distinct training shapes per kind for `nearest`")
-    p.add_argument("--gallery-views", type=int, default=2, help="renders per gallery shape")
+    p.add_argument("--gallery", type=positive_int, default=1000, help="distinct training shapes per kind for `nearest`")
+    p.add_argument("--gallery-views", type=positive_int, default=2, help="renders per gallery shape")
     p.add_argument("--seed", type=seed_value, default=0, help="seed of the shapes' pick and the views")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     p.add_argument("--bootstrap", type=positive_int, default=RESAMPLES,
@@ -191,3 +191,11 @@ def main(argv: Sequence[str]) -> int:
           f"gallery of {len(gallery_shapes)} training shapes x {args.gallery_views} views")
     print(markdown_table(results))
     return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from structedit.cli_util import run_cli
+
+    sys.exit(run_cli("structedit evaluate --task image", main))

@@ -221,7 +221,7 @@ def _progress(steps: range, enabled: bool):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import (add_alias, add_device_option, make_parser, positive_float, positive_int,
+    from structedit.cli_util import (add_alias, add_device_option, make_parser, nonnegative_float, positive_float, positive_int,
                                      seed_value)
 
     p = make_parser("python -m imaging.train", __doc__.split("\n\n")[0])
@@ -240,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lr", type=positive_float, default=TrainOptions.lr, help="peak learning rate")
     p.add_argument("--eval-every", type=positive_int, default=TrainOptions.eval_every,
                    help="steps between validations and checkpoints")
-    p.add_argument("--structure-weight", type=float, default=0.0, help="weight of the decoded-structure loss")
+    p.add_argument("--structure-weight", type=nonnegative_float, default=0.0, help="weight of the decoded-structure loss")
     p.add_argument("--max-minutes", type=positive_float, default=None, help="stop training after this long (default: no limit)")
     p.add_argument("--stop-after", type=int, default=None, metavar="S",
                    help="stop after step S, as if stopped there (the schedule still runs to --steps)")

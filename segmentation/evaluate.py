@@ -208,6 +208,25 @@ def main(argv: Sequence[str]) -> int:
     result["model"] = weights
     result["yaw"] = args.yaw
     result["points_from"] = args.points_from
-    atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
+    result = without_nan(result)
+    atomic_write_text(args.json, json.dumps(result, indent=2, allow_nan=False) + "\n")
     print(json.dumps({k: result[k] for k in ("miou", "miou_ci", "map", "map_ci", "geo", "st", "st_ci", "n")}))
     return 0
+
+
+def without_nan(value):
+    """``value`` (nested dicts, lists, numbers) with NaN and infinite numbers as None: JSON has neither
+    (a mean over no clouds, e.g. the structure distance of a category no cloud was taken for)."""
+    if isinstance(value, dict):
+        return {k: without_nan(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [without_nan(v) for v in value]
+    return None if isinstance(value, float) and not math.isfinite(value) else value
+
+
+if __name__ == "__main__":
+    import sys
+
+    from structedit.cli_util import run_cli
+
+    sys.exit(run_cli("structedit evaluate --task segment", main))

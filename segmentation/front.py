@@ -147,8 +147,9 @@ def main(argv: Sequence[str]) -> int:
 
     if args.clouds < FOLDS:
         raise InputError(f"--clouds must be at least {FOLDS}")
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import check_outside, resolve_device
 
+    check_outside(args.data, out=args.out)
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     source, out = resolve_weights(args.segmenter).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:
@@ -163,6 +164,8 @@ def main(argv: Sequence[str]) -> int:
     for category in args.categories:
         kind = kinds[category]
         ids = np.random.default_rng(args.seed).permutation(dataset.ids(kind))[:args.clouds]
+        if len(ids) < 2:
+            raise InputError(f"{args.data}: {len(ids)} train {category} shape; the fit needs at least 2")
         clouds = randomised_clouds(dataset, [(kind, i) for i in ids], FRONT_POINTS, args.seed, source=args.points_from)
         features = [front_pair(cloud.points, cloud.transform.yaw)
                     for _, cloud, _ in tqdm(clouds, total=len(ids), desc=category, mininterval=10)]

@@ -388,7 +388,7 @@ def training_features(segmenter, data: str, clouds: int, points: int = 4096, see
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from structedit.cli_util import add_device_option, make_parser
+    from structedit.cli_util import add_device_option, int_in, make_parser
 
     p = make_parser("python -m segmentation.recogniser", description="Fit the furniture recogniser on training clouds.")
     p.add_argument("--data", required=True,
@@ -396,7 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="the recogniser file to write (.pt)")
     p.add_argument("--segmenter", default=None, help="segmenter weights (default: the bundled ones)")
     p.add_argument("--clouds", type=int, default=900, help="training clouds to fit on")
-    p.add_argument("--points", type=int, default=4096, help="points per cloud")
+    p.add_argument("--points", type=int_in(256, 1 << 17), default=4096, help="points per cloud")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     add_device_option(p)
     return p
@@ -411,10 +411,11 @@ def weights_digest(path: str | os.PathLike) -> str:
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
-    from structedit.cli_util import check_spares_inputs, resolve_device
+    from structedit.cli_util import check_outside, check_spares_inputs, resolve_device
 
     from .segmenter import PartSegmenter, resolve_weights
 
+    check_outside(args.data, out=args.out)
     weights = resolve_weights(args.segmenter)
     check_spares_inputs([weights], out=args.out)
     if args.clouds < COMPONENTS + 2 or args.points < 256:
@@ -424,6 +425,9 @@ def main(argv: Sequence[str]) -> int:
     digest = weights_digest(weights)
     segmenter = PartSegmenter.from_pretrained(args.segmenter).to(device)
     features = training_features(segmenter, args.data, args.clouds, args.points)
+    if len(features) < COMPONENTS + 2:
+        raise InputError(f"{args.data}: its train split gives {len(features)} clouds; the one-class model needs "
+                         f"at least {COMPONENTS + 2}")
     model = FurnitureRecogniser.fit(features, digest)
     from structedit.provenance import command_line, invocation, parent_record, run_record
 

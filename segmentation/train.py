@@ -82,10 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="clouds per step (2 or more: the network's batch norm needs two)")
     add_alias(p, "--batch", "--batch-size")
     p.add_argument("--lr", type=nonnegative_float, default=2e-3, help="peak learning rate (0: frozen)")
-    p.add_argument("--points", type=int, default=2048, help="points per training cloud")
-    p.add_argument("--centres", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
+    p.add_argument("--points", type=int_in(16, 1 << 17), default=2048, help="points per training cloud")
+    p.add_argument("--centres", type=positive_int, nargs=2, default=None, metavar=("SA1", "SA2"),
                    help="centres of the two set abstractions (default 512 128)")
-    p.add_argument("--k", type=int, nargs=2, default=None, metavar=("SA1", "SA2"),
+    p.add_argument("--k", type=positive_int, nargs=2, default=None, metavar=("SA1", "SA2"),
                    help="neighbours per centre of the two set abstractions (default 16 16)")
     p.add_argument("--local-k", type=int, default=0,
                    help="neighbours of each point's local geometry, an FP1 input (default 0: none)")

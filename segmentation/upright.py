@@ -301,8 +301,10 @@ def main(argv: Sequence[str]) -> int:
     log_prior = convention_prior(args.convention_share)
     if args.clouds < FOLDS:
         raise InputError(f"--clouds must be at least {FOLDS}")
-    from structedit.cli_util import resolve_device
+    from structedit.cli_util import check_outside, resolve_device
 
+    for folder in args.data:
+        check_outside(folder, out=args.out)
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     torch.set_num_threads(args.threads)
     source = resolve_weights(args.segmenter).resolve()
@@ -310,6 +312,9 @@ def main(argv: Sequence[str]) -> int:
         raise InputError(f"--out {args.out} is the segmenter's checkpoint; write the upright model elsewhere")
     segmenter = PartSegmenter.from_pretrained(source).to(device)
     features = fitting_features(segmenter, args.data, args.clouds, args.seed, args.points_from)
+    if len(features) < FOLDS:
+        raise InputError(f"{', '.join(args.data)}: the train splits give {len(features)} clouds; the fit's "
+                         f"{FOLDS}-fold cross-validation needs at least {FOLDS}")
     weights, scale, C, accuracy = fit_upright(features, args.seed)
     provenance = run_record(data=args.data[0], split="train", seed=args.seed, steps=0,
                             schedule="none: a logistic regression on candidate features",

@@ -110,7 +110,9 @@ class SynthDataset(_CachedShapes):
             self.index = json.loads(index_path.read_text())
         except json.JSONDecodeError as e:
             raise InputError(f"{index_path}: malformed JSON at line {e.lineno}") from None
-        if self.index.get("format") != INDEX_FORMAT:
+        except UnicodeDecodeError:  # a binary file in its place
+            raise InputError(f"{index_path}: not text, so not a {INDEX_FORMAT} index") from None
+        if not isinstance(self.index, dict) or self.index.get("format") != INDEX_FORMAT:
             raise InputError(f"{index_path}: not a {INDEX_FORMAT} index")
         if split not in SPLITS:
             raise InputError(f"unknown split {split!r}: use one of {', '.join(SPLITS)}")

@@ -167,3 +167,14 @@ def test_two_outputs_never_name_one_file_and_images_get_image_names(tmp_path, ca
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "c.xyz", "s.json"]  # nothing written
     with pytest.raises(SystemExit):
         main(["show", str(tmp_path / "s.json"), "--out", str(tmp_path / "s.png"), "--azimuth", "nan"])
+
+
+@pytest.mark.parametrize("module", ["calibrate", "recogniser", "upright", "front"])
+def test_the_segmenter_fits_write_nothing_into_their_data(tmp_path, data, capsys, module):
+    """Their --out inside --data replaced the dataset's split list or index with a checkpoint."""
+    import importlib
+
+    main = importlib.import_module(f"segmentation.{module}").main
+    assert run_cli(f"segmentation.{module}", main, ["--data", str(data.parent), "--out", str(data / "train.txt")]) == 2
+    one_line_error(capsys, "lies in the data folder")
+    assert (data / "train.txt").read_text() == "a\n"

@@ -243,6 +243,7 @@ def test_the_fitting_command_never_overwrites_the_segmenter(tmp_path, capsys):
 
     weights = tmp_path / "seg.pt"
     weights.write_bytes(b"not touched")
-    assert run_cli("segmentation.upright", main, ["--data", str(tmp_path), "--segmenter", str(weights),
+    (tmp_path / "data").mkdir()
+    assert run_cli("segmentation.upright", main, ["--data", str(tmp_path / "data"), "--segmenter", str(weights),
                                                   "--out", str(weights)]) == 2
     assert "is the segmenter's checkpoint" in capsys.readouterr().err and weights.read_bytes() == b"not touched"

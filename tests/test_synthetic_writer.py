@@ -145,3 +145,13 @@ def test_a_stopped_run_leaves_no_partial_set(tmp_path, monkeypatch, capsys, exis
     assert sorted(p.name for p in tmp_path.iterdir()) == (["set"] if existing else [])
     if existing:
         assert [p.name for p in out.iterdir()] == ["index.json"] and (out / "index.json").read_text() == "old"
+
+
+@pytest.mark.parametrize("content", [b"PK\x03\x04\xff\xfe binary", b"[1, 2]", b"{not json"])
+def test_a_damaged_index_is_a_one_line_error(tmp_path, content):
+    from structedit.datasets import SynthDataset
+    from structedit.errors import InputError
+
+    (tmp_path / "index.json").write_bytes(content)
+    with pytest.raises(InputError, match="index"):
+        SynthDataset(tmp_path, "train")
