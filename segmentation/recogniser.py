@@ -55,7 +55,7 @@ import argparse
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import torch
@@ -234,23 +234,35 @@ class FurnitureRecogniser:
         return cls(network, segmenter_sha256=str(data["config"].get("segmenter_sha256", "")))
 
 
-def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureRecogniser | None:
-    """The bundled recogniser fitted to these segmenter weights (a name or path; None: the bundled
-    chair segmenter): of the ``*recogniser*.pt`` files under ``segmentation/weights``, the one that
-    stored their sha256; otherwise a warning and None (then only degenerate clouds are refused)."""
-    import warnings
+def fitted_model(segmenter_weights: str | os.PathLike | None, pattern: str, load: Callable):
+    """The model fitted to these segmenter weights (a name or path; None: the bundled chair segmenter):
+    of the ``pattern`` files under ``segmentation/weights`` and in the weights' own folder (where a
+    fitting command's ``--out`` put one for a segmenter you trained), read by ``load``, the first that
+    stored their sha256; None if none did."""
     from importlib import resources
 
     from .segmenter import resolve_weights
 
-    digest = weights_digest(resolve_weights(segmenter_weights))
-    for path in sorted(Path(str(resources.files("segmentation") / "weights")).glob("*recogniser*.pt")):
-        model = FurnitureRecogniser.from_pretrained(path)
+    weights = Path(resolve_weights(segmenter_weights)).resolve()
+    digest = weights_digest(weights)
+    folders = dict.fromkeys([Path(str(resources.files("segmentation") / "weights")).resolve(), weights.parent])
+    for path in (p for folder in folders for p in sorted(folder.glob(pattern))):
+        model = load(path)
         if model.segmenter_sha256 == digest:
             return model
-    warnings.warn("no bundled recogniser was fitted to these segmenter weights: clouds are only "
-                  "checked for degenerate shapes", stacklevel=2)
     return None
+
+
+def recogniser_for(segmenter_weights: str | os.PathLike | None) -> FurnitureRecogniser | None:
+    """The recogniser fitted to these segmenter weights (``fitted_model``, bundled or beside them);
+    otherwise a warning and None (then only degenerate clouds are refused)."""
+    import warnings
+
+    model = fitted_model(segmenter_weights, "*recogniser*.pt", FurnitureRecogniser.from_pretrained)
+    if model is None:
+        warnings.warn("no recogniser was fitted to these segmenter weights (none bundled, none beside them): "
+                      "clouds are only checked for degenerate shapes", stacklevel=2)
+    return model
 
 
 CORNER_SIZE = 0.12  # a corner of a footprint rectangle: this share of each of its sides ...

@@ -172,18 +172,11 @@ class UprightModel:
 
 
 def upright_model_for(segmenter_weights: str | os.PathLike | None) -> UprightModel | None:
-    """The bundled ``*upright*.pt`` model fitted to these segmenter weights (a name or path), or None."""
-    from importlib import resources
+    """The ``*upright*.pt`` model fitted to these segmenter weights (``recogniser.fitted_model``:
+    bundled, or beside them), or None."""
+    from .recogniser import fitted_model
 
-    from .recogniser import weights_digest
-    from .segmenter import resolve_weights
-
-    digest = weights_digest(resolve_weights(segmenter_weights))
-    for path in sorted(Path(str(resources.files("segmentation") / "weights")).glob("*upright*.pt")):
-        model = UprightModel.from_pretrained(path)
-        if model.segmenter_sha256 == digest:
-            return model
-    return None
+    return fitted_model(segmenter_weights, "*upright*.pt", UprightModel.from_pretrained)
 
 
 def find_up(points: np.ndarray, segmenter, model: UprightModel | None, seed: int = 0) -> tuple[str, dict[str, float]]:

@@ -215,3 +215,21 @@ def test_a_cabinet_needs_a_rectangular_footprint():
     check_structure(cabinet, box, part)
     with pytest.raises(NotFurnitureError, match="4 of the 4 corners of its footprint are empty"):
         check_structure(cabinet, bottle, part, "bottle.ply")
+
+
+def test_a_recogniser_beside_your_own_segmenter_weights_is_found(tmp_path):
+    """A segmenter you trained, and the recogniser `python -m segmentation.recogniser --out` fitted
+    to it in the same folder: edit_pointcloud and segment find it by the weights' sha256."""
+    from segmentation.recogniser import recogniser_for, weights_digest
+
+    weights = tmp_path / "run" / "segmenter.pt"
+    weights.parent.mkdir()
+    weights.write_bytes(b"a segmenter of yours")
+    other = FurnitureRecogniser.fit(training_features(60), "not these weights")
+    other.save(tmp_path / "run" / "old_recogniser.pt")
+    with pytest.warns(UserWarning, match="no recogniser was fitted to these segmenter weights"):
+        assert recogniser_for(weights) is None
+    mine = FurnitureRecogniser.fit(training_features(60), weights_digest(weights))
+    mine.save(tmp_path / "run" / "recogniser.pt")
+    found = recogniser_for(weights)
+    assert found is not None and found.segmenter_sha256 == weights_digest(weights)
