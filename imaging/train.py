@@ -303,9 +303,9 @@ def main(argv: Sequence[str]) -> int:
     if not args.resume and (run / CHECKPOINT).exists():
         raise InputError(f"{run} holds a run ({CHECKPOINT}): --resume continues it; name another --out to start afresh")
     resumed = load_checkpoint(run / CHECKPOINT) if args.resume and (run / CHECKPOINT).is_file() else None
-    if resumed is not None and "step" not in resumed:
-        raise InputError(f"{run / CHECKPOINT}: not an imaging.train checkpoint (an exported encoder?)")
     if resumed is not None:
+        if "step" not in resumed:
+            raise InputError(f"{run / CHECKPOINT}: not an imaging.train checkpoint (an exported encoder?)")
         adopt_resumed_settings(args, resumed_settings(resumed), given_options(parser, argv))
     widths = channel_widths(args.channels)
     device = resolve_device(args.device)

@@ -430,8 +430,8 @@ def main(argv: Sequence[str]) -> int:
     check_outside(args.data, out=args.out)
     weights = resolve_weights(args.segmenter)
     check_spares_inputs([weights], out=args.out)
-    if args.clouds < COMPONENTS + 2 or args.points < 256:
-        raise InputError(f"--clouds must be at least {COMPONENTS + 2} and --points at least 256")
+    if args.clouds < COMPONENTS + 2:
+        raise InputError(f"--clouds must be at least {COMPONENTS + 2}")
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     torch.set_num_threads(args.threads)
     digest = weights_digest(weights)

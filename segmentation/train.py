@@ -176,15 +176,17 @@ RESUMED_SETTINGS = ("points_from", "batch_size", "lr", "points", "centres", "k",
                     "tiny")  # what --resume keeps of the run (the budget, threads and device may change)
 
 
-def read_state(path: Path) -> dict:
-    """The training checkpoint ``path`` (last.pt), or a one-line InputError."""
+def read_state(path: Path) -> tuple[dict, object]:
+    """The training checkpoint ``path`` (last.pt) and its network's configuration, or a one-line InputError."""
     import torch
+
+    from .network import SegmenterConfig
 
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
         if not isinstance(state, dict) or "model" not in state:
             raise ValueError("no training state in it")
-        return state
+        return state, SegmenterConfig.from_dict(state["config"])
     except Exception as e:  # truncated, another kind of checkpoint, objects weights_only refuses
         raise InputError(f"{path}: not a segmenter training checkpoint "
                          f"({str(e).strip().splitlines()[0][:100] if str(e).strip() else type(e).__name__})") from None
@@ -208,13 +210,14 @@ def main(argv: Sequence[str]) -> int:
     check_outside(args.data, out=args.out)
     if not args.resume and (Path(args.out) / "last.pt").exists():
         raise InputError(f"{args.out} holds a run (last.pt): --resume continues it; name another --out to start afresh")
-    state = read_state(Path(args.out) / "last.pt") if args.resume and (Path(args.out) / "last.pt").is_file() else None
+    state, state_config = (read_state(Path(args.out) / "last.pt") if args.resume and (Path(args.out) / "last.pt").is_file()
+                           else (None, None))
     if state is not None:
         recorded = state.get("args") or {}
         adopt_resumed_settings(args, {k: recorded[k] for k in RESUMED_SETTINGS if k in recorded},
                                given_options(parser, argv))
-    if args.steps < 1 or args.batch_size < 1 or args.points < 16 or args.local_k < 0:
-        raise InputError("--steps and --batch-size must be positive, --points at least 16 and --local-k not negative")
+    if args.steps < 1 or args.local_k < 0:
+        raise InputError("--steps must be positive and --local-k not negative")
     device = resolve_device(args.device)
     if not 0 <= args.part_balance <= 1:
         raise InputError(f"--part-balance is a chance between 0 and 1, got {args.part_balance}")
@@ -235,12 +238,7 @@ def main(argv: Sequence[str]) -> int:
     out.mkdir(parents=True, exist_ok=True)
     start, spent = 0, 0.0
     if state is not None:
-        try:
-            same = SegmenterConfig.from_dict(state["config"]) == config
-        except Exception as e:  # another kind of checkpoint
-            raise InputError(f"{out / 'last.pt'}: not a segmenter training checkpoint "
-                             f"({str(e).strip().splitlines()[0][:100] if str(e).strip() else type(e).__name__})") from None
-        if not same:
+        if state_config != config:
             raise InputError(f"{out / 'last.pt'}: made with another network configuration")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
