@@ -290,8 +290,8 @@ def main(argv: Sequence[str]) -> int:
     from tqdm import tqdm
 
     from .dataset import load_or_render, pick_shapes, shape_codes
-    from structedit.cli_util import (adopt_resumed_settings, check_outside, check_spares_inputs, given_options,
-                                     resolve_device)
+    from structedit.cli_util import (adopt_resumed_settings, check_outside, check_spares_inputs, check_weights_output,
+                                     given_options, resolve_device)
 
     from .encoder import EncoderConfig, file_digest, save_encoder
 
@@ -300,6 +300,7 @@ def main(argv: Sequence[str]) -> int:
     weights = resolve_checkpoint(args.structurenet)
     renders = Path(args.renders) if args.renders else run / "renders.npz"
     check_spares_inputs([weights, run / CHECKPOINT, renders, run / LOG], export=args.export)
+    check_weights_output(export=args.export)
     if not args.resume and (run / CHECKPOINT).exists():
         raise InputError(f"{run} holds a run ({CHECKPOINT}): --resume continues it; name another --out to start afresh")
     resumed = load_checkpoint(run / CHECKPOINT) if args.resume and (run / CHECKPOINT).is_file() else None

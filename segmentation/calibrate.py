@@ -125,9 +125,10 @@ def main(argv: Sequence[str]) -> int:
 
     if args.clouds < 1 or args.points < 16 or (args.net_points is not None and args.net_points < 16):
         raise InputError("--clouds must be positive and --points and --net-points at least 16")
-    from structedit.cli_util import check_outside, resolve_device
+    from structedit.cli_util import check_outside, check_weights_output, resolve_device
 
     check_outside(args.data, out=args.out)
+    check_weights_output(out=args.out)
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     source, out = resolve_weights(args.segmenter).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:

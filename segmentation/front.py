@@ -147,9 +147,10 @@ def main(argv: Sequence[str]) -> int:
 
     if args.clouds < FOLDS:
         raise InputError(f"--clouds must be at least {FOLDS}")
-    from structedit.cli_util import check_outside, resolve_device
+    from structedit.cli_util import check_outside, check_weights_output, resolve_device
 
     check_outside(args.data, out=args.out)
+    check_weights_output(out=args.out)
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     source, out = resolve_weights(args.segmenter).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:

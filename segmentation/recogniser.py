@@ -423,11 +423,12 @@ def weights_digest(path: str | os.PathLike) -> str:
 
 def main(argv: Sequence[str]) -> int:
     args = build_parser().parse_args(list(argv))
-    from structedit.cli_util import check_outside, check_spares_inputs, resolve_device
+    from structedit.cli_util import check_outside, check_spares_inputs, check_weights_output, resolve_device
 
     from .segmenter import PartSegmenter, resolve_weights
 
     check_outside(args.data, out=args.out)
+    check_weights_output(out=args.out)
     weights = resolve_weights(args.segmenter)
     check_spares_inputs([weights], out=args.out)
     if args.clouds < COMPONENTS + 2:

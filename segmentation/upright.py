@@ -294,10 +294,11 @@ def main(argv: Sequence[str]) -> int:
     log_prior = convention_prior(args.convention_share)
     if args.clouds < FOLDS:
         raise InputError(f"--clouds must be at least {FOLDS}")
-    from structedit.cli_util import check_outside, resolve_device
+    from structedit.cli_util import check_outside, check_weights_output, resolve_device
 
     for folder in args.data:
         check_outside(folder, out=args.out)
+    check_weights_output(out=args.out)
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     torch.set_num_threads(args.threads)
     source = resolve_weights(args.segmenter).resolve()

@@ -236,6 +236,17 @@ def check_spares_inputs(inputs: Sequence[str | os.PathLike], **outputs: str | os
                                  "name another file")
 
 
+def check_weights_output(**outputs: str | os.PathLike | None) -> None:
+    """InputError when a weights file to write (keyword: its option) names a file that exists and is
+    not a torch file (a zip archive, ``torch.save``'s format): a command replaces old weights, never a
+    file of another kind named by mistake."""
+    import zipfile
+
+    for option, output in outputs.items():
+        if output is not None and Path(output).is_file() and not zipfile.is_zipfile(output):
+            raise InputError(f"--{option.replace('_', '-')} {output} exists and is not a weights file; "
+                             "name another file or remove it")
+
 def check_distinct_outputs(**outputs: str | os.PathLike | None) -> None:
     """InputError when two output files (keyword: its option) are one file: one would be lost."""
     seen: dict[Path, str] = {}

@@ -497,7 +497,7 @@ def total_steps_for(args: argparse.Namespace, checkpoint: dict | None, epoch_siz
 
 
 def main(argv: Sequence[str]) -> int:
-    from .cli_util import check_outside, check_spares_inputs
+    from .cli_util import check_outside, check_spares_inputs, check_weights_output
     from .provenance import command_line
 
     args = build_parser().parse_args(argv)
@@ -505,6 +505,7 @@ def main(argv: Sequence[str]) -> int:
     run_dir = Path(args.out)
     check_spares_inputs([run_dir / CHECKPOINT], export=args.export)
     check_outside(args.data, out=args.out, export=args.export)
+    check_weights_output(export=args.export)
     if args.export and args.data is None and not args.resume:
         checkpoint = run_dir / CHECKPOINT
         if not checkpoint.exists():

@@ -298,3 +298,36 @@ def test_a_forked_worker_takes_sigterm_by_default_while_its_parent_raises():
         return 0 if parent_raises and child_default is True else 3
 
     assert run_cli("prog", work, []) == 0
+
+
+WEIGHTS_OUTPUTS = [
+    ("structedit.train", ["--data", "d", "--out", "run", "--export", "notes.txt"]),
+    ("imaging.train", ["--data", "d", "--out", "run", "--export", "notes.txt"]),
+    ("segmentation.calibrate", ["--data", "d", "--out", "notes.txt"]),
+    ("segmentation.front", ["--data", "d", "--out", "notes.txt"]),
+    ("segmentation.recogniser", ["--data", "d", "--out", "notes.txt"]),
+    ("segmentation.upright", ["--data", "d", "--out", "notes.txt"]),
+]
+
+
+@pytest.mark.parametrize("module,argv", WEIGHTS_OUTPUTS, ids=[m for m, _ in WEIGHTS_OUTPUTS])
+def test_a_weights_output_that_names_another_kind_of_file_is_refused(tmp_path, monkeypatch, capsys, module, argv):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes.txt").write_text("my notes\n")
+    code = run_cli(module, importlib.import_module(module).main, argv)
+    err = capsys.readouterr().err
+    assert code == 2 and "notes.txt exists and is not a weights file" in err and err.count("\n") == 1, err
+    assert (tmp_path / "notes.txt").read_text() == "my notes\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_old_weights_may_be_replaced(tmp_path):
+    import torch
+
+    from structedit.cli_util import check_weights_output
+
+    torch.save({"w": torch.zeros(2)}, tmp_path / "old.pt")
+    check_weights_output(export=tmp_path / "old.pt", out=tmp_path / "new.pt", other=None)  # no error
+    (tmp_path / "old.pt").write_bytes(b"PK")  # a damaged file is not a zip either
+    with pytest.raises(InputError, match="--export .*old.pt exists and is not a weights file"):
+        check_weights_output(export=tmp_path / "old.pt")

@@ -61,6 +61,42 @@ def test_split_is_seeded_and_a_single_split_can_be_imported(chair_programs, tmp_
     assert not (hier / "train.txt").exists()
 
 
+def test_the_other_split_joins_the_first_and_a_stopped_import_changes_nothing(chair_programs, tmp_path, monkeypatch):
+    out, args = tmp_path / "sa", ["--category", "chair", "--test-fraction", "0.3", "--quiet"]
+    assert main(["import-shapeassembly", str(chair_programs), "--out", str(out), "--split", "test", *args]) == 0
+    assert main(["import-shapeassembly", str(chair_programs), "--out", str(out), "--split", "train", *args]) == 0
+    hier = out / "chair_hier"
+    listed = (hier / "train.txt").read_text().split() + (hier / "test.txt").read_text().split()
+    assert sorted(p.stem for p in hier.glob("*.json")) == sorted(listed) and len(listed) == 9
+    before = {p.name: p.read_bytes() for p in hier.iterdir()}
+
+    import structedit.shapeassembly.importer as importer
+    calls = []
+
+    def stop_at_the_third(*a, **k):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real_label(*a, **k)
+
+    real_label = importer.label_program
+    monkeypatch.setattr(importer, "label_program", stop_at_the_third)
+    (chair_programs / "100.txt").write_text(CHAIR.replace("Cuboid(1.0, 2.0, 1.0, True)", "Cuboid(1.0, 3.0, 1.0, True)"))
+    with pytest.raises(KeyboardInterrupt):
+        importer.import_programs(chair_programs, "chair", out, test_fraction=0.3)
+    assert {p.name: p.read_bytes() for p in hier.iterdir()} == before  # the folder as it was, nothing staged left
+    assert [p.name for p in out.iterdir()] == ["chair_hier"]
+
+
+def test_hierarchies_of_another_taxonomy_are_not_mixed_in(chair_programs, tmp_path, capsys):
+    out = tmp_path / "sa"
+    assert main(["import-shapeassembly", str(chair_programs), "--category", "chair", "--out", str(out), "--quiet"]) == 0
+    before = sorted(p.name for p in (out / "chair_hier").iterdir())
+    assert main(["import-shapeassembly", str(chair_programs), "--category", "chair", "--out", str(out), "--quiet",
+                 "--taxonomy", "synthetic"]) == 2
+    assert "holds partnet hierarchies" in capsys.readouterr().err
+    assert sorted(p.name for p in (out / "chair_hier").iterdir()) == before
+
 def test_storage_goes_to_storagefurniture_hier(tmp_path):
     src = tmp_path / "storage"
     write_program(src, "7", STORAGE)

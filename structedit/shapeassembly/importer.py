@@ -15,7 +15,7 @@ Output layout (what ``StructureNetDataset`` reads)::
 ``storage_furniture``). The test split is our own, since only PartNet's train programs are public:
 the ``round(test_fraction * n)`` ids of the source folder with the smallest SHA-256 of
 ``"<seed>:<id>"``, so it depends only on the seed, the fraction and the set of ids (not on their
-order, nor on which programs fail). Every file is written atomically; a failing program leaves no
+order, nor on which programs fail). The folder is written whole or not at all; a failing program leaves no
 file. Programs fail when they cannot be parsed or executed, or when the labelled tree breaks the
 limits (a node with more than 10 children, as StructureNet's lists leave out).
 """
@@ -29,7 +29,7 @@ from typing import Iterable
 
 import numpy as np
 
-from ..atomic import atomic_write_text
+from ..atomic import atomic_write_text, staged_dir
 from ..errors import InputError
 from ..partnet_io import shape_to_dict
 from ..shape import ShapeError
@@ -78,9 +78,9 @@ def import_programs(source: str | Path, category: str, out: str | Path, split: s
                     test_fraction: float = 0.15, seed: int = 0, progress: bool = False,
                     taxonomy: str = "partnet") -> ImportReport:
     """Execute, label, normalise and write every program of ``source`` of the chosen ``split``, in the
-    category's PartNet taxonomy or (chairs) the synthetic one."""
-    from tqdm import tqdm
-
+    category's PartNet taxonomy or (chairs) the synthetic one, into ``out/<cat>_hier`` through
+    ``staged_dir`` (a stopped import leaves the folder as it was; files of an earlier import that
+    this one does not write stay)."""
     if category not in FOLDERS:
         raise InputError(f"unknown category {category!r}: use one of {', '.join(FOLDERS)}")
     if split not in SPLITS:
@@ -91,11 +91,32 @@ def import_programs(source: str | Path, category: str, out: str | Path, split: s
     programs = program_ids(Path(source))
     held_out = held_out_ids(programs, test_fraction, seed)
     folder = Path(out) / FOLDERS[category]
-    folder.mkdir(parents=True, exist_ok=True)
-    if taxonomy != "partnet":
-        atomic_write_text(folder / "taxonomy.txt", f"{taxonomy}\n")
+    check_taxonomy(folder, taxonomy)
     report = ImportReport(folder)
     chosen = [i for i in programs if split == "all" or (i in held_out) == (split == "test")]
+    with staged_dir(folder, keep_others=True) as stage:
+        _write_programs(stage, programs, chosen, held_out, category, split, taxonomy, report, progress)
+    return report
+
+
+def check_taxonomy(folder: Path, taxonomy: str) -> None:
+    """InputError if ``folder`` already holds hierarchies of another taxonomy than ``taxonomy`` (an
+    import of the other split goes into the folder of the first; one of another vocabulary may not)."""
+    if not folder.is_dir() or not any(folder.glob("*.json")):
+        return
+    marker = folder / "taxonomy.txt"
+    existing = marker.read_text().strip() if marker.is_file() else "partnet"
+    if existing != taxonomy:
+        raise InputError(f"{folder} holds {existing} hierarchies; import the {taxonomy} ones into another --out")
+
+
+def _write_programs(stage: Path, programs: dict[str, Path], chosen: list[str], held_out: set[str], category: str,
+                    split: str, taxonomy: str, report: ImportReport, progress: bool) -> None:
+    """Execute, label and write the ``chosen`` programs into ``stage`` (``report`` collects what happened)."""
+    from tqdm import tqdm
+
+    if taxonomy != "partnet":
+        atomic_write_text(stage / "taxonomy.txt", f"{taxonomy}\n")
     for shape_id in tqdm(chosen, unit="program", disable=not progress, desc=f"import {category}"):
         try:
             with np.errstate(over="raise"):  # an overflow is this program's failure, not a warning and a flat shape
@@ -109,10 +130,9 @@ def import_programs(source: str | Path, category: str, out: str | Path, split: s
         except FloatingPointError:
             report.failures.append((shape_id, "its numbers overflow (a size or place beyond floating point)"))
             continue
-        atomic_write_text(folder / f"{shape_id}.json", text)
+        atomic_write_text(stage / f"{shape_id}.json", text)
         report.written["test" if shape_id in held_out else "train"].append(shape_id)
     for name in ("train", "test"):
         if split in (name, "all"):
-            atomic_write_text(folder / f"{name}.txt", "".join(f"{i}\n" for i in report.written[name]))
-    atomic_write_text(folder / "import_failures.txt", "".join(f"{i}\t{why}\n" for i, why in report.failures))
-    return report
+            atomic_write_text(stage / f"{name}.txt", "".join(f"{i}\n" for i in report.written[name]))
+    atomic_write_text(stage / "import_failures.txt", "".join(f"{i}\t{why}\n" for i, why in report.failures))
