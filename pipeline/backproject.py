@@ -427,7 +427,8 @@ def _find_model(library: Sequence[PartDonor], edited: Shape, leaf: int) -> tuple
 def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density: float, like: PointCloud,
                kept: PointCloud, rng: np.random.Generator) -> PointCloud:
     """The points of a donor part mapped into ``box`` (10,) and resampled to as many points as it
-    has, times the box area ratio, times ``density`` / the donor's density, in the layout of ``like`` (its properties, as its dtypes; the donor's colours, or those
+    has, times the box area ratio, times ``density`` / the donor's density (at most
+    ``RESAMPLE_SURFACE`` x ``density`` x the box's area: a donor box near flat has a huge ratio), in the layout of ``like`` (its properties, as its dtypes; the donor's colours, or those
     of the nearest kept part when the donor has none)."""
     donor, i = model
     part = donor.cloud.subset(donor.point_part == i)
@@ -446,9 +447,10 @@ def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density
     props["part"] = np.full(len(part), node, dtype=np.int32)
     props["is_new"] = np.ones(len(part), dtype=np.uint8)
     part = PointCloud(part.points, normals, colors, props, like.format)
-    area_ratio = box_surface_area(box[None])[0] / max(box_surface_area(donor.shape.parts()[i].box[None])[0], MIN_SIZE)
-    count = max(1, int(round(len(part) * area_ratio * density / max(donor.density, MIN_SIZE))))
-    return _resampled(part, count, rng)
+    area = box_surface_area(box[None])[0]
+    area_ratio = area / max(box_surface_area(donor.shape.parts()[i].box[None])[0], MIN_SIZE)
+    count = len(part) * area_ratio * density / max(donor.density, MIN_SIZE)
+    return _resampled(part, max(1, int(round(min(count, RESAMPLE_SURFACE * density * area)))), rng)
 
 
 def _cap_new(cloud: PointCloud, cap: int, rng: np.random.Generator) -> PointCloud:

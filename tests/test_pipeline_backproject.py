@@ -233,6 +233,26 @@ def test_new_leg_copies_an_old_legs_points_colours_and_properties():
     assert (local <= np.array([0.03, 0.25, 0.03]) + 1e-9).all()
 
 
+def test_a_part_copied_from_a_flat_box_of_repeated_points_gets_the_input_density_not_its_area_ratio():
+    """A new leg copied from legs whose points all repeat 3 spots in a box flattened to 1e-5: the
+    area ratio is about 10^8; at most twice the input's density times the new box's area in points
+    (it was hundreds of millions: a wardrobe mesh took 23 GB)."""
+    shape = chair()
+    points, part = labelled_cloud(shape, 3000)
+    flat = shape.copy()
+    for leg in range(3, 7):  # every leg: the donor is one of them
+        mine = np.flatnonzero(part == leg)
+        points[mine] = np.repeat(points[mine[:3]], len(mine) // 3 + 1, axis=0)[:len(mine)]
+        flat.parts()[leg].box[3:6] = 1e-5
+    delta = identity_delta(flat)
+    new_leg = leaf("leg", (0, -0.35, 0), (0.06, 0.5, 0.06))
+    delta.added.append((2, new_leg))
+    edited, node_map = apply_delta_tracked(flat, delta)
+    density = surface_density(points)
+    out, summary = backproject(PointCloud(points), part, flat, edited, node_map, density=density, seed=0)
+    new = out.properties["is_new"] == 1
+    assert summary.parts_copied == 1 and 0 < new.sum() <= 2 * density * box_surface_area(new_leg.box[None])[0] + 1
+
 def test_part_only_the_donor_has_is_copied_from_the_donor():
     shape = chair()
     example = chair()
