@@ -18,7 +18,8 @@ the additions (``benchmarks/RESULTS.md``, "Generated edits: plausibility and var
    bases); and it is not **lopsided** (``lopsided``): it does not
    delete one part of a mirror pair of the source (``mirror_pairs``: the left of two legs, one
    upright of a back) and keep the other, nor add a part off the middle without a twin mirrored
-   across it (``unpaired_additions``: an arm on one side only); and its parts are within the
+   across it, nor grow a lone splinter of the segmentation into such a part (``unpaired_additions``: an
+   arm on one side only); and its parts are within the
    contact step's reach of its seat or top (``hanging_parts``);
 2. **varied** (``choose``): in sampling order, one proposal per *kind of change*
    (``kinds_of_change``: the set of added / deleted / moved label paths; the identity, which changes
@@ -38,9 +39,9 @@ from typing import Callable, Sequence
 import numpy as np
 
 from segmentation.recogniser import SLABS, holds_slab
-from structedit.box import box_points
+from structedit.box import box_points, box_surface_area
 from structedit.contact import ADDED_REACH, box_gaps, mirror_twins, spread
-from structedit.delta import DELETE, ShapeDelta, apply_delta
+from structedit.delta import DELETE, ShapeDelta
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
 
@@ -51,6 +52,9 @@ EXTRA_POOLS = 3  # pools decoded again, at most, while fewer than n deltas of th
 MIN_AREA_KEPT = 0.5  # an edited shape keeps at least this share of the source's leaf-box surface
 MIRROR_CENTRE = 0.1  # two twins mirror each other when their midpoint is this near the root's middle (share of its size)
 TWIN_DISTANCE = 0.15  # an added leaf's twin lies this near its mirror image across x (share of the shape's width)
+ASYMMETRY = 0.05  # a source mirrors itself when its leaves without a mirror twin hold less than this share of its
+# leaf-box surface (splinters and fragments of a segmentation)
+GROWN = 2.0  # a kept leaf an edit grows past this many times its box surface counts as new (``unpaired_additions``)
 MIRRORED = ("chair", "table")  # root labels whose additions must keep a mirror-symmetric source so (not cabinets,
 # which often hold a door or drawers on one side)
 
@@ -195,47 +199,57 @@ def deleted_nodes(source: Shape, delta: ShapeDelta) -> np.ndarray:
 
 
 def mirror_plane(source: Shape) -> tuple[float, float] | None:
-    """(x of the middle plane, width) of a ``MIRRORED`` source that mirrors itself across it, every
-    leaf off the middle having a leaf of its label near its mirror image (the shapes face as the
-    training shapes, which mirror themselves across x = the root's centre), else None. The width is
-    the leaf boxes' extent along x; "off the middle": farther than ``MIRROR_CENTRE`` of it from the
-    plane; "near": ``TWIN_DISTANCE`` of it."""
+    """(x of the middle plane, width) of a ``MIRRORED`` source that mirrors itself across it, else
+    None: the leaves off the middle without a leaf of their label near their mirror image hold less
+    than ``ASYMMETRY`` of its leaf-box surface (splinters and fragments of a segmentation). The
+    shapes face as the training shapes, which mirror themselves across x = the root's centre. The
+    width is the leaf boxes' extent along x; "off the middle": farther than ``MIRROR_CENTRE`` of it
+    from the plane; "near": ``TWIN_DISTANCE`` of it."""
     if source.root.label not in MIRRORED:
         return None
     middle = source.root.center[0]
     width = max(float(np.ptp(box_points(source.leaf_boxes())[0][..., 0])), 1e-9)
     leaves = _leaves(source.root)
-    return None if _unpaired(leaves, leaves, middle, width) else (middle, width)
+    area = np.array([a for _, _, a in leaves])
+    lone = _unpaired(leaves, leaves, middle, width)
+    return None if area[lone].sum() >= ASYMMETRY * area.sum() else (middle, width)
 
 
 def unpaired_additions(source: Shape, delta: ShapeDelta, plane: tuple[float, float] | None,
-                       edited: Shape | None = None) -> int:
-    """How many leaves the delta adds off the middle of a source that mirrors itself across
-    ``plane`` (``mirror_plane``; None: 0) with no leaf of the same label near their mirror image: an
-    arm added on one side only. ``edited``: ``apply_delta(source, delta)``, when the caller has it."""
-    if not delta.added or plane is None:
+                       tracked: tuple[Shape, dict[int, int]] | None = None) -> int:
+    """How many leaves of the edit lie off the middle of a source that mirrors itself across
+    ``plane`` (``mirror_plane``; None: 0) with no leaf of the same label near their mirror image,
+    among those the delta adds or grows past ``GROWN`` times their surface (a splinter of the
+    segmentation made an arm): an arm added on one side only. ``tracked``:
+    ``apply_delta_tracked(source, delta)``, when the caller has it."""
+    if plane is None:
         return 0
-    gone, paths = deleted_nodes(source, delta), [path for path, _ in source.walk()]
-    added = [leaf for parent, subtree in delta.added if not gone[parent] for leaf in _leaves(subtree, paths[parent])]
-    return _unpaired(added, _leaves((edited or apply_delta(source, delta)).root), *plane)
+    edited, node_map = tracked or apply_delta_tracked(source, delta)
+    before = {node_map[k]: box_surface_area(p.box[None])[0] for k, p in enumerate(source.parts()) if k in node_map}
+    leaves = _leaves(edited.root)
+    indices = [k for k, (_, p) in enumerate(edited.walk()) if p.is_leaf]
+    new = [leaf for k, leaf in zip(indices, leaves) if k not in before or leaf[2] > GROWN * before[k]]
+    return int(_unpaired(new, leaves, *plane).sum())
 
 
-def _leaves(part, prefix: str = "") -> list[tuple[str, np.ndarray]]:
-    """(label path, box centre (3,)) of each leaf of the subtree ``part`` under the path ``prefix``."""
-    return [(path, p.center) for path, p in part.walk(prefix) if p.is_leaf]
+def _leaves(part, prefix: str = "") -> list[tuple[str, np.ndarray, float]]:
+    """(label path, box centre (3,), box surface area) of each leaf of the subtree ``part`` under
+    the path ``prefix``."""
+    return [(path, p.center, float(box_surface_area(p.box[None])[0])) for path, p in part.walk(prefix) if p.is_leaf]
 
 
-def _unpaired(candidates, leaves, middle: float, width: float) -> int:
-    """How many of the ``candidates`` ((path, centre) of leaves) lie off the plane x = ``middle``
-    with none of the ``leaves`` of their path near their mirror image across it (a leaf off the
-    middle is never near its own image: they are more than ``2 MIRROR_CENTRE`` of the width apart)."""
-    count = 0
-    for path, centre in candidates:
+def _unpaired(candidates, leaves, middle: float, width: float) -> np.ndarray:
+    """(len(candidates),) bool: which of the ``candidates`` (``_leaves``' tuples) lie off the plane
+    x = ``middle`` with none of the ``leaves`` of their path near their mirror image across it (a
+    leaf off the middle is never near its own image: they are more than ``2 MIRROR_CENTRE`` of the
+    width apart)."""
+    lone = np.zeros(len(candidates), dtype=bool)
+    for i, (path, centre, _) in enumerate(candidates):
         if abs(centre[0] - middle) <= MIRROR_CENTRE * width:
             continue
         image = centre * [-1, 1, 1] + [2 * middle, 0, 0]
-        count += not any(other == path and np.linalg.norm(c - image) <= TWIN_DISTANCE * width for other, c in leaves)
-    return count
+        lone[i] = not any(other == path and np.linalg.norm(c - image) <= TWIN_DISTANCE * width for other, c, _ in leaves)
+    return lone
 
 
 def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray, unpaired: int = 0) -> str | None:
@@ -245,14 +259,14 @@ def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray, unpaired: int = 0) 
     broken = sum(gone[a] != gone[b] for a, b in pairs)
     if broken:
         return f"one of {broken} mirror pair{'s' if broken > 1 else ''} deleted"
-    return f"{unpaired} added part{'s' if unpaired > 1 else ''} without a mirror twin" if unpaired else None
+    return f"{unpaired} new part{'s' if unpaired > 1 else ''} without a mirror twin" if unpaired else None
 
 
 def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]],
-                  plane: tuple[float, float] | None, edited: Shape | None = None) -> str | None:
+                  plane: tuple[float, float] | None, tracked: tuple[Shape, dict[int, int]] | None = None) -> str | None:
     """``lopsided`` of a delta of ``source``, whose ``mirror_pairs`` are ``pairs`` and whose
-    ``mirror_plane`` is ``plane`` (``edited``: ``apply_delta(source, delta)``, when the caller has it)."""
-    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta, plane, edited))
+    ``mirror_plane`` is ``plane`` (``tracked``: ``apply_delta_tracked(source, delta)``, when the caller has it)."""
+    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta, plane, tracked))
 
 
 def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, Shape]]:
@@ -263,7 +277,7 @@ def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, 
 
     def judge(delta: ShapeDelta) -> tuple[str | None, Shape]:
         edited, node_map = apply_delta_tracked(source, delta)
-        reason = implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, edited)
+        reason = implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, (edited, node_map))
         if reason is None and _hanging(source, edited, node_map, reach):
             reason = "parts out of the shape's reach"
         return reason, edited

@@ -127,12 +127,22 @@ def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
     assert unpaired_additions(shape, with_arms(shape, 0.28, -0.28), plane) == 0
     assert unpaired_additions(shape, with_arms(shape, 0.0), plane) == 0  # on the middle: its own mirror image
     assert unpaired_additions(shape, with_arms(shape, 0.28, -0.1), plane) == 2  # the other arm is not at its image
-    assert lopsided([], np.zeros(10, dtype=bool), 1) == "1 added part without a mirror twin"
+    assert lopsided([], np.zeros(10, dtype=bool), 1) == "1 new part without a mirror twin"
     assert choose(shape, [with_arms(shape, 0.28), with_arms(shape, 0.28, -0.28)], 1) == [1]
     lopsided_source = chair()
     lopsided_source.parts()[3].box[0] = -0.1  # one leg off its corner: the source mirrors itself no more
     assert mirror_plane(lopsided_source) is None
     assert unpaired_additions(lopsided_source, with_arms(lopsided_source, 0.28), None) == 0
+    splintered = chair()
+    splintered.root.children.append(Part("chair_arm", box((0.28, 0.1, 0), (0.03, 0.03, 0.03)),
+                                         [leaf("armrest", (0.28, 0.1, 0), (0.03, 0.03, 0.03))]))
+    assert mirror_plane(splintered) == plane  # a splinter of the segmentation on one side: still symmetric
+    arm = len(splintered.parts()) - 1
+    grown = identity_delta(splintered)
+    grown.box_deltas[arm, 3:6] = [0.03, 0.3, 0.5]  # the splinter becomes an arm on one side
+    assert unpaired_additions(splintered, grown, plane) == 1
+    assert set_aside_reason(splintered)(grown)[0] == "1 new part without a mirror twin"
+    assert unpaired_additions(splintered, identity_delta(splintered), plane) == 0
     cabinet = chair()
     cabinet.root.label = "storage_furniture"  # cabinets often hold a door or drawers on one side
     assert mirror_plane(cabinet) is None
