@@ -4,7 +4,7 @@
 the kinds keep the split's proportions). ``render_set`` makes ``views`` randomised renders per shape
 (``augment.render_augmented``); render ``j`` of shape ``i`` is a pure function of (seed, i, j), so a
 cache rebuilt with the same settings is identical. ``load_or_render`` keeps the renders in one
-uncompressed uint8 ``.npz`` beside a JSON description of the settings that made it.
+uncompressed uint8 ``.npz`` beside a JSON description of the shapes and settings that made it.
 ``shape_codes`` encodes the shapes with the frozen StructureNet (the regression targets).
 """
 from __future__ import annotations
@@ -55,10 +55,12 @@ def render_set(shapes: Sequence[Shape], views: int, size: int, seed: int,
 
 def load_or_render(path: str | Path, keys: list[str], shapes: Sequence[Shape], views: int, size: int, seed: int,
                    progress: Callable | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Renders from the cache ``path`` when it was made with the same keys and settings, else
-    rendered and written there (atomically)."""
+    """Renders from the cache ``path`` when it was made of the same shapes (``shapes_digest``: the
+    same keys of another folder are other shapes) with the same settings, else rendered and written
+    there (atomically)."""
     path = Path(path)
-    settings = {"keys": keys, "views": views, "size": size, "seed": seed, "format": "imaging-renders/1"}
+    settings = {"keys": keys, "shapes": shapes_digest(shapes), "views": views, "size": size, "seed": seed,
+                "format": "imaging-renders/1"}
     if path.is_file():
         try:
             with np.load(path) as data:
@@ -76,6 +78,17 @@ def load_or_render(path: str | Path, keys: list[str], shapes: Sequence[Shape], v
             np.savez(f, images=images, shape_index=shape_index, settings=np.array(json.dumps(settings)))
     return images, shape_index
 
+
+def shapes_digest(shapes: Sequence[Shape]) -> str:
+    """SHA-256 of the shapes' label paths and boxes (to 1e-6), in order: what their renders show."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    for shape in shapes:
+        for path, part in shape.walk():
+            digest.update(path.encode())
+            digest.update(np.round(part.box, 6).astype(np.float64).tobytes())
+    return digest.hexdigest()
 
 @torch.no_grad()
 def shape_codes(model: ShapeCodec, shapes: Sequence[Shape], batch_size: int = 256) -> torch.Tensor:

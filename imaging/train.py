@@ -270,15 +270,31 @@ def channel_widths(text: str) -> tuple[int, ...]:
 
 
 def resumed_settings(state: dict) -> dict:
-    """What ``--resume`` keeps of the run of checkpoint ``state`` ({dest: value}; the budget, the
-    validation interval, the structure-loss weight, threads and device may change)."""
+    """What ``--resume`` keeps of the run of checkpoint ``state`` ({dest: value}; ``--steps`` unless
+    given; the time budget, the validation interval, the structure-loss weight, threads and device
+    may change). Its data and StructureNet are kept too (``check_resumed_inputs``)."""
     options, config, record = state.get("options") or {}, state.get("config") or {}, state.get("provenance") or {}
     kept = {"batch_size": options.get("batch_size"), "lr": options.get("lr"), "seed": options.get("seed"),
+            "steps": options.get("steps"), "structurenet": (record.get("parent") or {}).get("file"),
             "image_size": config.get("image_size"), "max_shapes": record.get("max_shapes"), "views": record.get("views")}
     if config.get("channels"):
         kept["channels"] = ",".join(str(c) for c in config["channels"])
     return {name: value for name, value in kept.items() if value is not None}
 
+
+def check_resumed_inputs(state: dict, data: str, weights: Path) -> None:
+    """InputError when the resumed run of checkpoint ``state`` trained on another data folder or
+    towards the codes of another StructureNet file (its SHA-256) than ``data`` and ``weights``."""
+    from structedit.provenance import check_resumed_data
+
+    from .encoder import file_digest
+
+    record = state.get("provenance") or {}
+    check_resumed_data(data, record)
+    digest = (record.get("parent") or {}).get("sha256")
+    if digest and file_digest(weights) != digest:
+        raise InputError(f"--structurenet {weights} is not the StructureNet the resumed run learned the codes of "
+                         f"(another SHA-256); a resumed run keeps it: name another --out to train towards this one")
 
 def main(argv: Sequence[str]) -> int:
     parser = build_parser()
@@ -297,17 +313,19 @@ def main(argv: Sequence[str]) -> int:
 
     run = Path(args.out)
     check_outside(args.data, out=args.out, export=args.export, renders=args.renders)
-    weights = resolve_checkpoint(args.structurenet)
-    renders = Path(args.renders) if args.renders else run / "renders.npz"
-    check_spares_inputs([weights, run / CHECKPOINT, renders, run / LOG], export=args.export)
-    check_weights_output(export=args.export)
     if not args.resume and (run / CHECKPOINT).exists():
         raise InputError(f"{run} holds a run ({CHECKPOINT}): --resume continues it; name another --out to start afresh")
     resumed = load_checkpoint(run / CHECKPOINT) if args.resume and (run / CHECKPOINT).is_file() else None
     if resumed is not None:
         if "step" not in resumed:
             raise InputError(f"{run / CHECKPOINT}: not an imaging.train checkpoint (an exported encoder?)")
-        adopt_resumed_settings(args, resumed_settings(resumed), given_options(parser, argv))
+        adopt_resumed_settings(args, resumed_settings(resumed), given_options(parser, argv), budget=("steps",))
+    weights = resolve_checkpoint(args.structurenet)
+    if resumed is not None:
+        check_resumed_inputs(resumed, args.data, weights)
+    renders = Path(args.renders) if args.renders else run / "renders.npz"
+    check_spares_inputs([weights, run / CHECKPOINT, renders, run / LOG], export=args.export)
+    check_weights_output(export=args.export)
     widths = channel_widths(args.channels)
     device = resolve_device(args.device)
     torch.set_num_threads(args.threads)

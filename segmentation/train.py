@@ -173,7 +173,8 @@ def training_batch(dataset, pools: list, space: LabelSpace, rng: np.random.Gener
 
 
 RESUMED_SETTINGS = ("points_from", "batch_size", "lr", "points", "centres", "k", "local_k", "part_balance", "seed",
-                    "tiny")  # what --resume keeps of the run (the budget, threads and device may change)
+                    "tiny", "steps")  # what --resume keeps of the run (--steps unless given; the time budget,
+# threads and device may change) and its --data (``check_resumed_data``)
 
 
 def read_state(path: Path) -> tuple[dict, object]:
@@ -199,7 +200,8 @@ def main(argv: Sequence[str]) -> int:
     from tqdm import tqdm
 
     from structedit.pretrained import checkpoint_dict, save_checkpoint
-    from structedit.provenance import command_line, invocation, parent_record, previous_invocations, run_record
+    from structedit.provenance import (check_resumed_data, command_line, invocation, parent_record,
+                                       previous_invocations, run_record)
 
     from .losses import segmentation_losses
     from .network import PartSegNet, SegmenterConfig
@@ -215,7 +217,8 @@ def main(argv: Sequence[str]) -> int:
     if state is not None:
         recorded = state.get("args") or {}
         adopt_resumed_settings(args, {k: recorded[k] for k in RESUMED_SETTINGS if k in recorded},
-                               given_options(parser, argv))
+                               given_options(parser, argv), budget=("steps",))
+        check_resumed_data(args.data, state.get("provenance"))
     if args.steps < 1 or args.local_k < 0:
         raise InputError("--steps must be positive and --local-k not negative")
     device = resolve_device(args.device)

@@ -319,14 +319,17 @@ def given_options(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[s
             action.default = default
 
 
-def adopt_resumed_settings(args: argparse.Namespace, recorded: dict, given: set[str]) -> None:
+def adopt_resumed_settings(args: argparse.Namespace, recorded: dict, given: set[str],
+                           budget: Sequence[str] = ()) -> None:
     """On ``--resume``: each setting of ``recorded`` ({dest: the resumed run's value}) that the command
     line did not give becomes the run's; one it gave with another value is an InputError (a resumed
-    run keeps its settings)."""
+    run keeps its settings), but for those named in ``budget`` (``--steps``: a run may be given more)."""
     def plain(value):
         return list(value) if isinstance(value, (list, tuple)) else value
 
     for name, before in recorded.items():
+        if name in given and name in budget:
+            continue
         if name in given and plain(getattr(args, name)) != plain(before):
             raise InputError(f"--{name.replace('_', '-')} {getattr(args, name)} differs from the resumed run's "
                              f"{before} (a resumed run keeps its settings)")

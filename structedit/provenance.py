@@ -26,6 +26,8 @@ import subprocess
 from pathlib import Path
 from typing import Any, Sequence
 
+from .errors import InputError
+
 KEY = "provenance"
 TEXT_LIMIT = 1 << 20  # *.txt lists up to 1 MiB are hashed whole (index.json always)
 
@@ -116,6 +118,15 @@ def previous_invocations(checkpoint: dict[str, Any] | None) -> list[dict[str, An
         return [{"command": "not recorded (written before provenance)", "end_step": checkpoint.get("step")}]
     return list(record.get("invocations", []))
 
+
+def check_resumed_data(data: str | os.PathLike, record: dict[str, Any] | None) -> None:
+    """InputError when ``data`` is not the data folder the resumed run of provenance ``record`` trained
+    on (another fingerprint): a resumed run keeps its data, so that its record stays true."""
+    if not record or "data_fingerprint" not in record:
+        return
+    if data_fingerprint(data)[0] != record["data_fingerprint"]:
+        raise InputError(f"--data {data} is not the resumed run's data ({record.get('data')}: its files differ); "
+                         "a resumed run keeps its data: name another --out to train on this folder")
 
 def parent_record(path: str | os.PathLike, checkpoint: dict[str, Any] | None = None) -> dict[str, Any]:
     """Which file a run started from: its path, SHA-256 and its own provenance (None if it has none)."""

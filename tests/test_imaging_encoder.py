@@ -29,7 +29,7 @@ def test_code_statistics_undo_the_standardisation():
     assert torch.allclose(encoder.normalize_codes(codes).mean(0), torch.zeros(4), atol=1e-5)
 
 
-def test_render_set_is_deterministic_and_cached(tmp_path):
+def test_render_set_is_deterministic_and_cached(tmp_path, monkeypatch):
     images, index = render_set(SHAPES[:2], views=2, size=32, seed=3)
     assert images.shape == (4, 32, 32, 3) and images.dtype == np.uint8 and index.tolist() == [0, 0, 1, 1]
     assert not np.array_equal(images[0], images[1])  # two different random views
@@ -37,10 +37,14 @@ def test_render_set_is_deterministic_and_cached(tmp_path):
     assert np.array_equal(images, again)
     keys = ["chair/a", "chair/b"]
     first, _ = load_or_render(tmp_path / "r.npz", keys, SHAPES[:2], 2, 32, 3)
-    cached, _ = load_or_render(tmp_path / "r.npz", keys, [], 2, 32, 3)  # no shapes needed: from the file
+    with monkeypatch.context() as m:
+        m.setattr("imaging.dataset.render_set", lambda *a, **k: pytest.fail("rendered again"))
+        cached, _ = load_or_render(tmp_path / "r.npz", keys, SHAPES[:2], 2, 32, 3)  # from the file
     assert np.array_equal(first, cached) and np.array_equal(first, images)
     other, _ = load_or_render(tmp_path / "r.npz", keys, SHAPES[:2], 2, 32, 4)  # other seed: re-rendered
     assert not np.array_equal(other, images)
+    swapped, _ = load_or_render(tmp_path / "r.npz", keys, SHAPES[1:3], 2, 32, 4)  # the same keys, other shapes
+    assert np.array_equal(swapped[:2], render_set(SHAPES[1:2], views=2, size=32, seed=4)[0])
 
 
 class _FakeDataset:

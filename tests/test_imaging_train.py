@@ -10,7 +10,7 @@ from imaging_fixtures import tiny_chair, tiny_structurenet
 from test_imaging_evaluate import stool_data  # noqa: F401 (fixture)
 
 
-def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path):  # noqa: F811
+def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path, capsys):  # noqa: F811
     tiny_structurenet(16).save_pretrained(tmp_path / "sn.pt")
     run, export = tmp_path / "run", tmp_path / "enc.pt"
     argv = ["--data", str(stool_data), "--out", str(run), "--structurenet", str(tmp_path / "sn.pt"),
@@ -42,6 +42,23 @@ def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path):
     assert state["step"] == 7 and state["config"]["image_size"] == 32 and state["options"]["batch_size"] == 4
     assert run_cli("imaging.train", main, [*bare[:3], str(tmp_path / "new"), *bare[4:], "--channels", "4,4"]) == 2
     assert not (tmp_path / "new").exists()  # refused before anything is written
+    assert main([*bare[:4], "--eval-every", "2", "--quiet", "--resume"]) == 0  # its StructureNet and --steps 7 kept
+    assert torch.load(run / "checkpoint.pt", weights_only=True)["step"] == 7
+    import shutil
+
+    shutil.copy(tmp_path / "sn.pt", tmp_path / "sn2.pt")
+    shutil.copytree(stool_data, tmp_path / "other")
+    (tmp_path / "other" / "extra.txt").write_text("another file\n")
+    changed_in_place = {**torch.load(tmp_path / "sn.pt", weights_only=True), "note": "changed"}
+    for other, words in ((["--data", str(stool_data), "--structurenet", str(tmp_path / "sn2.pt")], "differs from the resumed"),
+                         (["--data", str(tmp_path / "other")], "is not the resumed run's data"),
+                         (["--data", str(stool_data)], "is not the StructureNet the resumed run")):
+        if words.startswith("is not the StructureNet"):
+            torch.save(changed_in_place, tmp_path / "sn.pt")
+        capsys.readouterr()
+        assert run_cli("imaging.train", main, [*bare[2:4], "--steps", "8", "--resume", "--quiet", *other]) == 2
+        assert words in capsys.readouterr().err
+    assert torch.load(run / "checkpoint.pt", weights_only=True)["step"] == 7
 
 
 def test_training_and_evaluation_read_a_structurenet_folder(tmp_path):

@@ -255,6 +255,15 @@ def test_train_and_evaluate_commands(tmp_path):
     resumed = torch.load(run / "last.pt", weights_only=True)
     assert resumed["step"] == 3 and resumed["args"]["lr"] == 1e-3 and resumed["args"]["part_balance"] == 0.5
     assert resumed["args"]["tiny"] and resumed["args"]["points"] == 128
+    assert train(["--data", str(data), "--out", str(run), "--resume"]) == 0  # keeps --steps 3: nothing more to do
+    assert torch.load(run / "last.pt", weights_only=True)["step"] == 3
+    import shutil
+
+    other = tmp_path / "other"
+    shutil.copytree(data, other)
+    (other / "extra.txt").write_text("another file\n")  # other data: another fingerprint
+    assert run_cli("segmentation.train", train, ["--data", str(other), "--out", str(run), "--steps", "4", "--resume"]) == 2
+    assert torch.load(run / "last.pt", weights_only=True)["step"] == 3
     # fine-tuning from those weights at another resolution; at lr 0 the weights (not the batch-norm
     # statistics) stay the same
     tuned = tmp_path / "tuned"
