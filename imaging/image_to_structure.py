@@ -16,6 +16,7 @@ from typing import Sequence
 import numpy as np
 import torch
 
+from structedit.errors import InputError
 from structedit.shape import Shape
 
 from .dataset import ShapeCodec
@@ -48,6 +49,10 @@ class ImageToStructure:
                               f"({target.get('structurenet', 'unknown')}); its predictions will be poor until it is "
                               "retrained for them", stacklevel=2)
             structurenet = StructureNet.from_pretrained(path)
+            latent = structurenet.config.feature_size
+            if latent != encoder.config.latent_dim:
+                raise InputError(f"the image encoder predicts codes of {encoder.config.latent_dim} numbers and the "
+                                 f"StructureNet {path} reads codes of {latent}: name the StructureNet it was trained for")
         return cls(encoder, structurenet)
 
     def to(self, device: torch.device | str) -> "ImageToStructure":

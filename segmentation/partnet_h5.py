@@ -57,6 +57,9 @@ def read_h5_split(folder: Path, split: str, taxonomy: Taxonomy):
         try:
             meta = json.loads(meta_path.read_text())
             with h5py.File(path, "r") as f:
+                missing = [key for key in ("pts", "label") if key not in f]
+                if missing:
+                    raise InputError(f"{path}: not a PartNet ins_seg_h5 file (no {' or '.join(missing)} dataset)")
                 pts, labels = np.asarray(f["pts"], dtype=np.float64), np.asarray(f["label"], dtype=np.int64)
         except (OSError, KeyError, json.JSONDecodeError) as e:
             raise InputError(f"{path}: not a PartNet ins_seg_h5 file with its .json ({type(e).__name__})") from None

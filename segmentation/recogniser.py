@@ -238,7 +238,9 @@ def fitted_model(segmenter_weights: str | os.PathLike | None, pattern: str, load
     """The model fitted to these segmenter weights (a name or path; None: the bundled chair segmenter):
     of the ``pattern`` files under ``segmentation/weights`` and in the weights' own folder (where a
     fitting command's ``--out`` put one for a segmenter you trained), read by ``load``, the first that
-    stored their sha256; None if none did."""
+    stored their sha256; None if none did. A file there that ``load`` cannot read is passed over with
+    a warning (another file of that name, not a fitted model)."""
+    import warnings
     from importlib import resources
 
     from .segmenter import resolve_weights
@@ -247,7 +249,11 @@ def fitted_model(segmenter_weights: str | os.PathLike | None, pattern: str, load
     digest = weights_digest(weights)
     folders = dict.fromkeys([Path(str(resources.files("segmentation") / "weights")).resolve(), weights.parent])
     for path in (p for folder in folders for p in sorted(folder.glob(pattern))):
-        model = load(path)
+        try:
+            model = load(path)
+        except (InputError, OSError) as e:
+            warnings.warn(f"{path} passed over: {str(e).splitlines()[0] if str(e) else type(e).__name__}", stacklevel=2)
+            continue
         if model.segmenter_sha256 == digest:
             return model
     return None

@@ -31,6 +31,10 @@ def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path, 
     assert resumed["steps"] == 6 and [i["end_step"] for i in resumed["invocations"]] == [4, 6]
     model = ImageToStructure.from_pretrained(export)
     assert model.image_size == 32
+    tiny_structurenet(8).save_pretrained(tmp_path / "sn8.pt")
+    with pytest.warns(UserWarning, match="other StructureNet weights"), \
+            pytest.raises(InputError, match="codes of 16 numbers and the StructureNet .*sn8.pt reads codes of 8"):
+        ImageToStructure.from_pretrained(export, tmp_path / "sn8.pt")
     model.predict(render_shape(tiny_chair(), size=40)).validate()
     from structedit.cli_util import run_cli
 

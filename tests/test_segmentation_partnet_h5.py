@@ -75,3 +75,14 @@ def test_a_label_outside_the_taxonomy_is_one_clear_error(tmp_path):
     (tmp_path / "Chair" / "train-00.json").write_text(json.dumps(meta))
     with pytest.raises(InputError, match="chair/wing"):
         load_split(tmp_path / "Chair", "train")
+
+
+def test_a_file_without_its_points_names_the_missing_key(tmp_path):
+    from segmentation.label_space import load_split
+    from structedit.errors import InputError
+
+    write_ins_seg(tmp_path / "Chair", "train", [partnet_chair(0)])
+    with h5py.File(tmp_path / "Chair" / "train-00.h5", "a") as f:
+        del f["pts"]
+    with pytest.raises(InputError, match=r"train-00.h5: not a PartNet ins_seg_h5 file \(no pts dataset\)"):
+        load_split(tmp_path / "Chair", "train")

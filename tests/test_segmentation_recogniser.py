@@ -233,3 +233,6 @@ def test_a_recogniser_beside_your_own_segmenter_weights_is_found(tmp_path):
     mine.save(tmp_path / "run" / "recogniser.pt")
     found = recogniser_for(weights)
     assert found is not None and found.segmenter_sha256 == weights_digest(weights)
+    (tmp_path / "run" / "a_recogniser.pt").write_text("notes, not a model")  # sorted first
+    with pytest.warns(UserWarning, match="a_recogniser.pt passed over"):
+        assert recogniser_for(weights).segmenter_sha256 == weights_digest(weights)

@@ -70,3 +70,20 @@ def test_pair_options_are_refused_for_a_structurenet(partnet_folder, tmp_path, c
     assert run_cli("structedit train", main, ["--data", str(partnet_folder), "--model", "structurenet", "--out",
                                               str(tmp_path / "r"), "--neighborhood", "geo", *TINY]) == 2
     assert "--neighborhood chooses StructEdit's training pairs" in capsys.readouterr().err
+
+
+def test_a_damaged_shape_stops_the_run_before_its_first_step(partnet_folder, tmp_path, capsys):
+    """One of four files with a label the taxonomy lacks: a 1-step run would never draw it; every
+    file is read before step 0, so no run starts on a folder that fails later."""
+    from structedit.cli_util import run_cli
+
+    bad = partnet_folder / "chair_hier" / "3.json"
+    shape = json.loads(bad.read_text())
+    shape["children"][0]["label"] = "chair_wings"
+    bad.write_text(json.dumps(shape))
+    run = tmp_path / "r"
+    assert run_cli("structedit train", main, ["--data", str(partnet_folder), "--model", "structurenet", "--out",
+                                              str(run), "--steps", "1", "--workers", "0", *TINY]) == 2
+    err = capsys.readouterr().err
+    assert "3.json" in err and "chair_wings" in err and err.count("\n") == 1
+    assert not (run / "checkpoint.pt").exists()
