@@ -19,6 +19,7 @@ from .edit_pipeline import CATEGORY_EDITORS, DEFAULT_EDITOR, FURNITURE_SEGMENTER
 from .proposals import POOL
 
 CATEGORIES = ("chair", *CATEGORY_EDITORS)
+CATEGORY_OPTIONS = {"table": "table-editor", "storage_furniture": "storage-editor"}  # editor option per category
 
 DEFAULT_OUT = "edits"
 MAX_EDITS, MAX_POOL = 256, 64  # at most 16,384 codes decoded at once
@@ -45,6 +46,10 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--editor", default=DEFAULT_EDITOR,
                         help=f"StructEdit weights of chairs: bundled name or path (default {DEFAULT_EDITOR}, trained "
                              "on real PartNet chairs; structedit_vae: the synthetic-world one)")
+    for category, option in CATEGORY_OPTIONS.items():
+        parser.add_argument(f"--{option}", default=CATEGORY_EDITORS[category],
+                            help=f"StructEdit weights for the {category.replace('_', ' ')} category (PartNet's vocabulary): bundled "
+                                 "name or path (e.g. one `structedit train` made on your own data)")
     parser.add_argument("--threads", type=int, default=1,
                         help="CPU threads of torch and numpy's BLAS (the models are small: one thread is fastest on most machines)")
     add_device_option(parser)
@@ -125,7 +130,9 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     device = resolve_device(args.device)
     set_cpu_threads(args.threads)
     furniture = None if args.furniture_segmenter == "none" else args.furniture_segmenter
-    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, image_encoder=image_encoder,
+    editors = {c: getattr(args, option.replace("-", "_")) for c, option in CATEGORY_OPTIONS.items()}
+    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, editors=editors,
+                                        image_encoder=image_encoder,
                                         furniture_segmenter=furniture, up=args.up,
                                         category=None if args.category == "auto" else args.category,
                                         force=args.force, mesh_points=args.points, contact=not args.no_contact,

@@ -182,14 +182,20 @@ class EditPipeline:
     @classmethod
     def from_pretrained(cls, segmenter: str | None = None, editor: str = DEFAULT_EDITOR,
                         image_encoder: str | None = None, furniture_segmenter: str | None = FURNITURE_SEGMENTER,
-                        **options) -> "EditPipeline":
+                        editors: dict[str, str] | None = None, **options) -> "EditPipeline":
         """The bundled models (names or checkpoint paths; None = each package's default), each
         loaded when first needed. The editor of chairs defaults to the StructEdit trained on real
         PartNet chairs (``DEFAULT_EDITOR``; ``editor="structedit_vae"`` is the synthetic-world one);
-        tables and storage furniture get theirs (``CATEGORY_EDITORS``). Each category gets its image
-        encoder (``CATEGORY_IMAGE_ENCODERS``) unless ``image_encoder`` names one for all.
-        ``furniture_segmenter`` None: every cloud is taken for a chair, as before it existed.
-        The editors of ``DEBIASED_EDITORS`` decode with ``StructEdit.debias`` on."""
+        tables and storage furniture get theirs (``CATEGORY_EDITORS``; ``editors`` {category: name or
+        path} replaces some). Each category gets its image encoder (``CATEGORY_IMAGE_ENCODERS``)
+        unless ``image_encoder`` names one for all. ``furniture_segmenter`` None: every cloud is
+        taken for a chair, as before it existed. The bundled editors of ``DEBIASED_EDITORS`` decode
+        with ``StructEdit.debias`` on (their bias was measured; another editor's was not)."""
+        unknown = sorted(set(editors or {}) - set(CATEGORY_EDITORS))
+        if unknown:
+            raise InputError(f"no editor category {', '.join(unknown)}: use {', '.join(CATEGORY_EDITORS)} "
+                             "(chairs: editor=)")
+        category_editors = {**CATEGORY_EDITORS, **(editors or {})}
 
         def segmenter_loader(weights: str | None):
             def load():
@@ -236,7 +242,8 @@ class EditPipeline:
             loaders.update({"furniture_segmenter": segmenter_loader(furniture_segmenter),
                             "furniture_recogniser": recogniser_loader(furniture_segmenter),
                             "upright": upright_loader(furniture_segmenter),
-                            **{f"editor:{c}": editor_loader(w, c in DEBIASED_EDITORS) for c, w in CATEGORY_EDITORS.items()}})
+                            **{f"editor:{c}": editor_loader(w, c in DEBIASED_EDITORS and w == CATEGORY_EDITORS[c])
+                               for c, w in category_editors.items()}})
         if image_encoder is None:
             loaders.update({f"image_encoder:{c}": image_encoder_loader(w) for c, w in CATEGORY_IMAGE_ENCODERS.items()})
         return cls(loaders=loaders, **options)

@@ -94,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_util import add_device_option, make_parser, positive_float, seed_value
 
     p = make_parser("structedit evaluate", __doc__.split("\n\n")[0])
-    p.add_argument("--task", required=True, choices=TASKS, help="what to evaluate (segment and image take their own options)")
+    p.add_argument("--task", required=True, choices=TASKS, help="what to evaluate; segment and image take their own options (not --model: --segmenter, --image-encoder), listed by `structedit evaluate --task segment --help` / `--task image --help`")
     p.add_argument("--json", required=True, metavar="OUT", help="write {method: {column: {geo, st}}} here")
     p.add_argument("--data", required=True, help="a folder written by `structedit synth`, or a StructureNet "
                    "folder of real structures (<cat>_hier/ with test.txt); its test split")

@@ -152,3 +152,16 @@ def test_from_pretrained_gives_tables_and_cabinets_their_image_encoders_unless_o
     assert all(pipe.has(f"image_encoder:{c}") for c in CATEGORY_IMAGE_ENCODERS)
     named = EditPipeline.from_pretrained(image_encoder="table_image_encoder")
     assert not any(named.has(f"image_encoder:{c}") for c in CATEGORY_IMAGE_ENCODERS)
+
+
+def test_your_own_table_editor_replaces_the_bundled_one_and_is_not_debiased(tmp_path):
+    from structedit.model_structedit import StructEdit, StructEditConfig
+
+    StructEdit(StructEditConfig(feature_size=16, hidden_size=16, taxonomy="partnet_table")).save_pretrained(
+        tmp_path / "mine.pt")
+    pipe = EditPipeline.from_pretrained(editors={"table": str(tmp_path / "mine.pt")})
+    mine = pipe.component("editor:table")
+    assert mine.config.feature_size == 16 and not mine.debias
+    assert EditPipeline.from_pretrained().component("editor:table").debias  # the bundled one, measured
+    with pytest.raises(InputError, match="no editor category sofa"):
+        EditPipeline.from_pretrained(editors={"sofa": "x.pt"})
