@@ -140,6 +140,13 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     return pipe, [pipe.read(path, seed=args.seed) for path in inputs]
 
 
+def _models_used(args, category: str) -> dict[str, str]:
+    """{"segmenter", "editor": the weights (bundled name or path) that segmented and edited a cloud
+    of ``category``}, for the summary JSON."""
+    if category == "chair":
+        return {"segmenter": args.segmenter, "editor": args.editor}
+    return {"segmenter": args.furniture_segmenter, "editor": getattr(args, CATEGORY_OPTIONS[category].replace("-", "_"))}
+
 def _write(args, result, info: dict) -> int:
     from segmentation.point_io import output_suffix
 
@@ -152,7 +159,7 @@ def _write(args, result, info: dict) -> int:
     info = {"input": str(source), "seed": args.seed, "category": segmented.shape.root.label, **info,
             "yaw_scores": [None if v != v else v for v in segmented.yaw_scores.tolist()],  # None: not scored
             "recognition": segmented.recognition, "up_scores": segmented.up_scores, "up_doubt": segmented.up_doubt,
-            "forced": args.force,
+            "forced": args.force, "models": _models_used(args, segmented.shape.root.label),
             "mesh_points": segmented.cloud.format.mesh_points, "device": str(args.device)}
     with staged_dir(args.out) as folder:  # checked by _prepare
         names = write_result(result, folder, source.stem, output_suffix(source), preview=not args.no_preview,

@@ -110,6 +110,7 @@ def test_pointcloud_analogy(tmp_path, cloud_file, stand_ins):
                "pointcloud_analogy") == 0
     summary = json.loads((out / "chair_summary.json").read_text())
     assert summary["mode"] == "analogy" and len(summary["edits"]) == 1
+    assert summary["models"] == {"segmenter": "segmenter", "editor": "real_chair_structedit_vae"}  # the options given
 
 
 def test_existing_output_folder_needs_overwrite(tmp_path, cloud_file, stand_ins, capsys):
