@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Sequence
 
 from segmentation.cli import add_input_options
+from segmentation.routing import CATEGORY_NAMES
 from structedit.cli_util import add_device_option, make_parser, run_cli, seed_value, warnings_as_messages
 from structedit.errors import InputError
 
@@ -40,7 +41,7 @@ def _common_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--furniture-segmenter", default=FURNITURE_SEGMENTER,
                         help="segmentation weights that tell a chair from a table or a cabinet and segment the "
                              "latter two ('none': take every cloud for a chair)")
-    parser.add_argument("--category", choices=("auto", *CATEGORIES), default="auto",
+    parser.add_argument("--category", choices=("auto", *CATEGORIES, *CATEGORY_NAMES), default="auto",
                         help="what the cloud is: found by the furniture segmenter (auto), or named (a stool is "
                              "often taken for a table)")
     parser.add_argument("--editor", default=DEFAULT_EDITOR,

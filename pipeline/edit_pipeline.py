@@ -53,8 +53,9 @@ from segmentation.floor import floor_mask
 from segmentation.orientation import up_matrix
 from segmentation.point_io import MESH_POINTS, PointCloud, PointCloudError, check_points, read_cloud
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
-from segmentation.routing import segment_routed
-from segmentation.subset import MAX_SEGMENT_POINTS, canonical_subset, distinct_subset, spread_labels
+from segmentation.routing import CATEGORY_NAMES, segment_routed
+from segmentation.subset import (MAX_SEGMENT_POINTS, canonical_subset, distinct_order, seeded_subset,
+                                 spread_labels)
 from segmentation.upright import AUTO_UP, up_doubt
 from structedit.delta import IDENTITY_BOX_DELTA, KEEP, ShapeDelta, compute_delta
 from structedit.cli_util import check_seed
@@ -173,10 +174,11 @@ class EditPipeline:
         self.contact = contact
         self.keep_floor = keep_floor  # False: a floor under the shape is left out (``segmentation.floor``)
         self.check_up = check_up  # True: a named up axis is checked by the upright model (``segment``)
-        if pool < 1:
-            raise InputError(f"the proposal pool must be at least 1 code per edit, got {pool}")
+        if isinstance(pool, bool) or not isinstance(pool, numbers.Integral) or pool < 1:
+            raise InputError(f"the proposal pool is a whole number of at least 1 code per edit, got {pool!r}")
         self.pool = pool  # codes decoded per edit that generate shows (pipeline.proposals)
-        self.category = category  # None: found by the furniture segmenter; else a root label it must take
+        self.category = CATEGORY_NAMES.get(category, category)  # None: found by the furniture segmenter; else a
+        # root label it must take
         self.device = "cpu"
 
     @classmethod
@@ -249,11 +251,15 @@ class EditPipeline:
         return cls(loaders=loaders, **options)
 
     def to(self, device) -> "EditPipeline":
-        """Run the models on ``device`` (those loaded now and those loaded later); returns self."""
-        self.device = device
+        """Run the models on ``device`` (those loaded now and those loaded later); returns self.
+        InputError, before anything moves, for a device torch does not know or this machine lacks."""
+        from structedit.cli_util import resolve_device
+
+        device = resolve_device(device, "device")
         for component in self._components.values():
             if hasattr(component, "to"):
                 component.to(device)
+        self.device = device
         return self
 
     # ---------------------------------------------------------------------------- components
@@ -349,7 +355,15 @@ class EditPipeline:
         elif isinstance(cloud, PointCloud):
             result = cloud
         else:
-            array = np.asarray(cloud)
+            if hasattr(cloud, "detach"):  # a torch tensor, on any device, with or without its graph
+                cloud = cloud.detach().cpu().numpy()
+            if hasattr(cloud, "vertices") and hasattr(cloud, "faces"):
+                raise PointCloudError(f"{where}: a mesh object; pass its file's path (sampled to mesh_points points) "
+                                      "or points sampled on it")
+            try:
+                array = np.asarray(cloud)
+            except ValueError as e:  # a ragged list
+                raise PointCloudError(f"{where}: not an (N, 3) array of points ({e})") from None
             if array.ndim != 2 or array.shape[-1] != 3 or not np.issubdtype(array.dtype, np.number):
                 check_points(array, self.min_points, where)  # its one-line error
             result = PointCloud(array.astype(np.float64))
@@ -400,10 +414,11 @@ class EditPipeline:
             check_points(cloud.points, self.min_points, where)
         upright = Frame.fit(cloud.points, up)
         unit = upright.to_unit(cloud.points)
-        index = distinct_subset(unit, self.max_segment_points, seed)  # the file's point order changes nothing
-        subsampled = len(index) < len(unit)
+        distinct = distinct_order(unit)  # a point repeated counted once; the file's point order changes nothing
+        index = distinct[seeded_subset(len(distinct), self.max_segment_points, seed)]
+        subsampled = len(index) < len(distinct)
         if subsampled:
-            warnings.warn(f"{len(unit)} points: segmenting a random subset of {self.max_segment_points}; "
+            warnings.warn(f"{len(distinct)} distinct points: segmenting a random subset of {self.max_segment_points}; "
                           "the edits still move every point", stacklevel=2)
         result, recogniser = self._segment_points(unit[index].astype(np.float32))
         recognition = None
@@ -506,6 +521,7 @@ class EditPipeline:
                  up: str | None = None) -> EditResult:
         """``n`` plausible edits of a cloud (``up``: its up axis, default ``self.up``)."""
         check_edit_count(n)
+        seed = check_seed(seed)
         source = self.segment(cloud, seed, up)                  # 1. read, turn upright, normalise, segment
         deltas = self.propose_deltas(source.shape, n, seed)     # 2. sample n deltas of its shape
         return self.apply(source, deltas, seed, progress)       # 3. apply them and move the points
@@ -513,6 +529,7 @@ class EditPipeline:
     def transfer(self, cloud_a: CloudInput, cloud_b: CloudInput, cloud_c: CloudInput, seed: int = 0,
                  progress: bool = False, up: str | None = None) -> EditResult:
         """The edit shown by cloud A -> cloud B, applied to cloud C (all three with up axis ``up``)."""
+        seed = check_seed(seed)
         a, b = self.segment(cloud_a, seed, up), self.segment(cloud_b, seed, up)  # 1. segment the example pair
         source = self.segment(cloud_c, seed, up)                                 # 2. and the cloud to edit
         delta = self.transfer_delta(a.shape, b.shape, source.shape)      # 3. encode A -> B, decode on C
@@ -524,6 +541,7 @@ class EditPipeline:
                 progress: bool = False, up: str | None = None) -> EditResult:
         """The edit shown by image A -> image B, applied to a cloud (up axis ``up``); the images are
         read by the image encoder of the cloud's category (``image_encoder_for``)."""
+        seed = check_seed(seed)
         source = self.segment(cloud, seed, up)                            # 1. segment the cloud
         encoder = self.image_encoder_for(source.shape.root.label)
         shape_a, shape_b = encoder.predict(image_a), encoder.predict(image_b)  # 2. images -> shapes

@@ -44,7 +44,7 @@ def add_input_options(parser: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from structedit.cli_util import add_alias, add_device_option, make_parser, seed_value
 
-    from .routing import CATEGORIES
+    from .routing import CATEGORIES, CATEGORY_NAMES
 
     p = make_parser("structedit segment", __doc__.splitlines()[0])
     p.add_argument("cloud", help="input point cloud or mesh (any format edit_pointcloud reads)")
@@ -56,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="segmenter weights: bundled name or path; auto: the furniture segmenter tells the category, "
                         "a chair goes on to the chair segmenter")
     add_alias(p, "--model", "--segmenter")
-    p.add_argument("--category", choices=("auto", *CATEGORIES), default="auto",
+    p.add_argument("--category", choices=("auto", *CATEGORIES, *CATEGORY_NAMES), default="auto",
                    help="what the cloud is: found by the segmenter (auto), or named (a stool is often taken for "
                         "a table)")
     p.add_argument("--seed", type=seed_value, default=0, help="seed of the network's point subsample and of mesh sampling")
@@ -81,7 +81,7 @@ def main(argv: Sequence[str]) -> int:
     from .orientation import rotate_shape, up_matrix
     from .point_io import check_points, format_with_properties, read_cloud, write_cloud
     from .recogniser import check_furniture, check_structure, recogniser_for
-    from .routing import AUTO, WEIGHTS, segment_routed
+    from .routing import AUTO, CATEGORY_NAMES, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
     from .subset import MAX_SEGMENT_POINTS, distinct_subset, spread_labels
     from .upright import AUTO_UP, find_up, up_doubt, upright_model_for
@@ -102,7 +102,7 @@ def main(argv: Sequence[str]) -> int:
     labels_format = format_with_properties(cloud, args.labels, label_names) if args.labels else None
     if not args.force:
         check_furniture(points, args.cloud)
-    category = None if args.category == AUTO else args.category
+    category = None if args.category == AUTO else CATEGORY_NAMES.get(args.category, args.category)
     load = lambda path: PartSegmenter.from_pretrained(WEIGHTS[path]).to(device)
     furniture = load("furniture") if args.up == AUTO_UP or (args.segmenter == AUTO and category != "chair") else None
     found_up, upright_model = args.up == AUTO_UP, upright_model_for(WEIGHTS["furniture"]) if furniture else None

@@ -210,7 +210,7 @@ class FurnitureRecogniser:
             text = ", ".join(f"{k} {v:.2f}" for k, v in scores.items())
             raise NotFurnitureError(f"{where}: not recognised as furniture (a chair, sofa, stool, table or cabinet): "
                                     f"its distance to the training clouds over the largest accepted is {text}; "
-                                    "--force goes on anyway")
+                                    "--force (force=True) goes on anyway")
 
     def save(self, path: str | os.PathLike, provenance: dict | None = None) -> None:
         """Write the model (``provenance``: the record ``structedit info`` prints)."""
@@ -299,21 +299,21 @@ def check_structure(shape, points: np.ndarray, point_part: np.ndarray, where: st
     if category not in SLABS:
         if len(labels) < 2:
             raise NotFurnitureError(f"{where}: not recognised as furniture: it segments as one kind of part "
-                                    f"({', '.join(labels)}) of a {category.replace('_', ' ')}; --force goes on anyway")
+                                    f"({', '.join(labels)}) of a {category.replace('_', ' ')}; --force (force=True) goes on anyway")
         if category == "storage_furniture" and (empty := empty_corners(points)) > MAX_EMPTY_CORNERS:
             raise NotFurnitureError(f"{where}: not recognised as furniture: {empty} of the 4 corners of its footprint "
                                     f"are empty (a cabinet's panels reach every corner; a scan may miss "
-                                    f"{MAX_EMPTY_CORNERS}); --force goes on anyway")
+                                    f"{MAX_EMPTY_CORNERS}); --force (force=True) goes on anyway")
         return
     slab, _, whole, rest = SLABS[category]
     if not holds_slab(shape):
         raise NotFurnitureError(f"{where}: not recognised as furniture: its parts ({', '.join(sorted(labels))}) "
-                                f"are not {whole}; --force goes on anyway")
+                                f"are not {whole}; --force (force=True) goes on anyway")
     share = seat_span(shape, points, point_part)
     if share > SEAT_SPAN:
         raise NotFurnitureError(f"{where}: not recognised as furniture: its {slab} spans {100 * share:.0f}% of its "
                                 f"height (at most {100 * SEAT_SPAN:.0f}%: a {slab} is a slab with {rest}); "
-                                "--force goes on anyway")
+                                "--force (force=True) goes on anyway")
 
 
 def holds_slab(shape, ignore: frozenset = frozenset()) -> bool:
@@ -376,7 +376,7 @@ def check_furniture(points: np.ndarray, where: str = "the cloud") -> None:
     """Raise ``NotFurnitureError`` for a degenerate cloud (``degenerate_reason``)."""
     reason = degenerate_reason(points)
     if reason:
-        raise NotFurnitureError(f"{where}: {reason}: not a shape the models can edit; --force goes on anyway")
+        raise NotFurnitureError(f"{where}: {reason}: not a shape the models can edit; --force (force=True) goes on anyway")
 
 
 # ------------------------------------------------------------------------------------ fitting

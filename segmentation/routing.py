@@ -23,6 +23,7 @@ WEIGHTS = {"chair": "segmenter", "furniture": "furniture_segmenter"}  # ``segmen
 BUNDLED = tuple(WEIGHTS.values())  # the chair segmenter, then the furniture segmenter
 AUTO = "auto"  # the CLIs' name for "pick one of BUNDLED" (and for "find the category")
 CATEGORIES = ("chair", "table", "storage_furniture")  # the root labels the bundled segmenters know
+CATEGORY_NAMES = {"storage": "storage_furniture", "cabinet": "storage_furniture"}  # other words for a root label
 
 
 def segment_routed(points: np.ndarray, chair: Any, furniture: Any = None, category: str | None = None,

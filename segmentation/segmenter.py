@@ -371,12 +371,15 @@ class PartSegmenter:
 
     @staticmethod
     def _checked(points: np.ndarray) -> np.ndarray:
-        """points as an (N, 3) float64 array, N >= 1, finite; ValueError otherwise."""
-        points = np.asarray(points, dtype=np.float64)
+        """points as an (N, 3) float64 array, N >= 1, finite; InputError (a ValueError) otherwise."""
+        try:
+            points = np.asarray(points, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise InputError(f"expected an (N, 3) array of points: {e}") from None
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
-            raise ValueError(f"expected an (N, 3) array of points with N >= 1, got shape {points.shape}")
+            raise InputError(f"expected an (N, 3) array of points with N >= 1, got shape {points.shape}")
         if not np.isfinite(points).all():
-            raise ValueError("points hold NaN or infinite coordinates")
+            raise InputError("points hold NaN or infinite coordinates")
         return points
 
     @classmethod

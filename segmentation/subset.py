@@ -44,12 +44,18 @@ def distinct_subset(points: np.ndarray, limit: int, seed: int) -> np.ndarray:
     gives every point a twin at distance 0, which leaves the segmenter's neighbourhoods no shape; near
     twins (jittered copies) are not merged, since any distance would also merge points of a plain
     random sample. Without repeated points it is ``canonical_subset`` itself."""
+    order = distinct_order(points)
+    return order[seeded_subset(len(order), limit, seed)]
+
+
+def distinct_order(points: np.ndarray) -> np.ndarray:
+    """(D,) indices into ``points`` (N, 3) of its distinct points, the first of each point's copies,
+    in canonical order (``canonical_order``)."""
     order = canonical_order(points)
     ranked = np.asarray(points)[order]
     first = np.ones(len(order), dtype=bool)
     first[1:] = (ranked[1:] != ranked[:-1]).any(axis=1)  # in canonical order the copies of a point are adjacent
-    order = order[first]
-    return order[seeded_subset(len(order), limit, seed)]
+    return order[first]
 
 
 def spread_labels(points: np.ndarray, labelled: np.ndarray, labels: np.ndarray) -> np.ndarray:

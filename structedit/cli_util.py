@@ -277,20 +277,21 @@ def add_device_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--device", default="cpu", help="torch device to run the models on: cpu, cuda, cuda:1, mps")
 
 
-def resolve_device(name: str):
-    """A ``torch.device`` for ``name``; ``InputError`` if torch does not know it or it is not available here."""
+def resolve_device(name, what: str = "--device"):
+    """A ``torch.device`` for ``name`` (a string or a device); ``InputError`` if torch does not know it
+    or it is not available here. ``what`` names it in the message (the option, or ``device`` in Python)."""
     import torch
 
     try:
         device = torch.device(name)
-    except (RuntimeError, ValueError):
-        raise InputError(f"--device {name!r} is not a torch device (use cpu, cuda, cuda:N or mps)") from None
+    except (RuntimeError, ValueError, TypeError):
+        raise InputError(f"{what} {name!r} is not a torch device (use cpu, cuda, cuda:N or mps)") from None
     available = {"cpu": lambda: True, "cuda": torch.cuda.is_available,
                  "mps": lambda: getattr(torch.backends, "mps", None) is not None and torch.backends.mps.is_available()}
     if not available.get(device.type, lambda: False)():
-        raise InputError(f"--device {name!r}: no {device.type} device is available on this machine")
+        raise InputError(f"{what} {str(name)!r}: no {device.type} device is available on this machine")
     if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
-        raise InputError(f"--device {name!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+        raise InputError(f"{what} {str(name)!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
     return device
 
 

@@ -43,6 +43,7 @@ node, recursively (as the original runs), for the tests and the throughput bench
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -427,11 +428,13 @@ class StructEdit(PretrainedMixin, nn.Module):
     @torch.no_grad()
     def generate_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source`` decoded from codes z ~ N(0, I) (reproducible for a seed)."""
-        if n < 1:
-            raise InputError(f"the number of edits must be at least 1, got {n}")
-        g = torch.Generator().manual_seed(seed)
-        z = torch.randn(n, self.config.feature_size, generator=g).to(self.device)
-        return self.decode_delta([source] * n, z)
+        from .cli_util import check_seed
+
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
+            raise InputError(f"the number of edits must be a whole number of at least 1, got {n!r}")
+        g = torch.Generator().manual_seed(check_seed(seed))
+        z = torch.randn(int(n), self.config.feature_size, generator=g).to(self.device)
+        return self.decode_delta([source] * int(n), z)
 
     def generate(self, source: Shape, n: int, seed: int = 0) -> list[Shape]:
         """``n`` edits of ``source``: the deltas of ``generate_deltas`` applied to it."""

@@ -39,6 +39,9 @@ def test_generate_matches_structedit_generate_and_is_seeded():
         np.testing.assert_array_equal(a.points, b.points)
     other = pipe.generate(points, n=2, seed=5)
     assert any(len(a) != len(b) or not np.allclose(a.points, b.points) for a, b in zip(result.clouds, other.clouds))
+    numpy_seed = pipe.generate(points, n=np.int64(2), seed=np.int64(4))  # numpy integers are integers
+    for a, b in zip(result.clouds, numpy_seed.clouds):
+        np.testing.assert_array_equal(a.points, b.points)
 
 
 @pytest.mark.parametrize("kwargs, match", [({"n": -1}, "at least 1, got -1"), ({"n": True}, "got True"),
@@ -51,6 +54,14 @@ def test_bad_counts_and_seeds_from_python_are_input_errors(kwargs, match):
     pipe = EditPipeline(OracleSegmenter((shape, points)), tiny_editor())
     with pytest.raises(InputError, match=match):
         pipe.generate(points, **{"n": 2, **kwargs})
+
+
+@pytest.mark.parametrize("pool", [0, 2.5, "4", None])
+def test_a_pool_that_is_no_whole_number_is_an_input_error(pool):
+    from structedit.errors import InputError
+
+    with pytest.raises(InputError, match="the proposal pool is a whole number"):
+        EditPipeline(None, None, pool=pool)
 
 
 def test_edits_are_exact_in_the_input_frame():
@@ -152,6 +163,15 @@ def test_large_cloud_is_segmented_from_a_subsample_and_every_point_is_edited():
     assert result.source.subsampled and len(result.clouds[0]) == 3000
     assert (result.source.point_part == part).mean() > 0.95
 
+
+def test_repeated_points_are_no_subsample(recwarn):
+    """3,000 points, one of them written twice: all 3,000 distinct ones are segmented, no warning."""
+    points, shape, part = input_cloud(3000)
+    seg = OracleSegmenter((shape, points))
+    pipe = EditPipeline(seg, DeltaEditor(identity_delta(chair())), contact=False)
+    source = pipe.segment(np.vstack([points, points[:1]]))
+    assert seg.calls == [3000] and not source.subsampled
+    assert not [w for w in recwarn if "subset" in str(w.message)]
 
 def test_unlabelled_points_are_assigned_to_the_nearest_part():
     points, shape, part = input_cloud()
@@ -310,3 +330,40 @@ def test_the_files_point_order_changes_neither_the_parts_nor_the_edits():
     a, b = pipe.generate(points, n=1, seed=0), pipe.generate(points[order], n=1, seed=0)
     np.testing.assert_array_equal(b.source.point_part, a.source.point_part[order])
     assert a.summaries[0].to_dict() == b.summaries[0].to_dict()
+
+
+@pytest.mark.parametrize("device", ["tpu0", "cuda:99"])
+def test_a_device_this_machine_lacks_is_an_input_error_and_nothing_moves(device):
+    import torch
+
+    from structedit.errors import InputError
+
+    points, shape, _ = input_cloud()
+    editor = tiny_editor()
+    pipe = EditPipeline(OracleSegmenter((shape, points)), editor).to("cpu")
+    with pytest.raises(InputError, match=f"device '{device}'"):
+        pipe.to(device)
+    assert pipe.device == torch.device("cpu") and next(editor.parameters()).device.type == "cpu"
+    pipe.generate(points, n=1)  # still works where it was
+
+
+def test_a_tensor_is_read_and_a_ragged_list_or_a_mesh_object_is_an_input_error():
+    import torch
+    import trimesh
+
+    from structedit.errors import InputError
+
+    points, shape, _ = input_cloud()
+    pipe = EditPipeline(OracleSegmenter((shape, points)), tiny_editor())
+    tensor = torch.tensor(points, requires_grad=True)
+    np.testing.assert_array_equal(pipe.read(tensor).points, points)
+    with pytest.raises(InputError, match="not an \\(N, 3\\) array of points"):
+        pipe.read([[0.0, 0.0, 0.0], [1.0, 2.0]])
+    with pytest.raises(InputError, match="a mesh object; pass its file's path"):
+        pipe.read(trimesh.creation.box())
+
+
+def test_storage_and_cabinet_name_the_storage_furniture_category():
+    assert EditPipeline(None, None, category="storage").category == "storage_furniture"
+    assert EditPipeline(None, None, category="cabinet").category == "storage_furniture"
+    assert EditPipeline(None, None, category="table").category == "table"

@@ -251,7 +251,7 @@ def test_large_cloud_warning_is_one_line(tmp_path, stand_ins, capsys, monkeypatc
                                        max_segment_points=300)))
     assert run(edit_main, [tmp_path / "big.npy", "--out", tmp_path / "o", "-n", "1", "--no-preview"]) == 0
     err = capsys.readouterr().err
-    assert "edit_pointcloud: warning: 900 points: segmenting a random subset of 300" in err
+    assert "edit_pointcloud: warning: 900 distinct points: segmenting a random subset of 300" in err
     out = np.load(tmp_path / "o" / "big_edit_00.npy")
     assert out.dtype == np.float32 and out.shape[1] == 3
 
