@@ -150,11 +150,11 @@ def main(argv: Sequence[str]) -> int:
     from structedit.cli_util import check_outside, check_weights_output, resolve_device
 
     check_outside(args.data, out=args.out)
-    check_weights_output(out=args.out)
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     source, out = resolve_weights(args.segmenter).resolve(), Path(args.out)
     if out.exists() and out.resolve() == source:
         raise InputError(f"--out {out} is the input checkpoint; write the copy elsewhere")
+    check_weights_output(out=args.out)
     segmenter = PartSegmenter.from_pretrained(source).to(device)
     dataset = load_split(args.data, "train")
     kinds = {dataset.load(kind, dataset.ids(kind)[0]).root.label: kind for kind in dataset.kinds if dataset.ids(kind)}

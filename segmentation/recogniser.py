@@ -434,9 +434,9 @@ def main(argv: Sequence[str]) -> int:
     from .segmenter import PartSegmenter, resolve_weights
 
     check_outside(args.data, out=args.out)
-    check_weights_output(out=args.out)
     weights = resolve_weights(args.segmenter)
     check_spares_inputs([weights], out=args.out)
+    check_weights_output(out=args.out)
     if args.clouds < COMPONENTS + 2:
         raise InputError(f"--clouds must be at least {COMPONENTS + 2}")
     device = resolve_device(args.device)  # a bad --device fails before any file is read

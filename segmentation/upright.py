@@ -298,12 +298,12 @@ def main(argv: Sequence[str]) -> int:
 
     for folder in args.data:
         check_outside(folder, out=args.out)
-    check_weights_output(out=args.out)
     device = resolve_device(args.device)  # a bad --device fails before any file is read
     torch.set_num_threads(args.threads)
     source = resolve_weights(args.segmenter).resolve()
     if Path(args.out).exists() and Path(args.out).resolve() == source:
         raise InputError(f"--out {args.out} is the segmenter's checkpoint; write the upright model elsewhere")
+    check_weights_output(out=args.out)
     segmenter = PartSegmenter.from_pretrained(source).to(device)
     features = fitting_features(segmenter, args.data, args.clouds, args.seed, args.points_from)
     if len(features) < FOLDS:
