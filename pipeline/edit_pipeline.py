@@ -51,7 +51,7 @@ import numpy as np
 
 from segmentation.floor import floor_mask
 from segmentation.orientation import up_matrix
-from segmentation.point_io import MESH_POINTS, PointCloud, PointCloudError, check_points, read_cloud
+from segmentation.point_io import MESH_POINTS, CloudFormat, PointCloud, PointCloudError, check_points, read_cloud
 from segmentation.recogniser import NotFurnitureError, check_furniture, check_structure
 from segmentation.routing import CATEGORY_NAMES, segment_routed
 from segmentation.subset import (MAX_SEGMENT_POINTS, canonical_subset, distinct_order, seeded_subset,
@@ -192,12 +192,21 @@ class EditPipeline:
         path} replaces some). Each category gets its image encoder (``CATEGORY_IMAGE_ENCODERS``)
         unless ``image_encoder`` names one for all. ``furniture_segmenter`` None: every cloud is
         taken for a chair, as before it existed. The bundled editors of ``DEBIASED_EDITORS`` decode
-        with ``StructEdit.debias`` on (their bias was measured; another editor's was not)."""
+        with ``StructEdit.debias`` on (their bias was measured; another editor's was not). A segmenter or
+        editor name that is no bundled name or file is a FileNotFoundError here, before any cloud is read."""
         unknown = sorted(set(editors or {}) - set(CATEGORY_EDITORS))
         if unknown:
             raise InputError(f"no editor category {', '.join(unknown)}: use {', '.join(CATEGORY_EDITORS)} "
                              "(chairs: editor=)")
         category_editors = {**CATEGORY_EDITORS, **(editors or {})}
+        from segmentation.segmenter import resolve_weights
+        from structedit.pretrained import resolve_checkpoint
+
+        for weights in (segmenter, furniture_segmenter):  # a name or path that is no file fails now, not after a
+            if weights is not None:                        # cloud was read and segmented
+                resolve_weights(weights)
+        for weights in (editor, *(category_editors.values() if furniture_segmenter is not None else ())):
+            resolve_checkpoint(weights, what="editor weights")
 
         def segmenter_loader(weights: str | None):
             def load():
@@ -366,7 +375,8 @@ class EditPipeline:
                 raise PointCloudError(f"{where}: not an (N, 3) array of points ({e})") from None
             if array.ndim != 2 or array.shape[-1] != 3 or not np.issubdtype(array.dtype, np.number):
                 check_points(array, self.min_points, where)  # its one-line error
-            result = PointCloud(array.astype(np.float64))
+            dtype = array.dtype.name if array.dtype.name in ("float32", "float64") else "float64"
+            result = PointCloud(array.astype(np.float64), format=CloudFormat(point_dtype=dtype))  # written back as given
         finite = np.isfinite(result.points).all(axis=1)
         if finite.any() and not finite.all():  # a scanner's missing returns, an organised cloud's holes
             warnings.warn(f"{where}: left out {int((~finite).sum())} points with NaN or infinite coordinates",

@@ -230,7 +230,8 @@ def _read_kind(path: Path, kind: str, points: int, seed: int) -> PointCloud:
 
 def write_cloud(cloud: PointCloud, path: str | Path, fmt: CloudFormat | None = None) -> None:
     """Write ``cloud`` atomically in ``fmt`` (default: ``cloud.format`` when its kind matches the
-    extension, else the extension's kind with default settings); clouds only, not meshes."""
+    extension, else the extension's kind with default settings and the cloud's coordinate type);
+    clouds only, not meshes."""
     path = Path(path)
     kind = cloud_format_kind(path)
     if kind == "mesh":
@@ -245,8 +246,11 @@ def write_cloud(cloud: PointCloud, path: str | Path, fmt: CloudFormat | None = N
 
 
 def _format_for(fmt: CloudFormat, kind: str) -> CloudFormat:
-    """``fmt`` when it is of ``kind``, else that kind's default settings."""
-    return fmt if fmt.kind == kind else CloudFormat(kind=kind)
+    """``fmt`` when it is of ``kind``, else that kind's default settings with ``fmt``'s coordinate
+    type (a float64 cloud is not rounded to float32 by a change of format)."""
+    if fmt.kind == kind:
+        return fmt
+    return CloudFormat(kind=kind, point_dtype=fmt.point_dtype if fmt.point_dtype == "float64" else "float32")
 
 
 def format_with_properties(cloud: PointCloud, path: str | Path, names: Sequence[str]) -> CloudFormat:

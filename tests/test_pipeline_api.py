@@ -367,3 +367,24 @@ def test_storage_and_cabinet_name_the_storage_furniture_category():
     assert EditPipeline(None, None, category="storage").category == "storage_furniture"
     assert EditPipeline(None, None, category="cabinet").category == "storage_furniture"
     assert EditPipeline(None, None, category="table").category == "table"
+
+
+def test_weights_that_do_not_exist_fail_in_from_pretrained():
+    with pytest.raises(FileNotFoundError, match="no editor weights nope"):
+        EditPipeline.from_pretrained(editor="nope")
+    with pytest.raises(FileNotFoundError, match="nonexistent.pt"):
+        EditPipeline.from_pretrained(editors={"table": "/nonexistent.pt"})
+    with pytest.raises(FileNotFoundError, match="no segmenter weights missing"):
+        EditPipeline.from_pretrained(segmenter="missing")
+
+
+def test_an_array_cloud_keeps_its_float_type_in_the_written_edits(tmp_path):
+    from pipeline import read_cloud, write_cloud
+
+    points, shape, _ = input_cloud()
+    pipe = EditPipeline(OracleSegmenter((shape, points)), tiny_editor())
+    edit = pipe.generate(points.astype(np.float64), n=1).clouds[0]
+    write_cloud(edit, tmp_path / "e.npy")
+    np.testing.assert_array_equal(read_cloud(tmp_path / "e.npy").points, edit.points)  # float64, not rounded
+    single = pipe.read(points.astype(np.float32))
+    assert single.format.point_dtype == "float32"
