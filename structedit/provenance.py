@@ -9,8 +9,9 @@ holds one still loads with ``torch.load(weights_only=True)``:
 - ``seed``, ``steps`` (the optimizer steps done), ``schedule`` (a short description of the lr
   schedule);
 - ``invocations``: one entry per command that worked on the run, oldest first
-  (``{"command", "git_commit", "git_dirty", "date", "start_step", "end_step"}``), so a resumed run
-  lists each resume; ``git_commit`` is None when the code is not in a git checkout;
+  (``{"command", "cwd", "git_commit", "git_dirty", "date", "start_step", "end_step"}``: ``cwd``, the
+  folder the command ran in, reads its relative paths and ``data``), so a resumed run lists each
+  resume; ``git_commit`` is None when the code is not in a git checkout;
 - ``parent`` (optional): ``parent_record(path)`` of the checkpoint a run started from (``--init``,
   the calibrated model, the frozen StructureNet whose codes an encoder regresses).
 
@@ -95,7 +96,7 @@ def command_line(prog: str, argv: Sequence[str]) -> str:
 def invocation(command: str, start_step: int) -> dict[str, Any]:
     """The record of one command working on a run (``end_step`` is filled in when it saves)."""
     commit, dirty = git_state()
-    return {"command": command, "git_commit": commit, "git_dirty": dirty,
+    return {"command": command, "cwd": os.getcwd(), "git_commit": commit, "git_dirty": dirty,
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC"),
             "start_step": int(start_step), "end_step": int(start_step)}
 

@@ -46,6 +46,9 @@ def test_train_records_provenance_through_resume_stop_and_export(synth_dir, tmp_
     (only,) = record["invocations"]
     assert only["command"].startswith("structedit train --data ") and "--stop-after 2" in only["command"]
     assert (only["start_step"], only["end_step"]) == (0, 2)
+    import os
+
+    assert only["cwd"] == os.getcwd()  # where the command's relative paths are read from
     commit, _ = git_state()
     assert only["git_commit"] == commit  # None outside a git checkout
     assert train(["--out", str(run), "--resume", "--threads", "1", "--export", str(bundle)]) == 0
