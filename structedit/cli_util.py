@@ -135,13 +135,19 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 class ArgumentParser(argparse.ArgumentParser):
     """argparse's parser, but a value that begins with a dash is the option's own when it is one of
     its choices: ``--up -y`` as ``--up=-y`` (argparse alone takes ``-y`` for an option); and a usage
-    error is one line, as every other input error (``--help`` shows the usage)."""
+    error is one line, as every other input error (``--help`` shows the usage); an empty value
+    (``--out ""``, an unset shell variable) is a usage error, never the current folder."""
 
     def error(self, message: str):
         self.exit(EXIT_INPUT_ERROR, f"{self.prog}: error: {message} (--help lists the options)\n")
 
     def parse_known_args(self, args=None, namespace=None):
         args = list(sys.argv[1:] if args is None else args)
+        for i, arg in enumerate(map(str, args)):
+            option, _, value = arg.partition("=") if arg.startswith("--") and "=" in arg else (None, "", arg)
+            if not value.strip():
+                name = option or (args[i - 1] if i and str(args[i - 1]).startswith("-") else "an argument")
+                self.error(f"{name} is given an empty value (an unset shell variable?)")
         dashed = {option: action.choices for action in self._actions if action.choices
                   and any(str(c).startswith("-") for c in action.choices) for option in action.option_strings}
         joined = []

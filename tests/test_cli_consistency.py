@@ -331,3 +331,25 @@ def test_old_weights_may_be_replaced(tmp_path):
     (tmp_path / "old.pt").write_bytes(b"PK")  # a damaged file is not a zip either
     with pytest.raises(InputError, match="--export .*old.pt exists and is not a weights file"):
         check_weights_output(export=tmp_path / "old.pt")
+
+
+@pytest.mark.parametrize("module,name", PARSERS)
+def test_an_empty_value_is_a_usage_error_never_the_current_folder(module, name, capsys):
+    parser = parser_of(module, name)
+    for argv in (["--out", ""], ["--out="], ["  "]):
+        with pytest.raises(SystemExit) as stop:
+            parser.parse_args(argv)
+        assert stop.value.code == 2
+        assert "is given an empty value" in capsys.readouterr().err
+
+
+def test_edit_pointcloud_out_empty_with_overwrite_leaves_the_current_folder(tmp_path, monkeypatch, capsys):
+    from pipeline.cli import edit_main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "keep.txt").write_text("mine")
+    with pytest.raises(SystemExit) as stop:
+        run_cli("edit_pointcloud", edit_main, ["chair.ply", "--out", "", "--overwrite"])
+    assert stop.value.code == 2
+    assert "--out is given an empty value" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["keep.txt"]
