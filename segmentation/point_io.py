@@ -64,7 +64,9 @@ class CloudFormat:
     count_line : a PTS file whose first line is the point count.
     header : a text file's line of column names (``x y z red green blue label``, ``//X,Y,Z,R,G,B``),
         written back as it was above the same columns.
-    separator : between a text file's values: "," for a CSV's rows, else " ".
+    separator : between a text file's values, as its rows had them: ",", ";", a tab or " ".
+    decimal : a text file's decimal mark ("," in a European CSV of semicolons), else ".".
+    newline : a text file's line ending ("\r\n" for a Windows file), else "\n".
     other_arrays : NPZ entries that are not per-point, written back verbatim.
     mesh_points : the number of points sampled when the file was a mesh (0: a cloud).
     source : the path it was read from ("" for a cloud made in memory), for messages.
@@ -80,6 +82,8 @@ class CloudFormat:
     count_line: bool = False
     header: str = ""
     separator: str = " "
+    decimal: str = "."
+    newline: str = "\n"
     other_arrays: dict = field(default_factory=dict)
     mesh_points: int = 0
     source: str = ""
@@ -250,7 +254,7 @@ def _format_for(fmt: CloudFormat, kind: str) -> CloudFormat:
     type (a float64 cloud is not rounded to float32 by a change of format)."""
     if fmt.kind == kind:
         return fmt
-    return CloudFormat(kind=kind, point_dtype=fmt.point_dtype if fmt.point_dtype == "float64" else "float32")
+    return CloudFormat(kind=kind, point_dtype=written_point_dtype(fmt.point_dtype))
 
 
 def format_with_properties(cloud: PointCloud, path: str | Path, names: Sequence[str]) -> CloudFormat:
@@ -386,8 +390,21 @@ def _ply_binary_vertices(body: bytes, elements: list, order: str, path: Path) ->
     raise AssertionError("unreachable: vertex element checked by the caller")
 
 
+def written_point_dtype(point_dtype: str) -> str:
+    """The float type the edited coordinates of a file with ``point_dtype`` coordinates are written in:
+    the same float type; float32 for types it holds exactly (float16, 8- and 16-bit integers);
+    float64 for wider integers (millimetres at a survey offset lose whole units in float32)."""
+    if point_dtype in ("float32", "float64"):
+        return point_dtype
+    try:
+        dtype = np.dtype(point_dtype)
+    except TypeError:
+        return "float32"
+    return "float32" if dtype.itemsize <= 2 else "float64"
+
+
 def _write_ply(cloud: PointCloud, fmt: CloudFormat, f) -> None:
-    point_code = np.dtype(fmt.point_dtype).str[1:] if fmt.point_dtype in ("float32", "float64") else "f4"
+    point_code = np.dtype(written_point_dtype(fmt.point_dtype)).str[1:]
     columns: list[tuple[str, np.ndarray]] = [(a, cloud.points[:, i].astype(point_code)) for i, a in enumerate("xyz")]
     if cloud.normals is not None:
         columns += [(a, cloud.normals[:, i].astype("f4")) for i, a in enumerate(NORMAL_NAMES)]
@@ -509,16 +526,20 @@ def _read_text(data: bytes, kind: str) -> PointCloud:
         scale = 255 if color is None else _color_scale(values[:, [named.index(c) for c in color]]) or 255
     columns = {n: values[:, i] for i, n in enumerate(names)}
     fmt = CloudFormat(kind=kind, columns=tuple(names), point_dtype="float64", color_scale=scale, count_line=count_line,
-                      header=header, separator=_row_separator(data))
+                      header=header, **_row_layout(data))
     return _cloud_from_columns(columns, fmt)
 
 
-def _row_separator(data: bytes) -> str:
-    """"," when a text cloud's rows are comma-separated (a CSV; not a European one of semicolons and
-    decimal commas), else " ": how its rows are written back. Read from its last line."""
-    lines = data[-4096:].decode("utf-8", errors="replace").strip().splitlines()
+def _row_layout(data: bytes) -> dict[str, str]:
+    """How a text cloud's rows are written back, read from its last line: {"separator": ",", ";",
+    a tab or " "; "decimal": "," for a European CSV (semicolons and decimal commas), else ".";
+    "newline": "\r\n" for a Windows file, else "\n"}."""
+    tail = data[-4096:]
+    lines = tail.decode("utf-8", errors="replace").strip().splitlines()
     last = lines[-1] if lines else ""
-    return "," if "," in last and ";" not in last else " "
+    separator = ";" if ";" in last else "\t" if "\t" in last else "," if "," in last else " "
+    return {"separator": separator, "decimal": "," if separator == ";" and "," in last else ".",
+            "newline": "\r\n" if b"\r\n" in tail else "\n"}
 
 
 def _header_names(data: bytes, k: int | None) -> tuple[str, list[str] | None]:
@@ -587,14 +608,15 @@ def _write_text(cloud: PointCloud, fmt: CloudFormat, f) -> None:
         table[:, i], is_int = _column(cloud, n, fmt.color_scale)
         formats.append("%d" if is_int else coordinate if n in ("x", "y", "z") else "%.9g")
     if fmt.count_line:
-        f.write(f"{len(cloud)}\n".encode())
+        f.write(f"{len(cloud)}{fmt.newline}".encode())
     if fmt.header:  # the input's line of names, and the names of any columns added after its own
         extra = names[len(_header_names(fmt.header.encode(), None)[1] or ()):]
-        f.write((fmt.header + "".join(("," if "," in fmt.header else " ") + n for n in extra) + "\n").encode())
-    row = fmt.separator.join(formats) + "\n"
+        f.write((fmt.header + "".join(fmt.separator + n for n in extra) + fmt.newline).encode())
+    row = fmt.separator.join(formats) + fmt.newline
     for start in range(0, len(table), TEXT_CHUNK):  # one %-format per chunk: np.savetxt's text, 3x faster
         chunk = table[start:start + TEXT_CHUNK]
-        f.write(((row * len(chunk)) % tuple(chunk.ravel().tolist())).encode())
+        text = (row * len(chunk)) % tuple(chunk.ravel().tolist())
+        f.write((text.replace(".", ",") if fmt.decimal == "," else text).encode())
 
 
 def _column(cloud: PointCloud, name: str, color_scale: int) -> tuple[np.ndarray, bool]:
@@ -644,7 +666,7 @@ def _read_npy(data: bytes, kind: str) -> PointCloud:
 def _write_npy(cloud: PointCloud, fmt: CloudFormat, f) -> None:
     names = list(fmt.columns) or _default_columns(cloud, colors=False)
     table = np.stack([_column(cloud, n, fmt.color_scale)[0] for n in names], axis=1)
-    np.save(f, table.astype(fmt.point_dtype if fmt.point_dtype in ("float32", "float64") else "float32"))
+    np.save(f, table.astype(written_point_dtype(fmt.point_dtype)))
 
 
 POINT_KEYS = ("points", "xyz", "pts", "pos", "positions", "vertices", "coords")
@@ -691,7 +713,7 @@ def _read_npz(data: bytes, kind: str) -> PointCloud:
 
 
 def _write_npz(cloud: PointCloud, fmt: CloudFormat, f) -> None:
-    dtype = fmt.point_dtype if fmt.point_dtype in ("float32", "float64") else "float32"
+    dtype = written_point_dtype(fmt.point_dtype)
     arrays = dict(fmt.other_arrays)
     if fmt.columns:  # the points were a table: the same table, the other properties beside it
         arrays[fmt.points_key] = np.stack([_column(cloud, n, fmt.color_scale)[0] for n in fmt.columns], 1).astype(dtype)

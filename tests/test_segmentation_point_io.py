@@ -501,3 +501,40 @@ def test_a_csv_is_written_back_with_commas_and_a_spaced_table_with_spaces(tmp_pa
         assert len(rows[1].split(separator)) == 4 and rows[0] == (tmp_path / name).read_text().splitlines()[0]
         np.testing.assert_allclose(np.loadtxt(tmp_path / f"out_{name}", delimiter=separator.strip() or None,
                                               skiprows=1), table, atol=1e-8)
+
+
+@pytest.mark.parametrize("dtype, written", [("int64", "float64"), ("int32", "float64"), ("int16", "float32"),
+                                            ("float16", "float32"), ("float64", "float64")])
+def test_integer_coordinates_are_written_in_a_float_type_that_holds_them(tmp_path, dtype, written):
+    """Millimetres at a survey offset (6e7) lost whole units in float32."""
+    from segmentation.point_io import write_cloud
+
+    offset = 0 if dtype in ("int16", "float16") else 60_000_000  # beyond float32's whole numbers (2^24)
+    points = (np.array([[1, 2, 3], [3, 5, 7], [11, 13, 17]]) + [offset, 0, 0]).astype(dtype)
+    np.save(tmp_path / "in.npy", points)
+    cloud = read_cloud(tmp_path / "in.npy")
+    for name in ("out.npy", "out.ply", "out.npz"):
+        write_cloud(cloud, tmp_path / name)
+        back = read_cloud(tmp_path / name)
+        assert back.format.point_dtype == written, name
+        np.testing.assert_array_equal(back.points, points.astype(np.float64))
+
+
+@pytest.mark.parametrize("name, text", [
+    ("semi.txt", "x;y;z\n1.5;2.25;3\n4;5.5;6\n7;8;9.75\n"),
+    ("euro.txt", "x;y;z\n1,5;2,25;3\n4;5,5;6\n7;8;9,75\n"),
+    ("tabs.xyz", "x\ty\tz\n1.5\t2.25\t3\n4\t5.5\t6\n7\t8\t9.75\n"),
+    ("crlf.xyz", "1.5 2.25 3\r\n4 5.5 6\r\n7 8 9.75\r\n"),
+])
+def test_text_rows_are_written_back_with_their_separator_decimal_mark_and_line_ending(tmp_path, name, text):
+    from segmentation.point_io import write_cloud
+
+    (tmp_path / name).write_bytes(text.encode())
+    cloud = read_cloud(tmp_path / name)
+    write_cloud(cloud, tmp_path / f"out_{name}")
+    written = (tmp_path / f"out_{name}").read_bytes().decode()
+    lines = written.split("\r\n" if "\r\n" in text else "\n")
+    separator = ";" if ";" in text else "\t" if "\t" in text else " "
+    assert all(line.count(separator) == 2 for line in lines if line), written
+    assert ("," in lines[-2]) == (name == "euro.txt") and ("\r\n" in written) == ("\r\n" in text)
+    np.testing.assert_allclose(read_cloud(tmp_path / f"out_{name}").points, cloud.points, atol=1e-6)
