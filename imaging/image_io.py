@@ -9,8 +9,10 @@ resizes it, so a render and a photo of an object on a plain backdrop end up fram
 from __future__ import annotations
 
 import os
+import sys
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Sequence, Union
+from typing import Iterator, Sequence, Union
 
 import cv2
 import numpy as np
@@ -35,17 +37,33 @@ def load_image(image: ImageInput, background: Sequence[int] = (255, 255, 255)) -
             raise IsADirectoryError(f"{path}: is a directory, not an image file")
         if not path.is_file():
             raise FileNotFoundError(f"image not found: {path}")
-        array = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)  # keeps alpha and 16 bits, ignores EXIF orientation
+        with native_stderr_silenced():  # libpng's own "libpng warning: iCCP ..." lines
+            array = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)  # keeps alpha and 16 bits, ignores EXIF orientation
+            if array is not None and (array.ndim == 2 or array.shape[2] == 3) and _has_exif(path):
+                array = cv2.imread(str(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)  # a phone photo, turned
         if array is None:
             raise InputError(f"cannot read image {path}: not an image file or corrupt")
-        if (array.ndim == 2 or array.shape[2] == 3) and _has_exif(path):  # a phone photo: turned as it is shown
-            array = cv2.imread(str(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)
         if array.ndim == 3 and array.shape[2] == 3:
             array = cv2.cvtColor(array, cv2.COLOR_BGR2RGB)
         elif array.ndim == 3 and array.shape[2] == 4:
             array = cv2.cvtColor(array, cv2.COLOR_BGRA2RGBA)
     return to_rgb(array, background)
 
+
+@contextmanager
+def native_stderr_silenced() -> Iterator[None]:
+    """File descriptor 2 sent to the null device while the block runs: what C libraries print
+    there (libpng's warnings and errors about a damaged chunk) does not reach the terminal; the
+    caller words its own error when the read fails."""
+    sys.stderr.flush()
+    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
 
 def load_photo(image: ImageInput) -> np.ndarray:
     """``load_image`` of an image a command reads an object from: InputError when every pixel has
@@ -70,22 +88,24 @@ def to_rgb(array: np.ndarray, background: Sequence[int] = (255, 255, 255)) -> np
         a = a[..., None]
     if a.ndim != 3 or a.shape[2] not in (1, 3, 4) or a.shape[0] == 0 or a.shape[1] == 0:
         raise InputError(f"an image must be (H, W), (H, W, 3) or (H, W, 4), got shape {a.shape}")
+    if a.dtype == np.uint8 and a.shape[2] == 3:
+        return a.copy()  # no float copy: a 24-megapixel photo needs 72 MB, not 600
     if a.dtype == np.uint8:
-        f = a.astype(np.float64)
+        f = a.astype(np.float32)
     elif a.dtype == np.uint16:
-        f = a.astype(np.float64) / 257.0
+        f = a.astype(np.float32) / 257.0
     elif np.issubdtype(a.dtype, np.floating) or a.dtype == bool:
-        f = a.astype(np.float64)
+        f = a.astype(np.float32)
         f = f * 255.0 if f.size and np.nanmax(f) <= 1.0 else f
         f = np.nan_to_num(f)
     else:
-        f = a.astype(np.float64)
+        f = a.astype(np.float32)
     f = np.clip(f, 0, 255)
     if f.shape[2] == 1:
         f = np.repeat(f, 3, axis=2)
     elif f.shape[2] == 4:
         alpha = f[..., 3:] / 255.0
-        f = f[..., :3] * alpha + np.asarray(background, dtype=np.float64) * (1 - alpha)
+        f = f[..., :3] * alpha + np.asarray(background, dtype=np.float32) * (1 - alpha)
     return np.round(f).astype(np.uint8)
 
 
@@ -97,7 +117,7 @@ def border_color(image: np.ndarray) -> np.ndarray:
 
 def foreground_mask(image: np.ndarray, threshold: float = FOREGROUND_THRESHOLD) -> np.ndarray:
     """(H, W) bool: pixels whose colour differs from the border colour (specks removed)."""
-    diff = np.abs(image.astype(np.float64) - border_color(image)).sum(-1)
+    diff = np.abs(image.astype(np.int16) - np.round(border_color(image)).astype(np.int16)).sum(-1, dtype=np.int32)
     mask = (diff > threshold).astype(np.uint8)
     if min(mask.shape) >= 32:
         mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))

@@ -80,3 +80,23 @@ def test_a_photo_is_turned_by_its_exif_orientation(tmp_path):
     Image.fromarray(upright).transpose(Image.Transpose.ROTATE_90).save(tmp_path / "phone.jpg", quality=95, exif=exif)
     a, b = load_image(tmp_path / "upright.jpg"), load_image(tmp_path / "phone.jpg")
     assert a.shape == b.shape == (40, 60, 3) and np.abs(a.astype(int) - b.astype(int)).mean() < 3
+
+
+def test_libpngs_own_warnings_do_not_reach_the_terminal(tmp_path, capfd):
+    """A PNG with a damaged iCCP chunk reads; libpng's "libpng warning: iCCP" line is not printed."""
+    import struct
+    import zlib
+
+    import cv2
+
+    from imaging.image_io import load_image
+
+    picture = np.full((32, 32, 3), 255, np.uint8)
+    picture[8:24, 8:24] = 30
+    cv2.imwrite(str(tmp_path / "ok.png"), picture)
+    data = (tmp_path / "ok.png").read_bytes()
+    chunk = b"iCCP" + b"bad\x00\x00xx"
+    damaged = struct.pack(">I", len(chunk) - 4) + chunk + struct.pack(">I", zlib.crc32(chunk) & 0xFFFFFFFF)
+    (tmp_path / "iccp.png").write_bytes(data[:33] + damaged + data[33:])  # after the 8-byte signature and IHDR
+    assert load_image(tmp_path / "iccp.png").shape == (32, 32, 3)
+    assert "libpng" not in capfd.readouterr().err
