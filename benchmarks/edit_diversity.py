@@ -52,7 +52,7 @@ def main() -> None:
     args = p.parse_args()
     import torch
 
-    from pipeline.proposals import EXTRA_POOLS, POOL, choose_from_pools, kinds_of_change, lopsided_edit, mirror_pairs, mirror_plane, set_aside_reason
+    from pipeline.proposals import EXTRA_POOLS, POOL, choose_from_pools, kinds_of_change, lopsided_edit, mirror_pairs, mirror_planes, set_aside_reason
     from structedit.datasets import StructureNetDataset
     from structedit.delta import compute_delta
     from structedit.evaluate import quality_coverage
@@ -77,13 +77,13 @@ def main() -> None:
         stats = {way: {c: [] for c in columns} for way in ("raw", "chosen")}
         theirs, their_lopsided, their_set_aside = [], [], []
         for s in sources:
-            pool, chosen = choose_from_pools(shapes[s], lambda count, seed: model.generate_deltas(shapes[s], count, seed),
+            pool, chosen, _ = choose_from_pools(shapes[s], lambda count, seed: model.generate_deltas(shapes[s], count, seed),
                                              K, POOL, args.seed + int(s))
-            pairs, plane, judge = mirror_pairs(shapes[s]), mirror_plane(shapes[s]), set_aside_reason(shapes[s])
+            pairs, planes, judge = mirror_pairs(shapes[s]), mirror_planes(shapes[s]), set_aside_reason(shapes[s])
             true_deltas = [compute_delta(shapes[s], shapes[t]) for t in near[s][:K]]
             neighbours = {kinds_of_change(shapes[s], d) for d in true_deltas}
             theirs.append(len(neighbours))
-            their_lopsided.append(np.mean([lopsided_edit(shapes[s], d, pairs, plane) is not None for d in true_deltas]))
+            their_lopsided.append(np.mean([lopsided_edit(shapes[s], d, pairs, planes) is not None for d in true_deltas]))
             their_set_aside.append(np.mean([judge(d)[0] is not None for d in true_deltas]))
             for way, picked in (("raw", range(K)), ("chosen", chosen)):
                 proposals = [kinds_of_change(shapes[s], pool[i]) for i in picked]
@@ -93,7 +93,7 @@ def main() -> None:
                 v["still"].append(sum(not k for k in proposals) / K)
                 judged = [judge(pool[i]) for i in picked]
                 edited = [e for _, e in judged]
-                v["lopsided"].append(np.mean([lopsided_edit(shapes[s], pool[i], pairs, plane) is not None for i in picked]))
+                v["lopsided"].append(np.mean([lopsided_edit(shapes[s], pool[i], pairs, planes) is not None for i in picked]))
                 v["implausible"].append(np.mean([reason is not None for reason, _ in judged]))
                 for key, value in quality_coverage([shapes[t] for t in near[s]], edited).items():
                     v[key].append(value)

@@ -165,11 +165,13 @@ def _write(args, result, info: dict) -> int:
     with staged_dir(args.out) as folder:  # checked by _prepare
         names = write_result(result, folder, source.stem, output_suffix(source), preview=not args.no_preview,
                              info=info)
-    for name, s, contact in zip(names, result.summaries, result.contacts or [None] * len(names)):
+    reasons = result.set_aside or [None] * len(names)
+    for name, s, contact, reason in zip(names, result.summaries, result.contacts or [None] * len(names), reasons):
         dropped = f"; dropped as touching nothing: {', '.join(contact.dropped)}" if contact and contact.dropped else ""
+        doubtful = f"; shown though the rules set it aside ({reason}): too few edits passed" if reason else ""
         print(f"{Path(args.out) / name.name}: {s.points_in} -> {s.points_out} points; parts kept {s.parts_kept} "
               f"(moved {s.parts_moved}, scaled {s.parts_scaled}), deleted {s.parts_deleted}, added {s.parts_added}"
-              + dropped)
+              + dropped + doubtful)
     return 0
 
 

@@ -126,7 +126,9 @@ class EditResult:
     shapes : the edited hierarchies (unit-sphere frame); deltas : source_shape -> shapes[i];
     summaries : what each edit did; source : the segmented input; contacts : what the contact
     step did to each edit (empty when it is off); examples : the example pair A, B of a transfer
-    (``SegmentedCloud``s) or of an analogy (``Shape``s, unit frame), else None.
+    (``SegmentedCloud``s) or of an analogy (``Shape``s, unit frame), else None; set_aside : per
+    generated edit, why ``pipeline.proposals`` would set it aside (None: it passes; a reason: shown
+    because too few passed), empty for a transfer or an analogy.
     """
 
     clouds: list[PointCloud]
@@ -137,6 +139,7 @@ class EditResult:
     source: SegmentedCloud | None = None
     contacts: list = field(default_factory=list)
     examples: tuple | None = None
+    set_aside: list = field(default_factory=list)
 
     @property
     def frame(self) -> Frame:
@@ -465,13 +468,19 @@ class EditPipeline:
         (``StructEdit.generate_deltas``), n of them chosen plausible and varied
         (``pipeline.proposals.choose``), another pool decoded while fewer than n are plausible (at most
         ``EXTRA_POOLS`` more); ``pool`` 1: the first n samples as they come."""
+        return self.proposals(source, n, seed)[0]
+
+    def proposals(self, source: Shape, n: int, seed: int = 0) -> tuple[list[ShapeDelta], list[str | None]]:
+        """``propose_deltas`` and why each would be set aside (``pipeline.proposals``: None when it
+        passes; a reason when it is shown because fewer than n of every pool decoded passed; all
+        None with ``pool`` 1, which judges nothing)."""
         check_edit_count(n)
         editor = self.editor_for(source)
         if self.pool == 1:
-            return editor.generate_deltas(source, n, seed)
-        deltas, picked = choose_from_pools(source, lambda count, s: editor.generate_deltas(source, count, s), n,
-                                           self.pool, seed)
-        return [deltas[i] for i in picked]
+            return editor.generate_deltas(source, n, seed), [None] * n
+        deltas, picked, reasons = choose_from_pools(source, lambda count, s: editor.generate_deltas(source, count, s),
+                                                    n, self.pool, seed)
+        return [deltas[i] for i in picked], reasons
 
     def transfer_delta(self, shape_a: Shape, shape_b: Shape, shape_c: Shape) -> ShapeDelta:
         """The delta of C that the edit A -> B encodes: ``dec(enc(A, B - A) | C)``, the identity when A
@@ -533,8 +542,10 @@ class EditPipeline:
         check_edit_count(n)
         seed = check_seed(seed)
         source = self.segment(cloud, seed, up)                  # 1. read, turn upright, normalise, segment
-        deltas = self.propose_deltas(source.shape, n, seed)     # 2. sample n deltas of its shape
-        return self.apply(source, deltas, seed, progress)       # 3. apply them and move the points
+        deltas, reasons = self.proposals(source.shape, n, seed)  # 2. sample n deltas of its shape
+        result = self.apply(source, deltas, seed, progress)     # 3. apply them and move the points
+        result.set_aside = reasons
+        return result
 
     def transfer(self, cloud_a: CloudInput, cloud_b: CloudInput, cloud_c: CloudInput, seed: int = 0,
                  progress: bool = False, up: str | None = None) -> EditResult:

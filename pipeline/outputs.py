@@ -74,6 +74,7 @@ def write_result(result: EditResult, folder: Path, stem: str, suffix: str, previ
     save_shape(frame.shape_from_unit(result.source_shape), folder / f"{stem}_source_shape.json")
     edits = []
     contacts = result.contacts or [None] * len(result.clouds)
+    set_aside = result.set_aside or [None] * len(result.clouds)
     for k, (cloud, shape, summary, contact) in enumerate(zip(result.clouds, result.shapes, result.summaries, contacts)):
         cloud_path = folder / f"{stem}_edit_{k:02d}{suffix}"
         shape_path = folder / f"{stem}_edit_{k:02d}_shape.json"
@@ -84,7 +85,7 @@ def write_result(result: EditResult, folder: Path, stem: str, suffix: str, previ
         save_shape(_numbered(frame.shape_from_unit(shape)), shape_path)
         written.append(cloud_path)
         edits.append({"cloud": cloud_path.name, "shape": shape_path.name, **summary.to_dict(),
-                      "contact": None if contact is None else contact.to_dict()})
+                      "contact": None if contact is None else contact.to_dict(), "set_aside": set_aside[k]})
     if preview:
         from .preview import save_preview
 

@@ -55,8 +55,9 @@ TWIN_DISTANCE = 0.15  # an added leaf's twin lies this near its mirror image acr
 ASYMMETRY = 0.05  # a source mirrors itself when its leaves without a mirror twin hold less than this share of its
 # leaf-box surface (splinters and fragments of a segmentation)
 GROWN = 2.0  # a kept leaf an edit grows past this many times its box surface counts as new (``unpaired_additions``)
-MIRRORED = ("chair", "table")  # root labels whose additions must keep a mirror-symmetric source so (not cabinets,
-# which often hold a door or drawers on one side)
+MIRROR_AXES = {"chair": (0,), "table": (0, 2)}  # the planes whose mirror symmetry an edit of a source of that
+# root label must keep: left-right (x), and a table's front-back (z; a chair's back is at its rear); not cabinets,
+# which often hold a door or drawers on one side
 
 
 def extra_pool_seed(seed: int, pool: int) -> int:
@@ -198,38 +199,39 @@ def deleted_nodes(source: Shape, delta: ShapeDelta) -> np.ndarray:
     return gone
 
 
-def mirror_plane(source: Shape) -> tuple[float, float] | None:
-    """(x of the middle plane, width) of a ``MIRRORED`` source that mirrors itself across it, else
-    None: the leaves off the middle without a leaf of their label near their mirror image hold less
-    than ``ASYMMETRY`` of its leaf-box surface (splinters and fragments of a segmentation). The
-    shapes face as the training shapes, which mirror themselves across x = the root's centre. The
-    width is the leaf boxes' extent along x; "off the middle": farther than ``MIRROR_CENTRE`` of it
-    from the plane; "near": ``TWIN_DISTANCE`` of it."""
-    if source.root.label not in MIRRORED:
-        return None
-    middle = source.root.center[0]
-    width = max(float(np.ptp(box_points(source.leaf_boxes())[0][..., 0])), 1e-9)
+def mirror_planes(source: Shape) -> list[tuple[int, float, float]]:
+    """(axis, middle, extent) of each plane of ``MIRROR_AXES`` that the source mirrors itself across
+    (the plane ``axis`` = the root's centre): the leaves off it without a leaf of their label near
+    their mirror image hold less than ``ASYMMETRY`` of its leaf-box surface (splinters and fragments
+    of a segmentation). The shapes face as the training shapes, which mirror themselves across x
+    (a table often across z too). The extent is the leaf boxes' along the axis; "off the middle":
+    farther than ``MIRROR_CENTRE`` of it from the plane; "near": ``TWIN_DISTANCE`` of it."""
     leaves = _leaves(source.root)
     area = np.array([a for _, _, a in leaves])
-    lone = _unpaired(leaves, leaves, middle, width)
-    return None if area[lone].sum() >= ASYMMETRY * area.sum() else (middle, width)
+    extents = np.ptp(box_points(source.leaf_boxes())[0].reshape(-1, 3), axis=0)
+    planes = []
+    for axis in MIRROR_AXES.get(source.root.label, ()):
+        plane = (axis, float(source.root.center[axis]), max(float(extents[axis]), 1e-9))
+        if area[_unpaired(leaves, leaves, plane)].sum() < ASYMMETRY * area.sum():
+            planes.append(plane)
+    return planes
 
 
-def unpaired_additions(source: Shape, delta: ShapeDelta, plane: tuple[float, float] | None,
+def unpaired_additions(source: Shape, delta: ShapeDelta, planes: Sequence[tuple[int, float, float]],
                        tracked: tuple[Shape, dict[int, int]] | None = None) -> int:
-    """How many leaves of the edit lie off the middle of a source that mirrors itself across
-    ``plane`` (``mirror_plane``; None: 0) with no leaf of the same label near their mirror image,
+    """How many leaves of the edit lie off the middle of a source that mirrors itself across one of
+    ``planes`` (``mirror_planes``; none: 0) with no leaf of the same label near their mirror image,
     among those the delta adds or grows past ``GROWN`` times their surface (a splinter of the
-    segmentation made an arm): an arm added on one side only. ``tracked``:
+    segmentation made an arm): an arm added on one side only, a leg behind a pedestal. ``tracked``:
     ``apply_delta_tracked(source, delta)``, when the caller has it."""
-    if plane is None:
+    if not planes:
         return 0
     edited, node_map = tracked or apply_delta_tracked(source, delta)
     before = {node_map[k]: box_surface_area(p.box[None])[0] for k, p in enumerate(source.parts()) if k in node_map}
     leaves = _leaves(edited.root)
     indices = [k for k, (_, p) in enumerate(edited.walk()) if p.is_leaf]
     new = [leaf for k, leaf in zip(indices, leaves) if k not in before or leaf[2] > GROWN * before[k]]
-    return int(_unpaired(new, leaves, *plane).sum())
+    return int(np.any([_unpaired(new, leaves, plane) for plane in planes], axis=0).sum()) if new else 0
 
 
 def _leaves(part, prefix: str = "") -> list[tuple[str, np.ndarray, float]]:
@@ -238,17 +240,20 @@ def _leaves(part, prefix: str = "") -> list[tuple[str, np.ndarray, float]]:
     return [(path, p.center, float(box_surface_area(p.box[None])[0])) for path, p in part.walk(prefix) if p.is_leaf]
 
 
-def _unpaired(candidates, leaves, middle: float, width: float) -> np.ndarray:
+def _unpaired(candidates, leaves, plane: tuple[int, float, float]) -> np.ndarray:
     """(len(candidates),) bool: which of the ``candidates`` (``_leaves``' tuples) lie off the plane
-    x = ``middle`` with none of the ``leaves`` of their path near their mirror image across it (a
-    leaf off the middle is never near its own image: they are more than ``2 MIRROR_CENTRE`` of the
-    width apart)."""
+    (axis, middle, extent) with none of the ``leaves`` of their path near their mirror image across
+    it (a leaf off the middle is never near its own image: they are more than ``2 MIRROR_CENTRE`` of
+    the extent apart)."""
+    axis, middle, extent = plane
+    flip, shift = np.ones(3), np.zeros(3)
+    flip[axis], shift[axis] = -1.0, 2 * middle
     lone = np.zeros(len(candidates), dtype=bool)
     for i, (path, centre, _) in enumerate(candidates):
-        if abs(centre[0] - middle) <= MIRROR_CENTRE * width:
+        if abs(centre[axis] - middle) <= MIRROR_CENTRE * extent:
             continue
-        image = centre * [-1, 1, 1] + [2 * middle, 0, 0]
-        lone[i] = not any(other == path and np.linalg.norm(c - image) <= TWIN_DISTANCE * width for other, c, _ in leaves)
+        image = centre * flip + shift
+        lone[i] = not any(other == path and np.linalg.norm(c - image) <= TWIN_DISTANCE * extent for other, c, _ in leaves)
     return lone
 
 
@@ -263,21 +268,22 @@ def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray, unpaired: int = 0) 
 
 
 def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]],
-                  plane: tuple[float, float] | None, tracked: tuple[Shape, dict[int, int]] | None = None) -> str | None:
+                  planes: Sequence[tuple[int, float, float]],
+                  tracked: tuple[Shape, dict[int, int]] | None = None) -> str | None:
     """``lopsided`` of a delta of ``source``, whose ``mirror_pairs`` are ``pairs`` and whose
-    ``mirror_plane`` is ``plane`` (``tracked``: ``apply_delta_tracked(source, delta)``, when the caller has it)."""
-    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta, plane, tracked))
+    ``mirror_planes`` are ``planes`` (``tracked``: ``apply_delta_tracked(source, delta)``, when the caller has it)."""
+    return lopsided(pairs, deleted_nodes(source, delta), unpaired_additions(source, delta, planes, tracked))
 
 
 def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, Shape]]:
     """The judge ``choose`` applies to the deltas of ``source``: delta -> (why it is set aside, or
     None; the edited shape, as ``apply_delta_tracked`` gives it). The source's mirror pairs, mirror
-    plane and slab reach are found once; each delta is applied once."""
-    pairs, plane, reach = mirror_pairs(source), mirror_plane(source), slab_reach(source)
+    planes and slab reach are found once; each delta is applied once."""
+    pairs, planes, reach = mirror_pairs(source), mirror_planes(source), slab_reach(source)
 
     def judge(delta: ShapeDelta) -> tuple[str | None, Shape]:
         edited, node_map = apply_delta_tracked(source, delta)
-        reason = implausibility(source, edited) or lopsided_edit(source, delta, pairs, plane, (edited, node_map))
+        reason = implausibility(source, edited) or lopsided_edit(source, delta, pairs, planes, (edited, node_map))
         if reason is None and _hanging(source, edited, node_map, reach):
             reason = "parts out of the shape's reach"
         return reason, edited
@@ -319,15 +325,16 @@ def choose(source: Shape, deltas: Sequence[ShapeDelta], n: int,
 
 
 def choose_from_pools(source: Shape, decode: Callable[[int, int], list[ShapeDelta]], n: int, pool: int = POOL,
-                      seed: int = 0) -> tuple[list[ShapeDelta], list[int]]:
+                      seed: int = 0) -> tuple[list[ShapeDelta], list[int], list[str | None]]:
     """Step 3: pools of ``pool`` x n deltas of ``source`` (``decode(count, seed)``, seeded by
     ``extra_pool_seed``) decoded while ``choose``'s n picks are not all plausible, at most
-    ``EXTRA_POOLS`` more than one -> (every delta decoded, the indices of the n picked)."""
+    ``EXTRA_POOLS`` more than one -> (every delta decoded, the indices of the n picked, why each
+    pick would be set aside: None for a plausible one, a reason for one shown because too few passed)."""
     judge, deltas = remembered(set_aside_reason(source)), []
     for extra in range(1 + EXTRA_POOLS):
         deltas += decode(pool * n, extra_pool_seed(seed, extra))
         picked = choose(source, deltas, n, judge)
-        if all(judge(deltas[i])[0] is None for i in picked):
+        reasons = [judge(deltas[i])[0] for i in picked]
+        if all(reason is None for reason in reasons):
             break
-    return deltas, picked
-
+    return deltas, picked, reasons

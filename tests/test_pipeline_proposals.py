@@ -4,7 +4,7 @@ import numpy as np
 from pipeline import EditPipeline
 from pipeline.proposals import (EXTRA_POOLS, choose, choose_from_pools, deleted_nodes, emptied_paths, extra_pool_seed,
                                 hanging_parts, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs,
-                                mirror_plane, set_aside_reason, unpaired_additions)
+                                mirror_planes, set_aside_reason, unpaired_additions)
 from structedit.delta import DELETE, apply_delta
 from structedit.shape import Part, shapes_equal
 
@@ -121,8 +121,8 @@ def test_parts_beyond_the_contact_steps_reach_would_hang_and_are_set_aside():
 
 def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
     shape = chair()  # mirror-symmetric across x = 0
-    plane = mirror_plane(shape)
-    assert plane == (0.0, 0.6)
+    plane = mirror_planes(shape)
+    assert plane == [(0, 0.0, 0.6)]  # a chair: left-right only
     assert unpaired_additions(shape, with_arms(shape, 0.28), plane) == 1
     assert unpaired_additions(shape, with_arms(shape, 0.28, -0.28), plane) == 0
     assert unpaired_additions(shape, with_arms(shape, 0.0), plane) == 0  # on the middle: its own mirror image
@@ -131,12 +131,12 @@ def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
     assert choose(shape, [with_arms(shape, 0.28), with_arms(shape, 0.28, -0.28)], 1) == [1]
     lopsided_source = chair()
     lopsided_source.parts()[3].box[0] = -0.1  # one leg off its corner: the source mirrors itself no more
-    assert mirror_plane(lopsided_source) is None
-    assert unpaired_additions(lopsided_source, with_arms(lopsided_source, 0.28), None) == 0
+    assert mirror_planes(lopsided_source) == []
+    assert unpaired_additions(lopsided_source, with_arms(lopsided_source, 0.28), []) == 0
     splintered = chair()
     splintered.root.children.append(Part("chair_arm", box((0.28, 0.1, 0), (0.03, 0.03, 0.03)),
                                          [leaf("armrest", (0.28, 0.1, 0), (0.03, 0.03, 0.03))]))
-    assert mirror_plane(splintered) == plane  # a splinter of the segmentation on one side: still symmetric
+    assert mirror_planes(splintered) == plane  # a splinter of the segmentation on one side: still symmetric
     arm = len(splintered.parts()) - 1
     grown = identity_delta(splintered)
     grown.box_deltas[arm, 3:6] = [0.03, 0.3, 0.5]  # the splinter becomes an arm on one side
@@ -145,7 +145,7 @@ def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
     assert unpaired_additions(splintered, identity_delta(splintered), plane) == 0
     cabinet = chair()
     cabinet.root.label = "storage_furniture"  # cabinets often hold a door or drawers on one side
-    assert mirror_plane(cabinet) is None
+    assert mirror_planes(cabinet) == []
 
 
 def test_choose_prefers_plausible_then_new_kinds_in_sampling_order():
@@ -192,6 +192,9 @@ def test_generate_decodes_another_pool_while_too_few_deltas_are_plausible():
     assert propose(editor) == [None, None] and editor.seeds == seeds[:2]
     editor = PoolsBySeed(set())  # nothing plausible anywhere: every extra pool, then the implausible ones shown
     assert None not in propose(editor) and editor.seeds == seeds
+    pipe = EditPipeline(OracleSegmenter((shape, points)), PoolsBySeed(set()), contact=False, pool=3)
+    result = pipe.generate(points, n=2, seed=4)
+    assert len(result.set_aside) == 2 and None not in result.set_aside  # the user is told they were set aside
 
 
 def test_generate_shows_plausible_varied_deltas_of_its_pool():
@@ -200,12 +203,35 @@ def test_generate_shows_plausible_varied_deltas_of_its_pool():
     editor = tiny_editor()
     pipe = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False, pool=3)
     result = pipe.generate(points, n=2, seed=4)
-    pools, picked = choose_from_pools(result.source_shape, lambda count, s: editor.generate_deltas(
+    pools, picked, reasons = choose_from_pools(result.source_shape, lambda count, s: editor.generate_deltas(
         result.source_shape, count, s), 2, pool=3, seed=4)
     assert len(pools) in (6, 12, 18, 24)  # whole pools of 3 x 2
+    assert result.set_aside == reasons
+    judge = set_aside_reason(result.source_shape)
+    assert reasons == [judge(pools[i])[0] for i in picked]
     for mine, i in zip(result.shapes, picked):
         assert shapes_equal(mine.root, apply_delta(result.source_shape, pools[i]).root, atol=1e-9)
     raw = EditPipeline(OracleSegmenter((shape, points)), editor, contact=False, pool=1).generate(points, n=2, seed=4)
     for mine, theirs in zip(raw.shapes, editor.generate(raw.source_shape, 2, seed=4)):
         assert shapes_equal(mine.root, theirs.root, atol=1e-9)
     assert np.all([np.isfinite(s.leaf_boxes()).all() for s in result.shapes])
+
+
+def test_a_table_keeps_its_front_back_symmetry_too():
+    """A leg added behind the middle of a table that mirrors itself front to back (z) is lopsided,
+    even on the left-right middle plane; a pair, one in front and one behind, is not. A chair has
+    no such plane (its back is at its rear)."""
+    from pipeline_fixtures import table
+
+    shape = table()
+    assert [axis for axis, _, _ in mirror_planes(shape)] == [0, 2]
+    base = 6  # regular_leg_base
+
+    def with_legs(*zs):
+        delta = identity_delta(shape)
+        delta.added = [(base, leaf("leg", (0, -0.25, z), (0.06, 0.6, 0.06))) for z in zs]
+        return delta
+
+    assert unpaired_additions(shape, with_legs(0.2), mirror_planes(shape)) == 1
+    assert unpaired_additions(shape, with_legs(0.2, -0.2), mirror_planes(shape)) == 0
+    assert unpaired_additions(shape, with_legs(0.2), [p for p in mirror_planes(shape) if p[0] == 0]) == 0
