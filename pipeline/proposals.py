@@ -55,9 +55,10 @@ TWIN_DISTANCE = 0.15  # an added leaf's twin lies this near its mirror image acr
 ASYMMETRY = 0.05  # a source mirrors itself when its leaves without a mirror twin hold less than this share of its
 # leaf-box surface (splinters and fragments of a segmentation)
 GROWN = 2.0  # a kept leaf an edit grows past this many times its box surface counts as new (``unpaired_additions``)
-MIRROR_AXES = {"chair": (0,), "table": (0, 2)}  # the planes whose mirror symmetry an edit of a source of that
-# root label must keep: left-right (x), and a table's front-back (z; a chair's back is at its rear); not cabinets,
-# which often hold a door or drawers on one side
+MIRROR_AXES = {"chair": {0: None}, "table": {0: None, 2: ("leg", "support", "pedestal", "foot")}}  # root label ->
+# {axis: the leaves it judges (words of their label; None: all)} of the planes whose mirror symmetry an edit must
+# keep: left-right (x) for every part; a table's front-back (z) for its supports alone (a drawer or an apron at the
+# front is a table's own; a chair's back is at its rear); not cabinets, which often hold a door or drawers on one side
 
 
 def extra_pool_seed(seed: int, pool: int) -> int:
@@ -199,25 +200,30 @@ def deleted_nodes(source: Shape, delta: ShapeDelta) -> np.ndarray:
     return gone
 
 
-def mirror_planes(source: Shape) -> list[tuple[int, float, float]]:
-    """(axis, middle, extent) of each plane of ``MIRROR_AXES`` that the source mirrors itself across
-    (the plane ``axis`` = the root's centre): the leaves off it without a leaf of their label near
-    their mirror image hold less than ``ASYMMETRY`` of its leaf-box surface (splinters and fragments
-    of a segmentation). The shapes face as the training shapes, which mirror themselves across x
-    (a table often across z too). The extent is the leaf boxes' along the axis; "off the middle":
-    farther than ``MIRROR_CENTRE`` of it from the plane; "near": ``TWIN_DISTANCE`` of it."""
-    leaves = _leaves(source.root)
-    area = np.array([a for _, _, a in leaves])
+def mirror_planes(source: Shape) -> list[tuple[int, float, float, tuple[str, ...] | None]]:
+    """(axis, middle, extent, the words of the leaves judged) of each plane of ``MIRROR_AXES`` that
+    the source mirrors itself across (the plane ``axis`` = the root's centre): the judged leaves off
+    it without a leaf of their label near their mirror image hold less than ``ASYMMETRY`` of the
+    judged leaves' box surface (splinters and fragments of a segmentation). The shapes face as the
+    training shapes, which mirror themselves across x. The extent is the leaf boxes' along the axis;
+    "off the middle": farther than ``MIRROR_CENTRE`` of it from the plane; "near": ``TWIN_DISTANCE`` of it."""
     extents = np.ptp(box_points(source.leaf_boxes())[0].reshape(-1, 3), axis=0)
     planes = []
-    for axis in MIRROR_AXES.get(source.root.label, ()):
-        plane = (axis, float(source.root.center[axis]), max(float(extents[axis]), 1e-9))
-        if area[_unpaired(leaves, leaves, plane)].sum() < ASYMMETRY * area.sum():
+    for axis, words in MIRROR_AXES.get(source.root.label, {}).items():
+        plane = (axis, float(source.root.center[axis]), max(float(extents[axis]), 1e-9), words)
+        leaves = _judged(_leaves(source.root), words)
+        area = np.array([a for _, _, a in leaves])
+        if leaves and area[_unpaired(leaves, leaves, plane)].sum() < ASYMMETRY * area.sum():
             planes.append(plane)
     return planes
 
 
-def unpaired_additions(source: Shape, delta: ShapeDelta, planes: Sequence[tuple[int, float, float]],
+def _judged(leaves: list, words: tuple[str, ...] | None) -> list:
+    """The ``_leaves`` tuples whose last label holds one of ``words`` (None: all of them)."""
+    return leaves if words is None else [leaf for leaf in leaves if any(w in leaf[0].rsplit("/", 1)[-1] for w in words)]
+
+
+def unpaired_additions(source: Shape, delta: ShapeDelta, planes: Sequence[tuple],
                        tracked: tuple[Shape, dict[int, int]] | None = None) -> int:
     """How many leaves of the edit lie off the middle of a source that mirrors itself across one of
     ``planes`` (``mirror_planes``; none: 0) with no leaf of the same label near their mirror image,
@@ -231,7 +237,11 @@ def unpaired_additions(source: Shape, delta: ShapeDelta, planes: Sequence[tuple[
     leaves = _leaves(edited.root)
     indices = [k for k, (_, p) in enumerate(edited.walk()) if p.is_leaf]
     new = [leaf for k, leaf in zip(indices, leaves) if k not in before or leaf[2] > GROWN * before[k]]
-    return int(np.any([_unpaired(new, leaves, plane) for plane in planes], axis=0).sum()) if new else 0
+    lone = np.zeros(len(new), dtype=bool)
+    for plane in planes:
+        judged = np.array([leaf in _judged([leaf], plane[3]) for leaf in new], dtype=bool)
+        lone |= judged & _unpaired(new, leaves, plane)
+    return int(lone.sum())
 
 
 def _leaves(part, prefix: str = "") -> list[tuple[str, np.ndarray, float]]:
@@ -240,12 +250,12 @@ def _leaves(part, prefix: str = "") -> list[tuple[str, np.ndarray, float]]:
     return [(path, p.center, float(box_surface_area(p.box[None])[0])) for path, p in part.walk(prefix) if p.is_leaf]
 
 
-def _unpaired(candidates, leaves, plane: tuple[int, float, float]) -> np.ndarray:
+def _unpaired(candidates, leaves, plane: tuple) -> np.ndarray:
     """(len(candidates),) bool: which of the ``candidates`` (``_leaves``' tuples) lie off the plane
-    (axis, middle, extent) with none of the ``leaves`` of their path near their mirror image across
+    (axis, middle, extent, ...) with none of the ``leaves`` of their path near their mirror image across
     it (a leaf off the middle is never near its own image: they are more than ``2 MIRROR_CENTRE`` of
     the extent apart)."""
-    axis, middle, extent = plane
+    axis, middle, extent = plane[:3]
     flip, shift = np.ones(3), np.zeros(3)
     flip[axis], shift[axis] = -1.0, 2 * middle
     lone = np.zeros(len(candidates), dtype=bool)
@@ -268,7 +278,7 @@ def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray, unpaired: int = 0) 
 
 
 def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]],
-                  planes: Sequence[tuple[int, float, float]],
+                  planes: Sequence[tuple],
                   tracked: tuple[Shape, dict[int, int]] | None = None) -> str | None:
     """``lopsided`` of a delta of ``source``, whose ``mirror_pairs`` are ``pairs`` and whose
     ``mirror_planes`` are ``planes`` (``tracked``: ``apply_delta_tracked(source, delta)``, when the caller has it)."""

@@ -122,7 +122,7 @@ def test_parts_beyond_the_contact_steps_reach_would_hang_and_are_set_aside():
 def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
     shape = chair()  # mirror-symmetric across x = 0
     plane = mirror_planes(shape)
-    assert plane == [(0, 0.0, 0.6)]  # a chair: left-right only
+    assert plane == [(0, 0.0, 0.6, None)]  # a chair: left-right only, every part
     assert unpaired_additions(shape, with_arms(shape, 0.28), plane) == 1
     assert unpaired_additions(shape, with_arms(shape, 0.28, -0.28), plane) == 0
     assert unpaired_additions(shape, with_arms(shape, 0.0), plane) == 0  # on the middle: its own mirror image
@@ -224,7 +224,7 @@ def test_a_table_keeps_its_front_back_symmetry_too():
     from pipeline_fixtures import table
 
     shape = table()
-    assert [axis for axis, _, _ in mirror_planes(shape)] == [0, 2]
+    assert [plane[0] for plane in mirror_planes(shape)] == [0, 2]
     base = 6  # regular_leg_base
 
     def with_legs(*zs):
@@ -235,3 +235,7 @@ def test_a_table_keeps_its_front_back_symmetry_too():
     assert unpaired_additions(shape, with_legs(0.2), mirror_planes(shape)) == 1
     assert unpaired_additions(shape, with_legs(0.2, -0.2), mirror_planes(shape)) == 0
     assert unpaired_additions(shape, with_legs(0.2), [p for p in mirror_planes(shape) if p[0] == 0]) == 0
+    drawer = identity_delta(shape)  # a drawer at the front is a table's own: only supports keep front-back symmetry
+    drawer.added = [(5, Part("drawer_base", box((0, -0.1, 0.2), (0.4, 0.15, 0.2)),
+                              [leaf("drawer_front", (0, -0.1, 0.29), (0.4, 0.15, 0.02))]))]
+    assert unpaired_additions(shape, drawer, mirror_planes(shape)) == 0
