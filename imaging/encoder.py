@@ -20,7 +20,7 @@ from torch import nn
 
 from structedit.pretrained import ConfigDict, checkpoint_dict, load_checkpoint, save_checkpoint
 
-from .image_io import ImageInput, crop_to_foreground, load_image
+from .image_io import ImageInput, crop_to_foreground, load_photo
 
 DEFAULT_WEIGHTS = "image_encoder"
 
@@ -93,8 +93,9 @@ def images_to_tensor(images: np.ndarray) -> torch.Tensor:
 
 
 def prepare_image(image: ImageInput, size: int) -> np.ndarray:
-    """A path or array of any size and format -> (size, size, 3) uint8: RGB, object cropped."""
-    return crop_to_foreground(load_image(image), size)
+    """A path or array of any size and format -> (size, size, 3) uint8: RGB, object cropped
+    (``load_photo``: InputError for an image of one colour, which shows no object)."""
+    return crop_to_foreground(load_photo(image), size)
 
 
 def resolve_weights(name_or_path: str | os.PathLike | None = None) -> Path:

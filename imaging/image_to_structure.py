@@ -66,7 +66,10 @@ class ImageToStructure:
         return self.encoder.config.image_size
 
     def prepare(self, images: Sequence[ImageInput]) -> torch.Tensor:
-        """Paths or arrays -> (B, 3, S, S) float encoder input (cropped, resized)."""
+        """Paths or arrays -> (B, 3, S, S) float encoder input (cropped, resized); InputError for no
+        images, or one that shows nothing (every pixel one colour)."""
+        if isinstance(images, (str, os.PathLike, np.ndarray)) or not len(images):
+            raise InputError("expected a list of one or more images (paths or arrays)")
         return images_to_tensor(np.stack([prepare_image(im, self.image_size) for im in images]))
 
     @torch.no_grad()

@@ -164,3 +164,14 @@ def test_structure_loss_is_differentiable_in_the_codes_and_logged():
     with pytest.raises(ValueError, match="StructureNet"):
         train_encoder(tiny_encoder(latent_dim=16), images, index, torch.zeros(4, 16), options, log=lambda s: None,
                       progress=False)
+
+
+def test_an_image_of_one_colour_or_no_image_is_an_input_error():
+    from structedit.errors import InputError
+
+    model = ImageToStructure(tiny_encoder(latent_dim=16), tiny_structurenet(16))
+    with pytest.raises(InputError, match="every pixel has one colour"):
+        model.predict(np.full((40, 40, 3), 255, np.uint8))
+    with pytest.raises(InputError, match="one or more images"):
+        model.predict_batch([])
+    model.predict(render_shape(tiny_chair(), size=40)).validate()  # a picture of something still reads
