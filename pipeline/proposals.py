@@ -54,6 +54,9 @@ MIRROR_CENTRE = 0.1  # two twins mirror each other when their midpoint is this n
 TWIN_DISTANCE = 0.15  # an added leaf's twin lies this near its mirror image across x (share of the shape's width)
 ASYMMETRY = 0.05  # a source mirrors itself when its leaves without a mirror twin hold less than this share of its
 # leaf-box surface (splinters and fragments of a segmentation)
+FLOOR_REACH = 0.1  # a leaf stands on the floor when it reaches this share of the shape's height above its lowest point
+FLOOR_LIFT = 0.25  # an edit whose lowest point lies this share of the source's height above the source's floor hangs
+TIP_MARGIN = 0.1  # an edit's middle may lie this share of the source's footprint outside the footprint of its feet
 GROWN = 2.0  # a kept leaf an edit grows past this many times its box surface counts as new (``unpaired_additions``)
 MIRROR_AXES = {"chair": {0: None}, "table": {0: None, 2: ("leg", "support", "pedestal", "foot")}}  # root label ->
 # {axis: the leaves it judges (words of their label; None: all)} of the planes whose mirror symmetry an edit must
@@ -131,7 +134,38 @@ def implausibility(source: Shape, edited: Shape) -> str | None:
     kept = leaf_area(edited, emptied) / max(leaf_area(source), 1e-12)
     if kept < MIN_AREA_KEPT:
         return f"{100 * kept:.0f}% of the part surface kept"
+    return standing_problem(source, edited)
+
+
+def standing_problem(source: Shape, edited: Shape) -> str | None:
+    """Why ``edited`` would not stand where ``source`` stands, or None: its lowest point is more than
+    ``FLOOR_LIFT`` of the source's height above the source's floor (its legs deleted, what is left
+    hangs from the top), or the leaves that reach its own lowest point (within ``FLOOR_REACH`` of the
+    height; an edit shortens legs a few per cent apart) leave the shape's middle (its leaf boxes'
+    area-weighted centre, x and z) outside their footprint grown by ``TIP_MARGIN`` of the source's
+    (legs kept on one side only). A source that does not stand so itself is not judged."""
+    corners = box_points(source.leaf_boxes())[0].reshape(-1, 3)
+    floor, height = float(corners[:, 1].min()), float(np.ptp(corners[:, 1]))
+    lo, hi, middle = _footing(source, FLOOR_REACH * height)
+    margin = TIP_MARGIN * np.maximum(hi - lo, 1e-9)
+    if not ((lo - margin <= middle) & (middle <= hi + margin)).all():
+        return None
+    if float(box_points(edited.leaf_boxes())[0][..., 1].min()) > floor + FLOOR_LIFT * height:
+        return "nothing reaches the floor"
+    lo, hi, middle = _footing(edited, FLOOR_REACH * height)
+    if not ((lo - margin <= middle) & (middle <= hi + margin)).all():
+        return "its middle is not over its feet"
     return None
+
+
+def _footing(shape: Shape, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(low corner, high corner) (2,) each of the x-z rectangle of the leaf-box points within
+    ``reach`` of the shape's lowest point, and the leaf boxes' area-weighted centre (2,), x and z."""
+    points = box_points(shape.leaf_boxes())[0]  # (L, 150, 3)
+    feet = points[points[..., 1] <= points[..., 1].min() + reach][:, [0, 2]]
+    area = box_surface_area(shape.leaf_boxes())
+    middle = (np.stack([p.center[[0, 2]] for p in shape.leaves()]) * area[:, None]).sum(0) / max(area.sum(), 1e-12)
+    return feet.min(0), feet.max(0), middle
 
 
 def hanging_parts(source: Shape, delta: ShapeDelta) -> int:

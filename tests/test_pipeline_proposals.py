@@ -4,7 +4,7 @@ import numpy as np
 from pipeline import EditPipeline
 from pipeline.proposals import (EXTRA_POOLS, choose, choose_from_pools, deleted_nodes, emptied_paths, extra_pool_seed,
                                 hanging_parts, implausibility, kinds_of_change, leaf_area, lopsided, mirror_pairs,
-                                mirror_planes, set_aside_reason, unpaired_additions)
+                                mirror_planes, set_aside_reason, standing_problem, unpaired_additions)
 from structedit.delta import DELETE, apply_delta
 from structedit.shape import Part, shapes_equal
 
@@ -58,7 +58,26 @@ def test_a_table_whose_legs_an_edit_deleted_is_a_board_alone():
     assert [p.label for p in edited.leaves()] == ["board", "regular_leg_base"]
     assert implausibility(shape, edited) == "not a top with a base"  # an emptied base carries nothing
     assert leaf_area(edited, emptied_paths(shape)) == leaf_area(apply_delta(shape, deleted(shape, 5, 6, 7, 8, 9, 10)))
-    assert implausibility(shape, apply_delta(shape, deleted(shape, 7, 8))) is None  # two legs left
+    assert implausibility(shape, apply_delta(shape, deleted(shape, 7, 10))) is None  # two legs left, across
+    assert implausibility(shape, apply_delta(shape, deleted(shape, 7, 8))) == "its middle is not over its feet"
+
+
+def test_an_edit_that_would_not_stand_is_implausible():
+    from pipeline_fixtures import table
+
+    shape = table()
+    lifted = identity_delta(shape)
+    lifted.box_deltas[7:11, 1] = 0.2  # every leg 0.2 higher: nothing reaches the floor
+    lifted.box_deltas[7:11, 4] = -0.4  # and shorter, hanging from the top
+    assert implausibility(shape, apply_delta(shape, lifted)) == "nothing reaches the floor"
+    shorter = identity_delta(shape)
+    shorter.box_deltas[7:11, 4] = -0.01  # a little shorter: still on the floor
+    assert implausibility(shape, apply_delta(shape, shorter)) is None
+    leaning = shape.copy()
+    for leg in leaning.parts()[9:11]:
+        leg.box[1] += 0.3  # the right legs lifted: the source stands on its left legs alone, its middle beside them
+    assert standing_problem(leaning, apply_delta(leaning, deleted(leaning, 9, 10))) is None  # so it is not judged
+    assert standing_problem(shape, apply_delta(shape, deleted(shape, 9, 10))) == "its middle is not over its feet"
 
 
 def test_an_edit_with_two_kinds_of_table_base_is_implausible():
