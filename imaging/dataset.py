@@ -90,6 +90,7 @@ def shapes_digest(shapes: Sequence[Shape]) -> str:
             digest.update(np.round(part.box, 6).astype(np.float64).tobytes())
     return digest.hexdigest()
 
+
 @torch.no_grad()
 def shape_codes(model: ShapeCodec, shapes: Sequence[Shape], batch_size: int = 256) -> torch.Tensor:
     """(S, D) float32 codes of the shapes under the frozen model."""

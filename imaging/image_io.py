@@ -65,6 +65,7 @@ def native_stderr_silenced() -> Iterator[None]:
         os.close(saved)
         os.close(null)
 
+
 def load_photo(image: ImageInput) -> np.ndarray:
     """``load_image`` of an image a command reads an object from: InputError when every pixel has
     one colour (a blank or fully transparent image shows nothing to read)."""

@@ -296,6 +296,7 @@ def check_resumed_inputs(state: dict, data: str, weights: Path) -> None:
         raise InputError(f"--structurenet {weights} is not the StructureNet the resumed run learned the codes of "
                          f"(another SHA-256); a resumed run keeps it: name another --out to train towards this one")
 
+
 def main(argv: Sequence[str]) -> int:
     parser = build_parser()
     args = parser.parse_args(list(argv))

@@ -131,8 +131,7 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     device = resolve_device(args.device)
     set_cpu_threads(args.threads)
     furniture = None if args.furniture_segmenter == "none" else args.furniture_segmenter
-    editors = {c: getattr(args, option.replace("-", "_")) for c, option in CATEGORY_OPTIONS.items()}
-    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, editors=editors,
+    pipe = EditPipeline.from_pretrained(segmenter=args.segmenter, editor=args.editor, editors=_category_editors(args),
                                         image_encoder=image_encoder,
                                         furniture_segmenter=furniture, up=args.up,
                                         category=None if args.category == "auto" else args.category,
@@ -141,12 +140,18 @@ def _prepare(args, inputs: list[str], image_encoder: str | None = None, others: 
     return pipe, [pipe.read(path, seed=args.seed) for path in inputs]
 
 
+def _category_editors(args) -> dict[str, str]:
+    """{category: the editor weights its ``CATEGORY_OPTIONS`` option names}."""
+    return {c: getattr(args, option.replace("-", "_")) for c, option in CATEGORY_OPTIONS.items()}
+
+
 def _models_used(args, category: str) -> dict[str, str]:
     """{"segmenter", "editor": the weights (bundled name or path) that segmented and edited a cloud
     of ``category``}, for the summary JSON."""
     if category == "chair":
         return {"segmenter": args.segmenter, "editor": args.editor}
-    return {"segmenter": args.furniture_segmenter, "editor": getattr(args, CATEGORY_OPTIONS[category].replace("-", "_"))}
+    return {"segmenter": args.furniture_segmenter, "editor": _category_editors(args)[category]}
+
 
 def _write(args, result, info: dict) -> int:
     from segmentation.point_io import output_suffix

@@ -118,8 +118,9 @@ def mixed_subtypes(shape: Shape) -> str | None:
     return None
 
 
-def implausibility(source: Shape, edited: Shape) -> str | None:
-    """Why ``edited`` (an edit of ``source``) is not a plausible shape of its category, or None."""
+def implausibility(source: Shape, edited: Shape, standing: Callable[[Shape], str | None] | None = None) -> str | None:
+    """Why ``edited`` (an edit of ``source``) is not a plausible shape of its category, or None
+    (``standing``: ``standing_rule(source)``, when the caller judges many edits of it)."""
     emptied = emptied_paths(source)
     labels = {p.label for path, p in edited.walk() if p.is_leaf and path not in emptied}
     category = source.root.label
@@ -134,34 +135,45 @@ def implausibility(source: Shape, edited: Shape) -> str | None:
     kept = leaf_area(edited, emptied) / max(leaf_area(source), 1e-12)
     if kept < MIN_AREA_KEPT:
         return f"{100 * kept:.0f}% of the part surface kept"
-    return standing_problem(source, edited)
+    return (standing or standing_rule(source))(edited)
 
 
 def standing_problem(source: Shape, edited: Shape) -> str | None:
-    """Why ``edited`` would not stand where ``source`` stands, or None: its lowest point is more than
-    ``FLOOR_LIFT`` of the source's height above the source's floor (its legs deleted, what is left
-    hangs from the top), or the leaves that reach its own lowest point (within ``FLOOR_REACH`` of the
-    height; an edit shortens legs a few per cent apart) leave the shape's middle (its leaf boxes'
-    area-weighted centre, x and z) outside their footprint grown by ``TIP_MARGIN`` of the source's
-    (legs kept on one side only). A source that does not stand so itself is not judged."""
-    corners = box_points(source.leaf_boxes())[0].reshape(-1, 3)
-    floor, height = float(corners[:, 1].min()), float(np.ptp(corners[:, 1]))
-    lo, hi, middle = _footing(source, FLOOR_REACH * height)
+    """Why ``edited`` would not stand where ``source`` stands, or None (``standing_rule``)."""
+    return standing_rule(source)(edited)
+
+
+def standing_rule(source: Shape) -> Callable[[Shape], str | None]:
+    """The judge of whether an edit of ``source`` stands where the source stands, the source's floor
+    and footprint found once: edited -> why not, or None. An edit does not stand when its lowest
+    point is more than ``FLOOR_LIFT`` of the source's height above the source's floor (its legs
+    deleted, what is left hangs from the top), or when the leaves that reach its own lowest point
+    (within ``FLOOR_REACH`` of the height; an edit shortens legs a few per cent apart) leave its middle
+    (its leaf boxes' area-weighted centre, x and z) outside their footprint grown by ``TIP_MARGIN``
+    of the source's (legs kept on one side only). A source that does not stand so itself is not judged."""
+    points = box_points(source.leaf_boxes())[0]  # (L, 150, 3)
+    floor, height = float(points[..., 1].min()), float(np.ptp(points[..., 1]))
+    reach = FLOOR_REACH * height
+    lo, hi, middle = _footing(source, points, reach)
     margin = TIP_MARGIN * np.maximum(hi - lo, 1e-9)
-    if not ((lo - margin <= middle) & (middle <= hi + margin)).all():
-        return None
-    if float(box_points(edited.leaf_boxes())[0][..., 1].min()) > floor + FLOOR_LIFT * height:
-        return "nothing reaches the floor"
-    lo, hi, middle = _footing(edited, FLOOR_REACH * height)
-    if not ((lo - margin <= middle) & (middle <= hi + margin)).all():
-        return "its middle is not over its feet"
-    return None
+
+    def over_feet(lo: np.ndarray, hi: np.ndarray, middle: np.ndarray) -> bool:
+        return bool(((lo - margin <= middle) & (middle <= hi + margin)).all())
+
+    if not over_feet(lo, hi, middle):
+        return lambda edited: None
+
+    def judge(edited: Shape) -> str | None:
+        edited_points = box_points(edited.leaf_boxes())[0]
+        if float(edited_points[..., 1].min()) > floor + FLOOR_LIFT * height:
+            return "nothing reaches the floor"
+        return None if over_feet(*_footing(edited, edited_points, reach)) else "its middle is not over its feet"
+    return judge
 
 
-def _footing(shape: Shape, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(low corner, high corner) (2,) each of the x-z rectangle of the leaf-box points within
-    ``reach`` of the shape's lowest point, and the leaf boxes' area-weighted centre (2,), x and z."""
-    points = box_points(shape.leaf_boxes())[0]  # (L, 150, 3)
+def _footing(shape: Shape, points: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(low corner, high corner) (2,) each of the x-z rectangle of the leaf-box points (L, 150, 3)
+    of ``shape`` within ``reach`` of its lowest point, and its leaf boxes' area-weighted centre (2,), x and z."""
     feet = points[points[..., 1] <= points[..., 1].min() + reach][:, [0, 2]]
     area = box_surface_area(shape.leaf_boxes())
     middle = (np.stack([p.center[[0, 2]] for p in shape.leaves()]) * area[:, None]).sum(0) / max(area.sum(), 1e-12)
@@ -245,16 +257,16 @@ def mirror_planes(source: Shape) -> list[tuple[int, float, float, tuple[str, ...
     planes = []
     for axis, words in MIRROR_AXES.get(source.root.label, {}).items():
         plane = (axis, float(source.root.center[axis]), max(float(extents[axis]), 1e-9), words)
-        leaves = _judged(_leaves(source.root), words)
+        leaves = [leaf for leaf in _leaves(source.root) if _judged(leaf[0], words)]
         area = np.array([a for _, _, a in leaves])
         if leaves and area[_unpaired(leaves, leaves, plane)].sum() < ASYMMETRY * area.sum():
             planes.append(plane)
     return planes
 
 
-def _judged(leaves: list, words: tuple[str, ...] | None) -> list:
-    """The ``_leaves`` tuples whose last label holds one of ``words`` (None: all of them)."""
-    return leaves if words is None else [leaf for leaf in leaves if any(w in leaf[0].rsplit("/", 1)[-1] for w in words)]
+def _judged(path: str, words: tuple[str, ...] | None) -> bool:
+    """Whether a plane that judges the leaves of ``words`` (None: all) judges the leaf at ``path``."""
+    return words is None or any(w in path.rsplit("/", 1)[-1] for w in words)
 
 
 def unpaired_additions(source: Shape, delta: ShapeDelta, planes: Sequence[tuple],
@@ -273,7 +285,7 @@ def unpaired_additions(source: Shape, delta: ShapeDelta, planes: Sequence[tuple]
     new = [leaf for k, leaf in zip(indices, leaves) if k not in before or leaf[2] > GROWN * before[k]]
     lone = np.zeros(len(new), dtype=bool)
     for plane in planes:
-        judged = np.array([leaf in _judged([leaf], plane[3]) for leaf in new], dtype=bool)
+        judged = np.array([_judged(leaf[0], plane[3]) for leaf in new], dtype=bool)
         lone |= judged & _unpaired(new, leaves, plane)
     return int(lone.sum())
 
@@ -322,12 +334,12 @@ def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]]
 def set_aside_reason(source: Shape) -> Callable[[ShapeDelta], tuple[str | None, Shape]]:
     """The judge ``choose`` applies to the deltas of ``source``: delta -> (why it is set aside, or
     None; the edited shape, as ``apply_delta_tracked`` gives it). The source's mirror pairs, mirror
-    planes and slab reach are found once; each delta is applied once."""
-    pairs, planes, reach = mirror_pairs(source), mirror_planes(source), slab_reach(source)
+    planes, slab reach and footing are found once; each delta is applied once."""
+    pairs, planes, reach, standing = mirror_pairs(source), mirror_planes(source), slab_reach(source), standing_rule(source)
 
     def judge(delta: ShapeDelta) -> tuple[str | None, Shape]:
         edited, node_map = apply_delta_tracked(source, delta)
-        reason = implausibility(source, edited) or lopsided_edit(source, delta, pairs, planes, (edited, node_map))
+        reason = implausibility(source, edited, standing) or lopsided_edit(source, delta, pairs, planes, (edited, node_map))
         if reason is None and _hanging(source, edited, node_map, reach):
             reason = "parts out of the shape's reach"
         return reason, edited
