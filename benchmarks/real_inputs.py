@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-SHARED = Path(__file__).resolve().parents[3] / "shared"  # /work/shared beside the worktrees
-REAL_CHAIR = Path("/work/shared/data/real/structurenet_example/example_pc.pts")
-REAL_BOTTLE = Path("/work/shared/data/real/partnet_record_bottle_3763/point_sample/pts-10000.pts")
+SHARED = Path("/work/shared")  # the shared folder beside the repository (the benchmarks' --shared default)
+REAL_CHAIR = SHARED / "data/real/structurenet_example/example_pc.pts"
+REAL_BOTTLE = SHARED / "data/real/partnet_record_bottle_3763/point_sample/pts-10000.pts"
 MESH_POINTS = 10_000
 
 

@@ -53,7 +53,7 @@ def make_pairs(n: int, seed: int) -> list:
     return pairs
 
 
-def samples_per_second(model: StructEdit, optimizer: torch.optim.Optimizer, batches: list, loss_fn,
+def samples_per_second(optimizer: torch.optim.Optimizer, batches: list, loss_fn,
                        warmup: int) -> tuple[float, float]:
     """Train on ``batches`` (the first ``warmup`` untimed) -> samples per wall-clock second and
     per CPU second (all threads) of the rest."""
@@ -147,9 +147,9 @@ def main(argv: list[str]) -> int:
     # collation is the data loader's job (it runs in its workers), so it is not timed
     batched = [(len(b), StructEdit.collate(b)) for b in pair_batches[:args.warmup + args.steps]]
     load_before = os.getloadavg()[0]
-    fast, fast_cpu = samples_per_second(model, optimizer, batched, model.loss, args.warmup)
+    fast, fast_cpu = samples_per_second(optimizer, batched, model.loss, args.warmup)
     reference = [(len(b), b) for b in pair_batches[:args.warmup + args.reference_steps]]
-    slow, slow_cpu = samples_per_second(model, optimizer, reference, model.loss_reference, args.warmup)
+    slow, slow_cpu = samples_per_second(optimizer, reference, model.loss_reference, args.warmup)
     load_after = os.getloadavg()[0]
     gflop = training_gflop_per_sample(model, batched[-1])
     profile_rows = operator_profile(model, optimizer, batched[args.warmup:args.warmup + 3])

@@ -120,7 +120,7 @@ def main() -> None:
     rows.append(f"\nAll {int(totals[0])} clouds: up axis found {totals[1] / totals[0]:.3f} on a random axis, "
                 f"{totals[2] / totals[0]:.3f} as y- and z-up files (the model alone: {totals[3] / totals[0]:.3f} / "
                 f"{totals[4] / totals[0]:.3f}; the axis found is the best scored of y and z with a floor under the cloud, "
-                "`segmentation.upright.floored_axes`, when either has one). Each cloud stood on a random one of the six axes (seeded) at its source's "
+                "`segmentation.upright.floor_masks`, when either has one). Each cloud stood on a random one of the six axes (seeded) at its source's "
                 "yaw (the real structures' and point sets' clouds at any yaw, with the evaluation's noise, outliers, "
                 "density gradients and missing regions; meshes: 10,000 area-weighted samples) and as a y-up and a z-up "
                 "file, six candidates each time"

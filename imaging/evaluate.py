@@ -18,7 +18,8 @@ with seeds no training image used; ``clean`` is grey shaded boxes on white (a pl
 Errors: ``geo_distance(true, predicted)`` and ``struct_distance(true, predicted)`` (unmatched nodes
 over the true tree's), averaged over the shapes. Shapes are the distinct shapes of each kind's test
 split (sofas and stools repeat variants) in a seeded order; ``--limit N`` takes the first N of each
-kind. The JSON is ``{method: {"geo": float, "st": float}}``; a markdown table is printed.
+kind. The JSON is ``{method: {"geo", "st": float, "geo_ci", "st_ci": [low, high], "n": shapes}}`` (bootstrap
+95% intervals); a markdown table is printed.
 """
 from __future__ import annotations
 
@@ -35,7 +36,6 @@ from structedit.shape import Shape
 from .augment import TEST_VIEWS, TRAIN_VIEWS, ViewRange, render_augmented
 from .image_io import crop_to_foreground
 
-METHODS = ("encoder", "nearest", "ceiling")
 VIEWS = {"unseen": TEST_VIEWS, "training": TRAIN_VIEWS}
 STYLES = ("random", "clean")
 EVAL_SIZE = 128  # side of the test renders
@@ -141,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--image-encoder", default="image_encoder", help="image encoder weights: bundled name or path")
     add_alias(p, "--weights", "--image-encoder")
     p.add_argument("--structurenet", help="StructureNet weights (default: the encoder's target)")
-    p.add_argument("--views", default="unseen", choices=list(VIEWS), help="test viewpoints (see above)")
+    p.add_argument("--views", default="unseen", choices=list(VIEWS), help="test viewpoints: unseen, elevations of 40-50 degrees, above every training view; training, fresh cameras from the training ranges (-5..35)")
     p.add_argument("--style", default="random", choices=list(STYLES), help="test and gallery appearance")
     p.add_argument("--gallery", type=positive_int, default=1000, help="distinct training shapes per kind for `nearest`")
     p.add_argument("--gallery-views", type=positive_int, default=2, help="renders per gallery shape")

@@ -22,6 +22,7 @@ import numpy as np
 
 from structedit.quaternion import quat_to_matrix
 from structedit.shape import Shape
+from structedit.synthetic.bounds import CORNER_SIGNS
 from structedit.taxonomy import Taxonomy
 
 from .camera import NEAR, Camera
@@ -104,8 +105,7 @@ def rasterize_boxes(boxes: np.ndarray, camera: Camera, size: int,
 
 def _screen_rect(box: np.ndarray, camera: Camera, size: int) -> tuple[slice, slice]:
     """Pixel rows and columns the box can cover (the whole image if it reaches behind the camera)."""
-    corners = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
-    world = (corners * np.maximum(box[3:6], 2 * MIN_HALF_SIZE)) @ quat_to_matrix(box[6:10]).T + box[:3]
+    world = (CORNER_SIGNS * np.maximum(box[3:6], 2 * MIN_HALF_SIZE)) @ quat_to_matrix(box[6:10]).T + box[:3]
     uv, z = camera.project(world, size)
     if (z <= NEAR).any():
         return slice(0, size), slice(0, size)

@@ -19,7 +19,8 @@ that comes without its delta. Then
   the input with the same label path (any one, the edit may have deleted it; the one nearest in
   box size), else the one of a ``PartDonor`` (the example cloud B of a transfer), else the same
   local label in either. The model's points, colours, normals and other properties are mapped from
-  its box into the new box and resampled as above (its count x box area ratio x the input's
+  its box into the new box, whose axes are first renamed after the model box's (long to long:
+  ``structedit.box.aligned_box``; a decoded box names its axes in any order), and resampled as above (its count x box area ratio x the input's
   density / the donor's). Only a part with no model anywhere is sampled on its box surface
   (``area x density`` points), with face normals, the mean colour of the nearest kept part and
   the other properties (an alpha, an intensity) of the kept point nearest to the box centre. Densities are points per unit area estimated from the spacing
@@ -40,7 +41,7 @@ from typing import Sequence
 
 import numpy as np
 
-from structedit.box import box_surface_area, sample_box_surfaces
+from structedit.box import aligned_box, axis_renaming, box_surface_area, sample_box_surfaces
 from structedit.delta import ShapeDelta, apply_delta
 from structedit.matching import match_children
 from structedit.quaternion import quat_to_matrix
@@ -375,9 +376,10 @@ def leaf_samples(library: Sequence[PartDonor], samples: Sequence[dict[int, np.nd
             out[j] = samples[0][origin[j]]
             continue
         model = _find_model(library, edited, j)
-        if model is not None:
+        if model is not None:  # its model's samples, their axes renamed as _copy_part maps them
             donor, node = model
-            out[j] = samples[next(k for k, d in enumerate(library) if d is donor)][node]
+            renaming = axis_renaming(part.box, donor.shape.parts()[node].box)
+            out[j] = samples[next(k for k, d in enumerate(library) if d is donor)][node] @ renaming.T
     return out
 
 
@@ -411,27 +413,29 @@ def _thinned(points: np.ndarray, count: int, rng: np.random.Generator) -> np.nda
 
 def _find_model(library: Sequence[PartDonor], edited: Shape, leaf: int) -> tuple[PartDonor, int] | None:
     """The donor part an added leaf copies: same label path first (the input before the other
-    donors), then the same local label; among candidates, the nearest in box size; only parts
-    that own points. (donor, its node) or None."""
+    donors), then the same local label; among candidates, the nearest in box size (sizes sorted: a
+    box may name its axes in any order); only parts that own points. (donor, its node) or None."""
     path, part = list(edited.walk())[leaf]
     for same in (lambda p, q: p == q, lambda p, q: p.rsplit("/", 1)[-1] == q.rsplit("/", 1)[-1]):
         for donor in library:
             nodes = [i for i, (p, node) in enumerate(donor.shape.walk())
                      if node.is_leaf and i in donor.owners and same(p, path)]
             if nodes:
-                sizes = np.stack([donor.shape.parts()[i].size for i in nodes])
-                return donor, nodes[int(np.abs(sizes - part.size).sum(axis=1).argmin())]
+                sizes = np.sort(np.stack([donor.shape.parts()[i].size for i in nodes]), axis=1)
+                return donor, nodes[int(np.abs(sizes - np.sort(part.size)).sum(axis=1).argmin())]
     return None
 
 
 def _copy_part(model: tuple[PartDonor, int], box: np.ndarray, node: int, density: float, like: PointCloud,
                kept: PointCloud, rng: np.random.Generator) -> PointCloud:
-    """The points of a donor part mapped into ``box`` (10,) and resampled to as many points as it
-    has, times the box area ratio, times ``density`` / the donor's density (at most
-    ``RESAMPLE_SURFACE`` x ``density`` x the box's area: a donor box near flat has a huge ratio), in the layout of ``like`` (its properties, as its dtypes; the donor's colours, or those
-    of the nearest kept part when the donor has none)."""
+    """The points of a donor part mapped into ``box`` (10,; its axes renamed after the donor box's,
+    ``aligned_box``) and resampled to as many points as it has, times the box area ratio, times
+    ``density`` / the donor's density (at most ``RESAMPLE_SURFACE`` x ``density`` x the box's area:
+    a donor box near flat has a huge ratio), in the layout of ``like`` (its properties, as its
+    dtypes; the donor's colours, or those of the nearest kept part when the donor has none)."""
     donor, i = model
     part = donor.cloud.subset(donor.point_part == i)
+    box = aligned_box(box, donor.shape.parts()[i].box)
     a, b, n = box_maps(donor.shape.parts()[i].box[None], box[None])
     part = _mapped(part, np.zeros(len(part), dtype=np.int64), a, b, n)
     near = _nearest_kept(kept, box[:3])
@@ -549,7 +553,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def nearest_leaf(shape: Shape, points: np.ndarray, chunk: int = 65536) -> np.ndarray:
     """Pre-order index of the leaf whose box surface is nearest to each point. points (N, 3) -> (N,).
 
-    Used to label the points left out when a large cloud is segmented from a subsample.
+    The fallback labels of a cloud on which the segmenter labelled no point.
     """
     parts = shape.parts()
     leaves = np.array([i for i, p in enumerate(parts) if p.is_leaf])

@@ -769,9 +769,10 @@ def _load_mesh(path: Path):
     import trimesh
 
     suffix = path.suffix.lower()
+    text = _obj_for_trimesh(path.read_bytes(), path) if suffix == ".obj" else None  # our repair: outside the try
     try:  # trimesh raises many kinds of exception for a corrupt file; each is an input error here
-        if suffix == ".obj":
-            return trimesh.load(io.BytesIO(_obj_for_trimesh(path.read_bytes())), file_type="obj",
+        if text is not None:
+            return trimesh.load(io.BytesIO(text), file_type="obj",
                                 resolver=trimesh.resolvers.FilePathResolver(str(path)), process=False)
         return trimesh.load(str(path), process=False)
     except Exception as e:
@@ -783,17 +784,18 @@ def _load_mesh(path: Path):
         raise PointCloudError(f"{path}: cannot read the mesh ({reason})") from None
 
 
-def _obj_for_trimesh(data: bytes) -> bytes:
+def _obj_for_trimesh(data: bytes, path: Path) -> bytes:
     """An OBJ's text with tabs as spaces and every relative index (``f -4 -3 -2 -1``: counted back
     from the last vertex read so far) made absolute, in ``f``, ``l`` and ``p`` lines and for
-    ``vt``/``vn`` references alike."""
+    ``vt``/``vn`` references alike; ``PointCloudError`` naming the line for a relative index that is
+    not a number."""
     data = data.replace(b"\t", b" ")
     if not re.search(rb"^[ ]*[flp] [^\n]*-\d", data, re.M):
         return data
     counts = {b"v": 0, b"vt": 0, b"vn": 0}
     kinds = (b"v", b"vt", b"vn")  # the index slots of a face corner: vertex / texture / normal
     out = []
-    for line in data.splitlines():
+    for number, line in enumerate(data.splitlines(), 1):
         tokens = line.split()
         if tokens and tokens[0] in counts:
             counts[tokens[0]] += 1
@@ -801,6 +803,9 @@ def _obj_for_trimesh(data: bytes) -> bytes:
             corners = []
             for corner in tokens[1:]:
                 slots = corner.split(b"/")
+                if any(v.startswith(b"-") and not v[1:].isdigit() for v in slots[:3]):
+                    raise PointCloudError(f"{path}: line {number}: a face index is not a whole number "
+                                          f"({corner.decode(errors='replace')!r})")
                 slots = [str(counts[kinds[k]] + 1 + int(v)).encode() if v.startswith(b"-") else v
                          for k, v in enumerate(slots[:3])]
                 corners.append(b"/".join(slots))

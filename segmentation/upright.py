@@ -182,7 +182,7 @@ def upright_model_for(segmenter_weights: str | os.PathLike | None) -> UprightMod
 def find_up(points: np.ndarray, segmenter, model: UprightModel | None, seed: int = 0) -> tuple[str, dict[str, float]]:
     """points: (N, 3) in the file's frame (a seeded subset of ``FIND_POINTS`` of a larger cloud is
     judged) -> (the up axis of ``UP_AXES``: the best scored, or the best scored of the ``CONVENTIONS``
-    with a floor under the cloud, ``floored_axes``; {axis: the model's score}); InputError when the
+    with a floor under the cloud, ``floor_masks``; {axis: the model's score}); InputError when the
     segmenter or the model is None."""
     if segmenter is None or model is None:
         raise InputError("finding the up axis needs the furniture segmenter and the upright model fitted to it "
@@ -212,12 +212,6 @@ def floor_masks(points: np.ndarray) -> dict[str, np.ndarray]:
     """points: (N, 3) in the file's frame -> {axis of ``UP_AXES``: (N,) bool, the floor under the cloud
     stood up on that axis (``floor_mask``; all False: none)}."""
     return {axis: floor_mask(points @ up_matrix(axis).T) for axis in UP_AXES}
-
-
-def floored_axes(points: np.ndarray) -> np.ndarray:
-    """points: (N, 3) in the file's frame -> (len(UP_AXES),) bool: stood up on that axis, the cloud has
-    a floor under it."""
-    return np.array([mask.any() for mask in floor_masks(points).values()])
 
 
 # ------------------------------------------------------------------------------------ fitting

@@ -6,6 +6,7 @@ box's own axes, and the unit quaternion rotating the world axes onto the box axe
 """
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -145,3 +146,35 @@ def canonical_box(box10: np.ndarray) -> np.ndarray:
         return b
     b[..., 6:10] = quat_canonical(b[..., 6:10] / np.linalg.norm(b[..., 6:10], axis=-1, keepdims=True))
     return b
+
+
+# The 24 proper signed permutations of a box's axes: (3, 3) matrices P with det +1; a box with
+# rotation R P and sizes |P^T| s is the same box as one with R and s, its axes renamed.
+_AXIS_RENAMINGS = np.array([np.eye(3)[:, list(p)] * s for p in itertools.permutations(range(3))
+                            for s in itertools.product((1, -1), repeat=3)
+                            if np.linalg.det(np.eye(3)[:, list(p)] * s) > 0])
+ALIGN_ANGLE_WEIGHT = 0.1  # aligned_box: size misfit (sum of squared log ratios) per radian of rotation
+
+
+def axis_renaming(box: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """The renaming of the axes of ``box`` that makes them correspond to those of ``like``: the
+    long axis to the long axis and so on (least ``sum log(size / like's size)^2``), then the least
+    rotation between the two frames (``ALIGN_ANGLE_WEIGHT``). box, like: (10,) -> P (3, 3), a
+    signed permutation with det +1: the renamed box has rotation ``R P`` and sizes ``|P|^T s``,
+    and a point at box-local ``u`` of the renamed box lies at ``P u`` in the box's own frame."""
+    box, like = canonical_box(box), canonical_box(like)
+    frames = quat_to_matrix(box[6:10]) @ _AXIS_RENAMINGS  # (24, 3, 3)
+    sizes = np.abs(_AXIS_RENAMINGS.transpose(0, 2, 1)) @ box[3:6]  # (24, 3)
+    tiny = 1e-9 * max(box[3:6].max(), like[3:6].max(), 1e-12)
+    misfit = np.square(np.log(np.maximum(sizes, tiny) / np.maximum(like[3:6], tiny))).sum(axis=1)
+    cos = (np.einsum("ij,kij->k", quat_to_matrix(like[6:10]), frames) - 1) / 2
+    return _AXIS_RENAMINGS[int(np.argmin(misfit + ALIGN_ANGLE_WEIGHT * np.arccos(np.clip(cos, -1, 1))))]
+
+
+def aligned_box(box: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """The same box as ``box`` with its axes renamed after those of ``like`` (``axis_renaming``),
+    so that the affine map from ``like`` onto it (``pipeline.backproject.box_maps``) does not
+    squash a part along one axis and stretch it along another. box, like: (10,) -> (10,) float64."""
+    box = canonical_box(box)
+    renaming = axis_renaming(box, like)
+    return np.concatenate([box[:3], np.abs(renaming.T) @ box[3:6], matrix_to_quat(quat_to_matrix(box[6:10]) @ renaming)])

@@ -12,7 +12,7 @@ from typing import Sequence
 from .cli_util import run_cli, version
 
 SUBCOMMANDS = {
-    "synth": ("structedit.synthetic.cli", "write the synthetic chair/sofa/stool dataset"),
+    "synth": ("structedit.synthetic.cli", "write a synthetic dataset (synshapes: chairs/sofas/stools; furniture)"),
     "train": ("structedit.train", "train StructEdit or StructureNet"),
     "evaluate": ("structedit.evaluate", "evaluate a model (recon|generate|transfer|segment|image)"),
     "segment": ("segmentation.cli", "point cloud -> part hierarchy"),

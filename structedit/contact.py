@@ -772,14 +772,6 @@ def _inverse(node_map: dict[int, int], edited_index: int) -> int:
     return next(i for i, j in node_map.items() if j == edited_index)
 
 
-def _added_root(node: int, parent: dict[int, int], kept: set[int]) -> int:
-    """The topmost node of the added subtree that holds ``node`` (a node the edit added, or a kept
-    inner node that became a leaf: then itself)."""
-    while node in parent and parent[node] not in kept:
-        node = parent[node]
-    return node
-
-
 def _parents(shape: Shape) -> dict[int, int]:
     """{pre-order index: parent's pre-order index} for every node but the root."""
     index = {id(p): k for k, p in enumerate(shape.parts())}

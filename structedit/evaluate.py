@@ -86,7 +86,6 @@ DEFAULT_MODELS = {
     "generate": ("structedit_vae", "structurenet_vae"),
     "transfer": ("structedit_vae", "structurenet_vae"),
 }
-FALLBACK = {"structurenet_vae": "structurenet_ae", "structedit_vae": "structedit_ae"}
 IDENTITY = "Identity"
 
 
@@ -95,12 +94,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = make_parser("structedit evaluate", __doc__.split("\n\n")[0])
     p.add_argument("--task", required=True, choices=TASKS, help="what to evaluate; segment and image take their own options (not --model: --segmenter, --image-encoder), listed by `structedit evaluate --task segment --help` / `--task image --help`")
-    p.add_argument("--json", required=True, metavar="OUT", help="write {method: {column: {geo, st}}} here")
+    p.add_argument("--json", required=True, metavar="OUT", help="write {method: {column: {geo, st, geo_ci, st_ci, n}}} here")
     p.add_argument("--data", required=True, help="a folder written by `structedit synth`, or a StructureNet "
                    "folder of real structures (<cat>_hier/ with test.txt); its test split")
     p.add_argument("--model", nargs="+", metavar="NAME_OR_PATH",
                    help="StructEdit / StructureNet checkpoints or bundled names (default: the bundled "
-                        "structedit_vae and structurenet_ae (recon) or structurenet_vae)")
+                        "structedit_vae and structurenet_ae (recon) or structurenet_vae; on a StructureNet "
+                        "folder, the real_<category>_* models of its categories)")
     p.add_argument("--limit", type=int, help="evaluate the first N sources / tuples of each column (default: all)")
     p.add_argument("--kinds", nargs="+", help="kinds to evaluate (default: all of the data)")
     p.add_argument("--neighbors", type=int, default=20, help="neighbours per source (default 20)")
@@ -321,25 +321,15 @@ def load_models(names: Sequence[str], device="cpu", debias: bool = False) -> Met
 
 
 def default_models(task: str) -> list[str]:
-    """The task's bundled defaults; a missing VAE falls back to the AE of the same model."""
+    """The task's bundled defaults (a missing one is an ``InputError``)."""
     from .pretrained import resolve_checkpoint
 
-    names = []
     for name in DEFAULT_MODELS[task]:
-        for candidate in (name, FALLBACK.get(name)):
-            if candidate is None:
-                continue
-            try:
-                resolve_checkpoint(candidate)
-            except OSError:
-                continue
-            if candidate != name:
-                print(f"note: bundled {name} not found, using {candidate}", file=sys.stderr)
-            names.append(candidate)
-            break
-        else:
-            raise InputError(f"no bundled weights {name}; pass --model")
-    return names
+        try:
+            resolve_checkpoint(name)
+        except OSError:
+            raise InputError(f"no bundled weights {name}; pass --model") from None
+    return list(DEFAULT_MODELS[task])
 
 
 def chunks(n: int, size: int):

@@ -17,11 +17,10 @@ import numpy as np
 from .atomic import atomic_path
 from .cli_util import finite_float, make_parser
 from .errors import InputError
-from .quaternion import quat_to_matrix
 from .shape import Shape
+from .synthetic.bounds import box_corners
 
-# the 6 faces of the unit cube [-0.5, 0.5]^3 as corner-index quads of _CORNERS
-_CORNERS = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+# the 6 faces of the unit cube [-0.5, 0.5]^3 as quads of indices into box_corners' 8 corners (CORNER_SIGNS)
 _FACES = np.array([[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]])
 
 
@@ -31,14 +30,6 @@ def label_color(path: str) -> tuple[float, float, float]:
     hue = (h % 3600) / 3600.0
     lightness = 0.45 + 0.15 * ((h >> 12) % 3) / 2
     return colorsys.hls_to_rgb(hue, lightness, 0.75)
-
-
-def box_corners(boxes: np.ndarray) -> np.ndarray:
-    """boxes: (B, 10) -> (B, 8, 3) world corners."""
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 10)
-    rot = quat_to_matrix(boxes[:, 6:10] / np.linalg.norm(boxes[:, 6:10], axis=1, keepdims=True))  # (B, 3, 3)
-    local = _CORNERS[None] * boxes[:, None, 3:6]  # (B, 8, 3)
-    return np.einsum("bij,bkj->bki", rot, local) + boxes[:, None, :3]
 
 
 def draw_shape(shape: Shape, path: str | Path, size: int = 512, azimuth: float = 60.0,

@@ -277,7 +277,6 @@ class DistInfo:
 
     rank: int = 0
     world: int = 1
-    local_rank: int = 0
 
     def barrier(self) -> None:
         if self.world > 1:
@@ -294,7 +293,7 @@ def init_distributed(device) -> DistInfo:
     import torch.distributed as dist
 
     dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
-    return DistInfo(dist.get_rank(), dist.get_world_size(), int(os.environ.get("LOCAL_RANK", "0")))
+    return DistInfo(dist.get_rank(), dist.get_world_size())
 
 
 def process_device(name: str):

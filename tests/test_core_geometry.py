@@ -1,12 +1,14 @@
 """Quaternions, 12-d <-> 10-d boxes, surface sampling, Chamfer and the box distance."""
+import itertools
+
 import numpy as np
 import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from structedit.box import (BoxError, box10_to_box12, box12_to_box10, box_points, box_surface_area,
-                            sample_box_surfaces)
+from structedit.box import (BoxError, aligned_box, axis_renaming, box10_to_box12, box12_to_box10, box_points,
+                            box_surface_area, sample_box_surfaces)
 from structedit.chamfer import box_distance, box_distance_matrix, chamfer
 from structedit.quaternion import matrix_to_quat, quat_canonical, quat_conj, quat_mul, quat_rotate, quat_to_matrix
 
@@ -161,3 +163,21 @@ def test_box_distance_equivalent_parameterisation_is_zero():
     c = b.clone()
     c[0, 3:6] = torch.tensor([0.5, 0.2, 0.1])  # sizes not permuted with the axes: a different box
     assert box_distance(a, c).item() > 1e-3
+
+
+def test_a_box_aligned_to_another_is_the_same_box_its_long_axis_on_the_others():
+    def corners(b):
+        r = quat_to_matrix(b[6:10] / np.linalg.norm(b[6:10]))
+        return np.sort(np.array(list(itertools.product((-0.5, 0.5), repeat=3))) * b[3:6] @ r.T + b[:3], axis=0)
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        box, like = (np.concatenate([rng.normal(size=3), rng.uniform(0.01, 1, 3), rng.normal(size=4)]) for _ in range(2))
+        aligned = aligned_box(box, like)
+        np.testing.assert_allclose(corners(aligned), corners(box), atol=1e-9)
+        np.testing.assert_allclose(aligned_box(aligned, like), aligned, atol=1e-9)
+        renaming = axis_renaming(box, like)
+        assert np.linalg.det(renaming) == pytest.approx(1) and set(np.abs(renaming).sum(0)) == {1}
+    leg = np.array([0, 0, 0, 0.06, 0.5, 0.06, 1, 0, 0, 0.0])
+    lying = np.array([0, 0, 0, 0.5, 0.05, 0.07, 1, 0, 0, 0.0])  # a shorter, thinner leg named along x
+    assert aligned_box(lying, leg)[3:6].argmax() == 1

@@ -233,6 +233,37 @@ def test_new_leg_copies_an_old_legs_points_colours_and_properties():
     assert (local <= np.array([0.03, 0.25, 0.03]) + 1e-9).all()
 
 
+def test_a_new_leg_whose_box_names_its_long_axis_third_gets_a_legs_points_not_a_squashed_leg():
+    """The decoder may name a box's axes in any order: a new leg of sizes (0.06, 0.06, 0.5) whose
+    third axis points up is the donor leg's box (0.06, 0.5, 0.06). Its copy has the leg's spacing,
+    and the contact step's samples of it (``leaf_samples``) lie on its points; mapped axis by axis,
+    the leg's length went onto its thickness and its two small end caps became its long sides."""
+    from structedit.contact import part_samples
+    from structedit.quaternion import quat_to_matrix
+    from pipeline.backproject import leaf_samples
+
+    shape = chair()
+    delta = identity_delta(shape)
+    up_third = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)  # a quarter turn about x: local z -> world y
+    delta.added.append((2, leaf("leg", (0, -0.35, 0), (0.06, 0.06, 0.5), up_third)))
+    cloud, part = coloured_cloud(shape)
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, summary = backproject(cloud, part, shape, edited, node_map)
+    new = out.points[out.properties["is_new"] == 1]
+    assert summary.parts_copied == 1
+    assert abs(len(new) - (part == LEG).sum()) <= 0.1 * (part == LEG).sum()
+    assert np.ptp(new[:, 1]) > 0.45 and (np.abs(new - [0, -0.35, 0]) <= [0.03 + 1e-9, 0.25 + 1e-9, 0.03 + 1e-9]).all()
+    spacing = point_spacing(cloud.points[part == LEG])
+    assert 0.8 < point_spacing(new) / spacing < 1.25  # the leg's spacing: its end caps did not become its sides
+    library = [PartDonor(cloud, part, shape)]
+    added = next(j for j, p in enumerate(edited.parts()) if p.is_leaf and j not in node_map.values())
+    local = leaf_samples(library, [part_samples(shape, cloud.points, part)], edited, node_map)[added]
+    box = edited.parts()[added].box
+    world = (local * box[3:6]) @ quat_to_matrix(box[6:10]).T + box[:3]
+    from scipy.spatial import cKDTree
+    assert cKDTree(new).query(world)[0].max() < 3 * spacing  # where the copy's points will be
+
+
 def test_a_part_copied_from_a_flat_box_of_repeated_points_gets_the_input_density_not_its_area_ratio():
     """A new leg copied from legs whose points all repeat 3 spots in a box flattened to 1e-5: the
     area ratio is about 10^8; at most twice the input's density times the new box's area in points

@@ -357,6 +357,14 @@ def test_obj_with_relative_indices_tabs_and_uvs_is_read_right(tmp_path):
         assert cloud.colors is None, name  # no colour in the file: none invented (trimesh's placeholder grey)
 
 
+def test_an_obj_whose_relative_face_index_is_no_number_names_its_line(tmp_path):
+    lines = _box_obj_lines(True)
+    lines[9] = "f -a -7 -6 -5"
+    (tmp_path / "bad.obj").write_text("\n".join(lines) + "\n")
+    with pytest.raises(PointCloudError, match=r"bad.obj: line 10: a face index is not a whole number \('-a'\)"):
+        read_cloud(tmp_path / "bad.obj")
+
+
 def test_a_binary_ply_of_quads_and_triangles_is_fanned(tmp_path):
     corners = np.array([(x, y, z) for x in (0, 2) for y in (0, 1) for z in (0, 0.5)], dtype="<f4")
     quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6)]

@@ -7,7 +7,7 @@ import pytest
 from segmentation.clouds import normalize_points
 from segmentation.orientation import UP_AXES, opposite_axis, up_matrix, yaw_matrix
 from segmentation.upright import (DOUBT_SCORE, UprightModel, candidate_features, convention_prior, find_up,
-                                  fit_upright, floored_axes, height_features, ranking_pairs, up_doubt)
+                                  fit_upright, floor_masks, height_features, ranking_pairs, up_doubt)
 from structedit.errors import InputError
 
 from pipeline_fixtures import chair, labelled_cloud, table
@@ -106,8 +106,8 @@ def test_a_floor_under_the_cloud_decides_between_y_and_z_up():
     width = candidate_features(points, EvenSegmenter()).shape[1]
     prior_only = UprightModel(np.zeros(width), np.ones(width), "", convention_prior(0.8))  # it says y or z, whatever the cloud
     for axis in UP_AXES:
-        assert not floored_axes(stood(points, axis)).any()  # legs' feet are no floor
-        assert floored_axes(stood(floored, axis)).tolist() == [a == axis for a in UP_AXES]
+        assert not any(m.any() for m in floor_masks(stood(points, axis)).values())  # legs' feet are no floor
+        assert [m.any() for m in floor_masks(stood(floored, axis)).values()] == [a == axis for a in UP_AXES]
         found, scores = find_up(stood(floored, axis), EvenSegmenter(), prior_only)
         model_axis = max(scores, key=scores.get)  # the model's scores, as it gave them: y or z, whichever the cloud
         assert model_axis in ("y", "z")

@@ -39,12 +39,12 @@ from ..box import box12_to_box10
 from ..errors import InputError
 from ..shape import Part, Shape, ShapeError
 from ..synthetic.bounds import fit_internal_boxes
+from ..synthetic.bounds import CORNER_SIGNS
 from ..synthetic.normalize import normalize_leaves
 from ..taxonomy import load_taxonomy
 from .executor import ExecNode, ExecutedProgram, PlacedCuboid
 
 CATEGORIES = {"chair": "partnet_chair", "table": "partnet_table", "storage": "partnet_storage"}
-_CORNERS = np.array([[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5) for sz in (-0.5, 0.5)])  # (8, 3)
 X, Y, Z = 0, 1, 2
 
 
@@ -98,7 +98,7 @@ class _Scene:
         self.leaves: list[_Leaf] = []
         for node in _leaf_nodes(executed.root):
             c = node.cuboid
-            corners = c.center + (_CORNERS * c.size) @ c.axes.T
+            corners = c.center + (CORNER_SIGNS * c.size) @ c.axes.T
             self._index[id(node)] = len(self.leaves)
             lo, hi = corners.min(0), corners.max(0)
             nearest = np.abs(c.axes).argmax(axis=0)  # the world axis nearest each own axis

@@ -32,11 +32,6 @@ from .layout import STRETCHER_HEIGHT, STRETCHER_LEVEL, STRETCHER_WIDTH_FACTOR, L
 
 IDENTITY_QUAT = (1.0, 0.0, 0.0, 0.0)
 PLACEHOLDER_BOX = np.array([0, 0, 0, 0, 0, 0, 1, 0, 0, 0], dtype=np.float64)
-
-BACK_KINDS = ("slab", "H_top_side", "H_side", "T")
-STRETCHER_KINDS = ("none", "O", "H", "X")
-ARM_KINDS = ("none", "T", "7")
-
 H_TOP_BAR = 1 / 5  # top bar height / back height (back 1)
 T_TOP_BAR = 1 / 10  # top bar height / back height (back 3)
 SIDE_BAR = 1 / 10  # side bar width / back width (backs 1 and 2)

@@ -23,6 +23,7 @@ import trimesh
 from ...quaternion import matrix_to_quat
 
 IDENTITY = np.eye(3)
+IDENTITY.setflags(write=False)  # the default rotation of every solid: shared, so never written
 
 
 @dataclass(frozen=True, eq=False)
