@@ -73,7 +73,8 @@ def main(argv: Sequence[str]) -> int:
     import numpy as np
 
     from structedit.atomic import atomic_paths
-    from structedit.cli_util import check_distinct_outputs, check_spares_inputs, resolve_device, set_cpu_threads
+    from structedit.cli_util import (check_distinct_outputs, check_spares_inputs, make_output_folders, resolve_device,
+                                     set_cpu_threads)
     from structedit.errors import InputError
     from structedit.partnet_io import save_shape
 
@@ -93,6 +94,7 @@ def main(argv: Sequence[str]) -> int:
     check_spares_inputs([args.cloud], out=args.out, labels=args.labels)
     check_distinct_outputs(out=args.out, labels=args.labels)
     cloud = read_cloud(args.cloud, points=args.points, seed=args.seed)
+    make_output_folders(out=args.out, labels=args.labels)  # before the work, not after it
     located = np.flatnonzero(np.isfinite(cloud.points).all(axis=1))  # as edit_pointcloud, NaN points left out
     if len(located) < len(cloud):
         print(f"structedit segment: warning: left out {len(cloud) - len(located)} points with NaN or infinite "

@@ -18,6 +18,7 @@ the front (``PartSegmenter.find_yaw``).
 """
 from __future__ import annotations
 
+import sys
 from collections import Counter
 from dataclasses import dataclass
 from functools import cached_property
@@ -108,7 +109,9 @@ SYNTHETIC = LabelSpace(
 
 class CategoryDatasets:
     """One StructureNet dataset per category (each in its own taxonomy) seen as one: ``kinds`` are
-    the category folder names (``chair``, ``table``, ``storagefurniture``), entries (kind, id)."""
+    the category folder names (``chair``, ``table``, ``storagefurniture``), entries (kind, id). Shapes
+    with a node of more than 10 children are left out, with a note on stderr
+    (``StructureNetDataset.leave_out_over_limit``)."""
 
     def __init__(self, root: str | Path, split: str):
         from structedit.datasets import StructureNetDataset, structurenet_folders
@@ -116,6 +119,8 @@ class CategoryDatasets:
         self.root = Path(root)
         self.parts = {c: StructureNetDataset(root, split, categories=[c]) for c in structurenet_folders(root)}
         self.kinds = tuple(self.parts)
+        for note in (n for d in self.parts.values() for n in d.leave_out_over_limit()):
+            print(f"note: {note}", file=sys.stderr)
 
     def ids(self, kind: str) -> list[str]:
         return self.parts[kind].ids(kind)

@@ -66,7 +66,8 @@ def read_h5_split(folder: Path, split: str, taxonomy: Taxonomy):
         if pts.ndim != 3 or pts.shape[2] != 3 or labels.shape != pts.shape[:2] or len(meta) != len(pts):
             raise InputError(f"{path}: pts {pts.shape}, label {labels.shape} and {len(meta)} json records disagree")
         for k, record in enumerate(meta):
-            shapes[str(record["anno_id"])] = _leaf_instances(pts[k], labels[k], record["ins_seg"], taxonomy, path)
+            where = f"{path}: shape {record['anno_id']}"
+            shapes[str(record["anno_id"])] = _leaf_instances(pts[k], labels[k], record["ins_seg"], taxonomy, where)
             groups += node_groups(record["ins_seg"], taxonomy)
     return shapes, groups
 
@@ -86,8 +87,11 @@ def node_groups(nodes: list[dict], taxonomy: Taxonomy):
             yield path, mine, [p for p in mine if p in taxonomy and taxonomy.is_leaf(p)]
 
 
-def _leaf_instances(points, labels, nodes, taxonomy: Taxonomy, where: Path):
-    """One shape's points, instance per point and leaf paths from its ``ins_seg`` entries."""
+def _leaf_instances(points, labels, nodes, taxonomy: Taxonomy, where: str):
+    """One shape's points, instance per point and leaf paths from its ``ins_seg`` entries; InputError
+    (naming ``where``: the file and the anno_id) for points that are not finite or none labelled."""
+    if not np.isfinite(points).all():
+        raise InputError(f"{where}: its points hold NaN or infinite numbers")
     instance = np.full(len(points), -1, dtype=np.int64)
     paths = []
     for node in nodes:
@@ -97,6 +101,8 @@ def _leaf_instances(points, labels, nodes, taxonomy: Taxonomy, where: Path):
         if taxonomy.is_leaf(path):
             instance[np.isin(labels, node["leaf_id_list"])] = len(paths)
             paths.append(path)
+    if (instance < 0).all():
+        raise InputError(f"{where}: no point has a label of its ins_seg leaves (leaf_id_list)")
     return points, instance, paths
 
 

@@ -265,6 +265,17 @@ def check_distinct_outputs(**outputs: str | os.PathLike | None) -> None:
         seen[key] = option
 
 
+def make_output_folders(**outputs: str | os.PathLike | None) -> None:
+    """Make the folder of each output file (keyword: its option) before any work, as ``mkdir -p``
+    would; InputError when one cannot be made (a file in the way, no permission)."""
+    for option, output in outputs.items():
+        if output is not None:
+            try:
+                Path(output).parent.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise InputError(f"--{option} {output}: cannot make its folder ({e.strerror})") from None
+
+
 def check_image_output(option: str, path: str | os.PathLike | None, suffixes: Sequence[str] = IMAGE_SUFFIXES) -> None:
     """InputError unless the image file ``path`` (None: none asked for) ends in one of ``suffixes``,
     the kinds the writer can write."""

@@ -21,6 +21,7 @@ takes either:
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 from typing import Protocol, Sequence
 
@@ -221,7 +222,11 @@ class StructureNetDataset(_CachedShapes):
         if split == "all":
             ids = [p.stem for p in sorted(folder.glob("*.json"))]
         else:
-            ids = [i[:-5] if i.endswith(".json") else i for i in _read_list(self._split_file(folder, split))]
+            listed = [i[:-5] if i.endswith(".json") else i for i in _read_list(self._split_file(folder, split))]
+            ids = list(dict.fromkeys(listed))  # each shape once, in the list's order
+            if len(ids) < len(listed):
+                warnings.warn(f"{folder}: the {split} list names {len(listed) - len(ids)} shapes twice or more; "
+                              "each is read once", stacklevel=2)
         missing = [i for i in ids if not (folder / f"{i}.json").is_file()]
         if missing:
             raise FileNotFoundError(f"{folder}: {len(missing)} listed shapes have no file, e.g. {missing[0]}.json")
@@ -259,6 +264,29 @@ class StructureNetDataset(_CachedShapes):
 
     def path(self, kind: str, id: str) -> Path:
         return self._folders[self._kind(kind)] / f"{id}.json"
+
+    def leave_out_over_limit(self, kinds: Sequence[str] | None = None) -> list[str]:
+        """Read every shape of the split (of ``kinds``, default all) and leave out those with a node of more than ``MAX_CHILDREN``
+        children (``TooManyChildren``: readable, but no model can hold them; StructureNet's release
+        lists the others as ``<split>_no_other_less_than_10_parts.txt``, read first when present)
+        -> one note per category that lost shapes ("N of M ... left out, e.g. ID (reason)")."""
+        from .partnet_io import CrowdedShapeFile
+        from .shape import MAX_CHILDREN
+
+        notes = []
+        for kind in kinds or self.kinds:
+            over = {}
+            for shape_id in self._ids[kind]:
+                try:
+                    self.load(kind, shape_id)
+                except CrowdedShapeFile as e:
+                    over[shape_id] = str(e).split(": ", 1)[1]  # the node, without the file's path
+            if over:
+                self._ids[kind] = [i for i in self._ids[kind] if i not in over]
+                first = next(iter(over))
+                notes.append(f"{len(over)} of {len(over) + len(self._ids[kind])} {kind} shapes left out: a node "
+                             f"with more than {MAX_CHILDREN} children, e.g. {first} ({over[first]})")
+        return notes
 
 
 def is_synth_folder(root: str | Path) -> bool:

@@ -639,11 +639,12 @@ def run_structurenet_folder(args: argparse.Namespace, device) -> tuple[Results, 
     if args.task == "transfer":
         raise InputError(f"{args.data}: --task transfer needs a `structedit synth` folder (its tuples)")
     categories = list(structurenet_folders(args.data))
-    if args.kinds:
-        missing = [k for k in args.kinds if k not in categories]
+    if args.kinds:  # a category's root label names its folder too: storage_furniture, storagefurniture_hier
+        kinds = [k if k in categories else k.replace("_", "") for k in args.kinds]
+        missing = [k for k, f in zip(args.kinds, kinds) if f not in categories]
         if missing:
             raise InputError(f"{args.data}: no {missing[0]}_hier folder (found: {', '.join(categories)})")
-        categories = list(args.kinds)
+        categories = kinds
     if args.model and len(categories) > 1:
         raise InputError("--model serves one category: name it with --kinds")
     units: Units = {}

@@ -76,16 +76,19 @@ def _lines(value: Any, indent: str) -> list[str]:
 
 def bundled_or_path(name: str):
     """The file ``name`` refers to: a path, else the bundled file of that name in the first of
-    ``PACKAGES`` that has one; FileNotFoundError naming structedit's files otherwise."""
+    ``PACKAGES`` that has one; FileNotFoundError naming every package's bundled files otherwise."""
+    from importlib import resources
+
     from .pretrained import resolve_checkpoint
 
-    missing = []
     for package in PACKAGES:
         try:
             return resolve_checkpoint(name, package)
-        except FileNotFoundError as e:
-            missing.append(e)
-    raise missing[0]
+        except FileNotFoundError:
+            continue
+    known = sorted(p.name.removesuffix(".pt") for package in PACKAGES
+                   for p in (resources.files(package) / "weights").iterdir() if p.name.endswith(".pt"))
+    raise FileNotFoundError(f"no checkpoint {name}: not a file and not a bundled name ({', '.join(known)})")
 
 
 def main(argv: Sequence[str]) -> int:

@@ -13,12 +13,16 @@ import numpy as np
 from .atomic import atomic_write_text
 from .box import BoxError, box10_to_box12, box12_to_box10
 from .errors import InputError
-from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape, ShapeError
+from .shape import MAX_CHILDREN, MAX_DEPTH, Part, Shape, ShapeError, TooManyChildren
 from .taxonomy import BUILTIN, Taxonomy, load_taxonomy
 
 
 class ShapeFileError(InputError):
     """A shape file that cannot be read; the message names the file and the node."""
+
+
+class CrowdedShapeFile(ShapeFileError):
+    """A shape file with a node of more than ``MAX_CHILDREN`` children (``TooManyChildren``)."""
 
 
 def shape_from_dict(data: dict, taxonomy: Taxonomy | str | None = None, name: str = "",
@@ -68,7 +72,7 @@ def part_from_dict(data: dict, keep_edges: bool = True) -> Part:
         if not isinstance(children, list):
             raise ShapeError(f"node {where}: 'children' must be a list")
         if len(children) > MAX_CHILDREN:
-            raise ShapeError(f"node {where}: {len(children)} children, at most {MAX_CHILDREN}")
+            raise TooManyChildren(f"node {where}: {len(children)} children, at most {MAX_CHILDREN}")
         edges = node.get("edges") if keep_edges else None
         nodes.append((label, node_id, parent, edges if isinstance(edges, list) else None, where))
         boxes.append(box)
@@ -147,6 +151,8 @@ def load_shape(path: str | Path, taxonomy: Taxonomy | str | None = None, keep_ed
         raise ShapeFileError(f"{path}: {e}") from None
     try:
         return shape_from_dict(data, taxonomy, path.stem, keep_edges)
+    except TooManyChildren as e:
+        raise CrowdedShapeFile(f"{path}: {e}") from None
     except ShapeError as e:
         raise ShapeFileError(f"{path}: {e}") from None
 

@@ -57,7 +57,7 @@ def load_checkpoint(name_or_path: str | os.PathLike, model_class: str | None = N
     except Exception as e:  # unpickling errors of every kind: not a (safe) checkpoint
         if "Unsupported global" in str(e):  # torch's messages run to many lines
             reason = "it holds objects other than tensors and plain data, refused by weights_only loading"
-        elif isinstance(e, pickle.UnpicklingError):
+        elif isinstance(e, (pickle.UnpicklingError, KeyError)):  # a KeyError: the first byte read as a pickle opcode
             reason = "not a torch save file"
         elif "central directory" in str(e) or "zip archive" in str(e):
             reason = "not a complete zip archive: truncated or damaged"

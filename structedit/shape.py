@@ -108,7 +108,7 @@ class Shape:
             if path not in self.taxonomy:
                 raise ShapeError(f"node {path}: label is not in taxonomy {self.taxonomy.name}")
             if len(part.children) > MAX_CHILDREN:
-                raise ShapeError(f"node {path}: {len(part.children)} children, at most {MAX_CHILDREN}")
+                raise TooManyChildren(f"node {path}: {len(part.children)} children, at most {MAX_CHILDREN}")
             if not np.isfinite(part.box).all():
                 raise ShapeError(f"node {path}: box holds NaN or infinite numbers")
             if (part.size < 0).any():
@@ -118,6 +118,10 @@ class Shape:
 
 class ShapeError(ValueError):
     """A shape that breaks its taxonomy or the tree limits; the message names the node."""
+
+
+class TooManyChildren(ShapeError):
+    """A node with more than ``MAX_CHILDREN`` children: a readable shape that no model's slots can hold."""
 
 
 def shapes_equal(a: Part, b: Part, atol: float = 1e-5) -> bool:

@@ -115,5 +115,7 @@ def check_vocabulary(shapes, taxonomy: Taxonomy) -> None:
     label ids would name other parts, and the model's output would be nonsense."""
     for shape in shapes:
         if shape.taxonomy is not taxonomy and shape.taxonomy.paths != taxonomy.paths:
+            hint = (" or coarsen the chair first (structedit.vocabulary.coarsen_chair)"
+                    if (shape.taxonomy.name, taxonomy.name) == ("partnet_chair", "synthetic") else "")
             raise InputError(f"shape {shape.name!r} is in the {shape.taxonomy.name} vocabulary and the model in "
-                             f"{taxonomy.name}: use a model of the shape's vocabulary")
+                             f"{taxonomy.name}: use a model of the shape's vocabulary{hint}")

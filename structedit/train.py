@@ -221,7 +221,8 @@ def open_train_split(settings: RunSettings):
     """The train split of a ``structedit synth`` folder (it holds index.json) or, otherwise, of a
     StructureNet/PartNet folder (``<cat>_hier/*.json`` with split lists), read the same way; every
     shape of a StructureNet folder is read once here (about 0.6 ms each), so that a damaged or
-    mislabelled file stops the command before its first step, not at the step that draws it."""
+    mislabelled file stops the command before its first step, not at the step that draws it, and a
+    shape with a node of more than 10 children is left out with a note (no model can hold it)."""
     from .datasets import is_synth_folder, open_split
 
     root = Path(settings.data)
@@ -233,9 +234,8 @@ def open_train_split(settings: RunSettings):
     if missing:
         raise InputError(f"{root} holds no {', '.join(missing)} (its kinds: {', '.join(data.kinds)})")
     if not is_synth_folder(root):
-        for kind in settings.kinds or data.kinds:
-            for shape_id in data.ids(kind):
-                data.load(kind, shape_id)
+        for note in data.leave_out_over_limit(settings.kinds):
+            print(f"note: {note}", file=sys.stderr)
     return data
 
 

@@ -13,12 +13,17 @@ turns a PartNet chair (``partnet_chair``) into it, keeping every leaf box it can
   box of their corners, as the segmenter makes one seat;
 - every level-1 node of the source (one chair_back, one chair_arm per side, one chair_base) stays
   one node, with the intermediate PartNet levels (``regular_leg_base``, ``star_leg_base`` ...)
-  folded away; internal boxes are refitted to their children.
+  folded away; internal boxes are refitted to their children;
+- a caster (its wheel and its stem) joins the star leg nearest to it, whose box grows to hold it
+  (in the leg's own frame), as the segmenter sees a leg with its wheel: an office chair's five legs,
+  five wheels, five stems and column would otherwise be 16 legs under one node, over the 10 a
+  node may have, and every such chair would be left out.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from .quaternion import quat_to_matrix
 from .shape import Part, Shape, ShapeError
 from .synthetic.bounds import box_corners, enclosing_box, fit_internal_boxes
 from .taxonomy import load_taxonomy
@@ -41,7 +46,7 @@ PARTNET_CHAIR_TO_SYNTHETIC: dict[str, str | None] = {
     "chair/chair_arm/arm_writing_table": S + "chair_arm/armrest",
     "chair/chair_arm/arm_holistic_frame": S + "chair_arm/armrest",
     "chair/chair_arm/arm_connector": S + "chair_arm/armsupport",
-    "chair/chair_base/star_leg_base/star_leg_set/caster/wheel": S + "chair_base/leg",
+    "chair/chair_base/star_leg_base/star_leg_set/caster/wheel": S + "chair_base/leg",  # joins a leg: CASTER
     "chair/chair_base/star_leg_base/star_leg_set/caster/caster_stem": S + "chair_base/leg",
     "chair/chair_base/star_leg_base/star_leg_set/leg": S + "chair_base/leg",
     "chair/chair_base/star_leg_base/central_support": S + "chair_base/leg",
@@ -64,6 +69,8 @@ PARTNET_CHAIR_TO_SYNTHETIC: dict[str, str | None] = {
     "chair/footrest/chair_seat/seat_support": None,
     "chair/footrest/chair_seat/seat_surface": None,
 }
+CASTER = "chair/chair_base/star_leg_base/star_leg_set/caster/"  # its leaves join the nearest STAR_LEG
+STAR_LEG = "chair/chair_base/star_leg_base/star_leg_set/leg"
 
 
 def coarsen_chair(shape: Shape) -> Shape:
@@ -78,6 +85,14 @@ def coarsen_chair(shape: Shape) -> Shape:
     for top in shape.root.children:
         groups: dict[str, Part] = {}  # the synthetic level-1 nodes made from this source node
         leaves = [(path, part) for path, part in top.walk(shape.root.label) if part.is_leaf]
+        boxes = {id(leaf): leaf.box.copy() for _, leaf in leaves}
+        star_legs = [leaf for path, leaf in leaves if path == STAR_LEG]
+        if star_legs:  # each caster's leaves into the nearest star leg
+            casters = [leaf for path, leaf in leaves if path.startswith(CASTER)]
+            leaves = [(path, leaf) for path, leaf in leaves if not path.startswith(CASTER)]
+            for caster in casters:
+                leg = min(star_legs, key=lambda leg: np.linalg.norm(leg.box[:3] - caster.box[:3]))
+                _grow_to_hold(boxes[id(leg)], caster.box)
         for path, leaf in leaves:
             target = PARTNET_CHAIR_TO_SYNTHETIC.get(path)
             if target is None:
@@ -91,7 +106,7 @@ def coarsen_chair(shape: Shape) -> Shape:
             parent = groups.setdefault(names[0], Part(names[0], leaf.box.copy()))
             for name in names[1:-1]:
                 parent = next((c for c in parent.children if c.label == name), None) or _add(parent, name, leaf.box)
-            parent.children.append(Part(names[-1], leaf.box.copy()))
+            parent.children.append(Part(names[-1], boxes[id(leaf)]))
         root.children.extend(groups.values())
     if seat_boxes:
         root.children.append(Part("chair_seat", enclosing_box(box_corners(np.stack(seat_boxes)).reshape(-1, 3))))
@@ -103,6 +118,15 @@ def coarsen_chair(shape: Shape) -> Shape:
     out = Shape(root, taxonomy, shape.name)
     out.validate()
     return out
+
+
+def _grow_to_hold(box: np.ndarray, other: np.ndarray) -> None:
+    """Grow ``box`` (10,) in place, in its own frame, to the tight box of itself and ``other`` (10,)."""
+    rotation = quat_to_matrix(box[6:10])  # columns: the box's axes
+    local = (box_corners(np.stack([box, other])).reshape(-1, 3) - box[:3]) @ rotation
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    box[:3] += rotation @ ((lo + hi) / 2)
+    box[3:6] = hi - lo
 
 
 def _add(parent: Part, label: str, box: np.ndarray) -> Part:

@@ -169,6 +169,25 @@ def test_two_outputs_never_name_one_file_and_images_get_image_names(tmp_path, ca
         main(["show", str(tmp_path / "s.json"), "--out", str(tmp_path / "s.png"), "--azimuth", "nan"])
 
 
+def test_segment_makes_its_output_folder_or_refuses_it_before_the_work(tmp_path, capsys, monkeypatch):
+    """It used to segment the cloud and then fail to write into a folder that did not exist."""
+    from pathlib import Path
+
+    import segmentation.segmenter
+    from structedit.cli import main
+
+    cloud = Path(__file__).resolve().parents[1] / "examples" / "chair.ply"
+    (tmp_path / "file").write_text("")
+    with monkeypatch.context() as m:
+        m.setattr(segmentation.segmenter.PartSegmenter, "from_pretrained",
+                  lambda *a, **k: pytest.fail("the segmenter was loaded"))
+        assert main(["segment", str(cloud), "--out", str(tmp_path / "file" / "x.json")]) == 2
+    one_line_error(capsys, f"--out {tmp_path / 'file' / 'x.json'}: cannot make its folder")
+    assert main(["segment", str(cloud), "--out", str(tmp_path / "new" / "deep" / "x.json"), "--segmenter",
+                 "segmenter", "--threads", "1"]) == 0
+    assert (tmp_path / "new" / "deep" / "x.json").is_file()
+
+
 @pytest.mark.parametrize("module", ["calibrate", "recogniser", "upright", "front"])
 def test_the_segmenter_fits_write_nothing_into_their_data(tmp_path, data, capsys, module):
     """Their --out inside --data replaced the dataset's split list or index with a checkpoint."""

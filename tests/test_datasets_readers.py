@@ -96,6 +96,12 @@ def test_structurenet_splits(structurenet_folder):
     assert StructureNetDataset(structurenet_folder, str(listed)).ids() == ["172", "2243", "40123"]
 
 
+def test_a_shape_listed_twice_is_read_once_with_a_warning(structurenet_folder):
+    (structurenet_folder / "synchair_hier" / "test.txt").write_text("40123\n172\n40123.json\n")
+    with pytest.warns(UserWarning, match="names 1 shapes twice or more"):
+        assert StructureNetDataset(structurenet_folder, "test").ids() == ["40123", "172"]
+
+
 def test_structurenet_load(structurenet_folder):
     ds = StructureNetDataset(structurenet_folder, "train")
     assert ds.taxonomy.name == "synthetic"  # an unknown category: guessed from its first shape

@@ -107,3 +107,21 @@ def test_each_category_folder_finds_its_bundled_real_models():
     assert real_models("recon", "storagefurniture") == ["real_storage_structedit_vae", "real_storage_structurenet_ae"]
     assert real_models("generate", "table") == ["real_table_structedit_vae", "real_table_structurenet_vae"]
     assert real_models("recon", "bed") is None
+
+
+def test_kinds_take_a_categorys_root_label_for_its_folder(tmp_path, capsys):
+    """Storage furniture's folder is storagefurniture_hier, its root label storage_furniture: both name it."""
+    from shapeassembly_fixtures import cabinet_text, write_program
+
+    from structedit.cli import main as structedit_main
+
+    programs = tmp_path / "programs"
+    for k in range(6):
+        write_program(programs, f"{k}", cabinet_text(width=0.8 + 0.1 * k, shelves=1 + k % 3))
+    assert structedit_main(["import-shapeassembly", str(programs), "--category", "storage", "--out",
+                            str(tmp_path / "real"), "--test-fraction", "0.9", "--quiet"]) == 0
+    for kinds in ("storage_furniture", "storagefurniture"):
+        out = tmp_path / f"{kinds}.json"
+        assert main(["--task", "recon", "--data", str(tmp_path / "real"), "--json", str(out), "--kinds", kinds,
+                     *SMALL]) == 0
+        assert list(json.loads(out.read_text())["Identity"]) == ["storagefurniture", "avg"]

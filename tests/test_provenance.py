@@ -82,6 +82,8 @@ def test_info_on_a_file_without_provenance_and_bad_input(tmp_path, capsys):
     assert structedit_main(["info", str(tmp_path / "missing.pt")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("structedit info: error:") for line in err)
+    assert err[0].endswith("junk.pt: not a readable model checkpoint (not a torch save file)")  # it said "(110)"
+    assert "furniture_segmenter" in err[1] and "table_image_encoder" in err[1]  # every package's bundled names
 
 
 def test_info_finds_the_bundled_files_of_every_package(capsys):

@@ -86,3 +86,24 @@ def test_a_file_without_its_points_names_the_missing_key(tmp_path):
         del f["pts"]
     with pytest.raises(InputError, match=r"train-00.h5: not a PartNet ins_seg_h5 file \(no pts dataset\)"):
         load_split(tmp_path / "Chair", "train")
+
+
+def test_a_shape_with_nan_points_or_no_labelled_point_names_its_file_and_anno_id(tmp_path):
+    """Both were tracebacks from deep inside the hierarchy builder, naming no file."""
+    from segmentation.label_space import load_split
+    from structedit.errors import InputError
+
+    write_ins_seg(tmp_path / "Chair", "train", [partnet_chair(0), partnet_chair(1)])
+    with h5py.File(tmp_path / "Chair" / "train-00.h5", "a") as f:
+        pts = f["pts"][...]
+        pts[1, 7] = np.nan
+        f["pts"][...] = pts
+    with pytest.raises(InputError, match=r"train-00.h5: shape 101: its points hold NaN or infinite numbers"):
+        load_split(tmp_path / "Chair", "train")
+    write_ins_seg(tmp_path / "Chair", "train", [partnet_chair(0), partnet_chair(1)])
+    meta = json.loads((tmp_path / "Chair" / "train-00.json").read_text())
+    for node in meta[0]["ins_seg"]:
+        node["leaf_id_list"] = [999]
+    (tmp_path / "Chair" / "train-00.json").write_text(json.dumps(meta))
+    with pytest.raises(InputError, match=r"train-00.h5: shape 100: no point has a label of its ins_seg leaves"):
+        load_split(tmp_path / "Chair", "train")

@@ -219,7 +219,7 @@ def test_segment_cli_writes_labels_as_columns_never_over_its_input_and_both_file
     assert "would overwrite the input" in capsys.readouterr().err
     assert run(tmp_path / "c.xyz", "--out", tmp_path / "c.xyz") == 2
     assert (tmp_path / "c.xyz").read_bytes() == before
-    for bad in ("l.pcd", "l.obj", "l.csv", "no_folder/l.ply"):  # refused before or when writing: no hierarchy left
+    for bad in ("l.pcd", "l.obj", "l.csv", "c.xyz/l.ply"):  # refused (a file where a folder must go): nothing left
         assert run(tmp_path / "c.xyz", "--out", tmp_path / "r.json", "--labels", tmp_path / bad) == 2
         assert not (tmp_path / "r.json").exists()
         if bad == "l.csv":  # the formats that can hold labels, not every format a cloud is read from

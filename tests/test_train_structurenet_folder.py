@@ -87,3 +87,22 @@ def test_a_damaged_shape_stops_the_run_before_its_first_step(partnet_folder, tmp
     err = capsys.readouterr().err
     assert "3.json" in err and "chair_wings" in err and err.count("\n") == 1
     assert not (run / "checkpoint.pt").exists()
+
+
+def test_a_shape_with_more_than_ten_children_under_a_node_is_left_out_with_a_note(partnet_folder, tmp_path, capsys):
+    """Real PartNet folders hold such shapes (StructureNet's release lists the rest separately): no
+    model can hold one, so it is left out of the run, and the rest trains; the segmenter's reader too."""
+    from segmentation.label_space import CategoryDatasets
+
+    crowded = partnet_folder / "chair_hier" / "2.json"
+    shape = json.loads(crowded.read_text())
+    legs = shape["children"][2]["children"][0]["children"]
+    legs.extend(json.loads(json.dumps(legs[:4])) + json.loads(json.dumps(legs[:3])))  # 11 legs
+    crowded.write_text(json.dumps(shape))
+    run = tmp_path / "r"
+    assert main(["--data", str(partnet_folder), "--model", "structurenet", "--out", str(run), "--steps", "1",
+                 "--batch-size", "2", "--threads", "1", "--workers", "0", *TINY]) == 0
+    err = capsys.readouterr().err
+    assert "note: 1 of 4 chair shapes left out: a node with more than 10 children, e.g. 2 (node " in err
+    assert (run / "checkpoint.pt").exists()
+    assert CategoryDatasets(partnet_folder, "train").ids("chair") == ["0", "1", "3"]

@@ -10,6 +10,7 @@ from shapeassembly_fixtures import CHAIR, write_program
 from structedit.cli import main
 from structedit.datasets import StructureNetDataset
 from structedit.partnet_io import shape_from_dict
+from structedit.quaternion import quat_to_matrix
 from structedit.shape import ShapeError
 from structedit.synthetic.bounds import box_corners
 from structedit.vocabulary import PARTNET_CHAIR_TO_SYNTHETIC, coarsen_chair
@@ -42,6 +43,41 @@ def test_coarsen_maps_leaves_merges_the_seat_and_drops_parts_without_counterpart
     legs = {tuple(np.round(p.box, 9)) for path, p in chair.walk() if path.endswith("/leg")}
     assert legs == {tuple(np.round(p.box, 9)) for path, p in out.walk() if path.endswith("/leg")}
     assert [p.id for _, p in out.walk()] == list(range(out.num_nodes()))
+
+
+def office_chair():
+    """The test chair on a star base: five radial legs (yawed boxes), each with a caster (wheel
+    and stem) under its outer end, and a central column: 16 leaves under the star leg set."""
+    import math
+
+    d = partnet_chair_dict()
+    star = []
+    for k in range(5):
+        a = 2 * math.pi * k / 5
+        out = np.array([math.cos(a), 0.0, math.sin(a)])
+        star.append(_node("leg", tuple(0.15 * out + [0, -0.75, 0]), (0.3, 0.05, 0.06), yaw=a))
+        star.append(_node("caster", tuple(0.28 * out + [0, -0.83, 0]), (0.06, 0.1, 0.06), yaw=a, children=[
+            _node("wheel", tuple(0.28 * out + [0, -0.86, 0]), (0.06, 0.05, 0.03), yaw=a),
+            _node("caster_stem", tuple(0.28 * out + [0, -0.8, 0]), (0.02, 0.06, 0.02), yaw=a)]))
+    d["children"][2]["children"] = [_node("star_leg_base", (0, -0.6, 0), (0.62, 0.56, 0.6), 0.0, [
+        _node("star_leg_set", (0, -0.8, 0), (0.62, 0.12, 0.6), 0.0, star),
+        _node("central_support", (0, -0.5, 0), (0.06, 0.5, 0.06), 0.0)])]
+    return shape_from_dict(d, "partnet_chair")
+
+
+def test_an_office_chairs_casters_join_their_legs_so_it_is_not_left_out():
+    """Five legs, five wheels, five stems and a column were 16 legs under chair_base, over the 10
+    children a node may have: every office chair failed to coarsen."""
+    chair = office_chair()
+    out = coarsen_chair(chair)
+    base = next(p for p in out.root.children if p.label == "chair_base")
+    assert [c.label for c in base.children] == ["leg"] * 6
+    wheels = [p.box for path, p in chair.walk() if path.endswith("/caster/wheel")]
+    for wheel, leg in zip(wheels, [c for c in base.children if c.size[0] > 0.25]):  # the radial legs, in order
+        corners = box_corners(wheel[None])[0]
+        local = (corners - leg.box[:3]) @ quat_to_matrix(leg.box[6:10])
+        assert (np.abs(local) <= leg.box[3:6] / 2 + 1e-9).all()  # its leg's box holds its wheel
+    assert [tuple(p.box) for p in chair.parts()] == [tuple(p.box) for p in office_chair().parts()]  # input unchanged
 
 
 def test_every_mapped_target_is_a_synthetic_leaf_and_bad_input_is_refused():
@@ -81,3 +117,12 @@ def test_the_synthetic_taxonomy_is_only_for_chairs(tmp_path, capsys):
     code = run_cli("structedit", main, ["import-shapeassembly", str(tmp_path / "p"), "--category", "table",
                                         "--out", str(tmp_path / "o"), "--taxonomy", "synthetic"])
     assert code == 2 and "not available for table" in capsys.readouterr().err
+
+
+def test_a_partnet_chair_given_to_a_model_of_the_synthetic_vocabulary_is_told_to_coarsen_it():
+    from structedit.errors import InputError
+    from structedit.taxonomy import check_vocabulary, load_taxonomy
+
+    with pytest.raises(InputError, match=r"or coarsen the chair first \(structedit.vocabulary.coarsen_chair\)"):
+        check_vocabulary([rich_chair()], load_taxonomy("synthetic"))
+    check_vocabulary([coarsen_chair(rich_chair())], load_taxonomy("synthetic"))
