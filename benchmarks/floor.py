@@ -48,15 +48,11 @@ def with_floor(points: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 def point_labels(pipe, cloud: np.ndarray, seed: int) -> np.ndarray:
     """(N,) the label path of each point's part in ``pipe``'s segmentation of ``cloud`` (N, 3); ""
-    for the points left out as a floor."""
-    from segmentation.floor import floor_mask
-
+    for the points left out (a floor, strays)."""
     source = pipe.segment(cloud, seed)
     paths = np.array([path for path, _ in source.shape.walk()])
     out = np.full(len(cloud), "", dtype=object)
-    kept = np.ones(len(cloud), dtype=bool) if pipe.keep_floor else ~floor_mask(cloud)
-    assert kept.sum() == len(source.point_part), "the floor found here is not the pipeline's"
-    out[kept] = paths[source.point_part]
+    out[source.kept] = paths[source.point_part]
     return out
 
 

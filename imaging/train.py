@@ -320,7 +320,8 @@ def main(argv: Sequence[str]) -> int:
     if resumed is not None:
         if "step" not in resumed:
             raise InputError(f"{run / CHECKPOINT}: not an imaging.train checkpoint (an exported encoder?)")
-        adopt_resumed_settings(args, resumed_settings(resumed), given_options(parser, argv), budget=("steps",))
+        adopt_resumed_settings(args, resumed_settings(resumed), given_options(parser, argv),
+                               free=("steps", "structurenet"))  # the StructureNet: by SHA-256, check_resumed_inputs
     weights = resolve_checkpoint(args.structurenet)
     if resumed is not None:
         check_resumed_inputs(resumed, args.data, weights)

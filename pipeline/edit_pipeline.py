@@ -56,6 +56,7 @@ from segmentation.recogniser import NotFurnitureError, check_furniture, check_st
 from segmentation.routing import CATEGORY_NAMES, segment_routed
 from segmentation.subset import (MAX_SEGMENT_POINTS, canonical_subset, distinct_order, seeded_subset,
                                  spread_labels)
+from segmentation.strays import stray_mask
 from segmentation.upright import AUTO_UP, up_doubt
 from structedit.delta import IDENTITY_BOX_DELTA, KEEP, ShapeDelta, compute_delta
 from structedit.cli_util import check_seed
@@ -102,7 +103,9 @@ class SegmentedCloud:
     thresholds (``FurnitureRecogniser.scores``; None without a recogniser); up_scores: {axis: score}
     of the upright model when the up axis was found (``up="auto"``) or checked (``check_up``), else None;
     up_doubt: why the named up axis looks wrong (``segmentation.upright.up_doubt``), else None; floor_points: how many
-    points of a floor under the shape were left out of ``cloud`` (``segmentation.floor``)."""
+    points of a floor under the shape were left out of ``cloud`` (``segmentation.floor``); stray_points: how many
+    stray points (outliers, ``segmentation.strays``); kept: (len(cloud),) the indices of ``cloud``'s points in the
+    cloud as read (a mesh: as sampled)."""
 
     cloud: PointCloud
     frame: Frame
@@ -114,6 +117,8 @@ class SegmentedCloud:
     up_scores: dict[str, float] | None = None
     floor_points: int = 0
     up_doubt: str | None = None
+    stray_points: int = 0
+    kept: np.ndarray | None = None
 
 
 @dataclass
@@ -402,6 +407,8 @@ class EditPipeline:
         segmenter finds the yaw) and label every point."""
         cloud = self.read(cloud, seed=check_seed(seed))
         where = cloud.format.source or "the cloud"  # the file it was read from, if any
+        strays = [0]
+        cloud, kept = self._without_strays(cloud, np.arange(len(cloud)), where, strays)
         if not self.force:
             check_furniture(cloud.points, where)
         up, up_scores, doubt = up or self.up, None, None
@@ -419,12 +426,15 @@ class EditPipeline:
             warnings.warn(f"{where}: a floor takes {floor.mean():.0%} of the mesh's {len(cloud)} samples: sampled "
                           f"again with {points} points (--points sets the count)", stacklevel=2)
             cloud = read_cloud(cloud.format.source, points=points, seed=seed)
+            strays = [0]
+            cloud, kept = self._without_strays(cloud, np.arange(len(cloud)), where, strays)
             floor = floor_mask(cloud.points @ up_matrix(up).T)
         if floor.any():  # the shape alone from here on: its frame, its segmentation, its edits
             warnings.warn(f"left out {floor.sum()} points of a floor under the shape (keep_floor / --keep-floor "
                           "edits them as part of it)", stacklevel=2)
-            cloud = cloud.subset(~floor)
+            cloud, kept = cloud.subset(~floor), kept[~floor]
             check_points(cloud.points, self.min_points, where)
+            cloud, kept = self._without_strays(cloud, kept, where, strays)  # the floor's ragged edge, alone now
         upright = Frame.fit(cloud.points, up)
         unit = upright.to_unit(cloud.points)
         distinct = distinct_order(unit)  # a point repeated counted once; the file's point order changes nothing
@@ -461,7 +471,20 @@ class EditPipeline:
             point_part = spread_labels(unit, labelled, point_part[labelled])
         return SegmentedCloud(cloud, frame, shape, point_part, subsampled,
                               np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition, up_scores,
-                              int(floor.sum()), doubt)
+                              int(floor.sum()), doubt, strays[0], kept)
+
+    def _without_strays(self, cloud: PointCloud, kept: np.ndarray, where: str,
+                        count: list[int]) -> tuple[PointCloud, np.ndarray]:
+        """``cloud`` without its stray points (``segmentation.strays``: a few outliers far out would
+        shrink the shape in the frame the networks see), with a warning, and ``kept`` (its points'
+        indices into the cloud as read) without theirs; ``count[0]`` grows by their number."""
+        stray = stray_mask(cloud.points)
+        if stray.any():
+            warnings.warn(f"{where}: left out {stray.sum()} stray points (outliers: no near neighbours)", stacklevel=3)
+            cloud, kept = cloud.subset(~stray), kept[~stray]
+            check_points(cloud.points, self.min_points, where)
+            count[0] += int(stray.sum())
+        return cloud, kept
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:
         """``n`` deltas of ``source``: ``pool`` x n decoded from z ~ N(0, I) by its category's editor

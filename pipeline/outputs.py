@@ -99,6 +99,7 @@ def write_result(result: EditResult, folder: Path, stem: str, suffix: str, previ
                     f"{len(result.clouds)} edit(s)" + ("" if result.contacts else ", contact step off"))
     summary = {**(info or {}), "points": len(result.source.cloud), "frame": frame.to_dict(),
                "segmented_from_subsample": result.source.subsampled, "floor_points_left_out": result.source.floor_points,
+               "stray_points_left_out": result.source.stray_points,
                "source_shape": f"{stem}_source_shape.json", "source_parts": len(result.source_shape.leaves()),
                "preview": f"{stem}_preview.png" if preview else None,
                "viewer": f"{stem}_viewer.html" if viewer else None, "edits": edits}

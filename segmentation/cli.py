@@ -79,6 +79,7 @@ def main(argv: Sequence[str]) -> int:
     from structedit.partnet_io import save_shape
 
     from .floor import floor_mask
+    from .strays import stray_mask
     from .orientation import rotate_shape, up_matrix
     from .point_io import check_points, format_with_properties, read_cloud, write_cloud
     from .recogniser import check_furniture, check_structure, recogniser_for
@@ -99,6 +100,11 @@ def main(argv: Sequence[str]) -> int:
     if len(located) < len(cloud):
         print(f"structedit segment: warning: left out {len(cloud) - len(located)} points with NaN or infinite "
               "coordinates (labels -1)", file=sys.stderr)
+    stray = stray_mask(cloud.points[located])
+    if stray.any():  # outliers: as edit_pointcloud, left out
+        print(f"structedit segment: warning: {args.cloud}: left out {stray.sum()} stray points (outliers: no near "
+              "neighbours; labels -1)", file=sys.stderr)
+        located = located[~stray]
     points = check_points(cloud.points[located], where=args.cloud)  # at least 256, as edit_pointcloud
     label_names = ("semantic", "instance", "part")
     labels_format = format_with_properties(cloud, args.labels, label_names) if args.labels else None
@@ -119,6 +125,12 @@ def main(argv: Sequence[str]) -> int:
         print(f"structedit segment: warning: left out {floor.sum()} points of a floor under the shape (labels -1; "
               "--keep-floor segments them with it)", file=sys.stderr)
     body = np.flatnonzero(~floor)  # the shape's points
+    if floor.any():  # the floor's ragged edge, alone now, is stray too
+        stray = stray_mask(upright[body])
+        if stray.any():
+            print(f"structedit segment: warning: {args.cloud}: left out {stray.sum()} stray points next to the floor "
+                  "(labels -1)", file=sys.stderr)
+            body = body[~stray]
     check_points(upright[body], 1, args.cloud)
     index = body[distinct_subset(upright[body], MAX_SEGMENT_POINTS, args.seed)]  # the file's point order changes nothing
     if len(index) < len(body):
@@ -142,7 +154,7 @@ def main(argv: Sequence[str]) -> int:
         save_shape(shape, out)
         if args.labels:
             seen_labels = np.stack([result.semantic, result.instance, result.point_part], axis=1).astype(np.int32)
-            labels = np.full((len(cloud), 3), -1, dtype=np.int32)  # the floor's and NaN points' stay -1
+            labels = np.full((len(cloud), 3), -1, dtype=np.int32)  # the floor's, stray and NaN points' stay -1
             labels[located[body]] = spread_labels(upright[body], np.searchsorted(body, index), seen_labels)
             labelled = cloud.subset(np.arange(len(cloud)))
             labelled.properties.update({k: labels[:, i] for i, k in enumerate(label_names)})

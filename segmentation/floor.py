@@ -3,8 +3,10 @@
 Scans keep a patch of the floor the furniture stands on; segmented with it, the floor becomes a
 seat or a tabletop as wide as the room and every edit drags it along. A floor here is the thin
 horizontal slab of an upright cloud's points at its bottom (``SLAB`` of the height thick, at the
-densest such level of the lowest ``LOW`` of the height, so that a few outliers below do not
-matter) that reaches beyond the footprint of the points above it (some of the slab's points lie
+densest such level of the lowest ``LOW`` of the height, or, when that one is a floor, the highest
+level over it with at least ``LAYER_SHARE`` of its points that is one too: a floor modelled as a
+box is found by its top face, not its bottom) that reaches beyond the footprint of the points
+above it (some of the slab's points lie
 more than ``MARGIN`` of the footprint's size outside it, at least ``MIN_POINTS`` and ``MIN_SHARE``
 of the cloud): a cabinet's bottom panel, a pedestal's disc or the feet of legs lie within the
 footprint and are never a floor. A plane fitted to the slab's points beyond the footprint (a
@@ -15,7 +17,12 @@ bottom of every leg: the points next to the feet that lie in the floor's plane (
 ``FLAT_SIGMAS`` of the noise of the floor found) and not under the shape (farther across than
 ``UNDER_SPACINGS`` of the floor's point spacing from every point just over the slab) are floor too
 (``flat_floor``; the real PartNet chair on a floor disc: 1,100 floor points left -> 300, none of the
-chair's taken; ``benchmarks/floor.py``).
+chair's taken; ``benchmarks/floor.py``). Two things a scan adds: stray points (outliers) over the
+whole room, which would stretch the footprint over the floor, so the footprint is that of the
+points above the slab that have near neighbours (``footprint``, ``strays.stray_mask``), and the
+height is measured between quantiles (``STRAY_SHARE``), so that stray points far below do not
+hide the floor's level; and points under the floor's plane (its edge, noise and strays below it)
+are floor too: nothing stands under it.
 """
 from __future__ import annotations
 
@@ -27,6 +34,9 @@ MARGIN = 0.05  # floor points reach this share of the footprint's size beyond it
 MIN_POINTS, MIN_SHARE = 50, 0.01  # ... at least this many of them, and this share of the cloud
 FLAT_SIGMAS = 3  # a point within this many of the floor's noise sigmas of its plane lies in it (``flat_floor``)
 UNDER_SPACINGS = 2  # ... and is under the shape within this many of the floor's point spacings, across, of a point over it
+LAYER_SHARE = 0.25  # a level holding this share of the densest's points may be the floor's top (a slab has two faces)
+STRAY_SHARE = 0.005  # the cloud's bottom and top: this quantile of the heights and its complement
+FOOTPRINT_POINTS = 5000  # the footprint is judged on at most this many points over the slab (evenly drawn)
 
 
 def floor_mask(points: np.ndarray) -> np.ndarray:
@@ -35,24 +45,25 @@ def floor_mask(points: np.ndarray) -> np.ndarray:
     points = np.asarray(points, dtype=np.float64)
     none = np.zeros(len(points), dtype=bool)
     y = points[:, 1]
-    height = float(np.ptp(y)) if len(points) else 0.0
+    if not len(points):
+        return none
+    bottom, top = np.quantile(y, [STRAY_SHARE, 1 - STRAY_SHARE])  # stray points below and above do not count
+    height = float(top - bottom)
     if height <= 0:
         return none
     thick = SLAB * height
-    bins = np.arange(y.min(), y.min() + LOW * height + thick, thick)
+    bins = np.arange(bottom - thick, bottom + LOW * height + thick, thick)
     counts = np.histogram(y, bins)[0]
-    level = bins[int(counts.argmax())] + thick / 2  # the middle of the densest thin bin near the bottom
-    slab = np.abs(y - level) <= thick
-    above = y > level + thick
-    if above.sum() < MIN_POINTS:
+    densest = int(counts.argmax())
+    beyond = _floor_level(points, bins[densest] + thick / 2, thick)
+    if beyond is None:
         return none
-    footprint = points[above][:, [0, 2]]
-    lo, hi = footprint.min(axis=0), footprint.max(axis=0)
-    pad = MARGIN * float((hi - lo).max())
+    for k in np.flatnonzero(counts >= LAYER_SHARE * counts[densest])[::-1]:  # a floor's top face over its bottom
+        higher = _floor_level(points, bins[k] + thick / 2, thick) if k > densest else None
+        if higher is not None:
+            beyond = higher
+            break
     xz = points[:, [0, 2]]
-    beyond = slab & ((xz < lo - pad) | (xz > hi + pad)).any(axis=1)
-    if beyond.sum() < max(MIN_POINTS, MIN_SHARE * len(points)):
-        return none
     # the floor's plane, y = a x + b z + c, fitted to the slab's points beyond the footprint (floor alone)
     design = np.column_stack([xz[beyond], np.ones(int(beyond.sum()))])
     plane = np.linalg.lstsq(design, y[beyond], rcond=None)[0]
@@ -62,7 +73,31 @@ def floor_mask(points: np.ndarray) -> np.ndarray:
 
     out = none.copy()
     out[slab] = cKDTree(points[above]).query(points[slab])[0] > 2 * thick
-    return out | flat_floor(points, rise, out, thick)
+    return out | (rise < -thick) | flat_floor(points, rise, out, thick)
+
+
+def _floor_level(points: np.ndarray, level: float, thick: float) -> np.ndarray | None:
+    """(N,) bool: the points of the slab at height ``level`` (``thick``) that lie beyond the
+    footprint of the points above it, if they are enough to be a floor's; else None."""
+    y, xz = points[:, 1], points[:, [0, 2]]
+    slab, above = np.abs(y - level) <= thick, y > level + thick
+    if above.sum() < MIN_POINTS:
+        return None
+    lo, hi = footprint(points[above][:, [0, 2]])
+    pad = MARGIN * float((hi - lo).max())
+    beyond = slab & ((xz < lo - pad) | (xz > hi + pad)).any(axis=1)
+    return beyond if beyond.sum() >= max(MIN_POINTS, MIN_SHARE * len(points)) else None
+
+
+def footprint(xz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (lo, hi) corners (2,) of the x-z extent of the points ``xz`` (M, 2) over the floor, of an
+    even draw of at most ``FOOTPRINT_POINTS`` of them, their stray ones (``strays.stray_mask``, in
+    x-z) left out."""
+    from .strays import stray_mask
+
+    xz = xz[:: max(1, len(xz) // FOOTPRINT_POINTS)]
+    xz = xz[~stray_mask(xz)]
+    return xz.min(axis=0), xz.max(axis=0)
 
 
 def flat_floor(points: np.ndarray, rise: np.ndarray, floor: np.ndarray, thick: float) -> np.ndarray:

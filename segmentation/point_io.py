@@ -44,7 +44,7 @@ TEXT_CHUNK = 65536  # rows formatted at a time when a text cloud is written
 TEXT_RESOLUTION = 1e-8  # text coordinates keep this share of the cloud's extent, whatever its offset
 SUPPORTED = CLOUD_SUFFIXES + MESH_SUFFIXES
 MESH_POINTS = 10_000  # default number of points sampled on a mesh
-OPEN3D_HINT = "pip install structedit-toolkit[open3d]"
+OPEN3D_HINT = "pip install 'structedit-toolkit[open3d]' (in a clone: pip install -e '.[open3d]')"
 
 
 class PointCloudError(InputError):
@@ -267,7 +267,8 @@ def format_with_properties(cloud: PointCloud, path: str | Path, names: Sequence[
         raise PointCloudError(f"{path}: labels are written as .ply, .npz, .xyz, .txt, .pts or .npy, not "
                               f"{Path(path).suffix.lower() or 'a file without an extension'}") from None
     if kind in ("mesh", "pcd"):
-        raise PointCloudError(f"{path}: {kind.upper()} files hold no per-point values; write them as "
+        raise PointCloudError(f"{path}: {'a mesh' if kind == 'mesh' else 'a PCD file'} ({Path(path).suffix.lower()}) "
+                              "holds no per-point values here; write them as "
                               ".ply, .npz, .xyz or .npy")
     fmt = _format_for(cloud.format, kind)
     if kind in ("xyz", "pts", "npy"):

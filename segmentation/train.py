@@ -217,7 +217,7 @@ def main(argv: Sequence[str]) -> int:
     if state is not None:
         recorded = state.get("args") or {}
         adopt_resumed_settings(args, {k: recorded[k] for k in RESUMED_SETTINGS if k in recorded},
-                               given_options(parser, argv), budget=("steps",))
+                               given_options(parser, argv), free=("steps",))
         check_resumed_data(args.data, state.get("provenance"))
     if args.steps < 1 or args.local_k < 0:
         raise InputError("--steps must be positive and --local-k not negative")

@@ -338,15 +338,16 @@ def given_options(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[s
 
 
 def adopt_resumed_settings(args: argparse.Namespace, recorded: dict, given: set[str],
-                           budget: Sequence[str] = ()) -> None:
+                           free: Sequence[str] = ()) -> None:
     """On ``--resume``: each setting of ``recorded`` ({dest: the resumed run's value}) that the command
     line did not give becomes the run's; one it gave with another value is an InputError (a resumed
-    run keeps its settings), but for those named in ``budget`` (``--steps``: a run may be given more)."""
+    run keeps its settings), but for those named in ``free``: the budget (``--steps``: a run may be
+    given more) and a file named another way that the caller checks by its content."""
     def plain(value):
         return list(value) if isinstance(value, (list, tuple)) else value
 
     for name, before in recorded.items():
-        if name in given and name in budget:
+        if name in given and name in free:
             continue
         if name in given and plain(getattr(args, name)) != plain(before):
             raise InputError(f"--{name.replace('_', '-')} {getattr(args, name)} differs from the resumed run's "

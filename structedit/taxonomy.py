@@ -96,7 +96,10 @@ class Taxonomy:
         return cls(name or path.stem, tuple(paths), tuple(kinds))
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text("".join(f"{p} {k}\n" for p, k in zip(self.paths, self.kinds)))
+        """Write the taxonomy file (``from_file`` reads it back), atomically."""
+        from .atomic import atomic_write_text
+
+        atomic_write_text(path, "".join(f"{p} {k}\n" for p, k in zip(self.paths, self.kinds)))
 
 
 @lru_cache(maxsize=None)

@@ -54,15 +54,19 @@ def test_train_command_renders_trains_resumes_and_exports(stool_data, tmp_path, 
     shutil.copytree(stool_data, tmp_path / "other")
     (tmp_path / "other" / "extra.txt").write_text("another file\n")
     changed_in_place = {**torch.load(tmp_path / "sn.pt", weights_only=True), "note": "changed"}
-    for other, words in ((["--data", str(stool_data), "--structurenet", str(tmp_path / "sn2.pt")], "differs from the resumed"),
+    assert main([*bare[:4], "--structurenet", str(tmp_path / "sn2.pt"), "--steps", "8", "--eval-every", "2", "--quiet",
+                 "--resume"]) == 0  # the same StructureNet by another name (its SHA-256): as the README's commands
+    torch.save({**torch.load(tmp_path / "sn.pt", weights_only=True), "note": "another file"}, tmp_path / "sn3.pt")
+    for other, words in ((["--data", str(stool_data), "--structurenet", str(tmp_path / "sn3.pt")],
+                          "is not the StructureNet the resumed run"),
                          (["--data", str(tmp_path / "other")], "is not the resumed run's data"),
-                         (["--data", str(stool_data)], "is not the StructureNet the resumed run")):
-        if words.startswith("is not the StructureNet"):
-            torch.save(changed_in_place, tmp_path / "sn.pt")
+                         (["--data", str(stool_data)], "the resumed run learned the codes of")):
+        if words.startswith("the resumed run"):  # the run's own StructureNet (sn2.pt since that resume), changed
+            torch.save(changed_in_place, tmp_path / "sn2.pt")
         capsys.readouterr()
-        assert run_cli("imaging.train", main, [*bare[2:4], "--steps", "8", "--resume", "--quiet", *other]) == 2
+        assert run_cli("imaging.train", main, [*bare[2:4], "--steps", "9", "--resume", "--quiet", *other]) == 2
         assert words in capsys.readouterr().err
-    assert torch.load(run / "checkpoint.pt", weights_only=True)["step"] == 7
+    assert torch.load(run / "checkpoint.pt", weights_only=True)["step"] == 8
 
 
 def test_training_and_evaluation_read_a_structurenet_folder(tmp_path):

@@ -36,6 +36,28 @@ def test_the_floor_next_to_the_feet_goes_too():
     assert mask[:len(points)].mean() < 0.005  # the bottom caps of the legs, in the floor's plane
 
 
+def test_a_floors_underside_and_a_room_of_stray_points_leave_the_shape_alone():
+    """A scan that sees a floor slab's underside too (a dense layer under its top: the points under
+    the floor's plane go with it), and stray points over the whole room (a scan's outliers), which
+    used to stretch the footprint over the floor and hide it."""
+    from segmentation.strays import stray_mask
+
+    points, _ = labelled_cloud(chair(), 4000, seed=1)
+    top = floor_disc(points, 12000, radius=1.2)
+    underside = floor_disc(points, 6000, radius=1.2, seed=1) - [0, 0.05, 0]
+    rng = np.random.default_rng(4)
+    lo = points.min(axis=0)
+    strays = rng.uniform([-1.2, lo[1] + 0.05, -1.2], [1.2, lo[1] + 1.5, 1.2], size=(60, 3))
+    cloud = np.concatenate([points, top, underside, strays])
+    mask = floor_mask(cloud)
+    assert mask[len(points):len(points) + len(top) + len(underside)].mean() > 0.97
+    assert mask[:len(points)].mean() < 0.02
+    kept = np.flatnonzero(~mask)
+    found = stray_mask(cloud[kept])
+    assert not found[kept < len(points)].any()  # none of the chair's own points
+    assert found[kept >= len(points) + len(top) + len(underside)].mean() > 0.9  # the room's strays
+
+
 def test_a_shapes_own_bottom_is_not_a_floor():
     cabinet = np.array([[0, 0, 0, 0.8, 1.0, 0.5, 1, 0, 0, 0],  # a closed box: its bottom panel spans the footprint
                         [0, 0, 0, 0.78, 0.02, 0.48, 1, 0, 0, 0]], dtype=float)  # and a shelf in it

@@ -135,7 +135,7 @@ def test_pcd_without_open3d_names_the_extra(tmp_path):
     except ImportError:
         pass
     (tmp_path / "c.pcd").write_text("# .PCD v0.7\n")
-    with pytest.raises(PointCloudError, match=r"pip install structedit-toolkit\[open3d\]"):
+    with pytest.raises(PointCloudError, match=r"pip install 'structedit-toolkit\[open3d\]'"):
         read_cloud(tmp_path / "c.pcd")
 
 
