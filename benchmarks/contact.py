@@ -71,8 +71,9 @@ def floating_table(clouds, n_edits: int, seed: int) -> tuple[str, str, list]:
             with_step = on.apply(source, deltas, seed)
             without = off.apply(source, deltas, seed)
         c = counts.setdefault(group, np.zeros(9, dtype=np.int64))
-        c[0:2] += floating_parts(points, source.point_part, spacing)
-        floating_in_source = floating_labels(points, source.point_part, spacing)
+        kept = source.cloud.points  # the input's less the points left out (strays)
+        c[0:2] += floating_parts(kept, source.point_part, spacing)
+        floating_in_source = floating_labels(kept, source.point_part, spacing)
         size = np.bincount(source.point_part, minlength=source.shape.num_nodes())
         for a, b, report, delta in zip(without.clouds, with_step.clouds, with_step.contacts, deltas):
             c[2:4] += floating_parts(a.points, a.properties["part"], spacing)

@@ -58,3 +58,12 @@ def floating_labels(points: np.ndarray, part: np.ndarray, spacing: float) -> set
 def floating_parts(points: np.ndarray, part: np.ndarray, spacing: float) -> tuple[int, int]:
     """(floating, parts): the number of ``floating_labels`` and of parts of a labelled cloud."""
     return len(floating_labels(points, part, spacing)), len(np.unique(part))
+
+
+def input_point_paths(source, count: int) -> np.ndarray:
+    """(count,) the label path of each input point's part in ``source`` (``EditPipeline.segment`` of
+    a cloud of ``count`` points), "" for the points it left out (a floor, strays)."""
+    paths = np.array([path for path, _ in source.shape.walk()], dtype=object)
+    out = np.full(count, "", dtype=object)
+    out[source.kept] = paths[source.point_part]
+    return out

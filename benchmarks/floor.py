@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
+from edit_clouds import input_point_paths  # noqa: E402
 from furniture_routing import CATEGORY, held_out_structures  # noqa: E402
 from real_inputs import furniture_world_meshes, mesh_furniture, real_chair, source_options  # noqa: E402
 from results import append_result, interval  # noqa: E402
@@ -49,11 +50,7 @@ def with_floor(points: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 def point_labels(pipe, cloud: np.ndarray, seed: int) -> np.ndarray:
     """(N,) the label path of each point's part in ``pipe``'s segmentation of ``cloud`` (N, 3); ""
     for the points left out (a floor, strays)."""
-    source = pipe.segment(cloud, seed)
-    paths = np.array([path for path, _ in source.shape.walk()])
-    out = np.full(len(cloud), "", dtype=object)
-    out[source.kept] = paths[source.point_part]
-    return out
+    return input_point_paths(pipe.segment(cloud, seed), len(cloud))
 
 
 def main() -> None:

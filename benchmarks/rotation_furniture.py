@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
+from edit_clouds import input_point_paths  # noqa: E402
 from furniture_routing import structurenet_clouds  # noqa: E402
 from results import append_result  # noqa: E402
 
@@ -29,8 +30,7 @@ from results import append_result  # noqa: E402
 def point_labels(pipeline, points: np.ndarray, up: str = "y") -> tuple[str, np.ndarray]:
     """(category, (N,) label path of each point's leaf) of the pipeline's segmentation."""
     segmented = pipeline.segment(points, up=up)
-    paths = np.array([path for path, _ in segmented.shape.walk()], dtype=object)
-    return segmented.shape.root.label, paths[segmented.point_part]
+    return segmented.shape.root.label, input_point_paths(segmented, len(points))
 
 
 def main() -> None:

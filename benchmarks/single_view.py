@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
+from edit_clouds import input_point_paths  # noqa: E402
 from furniture_routing import held_out_structures  # noqa: E402
 from real_inputs import mesh_furniture, real_chair, source_options  # noqa: E402
 from results import append_result, interval  # noqa: E402
@@ -71,8 +72,7 @@ def main() -> None:
             source = pipe.segment(points)
         except NotFurnitureError:
             return None
-        paths = np.array([path for path, _ in source.shape.walk()])
-        return source.shape.root.label, paths[source.point_part]
+        return source.shape.root.label, input_point_paths(source, len(points))
 
     sources = held_out_structures(args.sa, args.furniture, args.per_category, args.seed)
     sources.update(mesh_furniture(args.meshes, args.seed))

@@ -43,8 +43,9 @@ def with_strays(points: np.ndarray, share: float, rng: np.random.Generator, floo
 
 
 def true_category(source: str) -> str:
-    """The category a source's clouds are: the part after the colon, else a chair (built meshes, the real chair)."""
-    return CATEGORY.get(source.split(": ")[-1], "chair") if ": " in source else "chair"
+    """The category a source's clouds are: the part after the colon (a root label), else a chair
+    (built meshes, the real chair)."""
+    return CATEGORY.get(source.split(": ")[-1], source.split(": ")[-1]) if ": " in source else "chair"
 
 
 def main() -> None:

@@ -147,9 +147,12 @@ def _category_editors(args) -> dict[str, str]:
 
 def _models_used(args, category: str) -> dict[str, str]:
     """{"segmenter", "editor": the weights (bundled name or path) that segmented and edited a cloud
-    of ``category``}, for the summary JSON."""
+    of ``category``, and "router": the furniture segmenter that told a chair's category}, for the
+    summary JSON."""
     if category == "chair":
-        return {"segmenter": args.segmenter, "editor": args.editor}
+        routed = args.category == "auto" and args.furniture_segmenter != "none"
+        return {"segmenter": args.segmenter, **({"router": args.furniture_segmenter} if routed else {}),
+                "editor": args.editor}
     return {"segmenter": args.furniture_segmenter, "editor": _category_editors(args)[category]}
 
 

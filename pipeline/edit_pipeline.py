@@ -524,7 +524,8 @@ class EditPipeline:
               progress: bool = False, donors: Sequence[SegmentedCloud] = ()) -> EditResult:
         """Apply each delta to the source shape, hold its contacts (``self.contact``) and
         back-project it onto the cloud (input frame); added parts may copy the parts of ``donors``."""
-        from structedit.contact import contact_anchors, contact_tolerance, hold_contacts, part_samples, touching_pairs
+        from structedit.contact import (contact_anchors, contact_tolerance, hold_contacts, on_the_floor, part_samples,
+                                        touching_pairs)
 
         frame = source.frame
         unit_cloud = source.cloud.with_points(frame.to_unit(source.cloud.points),
@@ -548,6 +549,7 @@ class EditPipeline:
             if self.contact:
                 edited, report = hold_contacts(source.shape, edited, node_map, tolerance, source_pairs=touching,
                                                anchors=anchors, samples=leaf_samples(library, samples, edited, node_map))
+                report.lowered = on_the_floor(source.shape, edited, tolerance)  # an edit that hangs is put down
                 node_map = report.node_map
                 contacts.append(report)
             out, summary = backproject(unit_cloud, source.point_part, source.shape, edited, node_map,

@@ -94,7 +94,8 @@ def write_result(result: EditResult, folder: Path, stem: str, suffix: str, previ
         from .viewer import save_viewer
 
         mode = (info or {}).get("mode", "edits")
-        save_viewer(result, folder / f"{stem}_viewer.html", f"{stem}{suffix}: {mode}",
+        name = Path((info or {}).get("input") or f"{stem}{suffix}").name  # the input's own name (a mesh's too)
+        save_viewer(result, folder / f"{stem}_viewer.html", f"{name}: {mode}",
                     f"{len(result.source.cloud)} points, {len(result.source_shape.leaves())} parts, "
                     f"{len(result.clouds)} edit(s)" + ("" if result.contacts else ", contact step off"))
     summary = {**(info or {}), "points": len(result.source.cloud), "frame": frame.to_dict(),

@@ -320,7 +320,8 @@ def lopsided(pairs: list[tuple[int, int]], gone: np.ndarray, unpaired: int = 0) 
     broken = sum(gone[a] != gone[b] for a, b in pairs)
     if broken:
         return f"one of {broken} mirror pair{'s' if broken > 1 else ''} deleted"
-    return f"{unpaired} new part{'s' if unpaired > 1 else ''} without a mirror twin" if unpaired else None
+    return (f"{unpaired} part{'s' if unpaired > 1 else ''} added or grown on one side, without a mirror twin"
+            if unpaired else None)
 
 
 def lopsided_edit(source: Shape, delta: ShapeDelta, pairs: list[tuple[int, int]],

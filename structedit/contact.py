@@ -21,7 +21,10 @@ leaf, box orientations kept) by the smallest least-squares amounts that close th
 Afterwards, with ``samples``, the added leaves that touch no kept leaf, not even through other
 added leaves, are dropped from the edit (``drop_parts``) as failed guesses and named in the
 report (``dropped``): a part hanging in the air is what users see first in an edited cloud.
-Kept parts are never dropped.
+Kept parts are never dropped. ``on_the_floor`` (the pipeline's next step, not part of this one: the
+synthetic benchmark's targets are each normalised to the unit sphere, so their floors differ) puts
+an edit that hangs above the source's floor down on it: an edit that shortens the legs under a
+kept top, or deletes a pedestal's feet, hung in the air.
 
 Choices the issue leaves open:
 
@@ -122,7 +125,9 @@ class ContactReport:
     released: pairs let go because closing them moved or resized a leaf by more than ``MAX_CHANGE``;
     frozen: leaves that kept their sizes because closing their pairs reshaped them (``MAX_GROWTH``);
     declined: even then the solution changed a leaf beyond a repair (pairs that no small moves
-    can all close), so the boxes were left as the edit made them; node_map: {source pre-order index: pre-order index in the returned shape} (not in ``to_dict``)."""
+    can all close), so the boxes were left as the edit made them; lowered: how far the whole edit
+    was moved down after the step to stand where the source stands (``on_the_floor``, set by the
+    pipeline); node_map: {source pre-order index: pre-order index in the returned shape} (not in ``to_dict``)."""
 
     contacts: int = 0
     out_of_reach: int = 0
@@ -137,6 +142,7 @@ class ContactReport:
     released: int = 0
     frozen: int = 0
     declined: bool = False
+    lowered: float = 0.0
     node_map: dict[int, int] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict:
@@ -461,6 +467,21 @@ def hold_contacts(source: Shape, edited: Shape, node_map: dict[int, int], tolera
         out, report.node_map, dropped = drop_parts(out, node_map, loose)
         report.dropped = [paths[k] for k in dropped]
     return out, report
+
+
+def on_the_floor(source: Shape, edited: Shape, tolerance: float = TOLERANCE) -> float:
+    """Move every box of ``edited`` (in place) down so that its lowest leaf-box corner is at the
+    height of ``source``'s, when it is more than ``tolerance`` above it: an edit that hangs is put
+    down where the source stands (one that reaches below, a part pushed down, is left as it is).
+    -> how far it went down."""
+    from .synthetic.bounds import box_corners
+
+    drop = float(box_corners(edited.leaf_boxes())[..., 1].min() - box_corners(source.leaf_boxes())[..., 1].min())
+    if drop <= tolerance:
+        return 0.0
+    for part in edited.parts():
+        part.box[1] -= drop
+    return drop
 
 
 def _beyond_repair(start: np.ndarray, boxes: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:

@@ -269,3 +269,22 @@ def test_boxes_that_touch_while_their_points_do_not_are_joined_when_the_real_con
     assert sample_gap(edited, edited_samples, node_map[BACK_LEAF], node_map[armrest]) > 0.1
     out, report = hold_contacts(shape, edited, node_map, source_pairs=pairs, anchors=anchors, samples=edited_samples)
     assert sample_gap(out, edited_samples, node_map[BACK_LEAF], node_map[armrest]) <= TOLERANCE
+
+
+def test_an_edit_that_shortens_the_legs_under_the_seat_is_put_back_on_the_floor():
+    """The legs 0.2 shorter at their feet, the seat kept: the edit hung 0.2 above the source's floor."""
+    from structedit.contact import on_the_floor
+
+    shape = chair()
+    delta = identity_delta(shape)
+    for leg in (3, 4, 5, 6):
+        delta.box_deltas[leg, 1] = 0.1  # centre up 0.1 ...
+        delta.box_deltas[leg, 4] = -0.2  # ... and 0.2 shorter: the top end stays, the foot rises 0.2
+    edited, node_map = apply_delta_tracked(shape, delta)
+    out, _ = hold_contacts(shape, edited, node_map)
+    assert on_the_floor(shape, out) == pytest.approx(0.2, abs=0.01)
+    assert bottom(out.parts()[3].box) == pytest.approx(bottom(shape.parts()[3].box), abs=1e-6)
+    assert gap(out, 1, 3) <= TOLERANCE  # the seat came down with its legs
+    sunk = edited.copy()
+    sunk.parts()[3].box[1] -= 0.3  # one leg pushed through the floor: not lifted
+    assert on_the_floor(shape, sunk) == 0.0

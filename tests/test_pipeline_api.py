@@ -82,6 +82,24 @@ def test_edits_are_exact_in_the_input_frame():
     assert (s.parts_moved, s.parts_deleted, s.points_deleted, s.points_out) == (1, 1, (~kept).sum(), kept.sum())
 
 
+def test_an_edit_that_shortens_every_leg_stands_on_the_sources_floor():
+    """The legs 0.2 shorter at their feet, the seat kept: with the contact step the whole edit comes
+    down onto the source's floor (``on_the_floor``); without it, it hangs."""
+    points, shape, part = input_cloud()
+    delta = identity_delta(chair())
+    for leg in range(LEG, LEG + 4):
+        delta.box_deltas[leg, 1], delta.box_deltas[leg, 4] = 0.1, -0.2
+    floors = {}
+    for contact in (True, False):
+        pipe = EditPipeline(OracleSegmenter((shape, points)), DeltaEditor(delta), contact=contact)
+        result = pipe.generate(points, n=1)
+        floors[contact] = result.clouds[0].points[:, 1].min() - points[:, 1].min()
+        if contact:
+            assert result.contacts[0].lowered == pytest.approx(0.2, abs=0.02)
+    scale = EditPipeline(OracleSegmenter((shape, points)), DeltaEditor(delta)).segment(points).frame.scale
+    assert abs(floors[True]) < 0.01 * scale and floors[False] == pytest.approx(0.2 * scale, rel=0.1)
+
+
 def test_paths_arrays_and_clouds_give_the_same_edits_and_the_file_is_untouched(tmp_path):
     points, shape, _ = input_cloud()
     path = tmp_path / "c.ply"

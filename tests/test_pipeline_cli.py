@@ -110,7 +110,8 @@ def test_pointcloud_analogy(tmp_path, cloud_file, stand_ins):
                "pointcloud_analogy") == 0
     summary = json.loads((out / "chair_summary.json").read_text())
     assert summary["mode"] == "analogy" and len(summary["edits"]) == 1
-    assert summary["models"] == {"segmenter": "segmenter", "editor": "real_chair_structedit_vae"}  # the options given
+    assert summary["models"] == {"segmenter": "segmenter", "router": "furniture_segmenter",
+                                 "editor": "real_chair_structedit_vae"}  # the options given
     assert summary["edits"][0]["set_aside"] is None  # an analogy is not judged
 
 

@@ -146,7 +146,7 @@ def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
     assert unpaired_additions(shape, with_arms(shape, 0.28, -0.28), plane) == 0
     assert unpaired_additions(shape, with_arms(shape, 0.0), plane) == 0  # on the middle: its own mirror image
     assert unpaired_additions(shape, with_arms(shape, 0.28, -0.1), plane) == 2  # the other arm is not at its image
-    assert lopsided([], np.zeros(10, dtype=bool), 1) == "1 new part without a mirror twin"
+    assert lopsided([], np.zeros(10, dtype=bool), 1) == "1 part added or grown on one side, without a mirror twin"
     assert choose(shape, [with_arms(shape, 0.28), with_arms(shape, 0.28, -0.28)], 1) == [1]
     lopsided_source = chair()
     lopsided_source.parts()[3].box[0] = -0.1  # one leg off its corner: the source mirrors itself no more
@@ -160,7 +160,7 @@ def test_an_edit_that_adds_a_part_on_one_side_only_is_lopsided():
     grown = identity_delta(splintered)
     grown.box_deltas[arm, 3:6] = [0.03, 0.3, 0.5]  # the splinter becomes an arm on one side
     assert unpaired_additions(splintered, grown, plane) == 1
-    assert set_aside_reason(splintered)(grown)[0] == "1 new part without a mirror twin"
+    assert set_aside_reason(splintered)(grown)[0] == "1 part added or grown on one side, without a mirror twin"
     assert unpaired_additions(splintered, identity_delta(splintered), plane) == 0
     cabinet = chair()
     cabinet.root.label = "storage_furniture"  # cabinets often hold a door or drawers on one side

@@ -32,6 +32,13 @@ def page_data(page: str) -> dict:
     return json.loads(re.search(r"var DATA = (\{.*?\});</script>", page).group(1).replace("<\\/", "</"))
 
 
+def test_the_page_is_titled_with_the_inputs_own_name(tmp_path):
+    """A mesh's edits are PLY clouds; the page named the mesh chair.glb "chair.ply"."""
+    write_result(transfer_result(), tmp_path, "chair", ".ply", preview=False,
+                 info={"mode": "generate", "input": "/some/where/chair.glb"})
+    assert page_data((tmp_path / "chair_viewer.html").read_text())["title"] == "chair.glb: generate"
+
+
 def test_the_page_is_self_contained_and_embeds_every_cloud(tmp_path):
     result = transfer_result()
     write_result(result, tmp_path, "chair", ".ply", preview=False, info={"mode": "transfer"})

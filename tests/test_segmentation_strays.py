@@ -33,5 +33,6 @@ def test_ten_strays_around_the_example_chair_change_nothing_the_pipeline_finds(t
     pipe = EditPipeline.from_pretrained()
     clean, scanned = pipe.segment(cloud), pipe.segment(noisy)
     assert scanned.stray_points == 10 and clean.stray_points == 0
+    np.testing.assert_array_equal(scanned.kept, np.arange(len(cloud)))  # the input's points stayed, the strays did not
     assert scanned.shape.root.label == clean.shape.root.label == "chair"
     assert sorted(p.label for p in scanned.shape.leaves()) == sorted(p.label for p in clean.shape.leaves())
