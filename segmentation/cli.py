@@ -82,7 +82,7 @@ def main(argv: Sequence[str]) -> int:
     from .strays import stray_mask
     from .orientation import rotate_shape, up_matrix
     from .point_io import check_points, format_with_properties, read_cloud, write_cloud
-    from .recogniser import check_furniture, check_structure, recogniser_for
+    from .recogniser import NotFurnitureError, check_furniture, check_structure, recogniser_for
     from .routing import AUTO, CATEGORY_NAMES, WEIGHTS, segment_routed
     from .segmenter import PartSegmenter
     from .subset import MAX_SEGMENT_POINTS, distinct_subset, spread_labels
@@ -146,9 +146,15 @@ def main(argv: Sequence[str]) -> int:
         result = PartSegmenter.from_pretrained(weights).to(device).segment(seen, seed=args.seed, category=category)
     if not args.force:
         recogniser = recogniser_for(weights)
-        if recogniser is not None:
-            recogniser.check(result.features, args.cloud)
-        check_structure(result.shape, seen, result.point_part, args.cloud)
+        try:
+            if recogniser is not None:
+                recogniser.check(result.features, args.cloud)
+            check_structure(result.shape, seen, result.point_part, args.cloud)
+        except NotFurnitureError as error:  # as edit_pointcloud: the axis may be the cause
+            if found_up:
+                raise
+            raise NotFurnitureError(f"{error} (read with {up} up: if the file's up axis is another, --up names it "
+                                    "and --up auto finds it)") from None
     shape = rotate_shape(result.shape, turn.T)
     with atomic_paths(args.out, args.labels) as (out, labels_out):  # both files or neither
         save_shape(shape, out)

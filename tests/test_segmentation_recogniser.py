@@ -136,6 +136,16 @@ def test_the_bundled_models_edit_a_chair_and_refuse_a_cube():
         pipe.segment(box_surface(4000, (3, 0.5, 0.7), rng))
 
 
+def test_structedit_segment_refusing_a_cube_names_the_up_axis_it_read(tmp_path, capsys):
+    """As edit_pointcloud's refusals: a file on another axis is a common cause."""
+    from structedit.cli import main
+
+    np.savetxt(tmp_path / "cube.xyz", box_surface(4000, (1, 1, 1), np.random.default_rng(0)))
+    assert main(["segment", str(tmp_path / "cube.xyz"), "--out", str(tmp_path / "c.json")]) == 2
+    err = capsys.readouterr().err
+    assert "not recognised as furniture" in err and "(read with y up: if the file's up axis is another" in err
+
+
 def test_a_shape_without_seat_or_legs_is_refused():
     rng = np.random.default_rng(0)
 
