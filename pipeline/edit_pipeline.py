@@ -407,8 +407,8 @@ class EditPipeline:
         segmenter finds the yaw) and label every point."""
         cloud = self.read(cloud, seed=check_seed(seed))
         where = cloud.format.source or "the cloud"  # the file it was read from, if any
-        strays = [0]
-        cloud, kept = self._without_strays(cloud, np.arange(len(cloud)), where, strays)
+        read = len(cloud)  # the points as read; kept: the indices of those still in ``cloud``
+        cloud, kept = self._without_strays(cloud, np.arange(read), where)
         if not self.force:
             check_furniture(cloud.points, where)
         up, up_scores, doubt = up or self.up, None, None
@@ -426,15 +426,15 @@ class EditPipeline:
             warnings.warn(f"{where}: a floor takes {floor.mean():.0%} of the mesh's {len(cloud)} samples: sampled "
                           f"again with {points} points (--points sets the count)", stacklevel=2)
             cloud = read_cloud(cloud.format.source, points=points, seed=seed)
-            strays = [0]
-            cloud, kept = self._without_strays(cloud, np.arange(len(cloud)), where, strays)
+            read = len(cloud)
+            cloud, kept = self._without_strays(cloud, np.arange(read), where)
             floor = floor_mask(cloud.points @ up_matrix(up).T)
         if floor.any():  # the shape alone from here on: its frame, its segmentation, its edits
             warnings.warn(f"left out {floor.sum()} points of a floor under the shape (keep_floor / --keep-floor "
                           "edits them as part of it)", stacklevel=2)
             cloud, kept = cloud.subset(~floor), kept[~floor]
             check_points(cloud.points, self.min_points, where)
-            cloud, kept = self._without_strays(cloud, kept, where, strays)  # the floor's ragged edge, alone now
+            cloud, kept = self._without_strays(cloud, kept, where)  # the floor's ragged edge, alone now
         upright = Frame.fit(cloud.points, up)
         unit = upright.to_unit(cloud.points)
         distinct = distinct_order(unit)  # a point repeated counted once; the file's point order changes nothing
@@ -471,19 +471,17 @@ class EditPipeline:
             point_part = spread_labels(unit, labelled, point_part[labelled])
         return SegmentedCloud(cloud, frame, shape, point_part, subsampled,
                               np.asarray(getattr(result, "yaw_scores", np.zeros(0))), recognition, up_scores,
-                              int(floor.sum()), doubt, strays[0], kept)
+                              int(floor.sum()), doubt, read - len(kept) - int(floor.sum()), kept)
 
-    def _without_strays(self, cloud: PointCloud, kept: np.ndarray, where: str,
-                        count: list[int]) -> tuple[PointCloud, np.ndarray]:
+    def _without_strays(self, cloud: PointCloud, kept: np.ndarray, where: str) -> tuple[PointCloud, np.ndarray]:
         """``cloud`` without its stray points (``segmentation.strays``: a few outliers far out would
         shrink the shape in the frame the networks see), with a warning, and ``kept`` (its points'
-        indices into the cloud as read) without theirs; ``count[0]`` grows by their number."""
+        indices into the cloud as read) without theirs."""
         stray = stray_mask(cloud.points)
         if stray.any():
             warnings.warn(f"{where}: left out {stray.sum()} stray points (outliers: no near neighbours)", stacklevel=3)
             cloud, kept = cloud.subset(~stray), kept[~stray]
             check_points(cloud.points, self.min_points, where)
-            count[0] += int(stray.sum())
         return cloud, kept
 
     def propose_deltas(self, source: Shape, n: int, seed: int = 0) -> list[ShapeDelta]:

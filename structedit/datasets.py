@@ -280,7 +280,7 @@ class StructureNetDataset(_CachedShapes):
                 try:
                     self.load(kind, shape_id)
                 except CrowdedShapeFile as e:
-                    over[shape_id] = str(e).split(": ", 1)[1]  # the node, without the file's path
+                    over[shape_id] = e.node
             if over:
                 self._ids[kind] = [i for i in self._ids[kind] if i not in over]
                 first = next(iter(over))

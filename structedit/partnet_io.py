@@ -22,7 +22,12 @@ class ShapeFileError(InputError):
 
 
 class CrowdedShapeFile(ShapeFileError):
-    """A shape file with a node of more than ``MAX_CHILDREN`` children (``TooManyChildren``)."""
+    """A shape file with a node of more than ``MAX_CHILDREN`` children (``TooManyChildren``);
+    ``node``: which node, and how many children it has."""
+
+    def __init__(self, path: Path, node: str):
+        super().__init__(f"{path}: {node}")
+        self.node = node
 
 
 def shape_from_dict(data: dict, taxonomy: Taxonomy | str | None = None, name: str = "",
@@ -152,7 +157,7 @@ def load_shape(path: str | Path, taxonomy: Taxonomy | str | None = None, keep_ed
     try:
         return shape_from_dict(data, taxonomy, path.stem, keep_edges)
     except TooManyChildren as e:
-        raise CrowdedShapeFile(f"{path}: {e}") from None
+        raise CrowdedShapeFile(path, str(e)) from None
     except ShapeError as e:
         raise ShapeFileError(f"{path}: {e}") from None
 
